@@ -1,0 +1,9 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod frames;
+pub mod geomag;
+pub mod orbit;
+pub mod spacecraft;
+pub mod time;

@@ -1,0 +1,153 @@
+//! The spacecraft description: mass properties, magnetic attitude-control hardware and sensors.
+//!
+//! These are plain data types, loaded once from the spacecraft's TOML file (see
+//! `calib/<spacecraft>/spacecraft.toml`) and passed by reference to the models.
+//!
+//! # Frames and units
+//! Every vector is in body axes; SI units unless the field name says otherwise.
+
+use nalgebra::{Matrix3, Vector3};
+
+/// The whole description of one spacecraft.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spacecraft {
+    /// Short name (e.g. `tns0-2`), used for its calibration history folder.
+    pub name: String,
+    /// Inertia tensor about the centre of mass in body axes, kg m^2 (symmetric positive definite).
+    pub inertia_body_kg_m2: Matrix3<f64>,
+    /// Permanent magnet dipole in body axes, A m^2.
+    pub magnet_dipole_body_a_m2: Vector3<f64>,
+    /// Hysteresis rods.
+    pub rods: Vec<HysteresisRod>,
+    /// The three-axis magnetometer.
+    pub magnetometer: Magnetometer,
+    /// Photodiode sun sensors, in telemetry order (pd1, pd2, ...).
+    pub photodiodes: Vec<Photodiode>,
+    /// The UV sun sensor, if fitted.
+    pub uv: Option<UvSensor>,
+    /// The IR horizon sensor, if fitted.
+    pub ir: Option<IrHorizonSensor>,
+    /// Telemetry column names.
+    pub columns: TelemetryColumns,
+}
+
+/// Magnetic material of a hysteresis rod, for the parallelogram loop model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RodMaterial {
+    /// Material name, for reports.
+    pub name: String,
+    /// Coercive force H_c, A/m.
+    pub coercive_force_a_m: f64,
+    /// Remanent induction B_r of the material's loop, T.
+    pub remanence_t: f64,
+    /// Saturation induction B_s, T.
+    pub saturation_t: f64,
+}
+
+/// One hysteresis rod.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HysteresisRod {
+    /// Unit vector of the rod's axis, body axes.
+    pub axis_body: Vector3<f64>,
+    /// Length, m.
+    pub length_m: f64,
+    /// Cross-section area, m^2.
+    pub cross_section_m2: f64,
+    /// Material.
+    pub material: RodMaterial,
+}
+
+impl HysteresisRod {
+    /// Volume, m^3.
+    pub fn volume_m3(&self) -> f64 {
+        self.length_m * self.cross_section_m2
+    }
+}
+
+/// Three-axis magnetometer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Magnetometer {
+    /// Body to magnetometer axes: `b_mag = dcm_body_to_mag * b_body` (identity when aligned).
+    pub dcm_body_to_mag: Matrix3<f64>,
+    /// Noise standard deviation per axis, nT.
+    pub noise_sigma_nt: f64,
+}
+
+/// A photodiode sun sensor with a cosine response inside its cone.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Photodiode {
+    /// Name (the telemetry column, e.g. `pd1`).
+    pub name: String,
+    /// Unit normal, body axes.
+    pub normal_body: Vector3<f64>,
+    /// Cone half-angle, rad (60 deg for a 120 deg cone).
+    pub half_angle_rad: f64,
+    /// Nominal output for the Sun on the normal, counts.
+    pub i0_counts: f64,
+    /// Nominal dark level, counts.
+    pub dark_counts: f64,
+    /// Output noise, counts (1 sigma).
+    pub noise_counts: f64,
+}
+
+/// The UV sun sensor (cosine response inside its cone, blind to the Earth's albedo).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UvSensor {
+    /// Unit boresight, body axes.
+    pub axis_body: Vector3<f64>,
+    /// Cone half-angle, rad.
+    pub half_angle_rad: f64,
+    /// Nominal output for the Sun on the axis, counts.
+    pub i0_counts: f64,
+    /// Nominal dark level, counts.
+    pub dark_counts: f64,
+    /// Output noise, counts (1 sigma).
+    pub noise_counts: f64,
+}
+
+/// The IR horizon sensor: high while its axis sees the Earth disk, low on space.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IrHorizonSensor {
+    /// Unit boresight, body axes.
+    pub axis_body: Vector3<f64>,
+    /// Field-of-view half-width over which the limb edge is spread, rad.
+    pub fov_half_width_rad: f64,
+    /// Output on the Earth disk, counts.
+    pub earth_level_counts: f64,
+    /// Output on space, counts.
+    pub space_level_counts: f64,
+    /// Extra output with the Sun in the field of view, counts.
+    pub sun_spike_counts: f64,
+    /// Output noise, counts (1 sigma).
+    pub noise_counts: f64,
+    /// Height of the IR-bright atmosphere above the surface, km (40 km by default).
+    pub atmosphere_height_km: f64,
+}
+
+/// Names of the telemetry CSV columns (the canonical ones unless the spacecraft file says otherwise).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TelemetryColumns {
+    /// Time column (ISO 8601 UTC).
+    pub time: String,
+    /// Magnetometer X, Y, Z columns (nT, magnetometer axes).
+    pub mag: [String; 3],
+    /// Photodiode columns, one per photodiode, in order.
+    pub photodiodes: Vec<String>,
+    /// UV sensor column.
+    pub uv: String,
+    /// IR sensor column.
+    pub ir: String,
+}
+
+impl TelemetryColumns {
+    /// The canonical names: `time,mag_x,mag_y,mag_z,pd1..pdN,uv,ir`.
+    pub fn canonical(n_photodiodes: usize) -> Self {
+        Self {
+            time: "time".into(),
+            mag: ["mag_x".into(), "mag_y".into(), "mag_z".into()],
+            photodiodes: (1..=n_photodiodes).map(|k| format!("pd{k}")).collect(),
+            uv: "uv".into(),
+            ir: "ir".into(),
+        }
+    }
+}
