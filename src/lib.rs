@@ -4,6 +4,7 @@
 
 pub mod frames;
 pub mod geomag;
+pub mod io;
 pub mod orbit;
 pub mod spacecraft;
 pub mod time;
