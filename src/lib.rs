@@ -2,9 +2,11 @@
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod environment;
 pub mod frames;
 pub mod geomag;
 pub mod io;
 pub mod orbit;
 pub mod spacecraft;
+pub mod sun;
 pub mod time;

@@ -1,0 +1,80 @@
+//! Command-line parsing and dispatch (binary only).
+
+mod env;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// An error shown to the user: one line that names the file, line and field where it can.
+#[derive(Debug)]
+pub struct CliError(pub String);
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl<E: std::error::Error> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError(e.to_string())
+    }
+}
+
+/// How a command ended when it did not fail with an error.
+pub enum Outcome {
+    /// Everything passed.
+    Success,
+    /// A validation failed (exit code 1).
+    #[allow(dead_code)]
+    ValidationFailed,
+}
+
+impl Outcome {
+    pub fn exit_code(&self) -> ExitCode {
+        match self {
+            Outcome::Success => ExitCode::SUCCESS,
+            Outcome::ValidationFailed => ExitCode::from(1),
+        }
+    }
+}
+
+#[derive(Parser)]
+#[command(name = "calval", version, about = "Attitude-sensor calibration and validation for small satellites")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Orbit, geomagnetic field and Sun along a TLE's orbit, one CSV row per step.
+    Env(env::EnvArgs),
+    /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
+    Demo {
+        /// Output folder.
+        #[arg(long, default_value = "reports/demo")]
+        out: PathBuf,
+    },
+}
+
+pub fn run() -> Result<Outcome, CliError> {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) if e.use_stderr() => {
+            // Bad arguments: clap's message, exit code 2.
+            let _ = e.print();
+            return Err(CliError("invalid command-line arguments (see above)".into()));
+        }
+        Err(e) => {
+            let _ = e.print(); // --help, --version
+            return Ok(Outcome::Success);
+        }
+    };
+    match cli.command {
+        Command::Env(args) => env::run(&args),
+        Command::Demo { out } => env::demo(&out),
+    }
+}
