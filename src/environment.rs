@@ -78,7 +78,11 @@ pub struct EnvironmentModel<'a> {
 impl<'a> EnvironmentModel<'a> {
     /// Combines an orbit with a field model.
     pub fn new(orbit: &'a Orbit, igrf: &'a IgrfModel) -> Self {
-        Self { orbit, igrf, cache: RefCell::new(None) }
+        Self {
+            orbit,
+            igrf,
+            cache: RefCell::new(None),
+        }
     }
 
     /// The environment at one time.
@@ -87,14 +91,17 @@ impl<'a> EnvironmentModel<'a> {
         let geodetic = orbit.geodetic();
         let year = epoch.decimal_year();
         let mut cache = self.cache.borrow_mut();
-        let stale = cache.as_ref().is_none_or(|c| (c.year() - year).abs() > COEFFICIENT_REFRESH_YR);
+        let stale = cache
+            .as_ref()
+            .is_none_or(|c| (c.year() - year).abs() > COEFFICIENT_REFRESH_YR);
         if stale {
             *cache = Some(self.igrf.at_decimal_year(year)?);
         }
         let coefficients = cache.as_ref().expect("filled above");
         let b_ned_nt = coefficients.field_ned_nt(&geodetic)?;
         let dcm_ecef_to_ned = crate::frames::dcm_ecef_to_ned(geodetic.lat_gd_rad, geodetic.lon_rad);
-        let b_teme_nt = orbit.dcm_teme_to_ecef().transpose() * (dcm_ecef_to_ned.transpose() * b_ned_nt);
+        let b_teme_nt =
+            orbit.dcm_teme_to_ecef().transpose() * (dcm_ecef_to_ned.transpose() * b_ned_nt);
         let dcm_teme_to_orb = orbit.dcm_teme_to_orb();
         let r_sun_teme_km = sun::sun_position_teme_km(epoch);
         Ok(EnvironmentSample {
@@ -113,24 +120,40 @@ impl<'a> EnvironmentModel<'a> {
 
     /// Samples every `step_s` seconds from `start` for `duration_s` seconds (both ends included when
     /// the duration is a whole number of steps).
-    pub fn series(&self, start: &Epoch, duration_s: f64, step_s: f64) -> Result<Vec<EnvironmentSample>> {
-        time_grid(start, duration_s, step_s)?.iter().map(|t| self.sample(t)).collect()
+    pub fn series(
+        &self,
+        start: &Epoch,
+        duration_s: f64,
+        step_s: f64,
+    ) -> Result<Vec<EnvironmentSample>> {
+        time_grid(start, duration_s, step_s)?
+            .iter()
+            .map(|t| self.sample(t))
+            .collect()
     }
 }
 
 /// Times `start + k step_s` for k = 0.. while within `duration_s` (plus a nanosecond of slack).
 pub fn time_grid(start: &Epoch, duration_s: f64, step_s: f64) -> Result<Vec<Epoch>> {
-    if !(step_s > 0.0 && step_s.is_finite()) || !(duration_s >= 0.0 && duration_s.is_finite()) {
-        return Err(EnvironmentError::Grid { what: format!("a duration of {duration_s} s in steps of {step_s} s") });
+    let step_ok = step_s > 0.0 && step_s.is_finite();
+    let duration_ok = duration_s >= 0.0 && duration_s.is_finite();
+    if !step_ok || !duration_ok {
+        return Err(EnvironmentError::Grid {
+            what: format!("a duration of {duration_s} s in steps of {step_s} s"),
+        });
     }
     let n = (duration_s / step_s + 1e-9).floor() as usize + 1;
     if n > 50_000_000 {
-        return Err(EnvironmentError::Grid { what: format!("{n} samples (more than 5e7)") });
+        return Err(EnvironmentError::Grid {
+            what: format!("{n} samples (more than 5e7)"),
+        });
     }
     (0..n)
         .map(|k| start.add_seconds(k as f64 * step_s))
         .collect::<std::result::Result<_, _>>()
-        .map_err(|e| EnvironmentError::Grid { what: e.to_string() })
+        .map_err(|e| EnvironmentError::Grid {
+            what: e.to_string(),
+        })
 }
 
 /// Kind of a shadow boundary crossing.
@@ -161,7 +184,12 @@ impl ShadowEvent {
 /// Finds the shadow boundary crossings between `start` and `start + duration_s`, bracketing on a
 /// `step_s` grid (keep it under a minute: the penumbra lasts about 9 s, the umbra half an hour) and
 /// bisecting each bracket to 1 ms.
-pub fn shadow_events(orbit: &Orbit, start: &Epoch, duration_s: f64, step_s: f64) -> Result<Vec<(ShadowEvent, Epoch)>> {
+pub fn shadow_events(
+    orbit: &Orbit,
+    start: &Epoch,
+    duration_s: f64,
+    step_s: f64,
+) -> Result<Vec<(ShadowEvent, Epoch)>> {
     // Signed distances to the two boundaries: c - (a + b) (penumbra) and c - (b - a) (umbra).
     let boundary = |t: &Epoch, umbra: bool| -> Result<f64> {
         let s = orbit.state_at(t)?;
@@ -171,7 +199,10 @@ pub fn shadow_events(orbit: &Orbit, start: &Epoch, duration_s: f64, step_s: f64)
     let grid = time_grid(start, duration_s, step_s)?;
     let mut events = Vec::new();
     for umbra in [false, true] {
-        let values = grid.iter().map(|t| boundary(t, umbra)).collect::<Result<Vec<_>>>()?;
+        let values = grid
+            .iter()
+            .map(|t| boundary(t, umbra))
+            .collect::<Result<Vec<_>>>()?;
         for k in 1..grid.len() {
             if (values[k - 1] > 0.0) == (values[k] > 0.0) {
                 continue;
@@ -180,8 +211,19 @@ pub fn shadow_events(orbit: &Orbit, start: &Epoch, duration_s: f64, step_s: f64)
             let (mut lo, mut hi) = (0.0, grid[k].seconds_since(&grid[k - 1]));
             while hi - lo > 1e-3 {
                 let mid = 0.5 * (lo + hi);
-                let v = boundary(&grid[k - 1].add_seconds(mid).map_err(|e| EnvironmentError::Grid { what: e.to_string() })?, umbra)?;
-                if (v > 0.0) == entering { lo = mid } else { hi = mid }
+                let v = boundary(
+                    &grid[k - 1]
+                        .add_seconds(mid)
+                        .map_err(|e| EnvironmentError::Grid {
+                            what: e.to_string(),
+                        })?,
+                    umbra,
+                )?;
+                if (v > 0.0) == entering {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
             }
             let kind = match (umbra, entering) {
                 (false, true) => ShadowEvent::PenumbraEntry,
@@ -189,7 +231,12 @@ pub fn shadow_events(orbit: &Orbit, start: &Epoch, duration_s: f64, step_s: f64)
                 (true, false) => ShadowEvent::UmbraExit,
                 (false, false) => ShadowEvent::PenumbraExit,
             };
-            let t = grid[k - 1].add_seconds(0.5 * (lo + hi)).map_err(|e| EnvironmentError::Grid { what: e.to_string() })?;
+            let t =
+                grid[k - 1]
+                    .add_seconds(0.5 * (lo + hi))
+                    .map_err(|e| EnvironmentError::Grid {
+                        what: e.to_string(),
+                    })?;
             events.push((kind, t));
         }
     }

@@ -80,7 +80,11 @@ pub fn dcm_teme_to_ecef(gmst_rad: f64) -> Matrix3<f64> {
 }
 
 /// Velocity in ECEF from TEME position and velocity: v_ecef = R v_teme - omega_e x r_ecef.
-pub fn velocity_teme_to_ecef_km_s(gmst_rad: f64, r_teme_km: &Vector3<f64>, v_teme_km_s: &Vector3<f64>) -> Vector3<f64> {
+pub fn velocity_teme_to_ecef_km_s(
+    gmst_rad: f64,
+    r_teme_km: &Vector3<f64>,
+    v_teme_km_s: &Vector3<f64>,
+) -> Vector3<f64> {
     let dcm = dcm_teme_to_ecef(gmst_rad);
     let w_earth = Vector3::new(0.0, 0.0, EARTH_ROTATION_RAD_S);
     dcm * v_teme_km_s - w_earth.cross(&(dcm * r_teme_km))
@@ -108,7 +112,11 @@ pub fn ecef_to_geodetic(r_ecef_km: &Vector3<f64>) -> Geodetic {
     let n = a / (1.0 - e2 * s * s).sqrt();
     // Height along the normal, well conditioned at both the equator and the poles.
     let alt_km = p * c + z * s - a * a / n;
-    Geodetic { lat_gd_rad: lat, lon_rad, alt_km }
+    Geodetic {
+        lat_gd_rad: lat,
+        lon_rad,
+        alt_km,
+    }
 }
 
 /// WGS84 geodetic coordinates to ECEF position, km.
@@ -117,21 +125,39 @@ pub fn geodetic_to_ecef_km(g: &Geodetic) -> Vector3<f64> {
     let (s, c) = g.lat_gd_rad.sin_cos();
     let n = WGS84_A_KM / (1.0 - e2 * s * s).sqrt();
     let (sl, cl) = g.lon_rad.sin_cos();
-    Vector3::new((n + g.alt_km) * c * cl, (n + g.alt_km) * c * sl, (n * (1.0 - e2) + g.alt_km) * s)
+    Vector3::new(
+        (n + g.alt_km) * c * cl,
+        (n + g.alt_km) * c * sl,
+        (n * (1.0 - e2) + g.alt_km) * s,
+    )
 }
 
 /// ECEF position (km) to geocentric spherical coordinates.
 pub fn ecef_to_spherical(r_ecef_km: &Vector3<f64>) -> Spherical {
     let r_km = r_ecef_km.norm();
     let p = r_ecef_km.x.hypot(r_ecef_km.y);
-    Spherical { r_km, colat_rad: p.atan2(r_ecef_km.z), lon_rad: r_ecef_km.y.atan2(r_ecef_km.x) }
+    Spherical {
+        r_km,
+        colat_rad: p.atan2(r_ecef_km.z),
+        lon_rad: r_ecef_km.y.atan2(r_ecef_km.x),
+    }
 }
 
 /// ECEF to local north-east-down at a geodetic latitude and longitude: `v_ned = dcm * v_ecef`.
 pub fn dcm_ecef_to_ned(lat_gd_rad: f64, lon_rad: f64) -> Matrix3<f64> {
     let (sp, cp) = lat_gd_rad.sin_cos();
     let (sl, cl) = lon_rad.sin_cos();
-    Matrix3::new(-sp * cl, -sp * sl, cp, -sl, cl, 0.0, -cp * cl, -cp * sl, -sp)
+    Matrix3::new(
+        -sp * cl,
+        -sp * sl,
+        cp,
+        -sl,
+        cl,
+        0.0,
+        -cp * cl,
+        -cp * sl,
+        -sp,
+    )
 }
 
 /// ECEF to the local geocentric (r, theta, phi) unit vectors (up, south, east):
@@ -148,7 +174,11 @@ pub fn dcm_inertial_to_orbital(r: &Vector3<f64>, v: &Vector3<f64>) -> Option<Mat
     let z_o = r.try_normalize(1e-12)?;
     let y_o = r.cross(v).try_normalize(1e-12)?;
     let x_o = y_o.cross(&z_o);
-    Some(Matrix3::from_rows(&[x_o.transpose(), y_o.transpose(), z_o.transpose()]))
+    Some(Matrix3::from_rows(&[
+        x_o.transpose(),
+        y_o.transpose(),
+        z_o.transpose(),
+    ]))
 }
 
 /// Angular rate of the orbital frame about Yo for a two-body orbit, |r x v| / |r|^2, rad/s,
@@ -174,7 +204,8 @@ pub fn from_paper_components(l: [f64; 4]) -> UnitQuaternion<f64> {
 pub fn paper_attitude_matrix(l: [f64; 4]) -> Matrix3<f64> {
     let q = Vector3::new(l[0], l[1], l[2]);
     let q0 = l[3];
-    Matrix3::identity() * (q0 * q0 - q.norm_squared()) + q * q.transpose() * 2.0 - q.cross_matrix() * (2.0 * q0)
+    Matrix3::identity() * (q0 * q0 - q.norm_squared()) + q * q.transpose() * 2.0
+        - q.cross_matrix() * (2.0 * q0)
 }
 
 /// The rotation matrix of a `q_orb_to_body`: `b_body = m * b_orb`.
@@ -191,7 +222,8 @@ mod tests {
     const GEODETIC_TOL_KM: f64 = 1e-9; // 1 micrometre round trip
 
     fn orthonormal(m: &Matrix3<f64>) -> bool {
-        (m * m.transpose() - Matrix3::identity()).abs().max() < ORTHO_TOL && (m.determinant() - 1.0).abs() < ORTHO_TOL
+        (m * m.transpose() - Matrix3::identity()).abs().max() < ORTHO_TOL
+            && (m.determinant() - 1.0).abs() < ORTHO_TOL
     }
 
     proptest! {

@@ -30,7 +30,9 @@ pub const SECONDS_PER_DAY: f64 = 86_400.0;
 #[non_exhaustive]
 pub enum TimeError {
     /// The text is not an ISO 8601 UTC timestamp of the form `YYYY-MM-DDTHH:MM:SS[.fff][Z]`.
-    #[error("`{text}` is not an ISO 8601 UTC time (expected YYYY-MM-DDTHH:MM:SS[.fff][Z]): {reason}")]
+    #[error(
+        "`{text}` is not an ISO 8601 UTC time (expected YYYY-MM-DDTHH:MM:SS[.fff][Z]): {reason}"
+    )]
     Parse {
         /// The text that failed.
         text: String,
@@ -64,7 +66,14 @@ impl Epoch {
     }
 
     /// Builds an epoch from calendar fields; `None` when a field is out of range.
-    pub fn from_calendar(year: i32, month: u32, day: u32, hour: u32, min: u32, sec_f: f64) -> Option<Self> {
+    pub fn from_calendar(
+        year: i32,
+        month: u32,
+        day: u32,
+        hour: u32,
+        min: u32,
+        sec_f: f64,
+    ) -> Option<Self> {
         if !(0.0..60.0).contains(&sec_f) {
             return None;
         }
@@ -78,9 +87,15 @@ impl Epoch {
     /// Parses `YYYY-MM-DDTHH:MM:SS`, optionally with a fraction of a second (any number of digits,
     /// kept to the nanosecond) and a trailing `Z`; a space may stand for the `T`.
     pub fn parse_iso8601(text: &str) -> Result<Self> {
-        let fail = |reason| TimeError::Parse { text: text.to_owned(), reason };
+        let fail = |reason| TimeError::Parse {
+            text: text.to_owned(),
+            reason,
+        };
         let s = text.trim();
-        let s = s.strip_suffix('Z').or_else(|| s.strip_suffix("+00:00")).unwrap_or(s);
+        let s = s
+            .strip_suffix('Z')
+            .or_else(|| s.strip_suffix("+00:00"))
+            .unwrap_or(s);
         let b = s.as_bytes();
         if b.len() < 19 {
             return Err(fail("too short"));
@@ -108,7 +123,11 @@ impl Epoch {
                 if !frac_digits.bytes().all(|c| c.is_ascii_digit()) {
                     return Err(fail("fraction of a second must be digits"));
                 }
-                let kept: String = frac_digits.chars().chain(std::iter::repeat('0')).take(9).collect();
+                let kept: String = frac_digits
+                    .chars()
+                    .chain(std::iter::repeat('0'))
+                    .take(9)
+                    .collect();
                 kept.parse::<u32>().map_err(|_| fail("bad fraction"))?
             }
             _ => return Err(fail("unexpected text after the seconds")),
@@ -127,7 +146,11 @@ impl Epoch {
     pub fn to_iso8601_ms(&self) -> String {
         // Round to the nearest millisecond, carrying into the seconds when needed.
         let t = self.0 + chrono::Duration::microseconds(500);
-        format!("{}.{:03}Z", t.format("%Y-%m-%dT%H:%M:%S"), t.nanosecond() / 1_000_000)
+        format!(
+            "{}.{:03}Z",
+            t.format("%Y-%m-%dT%H:%M:%S"),
+            t.nanosecond() / 1_000_000
+        )
     }
 
     /// This epoch shifted by `seconds` (may be negative or fractional).
@@ -154,7 +177,10 @@ impl Epoch {
         let j2000 = NaiveDate::from_ymd_opt(2000, 1, 1).and_then(|d| d.and_hms_opt(12, 0, 0));
         let since = self.seconds_since(&Epoch(j2000.expect("valid constant date")));
         let days = (since / SECONDS_PER_DAY).floor();
-        (JD_J2000 + days, (since - days * SECONDS_PER_DAY) / SECONDS_PER_DAY)
+        (
+            JD_J2000 + days,
+            (since - days * SECONDS_PER_DAY) / SECONDS_PER_DAY,
+        )
     }
 
     /// Julian date on the UTC scale.
@@ -174,7 +200,11 @@ impl Epoch {
     /// the convention IGRF uses for interpolating its coefficients.
     pub fn decimal_year(&self) -> f64 {
         let year = self.0.year();
-        let start = |y: i32| NaiveDate::from_ymd_opt(y, 1, 1).and_then(|d| d.and_hms_opt(0, 0, 0)).map(Epoch);
+        let start = |y: i32| {
+            NaiveDate::from_ymd_opt(y, 1, 1)
+                .and_then(|d| d.and_hms_opt(0, 0, 0))
+                .map(Epoch)
+        };
         match (start(year), start(year + 1)) {
             (Some(a), Some(b)) => f64::from(year) + self.seconds_since(&a) / b.seconds_since(&a),
             _ => f64::from(year),
@@ -205,47 +235,52 @@ pub fn gmst82_rad(jd_ut1_day: f64, jd_ut1_frac: f64) -> f64 {
     // 876600 h * Tu in seconds is 86400 * 36525 * Tu = seconds since J2000; keep its fractional day.
     let days_since = (jd_ut1_day - JD_J2000) + jd_ut1_frac;
     let frac_of_day_s = (days_since - days_since.floor()) * SECONDS_PER_DAY;
-    let gmst_s = 67_310.548_41 + frac_of_day_s + (8_640_184.812_866 + (0.093_104 - 6.2e-6 * tu) * tu) * tu;
+    let gmst_s =
+        67_310.548_41 + frac_of_day_s + (8_640_184.812_866 + (0.093_104 - 6.2e-6 * tu) * tu) * tu;
     let gmst_rad = (gmst_s / SECONDS_PER_DAY).rem_euclid(1.0) * std::f64::consts::TAU;
     gmst_rad.rem_euclid(std::f64::consts::TAU)
 }
 
 /// Leap-second table: (first UTC day it applies, as days since 1970-01-01; TAI - UTC in s).
 const LEAP_SECONDS: [(i64, f64); 28] = [
-    (730, 10.0),    // 1972-01-01
-    (912, 11.0),    // 1972-07-01
-    (1096, 12.0),   // 1973-01-01
-    (1461, 13.0),   // 1974-01-01
-    (1826, 14.0),   // 1975-01-01
-    (2191, 15.0),   // 1976-01-01
-    (2557, 16.0),   // 1977-01-01
-    (2922, 17.0),   // 1978-01-01
-    (3287, 18.0),   // 1979-01-01
-    (3652, 19.0),   // 1980-01-01
-    (4199, 20.0),   // 1981-07-01
-    (4564, 21.0),   // 1982-07-01
-    (4929, 22.0),   // 1983-07-01
-    (5660, 23.0),   // 1985-07-01
-    (6574, 24.0),   // 1988-01-01
-    (7305, 25.0),   // 1990-01-01
-    (7670, 26.0),   // 1991-01-01
-    (8216, 27.0),   // 1992-07-01
-    (8581, 28.0),   // 1993-07-01
-    (8946, 29.0),   // 1994-07-01
-    (9496, 30.0),   // 1996-01-01
-    (10043, 31.0),  // 1997-07-01
-    (10592, 32.0),  // 1999-01-01
-    (13149, 33.0),  // 2006-01-01
-    (14245, 34.0),  // 2009-01-01
-    (15522, 35.0),  // 2012-07-01
-    (16617, 36.0),  // 2015-07-01
-    (17167, 37.0),  // 2017-01-01
+    (730, 10.0),   // 1972-01-01
+    (912, 11.0),   // 1972-07-01
+    (1096, 12.0),  // 1973-01-01
+    (1461, 13.0),  // 1974-01-01
+    (1826, 14.0),  // 1975-01-01
+    (2191, 15.0),  // 1976-01-01
+    (2557, 16.0),  // 1977-01-01
+    (2922, 17.0),  // 1978-01-01
+    (3287, 18.0),  // 1979-01-01
+    (3652, 19.0),  // 1980-01-01
+    (4199, 20.0),  // 1981-07-01
+    (4564, 21.0),  // 1982-07-01
+    (4929, 22.0),  // 1983-07-01
+    (5660, 23.0),  // 1985-07-01
+    (6574, 24.0),  // 1988-01-01
+    (7305, 25.0),  // 1990-01-01
+    (7670, 26.0),  // 1991-01-01
+    (8216, 27.0),  // 1992-07-01
+    (8581, 28.0),  // 1993-07-01
+    (8946, 29.0),  // 1994-07-01
+    (9496, 30.0),  // 1996-01-01
+    (10043, 31.0), // 1997-07-01
+    (10592, 32.0), // 1999-01-01
+    (13149, 33.0), // 2006-01-01
+    (14245, 34.0), // 2009-01-01
+    (15522, 35.0), // 2012-07-01
+    (16617, 36.0), // 2015-07-01
+    (17167, 37.0), // 2017-01-01
 ];
 
 /// TAI - UTC in seconds at `epoch` (10 s before 1972; see the module doc).
 pub fn tai_minus_utc_s(epoch: &Epoch) -> f64 {
     let day = epoch.0.and_utc().timestamp().div_euclid(86_400);
-    LEAP_SECONDS.iter().rev().find(|(start, _)| day >= *start).map_or(10.0, |(_, s)| *s)
+    LEAP_SECONDS
+        .iter()
+        .rev()
+        .find(|(start, _)| day >= *start)
+        .map_or(10.0, |(_, s)| *s)
 }
 
 #[cfg(test)]
@@ -266,8 +301,16 @@ mod tests {
 
     #[test]
     fn rejects_bad_text() {
-        for bad in ["", "2017-08-19", "2017-13-01T00:00:00Z", "2017-02-30T00:00:00", "2017-08-19T25:00:00",
-            "2017-08-19T17:11:00.Z", "2017-08-19T17:11:00x", "2017/08/19T17:11:00"] {
+        for bad in [
+            "",
+            "2017-08-19",
+            "2017-13-01T00:00:00Z",
+            "2017-02-30T00:00:00",
+            "2017-08-19T25:00:00",
+            "2017-08-19T17:11:00.Z",
+            "2017-08-19T17:11:00x",
+            "2017/08/19T17:11:00",
+        ] {
             assert!(Epoch::parse_iso8601(bad).is_err(), "{bad} should fail");
         }
     }
@@ -287,7 +330,10 @@ mod tests {
         // GMST = 152.578787886 deg.
         let t = Epoch::parse_iso8601("1992-08-20T12:14:00Z").unwrap();
         let gmst_deg = t.gmst_rad().to_degrees();
-        assert!((gmst_deg - 152.578_787_886).abs() < GMST_TOL_DEG * 100.0, "{gmst_deg}");
+        assert!(
+            (gmst_deg - 152.578_787_886).abs() < GMST_TOL_DEG * 100.0,
+            "{gmst_deg}"
+        );
     }
 
     #[test]

@@ -22,23 +22,41 @@ const SUN_TOL_DEG: f64 = 0.01; // accuracy of the Astronomical Almanac low-preci
 const ECLIPSE_TOL_S: f64 = 2.0; // issue budget
 
 fn fixture(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(rel)
 }
 
 /// Rows of a fixture CSV (comment lines start with '#') as maps from column to text.
 fn rows(rel: &str) -> Vec<HashMap<String, String>> {
-    let mut reader = csv::ReaderBuilder::new().comment(Some(b'#')).from_path(fixture(rel)).expect("fixture present");
-    let header: Vec<String> = reader.headers().unwrap().iter().map(str::to_owned).collect();
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .from_path(fixture(rel))
+        .expect("fixture present");
+    let header: Vec<String> = reader
+        .headers()
+        .unwrap()
+        .iter()
+        .map(str::to_owned)
+        .collect();
     let rows: Vec<_> = reader
         .records()
-        .map(|r| header.iter().cloned().zip(r.unwrap().iter().map(str::to_owned)).collect())
+        .map(|r| {
+            header
+                .iter()
+                .cloned()
+                .zip(r.unwrap().iter().map(str::to_owned))
+                .collect()
+        })
         .collect();
     assert!(!rows.is_empty(), "{rel} has no rows");
     rows
 }
 
 fn num(row: &HashMap<String, String>, key: &str) -> f64 {
-    row[key].parse().unwrap_or_else(|_| panic!("{key} = {}", row[key]))
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {}", row[key]))
 }
 
 fn time(row: &HashMap<String, String>) -> Epoch {
@@ -66,9 +84,15 @@ fn igrf_geodetic_matches_ppigrf() {
         let expected = Vector3::new(num(row, "b_n_nt"), num(row, "b_e_nt"), num(row, "b_d_nt"));
         let err = (b - expected).abs().max();
         worst = worst.max(err);
-        assert!(err < IGRF_TOL_NT, "{row:?}: calval {b:?}, error {err:.3} nT");
+        assert!(
+            err < IGRF_TOL_NT,
+            "{row:?}: calval {b:?}, error {err:.3} nT"
+        );
     }
-    println!("IGRF geodetic: {} points, worst component error {worst:.4} nT", table.len());
+    println!(
+        "IGRF geodetic: {} points, worst component error {worst:.4} nT",
+        table.len()
+    );
 }
 
 #[test]
@@ -82,8 +106,15 @@ fn igrf_geocentric_matches_ppigrf() {
             lon_rad: num(&row, "lon_deg").to_radians(),
         };
         let b = c.field_spherical_nt(&s).unwrap();
-        let expected = Vector3::new(num(&row, "b_r_nt"), num(&row, "b_theta_nt"), num(&row, "b_phi_nt"));
-        assert!((b - expected).abs().max() < IGRF_TOL_NT, "{row:?}: calval {b:?}");
+        let expected = Vector3::new(
+            num(&row, "b_r_nt"),
+            num(&row, "b_theta_nt"),
+            num(&row, "b_phi_nt"),
+        );
+        assert!(
+            (b - expected).abs().max() < IGRF_TOL_NT,
+            "{row:?}: calval {b:?}"
+        );
     }
 }
 
@@ -95,7 +126,11 @@ fn sgp4_matches_python_sgp4() {
         let orbit = &orbits[num(&row, "tle_index") as usize];
         let (r, v) = orbit.propagate_minutes(num(&row, "tsince_min")).unwrap();
         let r_ref = Vector3::new(num(&row, "x_km"), num(&row, "y_km"), num(&row, "z_km"));
-        let v_ref = Vector3::new(num(&row, "vx_km_s"), num(&row, "vy_km_s"), num(&row, "vz_km_s"));
+        let v_ref = Vector3::new(
+            num(&row, "vx_km_s"),
+            num(&row, "vy_km_s"),
+            num(&row, "vz_km_s"),
+        );
         assert!((r - r_ref).norm() < SGP4_POS_TOL_KM, "{row:?}: {r:?}");
         assert!((v - v_ref).norm() < SGP4_VEL_TOL_KM_S, "{row:?}: {v:?}");
     }
@@ -105,16 +140,36 @@ fn sgp4_matches_python_sgp4() {
 fn teme_to_ecef_to_geodetic_matches_erfa() {
     for row in rows("orbit/teme_to_geodetic.csv") {
         let t = time(&row);
-        let r_teme = Vector3::new(num(&row, "x_teme_km"), num(&row, "y_teme_km"), num(&row, "z_teme_km"));
+        let r_teme = Vector3::new(
+            num(&row, "x_teme_km"),
+            num(&row, "y_teme_km"),
+            num(&row, "z_teme_km"),
+        );
         let r_ecef = frames::dcm_teme_to_ecef(t.gmst_rad()) * r_teme;
-        let r_ref = Vector3::new(num(&row, "x_ecef_km"), num(&row, "y_ecef_km"), num(&row, "z_ecef_km"));
+        let r_ref = Vector3::new(
+            num(&row, "x_ecef_km"),
+            num(&row, "y_ecef_km"),
+            num(&row, "z_ecef_km"),
+        );
         assert!((r_ecef - r_ref).norm() < ECEF_TOL_KM, "{row:?}: {r_ecef:?}");
         let g = frames::ecef_to_geodetic(&r_ref);
-        let dlon = (g.lon_rad.to_degrees() - num(&row, "lon_deg") + 540.0).rem_euclid(360.0) - 180.0;
-        assert!((g.lat_gd_rad.to_degrees() - num(&row, "lat_gd_deg")).abs() < LATLON_TOL_DEG, "{row:?}");
+        let dlon =
+            (g.lon_rad.to_degrees() - num(&row, "lon_deg") + 540.0).rem_euclid(360.0) - 180.0;
+        assert!(
+            (g.lat_gd_rad.to_degrees() - num(&row, "lat_gd_deg")).abs() < LATLON_TOL_DEG,
+            "{row:?}"
+        );
         let at_pole = num(&row, "lat_gd_deg").abs() > 89.999_999;
-        assert!(at_pole || dlon.abs() < LATLON_TOL_DEG, "{row:?}: lon {}", g.lon_rad.to_degrees());
-        assert!((g.alt_km - num(&row, "alt_km")).abs() < ECEF_TOL_KM, "{row:?}: alt {}", g.alt_km);
+        assert!(
+            at_pole || dlon.abs() < LATLON_TOL_DEG,
+            "{row:?}: lon {}",
+            g.lon_rad.to_degrees()
+        );
+        assert!(
+            (g.alt_km - num(&row, "alt_km")).abs() < ECEF_TOL_KM,
+            "{row:?}: alt {}",
+            g.alt_km
+        );
     }
 }
 
@@ -122,8 +177,12 @@ fn teme_to_ecef_to_geodetic_matches_erfa() {
 fn gmst_matches_erfa_gmst82() {
     for row in rows("time/gmst_reference.csv") {
         let t = time(&row);
-        assert!((t.julian_date_utc() - num(&row, "jd_utc")).abs() < 1e-8, "{row:?}");
-        let d = (t.gmst_rad().to_degrees() - num(&row, "gmst_deg") + 540.0).rem_euclid(360.0) - 180.0;
+        assert!(
+            (t.julian_date_utc() - num(&row, "jd_utc")).abs() < 1e-8,
+            "{row:?}"
+        );
+        let d =
+            (t.gmst_rad().to_degrees() - num(&row, "gmst_deg") + 540.0).rem_euclid(360.0) - 180.0;
         assert!(d.abs() < GMST_TOL_DEG, "{row:?}: {d:e} deg");
     }
 }
@@ -157,5 +216,8 @@ fn eclipse_times_match_an_independent_computation() {
         worst = worst.max(dt);
         assert!(dt < ECLIPSE_TOL_S, "{row:?}: calval {t}");
     }
-    println!("Eclipse events: {} events, worst timing error {worst:.3} s", events.len());
+    println!(
+        "Eclipse events: {} events, worst timing error {worst:.3} s",
+        events.len()
+    );
 }

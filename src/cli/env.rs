@@ -37,12 +37,19 @@ pub struct EnvArgs {
 }
 
 pub fn run(args: &EnvArgs) -> Result<Outcome, CliError> {
-    let start = Epoch::parse_iso8601(&args.start).map_err(|e| CliError(format!("argument --start: {e}")))?;
+    let start = Epoch::parse_iso8601(&args.start)
+        .map_err(|e| CliError(format!("argument --start: {e}")))?;
     if !(args.step_s > 0.0 && args.step_s.is_finite()) {
-        return Err(CliError(format!("argument --step-s: {} is not a positive number of seconds", args.step_s)));
+        return Err(CliError(format!(
+            "argument --step-s: {} is not a positive number of seconds",
+            args.step_s
+        )));
     }
     if !(args.duration_s >= 0.0 && args.duration_s.is_finite()) {
-        return Err(CliError(format!("argument --duration-s: {} is not a non-negative number of seconds", args.duration_s)));
+        return Err(CliError(format!(
+            "argument --duration-s: {} is not a non-negative number of seconds",
+            args.duration_s
+        )));
     }
     let csv = env_csv(&args.tle, &start, args.duration_s, args.step_s)?;
     match &args.out {
@@ -62,10 +69,12 @@ fn env_csv(tle: &Path, start: &Epoch, duration_s: f64, step_s: f64) -> Result<St
     let orbit = Orbit::new(choice.set)?;
     let igrf = IgrfModel::igrf14()?;
     let model = EnvironmentModel::new(&orbit, &igrf);
-    let samples = model.series(start, duration_s, step_s).map_err(|e| match e {
-        EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle.display())),
-        other => CliError(other.to_string()),
-    })?;
+    let samples = model
+        .series(start, duration_s, step_s)
+        .map_err(|e| match e {
+            EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle.display())),
+            other => CliError(other.to_string()),
+        })?;
     let mut out = String::with_capacity(260 * (samples.len() + 1));
     out.push_str(ENV_COLUMNS);
     out.push('\n');
@@ -82,11 +91,24 @@ fn push_row(out: &mut String, s: &EnvironmentSample) {
         out,
         "{},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.8},{:.8},{:.6},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.12},{:.12},{:.12},{:.6}",
         s.orbit.epoch.to_iso8601_ms(),
-        r.x, r.y, r.z, v.x, v.y, v.z,
-        g.lat_gd_rad.to_degrees(), g.lon_rad.to_degrees(), g.alt_km,
-        s.b_ned_nt.x, s.b_ned_nt.y, s.b_ned_nt.z,
-        s.b_orb_nt.x, s.b_orb_nt.y, s.b_orb_nt.z,
-        s.sun_teme_unit.x, s.sun_teme_unit.y, s.sun_teme_unit.z,
+        r.x,
+        r.y,
+        r.z,
+        v.x,
+        v.y,
+        v.z,
+        g.lat_gd_rad.to_degrees(),
+        g.lon_rad.to_degrees(),
+        g.alt_km,
+        s.b_ned_nt.x,
+        s.b_ned_nt.y,
+        s.b_ned_nt.z,
+        s.b_orb_nt.x,
+        s.b_orb_nt.y,
+        s.b_orb_nt.z,
+        s.sun_teme_unit.x,
+        s.sun_teme_unit.y,
+        s.sun_teme_unit.z,
         s.illum
     );
 }
@@ -97,9 +119,14 @@ pub fn demo(out: &Path) -> Result<Outcome, CliError> {
     let tle = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle");
     let start = Epoch::parse_iso8601("2017-10-02T12:02:27Z")?;
     let csv = env_csv(&tle, &start, 11_200.0, 1.0)?;
-    std::fs::create_dir_all(out).map_err(|e| CliError(format!("{}: cannot create: {e}", out.display())))?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError(format!("{}: cannot create: {e}", out.display())))?;
     let path = out.join("env.csv");
     write_atomic(&path, csv.as_bytes())?;
-    println!("calval demo: wrote {} ({} rows)", path.display(), csv.lines().count() - 1);
+    println!(
+        "calval demo: wrote {} ({} rows)",
+        path.display(),
+        csv.lines().count() - 1
+    );
     Ok(Outcome::Success)
 }

@@ -42,7 +42,11 @@ impl Outcome {
 }
 
 #[derive(Parser)]
-#[command(name = "calval", version, about = "Attitude-sensor calibration and validation for small satellites")]
+#[command(
+    name = "calval",
+    version,
+    about = "Attitude-sensor calibration and validation for small satellites"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -66,7 +70,9 @@ pub fn run() -> Result<Outcome, CliError> {
         Err(e) if e.use_stderr() => {
             // Bad arguments: clap's message, exit code 2.
             let _ = e.print();
-            return Err(CliError("invalid command-line arguments (see above)".into()));
+            return Err(CliError(
+                "invalid command-line arguments (see above)".into(),
+            ));
         }
         Err(e) => {
             let _ = e.print(); // --help, --version

@@ -110,15 +110,26 @@ impl IgrfModel {
 
     /// Reads a model from a `.shc` file.
     pub fn read_shc(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| GeomagError::Io { path: path.to_owned(), source })?;
-        let name = path.file_stem().map_or_else(|| "model".to_owned(), |s| s.to_string_lossy().into_owned());
+        let text = std::fs::read_to_string(path).map_err(|source| GeomagError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let name = path
+            .file_stem()
+            .map_or_else(|| "model".to_owned(), |s| s.to_string_lossy().into_owned());
         Self::from_shc_str(&text, path, &name)
     }
 
     /// Parses `.shc` text; `path` names the source in errors.
     pub fn from_shc_str(text: &str, path: &Path, name: &str) -> Result<Self> {
         let parsed = shc::parse(text, path)?;
-        Ok(Self { name: name.to_owned(), n_max: parsed.n_max, epochs_yr: parsed.epochs_yr, g_nt: parsed.g_nt, h_nt: parsed.h_nt })
+        Ok(Self {
+            name: name.to_owned(),
+            n_max: parsed.n_max,
+            epochs_yr: parsed.epochs_yr,
+            g_nt: parsed.g_nt,
+            h_nt: parsed.h_nt,
+        })
     }
 
     /// First and last valid decimal year.
@@ -135,12 +146,26 @@ impl IgrfModel {
     pub fn at_decimal_year(&self, year: f64) -> Result<FieldCoefficients> {
         let (min_year, max_year) = self.validity_yr();
         if !(min_year..=max_year).contains(&year) {
-            return Err(GeomagError::OutsideValidity { model: self.name.clone(), year, min_year, max_year });
+            return Err(GeomagError::OutsideValidity {
+                model: self.name.clone(),
+                year,
+                min_year,
+                max_year,
+            });
         }
-        let i = self.epochs_yr.windows(2).position(|w| year <= w[1]).unwrap_or(0);
+        let i = self
+            .epochs_yr
+            .windows(2)
+            .position(|w| year <= w[1])
+            .unwrap_or(0);
         let (t0, t1) = (self.epochs_yr[i], self.epochs_yr[i + 1]);
         let f = (year - t0) / (t1 - t0);
-        let lerp = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x + f * (y - x)).collect::<Vec<_>>();
+        let lerp = |a: &[f64], b: &[f64]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| x + f * (y - x))
+                .collect::<Vec<_>>()
+        };
         Ok(FieldCoefficients::new(
             year,
             self.n_max,
@@ -164,8 +189,14 @@ mod tests {
         let model = IgrfModel::igrf14().unwrap();
         assert_eq!(model.n_max, 13);
         assert_eq!(model.validity_yr(), (1900.0, 2030.0));
-        assert!(matches!(model.at_decimal_year(1899.99), Err(GeomagError::OutsideValidity { .. })));
-        assert!(matches!(model.at_decimal_year(2030.01), Err(GeomagError::OutsideValidity { .. })));
+        assert!(matches!(
+            model.at_decimal_year(1899.99),
+            Err(GeomagError::OutsideValidity { .. })
+        ));
+        assert!(matches!(
+            model.at_decimal_year(2030.01),
+            Err(GeomagError::OutsideValidity { .. })
+        ));
         // g_1^0 of IGRF-14 at 2025.0 is -29350.0 nT (the IGRF-14 table).
         let c = model.at_decimal_year(2025.0).unwrap();
         assert!((c.g_nt(1, 0) + 29_350.0).abs() < 1.0, "{}", c.g_nt(1, 0));

@@ -19,7 +19,11 @@ pub(super) struct Shc {
 }
 
 pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
-    let bad = |line: usize, reason: String| GeomagError::Shc { path: path.to_owned(), line, reason };
+    let bad = |line: usize, reason: String| GeomagError::Shc {
+        path: path.to_owned(),
+        line,
+        reason,
+    };
     let mut rows = text
         .lines()
         .enumerate()
@@ -27,25 +31,45 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
     let numbers = |line: usize, l: &str| -> Result<Vec<f64>> {
         l.split_whitespace()
-            .map(|w| w.parse::<f64>().map_err(|_| bad(line, format!("`{w}` is not a number"))))
+            .map(|w| {
+                w.parse::<f64>()
+                    .map_err(|_| bad(line, format!("`{w}` is not a number")))
+            })
             .collect()
     };
     let (hline, header) = rows.next().ok_or_else(|| bad(0, "no header line".into()))?;
     let header = numbers(hline, header)?;
     if header.len() < 5 {
-        return Err(bad(hline, "header needs n_min n_max n_epochs spline_order n_step".into()));
+        return Err(bad(
+            hline,
+            "header needs n_min n_max n_epochs spline_order n_step".into(),
+        ));
     }
     let (n_max, n_epochs, order) = (header[1] as usize, header[2] as usize, header[3] as usize);
     if order != 2 {
-        return Err(bad(hline, format!("spline order {order} is not supported (only 2, piecewise linear)")));
+        return Err(bad(
+            hline,
+            format!("spline order {order} is not supported (only 2, piecewise linear)"),
+        ));
     }
     if !(1..=30).contains(&n_max) || n_epochs < 2 {
-        return Err(bad(hline, format!("implausible header: n_max {n_max}, {n_epochs} epochs")));
+        return Err(bad(
+            hline,
+            format!("implausible header: n_max {n_max}, {n_epochs} epochs"),
+        ));
     }
-    let (eline, epochs) = rows.next().ok_or_else(|| bad(hline, "no epoch line after the header".into()))?;
+    let (eline, epochs) = rows
+        .next()
+        .ok_or_else(|| bad(hline, "no epoch line after the header".into()))?;
     let epochs_yr = numbers(eline, epochs)?;
     if epochs_yr.len() != n_epochs || epochs_yr.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(bad(eline, format!("expected {n_epochs} increasing epochs, found {}", epochs_yr.len())));
+        return Err(bad(
+            eline,
+            format!(
+                "expected {n_epochs} increasing epochs, found {}",
+                epochs_yr.len()
+            ),
+        ));
     }
     let size = nm_index(n_max, n_max) + 1;
     let mut g_nt = vec![vec![0.0; size]; n_epochs];
@@ -54,14 +78,24 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
     for (line, l) in rows {
         let v = numbers(line, l)?;
         if v.len() != n_epochs + 2 {
-            return Err(bad(line, format!("expected n, m and {n_epochs} values, found {} numbers", v.len())));
+            return Err(bad(
+                line,
+                format!(
+                    "expected n, m and {n_epochs} values, found {} numbers",
+                    v.len()
+                ),
+            ));
         }
         let (n, m) = (v[0] as i64, v[1] as i64);
         if n < 1 || n as usize > n_max || m.unsigned_abs() as usize > n as usize {
             return Err(bad(line, format!("degree/order ({n}, {m}) out of range")));
         }
         let k = nm_index(n as usize, m.unsigned_abs() as usize);
-        let (table, slot) = if m >= 0 { (&mut g_nt, 0) } else { (&mut h_nt, 1) };
+        let (table, slot) = if m >= 0 {
+            (&mut g_nt, 0)
+        } else {
+            (&mut h_nt, 1)
+        };
         if std::mem::replace(&mut seen[k][slot], true) {
             return Err(bad(line, format!("coefficient ({n}, {m}) given twice")));
         }
@@ -73,18 +107,27 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
         for m in 0..=n {
             let k = nm_index(n, m);
             if !seen[k][0] || (m > 0 && !seen[k][1]) {
-                return Err(bad(0, format!("coefficient of degree {n}, order {m} is missing")));
+                return Err(bad(
+                    0,
+                    format!("coefficient of degree {n}, order {m} is missing"),
+                ));
             }
         }
     }
-    Ok(Shc { n_max, epochs_yr, g_nt, h_nt })
+    Ok(Shc {
+        n_max,
+        epochs_yr,
+        g_nt,
+        h_nt,
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    const TINY: &str = "# test\n1 1 2 2 1\n 2000.0 2005.0\n1 0 -29000 -29100\n1 1 -1700 -1710\n1 -1 5000 4900\n";
+    const TINY: &str =
+        "# test\n1 1 2 2 1\n 2000.0 2005.0\n1 0 -29000 -29100\n1 1 -1700 -1710\n1 -1 5000 4900\n";
 
     #[test]
     fn parses_a_small_file() {

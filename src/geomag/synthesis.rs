@@ -49,11 +49,31 @@ impl FieldCoefficients {
             for m in 0..n {
                 let d = ((n * n - m * m) as f64).sqrt();
                 rec_a[nm_index(n, m)] = (2 * n - 1) as f64 / d;
-                rec_b[nm_index(n, m)] = if n >= m + 2 { (((n - 1) * (n - 1) - m * m) as f64).sqrt() / d } else { 0.0 };
+                rec_b[nm_index(n, m)] = if n >= m + 2 {
+                    (((n - 1) * (n - 1) - m * m) as f64).sqrt() / d
+                } else {
+                    0.0
+                };
             }
         }
-        let diag = (0..=n_max).map(|n| if n >= 2 { ((2 * n - 1) as f64 / (2 * n) as f64).sqrt() } else { 1.0 }).collect();
-        Self { year, n_max, g_nt, h_nt, rec_a, rec_b, diag }
+        let diag = (0..=n_max)
+            .map(|n| {
+                if n >= 2 {
+                    ((2 * n - 1) as f64 / (2 * n) as f64).sqrt()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        Self {
+            year,
+            n_max,
+            g_nt,
+            h_nt,
+            rec_a,
+            rec_b,
+            diag,
+        }
     }
 
     /// The decimal year these coefficients are for.
@@ -73,10 +93,14 @@ impl FieldCoefficients {
 
     /// Field (B_r, B_theta, B_phi) in nT at a geocentric spherical position.
     pub fn field_spherical_nt(&self, s: &Spherical) -> Result<Vector3<f64>> {
-        if !(s.r_km >= MIN_RADIUS_KM) {
-            return Err(GeomagError::BelowSurface { what: format!("radius {:.3} km", s.r_km) });
+        if s.r_km.is_nan() || s.r_km < MIN_RADIUS_KM {
+            return Err(GeomagError::BelowSurface {
+                what: format!("radius {:.3} km", s.r_km),
+            });
         }
-        let theta = s.colat_rad.clamp(POLE_COLAT_RAD, std::f64::consts::PI - POLE_COLAT_RAD);
+        let theta = s
+            .colat_rad
+            .clamp(POLE_COLAT_RAD, std::f64::consts::PI - POLE_COLAT_RAD);
         let (st, ct) = theta.sin_cos();
         let (s1, c1) = s.lon_rad.sin_cos();
         let mut cos_m = [0.0; N_MAX_SUPPORTED + 1];
@@ -105,7 +129,11 @@ impl FieldCoefficients {
                     dp[k] = if n == 1 { ct } else { d * (ct * pd + st * dpd) };
                 } else {
                     let k1 = nm_index(n - 1, m);
-                    let (p2, dp2) = if n >= m + 2 { (p[nm_index(n - 2, m)], dp[nm_index(n - 2, m)]) } else { (0.0, 0.0) };
+                    let (p2, dp2) = if n >= m + 2 {
+                        (p[nm_index(n - 2, m)], dp[nm_index(n - 2, m)])
+                    } else {
+                        (0.0, 0.0)
+                    };
                     p[k] = self.rec_a[k] * ct * p[k1] - self.rec_b[k] * p2;
                     dp[k] = self.rec_a[k] * (ct * dp[k1] - st * p[k1]) - self.rec_b[k] * dp2;
                 }
@@ -126,14 +154,18 @@ impl FieldCoefficients {
     pub fn field_ecef_nt(&self, r_ecef_km: &Vector3<f64>) -> Result<Vector3<f64>> {
         let s = frames::ecef_to_spherical(r_ecef_km);
         let b_sph = self.field_spherical_nt(&s)?;
-        let theta = s.colat_rad.clamp(POLE_COLAT_RAD, std::f64::consts::PI - POLE_COLAT_RAD);
+        let theta = s
+            .colat_rad
+            .clamp(POLE_COLAT_RAD, std::f64::consts::PI - POLE_COLAT_RAD);
         Ok(frames::dcm_ecef_to_spherical_basis(theta, s.lon_rad).transpose() * b_sph)
     }
 
     /// Field in local geodetic north, east, down components, nT.
     pub fn field_ned_nt(&self, g: &Geodetic) -> Result<Vector3<f64>> {
-        if !(g.alt_km >= MIN_ALT_KM) {
-            return Err(GeomagError::BelowSurface { what: format!("height {:.3} km", g.alt_km) });
+        if g.alt_km.is_nan() || g.alt_km < MIN_ALT_KM {
+            return Err(GeomagError::BelowSurface {
+                what: format!("height {:.3} km", g.alt_km),
+            });
         }
         let b_ecef = self.field_ecef_nt(&frames::geodetic_to_ecef_km(g))?;
         Ok(frames::dcm_ecef_to_ned(g.lat_gd_rad, g.lon_rad) * b_ecef)
@@ -154,7 +186,11 @@ mod tests {
         let mut g = vec![0.0; 3];
         g[nm_index(1, 0)] = -30_000.0;
         let c = FieldCoefficients::new(2000.0, 1, g, vec![0.0; 3]);
-        let s = Spherical { r_km: 7000.0, colat_rad: 0.7, lon_rad: 1.1 };
+        let s = Spherical {
+            r_km: 7000.0,
+            colat_rad: 0.7,
+            lon_rad: 1.1,
+        };
         let b = c.field_spherical_nt(&s).unwrap();
         let k = (IGRF_REFERENCE_RADIUS_KM / 7000.0).powi(3) * -30_000.0;
         assert!((b.x - 2.0 * k * 0.7f64.cos()).abs() < 1e-9);
@@ -164,9 +200,19 @@ mod tests {
 
     #[test]
     fn refuses_positions_below_the_surface() {
-        let c = IgrfModel::igrf14().unwrap().at_decimal_year(2017.5).unwrap();
-        let deep = Geodetic { lat_gd_rad: 0.3, lon_rad: 0.2, alt_km: -5.0 };
-        assert!(matches!(c.field_ned_nt(&deep), Err(GeomagError::BelowSurface { .. })));
+        let c = IgrfModel::igrf14()
+            .unwrap()
+            .at_decimal_year(2017.5)
+            .unwrap();
+        let deep = Geodetic {
+            lat_gd_rad: 0.3,
+            lon_rad: 0.2,
+            alt_km: -5.0,
+        };
+        assert!(matches!(
+            c.field_ned_nt(&deep),
+            Err(GeomagError::BelowSurface { .. })
+        ));
         assert!(c.field_ecef_nt(&Vector3::new(100.0, 0.0, 0.0)).is_err());
         assert!(c.field_ecef_nt(&Vector3::new(f64::NAN, 0.0, 0.0)).is_err());
     }

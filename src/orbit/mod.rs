@@ -90,8 +90,15 @@ impl Orbit {
     /// Initialises SGP4 for an element set.
     pub fn new(set: &TleSet) -> Result<Self> {
         let constants = sgp4::Constants::from_elements_afspc_compatibility_mode(&set.elements)
-            .map_err(|e| OrbitError::Elements { line: set.line_no, reason: e.to_string() })?;
-        Ok(Self { constants, epoch: set.epoch, line_no: set.line_no })
+            .map_err(|e| OrbitError::Elements {
+                line: set.line_no,
+                reason: e.to_string(),
+            })?;
+        Ok(Self {
+            constants,
+            epoch: set.epoch,
+            line_no: set.line_no,
+        })
     }
 
     /// The element epoch.
@@ -100,20 +107,33 @@ impl Orbit {
     }
 
     /// State at minutes since the element epoch.
-    pub fn propagate_minutes(&self, minutes: f64) -> std::result::Result<(Vector3<f64>, Vector3<f64>), String> {
-        let p = self.constants.propagate(sgp4::MinutesSinceEpoch(minutes)).map_err(|e| e.to_string())?;
+    pub fn propagate_minutes(
+        &self,
+        minutes: f64,
+    ) -> std::result::Result<(Vector3<f64>, Vector3<f64>), String> {
+        let p = self
+            .constants
+            .propagate(sgp4::MinutesSinceEpoch(minutes))
+            .map_err(|e| e.to_string())?;
         Ok((Vector3::from(p.position), Vector3::from(p.velocity)))
     }
 
     /// State at a UTC time.
     pub fn state_at(&self, epoch: &Epoch) -> Result<OrbitState> {
         let minutes = epoch.seconds_since(&self.epoch) / 60.0;
-        let (r_teme_km, v_teme_km_s) = self.propagate_minutes(minutes).map_err(|reason| OrbitError::Propagation {
+        let (r_teme_km, v_teme_km_s) =
+            self.propagate_minutes(minutes)
+                .map_err(|reason| OrbitError::Propagation {
+                    epoch: *epoch,
+                    line: self.line_no,
+                    reason,
+                })?;
+        Ok(OrbitState {
             epoch: *epoch,
-            line: self.line_no,
-            reason,
-        })?;
-        Ok(OrbitState { epoch: *epoch, r_teme_km, v_teme_km_s, gmst_rad: epoch.gmst_rad() })
+            r_teme_km,
+            v_teme_km_s,
+            gmst_rad: epoch.gmst_rad(),
+        })
     }
 }
 
@@ -157,7 +177,11 @@ mod tests {
 
     #[test]
     fn iss_state_is_plausible() {
-        let file = TleFile::read(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/tle/iss-2017.tle"))).unwrap();
+        let file = TleFile::read(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/fixtures/tle/iss-2017.tle"
+        )))
+        .unwrap();
         let t = Epoch::parse_iso8601("2017-10-02T12:02:27Z").unwrap();
         let orbit = Orbit::new(file.choose_for(&t).set).unwrap();
         let s = orbit.state_at(&t).unwrap();

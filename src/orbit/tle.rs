@@ -69,13 +69,20 @@ pub fn checksum(line: &str) -> u32 {
 impl TleFile {
     /// Reads and checks every set of a TLE file.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| OrbitError::Io { path: path.to_owned(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| OrbitError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
         Self::parse(&text, path)
     }
 
     /// Parses TLE text; `path` names the source in errors.
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let bad = |line: usize, reason: String| OrbitError::Tle { path: path.to_owned(), line, reason };
+        let bad = |line: usize, reason: String| OrbitError::Tle {
+            path: path.to_owned(),
+            line,
+            reason,
+        };
         let lines: Vec<(usize, &str)> = text
             .lines()
             .enumerate()
@@ -89,28 +96,54 @@ impl TleFile {
             let name = if line.starts_with("1 ") && line.len() == 69 {
                 None
             } else if line.starts_with("2 ") && line.len() == 69 {
-                return Err(bad(no, "line 2 without a line 1 before it (wrong line order?)".into()));
+                return Err(bad(
+                    no,
+                    "line 2 without a line 1 before it (wrong line order?)".into(),
+                ));
             } else {
                 i += 1;
                 Some(line.strip_prefix("0 ").unwrap_or(line).trim().to_owned())
             };
-            let (no1, l1) = *lines.get(i).ok_or_else(|| bad(no, "name line without an element set after it".into()))?;
-            let (no2, l2) = *lines.get(i + 1).ok_or_else(|| bad(no1, "line 1 without a line 2 after it".into()))?;
+            let (no1, l1) = *lines
+                .get(i)
+                .ok_or_else(|| bad(no, "name line without an element set after it".into()))?;
+            let (no2, l2) = *lines
+                .get(i + 1)
+                .ok_or_else(|| bad(no1, "line 1 without a line 2 after it".into()))?;
             check_line(l1, '1').map_err(|r| bad(no1, r))?;
             check_line(l2, '2').map_err(|r| bad(no2, r))?;
             if l1[2..7] != l2[2..7] {
-                return Err(bad(no2, format!("catalogue number {} differs from line 1's {}", &l2[2..7], &l1[2..7])));
+                return Err(bad(
+                    no2,
+                    format!(
+                        "catalogue number {} differs from line 1's {}",
+                        &l2[2..7],
+                        &l1[2..7]
+                    ),
+                ));
             }
             let elements = sgp4::Elements::from_tle(name.clone(), l1.as_bytes(), l2.as_bytes())
                 .map_err(|e| bad(no1, format!("elements do not parse: {e}")))?;
             let epoch = Epoch::from_naive_utc(elements.datetime);
-            sets.push(TleSet { name, elements, epoch, line1: l1.to_owned(), line2: l2.to_owned(), line_no: no1 });
+            sets.push(TleSet {
+                name,
+                elements,
+                epoch,
+                line1: l1.to_owned(),
+                line2: l2.to_owned(),
+                line_no: no1,
+            });
             i += 2;
         }
         if sets.is_empty() {
-            return Err(OrbitError::NoElements { path: path.to_owned() });
+            return Err(OrbitError::NoElements {
+                path: path.to_owned(),
+            });
         }
-        Ok(Self { path: path.to_owned(), sets })
+        Ok(Self {
+            path: path.to_owned(),
+            sets,
+        })
     }
 
     /// The set for a pass starting at `start`: the one whose epoch is nearest before it; but when that
@@ -120,7 +153,10 @@ impl TleFile {
     pub fn choose_for(&self, start: &Epoch) -> TleChoice<'_> {
         let age = |s: &TleSet| start.seconds_since(&s.epoch) / 86_400.0;
         let nearest = |later: bool| {
-            self.sets.iter().filter(|s| (age(s) < 0.0) == later).min_by(|a, b| age(a).abs().total_cmp(&age(b).abs()))
+            self.sets
+                .iter()
+                .filter(|s| (age(s) < 0.0) == later)
+                .min_by(|a, b| age(a).abs().total_cmp(&age(b).abs()))
         };
         let (before, after) = (nearest(false), nearest(true));
         let set = match (before, after) {
@@ -141,7 +177,11 @@ impl TleFile {
                 start
             )
         });
-        TleChoice { set, age_days, warning }
+        TleChoice {
+            set,
+            age_days,
+            warning,
+        }
     }
 }
 
@@ -152,15 +192,23 @@ fn check_line(line: &str, number: char) -> std::result::Result<(), String> {
     }
     if !line.starts_with(number) {
         let found = line.chars().next().unwrap_or(' ');
-        return Err(format!("expected line {number}, found a line starting with '{found}' (wrong line order?)"));
+        return Err(format!(
+            "expected line {number}, found a line starting with '{found}' (wrong line order?)"
+        ));
     }
     if line.len() != 69 {
-        return Err(format!("line {number} has {} characters, expected 69", line.len()));
+        return Err(format!(
+            "line {number} has {} characters, expected 69",
+            line.len()
+        ));
     }
     let expected = checksum(line);
     let found = line.as_bytes()[68];
     if !found.is_ascii_digit() || u32::from(found - b'0') != expected {
-        return Err(format!("checksum of line {number} is '{}', expected {expected}", found as char));
+        return Err(format!(
+            "checksum of line {number} is '{}', expected {expected}",
+            found as char
+        ));
     }
     Ok(())
 }
@@ -181,7 +229,10 @@ mod tests {
         let f = parse(&format!("{L1}\n{L2}\n")).unwrap();
         assert_eq!(f.sets.len(), 1);
         assert!(f.sets[0].name.is_none());
-        let f = parse(&format!("# comment\nISS (ZARYA)\n{L1}\n{L2}\n\n0 ISS\n{L1}\n{L2}\n")).unwrap();
+        let f = parse(&format!(
+            "# comment\nISS (ZARYA)\n{L1}\n{L2}\n\n0 ISS\n{L1}\n{L2}\n"
+        ))
+        .unwrap();
         assert_eq!(f.sets.len(), 2);
         assert_eq!(f.sets[1].name.as_deref(), Some("ISS"));
         assert_eq!(f.sets[1].line_no, 7);
@@ -198,19 +249,28 @@ mod tests {
         ];
         for (text, line, what) in cases {
             match parse(&text) {
-                Err(OrbitError::Tle { line: l, reason, .. }) => {
+                Err(OrbitError::Tle {
+                    line: l, reason, ..
+                }) => {
                     assert_eq!(l, line, "{reason}");
                     assert!(reason.contains(what), "{reason}");
                 }
                 other => panic!("expected a TLE error, got {other:?}"),
             }
         }
-        assert!(matches!(parse("# nothing\n"), Err(OrbitError::NoElements { .. })));
+        assert!(matches!(
+            parse("# nothing\n"),
+            Err(OrbitError::NoElements { .. })
+        ));
     }
 
     #[test]
     fn chooses_the_nearest_set_before_and_warns_when_old() {
-        let f = TleFile::read(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/tle/iss-2017.tle"))).unwrap();
+        let f = TleFile::read(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/fixtures/tle/iss-2017.tle"
+        )))
+        .unwrap();
         let start = Epoch::parse_iso8601("2017-10-02T12:02:27Z").unwrap();
         let choice = f.choose_for(&start);
         assert!(choice.set.line1.contains("17274.41604447"));

@@ -60,6 +60,10 @@ mod tests {
         assert!(eq.z.abs() < 2e-4 && eq.x > 0.9999, "{eq:?}");
         // June solstice 2017-06-21 04:24 UTC: declination = obliquity, 23.44 deg.
         let sol = sun_unit_teme(&Epoch::parse_iso8601("2017-06-21T04:24:00Z").unwrap());
-        assert!((sol.z.asin().to_degrees() - 23.437).abs() < 0.01, "{}", sol.z.asin().to_degrees());
+        assert!(
+            (sol.z.asin().to_degrees() - 23.437).abs() < 0.01,
+            "{}",
+            sol.z.asin().to_degrees()
+        );
     }
 }
