@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod dynamics;
 pub mod frames;
 pub mod geomag;
 pub mod io;

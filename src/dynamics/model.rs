@@ -1,0 +1,255 @@
+//! The attitude model of a spacecraft and its propagation (see the parent module for equations).
+
+use nalgebra::{Matrix3, Quaternion, SVector, SymmetricEigen, UnitQuaternion, Vector3};
+
+use super::environment::Environment;
+use super::hysteresis::{MU0_T_M_PER_A, RodSet};
+use super::integrator::{self, IntegrationStats, StepSystem};
+use super::torques::{dipole_body_n_m, gravity_gradient_body_n_m};
+use super::{AttitudeState, DynamicsError, DynamicsSettings, Result};
+use crate::frames::dcm_of;
+use crate::spacecraft::Spacecraft;
+
+/// Relative asymmetry of an inertia tensor accepted as round-off.
+const INERTIA_SYMMETRY_TOL_REL: f64 = 1e-9;
+
+/// Integrated state: (q_w, q_i, q_j, q_k, W_x, W_y, W_z).
+type State = SVector<f64, 7>;
+
+/// Rigid-body attitude model: inertia, magnet, rods and settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AttitudeModel {
+    inertia_body_kg_m2: Matrix3<f64>,
+    inertia_inv_body: Matrix3<f64>,
+    magnet_dipole_body_a_m2: Vector3<f64>,
+    rods: RodSet,
+    settings: DynamicsSettings,
+}
+
+/// Checks J is symmetric, positive definite and obeys the triangle inequality of principal moments.
+fn validate_inertia(j: &Matrix3<f64>) -> Result<()> {
+    let scale = j.abs().max();
+    let asymmetry_kg_m2 = (j - j.transpose()).abs().max();
+    if !scale.is_finite() || asymmetry_kg_m2 > INERTIA_SYMMETRY_TOL_REL * scale {
+        return Err(DynamicsError::InertiaNotSymmetric { asymmetry_kg_m2 });
+    }
+    let p = SymmetricEigen::new(*j).eigenvalues;
+    let principal_kg_m2 = [p[0], p[1], p[2]];
+    if principal_kg_m2.iter().any(|m| !(m.is_finite() && *m > 0.0)) {
+        return Err(DynamicsError::InertiaNotPositive { principal_kg_m2 });
+    }
+    let slack = INERTIA_SYMMETRY_TOL_REL * scale;
+    if (0..3).any(|k| p[k] > p[(k + 1) % 3] + p[(k + 2) % 3] + slack) {
+        return Err(DynamicsError::InertiaTriangle { principal_kg_m2 });
+    }
+    Ok(())
+}
+
+impl AttitudeModel {
+    /// The model of `spacecraft` (inertia, magnet dipole, rods) with `settings`.
+    pub fn new(spacecraft: &Spacecraft, settings: DynamicsSettings) -> Result<Self> {
+        settings.validate()?;
+        let j = spacecraft.inertia_body_kg_m2;
+        validate_inertia(&j)?;
+        let inertia_inv_body = j.try_inverse().ok_or(DynamicsError::InertiaNotPositive {
+            principal_kg_m2: [0.0; 3],
+        })?;
+        let m = spacecraft.magnet_dipole_body_a_m2;
+        if !m.iter().all(|c| c.is_finite()) {
+            return Err(DynamicsError::MagnetNotFinite {
+                dipole_a_m2: [m.x, m.y, m.z],
+            });
+        }
+        Ok(Self {
+            inertia_body_kg_m2: j,
+            inertia_inv_body,
+            magnet_dipole_body_a_m2: m,
+            rods: RodSet::from_spacecraft(spacecraft)?,
+            settings,
+        })
+    }
+
+    /// The rods' loops.
+    pub fn rods(&self) -> &RodSet {
+        &self.rods
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &DynamicsSettings {
+        &self.settings
+    }
+
+    /// Inertia tensor, body axes, kg m^2.
+    pub fn inertia_body_kg_m2(&self) -> &Matrix3<f64> {
+        &self.inertia_body_kg_m2
+    }
+
+    /// Rotational kinetic energy 1/2 W . J W, J (absolute rate).
+    pub fn kinetic_energy_j(&self, state: &AttitudeState) -> f64 {
+        0.5 * state
+            .w_body_rad_s
+            .dot(&(self.inertia_body_kg_m2 * state.w_body_rad_s))
+    }
+
+    /// Angular momentum J W in orbital axes, N m s: inertial when the orbital frame does not rotate
+    /// (w_orb = 0); otherwise multiply by the orbital-to-inertial rotation of the time.
+    pub fn angular_momentum_orb_n_m_s(&self, state: &AttitudeState) -> Vector3<f64> {
+        dcm_of(&state.q_orb_to_body).transpose() * (self.inertia_body_kg_m2 * state.w_body_rad_s)
+    }
+
+    /// Angular momentum in inertial axes, N m s, given the orbital-to-inertial rotation at the
+    /// state's time (`v_inertial = dcm_orb_to_inertial * v_orb`).
+    pub fn angular_momentum_inertial_n_m_s(
+        &self,
+        state: &AttitudeState,
+        dcm_orb_to_inertial: &Matrix3<f64>,
+    ) -> Vector3<f64> {
+        dcm_orb_to_inertial * self.angular_momentum_orb_n_m_s(state)
+    }
+
+    /// Propagates `state0` at `t0_s` to each of `output_times_s` (sorted, >= t0_s), returning one
+    /// state per output time.
+    pub fn propagate(
+        &self,
+        env: &dyn Environment,
+        state0: &AttitudeState,
+        t0_s: f64,
+        output_times_s: &[f64],
+    ) -> Result<Vec<AttitudeState>> {
+        self.propagate_with_stats(env, state0, t0_s, output_times_s)
+            .map(|(states, _)| states)
+    }
+
+    /// [`Self::propagate`], also returning the integrator's counters.
+    pub fn propagate_with_stats(
+        &self,
+        env: &dyn Environment,
+        state0: &AttitudeState,
+        t0_s: f64,
+        output_times_s: &[f64],
+    ) -> Result<(Vec<AttitudeState>, IntegrationStats)> {
+        if state0.rods_b_t.len() != self.rods.len() {
+            return Err(DynamicsError::RodCount {
+                expected: self.rods.len(),
+                given: state0.rods_b_t.len(),
+            });
+        }
+        let q = state0.q_orb_to_body.quaternion();
+        let x0 = State::from_column_slice(&[
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            state0.w_body_rad_s.x,
+            state0.w_body_rad_s.y,
+            state0.w_body_rad_s.z,
+        ]);
+        if !x0.iter().chain(&state0.rods_b_t).all(|v| v.is_finite()) || !t0_s.is_finite() {
+            return Err(DynamicsError::StateNotFinite);
+        }
+        let mut system = RigidBody {
+            model: self,
+            env,
+            rods_b_start_t: state0.rods_b_t.clone(),
+        };
+        let mut states = Vec::with_capacity(output_times_s.len());
+        let on_output =
+            |sys: &RigidBody<'_>, t_s: f64, x: &State| states.push(sys.output_state(t_s, x));
+        let stats = integrator::integrate(
+            &mut system,
+            t0_s,
+            x0,
+            output_times_s,
+            &self.settings.integrator(),
+            on_output,
+        )?;
+        Ok((states, stats))
+    }
+}
+
+/// The ODE of one propagation: the model, the environment and the rods at the last step end.
+struct RigidBody<'a> {
+    model: &'a AttitudeModel,
+    env: &'a dyn Environment,
+    rods_b_start_t: Vec<f64>,
+}
+
+/// Paper eq. (2) in Hamilton form for a `q_orb_to_body`: dq/dt = -1/2 (0, w_rel) q, with w_rel the
+/// body rate relative to the orbital frame (body axes, rad/s).
+pub(super) fn quaternion_rate(
+    q: &Quaternion<f64>,
+    w_rel_body_rad_s: &Vector3<f64>,
+) -> Quaternion<f64> {
+    Quaternion::from_imag(*w_rel_body_rad_s) * q * -0.5
+}
+
+fn attitude_of(x: &State) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(x[0], x[1], x[2], x[3]))
+}
+
+impl RigidBody<'_> {
+    /// Field in body axes (T), and field strength in body axes (A/m), at (t, x).
+    fn field_body(&self, t_s: f64, dcm_orb_to_body: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let b_body_t = dcm_orb_to_body * self.env.sample(t_s).b_orb_t;
+        (b_body_t, b_body_t / MU0_T_M_PER_A)
+    }
+
+    fn output_state(&self, t_s: f64, x: &State) -> AttitudeState {
+        let q_orb_to_body = attitude_of(x);
+        let (_, h_body_a_m) = self.field_body(t_s, &dcm_of(&q_orb_to_body));
+        let mut rods_b_t = self.rods_b_start_t.clone();
+        if self.model.settings.torques.hysteresis {
+            self.model.rods.play_in_place(&mut rods_b_t, &h_body_a_m);
+        }
+        AttitudeState {
+            q_orb_to_body,
+            w_body_rad_s: Vector3::new(x[4], x[5], x[6]),
+            rods_b_t,
+        }
+    }
+}
+
+impl StepSystem<7> for RigidBody<'_> {
+    fn derivative(&self, t_s: f64, x: &State) -> State {
+        let model = self.model;
+        let switches = &model.settings.torques;
+        let q = Quaternion::new(x[0], x[1], x[2], x[3]);
+        let w_body = Vector3::new(x[4], x[5], x[6]);
+        let dcm = dcm_of(&UnitQuaternion::new_unchecked(q / q.norm()));
+        let env = self.env.sample(t_s);
+        let b_body_t = dcm * env.b_orb_t;
+        let j = &model.inertia_body_kg_m2;
+        let mut torque_body_n_m = Vector3::zeros();
+        if switches.gravity_gradient {
+            torque_body_n_m += gravity_gradient_body_n_m(env.mu_over_r3_s2, &dcm, j);
+        }
+        let mut dipole_body_a_m2 = Vector3::zeros();
+        if switches.magnet {
+            dipole_body_a_m2 += model.magnet_dipole_body_a_m2;
+        }
+        if switches.hysteresis && !model.rods.is_empty() {
+            let h_body_a_m = b_body_t / MU0_T_M_PER_A;
+            dipole_body_a_m2 += model
+                .rods
+                .moment_after_play_body_a_m2(&self.rods_b_start_t, &h_body_a_m);
+        }
+        torque_body_n_m += dipole_body_n_m(&dipole_body_a_m2, &b_body_t);
+        // eq. (1): J dW/dt = M - W x J W
+        let dw = model.inertia_inv_body * (torque_body_n_m - w_body.cross(&(j * w_body)));
+        // eq. (2) in Hamilton form: dq/dt = -1/2 (0, w_rel) q, w_rel = W - A w_orb
+        let dq = quaternion_rate(&q, &(w_body - dcm * env.w_orb_rad_s));
+        State::from_column_slice(&[dq.w, dq.i, dq.j, dq.k, dw.x, dw.y, dw.z])
+    }
+
+    fn accept_step(&mut self, t_s: f64, x: &mut State) {
+        let q = attitude_of(x);
+        let qq = q.quaternion();
+        (x[0], x[1], x[2], x[3]) = (qq.w, qq.i, qq.j, qq.k);
+        if self.model.settings.torques.hysteresis {
+            let (_, h_body_a_m) = self.field_body(t_s, &dcm_of(&q));
+            self.model
+                .rods
+                .play_in_place(&mut self.rods_b_start_t, &h_body_a_m);
+        }
+    }
+}
