@@ -297,7 +297,8 @@ pub fn integrate<const N: usize, S: StepSystem<N>>(
         // Land exactly on the last output; never take a sliver step just before it.
         let remaining = t_end - t;
         h = h.min(settings.max_step_s);
-        if h > 0.99 * remaining {
+        let last_step = h > 0.99 * remaining;
+        if last_step {
             h = remaining;
         }
         if h <= 1e-14 * t.abs().max(1.0) {
@@ -321,7 +322,7 @@ pub fn integrate<const N: usize, S: StepSystem<N>>(
             last_rejected = true;
             continue;
         }
-        let t_new = if h == remaining { t_end } else { t + h };
+        let t_new = if last_step { t_end } else { t + h };
         while next_out < output_times_s.len() && output_times_s[next_out] <= t_new {
             let t_out = output_times_s[next_out];
             let x_out = if t_out >= t_new {

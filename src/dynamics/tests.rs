@@ -378,36 +378,56 @@ fn pass_environment(duration_s: f64) -> TabulatedEnvironment {
 #[ignore = "timing; run with cargo test --release --lib propagate_speed -- --ignored --nocapture"]
 fn propagate_speed_two_orbits_at_1_hz() {
     let duration_s = 11_000.0;
-    let model = AttitudeModel::new(
-        &spacecraft(tns0_inertia(), 2.2, tns0_2_rods()),
-        DynamicsSettings::default(),
-    )
-    .unwrap();
     let env = pass_environment(duration_s);
     let e0 = env.sample(0.0);
     let q0 = UnitQuaternion::from_euler_angles(0.4, -0.3, 1.2);
-    let rods = model
-        .rods()
-        .demagnetised_b_t(&(q0 * e0.b_orb_t / MU0_T_M_PER_A));
     let ts = times(duration_s, 1.0);
-    for spin_deg_s in [79.0, 10.0, 1.0] {
-        let w = Vector3::new(0.44, 0.0, 0.9).normalize() * f64::to_radians(spin_deg_s);
-        let state0 = AttitudeState::from_relative_rate(q0, w, &e0, rods.clone());
-        let start = std::time::Instant::now();
-        let runs = 5;
-        let mut stats = None;
-        for _ in 0..runs {
-            stats = Some(
-                model
-                    .propagate_with_stats(&env, &state0, 0.0, &ts)
-                    .unwrap()
-                    .1,
-            );
+    let no_rods = TorqueSwitches {
+        hysteresis: false,
+        ..TorqueSwitches::default()
+    };
+    let variants = [
+        ("default", DynamicsSettings::default()),
+        (
+            "tol_rel 1e-8",
+            DynamicsSettings {
+                tol_rel: 1e-8,
+                tol_abs: 1e-10,
+                ..DynamicsSettings::default()
+            },
+        ),
+        (
+            "no rods",
+            DynamicsSettings {
+                torques: no_rods,
+                ..DynamicsSettings::default()
+            },
+        ),
+    ];
+    for (name, settings) in variants {
+        let model =
+            AttitudeModel::new(&spacecraft(tns0_inertia(), 2.2, tns0_2_rods()), settings).unwrap();
+        let rods = model
+            .rods()
+            .demagnetised_b_t(&(q0 * e0.b_orb_t / MU0_T_M_PER_A));
+        for spin_deg_s in [79.0, 10.0, 1.0] {
+            let w = Vector3::new(0.44, 0.0, 0.9).normalize() * f64::to_radians(spin_deg_s);
+            let state0 = AttitudeState::from_relative_rate(q0, w, &e0, rods.clone());
+            let runs = 3;
+            let start = std::time::Instant::now();
+            let mut stats = None;
+            for _ in 0..runs {
+                stats = Some(
+                    model
+                        .propagate_with_stats(&env, &state0, 0.0, &ts)
+                        .unwrap()
+                        .1,
+                );
+            }
+            let ms = start.elapsed().as_secs_f64() * 1e3 / f64::from(runs);
+            let st = stats.unwrap();
+            let ns_per_eval = ms * 1e6 / st.evaluations as f64;
+            println!("{name}, {spin_deg_s} deg/s: {ms:.1} ms, {ns_per_eval:.0} ns/eval, {st:?}");
         }
-        let ms = start.elapsed().as_secs_f64() * 1e3 / f64::from(runs);
-        println!(
-            "{spin_deg_s} deg/s: {ms:.1} ms per propagate, {:?}",
-            stats.unwrap()
-        );
     }
 }
