@@ -171,9 +171,10 @@ pub struct DynamicsSettings {
 }
 
 impl Default for DynamicsSettings {
-    /// All torques on; tol_rel = 1e-9 and tol_abs = 1e-11 (attitude error about 1e-7 rad over two
-    /// orbits, far below the 2.5e-3 rad that 100 nT of magnetometer noise resolves); steps of at most
-    /// 10 s; at most 10^7 steps.
+    /// All torques on; tol_rel = 1e-9 and tol_abs = 1e-11 (local error control per step; the global
+    /// attitude error over two orbits has not been measured, but these are far tighter than the
+    /// 2.5e-3 rad that 100 nT of magnetometer noise resolves); steps of at most 10 s; at most 10^7
+    /// steps.
     fn default() -> Self {
         Self {
             torques: TorqueSwitches::default(),

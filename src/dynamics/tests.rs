@@ -293,7 +293,7 @@ fn relative_rate_round_trips_and_orbit_rate_is_absolute() {
     let env = EnvSample::circular(1.144e-3, Vector3::zeros());
     let q = UnitQuaternion::from_euler_angles(0.0, 0.0, PI / 2.0);
     let s = AttitudeState::from_relative_rate(q, Vector3::zeros(), &env, Vec::new());
-    // Yo turned by 90 deg about Z is body -X... check by the rotation itself.
+    // At rest relative to the orbital frame the absolute rate is the orbit rate in body axes.
     assert!((s.w_body_rad_s - q * Vector3::new(0.0, 1.144e-3, 0.0)).norm() < RATE_TOL_RAD_S);
     assert!(s.w_rel_body_rad_s(&env).norm() < RATE_TOL_RAD_S);
 }
