@@ -1,12 +1,20 @@
 //! The spacecraft description: mass properties, magnetic attitude-control hardware and sensors.
 //!
 //! These are plain data types, loaded once from the spacecraft's TOML file (see
-//! `calib/<spacecraft>/spacecraft.toml`) and passed by reference to the models.
+//! `calib/<spacecraft>/spacecraft.toml` and [`Spacecraft::read_toml`], whose module documents the
+//! format) and passed by reference to the models.
 //!
 //! # Frames and units
 //! Every vector is in body axes; SI units unless the field name says otherwise.
 
 use nalgebra::{Matrix3, Vector3};
+
+mod toml_file;
+
+pub use toml_file::{
+    DCM_ORTHONORMALITY_ABS, DEFAULT_ATMOSPHERE_HEIGHT_KM, INERTIA_SYMMETRY_REL,
+    INERTIA_TRIANGLE_REL, Problem, Result, SpacecraftError,
+};
 
 /// The whole description of one spacecraft.
 #[derive(Debug, Clone, PartialEq)]

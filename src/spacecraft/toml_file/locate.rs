@@ -1,0 +1,130 @@
+//! Maps byte offsets of a TOML document back to 1-based lines and dotted key paths.
+//!
+//! Tables parsed by `toml` carry the span of their header only (`[uv]`, `[[photodiodes]]`), while
+//! keys and plain values carry their own spans; so the search visits every node and keeps the
+//! deepest one that covers the offset.
+
+use std::ops::Range;
+
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+/// A parsed document kept for locating errors.
+pub(super) struct Document<'i> {
+    text: &'i str,
+    root: DeTable<'i>,
+}
+
+/// What a search may stop on.
+#[derive(Clone, Copy, PartialEq)]
+enum Target {
+    /// Any key or value.
+    Any,
+    /// Table headers only (where serde reports a missing key).
+    Table,
+}
+
+impl<'i> Document<'i> {
+    /// Parses `text`; a syntax error comes back as `toml`'s own error.
+    pub(super) fn parse(text: &'i str) -> Result<Self, toml::de::Error> {
+        let root = DeTable::parse(text)?.into_inner();
+        Ok(Self { text, root })
+    }
+
+    /// The 1-based line of byte `offset`.
+    pub(super) fn line(&self, offset: usize) -> usize {
+        line_of(self.text, offset)
+    }
+
+    /// The dotted path (`photodiodes[1].normal_body`) of the deepest key or value covering `span`;
+    /// empty when nothing does.
+    pub(super) fn key_at(&self, span: &Range<usize>) -> String {
+        search_table(&self.root, span, Target::Any).unwrap_or_default()
+    }
+
+    /// The dotted path of the table whose header covers `span`; empty for the top level.
+    pub(super) fn table_at(&self, span: &Range<usize>) -> String {
+        if span.is_empty() {
+            return String::new(); // serde reports a missing top-level key at 0..0
+        }
+        search_table(&self.root, span, Target::Table).unwrap_or_default()
+    }
+}
+
+/// The 1-based line of byte `offset` in `text` (offsets past the end count as the last line).
+pub(super) fn line_of(text: &str, offset: usize) -> usize {
+    let end = offset.min(text.len());
+    1 + text.as_bytes()[..end]
+        .iter()
+        .filter(|&&b| b == b'\n')
+        .count()
+}
+
+fn covers(outer: &Range<usize>, inner: &Range<usize>) -> bool {
+    outer.start <= inner.start && inner.end <= outer.end && outer.start < outer.end
+}
+
+fn search_table(table: &DeTable<'_>, span: &Range<usize>, target: Target) -> Option<String> {
+    for (key, value) in table.iter() {
+        let name = display_key(key.get_ref());
+        if let Some(inner) = search_value(value, span, target) {
+            return Some(join(&name, &inner));
+        }
+        if target == Target::Any && covers(&key.span(), span) {
+            return Some(name);
+        }
+    }
+    None
+}
+
+/// The path below `value` (empty for `value` itself) when `value` or a child covers `span`.
+fn search_value(
+    value: &Spanned<DeValue<'_>>,
+    span: &Range<usize>,
+    target: Target,
+) -> Option<String> {
+    let deeper = match value.get_ref() {
+        DeValue::Table(table) => search_table(table, span, target),
+        DeValue::Array(array) => array.iter().enumerate().find_map(|(index, element)| {
+            search_value(element, span, target).map(|inner| join(&format!("[{index}]"), &inner))
+        }),
+        _ => None,
+    };
+    if deeper.is_some() {
+        return deeper;
+    }
+    let is_table = matches!(value.get_ref(), DeValue::Table(_))
+        || matches!(value.get_ref(), DeValue::Array(a) if a.iter().any(|e| matches!(e.get_ref(), DeValue::Table(_))));
+    let wanted = target == Target::Any || is_table;
+    (wanted && covers(&value.span(), span)).then(String::new)
+}
+
+fn join(head: &str, tail: &str) -> String {
+    match tail {
+        "" => head.to_owned(),
+        t if t.starts_with('[') => format!("{head}{t}"),
+        t => format!("{head}.{t}"),
+    }
+}
+
+/// A key as written in a dotted path: bare when TOML allows it, quoted otherwise.
+fn display_key(key: &str) -> String {
+    let bare = !key.is_empty()
+        && key
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if bare {
+        key.to_owned()
+    } else {
+        format!("{key:?}")
+    }
+}
+
+/// Joins a table path and a key name.
+pub(super) fn child_path(table: &str, key: &str) -> String {
+    if table.is_empty() {
+        key.to_owned()
+    } else {
+        format!("{table}.{key}")
+    }
+}

@@ -1,0 +1,168 @@
+//! Reading a spacecraft description from TOML: [`Spacecraft::read_toml`] and
+//! [`Spacecraft::from_toml_str`].
+//!
+//! # The spacecraft file
+//!
+//! One TOML file per spacecraft, `calib/<name>/spacecraft.toml` (the bundled one is
+//! `calib/tns0-2/spacecraft.toml`). Every key carries its unit (`_mm`, `_deg`, `_a_m2`, ...) and
+//! its frame (`_body`); the loader converts to SI and radians. Vectors are `[x, y, z]` in body
+//! axes; matrices are written row by row, `[[r0], [r1], [r2]]`. Directions (`axis_body`,
+//! `normal_body`) need not be unit length: they are normalised, and zero is rejected.
+//! Unknown keys are rejected, so a typo or a missing unit suffix does not pass silently.
+//!
+//! | key | type | required | meaning, checks |
+//! | --- | --- | --- | --- |
+//! | `name` | string | yes | short name, e.g. `tns0-2`; not empty |
+//! | `inertia_body_kg_m2` | 3x3 | yes | inertia about the CoM; symmetric (1e-6 relative), positive definite, each principal moment <= sum of the other two |
+//! | `[magnet] dipole_body_a_m2` | 3-vector | yes | permanent magnet dipole, A m^2 (zero allowed, must be written) |
+//! | `[materials.<id>]` | table | if rods use it | `coercive_force_a_m` > 0, `remanence_t`, `saturation_t` with 3 >= saturation > remanence > 0 |
+//! | `[[rods]]` | table array | no | one rod: `axis_body`, `length_mm` in (0, 1000], `section_mm2` in (0, 100], `material = "<id>"` |
+//! | `[[rod_groups]]` | table array | no | rods sharing axis, section, material: `axis_body`, `lengths_mm = [..]`, `section_mm2`, `material` |
+//! | `[magnetometer]` | table | yes | `noise_sigma_nt` > 0; `dcm_body_to_mag` optional (identity when absent), a rotation: b_mag = dcm * b_body |
+//! | `[[photodiodes]]` | table array | no | in telemetry order: `name` (unique), `normal_body`, `half_angle_deg` in (0, 90], `i0_counts` > 0, `dark_counts` >= 0, `noise_counts` > 0 |
+//! | `[uv]` | table | no | `axis_body`, `half_angle_deg`, `i0_counts`, `dark_counts`, `noise_counts` as for a photodiode |
+//! | `[ir]` | table | no | `axis_body`, `fov_half_width_deg` in (0, 90], `earth_level_counts` > `space_level_counts` >= 0, `sun_spike_counts` >= 0, `noise_counts` > 0, `atmosphere_height_km` in [0, 200] (default 40) |
+//! | `[telemetry.columns]` | table | no | overrides of the CSV column names: `time`, `mag = [x, y, z]`, `photodiodes = [..]` (one per photodiode), `uv`, `ir` |
+//!
+//! Rods come out in file order: every `[[rods]]` entry, then each group's rods in the order of
+//! its `lengths_mm`. Without `[telemetry.columns]` the columns are `time`, `mag_x`, `mag_y`,
+//! `mag_z`, the photodiode names, `uv`, `ir`.
+//!
+//! ```toml
+//! name = "example"
+//! inertia_body_kg_m2 = [[0.06, 0.0, 0.0], [0.0, 0.07, 0.0], [0.0, 0.0, 0.013]]
+//!
+//! [magnet]
+//! dipole_body_a_m2 = [0.0, 0.0, 2.2]
+//!
+//! [materials.79NM]
+//! coercive_force_a_m = 2.0
+//! remanence_t = 0.35
+//! saturation_t = 0.74
+//!
+//! [[rod_groups]]
+//! axis_body = [1, 0, 0]
+//! lengths_mm = [42.0, 100.0, 164.0]
+//! section_mm2 = 1.0
+//! material = "79NM"
+//!
+//! [magnetometer]
+//! noise_sigma_nt = 100.0
+//!
+//! [[photodiodes]]
+//! name = "pd1"
+//! normal_body = [1, 0, 0]
+//! half_angle_deg = 60.0
+//! i0_counts = 1000.0
+//! dark_counts = 20.0
+//! noise_counts = 2.0
+//!
+//! [ir]
+//! axis_body = [1, 0, 0]
+//! fov_half_width_deg = 5.0
+//! earth_level_counts = 800.0
+//! space_level_counts = 100.0
+//! sun_spike_counts = 600.0
+//! noise_counts = 5.0
+//! ```
+//!
+//! # Errors
+//! Every error names the file, the 1-based line and the dotted key, e.g.
+//! `calib/x/spacecraft.toml:14: key `photodiodes[1].normal_body`: direction has length 0, it
+//! cannot be normalised`. A missing key points at the header of its table (line 1 at the top
+//! level). See [`SpacecraftError`] and [`Problem`].
+
+mod error;
+mod locate;
+mod schema;
+mod validate;
+
+#[cfg(test)]
+mod tests;
+
+use std::path::Path;
+
+pub use error::{Problem, SpacecraftError};
+pub use validate::{
+    DCM_ORTHONORMALITY_ABS, DEFAULT_ATMOSPHERE_HEIGHT_KM, INERTIA_SYMMETRY_REL,
+    INERTIA_TRIANGLE_REL,
+};
+
+use locate::{Document, child_path};
+use schema::RawSpacecraft;
+
+use super::Spacecraft;
+
+/// Result of reading a spacecraft description.
+pub type Result<T> = std::result::Result<T, SpacecraftError>;
+
+impl Spacecraft {
+    /// Reads and checks the spacecraft description in the TOML file at `path`.
+    pub fn read_toml(path: &Path) -> Result<Spacecraft> {
+        let text = std::fs::read_to_string(path).map_err(|source| SpacecraftError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// Parses and checks a spacecraft description; `path` only names the file in errors.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Spacecraft> {
+        let doc = Document::parse(text).map_err(|e| syntax_error(text, path, &e))?;
+        let raw: RawSpacecraft = toml::from_str(text).map_err(|e| decode_error(&doc, path, &e))?;
+        validate::build(&raw, text).map_err(|fault| SpacecraftError::BadValue {
+            path: path.to_owned(),
+            line: doc.line(fault.span.start),
+            key: doc.key_at(&fault.span),
+            problem: fault.problem,
+        })
+    }
+}
+
+fn syntax_error(text: &str, path: &Path, error: &toml::de::Error) -> SpacecraftError {
+    let offset = error.span().map_or(0, |s| s.start).min(text.len());
+    let line_start = text.as_bytes()[..offset]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    SpacecraftError::Syntax {
+        path: path.to_owned(),
+        line: locate::line_of(text, offset),
+        column: offset - line_start + 1,
+        message: error.message().to_owned(),
+    }
+}
+
+/// Sorts serde's messages into unknown key, missing key and wrong type.
+fn decode_error(doc: &Document<'_>, path: &Path, error: &toml::de::Error) -> SpacecraftError {
+    let span = error.span().unwrap_or(0..0);
+    let line = doc.line(span.start);
+    let path = path.to_owned();
+    let message = error.message();
+    if let Some(rest) = message.strip_prefix("unknown field `") {
+        let expected = rest
+            .split_once("`, expected ")
+            .map_or("", |(_, e)| e)
+            .to_owned();
+        SpacecraftError::UnknownKey {
+            path,
+            line,
+            key: doc.key_at(&span),
+            expected,
+        }
+    } else if let Some(rest) = message.strip_prefix("missing field `") {
+        let field = rest.split('`').next().unwrap_or(rest);
+        SpacecraftError::MissingKey {
+            path,
+            line,
+            key: child_path(&doc.table_at(&span), field),
+        }
+    } else {
+        SpacecraftError::WrongType {
+            path,
+            line,
+            key: doc.key_at(&span),
+            message: message.to_owned(),
+        }
+    }
+}

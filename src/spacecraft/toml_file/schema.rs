@@ -1,0 +1,133 @@
+//! The file's shape, one struct per table, exactly as written (file units, unknown keys rejected).
+//! Values that validation may reject are `Spanned`, so that the error can name their line.
+
+use std::collections::BTreeMap;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A 3-vector as written.
+pub(super) type Vec3 = Spanned<[f64; 3]>;
+/// A 3x3 matrix as written, row by row.
+pub(super) type Mat3 = Spanned<[[f64; 3]; 3]>;
+/// A number as written.
+pub(super) type Num = Spanned<f64>;
+
+/// The whole file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a spacecraft description")]
+pub(super) struct RawSpacecraft {
+    pub name: Spanned<String>,
+    pub inertia_body_kg_m2: Mat3,
+    pub magnet: RawMagnet,
+    #[serde(default)]
+    pub materials: BTreeMap<String, RawMaterial>,
+    #[serde(default)]
+    pub rods: Vec<RawRod>,
+    #[serde(default)]
+    pub rod_groups: Vec<RawRodGroup>,
+    pub magnetometer: RawMagnetometer,
+    #[serde(default)]
+    pub photodiodes: Vec<RawPhotodiode>,
+    pub uv: Option<RawUv>,
+    pub ir: Option<RawIr>,
+    pub telemetry: Option<RawTelemetry>,
+}
+
+/// `[magnet]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [magnet] table")]
+pub(super) struct RawMagnet {
+    pub dipole_body_a_m2: Vec3,
+}
+
+/// `[materials.<name>]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [materials.<name>] table")]
+pub(super) struct RawMaterial {
+    pub coercive_force_a_m: Num,
+    pub remanence_t: Num,
+    pub saturation_t: Num,
+}
+
+/// `[[rods]]`: one rod.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [[rods]] table")]
+pub(super) struct RawRod {
+    pub axis_body: Vec3,
+    pub length_mm: Num,
+    pub section_mm2: Num,
+    pub material: Spanned<String>,
+}
+
+/// `[[rod_groups]]`: rods sharing axis, section and material.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [[rod_groups]] table")]
+pub(super) struct RawRodGroup {
+    pub axis_body: Vec3,
+    pub lengths_mm: Vec<Num>,
+    pub section_mm2: Num,
+    pub material: Spanned<String>,
+}
+
+/// `[magnetometer]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [magnetometer] table")]
+pub(super) struct RawMagnetometer {
+    pub dcm_body_to_mag: Option<Mat3>,
+    pub noise_sigma_nt: Num,
+}
+
+/// `[[photodiodes]]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [[photodiodes]] table")]
+pub(super) struct RawPhotodiode {
+    pub name: Spanned<String>,
+    pub normal_body: Vec3,
+    pub half_angle_deg: Num,
+    pub i0_counts: Num,
+    pub dark_counts: Num,
+    pub noise_counts: Num,
+}
+
+/// `[uv]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [uv] table")]
+pub(super) struct RawUv {
+    pub axis_body: Vec3,
+    pub half_angle_deg: Num,
+    pub i0_counts: Num,
+    pub dark_counts: Num,
+    pub noise_counts: Num,
+}
+
+/// `[ir]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an [ir] table")]
+pub(super) struct RawIr {
+    pub axis_body: Vec3,
+    pub fov_half_width_deg: Num,
+    pub earth_level_counts: Num,
+    pub space_level_counts: Num,
+    pub sun_spike_counts: Num,
+    pub noise_counts: Num,
+    pub atmosphere_height_km: Option<Num>,
+}
+
+/// `[telemetry]`
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [telemetry] table")]
+pub(super) struct RawTelemetry {
+    pub columns: Option<RawColumns>,
+}
+
+/// `[telemetry.columns]`: each key overrides one canonical name.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [telemetry.columns] table")]
+pub(super) struct RawColumns {
+    pub time: Option<String>,
+    pub mag: Option<[String; 3]>,
+    pub photodiodes: Option<Spanned<Vec<String>>>,
+    pub uv: Option<String>,
+    pub ir: Option<String>,
+}

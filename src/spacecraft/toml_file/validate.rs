@@ -1,0 +1,360 @@
+//! Checks the file's values and converts them to the model's units (m, m^2, rad, unit vectors).
+
+use std::collections::{BTreeMap, HashMap};
+use std::ops::Range;
+
+use nalgebra::{Matrix3, Vector3};
+use toml::Spanned;
+
+use super::error::Problem;
+use super::locate::line_of;
+use super::schema::{Mat3, Num, RawIr, RawMaterial, RawPhotodiode, RawSpacecraft, RawUv, Vec3};
+use crate::spacecraft::{
+    HysteresisRod, IrHorizonSensor, Magnetometer, Photodiode, RodMaterial, Spacecraft,
+    TelemetryColumns, UvSensor,
+};
+
+/// Largest |J_ij - J_ji| allowed, relative to the largest |J_ij| (files carry 4-6 digits; a
+/// tensor rotated in floating point is asymmetric at 1e-16).
+pub const INERTIA_SYMMETRY_REL: f64 = 1e-6;
+/// Slack of the triangle inequality of principal moments, relative to the trace (a thin rod sits
+/// on the boundary, so rounding must not reject it).
+pub const INERTIA_TRIANGLE_REL: f64 = 1e-9;
+/// Largest element of |R R^T - I| accepted for a direction cosine matrix typed with 4 digits.
+pub const DCM_ORTHONORMALITY_ABS: f64 = 1e-3;
+
+const MM_TO_M: f64 = 1e-3;
+const MM2_TO_M2: f64 = 1e-6;
+
+/// A rejected value: where it is and what is wrong.
+#[derive(Debug)]
+pub(super) struct Fault {
+    pub span: Range<usize>,
+    pub problem: Problem,
+}
+
+type Checked<T> = Result<T, Fault>;
+
+fn fault<T>(value: &Spanned<T>, problem: Problem) -> Fault {
+    Fault {
+        span: value.span(),
+        problem,
+    }
+}
+
+/// A finite number inside `ok`, described by `allowed` for the error.
+fn number(value: &Num, ok: fn(f64) -> bool, allowed: &'static str) -> Checked<f64> {
+    let x = *value.get_ref();
+    if !x.is_finite() {
+        return Err(fault(value, Problem::NotFinite { value: x }));
+    }
+    if !ok(x) {
+        return Err(fault(value, Problem::OutOfRange { value: x, allowed }));
+    }
+    Ok(x)
+}
+
+fn positive(value: &Num, allowed: &'static str) -> Checked<f64> {
+    number(value, |x| x > 0.0, allowed)
+}
+
+fn non_negative(value: &Num, allowed: &'static str) -> Checked<f64> {
+    number(value, |x| x >= 0.0, allowed)
+}
+
+/// A cone half-angle in (0, 90] deg, returned in rad.
+fn half_angle_rad(value: &Num) -> Checked<f64> {
+    number(value, |x| x > 0.0 && x <= 90.0, "(0, 90] deg").map(f64::to_radians)
+}
+
+/// A finite vector.
+fn vector(value: &Vec3) -> Checked<Vector3<f64>> {
+    let v = Vector3::from(*value.get_ref());
+    match v.iter().find(|x| !x.is_finite()) {
+        Some(&x) => Err(fault(value, Problem::NotFinite { value: x })),
+        None => Ok(v),
+    }
+}
+
+/// A non-zero direction, normalised.
+fn direction(value: &Vec3) -> Checked<Vector3<f64>> {
+    let v = vector(value)?;
+    let norm = v.norm();
+    if !(norm.is_finite() && norm > 0.0) {
+        return Err(fault(value, Problem::ZeroDirection { norm }));
+    }
+    Ok(v / norm)
+}
+
+/// A finite matrix from rows.
+fn matrix(value: &Mat3) -> Checked<Matrix3<f64>> {
+    let rows = value.get_ref();
+    let m = Matrix3::from_fn(|i, j| rows[i][j]);
+    match m.iter().find(|x| !x.is_finite()) {
+        Some(&x) => Err(fault(value, Problem::NotFinite { value: x })),
+        None => Ok(m),
+    }
+}
+
+/// An inertia tensor: symmetric, positive definite, principal moments obeying the triangle
+/// inequality. Returned symmetrised.
+fn inertia(value: &Mat3) -> Checked<Matrix3<f64>> {
+    let j = matrix(value)?;
+    let scale = j.amax();
+    let asymmetry_rel = if scale > 0.0 {
+        (j - j.transpose()).amax() / scale
+    } else {
+        0.0
+    };
+    if asymmetry_rel > INERTIA_SYMMETRY_REL {
+        let tolerance_rel = INERTIA_SYMMETRY_REL;
+        return Err(fault(
+            value,
+            Problem::InertiaNotSymmetric {
+                asymmetry_rel,
+                tolerance_rel,
+            },
+        ));
+    }
+    let j = (j + j.transpose()) * 0.5;
+    let mut moments = j.symmetric_eigenvalues();
+    moments.as_mut_slice().sort_by(f64::total_cmp);
+    let [a, b, c] = [moments[0], moments[1], moments[2]];
+    if a <= 0.0 {
+        return Err(fault(
+            value,
+            Problem::InertiaNotPositiveDefinite {
+                min_moment_kg_m2: a,
+            },
+        ));
+    }
+    if c > (a + b) + INERTIA_TRIANGLE_REL * (a + b + c) {
+        let moments_kg_m2 = [a, b, c];
+        return Err(fault(
+            value,
+            Problem::InertiaTriangleInequality { moments_kg_m2 },
+        ));
+    }
+    Ok(j)
+}
+
+/// A direction cosine matrix, identity when absent.
+fn dcm(value: Option<&Mat3>) -> Checked<Matrix3<f64>> {
+    let Some(value) = value else {
+        return Ok(Matrix3::identity());
+    };
+    let r = matrix(value)?;
+    let orthonormality_abs = (r * r.transpose() - Matrix3::identity()).amax();
+    let determinant = r.determinant();
+    if !(orthonormality_abs <= DCM_ORTHONORMALITY_ABS && determinant > 0.0) {
+        let tolerance_abs = DCM_ORTHONORMALITY_ABS;
+        let problem = Problem::NotRotation {
+            orthonormality_abs,
+            determinant,
+            tolerance_abs,
+        };
+        return Err(fault(value, problem));
+    }
+    Ok(r)
+}
+
+fn material(name: &str, raw: &RawMaterial) -> Checked<RodMaterial> {
+    let coercive_force_a_m = positive(&raw.coercive_force_a_m, "(0, inf) A/m")?;
+    let remanence_t = number(&raw.remanence_t, |x| x > 0.0 && x <= 3.0, "(0, 3] T")?;
+    let saturation_t = number(&raw.saturation_t, |x| x > 0.0 && x <= 3.0, "(0, 3] T")?;
+    if saturation_t <= remanence_t {
+        let problem = Problem::MaterialLoop {
+            saturation_t,
+            remanence_t,
+        };
+        return Err(fault(&raw.saturation_t, problem));
+    }
+    Ok(RodMaterial {
+        name: name.to_owned(),
+        coercive_force_a_m,
+        remanence_t,
+        saturation_t,
+    })
+}
+
+fn materials(raw: &RawSpacecraft) -> Checked<BTreeMap<String, RodMaterial>> {
+    raw.materials
+        .iter()
+        .map(|(name, m)| Ok((name.clone(), material(name, m)?)))
+        .collect()
+}
+
+fn find_material(
+    materials: &BTreeMap<String, RodMaterial>,
+    name: &Spanned<String>,
+) -> Checked<RodMaterial> {
+    materials.get(name.get_ref()).cloned().ok_or_else(|| {
+        fault(
+            name,
+            Problem::UnknownMaterial {
+                name: name.get_ref().clone(),
+            },
+        )
+    })
+}
+
+fn length_m(value: &Num) -> Checked<f64> {
+    number(value, |x| x > 0.0 && x <= 1000.0, "(0, 1000] mm").map(|x| x * MM_TO_M)
+}
+
+fn section_m2(value: &Num) -> Checked<f64> {
+    number(value, |x| x > 0.0 && x <= 100.0, "(0, 100] mm^2").map(|x| x * MM2_TO_M2)
+}
+
+/// Single rods first, then each group's rods in the order of its lengths.
+fn rods(raw: &RawSpacecraft) -> Checked<Vec<HysteresisRod>> {
+    let materials = materials(raw)?;
+    let mut rods = Vec::new();
+    for rod in &raw.rods {
+        rods.push(HysteresisRod {
+            axis_body: direction(&rod.axis_body)?,
+            length_m: length_m(&rod.length_mm)?,
+            cross_section_m2: section_m2(&rod.section_mm2)?,
+            material: find_material(&materials, &rod.material)?,
+        });
+    }
+    for group in &raw.rod_groups {
+        let axis_body = direction(&group.axis_body)?;
+        let cross_section_m2 = section_m2(&group.section_mm2)?;
+        let material = find_material(&materials, &group.material)?;
+        for length in &group.lengths_mm {
+            let (length_m, material) = (length_m(length)?, material.clone());
+            rods.push(HysteresisRod {
+                axis_body,
+                length_m,
+                cross_section_m2,
+                material,
+            });
+        }
+    }
+    Ok(rods)
+}
+
+fn photodiode(raw: &RawPhotodiode) -> Checked<Photodiode> {
+    if raw.name.get_ref().trim().is_empty() {
+        return Err(fault(&raw.name, Problem::EmptyName));
+    }
+    Ok(Photodiode {
+        name: raw.name.get_ref().clone(),
+        normal_body: direction(&raw.normal_body)?,
+        half_angle_rad: half_angle_rad(&raw.half_angle_deg)?,
+        i0_counts: positive(&raw.i0_counts, "(0, inf) counts")?,
+        dark_counts: non_negative(&raw.dark_counts, "[0, inf) counts")?,
+        noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+    })
+}
+
+/// Photodiodes in file order, names unique.
+fn photodiodes(raw: &RawSpacecraft, text: &str) -> Checked<Vec<Photodiode>> {
+    let mut first_span: HashMap<&str, Range<usize>> = HashMap::new();
+    let mut out = Vec::with_capacity(raw.photodiodes.len());
+    for pd in &raw.photodiodes {
+        if let Some(first) = first_span.get(pd.name.get_ref().as_str()) {
+            let name = pd.name.get_ref().clone();
+            let first_line = line_of(text, first.start);
+            return Err(fault(&pd.name, Problem::DuplicateName { name, first_line }));
+        }
+        first_span.insert(pd.name.get_ref(), pd.name.span());
+        out.push(photodiode(pd)?);
+    }
+    Ok(out)
+}
+
+fn uv(raw: &RawUv) -> Checked<UvSensor> {
+    Ok(UvSensor {
+        axis_body: direction(&raw.axis_body)?,
+        half_angle_rad: half_angle_rad(&raw.half_angle_deg)?,
+        i0_counts: positive(&raw.i0_counts, "(0, inf) counts")?,
+        dark_counts: non_negative(&raw.dark_counts, "[0, inf) counts")?,
+        noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+    })
+}
+
+/// Height of the IR-bright atmosphere when the file does not give one, km.
+pub const DEFAULT_ATMOSPHERE_HEIGHT_KM: f64 = 40.0;
+
+fn ir(raw: &RawIr) -> Checked<IrHorizonSensor> {
+    let earth_level_counts = non_negative(&raw.earth_level_counts, "[0, inf) counts")?;
+    let space_level_counts = non_negative(&raw.space_level_counts, "[0, inf) counts")?;
+    if earth_level_counts <= space_level_counts {
+        let problem = Problem::IrLevels {
+            earth_level_counts,
+            space_level_counts,
+        };
+        return Err(fault(&raw.earth_level_counts, problem));
+    }
+    let atmosphere_height_km = match &raw.atmosphere_height_km {
+        Some(h) => number(h, |x| (0.0..=200.0).contains(&x), "[0, 200] km")?,
+        None => DEFAULT_ATMOSPHERE_HEIGHT_KM,
+    };
+    Ok(IrHorizonSensor {
+        axis_body: direction(&raw.axis_body)?,
+        fov_half_width_rad: half_angle_rad(&raw.fov_half_width_deg)?,
+        earth_level_counts,
+        space_level_counts,
+        sun_spike_counts: non_negative(&raw.sun_spike_counts, "[0, inf) counts")?,
+        noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        atmosphere_height_km,
+    })
+}
+
+/// Canonical names (photodiode columns named after the photodiodes) with the file's overrides.
+fn columns(raw: &RawSpacecraft, photodiodes: &[Photodiode]) -> Checked<TelemetryColumns> {
+    let mut columns = TelemetryColumns::canonical(photodiodes.len());
+    columns.photodiodes = photodiodes.iter().map(|pd| pd.name.clone()).collect();
+    let Some(given) = raw.telemetry.as_ref().and_then(|t| t.columns.as_ref()) else {
+        return Ok(columns);
+    };
+    if let Some(pds) = &given.photodiodes {
+        if pds.get_ref().len() != photodiodes.len() {
+            let (columns, photodiodes) = (pds.get_ref().len(), photodiodes.len());
+            return Err(fault(
+                pds,
+                Problem::ColumnCount {
+                    columns,
+                    photodiodes,
+                },
+            ));
+        }
+        columns.photodiodes = pds.get_ref().clone();
+    }
+    let pick = |given: &Option<String>, canonical: &mut String| {
+        if let Some(name) = given {
+            canonical.clone_from(name);
+        }
+    };
+    pick(&given.time, &mut columns.time);
+    pick(&given.uv, &mut columns.uv);
+    pick(&given.ir, &mut columns.ir);
+    if let Some(mag) = &given.mag {
+        columns.mag = mag.clone();
+    }
+    Ok(columns)
+}
+
+/// Checks every value of `raw` and builds the model; `text` is the file, for line numbers.
+pub(super) fn build(raw: &RawSpacecraft, text: &str) -> Checked<Spacecraft> {
+    if raw.name.get_ref().trim().is_empty() {
+        return Err(fault(&raw.name, Problem::EmptyName));
+    }
+    let photodiodes = photodiodes(raw, text)?;
+    Ok(Spacecraft {
+        name: raw.name.get_ref().clone(),
+        inertia_body_kg_m2: inertia(&raw.inertia_body_kg_m2)?,
+        magnet_dipole_body_a_m2: vector(&raw.magnet.dipole_body_a_m2)?,
+        rods: rods(raw)?,
+        magnetometer: Magnetometer {
+            dcm_body_to_mag: dcm(raw.magnetometer.dcm_body_to_mag.as_ref())?,
+            noise_sigma_nt: positive(&raw.magnetometer.noise_sigma_nt, "(0, inf) nT")?,
+        },
+        columns: columns(raw, &photodiodes)?,
+        photodiodes,
+        uv: raw.uv.as_ref().map(uv).transpose()?,
+        ir: raw.ir.as_ref().map(ir).transpose()?,
+    })
+}
