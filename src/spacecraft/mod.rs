@@ -9,7 +9,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-mod toml_file;
+pub mod toml_file;
 
 pub use toml_file::{
     DCM_ORTHONORMALITY_ABS, DEFAULT_ATMOSPHERE_HEIGHT_KM, INERTIA_SYMMETRY_REL,

@@ -139,7 +139,7 @@ pub enum Problem {
     EmptyName,
     /// The inertia tensor is not symmetric.
     #[error(
-        "inertia tensor is not symmetric: |J - J^T| max = {asymmetry_rel:e} of the largest element (tolerance {tolerance_rel:e})"
+        "inertia tensor is not symmetric: |J - J^T| max = {asymmetry_rel:.2e} of the largest element (tolerance {tolerance_rel:.0e})"
     )]
     InertiaNotSymmetric {
         /// Largest |J_ij - J_ji| over the largest |J_ij|.
@@ -149,7 +149,7 @@ pub enum Problem {
     },
     /// The inertia tensor has a non-positive principal moment.
     #[error(
-        "inertia tensor is not positive definite: smallest principal moment {min_moment_kg_m2:e} kg m^2"
+        "inertia tensor is not positive definite: smallest principal moment {min_moment_kg_m2:.3e} kg m^2"
     )]
     InertiaNotPositiveDefinite {
         /// Smallest eigenvalue, kg m^2.
@@ -165,7 +165,7 @@ pub enum Problem {
     },
     /// A direction cosine matrix that is not a proper rotation.
     #[error(
-        "not a rotation: |R R^T - I| max = {orthonormality_abs:e}, det = {determinant} (tolerance {tolerance_abs:e})"
+        "not a rotation: |R R^T - I| max = {orthonormality_abs:.2e}, det = {determinant:.4} (tolerance {tolerance_abs:.0e})"
     )]
     NotRotation {
         /// Largest element of |R R^T - I|.

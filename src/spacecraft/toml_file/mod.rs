@@ -67,9 +67,14 @@
 //! ```
 //!
 //! # Errors
-//! Every error names the file, the 1-based line and the dotted key, e.g.
-//! `calib/x/spacecraft.toml:14: key `photodiodes[1].normal_body`: direction has length 0, it
-//! cannot be normalised`. A missing key points at the header of its table (line 1 at the top
+//! Every error names the file, the 1-based line and the dotted key, for example
+//!
+//! ```text
+//! calib/x/spacecraft.toml:14: key `photodiodes[1].normal_body`: direction has length 0, it cannot be normalised
+//! calib/x/spacecraft.toml:9: unknown key `magnet.dipole_a_m2`, expected `dipole_body_a_m2`
+//! ```
+//!
+//! A missing key points at the header of its table (line 1 at the top
 //! level). See [`SpacecraftError`] and [`Problem`].
 
 mod error;

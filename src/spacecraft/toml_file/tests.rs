@@ -1,10 +1,11 @@
 //! Tests of the spacecraft file: the bundled TNS-0 No. 2 file, every error's line and key, and
-//! the inertia checks under random rotations.
+//! the inertia checks under random rotations (in `proptests`).
+
+mod proptests;
 
 use std::path::{Path, PathBuf};
 
-use nalgebra::{Matrix3, Rotation3, Vector3};
-use proptest::prelude::*;
+use nalgebra::{Matrix3, Vector3};
 
 use super::{Problem, SpacecraftError};
 use crate::spacecraft::Spacecraft;
@@ -19,7 +20,7 @@ const ANGLE_TOL_RAD: f64 = 1e-12;
 const UNIT_TOL: f64 = 1e-12;
 
 /// A small valid file; tests edit one line of it at a time.
-const BASE: &str = r#"name = "test-sat"
+pub(super) const BASE: &str = r#"name = "test-sat"
 inertia_body_kg_m2 = [
     [0.06, 0.0, 0.0],
     [0.0, 0.07, 0.0],
@@ -81,12 +82,12 @@ sun_spike_counts = 600.0
 noise_counts = 5.0
 "#;
 
-fn load(text: &str) -> Result<Spacecraft, SpacecraftError> {
+pub(super) fn load(text: &str) -> Result<Spacecraft, SpacecraftError> {
     Spacecraft::from_toml_str(text, Path::new("test.toml"))
 }
 
 /// `text` with the one occurrence of `old` replaced by `new`.
-fn edit(text: &str, old: &str, new: &str) -> String {
+pub(super) fn edit(text: &str, old: &str, new: &str) -> String {
     assert_eq!(
         text.matches(old).count(),
         1,
@@ -118,7 +119,7 @@ fn error_at(text: &str, line: usize, key: &str) -> SpacecraftError {
     err
 }
 
-fn bad_value(err: SpacecraftError) -> Problem {
+pub(super) fn bad_value(err: SpacecraftError) -> Problem {
     match err {
         SpacecraftError::BadValue { problem, .. } => problem,
         other => panic!("expected a bad value, got {other:?}"),
@@ -315,7 +316,7 @@ fn zero_directions_are_rejected_at_their_key() {
 #[test]
 fn duplicate_photodiode_name_names_both_lines() {
     let text = edit(BASE, "name = \"pd2\"", "name = \"pd1\"");
-    let second = line_with(&BASE.replace("pd2", "second"), "second");
+    let second = line_with(BASE, "name = \"pd2\"");
     let problem = bad_value(error_at(&text, second, "photodiodes[1].name"));
     let first_line = line_with(BASE, "\"pd1\"");
     assert_eq!(
@@ -452,57 +453,4 @@ fn syntax_errors_and_missing_files_are_reported() {
     let err =
         Spacecraft::read_toml(Path::new("/nonexistent/spacecraft.toml")).expect_err("no file");
     assert!(matches!(err, SpacecraftError::Io { .. }), "{err:?}");
-}
-
-/// The fixture with its inertia replaced by `j` (written with round-trip precision).
-fn with_inertia(j: &Matrix3<f64>) -> String {
-    let row = |i: usize| format!("[{:?}, {:?}, {:?}]", j[(i, 0)], j[(i, 1)], j[(i, 2)]);
-    let old = "[\n    [0.06, 0.0, 0.0],\n    [0.0, 0.07, 0.0],\n    [0.0, 0.0, 0.013],\n]";
-    edit(BASE, old, &format!("[{}, {}, {}]", row(0), row(1), row(2)))
-}
-
-fn rotation() -> impl Strategy<Value = Rotation3<f64>> {
-    (
-        -1.0..1.0f64,
-        -1.0..1.0f64,
-        -1.0..1.0f64,
-        0.0..std::f64::consts::PI,
-    )
-        .prop_filter_map("axis must not be zero", |(x, y, z, angle)| {
-            let axis = nalgebra::Unit::try_new(Vector3::new(x, y, z), 1e-3)?;
-            Some(Rotation3::from_axis_angle(&axis, angle))
-        })
-}
-
-proptest! {
-    #[test]
-    fn rotated_valid_inertia_is_accepted(
-        r in rotation(),
-        a in 0.001..1.0f64,
-        b in 0.001..1.0f64,
-        t in 0.01..0.99f64,
-    ) {
-        // c between |a - b| and a + b keeps the triangle inequality, with margin.
-        let c = (a - b).abs() + t * (a + b - (a - b).abs());
-        let j = r.matrix() * Matrix3::from_diagonal(&Vector3::new(a, b, c)) * r.matrix().transpose();
-        let sc = load(&with_inertia(&j)).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        prop_assert!((sc.inertia_body_kg_m2 - j).amax() < 1e-12 * (a + b + c));
-    }
-
-    #[test]
-    fn symmetric_inertia_with_a_negative_eigenvalue_is_rejected(
-        r in rotation(),
-        negative in -1.0..-1e-6f64,
-        b in 0.001..1.0f64,
-        c in 0.001..1.0f64,
-    ) {
-        let d = Vector3::new(negative, b, c);
-        let j = r.matrix() * Matrix3::from_diagonal(&d) * r.matrix().transpose();
-        let j = (j + j.transpose()) * 0.5;
-        let err = load(&with_inertia(&j)).expect_err("indefinite tensor");
-        prop_assert_eq!(err.line(), Some(2));
-        prop_assert_eq!(err.key(), Some("inertia_body_kg_m2"));
-        let problem = bad_value(err);
-        prop_assert!(matches!(problem, Problem::InertiaNotPositiveDefinite { .. }), "{:?}", problem);
-    }
 }
