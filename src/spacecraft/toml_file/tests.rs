@@ -454,3 +454,32 @@ fn syntax_errors_and_missing_files_are_reported() {
         Spacecraft::read_toml(Path::new("/nonexistent/spacecraft.toml")).expect_err("no file");
     assert!(matches!(err, SpacecraftError::Io { .. }), "{err:?}");
 }
+
+#[test]
+fn format_doc_example_loads() {
+    let source = include_str!("mod.rs");
+    let example: String = source
+        .lines()
+        .skip_while(|l| *l != "//! ```toml")
+        .skip(1)
+        .take_while(|l| *l != "//! ```")
+        .map(|l| format!("{}\n", l.trim_start_matches("//!").trim_start_matches(' ')))
+        .collect();
+    let sc = load(&example).unwrap_or_else(|e| panic!("doc example: {e}"));
+    assert_eq!((sc.rods.len(), sc.photodiodes.len()), (3, 1));
+}
+
+#[test]
+fn inline_tables_are_located_too() {
+    let old = "[magnet]\ndipole_body_a_m2 = [0.0, 0.0, 2.2]\n";
+    let text = edit(BASE, old, "magnet = { dipole_a_m2 = [0.0, 0.0, 2.2] }\n");
+    let err = error_at(&text, line_with(&text, "magnet = {"), "magnet.dipole_a_m2");
+    assert!(matches!(err, SpacecraftError::UnknownKey { .. }), "{err:?}");
+    let text = edit(BASE, old, "magnet = {}\n");
+    let err = error_at(
+        &text,
+        line_with(&text, "magnet = {"),
+        "magnet.dipole_body_a_m2",
+    );
+    assert!(matches!(err, SpacecraftError::MissingKey { .. }), "{err:?}");
+}
