@@ -6,5 +6,6 @@ pub mod frames;
 pub mod geomag;
 pub mod io;
 pub mod orbit;
+pub mod sensors;
 pub mod spacecraft;
 pub mod time;
