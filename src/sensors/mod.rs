@@ -52,6 +52,11 @@ pub fn cosine_in_cone(
     }
 }
 
+/// `x` clamped to [0, 1], with NaN read as 0 (an illuminated fraction from a shadow model).
+pub(crate) fn unit_fraction(x: f64) -> f64 {
+    if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) }
+}
+
 /// A standard normal deviate scaled by `sigma` (0 when `sigma` is not a positive finite number),
 /// so that a bad noise level in a description file never panics.
 pub(crate) fn gaussian<R: rand::Rng + ?Sized>(sigma: f64, rng: &mut R) -> f64 {
