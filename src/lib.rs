@@ -8,6 +8,7 @@ pub mod frames;
 pub mod geomag;
 pub mod io;
 pub mod orbit;
+pub mod sensors;
 pub mod spacecraft;
 pub mod sun;
 pub mod time;
