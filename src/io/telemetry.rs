@@ -1,0 +1,449 @@
+//! The canonical telemetry CSV, the input of every later command.
+//!
+//! ```text
+//! time,mag_x,mag_y,mag_z,pd1,...,pdN,uv,ir
+//! 2017-10-02T12:02:27.000Z,5800.0,-90800.0,-20900.0,12.00,...,830.50,,2210.00
+//! ```
+//!
+//! - Names come from a [`TelemetryColumns`]; the columns may be in any order when read.
+//! - `time`: ISO 8601 UTC ([`Epoch::parse_iso8601`]); written with milliseconds and `Z`
+//!   ([`Epoch::to_iso8601_ms`]), so times are kept to the millisecond. Rows must be in strictly
+//!   increasing time order: a repeated time or a time going backwards is an error.
+//! - `mag_*`: nT in magnetometer (sensing) axes; photodiodes, `uv`, `ir`: raw counts.
+//! - An empty cell is a missing value (`None`); any other cell must be a finite number.
+//! - The time, magnetometer and photodiode columns are required. The `uv` and `ir` columns are
+//!   optional: a spacecraft without that sensor may leave them out, and they then read as all missing.
+//!   The writer always writes both, so every file calval writes has the same layout.
+//! - Extra columns are allowed and ignored (their cells are not checked), so telemetry with
+//!   housekeeping channels reads as is.
+//! - Written numbers have fixed decimals: magnetometer 1 decimal (0.1 nT, far below the 100 nT noise),
+//!   counts 2 decimals. Non-finite values are written as empty cells.
+//!
+//! # Units
+//! nT for the magnetometer, counts for the optical sensors.
+//!
+//! # Frames
+//! Magnetometer components in the magnetometer's sensing axes (see [`crate::sensors::magnetometer`]).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use thiserror::Error;
+
+use super::{WriteError, write_atomic};
+use crate::spacecraft::TelemetryColumns;
+use crate::time::{Epoch, TimeError};
+
+/// Errors of reading or writing a telemetry file. Lines are 1-based (the header is line 1).
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum TelemetryError {
+    /// The file could not be opened or read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The CSV itself is malformed (bad quoting, invalid UTF-8).
+    #[error("{}:{line}: malformed CSV: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// Line of the problem (0 when unknown).
+        line: u64,
+        /// The CSV parser's error.
+        source: csv::Error,
+    },
+    /// The file has no header line.
+    #[error("{}: empty file, expected a header line", path.display())]
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// A required column is missing from the header.
+    #[error("{}:{line}: missing column `{column}`", path.display())]
+    MissingColumn {
+        /// The file.
+        path: PathBuf,
+        /// Always 1, the header.
+        line: u64,
+        /// The column name.
+        column: String,
+    },
+    /// A column named by the [`TelemetryColumns`] appears twice in the header.
+    #[error("{}:{line}: column `{column}` appears twice", path.display())]
+    DuplicateColumn {
+        /// The file.
+        path: PathBuf,
+        /// Always 1, the header.
+        line: u64,
+        /// The column name.
+        column: String,
+    },
+    /// A row does not have as many fields as the header.
+    #[error("{}:{line}: {found} fields, the header has {expected}", path.display())]
+    FieldCount {
+        /// The file.
+        path: PathBuf,
+        /// The row's line.
+        line: u64,
+        /// Fields in the header.
+        expected: usize,
+        /// Fields in the row.
+        found: usize,
+    },
+    /// A cell that should be a number (or empty) is not a finite number.
+    #[error("{}:{line}: column `{column}`: `{text}` is not a number", path.display())]
+    NonNumeric {
+        /// The file.
+        path: PathBuf,
+        /// The row's line.
+        line: u64,
+        /// The column name.
+        column: String,
+        /// The cell.
+        text: String,
+    },
+    /// The time cell is not an ISO 8601 UTC timestamp.
+    #[error("{}:{line}: column `{column}`: {source}", path.display())]
+    BadTime {
+        /// The file.
+        path: PathBuf,
+        /// The row's line.
+        line: u64,
+        /// The time column's name.
+        column: String,
+        /// Why it failed.
+        source: TimeError,
+    },
+    /// The same time as the previous row.
+    #[error("{}:{line}: column `{column}`: time {time} repeats line {previous_line}", path.display())]
+    DuplicateTime {
+        /// The file.
+        path: PathBuf,
+        /// The row's line.
+        line: u64,
+        /// The time column's name.
+        column: String,
+        /// The repeated time.
+        time: Epoch,
+        /// Line of the previous row.
+        previous_line: u64,
+    },
+    /// A time before the previous row's.
+    #[error("{}:{line}: column `{column}`: time {time} is before {previous} on line {previous_line}", path.display())]
+    TimeBackwards {
+        /// The file.
+        path: PathBuf,
+        /// The row's line.
+        line: u64,
+        /// The time column's name.
+        column: String,
+        /// This row's time.
+        time: Epoch,
+        /// The previous row's time.
+        previous: Epoch,
+        /// Line of the previous row.
+        previous_line: u64,
+    },
+    /// Writing the file failed.
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, TelemetryError>;
+
+/// One pass of telemetry, sample by sample, `None` where a value is missing.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Telemetry {
+    /// Sample times, strictly increasing.
+    pub times: Vec<Epoch>,
+    /// Magnetometer readings, nT in sensing axes, `[sample][axis]`.
+    pub mag_nt: Vec<[Option<f64>; 3]>,
+    /// Photodiode outputs, counts, `[sample][photodiode]` in [`TelemetryColumns::photodiodes`] order.
+    pub photodiodes: Vec<Vec<Option<f64>>>,
+    /// UV sensor output, counts (all `None` when the file has no UV column).
+    pub uv: Vec<Option<f64>>,
+    /// IR sensor output, counts (all `None` when the file has no IR column).
+    pub ir: Vec<Option<f64>>,
+}
+
+/// Where each wanted column is in the file.
+struct ColumnIndex {
+    time: usize,
+    mag: [usize; 3],
+    photodiodes: Vec<usize>,
+    uv: Option<usize>,
+    ir: Option<usize>,
+}
+
+impl Telemetry {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// Reads a telemetry CSV file (see the module doc for the format).
+    pub fn read(path: &Path, columns: &TelemetryColumns) -> Result<Self> {
+        let file = std::fs::File::open(path).map_err(|source| TelemetryError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        Self::from_reader(std::io::BufReader::new(file), path, columns)
+    }
+
+    /// Reads telemetry CSV from any reader; `path` only names the source in errors.
+    pub fn from_reader<R: std::io::Read>(
+        reader: R,
+        path: &Path,
+        columns: &TelemetryColumns,
+    ) -> Result<Self> {
+        let mut csv_reader = csv::ReaderBuilder::new()
+            .has_headers(false)
+            .flexible(true)
+            .trim(csv::Trim::All)
+            .from_reader(reader);
+        let mut records = csv_reader.records();
+        let header = match records.next() {
+            None => {
+                return Err(TelemetryError::Empty {
+                    path: path.to_owned(),
+                });
+            }
+            Some(record) => record.map_err(|e| csv_error(path, e))?,
+        };
+        let index = ColumnIndex::from_header(&header, path, columns)?;
+        let mut telemetry = Telemetry::default();
+        let mut previous_line = 1;
+        for record in records {
+            let record = record.map_err(|e| csv_error(path, e))?;
+            let line = record.position().map_or(0, csv::Position::line);
+            if record.len() != header.len() {
+                return Err(TelemetryError::FieldCount {
+                    path: path.to_owned(),
+                    line,
+                    expected: header.len(),
+                    found: record.len(),
+                });
+            }
+            let row = RowContext {
+                record: &record,
+                path,
+                line,
+                columns,
+            };
+            let time = row.time(index.time)?;
+            if let Some(&previous) = telemetry.times.last() {
+                check_order(&row, time, previous, previous_line)?;
+            }
+            telemetry.times.push(time);
+            telemetry.mag_nt.push([
+                row.number(index.mag[0], &columns.mag[0])?,
+                row.number(index.mag[1], &columns.mag[1])?,
+                row.number(index.mag[2], &columns.mag[2])?,
+            ]);
+            let pds = index
+                .photodiodes
+                .iter()
+                .zip(&columns.photodiodes)
+                .map(|(&i, name)| row.number(i, name));
+            telemetry.photodiodes.push(pds.collect::<Result<Vec<_>>>()?);
+            telemetry
+                .uv
+                .push(index.uv.map_or(Ok(None), |i| row.number(i, &columns.uv))?);
+            telemetry
+                .ir
+                .push(index.ir.map_or(Ok(None), |i| row.number(i, &columns.ir))?);
+            previous_line = line;
+        }
+        Ok(telemetry)
+    }
+
+    /// The CSV text: canonical header from `columns`, one row per time, fixed decimals (module doc).
+    /// A value absent from a short row (e.g. fewer photodiodes than columns) is written as missing.
+    pub fn to_csv_string(&self, columns: &TelemetryColumns) -> String {
+        let mut names: Vec<&str> = vec![
+            &columns.time,
+            &columns.mag[0],
+            &columns.mag[1],
+            &columns.mag[2],
+        ];
+        names.extend(columns.photodiodes.iter().map(String::as_str));
+        names.extend([columns.uv.as_str(), columns.ir.as_str()]);
+        let mut out = names.iter().map(|n| quote(n)).collect::<Vec<_>>().join(",");
+        out.push('\n');
+        for (k, time) in self.times.iter().enumerate() {
+            out.push_str(&time.to_iso8601_ms());
+            let mag = self.mag_nt.get(k).copied().unwrap_or([None; 3]);
+            for value in mag {
+                push_cell(&mut out, value, 1);
+            }
+            let pds = self.photodiodes.get(k);
+            for p in 0..columns.photodiodes.len() {
+                push_cell(
+                    &mut out,
+                    pds.and_then(|row| row.get(p)).copied().flatten(),
+                    2,
+                );
+            }
+            push_cell(&mut out, self.uv.get(k).copied().flatten(), 2);
+            push_cell(&mut out, self.ir.get(k).copied().flatten(), 2);
+            out.push('\n');
+        }
+        out
+    }
+
+    /// Writes the CSV of [`Telemetry::to_csv_string`] to `path` atomically.
+    pub fn write(&self, path: &Path, columns: &TelemetryColumns) -> Result<()> {
+        write_atomic(path, self.to_csv_string(columns).as_bytes())?;
+        Ok(())
+    }
+}
+
+impl ColumnIndex {
+    fn from_header(
+        header: &csv::StringRecord,
+        path: &Path,
+        columns: &TelemetryColumns,
+    ) -> Result<Self> {
+        let find = |name: &str| -> Result<Option<usize>> {
+            let mut hits = header
+                .iter()
+                .enumerate()
+                .filter(|(_, h)| *h == name)
+                .map(|(i, _)| i);
+            match (hits.next(), hits.next()) {
+                (_, Some(_)) => Err(TelemetryError::DuplicateColumn {
+                    path: path.to_owned(),
+                    line: 1,
+                    column: name.to_owned(),
+                }),
+                (first, None) => Ok(first),
+            }
+        };
+        let require = |name: &str| -> Result<usize> {
+            find(name)?.ok_or_else(|| TelemetryError::MissingColumn {
+                path: path.to_owned(),
+                line: 1,
+                column: name.to_owned(),
+            })
+        };
+        Ok(Self {
+            time: require(&columns.time)?,
+            mag: [
+                require(&columns.mag[0])?,
+                require(&columns.mag[1])?,
+                require(&columns.mag[2])?,
+            ],
+            photodiodes: columns
+                .photodiodes
+                .iter()
+                .map(|n| require(n))
+                .collect::<Result<_>>()?,
+            uv: find(&columns.uv)?,
+            ir: find(&columns.ir)?,
+        })
+    }
+}
+
+/// One data row being parsed, for error reporting.
+struct RowContext<'a> {
+    record: &'a csv::StringRecord,
+    path: &'a Path,
+    line: u64,
+    columns: &'a TelemetryColumns,
+}
+
+impl RowContext<'_> {
+    fn time(&self, index: usize) -> Result<Epoch> {
+        let text = self.record.get(index).unwrap_or("");
+        Epoch::parse_iso8601(text).map_err(|source| TelemetryError::BadTime {
+            path: self.path.to_owned(),
+            line: self.line,
+            column: self.columns.time.clone(),
+            source,
+        })
+    }
+
+    fn number(&self, index: usize, column: &str) -> Result<Option<f64>> {
+        let text = self.record.get(index).unwrap_or("");
+        if text.is_empty() {
+            return Ok(None);
+        }
+        match text.parse::<f64>() {
+            Ok(v) if v.is_finite() => Ok(Some(v)),
+            _ => Err(TelemetryError::NonNumeric {
+                path: self.path.to_owned(),
+                line: self.line,
+                column: column.to_owned(),
+                text: text.to_owned(),
+            }),
+        }
+    }
+}
+
+fn check_order(
+    row: &RowContext<'_>,
+    time: Epoch,
+    previous: Epoch,
+    previous_line: u64,
+) -> Result<()> {
+    let (path, line, column) = (row.path.to_owned(), row.line, row.columns.time.clone());
+    if time == previous {
+        Err(TelemetryError::DuplicateTime {
+            path,
+            line,
+            column,
+            time,
+            previous_line,
+        })
+    } else if time < previous {
+        Err(TelemetryError::TimeBackwards {
+            path,
+            line,
+            column,
+            time,
+            previous,
+            previous_line,
+        })
+    } else {
+        Ok(())
+    }
+}
+
+fn csv_error(path: &Path, source: csv::Error) -> TelemetryError {
+    let line = source.position().map_or(0, csv::Position::line);
+    TelemetryError::Csv {
+        path: path.to_owned(),
+        line,
+        source,
+    }
+}
+
+fn push_cell(out: &mut String, value: Option<f64>, decimals: usize) {
+    out.push(',');
+    if let Some(v) = value.filter(|v| v.is_finite()) {
+        let _ = write!(out, "{v:.decimals$}");
+    }
+}
+
+/// A header name, quoted when it holds a comma, a quote or a line break.
+fn quote(name: &str) -> String {
+    if name.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", name.replace('"', "\"\""))
+    } else {
+        name.to_owned()
+    }
+}
+
+#[cfg(test)]
+#[path = "telemetry_tests.rs"]
+mod tests;
