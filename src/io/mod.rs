@@ -1,6 +1,7 @@
 //! Files calval reads and writes, and the one way it writes them: atomically.
 
 pub mod telemetry;
+pub mod toml_doc;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

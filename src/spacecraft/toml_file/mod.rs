@@ -78,7 +78,6 @@
 //! level). See [`SpacecraftError`] and [`Problem`].
 
 mod error;
-mod locate;
 mod schema;
 mod validate;
 
@@ -93,7 +92,7 @@ pub use validate::{
     INERTIA_TRIANGLE_REL,
 };
 
-use locate::{Document, child_path};
+use crate::io::toml_doc::{TomlFault, TomlFaultKind, decode};
 use schema::RawSpacecraft;
 
 use super::Spacecraft;
@@ -113,8 +112,7 @@ impl Spacecraft {
 
     /// Parses and checks a spacecraft description; `path` only names the file in errors.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Spacecraft> {
-        let doc = Document::parse(text).map_err(|e| syntax_error(text, path, &e))?;
-        let raw: RawSpacecraft = toml::from_str(text).map_err(|e| decode_error(&doc, path, &e))?;
+        let (doc, raw): (_, RawSpacecraft) = decode(text).map_err(|f| located_error(path, f))?;
         validate::build(&raw, text).map_err(|fault| SpacecraftError::BadValue {
             path: path.to_owned(),
             line: doc.line(fault.span.start),
@@ -124,50 +122,29 @@ impl Spacecraft {
     }
 }
 
-fn syntax_error(text: &str, path: &Path, error: &toml::de::Error) -> SpacecraftError {
-    let offset = error.span().map_or(0, |s| s.start).min(text.len());
-    let line_start = text.as_bytes()[..offset]
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |i| i + 1);
-    SpacecraftError::Syntax {
-        path: path.to_owned(),
-        line: locate::line_of(text, offset),
-        column: offset - line_start + 1,
-        message: error.message().to_owned(),
-    }
-}
-
-/// Sorts serde's messages into unknown key, missing key and wrong type.
-fn decode_error(doc: &Document<'_>, path: &Path, error: &toml::de::Error) -> SpacecraftError {
-    let span = error.span().unwrap_or(0..0);
-    let line = doc.line(span.start);
+/// Names a located TOML failure as a spacecraft-file error.
+fn located_error(path: &Path, fault: TomlFault) -> SpacecraftError {
     let path = path.to_owned();
-    let message = error.message();
-    if let Some(rest) = message.strip_prefix("unknown field `") {
-        let expected = rest
-            .split_once("`, expected ")
-            .map_or("", |(_, e)| e)
-            .to_owned();
-        SpacecraftError::UnknownKey {
+    let (line, key) = (fault.line, fault.key);
+    match fault.kind {
+        TomlFaultKind::Syntax { column, message } => SpacecraftError::Syntax {
             path,
             line,
-            key: doc.key_at(&span),
+            column,
+            message,
+        },
+        TomlFaultKind::UnknownKey { expected } => SpacecraftError::UnknownKey {
+            path,
+            line,
+            key,
             expected,
-        }
-    } else if let Some(rest) = message.strip_prefix("missing field `") {
-        let field = rest.split('`').next().unwrap_or(rest);
-        SpacecraftError::MissingKey {
+        },
+        TomlFaultKind::MissingKey => SpacecraftError::MissingKey { path, line, key },
+        TomlFaultKind::WrongType { message } => SpacecraftError::WrongType {
             path,
             line,
-            key: child_path(&doc.table_at(&span), field),
-        }
-    } else {
-        SpacecraftError::WrongType {
-            path,
-            line,
-            key: doc.key_at(&span),
-            message: message.to_owned(),
-        }
+            key,
+            message,
+        },
     }
 }

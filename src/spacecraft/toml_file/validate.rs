@@ -7,8 +7,8 @@ use nalgebra::{Matrix3, Vector3};
 use toml::Spanned;
 
 use super::error::Problem;
-use super::locate::line_of;
 use super::schema::{Mat3, Num, RawIr, RawMaterial, RawPhotodiode, RawSpacecraft, RawUv, Vec3};
+use crate::io::toml_doc::line_of;
 use crate::spacecraft::{
     HysteresisRod, IrHorizonSensor, Magnetometer, Photodiode, RodMaterial, Spacecraft,
     TelemetryColumns, UvSensor,
