@@ -9,6 +9,7 @@ pub mod geomag;
 pub mod io;
 pub mod orbit;
 pub mod sensors;
+pub mod simulate;
 pub mod spacecraft;
 pub mod sun;
 pub mod time;

@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch (binary only).
 
 mod env;
+mod simulate;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -56,6 +57,8 @@ struct Cli {
 enum Command {
     /// Orbit, geomagnetic field and Sun along a TLE's orbit, one CSV row per step.
     Env(env::EnvArgs),
+    /// A telemetry pass of known truth from a scenario: DIR/telemetry.csv and DIR/truth.json.
+    Simulate(simulate::SimulateArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
@@ -81,6 +84,7 @@ pub fn run() -> Result<Outcome, CliError> {
     };
     match cli.command {
         Command::Env(args) => env::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
 }

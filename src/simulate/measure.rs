@@ -1,0 +1,176 @@
+//! Sensor readings of a simulated pass: every sensor of the spacecraft at every telemetry time, with
+//! its error model, then the injected faults.
+
+use nalgebra::{Matrix3, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::motion::PassEnvironment;
+use super::scenario::Scenario;
+use super::{Result, SimulateError};
+use crate::dynamics::AttitudeState;
+use crate::frames::dcm_of;
+use crate::io::telemetry::Telemetry;
+use crate::sensors::albedo::AlbedoModel;
+use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
+use crate::sensors::{ir, photodiode, uv};
+use crate::spacecraft::Spacecraft;
+
+/// Stream offset of the fault generator's seed, so that faults and noise are independent.
+const FAULT_STREAM: u64 = 0x5EED_FA17;
+
+/// What the sensors read, with the parts the truth records.
+pub(super) struct Measured {
+    pub telemetry: Telemetry,
+    /// True field in body axes, nT.
+    pub b_body_nt: Vec<Vector3<f64>>,
+    /// Sun direction in body axes.
+    pub sun_body_unit: Vec<Vector3<f64>>,
+    /// Albedo share of each photodiode's output, counts, `[sample][photodiode]`.
+    pub pd_albedo_counts: Vec<Vec<f64>>,
+    /// IR boresight angle from the limb, alpha - rho, rad (negative on the disk).
+    pub ir_alpha_minus_rho_rad: Vec<f64>,
+    /// Magnetometer error model used.
+    pub magnetometer: MagnetometerErrors,
+    /// Cells left empty: (sample index, column name).
+    pub missing: Vec<(usize, String)>,
+    /// Samples whose magnetometer reading is an outlier.
+    pub outliers: Vec<usize>,
+}
+
+/// Evaluates every sensor at every sample.
+pub(super) fn measure(
+    sc: &Spacecraft,
+    scenario: &Scenario,
+    env: &PassEnvironment,
+    states: &[AttitudeState],
+) -> Result<Measured> {
+    let angles = NonOrthogonality {
+        a_xy_rad: scenario.magnetometer.nonorthogonality_rad.x,
+        a_zx_rad: scenario.magnetometer.nonorthogonality_rad.y,
+        a_zy_rad: scenario.magnetometer.nonorthogonality_rad.z,
+    };
+    let noise_nt = sc.magnetometer.noise_sigma_nt;
+    let mag = MagnetometerErrors::from_scale_and_angles(
+        &scenario.magnetometer.scale,
+        &angles,
+        &scenario.magnetometer.bias_nt,
+        noise_nt,
+    )
+    .map_err(|e| SimulateError::Sensor(e.to_string()))?;
+    let albedo =
+        AlbedoModel::uniform(scenario.albedo).map_err(|e| SimulateError::Sensor(e.to_string()))?;
+    let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
+    let n = env.samples.len();
+    let mut m = Measured {
+        telemetry: Telemetry {
+            times: env.times.clone(),
+            mag_nt: vec![],
+            photodiodes: vec![],
+            uv: vec![],
+            ir: vec![],
+        },
+        b_body_nt: Vec::with_capacity(n),
+        sun_body_unit: Vec::with_capacity(n),
+        pd_albedo_counts: Vec::with_capacity(n),
+        ir_alpha_minus_rho_rad: Vec::with_capacity(n),
+        magnetometer: mag,
+        missing: vec![],
+        outliers: vec![],
+    };
+    for (s, state) in env.samples.iter().zip(states) {
+        let dcm_teme_to_body: Matrix3<f64> = dcm_of(&state.q_orb_to_body) * s.dcm_teme_to_orb;
+        let b_body_nt = dcm_of(&state.q_orb_to_body) * s.b_orb_nt;
+        let sun_body_unit = dcm_teme_to_body * s.sun_teme_unit;
+        let b_meas = m
+            .magnetometer
+            .measure(&(sc.magnetometer.dcm_body_to_mag * b_body_nt), &mut rng);
+        m.telemetry
+            .mag_nt
+            .push([Some(b_meas.x), Some(b_meas.y), Some(b_meas.z)]);
+        let sources = albedo
+            .sources(&s.orbit.r_teme_km, &s.r_sun_teme_km.normalize())
+            .map_err(|e| SimulateError::Sensor(e.to_string()))?;
+        let (mut pd_row, mut pd_albedo) = (
+            Vec::with_capacity(sc.photodiodes.len()),
+            Vec::with_capacity(sc.photodiodes.len()),
+        );
+        for pd in &sc.photodiodes {
+            let normal_teme = dcm_teme_to_body.transpose() * pd.normal_body;
+            let input = photodiode::PhotodiodeInput {
+                sun_body_unit,
+                illum_fraction: s.illum,
+                albedo_irradiance_rel: sources.irradiance_on(&normal_teme, pd.half_angle_rad),
+            };
+            let reading = photodiode::output(pd, &input, &mut rng);
+            pd_row.push(Some(reading.output_counts));
+            pd_albedo.push(reading.albedo_counts);
+        }
+        m.telemetry.photodiodes.push(pd_row);
+        m.pd_albedo_counts.push(pd_albedo);
+        m.telemetry.uv.push(
+            sc.uv
+                .as_ref()
+                .map(|u| uv::output(u, &sun_body_unit, s.illum, &mut rng)),
+        );
+        let ir_reading = match &sc.ir {
+            Some(sensor) => {
+                let input = ir::IrInput {
+                    boresight_unit: dcm_teme_to_body.transpose() * sensor.axis_body,
+                    r_sat_km: s.orbit.r_teme_km,
+                    sun_unit: s.sun_teme_unit,
+                    illum_fraction: s.illum,
+                };
+                Some(
+                    ir::output(sensor, &input, &mut rng)
+                        .map_err(|e| SimulateError::Sensor(e.to_string()))?,
+                )
+            }
+            None => None,
+        };
+        m.telemetry.ir.push(ir_reading.map(|r| r.output_counts));
+        m.ir_alpha_minus_rho_rad
+            .push(ir_reading.map_or(f64::NAN, |r| r.alpha_minus_rho_rad));
+        m.b_body_nt.push(b_body_nt);
+        m.sun_body_unit.push(sun_body_unit);
+    }
+    inject_faults(sc, scenario, &mut m);
+    Ok(m)
+}
+
+/// Outliers on the magnetometer and empty cells everywhere, from their own random stream.
+fn inject_faults(sc: &Spacecraft, scenario: &Scenario, m: &mut Measured) {
+    let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed ^ FAULT_STREAM);
+    let size_nt = scenario.outlier_sigma * sc.magnetometer.noise_sigma_nt;
+    for k in 0..m.telemetry.times.len() {
+        if rng.random::<f64>() < scenario.outlier_rate {
+            let dir = Vector3::<f64>::from_fn(|_, _| StandardNormal.sample(&mut rng))
+                .try_normalize(1e-12)
+                .unwrap_or_else(Vector3::x);
+            for (axis, cell) in m.telemetry.mag_nt[k].iter_mut().enumerate() {
+                *cell = cell.map(|v| v + size_nt * dir[axis]);
+            }
+            m.outliers.push(k);
+        }
+        let columns = &sc.columns;
+        let mut maybe_drop = |rng: &mut ChaCha8Rng, cell: &mut Option<f64>, name: &str| {
+            if cell.is_some() && rng.random::<f64>() < scenario.missing_rate {
+                *cell = None;
+                m.missing.push((k, name.to_owned()));
+            }
+        };
+        for axis in 0..3 {
+            maybe_drop(
+                &mut rng,
+                &mut m.telemetry.mag_nt[k][axis],
+                &columns.mag[axis],
+            );
+        }
+        for (p, name) in columns.photodiodes.iter().enumerate() {
+            maybe_drop(&mut rng, &mut m.telemetry.photodiodes[k][p], name);
+        }
+        maybe_drop(&mut rng, &mut m.telemetry.uv[k], &columns.uv);
+        maybe_drop(&mut rng, &mut m.telemetry.ir[k], &columns.ir);
+    }
+}

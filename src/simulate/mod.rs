@@ -1,0 +1,132 @@
+//! The telemetry simulator: a pass of known truth, written as the telemetry every estimator reads.
+//!
+//! A [`Scenario`] gives the orbit (a TLE file), the start, length and rate, the initial attitude and
+//! rate, the torques, the sensor errors and a seed. [`simulate`] propagates the orbit (SGP4), the field
+//! (IGRF-14) and the Sun, integrates the attitude dynamics, evaluates every sensor of the
+//! [`Spacecraft`] with its error model, and injects missing cells and outliers. The same seed gives the
+//! same bytes.
+//!
+//! # Sensor error models
+//! - magnetometer: B_meas = M B_true + b + noise in magnetometer axes ([`crate::sensors::magnetometer`]);
+//! - photodiodes: I0 cos(phi) inside the cone scaled by the lit fraction, plus the dark level, plus the
+//!   Earth's albedo (Lambertian sphere of the scenario's albedo over the visible cap), plus noise;
+//! - UV sensor: cosine response inside its cone, no albedo;
+//! - IR horizon sensor: smooth step from space to Earth level across the limb (Earth radius plus the
+//!   atmosphere height), a Sun spike, noise; the true crossing times go into the truth;
+//! - faults: each cell is left empty with probability `missing_rate` and each magnetometer sample is
+//!   replaced by an outlier (the true reading plus `outlier_sigma` noise sigmas in a random direction)
+//!   with probability `outlier_rate`, both drawn from a second random stream so that the sensor noise
+//!   does not change with the fault rates; both are listed in the truth.
+
+mod measure;
+mod motion;
+pub mod scenario;
+mod truth;
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+pub use motion::{ENV_TABLE_STEP_S, MU_EARTH_KM3_S2, PassEnvironment, dynamics_sample};
+pub use scenario::Scenario;
+pub use truth::Truth;
+
+use crate::environment::EnvironmentModel;
+use crate::geomag::IgrfModel;
+use crate::io::telemetry::Telemetry;
+use crate::orbit::{Orbit, TleFile};
+use crate::spacecraft::Spacecraft;
+
+/// Errors of the simulator.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum SimulateError {
+    /// A file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The scenario file is wrong.
+    #[error("{}:{line}: {}{reason}", path.display(), if key.is_empty() { String::new() } else { format!("key `{key}`: ") })]
+    Scenario {
+        /// The scenario file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// Dotted key.
+        key: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The orbit could not be set up.
+    #[error(transparent)]
+    Orbit(#[from] crate::orbit::OrbitError),
+    /// The environment could not be sampled.
+    #[error(transparent)]
+    Environment(#[from] crate::environment::EnvironmentError),
+    /// The field model could not be loaded.
+    #[error(transparent)]
+    Geomag(#[from] crate::geomag::GeomagError),
+    /// The attitude dynamics failed.
+    #[error("attitude dynamics: {0}")]
+    Dynamics(#[from] crate::dynamics::DynamicsError),
+    /// The dynamics' environment table could not be built.
+    #[error("environment table: {0}")]
+    Table(#[from] crate::dynamics::environment::EnvironmentError),
+    /// A sensor model refused its inputs.
+    #[error("sensor model: {0}")]
+    Sensor(String),
+    /// An output could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::io::WriteError),
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, SimulateError>;
+
+/// A simulated pass: the telemetry and the truth behind it.
+#[derive(Debug, Clone)]
+pub struct SimulatedPass {
+    /// The telemetry, as `calval` reads it.
+    pub telemetry: Telemetry,
+    /// The truth: attitude, rates, true field, sensor errors, crossings, faults.
+    pub truth: Truth,
+    /// A warning about the element set's age, to show the user.
+    pub tle_warning: Option<String>,
+}
+
+/// Simulates a pass.
+pub fn simulate(spacecraft: &Spacecraft, scenario: &Scenario) -> Result<SimulatedPass> {
+    let tle = TleFile::read(&scenario.tle)?;
+    let choice = tle.choose_for(&scenario.start);
+    let orbit = Orbit::new(choice.set)?;
+    let igrf = IgrfModel::igrf14()?;
+    let model = EnvironmentModel::new(&orbit, &igrf);
+    let env = PassEnvironment::new(&model, scenario)?;
+    let states = motion::true_motion(spacecraft, scenario, &env)?;
+    let measured = measure::measure(spacecraft, scenario, &env, &states)?;
+    let truth = Truth::new(spacecraft, scenario, choice.set, &env, &states, &measured)?;
+    Ok(SimulatedPass {
+        telemetry: measured.telemetry,
+        truth,
+        tle_warning: choice.warning.clone(),
+    })
+}
+
+impl SimulatedPass {
+    /// Writes `dir/telemetry.csv` and `dir/truth.json` (each atomically), creating `dir`.
+    pub fn write(&self, dir: &std::path::Path, spacecraft: &Spacecraft) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(|source| SimulateError::Io {
+            path: dir.to_owned(),
+            source,
+        })?;
+        let csv = self.telemetry.to_csv_string(&spacecraft.columns);
+        let json = self.truth.to_json();
+        crate::io::write_atomic(&dir.join("telemetry.csv"), csv.as_bytes())?;
+        crate::io::write_atomic(&dir.join("truth.json"), json.as_bytes())?;
+        Ok(())
+    }
+}
