@@ -12,7 +12,7 @@ use super::{Result, SimulateError};
 use crate::dynamics::AttitudeState;
 use crate::frames::dcm_of;
 use crate::io::telemetry::Telemetry;
-use crate::sensors::albedo::AlbedoModel;
+use crate::sensors::albedo::{AlbedoModel, UniformAlbedo};
 use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
 use crate::sensors::{ir, photodiode, uv};
 use crate::spacecraft::Spacecraft;
@@ -59,8 +59,11 @@ pub(super) fn measure(
         noise_nt,
     )
     .map_err(|e| SimulateError::Sensor(e.to_string()))?;
-    let albedo =
-        AlbedoModel::uniform(scenario.albedo).map_err(|e| SimulateError::Sensor(e.to_string()))?;
+    let albedo = AlbedoModel::new(
+        scenario.albedo_grid,
+        UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?,
+    )
+    .map_err(sensor_error)?;
     let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
     let n = env.samples.len();
     let mut m = Measured {
@@ -173,4 +176,8 @@ fn inject_faults(sc: &Spacecraft, scenario: &Scenario, m: &mut Measured) {
         maybe_drop(&mut rng, &mut m.telemetry.uv[k], &columns.uv);
         maybe_drop(&mut rng, &mut m.telemetry.ir[k], &columns.ir);
     }
+}
+
+fn sensor_error(e: impl std::fmt::Display) -> SimulateError {
+    SimulateError::Sensor(e.to_string())
 }

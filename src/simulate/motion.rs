@@ -13,7 +13,7 @@ use crate::spacecraft::Spacecraft;
 use crate::time::Epoch;
 
 /// Earth's gravitational parameter, km^3/s^2 (WGS84 / EGM96).
-pub const MU_EARTH_KM3_S2: f64 = 398_600.4418;
+pub const MU_EARTH_KM3_S2: f64 = 398_600.441_8;
 /// Step of the environment table the dynamics interpolate, s: the field turns in orbital axes at
 /// about twice the orbital rate, so cubic interpolation over 1 s is good to far below 1 nT.
 pub const ENV_TABLE_STEP_S: f64 = 1.0;

@@ -28,6 +28,8 @@
 //!
 //! [optical]
 //! albedo = 0.3                          # Lambertian Earth, uniform albedo
+//! albedo_rings = 24                     # albedo grid over the visible cap: rings of nadir angle ...
+//! albedo_sectors = 48                   # ... times azimuth sectors
 //!
 //! [faults]
 //! missing_rate = 0.0                    # fraction of cells left empty
@@ -44,6 +46,7 @@ use toml::Spanned;
 use super::{Result, SimulateError};
 use crate::dynamics::TorqueSwitches;
 use crate::io::toml_doc::{Document, TomlFaultKind, decode};
+use crate::sensors::albedo::AlbedoSettings;
 use crate::time::Epoch;
 
 /// The initial attitude of a scenario.
@@ -98,6 +101,8 @@ pub struct Scenario {
     pub magnetometer: MagnetometerTruth,
     /// Earth albedo.
     pub albedo: f64,
+    /// Grid of the albedo integration over the visible cap.
+    pub albedo_grid: AlbedoSettings,
     /// Fraction of cells left empty.
     pub missing_rate: f64,
     /// Fraction of magnetometer samples replaced by outliers.
@@ -177,6 +182,8 @@ struct RawMagnetometer {
 struct RawOptical {
     #[serde(default = "default_albedo")]
     albedo: Spanned<f64>,
+    albedo_rings: Option<Spanned<usize>>,
+    albedo_sectors: Option<Spanned<usize>>,
 }
 
 fn default_albedo() -> Spanned<f64> {
@@ -187,6 +194,8 @@ impl Default for RawOptical {
     fn default() -> Self {
         Self {
             albedo: default_albedo(),
+            albedo_rings: None,
+            albedo_sectors: None,
         }
     }
 }
@@ -300,6 +309,7 @@ impl Scenario {
                     .map(f64::to_radians),
             },
             albedo: check.fraction(&raw.optical.albedo)?,
+            albedo_grid: check.albedo_grid(&raw.optical)?,
             missing_rate: check.fraction(&faults.missing_rate)?,
             outlier_rate: check.fraction(&faults.outlier_rate)?,
             outlier_sigma: check.positive(&faults.outlier_sigma)?,
@@ -330,6 +340,28 @@ impl Checker<'_> {
             Ok(v)
         } else {
             Err(self.bad(value, format!("must be positive, found {v}")))
+        }
+    }
+
+    fn albedo_grid(&self, optical: &RawOptical) -> Result<AlbedoSettings> {
+        let default = AlbedoSettings::default();
+        let grid = AlbedoSettings {
+            rings: optical
+                .albedo_rings
+                .as_ref()
+                .map_or(default.rings, |v| *v.get_ref()),
+            sectors: optical
+                .albedo_sectors
+                .as_ref()
+                .map_or(default.sectors, |v| *v.get_ref()),
+        };
+        match (grid.validate(), &optical.albedo_rings) {
+            (Ok(()), _) => Ok(grid),
+            (Err(e), Some(rings)) => Err(self.bad(rings, e.to_string())),
+            (Err(e), None) => Err(self.bad(
+                optical.albedo_sectors.as_ref().expect("one was given"),
+                e.to_string(),
+            )),
         }
     }
 
