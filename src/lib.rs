@@ -8,6 +8,7 @@ pub mod frames;
 pub mod geomag;
 pub mod io;
 pub mod orbit;
+pub mod report;
 pub mod sensors;
 pub mod simulate;
 pub mod spacecraft;
