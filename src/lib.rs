@@ -14,3 +14,4 @@ pub mod simulate;
 pub mod spacecraft;
 pub mod sun;
 pub mod time;
+pub mod validate;

@@ -1,0 +1,245 @@
+//! Data quality of a telemetry pass, checked before anything is estimated from it: sampling and
+//! gaps, missing cells, magnetometer units, saturation and outliers.
+
+use serde::Serialize;
+
+use crate::io::telemetry::Telemetry;
+
+/// Plausible range of the geomagnetic field magnitude in low Earth orbit plus a magnetometer bias, nT.
+pub const MAG_PLAUSIBLE_NT: (f64, f64) = (5_000.0, 200_000.0);
+/// A step longer than this many median steps is a gap.
+pub const GAP_FACTOR: f64 = 1.5;
+/// Robust z-score (in scaled median absolute deviations) beyond which a sample is an outlier.
+pub const OUTLIER_Z: f64 = 8.0;
+/// Consecutive identical extreme values that count as saturation.
+pub const SATURATION_RUN: usize = 5;
+
+/// A gap in the sampling.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Gap {
+    /// Last time before the gap (ISO 8601).
+    pub after: String,
+    /// Length of the gap, s.
+    pub length_s: f64,
+}
+
+/// What the quality check found.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DataQuality {
+    /// Number of rows.
+    pub samples: usize,
+    /// First to last time, s.
+    pub span_s: f64,
+    /// Median sampling step, s.
+    pub median_step_s: f64,
+    /// Gaps longer than [`GAP_FACTOR`] median steps.
+    pub gaps: Vec<Gap>,
+    /// Missing cells per column: (column, count).
+    pub missing: Vec<(String, usize)>,
+    /// Median magnetometer magnitude, nT.
+    pub mag_median_nt: Option<f64>,
+    /// Rows whose magnetometer magnitude is an outlier (0-based).
+    pub mag_outlier_rows: Vec<usize>,
+    /// Columns with runs of identical extreme values (saturation).
+    pub saturated: Vec<String>,
+    /// Human-readable warnings (units that look wrong, too few samples, ...).
+    pub warnings: Vec<String>,
+}
+
+/// Checks one pass; `names` are the column names in the order mag x, y, z, photodiodes, uv, ir.
+pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
+    let steps: Vec<f64> = t
+        .times
+        .windows(2)
+        .map(|w| w[1].seconds_since(&w[0]))
+        .collect();
+    let median_step_s = median(&steps).unwrap_or(0.0);
+    let gaps = steps
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| median_step_s > 0.0 && **s > GAP_FACTOR * median_step_s)
+        .map(|(k, s)| Gap {
+            after: t.times[k].to_iso8601_ms(),
+            length_s: *s,
+        })
+        .collect();
+    let columns = columns(t);
+    let missing = names
+        .iter()
+        .zip(&columns)
+        .map(|(n, c)| (n.clone(), c.iter().filter(|v| v.is_none()).count()))
+        .collect();
+    let saturated = names
+        .iter()
+        .zip(&columns)
+        .filter(|(_, c)| saturates(c))
+        .map(|(n, _)| n.clone())
+        .collect();
+    let magnitudes: Vec<f64> = t
+        .mag_nt
+        .iter()
+        .map(|m| match m {
+            [Some(x), Some(y), Some(z)] => (x * x + y * y + z * z).sqrt(),
+            _ => f64::NAN,
+        })
+        .collect();
+    let mag_median_nt = median(
+        &magnitudes
+            .iter()
+            .copied()
+            .filter(|x| x.is_finite())
+            .collect::<Vec<_>>(),
+    );
+    let mut warnings = Vec::new();
+    if let Some(m) = mag_median_nt.filter(|m| *m < MAG_PLAUSIBLE_NT.0 || *m > MAG_PLAUSIBLE_NT.1) {
+        let hint = if (5.0..200.0).contains(&m) {
+            " (the values look like microtesla: the telemetry must be in nT)"
+        } else {
+            ""
+        };
+        warnings.push(format!(
+            "median magnetometer magnitude {m:.1} is outside {MAG_PLAUSIBLE_NT:?} nT{hint}"
+        ));
+    }
+    if t.times.len() < 10 {
+        warnings.push(format!("only {} samples", t.times.len()));
+    }
+    DataQuality {
+        samples: t.times.len(),
+        span_s: t.times.last().map_or(0.0, |l| l.seconds_since(&t.times[0])),
+        median_step_s,
+        gaps,
+        missing,
+        mag_median_nt,
+        mag_outlier_rows: outliers(&magnitudes),
+        saturated,
+        warnings,
+    }
+}
+
+fn columns(t: &Telemetry) -> Vec<Vec<Option<f64>>> {
+    let mut cols: Vec<Vec<Option<f64>>> = (0..3)
+        .map(|a| t.mag_nt.iter().map(|m| m[a]).collect())
+        .collect();
+    let n_pd = t.photodiodes.first().map_or(0, Vec::len);
+    cols.extend((0..n_pd).map(|p| {
+        t.photodiodes
+            .iter()
+            .map(|r| r.get(p).copied().flatten())
+            .collect()
+    }));
+    cols.push(t.uv.clone());
+    cols.push(t.ir.clone());
+    cols
+}
+
+fn median(v: &[f64]) -> Option<f64> {
+    crate::validate::stats::Quantiles::of(v.iter().copied()).map(|q| q.q50)
+}
+
+/// Rows whose value departs from a running median of 11 samples by more than [`OUTLIER_Z`] scaled MADs
+/// of those departures.
+fn outliers(values: &[f64]) -> Vec<usize> {
+    const HALF: usize = 5;
+    let departures: Vec<f64> = (0..values.len())
+        .map(|k| {
+            let window: Vec<f64> =
+                values[k.saturating_sub(HALF)..(k + HALF + 1).min(values.len())].to_vec();
+            median(&window).map_or(f64::NAN, |m| values[k] - m)
+        })
+        .collect();
+    let abs: Vec<f64> = departures.iter().map(|d| d.abs()).collect();
+    let Some(mad) = median(&abs) else {
+        return vec![];
+    };
+    let scale = (1.4826 * mad).max(1e-9);
+    departures
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| d.abs() > OUTLIER_Z * scale)
+        .map(|(k, _)| k)
+        .collect()
+}
+
+/// True when the column's extreme value repeats [`SATURATION_RUN`] times in a row.
+fn saturates(column: &[Option<f64>]) -> bool {
+    let finite: Vec<f64> = column.iter().flatten().copied().collect();
+    let Some(max) = finite.iter().copied().reduce(f64::max) else {
+        return false;
+    };
+    let min = finite.iter().copied().fold(f64::INFINITY, f64::min);
+    if max - min <= 0.0 {
+        return false;
+    }
+    let mut run = 0;
+    for v in column {
+        run = if v.is_some_and(|x| x >= max) {
+            run + 1
+        } else {
+            0
+        };
+        if run >= SATURATION_RUN {
+            return true;
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::time::Epoch;
+
+    fn pass(n: usize, mag: impl Fn(usize) -> f64) -> Telemetry {
+        let t0 = Epoch::parse_iso8601("2017-10-02T12:00:00Z").unwrap();
+        let mut times: Vec<Epoch> = (0..n).map(|k| t0.add_seconds(k as f64).unwrap()).collect();
+        times[n - 1] = t0.add_seconds(n as f64 + 30.0).unwrap(); // a gap before the last sample
+        Telemetry {
+            times,
+            mag_nt: (0..n)
+                .map(|k| [Some(mag(k)), Some(0.0), Some(0.0)])
+                .collect(),
+            photodiodes: (0..n)
+                .map(|k| vec![Some(if k > 20 && k < 30 { 4095.0 } else { k as f64 })])
+                .collect(),
+            uv: vec![None; n],
+            ir: vec![None; n],
+        }
+    }
+
+    fn names() -> Vec<String> {
+        ["mag_x", "mag_y", "mag_z", "pd1", "uv", "ir"]
+            .map(String::from)
+            .to_vec()
+    }
+
+    #[test]
+    fn finds_gaps_missing_saturation_and_outliers() {
+        let q = check(
+            &pass(100, |k| {
+                if k == 50 {
+                    90_000.0
+                } else {
+                    30_000.0 + k as f64
+                }
+            }),
+            &names(),
+        );
+        assert_eq!(q.gaps.len(), 1);
+        assert!((q.gaps[0].length_s - 32.0).abs() < 1e-9);
+        assert_eq!(q.missing[4], ("uv".to_owned(), 100));
+        assert_eq!(q.saturated, vec!["pd1".to_owned()]);
+        assert!(q.mag_outlier_rows.contains(&50), "{:?}", q.mag_outlier_rows);
+        assert!(q.warnings.is_empty(), "{:?}", q.warnings);
+    }
+
+    #[test]
+    fn flags_microtesla() {
+        let q = check(&pass(100, |k| 30.0 + 0.01 * k as f64), &names());
+        assert!(
+            q.warnings.iter().any(|w| w.contains("microtesla")),
+            "{:?}",
+            q.warnings
+        );
+    }
+}

@@ -1,0 +1,94 @@
+//! Residual statistics as quantiles, and verdicts against thresholds.
+
+use serde::Serialize;
+
+/// Quantiles of a set of residuals (absolute values are the caller's choice).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Quantiles {
+    /// Number of finite values.
+    pub n: usize,
+    /// Median.
+    pub q50: f64,
+    /// 95th percentile.
+    pub q95: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Root mean square.
+    pub rms: f64,
+}
+
+impl Quantiles {
+    /// Quantiles of the finite values (linear interpolation between order statistics); `None` when
+    /// there are none.
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Option<Self> {
+        let mut v: Vec<f64> = values.into_iter().filter(|x| x.is_finite()).collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            let pos = p * (v.len() - 1) as f64;
+            let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+            v[lo] + (pos - lo as f64) * (v[hi] - v[lo])
+        };
+        let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+        Some(Self {
+            n: v.len(),
+            q50: q(0.5),
+            q95: q(0.95),
+            max: v[v.len() - 1],
+            rms,
+        })
+    }
+}
+
+/// The outcome of one check.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// Within its threshold.
+    Pass,
+    /// Beyond its threshold.
+    Fail,
+    /// No data to judge.
+    NotAvailable,
+}
+
+impl Verdict {
+    /// Pass when the 95th percentile is within the threshold.
+    pub fn from_q95(stats: Option<&Quantiles>, threshold: f64) -> Self {
+        match stats {
+            Some(s) if s.q95 <= threshold => Verdict::Pass,
+            Some(_) => Verdict::Fail,
+            None => Verdict::NotAvailable,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    #[test]
+    fn quantiles_of_known_sets() {
+        let q = Quantiles::of((1..=101).map(f64::from)).unwrap();
+        assert_eq!(q.n, 101);
+        assert!(
+            (q.q50 - 51.0).abs() < 1e-12
+                && (q.q95 - 96.0).abs() < 1e-12
+                && (q.max - 101.0).abs() < 1e-12
+        );
+        assert!(Quantiles::of([f64::NAN]).is_none());
+        assert_eq!(Verdict::from_q95(None, 1.0), Verdict::NotAvailable);
+    }
+
+    proptest! {
+        #[test]
+        fn quantiles_are_ordered(values in proptest::collection::vec(-1e6f64..1e6, 1..200)) {
+            let q = Quantiles::of(values.iter().copied()).unwrap();
+            prop_assert!(q.q50 <= q.q95 && q.q95 <= q.max);
+            prop_assert!(values.iter().all(|v| *v <= q.max));
+        }
+    }
+}
