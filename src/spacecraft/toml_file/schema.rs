@@ -32,6 +32,10 @@ pub(super) struct RawSpacecraft {
     pub uv: Option<RawUv>,
     pub ir: Option<RawIr>,
     pub telemetry: Option<RawTelemetry>,
+    /// `[design]`: inputs of the design checks, read and checked by `crate::design`.
+    #[serde(default)]
+    #[allow(dead_code)]
+    pub design: Option<toml::Table>,
 }
 
 /// `[magnet]`
