@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod damping;
 pub mod design;
 pub mod dynamics;
 pub mod environment;
