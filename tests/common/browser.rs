@@ -65,17 +65,16 @@ pub fn check_in_browser(html: &Path, figure_ids: &[&str]) {
     );
 }
 
-/// Runs tidy on `html` and fails on any error (warnings are allowed: tidy does not know every SVG
-/// attribute).
+/// Runs tidy on `html` and fails on any error or warning (misnested or stray tags, bad attributes).
 pub fn check_html_valid(html: &Path) {
     let o = Command::new("tidy")
-        .args(["-q", "-e", "--show-warnings", "no"])
+        .args(["-q", "-e"])
         .arg(html)
         .output()
         .expect("tidy runs (apt-get install tidy)");
     let report = String::from_utf8_lossy(&o.stderr);
     assert!(
-        o.status.code().is_some_and(|c| c <= 1) && !report.contains("Error:"),
+        o.status.success() && report.trim().is_empty(),
         "tidy: {report}"
     );
 }
