@@ -12,6 +12,7 @@ use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
 
 use crate::report::{Figure, Series};
+use crate::time::Epoch;
 
 /// One pass: when, and how fast the body turned.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -47,6 +48,10 @@ pub struct DampingFit {
     pub orientation_day: Option<f64>,
     /// Its 1-sigma, days.
     pub orientation_day_sigma: Option<f64>,
+    /// The launch time the days count from (ISO 8601 UTC).
+    pub launch: String,
+    /// The predicted date of magnetic orientation (ISO 8601 UTC).
+    pub orientation_date: Option<String>,
 }
 
 /// Errors of the damping fit.
@@ -62,7 +67,11 @@ pub enum DampingError {
 }
 
 /// Fits the trend.
-pub fn fit(passes: Vec<RatePoint>, threshold_deg_s: f64) -> Result<DampingFit, DampingError> {
+pub fn fit(
+    passes: Vec<RatePoint>,
+    threshold_deg_s: f64,
+    launch: &Epoch,
+) -> Result<DampingFit, DampingError> {
     let mut days: Vec<f64> = passes.iter().map(|p| p.days_since_launch).collect();
     days.sort_by(f64::total_cmp);
     days.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
@@ -118,6 +127,10 @@ pub fn fit(passes: Vec<RatePoint>, threshold_deg_s: f64) -> Result<DampingFit, D
         slope_sigma_deg_s_per_day: cov[(1, 1)].sqrt(),
         residual_rms_deg_s: (rss / passes.len() as f64).sqrt(),
         threshold_deg_s,
+        orientation_date: orientation_day
+            .and_then(|d| launch.add_seconds(d * 86_400.0).ok())
+            .map(|t| t.to_iso8601_ms()),
+        launch: launch.to_iso8601_ms(),
         orientation_day,
         orientation_day_sigma,
         passes,
@@ -160,6 +173,10 @@ pub fn figure(fit: &DampingFit) -> Figure {
 mod tests {
     use super::*;
 
+    fn launch() -> Epoch {
+        Epoch::parse_iso8601("2017-08-17T15:21:00Z").unwrap()
+    }
+
     fn point(day: f64, rate: f64) -> RatePoint {
         RatePoint {
             pass: format!("d{day}"),
@@ -177,13 +194,17 @@ mod tests {
             .iter()
             .map(|&d| point(d, 79.0 + slope * d))
             .collect();
-        let f = fit(passes, 1.0).unwrap();
+        let f = fit(passes, 1.0, &launch()).unwrap();
         assert!(
             (f.rate_at_launch_deg_s - 79.0).abs() < 1e-9
                 && (f.slope_deg_s_per_day - slope).abs() < 1e-9
         );
         assert!((f.orientation_day.unwrap() - 36.0).abs() < 1e-9);
         assert!(f.orientation_day_sigma.unwrap() < 1e-6);
+        assert_eq!(
+            f.orientation_date.as_deref(),
+            Some("2017-09-22T15:21:00.000Z")
+        );
     }
 
     #[test]
@@ -198,7 +219,7 @@ mod tests {
         .iter()
         .map(|&(d, r)| point(d, r))
         .collect();
-        let f = fit(passes, 1.0).unwrap();
+        let f = fit(passes, 1.0, &launch()).unwrap();
         assert!(f.slope_sigma_deg_s_per_day > 0.0 && f.orientation_day_sigma.unwrap() > 0.0);
         assert!(matches!(
             fit(vec![point(3.0, 50.0), point(3.0, 40.0)], 1.0),

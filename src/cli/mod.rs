@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch (binary only).
 
+mod damping;
 mod design;
 mod env;
 mod simulate;
@@ -60,6 +61,8 @@ enum Command {
     Env(env::EnvArgs),
     /// A telemetry pass of known truth from a scenario: DIR/telemetry.csv and DIR/truth.json.
     Simulate(simulate::SimulateArgs),
+    /// The rate trend over several passes: linear damping fit and the date of magnetic orientation.
+    Damping(damping::DampingArgs),
     /// The paper's design checks: magnet dipole, magnetic parameter, resonance curves, rod losses.
     Design(design::DesignArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
@@ -88,6 +91,7 @@ pub fn run() -> Result<Outcome, CliError> {
     match cli.command {
         Command::Env(args) => env::run(&args),
         Command::Design(args) => design::run(&args),
+        Command::Damping(args) => damping::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
