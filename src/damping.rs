@@ -222,7 +222,7 @@ mod tests {
         let f = fit(passes, 1.0, &launch()).unwrap();
         assert!(f.slope_sigma_deg_s_per_day > 0.0 && f.orientation_day_sigma.unwrap() > 0.0);
         assert!(matches!(
-            fit(vec![point(3.0, 50.0), point(3.0, 40.0)], 1.0),
+            fit(vec![point(3.0, 50.0), point(3.0, 40.0)], 1.0, &launch()),
             Err(DampingError::TooFewPasses { found: 1 })
         ));
     }
