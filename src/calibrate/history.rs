@@ -1,0 +1,197 @@
+//! The calibration document (JSON) and the spacecraft's calibration history.
+//!
+//! A document is `{"magnetometer": {...}, "pass": {...}}`; the `magnetometer` object is described in
+//! [`super::magnetometer`]. The history of a spacecraft is a folder of such documents (by default
+//! `calib/<spacecraft>/history/`), one per pass, named `magcal_<pass start>.json` with the start as
+//! `YYYY-MM-DDTHH-MM-SS.sssZ` (no colons, sortable). A file there is never overwritten: a second
+//! calibration of the same pass gets a `_2`, `_3`, ... suffix.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+use super::magnetometer::MagnetometerCalibration;
+use crate::time::Epoch;
+
+/// Largest number of same-pass suffixes tried before giving up.
+pub const MAX_SAME_PASS_FILES: u32 = 1000;
+
+/// Errors of reading or writing calibration documents.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum HistoryError {
+    /// A file could not be read or written.
+    #[error("{}: {action}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// `cannot read`, `cannot write`, ...
+        action: &'static str,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A document is not valid JSON of the expected shape.
+    #[error("{}:{line}:{column}: {reason}", path.display())]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The parser's message.
+        reason: String,
+    },
+    /// Every candidate file name for the pass is taken.
+    #[error("{}: {MAX_SAME_PASS_FILES} calibrations of this pass already exist", folder.display())]
+    Full {
+        /// The history folder.
+        folder: PathBuf,
+    },
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, HistoryError>;
+
+/// Where a calibration comes from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PassInfo {
+    /// Spacecraft name.
+    pub spacecraft: String,
+    /// First sample time, ISO 8601 UTC.
+    pub start: String,
+    /// Last sample time, ISO 8601 UTC.
+    pub end: String,
+    /// Telemetry file as given.
+    pub telemetry: String,
+    /// TLE file as given.
+    pub tle: String,
+    /// Prior file as given, if any.
+    pub prior: Option<String>,
+    /// calval version that wrote the document.
+    pub calval_version: String,
+}
+
+/// The calibration document of one pass.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationDocument {
+    /// The magnetometer calibration.
+    pub magnetometer: MagnetometerCalibration,
+    /// The pass it was computed from.
+    pub pass: PassInfo,
+}
+
+impl CalibrationDocument {
+    /// Pretty JSON with a final newline.
+    pub fn to_json(&self) -> String {
+        let mut text = serde_json::to_string_pretty(self).expect("plain data always serialises");
+        text.push('\n');
+        text
+    }
+
+    /// Reads a document; errors name the file, line and column.
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|source| HistoryError::Io {
+            path: path.to_owned(),
+            action: "cannot read",
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|e| HistoryError::Json {
+            path: path.to_owned(),
+            line: e.line(),
+            column: e.column(),
+            reason: e.to_string(),
+        })
+    }
+}
+
+/// The history file stem of a pass starting at `start`: `magcal_2017-10-02T12-02-27.000Z`.
+pub fn file_stem(start: &Epoch) -> String {
+    format!("magcal_{}", start.to_iso8601_ms().replace(':', "-"))
+}
+
+/// Writes `bytes` as a new file in `folder` (created if missing) named after `start`, never replacing
+/// an existing file: the content goes to a temporary file first, which is then hard-linked under the
+/// final name (which fails if the name exists) and removed. Returns the path written.
+pub fn append(folder: &Path, start: &Epoch, bytes: &[u8]) -> Result<PathBuf> {
+    let io = |path: &Path, action: &'static str| {
+        let path = path.to_owned();
+        move |source| HistoryError::Io {
+            path,
+            action,
+            source,
+        }
+    };
+    std::fs::create_dir_all(folder).map_err(io(folder, "cannot create the folder"))?;
+    let stem = file_stem(start);
+    let tmp = folder.join(format!(".{stem}.{}.tmp", std::process::id()));
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()
+    })();
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io(&tmp, "cannot write")(e));
+    }
+    let result = link_first_free(folder, &stem, &tmp);
+    let _ = std::fs::remove_file(&tmp);
+    result
+}
+
+fn link_first_free(folder: &Path, stem: &str, tmp: &Path) -> Result<PathBuf> {
+    for k in 1..=MAX_SAME_PASS_FILES {
+        let name = if k == 1 {
+            format!("{stem}.json")
+        } else {
+            format!("{stem}_{k}.json")
+        };
+        let path = folder.join(name);
+        match std::fs::hard_link(tmp, &path) {
+            Ok(()) => return Ok(path),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(source) => {
+                return Err(HistoryError::Io {
+                    path,
+                    action: "cannot write",
+                    source,
+                });
+            }
+        }
+    }
+    Err(HistoryError::Full {
+        folder: folder.to_owned(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn appends_without_overwriting() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("history");
+        let t = Epoch::parse_iso8601("2017-10-02T12:02:27Z").unwrap();
+        let a = append(&folder, &t, b"first").unwrap();
+        let b = append(&folder, &t, b"second").unwrap();
+        assert_ne!(a, b);
+        assert_eq!(
+            a.file_name().unwrap(),
+            "magcal_2017-10-02T12-02-27.000Z.json"
+        );
+        assert_eq!(
+            b.file_name().unwrap(),
+            "magcal_2017-10-02T12-02-27.000Z_2.json"
+        );
+        assert_eq!(std::fs::read(&a).unwrap(), b"first");
+        assert_eq!(std::fs::read(&b).unwrap(), b"second");
+        assert_eq!(
+            std::fs::read_dir(&folder).unwrap().count(),
+            2,
+            "no temporary file left"
+        );
+    }
+}

@@ -1,0 +1,265 @@
+//! A Levenberg-Marquardt least-squares solver written against argmin's [`Solver`] trait (argmin 0.11
+//! has none).
+//!
+//! Minimises `F(x) = |r(x)|^2` for a problem that implements argmin's [`Operator`] (the residual
+//! vector `r`) and [`Jacobian`] (`J = dr/dx`). Each iteration solves the damped normal equations
+//!
+//! ```text
+//! (J^T J + mu D) dx = -J^T r,      D = diag(J^T J)  (Marquardt's scaling, floored)
+//! ```
+//!
+//! and accepts the step when the cost drops; the damping `mu` follows Nielsen's gain-ratio rule
+//! (shrink by `max(1/3, 1 - (2 rho - 1)^3)` after a good step, double repeatedly after a bad one).
+//! The scaling by `diag(J^T J)` makes the steps invariant to the units of each parameter.
+//!
+//! Termination: [`TerminationReason::SolverConverged`] when the relative cost decrease of an accepted
+//! step is below `cost_tol_rel` or the step is below `step_tol_rel` of the parameter norm (plus one
+//! unit), `SolverExit("no_decrease")` when no damping gives a decrease, and argmin's
+//! `MaxItersReached` otherwise.
+//!
+//! # References
+//! K. Madsen, H. B. Nielsen, O. Tingleff, "Methods for non-linear least squares problems", DTU 2004,
+//! section 3.2 (damping update eq. 3.16).
+
+use argmin::core::{
+    Error, IterState, Jacobian, KV, Operator, Problem, Solver, State, TerminationReason,
+    TerminationStatus,
+};
+use nalgebra::{DMatrix, DVector};
+
+/// The argmin state used by [`LevenbergMarquardt`].
+pub type LmState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
+
+/// Levenberg-Marquardt with Marquardt scaling and Nielsen's damping update.
+#[derive(Debug, Clone)]
+pub struct LevenbergMarquardt {
+    /// Initial damping relative to the largest diagonal of `J^T J` scaling (default 1e-3).
+    pub mu_init: f64,
+    /// Converged when an accepted step lowers the cost by less than this fraction (default 1e-12).
+    pub cost_tol_rel: f64,
+    /// Converged when `|dx| < step_tol_rel (|x| + 1)` (default 1e-10).
+    pub step_tol_rel: f64,
+    /// Largest number of damping increases tried within one iteration (default 30).
+    pub max_damping_tries: u32,
+    mu: f64,
+    nu: f64,
+    done: Option<TerminationReason>,
+}
+
+impl LevenbergMarquardt {
+    /// The default solver with another relative cost tolerance.
+    pub fn with_cost_tol_rel(cost_tol_rel: f64) -> Self {
+        Self {
+            cost_tol_rel,
+            ..Self::default()
+        }
+    }
+}
+
+impl Default for LevenbergMarquardt {
+    fn default() -> Self {
+        Self {
+            mu_init: 1e-3,
+            cost_tol_rel: 1e-12,
+            step_tol_rel: 1e-10,
+            max_damping_tries: 30,
+            mu: 1e-3,
+            nu: 2.0,
+            done: None,
+        }
+    }
+}
+
+/// Floor of the scaling diagonal relative to its largest entry, so that a parameter the data do not
+/// constrain still gets a finite, damped step.
+const DIAG_FLOOR_REL: f64 = 1e-12;
+
+fn cost_of(r: &DVector<f64>) -> f64 {
+    r.norm_squared()
+}
+
+impl<O> Solver<O, LmState> for LevenbergMarquardt
+where
+    O: Operator<Param = DVector<f64>, Output = DVector<f64>>
+        + Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>,
+{
+    fn name(&self) -> &str {
+        "Levenberg-Marquardt"
+    }
+
+    fn init(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
+        let x0 = state
+            .take_param()
+            .ok_or_else(|| Error::msg("Levenberg-Marquardt needs an initial parameter vector"))?;
+        let r0 = problem.apply(&x0)?;
+        let cost = cost_of(&r0);
+        if !cost.is_finite() {
+            return Err(Error::msg(
+                "Levenberg-Marquardt: the initial cost is not finite",
+            ));
+        }
+        self.mu = self.mu_init;
+        self.nu = 2.0;
+        self.done = None;
+        Ok((state.param(x0).residuals(r0).cost(cost), None))
+    }
+
+    fn next_iter(
+        &mut self,
+        problem: &mut Problem<O>,
+        mut state: LmState,
+    ) -> Result<(LmState, Option<KV>), Error> {
+        let x = state
+            .take_param()
+            .ok_or_else(|| Error::msg("LM: no parameter"))?;
+        let r = state
+            .take_residuals()
+            .ok_or_else(|| Error::msg("LM: no residuals"))?;
+        let cost = cost_of(&r);
+        let j = problem.jacobian(&x)?;
+        let jtj = j.tr_mul(&j);
+        let g = j.tr_mul(&r);
+        let d_max = jtj.diagonal().max().max(f64::MIN_POSITIVE);
+        let diag = jtj.diagonal().map(|d| d.max(DIAG_FLOOR_REL * d_max));
+        for _ in 0..self.max_damping_tries {
+            let mut a = jtj.clone();
+            for i in 0..a.nrows() {
+                a[(i, i)] += self.mu * diag[i];
+            }
+            let Some(chol) = a.cholesky() else {
+                self.mu *= self.nu;
+                self.nu *= 2.0;
+                continue;
+            };
+            let dx = -chol.solve(&g);
+            let x_new = &x + &dx;
+            let r_new = problem.apply(&x_new)?;
+            let cost_new = cost_of(&r_new);
+            // Predicted decrease of the linear model: dx^T (mu D dx - g) (Madsen et al. eq. 3.14).
+            let predicted = dx.dot(&(dx.component_mul(&diag) * self.mu - &g));
+            let rho = (cost - cost_new) / predicted.max(f64::MIN_POSITIVE);
+            if cost_new.is_finite() && cost_new < cost && rho > 0.0 {
+                self.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
+                self.nu = 2.0;
+                let small_cost = (cost - cost_new) <= self.cost_tol_rel * cost;
+                let small_step = dx.norm() <= self.step_tol_rel * (x.norm() + 1.0);
+                if small_cost || small_step {
+                    self.done = Some(TerminationReason::SolverConverged);
+                }
+                return Ok((state.param(x_new).residuals(r_new).cost(cost_new), None));
+            }
+            self.mu *= self.nu;
+            self.nu *= 2.0;
+        }
+        // No damping lowers the cost: at a minimum to round-off, or the problem is degenerate.
+        let gradient_small = g.norm() <= 1e-9 * (cost.sqrt() * j.norm() + f64::MIN_POSITIVE);
+        self.done = Some(if gradient_small {
+            TerminationReason::SolverConverged
+        } else {
+            TerminationReason::SolverExit("no_decrease".into())
+        });
+        Ok((state.param(x).residuals(r).cost(cost), None))
+    }
+
+    fn terminate(&mut self, _state: &LmState) -> TerminationStatus {
+        match &self.done {
+            Some(reason) => TerminationStatus::Terminated(reason.clone()),
+            None => TerminationStatus::NotTerminated,
+        }
+    }
+}
+
+/// The outcome of [`solve`].
+#[derive(Debug, Clone)]
+pub struct LmOutcome {
+    /// The best parameters found.
+    pub param: DVector<f64>,
+    /// Their cost `|r|^2`.
+    pub cost: f64,
+    /// Iterations taken.
+    pub iterations: u64,
+    /// True when the solver reported convergence.
+    pub converged: bool,
+}
+
+/// Runs [`LevenbergMarquardt`] from `x0` for at most `max_iterations` iterations.
+pub fn solve<O>(
+    problem: O,
+    solver: LevenbergMarquardt,
+    x0: DVector<f64>,
+    max_iterations: u64,
+) -> Result<LmOutcome, Error>
+where
+    O: Operator<Param = DVector<f64>, Output = DVector<f64>>
+        + Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>,
+{
+    let result = argmin::core::Executor::new(problem, solver)
+        .configure(|s| s.param(x0).max_iters(max_iterations))
+        .timer(false)
+        .run()?;
+    let state = result.state();
+    let param = state
+        .get_best_param()
+        .or(state.get_param())
+        .cloned()
+        .ok_or_else(|| Error::msg("LM: no parameter in the final state"))?;
+    Ok(LmOutcome {
+        param,
+        cost: state.get_best_cost(),
+        iterations: state.get_iter(),
+        converged: matches!(
+            state.get_termination_reason(),
+            Some(TerminationReason::SolverConverged)
+        ),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Rosenbrock as residuals: r = (10 (y - x^2), 1 - x), minimum (1, 1).
+    struct Rosenbrock;
+
+    impl Operator for Rosenbrock {
+        type Param = DVector<f64>;
+        type Output = DVector<f64>;
+        fn apply(&self, p: &DVector<f64>) -> Result<DVector<f64>, Error> {
+            Ok(DVector::from_vec(vec![
+                10.0 * (p[1] - p[0] * p[0]),
+                1.0 - p[0],
+            ]))
+        }
+    }
+
+    impl Jacobian for Rosenbrock {
+        type Param = DVector<f64>;
+        type Jacobian = DMatrix<f64>;
+        fn jacobian(&self, p: &DVector<f64>) -> Result<DMatrix<f64>, Error> {
+            Ok(DMatrix::from_row_slice(
+                2,
+                2,
+                &[-20.0 * p[0], 10.0, -1.0, 0.0],
+            ))
+        }
+    }
+
+    #[test]
+    fn finds_the_rosenbrock_minimum() {
+        const PARAM_TOL: f64 = 1e-8; // zero-residual problem: converges to round-off
+        let out = solve(
+            Rosenbrock,
+            LevenbergMarquardt::default(),
+            DVector::from_vec(vec![-1.2, 1.0]),
+            200,
+        )
+        .unwrap();
+        assert!(out.converged);
+        assert!((out.param[0] - 1.0).abs() < PARAM_TOL, "{}", out.param);
+        assert!((out.param[1] - 1.0).abs() < PARAM_TOL, "{}", out.param);
+    }
+}

@@ -1,0 +1,412 @@
+//! Attitude-independent magnetometer calibration against the reference field magnitude along the
+//! orbit: the paper's bias-only method and a full bias + matrix fit, with 1-sigma uncertainties,
+//! a robust loss, an observability analysis and an optional prior.
+//!
+//! # Model
+//! ```text
+//! B_meas_k = M B_true_k + b + noise,      |B_true_k| = |B_ref_k|  (IGRF at the sample's position)
+//! ```
+//! Only magnitudes are compared, so no attitude is needed. Write `M = S R` (polar decomposition) with
+//! `S = (M M^T)^(1/2)` symmetric positive definite and `R` a rotation. Since
+//! `|M^-1 (B_meas - b)| = |R^T S^-1 (B_meas - b)| = |S^-1 (B_meas - b)|`, magnitudes determine `S`
+//! (6 parameters) and `b` (3) but never `R`: a rotation of the sensor (misalignment) is invisible
+//! without attitude. calval reports **`matrix = S`, the symmetric part, with the rotation assumed
+//! identity** (`matrix_convention: "symmetric"`). To compare with a known `M`, compare with
+//! `(M M^T)^(1/2)`; to apply the calibration use `B_cal = S^-1 (B_meas - b)`, which is the true field
+//! up to the unobservable rotation `R`.
+//!
+//! # Estimators
+//! 1. The paper's method, eq. (4): `Phi(b) = sum_k (|B_ref_k| - |B_meas_k - b|)^2`, minimised by
+//!    Levenberg-Marquardt from the centred linear bias-only estimate. Reported as `paper_bias_nt`.
+//! 2. The full fit: a linear centred start in the spirit of TWOSTEP ([`linear`]), then nonlinear least
+//!    squares on `e_k = |S^-1 (B_meas_k - b)| - |B_ref_k|` with the Levenberg-Marquardt solver of
+//!    [`crate::calibrate::lm`] (an argmin `Solver`). `S^-2 = L L^T` with `L` lower triangular and
+//!    positive (exponential) diagonal, so `S` stays positive definite ([`model`]). The start is the
+//!    lowest-cost of the linear estimate, the bias-only estimate with `S = I`, the prior and (feature
+//!    `sdp`) the semidefinite ellipsoid fit.
+//! 3. Robustness: Huber loss by iteratively reweighted least squares; samples whose final residual
+//!    exceeds `outlier_k_sigma` sigmas are listed in `outliers`.
+//! 4. Uncertainty: covariance `(J^T W J / sigma^2 + prior information)^-1` from the Fisher
+//!    information, mapped to `b` and `S`; `sigma` is the larger of the given sensor noise and the
+//!    residual scatter.
+//! 5. Observability: from the data-only information, the bias direction with the largest sigma
+//!    (`weakest_direction`) and the spread of field directions in the sensor frame. When the data
+//!    alone leave a bias sigma above `bias_sigma_max_nt` or a matrix sigma above `matrix_sigma_max`
+//!    the status is `weakly_observable`: the estimate is not trusted without a prior, and the sigmas
+//!    say by how much.
+//! 6. Prior: a previous calibration with its covariance adds the Gaussian penalty
+//!    `(q - q_prior)^T C^-1 (q - q_prior)` on `q = [b, upper triangle of S]`.
+//!
+//! # JSON (`magnetometer` object of the calibration document)
+//! | key | type | unit | meaning |
+//! | --- | --- | --- | --- |
+//! | `method` | string | | `attitude_independent_lm_huber` |
+//! | `status` | string | | `converged`, `weakly_observable` or `not_converged` |
+//! | `bias_nt` | [3] | nT | bias `b` in sensing axes |
+//! | `bias_sigma_nt` | [3] | nT | 1-sigma of `bias_nt` (prior included) |
+//! | `matrix` | [3][3] rows | 1 | symmetric `S` of `M = S R`, rotation `R` taken as identity |
+//! | `matrix_sigma` | [3][3] rows | 1 | 1-sigma of each element of `matrix` |
+//! | `matrix_convention` | string | | `symmetric` |
+//! | `residual_rms_nt.before` | number | nT | RMS of `|B_meas| - |B_ref|` (raw) |
+//! | `residual_rms_nt.after` | number | nT | RMS of `|S^-1 (B_meas - b)| - |B_ref|`, all samples |
+//! | `residual_rms_nt.after_inliers` | number | nT | the same without the outliers |
+//! | `residual_rms_nt.paper` | number | nT | RMS of `|B_meas - paper_bias| - |B_ref|` |
+//! | `paper_bias_nt` | [3] | nT | the paper's bias-only estimate, eq. (4) |
+//! | `paper_bias_sigma_nt` | [3] | nT | its 1-sigma from its own residual scatter |
+//! | `weakest_direction` | [3] | unit | sensor-axes direction in which the data know the bias least |
+//! | `observability.direction_spread` | [3] | 1 | ascending eigenvalues of mean `u u^T`, `u` the calibrated field direction (1/3 each: isotropic) |
+//! | `observability.weakest_direction` | [3] | unit | as `weakest_direction` |
+//! | `observability.weakest_bias_sigma_nt` | number | nT | data-only bias 1-sigma along it |
+//! | `observability.largest_matrix_sigma` | number | 1 | data-only largest matrix-element 1-sigma |
+//! | `observability.condition_number` | number | 1 | of the data-only information (normalised parameters) |
+//! | `outliers` | [int] | | 0-based sample indices with residual > `outlier_k_sigma` sigma |
+//! | `sample_count` | int | | samples used |
+//! | `noise_sigma_nt` | number | nT | noise level behind the sigmas |
+//! | `start` | string | | `linear_centred`, `bias_only`, `prior` or `sdp` |
+//! | `iterations` | int | | LM iterations over all reweightings |
+//! | `prior_used` | bool | | a prior entered the fit |
+//! | `covariance_order` | [9] string | | `bias_x_nt` .. `bias_z_nt`, `matrix_xx`, `matrix_xy`, `matrix_xz`, `matrix_yy`, `matrix_yz`, `matrix_zz` |
+//! | `covariance` | [9][9] | nT^2, nT, 1 | full covariance in that order (used as the next prior) |
+//!
+//! # Units and frames
+//! Fields and biases in nT in the magnetometer's sensing axes; the matrix is dimensionless.
+//!
+//! # References
+//! Paper eq. (3), (4); R. Alonso and M. D. Shuster, J. Astronaut. Sci. 50 (2002) 433-451 and 477-490;
+//! K. Madsen, H. B. Nielsen, O. Tingleff, "Methods for non-linear least squares problems" (2004).
+
+mod fit;
+pub mod linear;
+pub mod model;
+mod prior;
+mod result;
+#[cfg(feature = "sdp")]
+pub mod sdp;
+mod settings;
+mod uncertainty;
+
+use nalgebra::{Matrix3, Vector3};
+use thiserror::Error;
+
+pub use prior::{MagnetometerPrior, PRIOR_SYMMETRY_REL};
+pub use result::{CalibrationStatus, MagnetometerCalibration, Observability, ResidualRms};
+pub use settings::MagCalSettings;
+
+use model::{Matrix9, NormalisedPrior, OBSERVABLE_NAMES, S_UPPER, Theta};
+
+/// Fewest samples accepted (9 parameters and some redundancy).
+pub const MIN_SAMPLES: usize = 12;
+/// The `method` string of the full fit.
+pub const METHOD: &str = "attitude_independent_lm_huber";
+
+/// Errors of the magnetometer calibration: bad input only (convergence is a status).
+#[derive(Debug, Error, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum MagCalError {
+    /// The measured and reference series differ in length.
+    #[error("{measured} measured vectors but {reference} reference magnitudes")]
+    LengthMismatch {
+        /// Measured vectors given.
+        measured: usize,
+        /// Reference magnitudes given.
+        reference: usize,
+    },
+    /// Too few samples.
+    #[error("{found} samples, at least {needed} needed")]
+    TooFewSamples {
+        /// Samples given.
+        found: usize,
+        /// Samples needed.
+        needed: usize,
+    },
+    /// A sample is not finite, or its reference magnitude is not positive.
+    #[error("sample {index}: {what} = {value} is not a finite (positive for the reference) number")]
+    BadSample {
+        /// 0-based sample index.
+        index: usize,
+        /// `measured` or `reference`.
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+    },
+    /// A setting out of its range.
+    #[error("setting {name} = {value} must be a positive finite number")]
+    Setting {
+        /// Setting name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The prior calibration cannot be used.
+    #[error("prior calibration: {reason}")]
+    Prior {
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// The solver failed on its input (non-finite cost, wrong sizes).
+    #[error("least-squares solver: {reason}")]
+    Solver {
+        /// The solver's message.
+        reason: String,
+    },
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, MagCalError>;
+
+/// Calibrates a magnetometer from measured vectors (nT, sensing axes) and the reference field
+/// magnitude at each sample (nT, e.g. IGRF at the SGP4 position). No attitude is needed. See the
+/// module doc for the model, the estimators and the fields of the result.
+pub fn calibrate(
+    b_meas_nt: &[Vector3<f64>],
+    b_ref_norm_nt: &[f64],
+    settings: &MagCalSettings,
+    prior: Option<&MagnetometerPrior>,
+) -> Result<MagnetometerCalibration> {
+    settings.validate()?;
+    check_inputs(b_meas_nt, b_ref_norm_nt)?;
+    let rho_nt = b_ref_norm_nt.iter().sum::<f64>() / b_ref_norm_nt.len() as f64;
+    let y: Vec<Vector3<f64>> = b_meas_nt.iter().map(|b| b / rho_nt).collect();
+    let r: Vec<f64> = b_ref_norm_nt.iter().map(|b| b / rho_nt).collect();
+    let prior_n = prior.map(|p| p.normalised(rho_nt)).transpose()?;
+    let paper = paper_method(&y, &r, settings)?;
+    let (start, theta0) = choose_start(&y, &r, &paper.0, prior_n.as_ref());
+    let input = fit::RobustInput {
+        y: &y,
+        r: &r,
+        prior: prior_n.as_ref(),
+        sigma_given: settings.noise_sigma_nt.map(|s| s / rho_nt),
+    };
+    let robust = fit::robust(&input, &theta0, settings)?;
+    let parts = Parts {
+        y: &y,
+        r: &r,
+        rho_nt,
+        prior: prior_n.as_ref(),
+        paper,
+        start,
+    };
+    assemble(&parts, &robust, settings)
+}
+
+fn check_inputs(b_meas_nt: &[Vector3<f64>], b_ref_norm_nt: &[f64]) -> Result<()> {
+    if b_meas_nt.len() != b_ref_norm_nt.len() {
+        return Err(MagCalError::LengthMismatch {
+            measured: b_meas_nt.len(),
+            reference: b_ref_norm_nt.len(),
+        });
+    }
+    if b_meas_nt.len() < MIN_SAMPLES {
+        return Err(MagCalError::TooFewSamples {
+            found: b_meas_nt.len(),
+            needed: MIN_SAMPLES,
+        });
+    }
+    for (index, (b, r)) in b_meas_nt.iter().zip(b_ref_norm_nt).enumerate() {
+        if let Some(&value) = b.iter().find(|v| !v.is_finite()) {
+            return Err(MagCalError::BadSample {
+                index,
+                what: "measured",
+                value,
+            });
+        }
+        if !(r.is_finite() && *r > 0.0) {
+            return Err(MagCalError::BadSample {
+                index,
+                what: "reference",
+                value: *r,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The paper's bias (normalised), its covariance (normalised) and residual RMS (normalised).
+type PaperFit = (Vector3<f64>, Matrix3<f64>, f64);
+
+fn paper_method(y: &[Vector3<f64>], r: &[f64], settings: &MagCalSettings) -> Result<PaperFit> {
+    let b0 = linear::bias_only(y, r).unwrap_or_default();
+    let (b, out) = fit::paper_bias(y, r, &b0, settings)?;
+    let n = y.len() as f64;
+    let rms = (out.cost / n).sqrt();
+    let sigma2 = out.cost / (n - 3.0);
+    let mut info = Matrix3::zeros();
+    for y in y {
+        let u = (y - b).try_normalize(f64::MIN_POSITIVE).unwrap_or_default();
+        info += u * u.transpose();
+    }
+    let cov = info
+        .try_inverse()
+        .unwrap_or_else(|| Matrix3::from_diagonal_element(f64::MAX.sqrt()))
+        * sigma2;
+    Ok((b, cov, rms))
+}
+
+fn choose_start(
+    y: &[Vector3<f64>],
+    r: &[f64],
+    paper_b: &Vector3<f64>,
+    prior: Option<&NormalisedPrior>,
+) -> (&'static str, Theta) {
+    let mut candidates: Vec<(&'static str, Theta)> = vec![(
+        "bias_only",
+        model::theta_from(paper_b, &Matrix3::identity()),
+    )];
+    if let Some((b, chol)) = linear::full(y, r).and_then(|(b, q)| Some((b, q.cholesky()?))) {
+        candidates.push(("linear_centred", model::theta_from(&b, &chol.l())));
+    }
+    if let Some(p) = prior {
+        let s = Matrix3::from_fn(|i, j| {
+            let k = S_UPPER
+                .iter()
+                .position(|&(a, b)| (a, b) == (i.min(j), i.max(j)))
+                .unwrap_or(0);
+            p.mean[3 + k]
+        });
+        let q = (s * s).try_inverse().and_then(|q| q.cholesky());
+        if let Some(chol) = q {
+            let b = p.mean.fixed_rows::<3>(0).into_owned();
+            candidates.push(("prior", model::theta_from(&b, &chol.l())));
+        }
+    }
+    #[cfg(feature = "sdp")]
+    if let Some((b, l)) = sdp::ellipsoid_start(y, r) {
+        candidates.push(("sdp", model::theta_from(&b, &l)));
+    }
+    let scale = vec![1.0; y.len()];
+    let problem = model::MagnitudeProblem {
+        y,
+        r,
+        scale: &scale,
+        prior: None,
+        bias_only: false,
+    };
+    let cost = |t: &Theta| {
+        let c: f64 = problem.errors(t).iter().map(|e| e * e).sum();
+        if c.is_finite() { c } else { f64::INFINITY }
+    };
+    candidates
+        .into_iter()
+        .min_by(|a, b| cost(&a.1).total_cmp(&cost(&b.1)))
+        .expect("the bias-only candidate is always present")
+}
+
+/// What [`assemble`] needs besides the robust fit.
+struct Parts<'a> {
+    y: &'a [Vector3<f64>],
+    r: &'a [f64],
+    rho_nt: f64,
+    prior: Option<&'a NormalisedPrior>,
+    paper: PaperFit,
+    start: &'static str,
+}
+
+fn rms(values: impl Iterator<Item = f64>) -> f64 {
+    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    (sum / n.max(1) as f64).sqrt()
+}
+
+/// Denormalised covariance of the observables (bias rows and columns times rho).
+fn denormalise(cov: &Matrix9, rho_nt: f64) -> Matrix9 {
+    Matrix9::from_fn(|i, j| {
+        cov[(i, j)] * if i < 3 { rho_nt } else { 1.0 } * if j < 3 { rho_nt } else { 1.0 }
+    })
+}
+
+fn assemble(
+    parts: &Parts<'_>,
+    fit: &fit::RobustFit,
+    settings: &MagCalSettings,
+) -> Result<MagnetometerCalibration> {
+    let rho = parts.rho_nt;
+    let info = uncertainty::information(
+        parts.y,
+        parts.r,
+        &fit.weights,
+        fit.sigma,
+        parts.prior,
+        &fit.theta,
+    )?;
+    let cov = denormalise(
+        &uncertainty::observable_covariance(&info.total, &fit.theta).0,
+        rho,
+    );
+    let (cov_data, condition) = uncertainty::observable_covariance(&info.data, &fit.theta);
+    let cov_data = denormalise(&cov_data, rho);
+    let (weak_var, weak_dir) =
+        uncertainty::weakest(&cov_data.fixed_view::<3, 3>(0, 0).into_owned());
+    let largest_matrix_sigma = (3..9)
+        .map(|i| cov_data[(i, i)].max(0.0).sqrt())
+        .fold(0.0, f64::max);
+    let observability = Observability {
+        direction_spread: uncertainty::direction_spread(parts.y, &fit.theta),
+        weakest_direction: weak_dir.into(),
+        weakest_bias_sigma_nt: weak_var.sqrt(),
+        largest_matrix_sigma,
+        condition_number: condition,
+    };
+    let status = if !fit.converged {
+        CalibrationStatus::NotConverged
+    } else if observability.weakest_bias_sigma_nt > settings.bias_sigma_max_nt
+        || largest_matrix_sigma > settings.matrix_sigma_max
+    {
+        CalibrationStatus::WeaklyObservable
+    } else {
+        CalibrationStatus::Converged
+    };
+    let q = model::observables(&fit.theta);
+    let sd = |i: usize| cov[(i, i)].max(0.0).sqrt();
+    let s = model::shape_matrix(&fit.theta);
+    let mut matrix_sigma = [[0.0; 3]; 3];
+    for (k, &(i, j)) in S_UPPER.iter().enumerate() {
+        matrix_sigma[i][j] = sd(3 + k);
+        matrix_sigma[j][i] = sd(3 + k);
+    }
+    let outlier_threshold = settings.outlier_k_sigma * fit.sigma;
+    let outliers: Vec<usize> = fit
+        .errors
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.abs() > outlier_threshold)
+        .map(|(k, _)| k)
+        .collect();
+    let (paper_b, paper_cov, paper_rms) = &parts.paper;
+    let residual_rms_nt = ResidualRms {
+        before: rho * rms(parts.y.iter().zip(parts.r).map(|(y, r)| y.norm() - r)),
+        after: rho * rms(fit.errors.iter().copied()),
+        after_inliers: rho
+            * rms(fit
+                .errors
+                .iter()
+                .copied()
+                .filter(|e| e.abs() <= outlier_threshold)),
+        paper: rho * paper_rms,
+    };
+    Ok(MagnetometerCalibration {
+        method: METHOD.to_owned(),
+        status,
+        bias_nt: [q[0] * rho, q[1] * rho, q[2] * rho],
+        bias_sigma_nt: [sd(0), sd(1), sd(2)],
+        matrix: [0, 1, 2].map(|i| [s[(i, 0)], s[(i, 1)], s[(i, 2)]]),
+        matrix_sigma,
+        matrix_convention: "symmetric".to_owned(),
+        residual_rms_nt,
+        paper_bias_nt: (paper_b * rho).into(),
+        paper_bias_sigma_nt: [0, 1, 2].map(|i| paper_cov[(i, i)].max(0.0).sqrt() * rho),
+        weakest_direction: observability.weakest_direction,
+        observability,
+        outliers,
+        sample_count: parts.y.len(),
+        noise_sigma_nt: fit.sigma * rho,
+        start: parts.start.to_owned(),
+        iterations: fit.iterations,
+        prior_used: parts.prior.is_some(),
+        covariance_order: OBSERVABLE_NAMES.iter().map(|s| (*s).to_owned()).collect(),
+        covariance: (0..9)
+            .map(|i| (0..9).map(|j| cov[(i, j)]).collect())
+            .collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests;
