@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch (binary only).
 
 mod env;
+mod magcal;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -56,6 +57,8 @@ struct Cli {
 enum Command {
     /// Orbit, geomagnetic field and Sun along a TLE's orbit, one CSV row per step.
     Env(env::EnvArgs),
+    /// Magnetometer calibration of one pass against IGRF (bias, matrix, 1-sigma, history).
+    Magcal(magcal::MagcalArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
@@ -81,6 +84,7 @@ pub fn run() -> Result<Outcome, CliError> {
     };
     match cli.command {
         Command::Env(args) => env::run(&args),
+        Command::Magcal(args) => magcal::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
 }

@@ -1,0 +1,154 @@
+//! End-to-end tests of `calval magcal`: the real binary in a temporary folder, on a synthetic
+//! tumbling pass (tests/support/magcal_pass.rs) written as telemetry CSV.
+
+#[path = "support/magcal_pass.rs"]
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use calval::io::telemetry::Telemetry;
+use calval::spacecraft::Spacecraft;
+use calval::time::Epoch;
+use serde_json::Value;
+
+const STEP_S: f64 = 10.0;
+/// Bias budget per axis, nT (issue); the CSV's 0.1 nT rounding is far below it.
+const BIAS_BUDGET_NT: f64 = 50.0;
+
+struct Setup {
+    _dir: tempfile::TempDir,
+    root: PathBuf,
+    spacecraft: PathBuf,
+    telemetry: PathBuf,
+}
+
+fn setup() -> Setup {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path().to_owned();
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let spacecraft = root.join("tns0-2/spacecraft.toml");
+    std::fs::create_dir_all(spacecraft.parent().unwrap()).unwrap();
+    std::fs::copy(manifest.join("calib/tns0-2/spacecraft.toml"), &spacecraft).unwrap();
+    let sc = Spacecraft::read_toml(&spacecraft).unwrap();
+    let field = support::field_orb_nt(STEP_S, support::ORBIT_S);
+    let pass = support::pass(
+        &field,
+        STEP_S,
+        support::Attitude::Tumbling { rate_deg_s: 3.0 },
+        11,
+        0.0,
+    );
+    let start = Epoch::parse_iso8601(support::START).unwrap();
+    let n = pass.b_meas_nt.len();
+    let telemetry = Telemetry {
+        times: (0..n)
+            .map(|k| start.add_seconds(k as f64 * STEP_S).unwrap())
+            .collect(),
+        mag_nt: pass
+            .b_meas_nt
+            .iter()
+            .map(|b| [Some(b.x), Some(b.y), Some(b.z)])
+            .collect(),
+        photodiodes: vec![vec![None; sc.columns.photodiodes.len()]; n],
+        uv: vec![None; n],
+        ir: vec![None; n],
+    };
+    let path = root.join("pass.csv");
+    telemetry.write(&path, &sc.columns).unwrap();
+    Setup {
+        _dir: dir,
+        root,
+        spacecraft,
+        telemetry: path,
+    }
+}
+
+fn magcal(s: &Setup, out: &Path, prior: Option<&Path>) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_calval"));
+    cmd.arg("magcal")
+        .arg("--spacecraft")
+        .arg(&s.spacecraft)
+        .arg("--telemetry")
+        .arg(&s.telemetry);
+    cmd.arg("--tle")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle"));
+    cmd.arg("--out").arg(out);
+    if let Some(p) = prior {
+        cmd.arg("--prior").arg(p);
+    }
+    cmd.output().unwrap()
+}
+
+#[test]
+fn writes_the_contract_keys_and_the_history() {
+    let s = setup();
+    let out = s.root.join("magcal.json");
+    let o = magcal(&s, &out, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let m = &doc["magnetometer"];
+    for key in [
+        "bias_nt",
+        "bias_sigma_nt",
+        "paper_bias_nt",
+        "weakest_direction",
+    ] {
+        assert_eq!(m[key].as_array().map(Vec::len), Some(3), "{key}");
+    }
+    for key in ["matrix", "matrix_sigma"] {
+        let rows = m[key].as_array().unwrap();
+        assert!(
+            rows.len() == 3 && rows.iter().all(|r| r.as_array().unwrap().len() == 3),
+            "{key}"
+        );
+    }
+    assert!(
+        m["residual_rms_nt"]["before"].is_number() && m["residual_rms_nt"]["after"].is_number()
+    );
+    assert_eq!(m["method"], "attitude_independent_lm_huber");
+    assert_eq!(m["status"], "converged");
+    assert!(m["outliers"].is_array() && m["sample_count"].as_u64() == Some(557));
+    for (i, truth) in support::PAPER_BIAS_NT.iter().enumerate() {
+        let b = m["bias_nt"][i].as_f64().unwrap();
+        assert!((b - truth).abs() < BIAS_BUDGET_NT, "axis {i}: {b}");
+    }
+    let history = s.root.join("tns0-2/history");
+    let first = history.join("magcal_2017-10-02T12-02-27.000Z.json");
+    assert_eq!(std::fs::read(&first).unwrap(), std::fs::read(&out).unwrap());
+    // A second run with the first as prior never overwrites the history.
+    let o = magcal(&s, &s.root.join("second.json"), Some(&first));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        history
+            .join("magcal_2017-10-02T12-02-27.000Z_2.json")
+            .exists()
+    );
+    assert_eq!(std::fs::read(&first).unwrap(), std::fs::read(&out).unwrap());
+    let second: Value =
+        serde_json::from_str(&std::fs::read_to_string(s.root.join("second.json")).unwrap())
+            .unwrap();
+    assert_eq!(second["magnetometer"]["prior_used"], true);
+}
+
+#[test]
+fn bad_input_exits_2_with_file_and_line() {
+    let s = setup();
+    let mut text = std::fs::read_to_string(&s.telemetry).unwrap();
+    text.push_str("2017-10-02T14:00:00.000Z,abc,1,2,,,,,,,,\n");
+    std::fs::write(&s.telemetry, text).unwrap();
+    let o = magcal(&s, &s.root.join("out.json"), None);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("pass.csv:559:"), "{err}");
+    assert!(!s.root.join("out.json").exists());
+    let bad_prior = s.root.join("prior.json");
+    std::fs::write(&bad_prior, "{\n  \"magnetometer\": 3\n}\n").unwrap();
+    let o = magcal(&s, &s.root.join("out.json"), Some(&bad_prior));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("prior.json:2:"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
