@@ -7,6 +7,9 @@ use super::model::{MagnitudeProblem, N_PARAMS, NormalisedPrior, Theta};
 use super::{MagCalError, MagCalSettings, Result};
 use crate::calibrate::lm::{self, LevenbergMarquardt, LmOutcome};
 
+/// Smallest noise level used, relative to the mean reference magnitude (noiseless data would
+/// otherwise give residuals divided by zero).
+pub const SIGMA_FLOOR_REL: f64 = 1e-9;
 /// Median absolute deviation to Gaussian sigma.
 const MAD_TO_SIGMA: f64 = 1.4826;
 
@@ -106,7 +109,7 @@ pub fn robust(
     theta0: &Theta,
     settings: &MagCalSettings,
 ) -> Result<RobustFit> {
-    let floor = input.sigma_given.unwrap_or(f64::MIN_POSITIVE);
+    let floor = input.sigma_given.unwrap_or(0.0).max(SIGMA_FLOOR_REL);
     let mut theta = *theta0;
     let mut weights: Vec<f64> = vec![1.0; input.y.len()];
     let mut sigma = robust_sigma(&errors_at(input, &theta), floor);
