@@ -313,11 +313,11 @@ fn denormalise(cov: &Matrix9, rho_nt: f64) -> Matrix9 {
     })
 }
 
-fn assemble(
+/// Covariance (prior included) and the data-only observability at the fitted point.
+fn uncertainty_and_observability(
     parts: &Parts<'_>,
     fit: &fit::RobustFit,
-    settings: &MagCalSettings,
-) -> Result<MagnetometerCalibration> {
+) -> Result<(Matrix9, Observability)> {
     let rho = parts.rho_nt;
     let info = uncertainty::information(
         parts.y,
@@ -335,25 +335,54 @@ fn assemble(
     let cov_data = denormalise(&cov_data, rho);
     let (weak_var, weak_dir) =
         uncertainty::weakest(&cov_data.fixed_view::<3, 3>(0, 0).into_owned());
-    let largest_matrix_sigma = (3..9)
-        .map(|i| cov_data[(i, i)].max(0.0).sqrt())
-        .fold(0.0, f64::max);
     let observability = Observability {
         direction_spread: uncertainty::direction_spread(parts.y, &fit.theta),
         weakest_direction: weak_dir.into(),
         weakest_bias_sigma_nt: weak_var.sqrt(),
-        largest_matrix_sigma,
+        largest_matrix_sigma: (3..9)
+            .map(|i| cov_data[(i, i)].max(0.0).sqrt())
+            .fold(0.0, f64::max),
         condition_number: condition,
     };
-    let status = if !fit.converged {
-        CalibrationStatus::NotConverged
-    } else if observability.weakest_bias_sigma_nt > settings.bias_sigma_max_nt
-        || largest_matrix_sigma > settings.matrix_sigma_max
-    {
-        CalibrationStatus::WeaklyObservable
-    } else {
-        CalibrationStatus::Converged
-    };
+    Ok((cov, observability))
+}
+
+fn status_of(
+    converged: bool,
+    observability: &Observability,
+    settings: &MagCalSettings,
+) -> CalibrationStatus {
+    let weak = observability.weakest_bias_sigma_nt > settings.bias_sigma_max_nt
+        || observability.largest_matrix_sigma > settings.matrix_sigma_max;
+    match (converged, weak) {
+        (false, _) => CalibrationStatus::NotConverged,
+        (true, true) => CalibrationStatus::WeaklyObservable,
+        (true, false) => CalibrationStatus::Converged,
+    }
+}
+
+fn residual_rms(parts: &Parts<'_>, fit: &fit::RobustFit, outlier_threshold: f64) -> ResidualRms {
+    let rho = parts.rho_nt;
+    ResidualRms {
+        before: rho * rms(parts.y.iter().zip(parts.r).map(|(y, r)| y.norm() - r)),
+        after: rho * rms(fit.errors.iter().copied()),
+        after_inliers: rho
+            * rms(fit
+                .errors
+                .iter()
+                .copied()
+                .filter(|e| e.abs() <= outlier_threshold)),
+        paper: rho * parts.paper.2,
+    }
+}
+
+fn assemble(
+    parts: &Parts<'_>,
+    fit: &fit::RobustFit,
+    settings: &MagCalSettings,
+) -> Result<MagnetometerCalibration> {
+    let rho = parts.rho_nt;
+    let (cov, observability) = uncertainty_and_observability(parts, fit)?;
     let q = model::observables(&fit.theta);
     let sd = |i: usize| cov[(i, i)].max(0.0).sqrt();
     let s = model::shape_matrix(&fit.theta);
@@ -363,39 +392,23 @@ fn assemble(
         matrix_sigma[j][i] = sd(3 + k);
     }
     let outlier_threshold = settings.outlier_k_sigma * fit.sigma;
-    let outliers: Vec<usize> = fit
-        .errors
-        .iter()
-        .enumerate()
-        .filter(|(_, e)| e.abs() > outlier_threshold)
-        .map(|(k, _)| k)
-        .collect();
-    let (paper_b, paper_cov, paper_rms) = &parts.paper;
-    let residual_rms_nt = ResidualRms {
-        before: rho * rms(parts.y.iter().zip(parts.r).map(|(y, r)| y.norm() - r)),
-        after: rho * rms(fit.errors.iter().copied()),
-        after_inliers: rho
-            * rms(fit
-                .errors
-                .iter()
-                .copied()
-                .filter(|e| e.abs() <= outlier_threshold)),
-        paper: rho * paper_rms,
-    };
+    let (paper_b, paper_cov, _) = &parts.paper;
     Ok(MagnetometerCalibration {
         method: METHOD.to_owned(),
-        status,
+        status: status_of(fit.converged, &observability, settings),
         bias_nt: [q[0] * rho, q[1] * rho, q[2] * rho],
         bias_sigma_nt: [sd(0), sd(1), sd(2)],
         matrix: [0, 1, 2].map(|i| [s[(i, 0)], s[(i, 1)], s[(i, 2)]]),
         matrix_sigma,
         matrix_convention: "symmetric".to_owned(),
-        residual_rms_nt,
+        residual_rms_nt: residual_rms(parts, fit, outlier_threshold),
         paper_bias_nt: (paper_b * rho).into(),
         paper_bias_sigma_nt: [0, 1, 2].map(|i| paper_cov[(i, i)].max(0.0).sqrt() * rho),
         weakest_direction: observability.weakest_direction,
         observability,
-        outliers,
+        outliers: (0..fit.errors.len())
+            .filter(|&k| fit.errors[k].abs() > outlier_threshold)
+            .collect(),
         sample_count: parts.y.len(),
         noise_sigma_nt: fit.sigma * rho,
         start: parts.start.to_owned(),
