@@ -99,12 +99,19 @@ fn reported_sigmas_match_the_errors_over_seeds() {
     // for independent entries, more with the correlations within a seed).
     const SPREAD_LOW: f64 = 0.75;
     const SPREAD_HIGH: f64 = 1.3;
+    let (mut worst_bias_nt, mut worst_matrix) = (0.0f64, 0.0f64);
     let z: Vec<f64> = (100..140)
         .flat_map(|seed| {
             let p = pass(orbit_field(), STEP_S, TUMBLE, seed, 0.0);
-            normalised_errors(&run(&p, None), &p)
+            let c = run(&p, None);
+            worst_bias_nt = worst_bias_nt.max(bias_error(&c, &p).abs().max());
+            worst_matrix = worst_matrix.max(matrix_error(&c, &p).abs().max());
+            normalised_errors(&c, &p)
         })
         .collect();
+    eprintln!(
+        "40 seeds: largest bias error {worst_bias_nt:.1} nT, largest matrix error {worst_matrix:.2e}"
+    );
     let n = z.len() as f64;
     let mean = z.iter().sum::<f64>() / n;
     let spread = (z.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
