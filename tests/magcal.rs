@@ -32,6 +32,12 @@ fn orbit_field() -> &'static [Vector3<f64>] {
     FIELD.get_or_init(|| support::field_orb_nt(STEP_S, ORBIT_S))
 }
 
+/// The one-orbit pass at 1 Hz of the issue (5561 samples), for the budget test.
+fn orbit_field_1hz() -> &'static [Vector3<f64>] {
+    static FIELD: OnceLock<Vec<Vector3<f64>>> = OnceLock::new();
+    FIELD.get_or_init(|| support::field_orb_nt(1.0, ORBIT_S))
+}
+
 fn settings() -> MagCalSettings {
     MagCalSettings {
         noise_sigma_nt: Some(NOISE_SIGMA_NT),
@@ -65,8 +71,10 @@ fn matrix_error(c: &MagnetometerCalibration, p: &Pass) -> Matrix3<f64> {
 
 #[test]
 fn tumbling_pass_meets_the_budgets() {
-    for seed in 1..=5 {
-        let p = pass(orbit_field(), STEP_S, TUMBLE, seed, 0.0);
+    // At 1 Hz as in the issue: at 0.2 Hz the sigmas are sqrt(5) larger and the worst of 40 seeds
+    // reaches 57 nT and 2.4e-3 (the spread test below), beyond the budgets.
+    for seed in 1..=10 {
+        let p = pass(orbit_field_1hz(), 1.0, TUMBLE, seed, 0.0);
         let c = run(&p, None);
         assert_eq!(c.status, CalibrationStatus::Converged, "seed {seed}: {c:?}");
         let db = bias_error(&c, &p);

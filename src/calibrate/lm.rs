@@ -74,6 +74,26 @@ impl Default for LevenbergMarquardt {
 /// constrain still gets a finite, damped step.
 const DIAG_FLOOR_REL: f64 = 1e-12;
 
+impl LevenbergMarquardt {
+    /// True when even the (barely damped) Gauss-Newton step would lower the cost by less than
+    /// `cost_tol_rel`: the current point is a minimum to the requested precision (this is what ends
+    /// a warm-started run at once).
+    fn at_minimum(
+        &self,
+        jtj: &DMatrix<f64>,
+        diag: &DVector<f64>,
+        g: &DVector<f64>,
+        cost: f64,
+    ) -> bool {
+        let mut a = jtj.clone();
+        for i in 0..a.nrows() {
+            a[(i, i)] += DIAG_FLOOR_REL * diag[i];
+        }
+        a.cholesky()
+            .is_some_and(|chol| g.dot(&chol.solve(g)) <= self.cost_tol_rel * cost)
+    }
+}
+
 fn cost_of(r: &DVector<f64>) -> f64 {
     r.norm_squared()
 }
@@ -125,6 +145,10 @@ where
         let g = j.tr_mul(&r);
         let d_max = jtj.diagonal().max().max(f64::MIN_POSITIVE);
         let diag = jtj.diagonal().map(|d| d.max(DIAG_FLOOR_REL * d_max));
+        if self.at_minimum(&jtj, &diag, &g, cost) {
+            self.done = Some(TerminationReason::SolverConverged);
+            return Ok((state.param(x).residuals(r).cost(cost), None));
+        }
         for _ in 0..self.max_damping_tries {
             let mut a = jtj.clone();
             for i in 0..a.nrows() {
