@@ -3,6 +3,7 @@
 mod damping;
 mod design;
 mod env;
+mod magcal;
 mod simulate;
 
 use std::path::PathBuf;
@@ -65,6 +66,8 @@ enum Command {
     Damping(damping::DampingArgs),
     /// The paper's design checks: magnet dipole, magnetic parameter, resonance curves, rod losses.
     Design(design::DesignArgs),
+    /// Magnetometer calibration of one pass against IGRF (bias, matrix, 1-sigma, history).
+    Magcal(magcal::MagcalArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
@@ -93,6 +96,7 @@ pub fn run() -> Result<Outcome, CliError> {
         Command::Design(args) => design::run(&args),
         Command::Damping(args) => damping::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Magcal(args) => magcal::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
 }
