@@ -1,0 +1,138 @@
+//! Motion analysis of a reconstructed (or true) attitude history: the numbers the paper reports per
+//! pass (section 3): angle of body Z from the local field, spin about Z, |w|, the dominant oscillation
+//! period, the rotation axis relative to the principal axes.
+//!
+//! # Spectral estimate
+//! A plain periodogram (a direct DFT at chosen frequencies, valid for uneven sampling as the
+//! Schuster periodogram; Lomb-Scargle reduces to it for dense, even sampling) of the mean-removed
+//! deviation angle, at periods from 8 samples to half the pass, oversampled 4 times; the period of
+//! the highest peak, refined by a parabola through it and its neighbours.
+
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use serde::Serialize;
+
+use super::{AttitudeInput, AttitudeSample};
+use crate::frames::{dcm_of, from_paper_components};
+
+/// Frequencies of the periodogram at most (the grid is coarsened beyond it).
+const MAX_FREQUENCIES: usize = 3000;
+/// Oversampling of the frequency grid relative to 1 / (pass length).
+const OVERSAMPLING: f64 = 4.0;
+
+/// The paper's per-pass numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct MotionAnalysis {
+    /// Largest angle between body Z and the local field, deg.
+    pub z_field_angle_max_deg: f64,
+    /// Mean angle, deg.
+    pub z_field_angle_mean_deg: f64,
+    /// Mean spin about body Z (relative rate), deg/s.
+    pub spin_z_mean_deg_s: f64,
+    /// Mean |w| (relative rate), deg/s.
+    pub rate_mean_deg_s: f64,
+    /// Largest |w|, deg/s.
+    pub rate_max_deg_s: f64,
+    /// Dominant period of the Z-field angle, s (None when the pass is too short).
+    pub oscillation_period_s: Option<f64>,
+    /// Principal moments, ascending, kg m^2.
+    pub principal_moments_kg_m2: [f64; 3],
+    /// Dominant rotation axis (principal direction of w w^T) in principal axes, unit.
+    pub rotation_axis_principal: [f64; 3],
+    /// Angles of that axis from the principal axes (ascending moments), deg.
+    pub rotation_axis_angles_deg: [f64; 3],
+}
+
+/// Periodogram power of `x` (mean removed) at frequency `f_hz`.
+fn power(t_s: &[f64], x: &[f64], f_hz: f64) -> f64 {
+    let w = std::f64::consts::TAU * f_hz;
+    let (mut c, mut s) = (0.0, 0.0);
+    for (t, v) in t_s.iter().zip(x) {
+        let (sn, cs) = (w * t).sin_cos();
+        c += v * cs;
+        s += v * sn;
+    }
+    c * c + s * s
+}
+
+/// Dominant period (s) of a series, or None when it is too short.
+pub fn dominant_period_s(t_s: &[f64], x: &[f64]) -> Option<f64> {
+    let n = t_s.len();
+    if n < 16 {
+        return None;
+    }
+    let span = t_s[n - 1] - t_s[0];
+    let dt = span / (n - 1) as f64;
+    let mean = x.iter().sum::<f64>() / n as f64;
+    let xc: Vec<f64> = x.iter().map(|v| v - mean).collect();
+    let (f_min, f_max) = (2.0 / span, 1.0 / (8.0 * dt));
+    if f_max <= f_min {
+        return None;
+    }
+    let df = (1.0 / (span * OVERSAMPLING)).max((f_max - f_min) / MAX_FREQUENCIES as f64);
+    let freqs: Vec<f64> = (0..)
+        .map(|j| f_min + j as f64 * df)
+        .take_while(|f| *f <= f_max)
+        .collect();
+    let p: Vec<f64> = freqs.iter().map(|f| power(t_s, &xc, *f)).collect();
+    let i = (0..p.len()).max_by(|&a, &b| p[a].total_cmp(&p[b]))?;
+    let f = if i > 0 && i + 1 < p.len() {
+        let (a, b, c) = (p[i - 1], p[i], p[i + 1]);
+        let den = a - 2.0 * b + c;
+        freqs[i]
+            + if den.abs() > 0.0 {
+                0.5 * (a - c) / den * df
+            } else {
+                0.0
+            }
+    } else {
+        freqs[i]
+    };
+    Some(1.0 / f)
+}
+
+/// Analyses a history against the model field of the input.
+pub fn analyse(
+    input: &AttitudeInput,
+    history: &[AttitudeSample],
+    inertia_body_kg_m2: &Matrix3<f64>,
+) -> MotionAnalysis {
+    let n = history.len().min(input.b_orb_nt.len());
+    let t = input.offsets_s();
+    let angles: Vec<f64> = (0..n)
+        .map(|k| {
+            let a = dcm_of(&from_paper_components(history[k].q_orb_to_body));
+            (a * input.b_orb_nt[k]).angle(&Vector3::z()).to_degrees()
+        })
+        .collect();
+    let w: Vec<Vector3<f64>> = history[..n]
+        .iter()
+        .map(|s| Vector3::from(s.w_rel_body_deg_s))
+        .collect();
+    let mean = |v: &mut dyn Iterator<Item = f64>| {
+        let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+        s / c.max(1) as f64
+    };
+    let eig = SymmetricEigen::new(*inertia_body_kg_m2);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+    let scatter: Matrix3<f64> = w.iter().map(|v| v * v.transpose()).sum();
+    let se = SymmetricEigen::new(scatter);
+    let lead = se.eigenvalues.imax();
+    let axis_body: Vector3<f64> = se.eigenvectors.column(lead).into_owned();
+    let axis_p = order.map(|i| eig.eigenvectors.column(i).dot(&axis_body));
+    let big = (0..3)
+        .max_by(|&a, &b| axis_p[a].abs().total_cmp(&axis_p[b].abs()))
+        .unwrap_or(0);
+    let sign = axis_p[big].signum();
+    MotionAnalysis {
+        z_field_angle_max_deg: angles.iter().copied().fold(0.0, f64::max),
+        z_field_angle_mean_deg: mean(&mut angles.iter().copied()),
+        spin_z_mean_deg_s: mean(&mut w.iter().map(|v| v.z)),
+        rate_mean_deg_s: mean(&mut w.iter().map(|v| v.norm())),
+        rate_max_deg_s: w.iter().map(|v| v.norm()).fold(0.0, f64::max),
+        oscillation_period_s: dominant_period_s(&t[..n], &angles),
+        principal_moments_kg_m2: order.map(|i| eig.eigenvalues[i]),
+        rotation_axis_principal: axis_p.map(|c| c * sign),
+        rotation_axis_angles_deg: axis_p.map(|c| c.abs().min(1.0).acos().to_degrees()),
+    }
+}

@@ -1,0 +1,177 @@
+//! Inputs of the fit: plain data, so that any pipeline step can build them.
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{AttitudeError, Result};
+use crate::dynamics::TabulatedEnvironment;
+use crate::environment::{EnvironmentModel, time_grid};
+use crate::io::telemetry::Telemetry;
+use crate::simulate::{ENV_TABLE_STEP_S, dynamics_sample};
+use crate::time::Epoch;
+
+/// Initial magnetometer calibration: `B_meas = matrix B_mag + bias_nt + noise`, with
+/// `B_mag = dcm_body_to_mag B_body` (as [`crate::sensors::magnetometer::MagnetometerErrors`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MagCalibration {
+    /// Orthogonal magnetometer axes to sensing axes (scale and non-orthogonality), dimensionless.
+    pub matrix: Matrix3<f64>,
+    /// Bias, nT, sensing axes.
+    pub bias_nt: Vector3<f64>,
+    /// Body to magnetometer axes (a rotation), from the spacecraft file.
+    pub dcm_body_to_mag: Matrix3<f64>,
+    /// White noise per axis, nT (1 sigma).
+    pub noise_sigma_nt: f64,
+}
+
+impl MagCalibration {
+    /// Identity matrix and zero bias: nothing known yet (the joint refinement estimates both).
+    pub fn uncalibrated(dcm_body_to_mag: Matrix3<f64>, noise_sigma_nt: f64) -> Self {
+        Self {
+            matrix: Matrix3::identity(),
+            bias_nt: Vector3::zeros(),
+            dcm_body_to_mag,
+            noise_sigma_nt,
+        }
+    }
+
+    /// The correction `C = matrix^-1` applied to `B_meas - bias`; `None` when singular.
+    pub fn correction(&self) -> Option<Matrix3<f64>> {
+        self.matrix.try_inverse()
+    }
+}
+
+/// A Sun direction measured in body axes, with its uncertainty.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SunObservation {
+    /// Unit vector from the satellite to the Sun, body axes.
+    pub sun_body_unit: Vector3<f64>,
+    /// 1-sigma error per axis of the unit vector, rad.
+    pub sigma_rad: f64,
+}
+
+/// Everything the fit reads.
+#[derive(Debug, Clone)]
+pub struct AttitudeInput {
+    /// Telemetry times; t0 is the first.
+    pub times: Vec<Epoch>,
+    /// Raw magnetometer readings, nT, sensing axes (None: missing).
+    pub mag_nt: Vec<[Option<f64>; 3]>,
+    /// Model field at each time, orbital axes, nT.
+    pub b_orb_nt: Vec<Vector3<f64>>,
+    /// Sun direction at each time, orbital axes.
+    pub sun_orb_unit: Vec<Vector3<f64>>,
+    /// Environment table of the dynamics, t = 0 at `times[0]`.
+    pub table: TabulatedEnvironment,
+    /// Measured Sun directions (empty, or one entry per time).
+    pub sun_body: Vec<Option<SunObservation>>,
+}
+
+impl AttitudeInput {
+    /// The environment at the telemetry times (and tabulated for the dynamics) from an orbit and
+    /// field model, with the telemetry's magnetometer readings; no Sun observations.
+    pub fn from_telemetry(model: &EnvironmentModel<'_>, telemetry: &Telemetry) -> Result<Self> {
+        let n = telemetry.times.len();
+        if n < 2 {
+            return Err(AttitudeError::TooFewSamples {
+                valid: n,
+                needed: 2,
+            });
+        }
+        let t0 = telemetry.times[0];
+        let mut b_orb_nt = Vec::with_capacity(n);
+        let mut sun_orb_unit = Vec::with_capacity(n);
+        for t in &telemetry.times {
+            let s = model.sample(t)?;
+            b_orb_nt.push(s.b_orb_nt);
+            sun_orb_unit.push(s.dcm_teme_to_orb * s.sun_teme_unit);
+        }
+        let span_s = telemetry.times[n - 1].seconds_since(&t0) + 2.0 * ENV_TABLE_STEP_S;
+        let table_samples = time_grid(&t0, span_s, ENV_TABLE_STEP_S)?
+            .iter()
+            .map(|t| model.sample(t).map(|s| dynamics_sample(&s, None)))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let table = TabulatedEnvironment::new(0.0, ENV_TABLE_STEP_S, table_samples)?;
+        Ok(Self {
+            times: telemetry.times.clone(),
+            mag_nt: telemetry.mag_nt.clone(),
+            b_orb_nt,
+            sun_orb_unit,
+            table,
+            sun_body: vec![],
+        })
+    }
+
+    /// Seconds since t0 of each sample.
+    pub fn offsets_s(&self) -> Vec<f64> {
+        self.times
+            .iter()
+            .map(|t| t.seconds_since(&self.times[0]))
+            .collect()
+    }
+
+    /// A reading with all three axes present.
+    pub fn reading(&self, k: usize) -> Option<Vector3<f64>> {
+        let [x, y, z] = self.mag_nt[k];
+        Some(Vector3::new(x?, y?, z?))
+    }
+
+    /// Checks lengths and values.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.times.len();
+        for (what, got) in [
+            ("mag_nt", self.mag_nt.len()),
+            ("b_orb_nt", self.b_orb_nt.len()),
+            ("sun_orb_unit", self.sun_orb_unit.len()),
+        ] {
+            if got != n {
+                return Err(AttitudeError::LengthMismatch {
+                    what,
+                    expected: n,
+                    got,
+                });
+            }
+        }
+        if !self.sun_body.is_empty() && self.sun_body.len() != n {
+            return Err(AttitudeError::LengthMismatch {
+                what: "sun_body",
+                expected: n,
+                got: self.sun_body.len(),
+            });
+        }
+        let offsets = self.offsets_s();
+        if let Some(index) = (1..n).find(|&k| offsets[k] <= offsets[k - 1]) {
+            return Err(AttitudeError::BadInput {
+                what: "times",
+                index,
+            });
+        }
+        if let Some(index) = (0..n).find(|&k| !self.table.covers(offsets[k])) {
+            return Err(AttitudeError::BadInput {
+                what: "environment table",
+                index,
+            });
+        }
+        let finite = |v: &Vector3<f64>| v.iter().all(|c| c.is_finite());
+        if let Some(index) =
+            (0..n).find(|&k| !(finite(&self.b_orb_nt[k]) && self.b_orb_nt[k].norm() > 0.0))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "b_orb_nt",
+                index,
+            });
+        }
+        let bad_sun = |o: &Option<SunObservation>| {
+            o.is_some_and(|s| {
+                !(finite(&s.sun_body_unit) && s.sun_body_unit.norm() > 0.5)
+                    || !(s.sigma_rad.is_finite() && s.sigma_rad > 0.0)
+            })
+        };
+        if let Some(index) = self.sun_body.iter().position(bad_sun) {
+            return Err(AttitudeError::BadInput {
+                what: "sun_body",
+                index,
+            });
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,129 @@
+//! Attitude reconstruction: the batch least-squares fit of the motion to the measured field
+//! directions (paper eq. (6)), found without a user guess.
+//!
+//! # The fit
+//! Unknowns xi = (vector part of `q_orb_to_body` at t0, body rate relative to the orbital frame at
+//! t0), t0 the first telemetry sample; optionally the magnet's dipole scale and a joint magnetometer
+//! calibration (bias and a lower-triangular refinement of the correction matrix). The motion model is
+//! paper eqs. (1) and (2) with every torque ([`model`]); the cost is
+//!
+//! ```text
+//! eq. (6):  Phi(xi) = sum_k | b_pred^k - b_meas^k |^2 / sigma_dir,k^2      (direction residual)
+//! joint:    Phi      = sum_k | A(t_k) B_o^k - D^T C (B_meas^k - b) |^2 / sigma^2   (vector residual, nT)
+//!           + sum_j | s_meas^j - A(t_j) s_o^j |^2 / sigma_sun,j^2                    (Sun term)
+//! ```
+//!
+//! with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
+//! solver written against argmin's `Solver` trait ([`lm`]), Jacobians by forward-mode automatic
+//! differentiation through the integration (`num_dual`), checked against central differences.
+//!
+//! # Global start
+//! [`search`]: a low-discrepancy (Halton) set over the rotation about the first measured field
+//! direction (the rest of the attitude sphere is fixed by that direction) times the rate along it
+//! within a bound the data suggest (the field's apparent rotation in the sensor frame gives the rate
+//! across it), screened on a short arc, the best refined in parallel (rayon), the minimum then carried
+//! over growing arcs to the whole pass; overlapping windows when one arc does not fit within the
+//! noise.
+//!
+//! # Conventions
+//! [`crate::frames`]: `q_orb_to_body`, paper components scalar last.
+//!
+//! # References
+//! Paper eqs. (1), (2), (6) (`docs/reference-mission.md`); Madsen, Nielsen and Tingleff, "Methods for
+//! non-linear least squares problems" (2004), section 3.2 (damping update); Shoemake (1992) and
+//! Halton (1960) for the low-discrepancy sets.
+
+pub mod analysis;
+mod finish;
+mod input;
+pub mod lm;
+pub mod model;
+pub mod output;
+mod problem;
+mod result;
+pub mod search;
+mod settings;
+
+#[cfg(test)]
+mod tests;
+
+use thiserror::Error;
+
+pub use analysis::MotionAnalysis;
+pub use input::{AttitudeInput, MagCalibration, SunObservation};
+pub use result::{
+    AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
+    WindowReport, Xi,
+};
+pub use search::{fit_attitude, residual_rms_deg_at};
+pub use settings::{FitSettings, SearchSettings, WindowSettings};
+
+/// Errors of this module (bad input; a fit that does not converge is a [`FitStatus`], not an error).
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum AttitudeError {
+    /// The spacecraft description cannot be used by the model.
+    #[error("spacecraft: {reason}")]
+    Spacecraft {
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// Output times are not increasing.
+    #[error("time {t_s} s is not after the previous one")]
+    TimesNotIncreasing {
+        /// The offending time since t0, s.
+        t_s: f64,
+    },
+    /// The integration diverged.
+    #[error("the motion model diverged at {t_s} s")]
+    Diverged {
+        /// Time since t0, s.
+        t_s: f64,
+    },
+    /// Too few valid magnetometer samples.
+    #[error("{valid} valid magnetometer samples, at least {needed} needed")]
+    TooFewSamples {
+        /// Valid samples.
+        valid: usize,
+        /// Needed.
+        needed: usize,
+    },
+    /// Two inputs of different lengths.
+    #[error("{what}: {got} entries, expected {expected}")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// A setting is out of range.
+    #[error("attitude setting {name} = {value} is out of range")]
+    BadSetting {
+        /// Setting name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A value of the input is not finite or out of range.
+    #[error("input {what} at sample {index} is invalid")]
+    BadInput {
+        /// Which input.
+        what: &'static str,
+        /// 0-based sample.
+        index: usize,
+    },
+    /// The environment could not be evaluated.
+    #[error(transparent)]
+    Environment(#[from] crate::environment::EnvironmentError),
+    /// The dynamics' environment table could not be built.
+    #[error("environment table: {0}")]
+    Table(#[from] crate::dynamics::environment::EnvironmentError),
+    /// An output could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::io::WriteError),
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, AttitudeError>;

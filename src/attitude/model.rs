@@ -1,0 +1,326 @@
+//! The motion model of the fit: paper eqs. (1) and (2) with gravity-gradient, magnet and hysteresis
+//! torques, integrated by a fixed-step classical Runge-Kutta scheme that is generic over the scalar,
+//! so that the same code gives the predicted motion in `f64` and, with `num_dual` dual numbers, its
+//! exact derivatives with respect to the initial state (forward-mode automatic differentiation
+//! through the integration, equivalent to integrating the variational equations with the same steps).
+//!
+//! The physics are those of [`crate::dynamics`] (same torques, same rod loops, same operator splitting
+//! of the hysteresis: every stage plays the rods from their state at the step start, and the rods
+//! advance at each step end). The fixed step sequence depends only on the output times and the step
+//! bound, never on the state, so the fitted model is a smooth function of the unknowns between
+//! kinks of the rods' play operator.
+//!
+//! # Units and frames
+//! As in [`crate::dynamics`]: SI units, Hamilton `q_orb_to_body` components (w, i, j, k), absolute
+//! rate W and relative rate w in body axes, environment in orbital axes, time in seconds since the
+//! first telemetry sample.
+
+use num_dual::DualNum;
+
+use super::{AttitudeError, Result};
+use crate::dynamics::hysteresis::{MU0_T_M_PER_A, RodLoop};
+use crate::dynamics::{EnvSample, Environment, TabulatedEnvironment, TorqueSwitches};
+use crate::spacecraft::Spacecraft;
+
+/// A scalar the model can be evaluated in: `f64`, or a dual number over `f64`.
+pub trait Scalar: DualNum<f64> + Copy {}
+impl<T: DualNum<f64> + Copy> Scalar for T {}
+
+/// Three components.
+pub type V3<T> = [T; 3];
+/// Hamilton quaternion components (w, i, j, k).
+pub type Q4<T> = [T; 4];
+
+/// The rigid-body model of the fit.
+#[derive(Debug, Clone)]
+pub struct FitDynamics {
+    inertia_kg_m2: [[f64; 3]; 3],
+    inertia_inv: [[f64; 3]; 3],
+    dipole_body_a_m2: [f64; 3],
+    rods: Vec<RodLoop>,
+    torques: TorqueSwitches,
+}
+
+/// Predicted motion at the output times.
+#[derive(Debug, Clone)]
+pub struct Trajectory<T> {
+    /// Hamilton components of `q_orb_to_body`, normalised.
+    pub q_orb_to_body: Vec<Q4<T>>,
+    /// Body rate relative to the orbital frame, body axes, rad/s.
+    pub w_rel_body_rad_s: Vec<V3<T>>,
+}
+
+fn mat3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
+}
+
+fn mul_mf<T: Scalar>(m: &[[f64; 3]; 3], v: &V3<T>) -> V3<T> {
+    [0, 1, 2].map(|r| v[0] * m[r][0] + v[1] * m[r][1] + v[2] * m[r][2])
+}
+
+/// `m v` for a matrix of `T` and a vector of `f64`.
+pub fn mul_tf<T: Scalar>(m: &[[T; 3]; 3], v: &[f64; 3]) -> V3<T> {
+    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+fn cross<T: Scalar>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The rotation matrix of a (not necessarily normalised) Hamilton quaternion: `v_body = m v_orb`.
+pub fn dcm<T: Scalar>(q: &Q4<T>) -> [[T; 3]; 3] {
+    let n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    let s = n2.recip() * 2.0;
+    let [w, x, y, z] = *q;
+    let one = T::from(1.0);
+    [
+        [
+            one - (y * y + z * z) * s,
+            (x * y - w * z) * s,
+            (x * z + w * y) * s,
+        ],
+        [
+            (x * y + w * z) * s,
+            one - (x * x + z * z) * s,
+            (y * z - w * x) * s,
+        ],
+        [
+            (x * z - w * y) * s,
+            (y * z + w * x) * s,
+            one - (x * x + y * y) * s,
+        ],
+    ]
+}
+
+fn max_t<T: Scalar>(a: T, b: T) -> T {
+    if a.re() < b.re() { b } else { a }
+}
+
+fn min_t<T: Scalar>(a: T, b: T) -> T {
+    if a.re() > b.re() { b } else { a }
+}
+
+/// The play operator of one rod, generic (see [`RodLoop::play_t`]).
+fn play<T: Scalar>(rod: &RodLoop, b_old_t: T, h_a_m: T) -> T {
+    let bs = T::from(rod.saturation_t);
+    let clamp = |b: T| min_t(max_t(b, -bs), bs);
+    let asc = clamp((h_a_m - rod.coercive_force_a_m) * rod.slope_app_t_per_a_m);
+    let desc = clamp((h_a_m + rod.coercive_force_a_m) * rod.slope_app_t_per_a_m);
+    min_t(max_t(b_old_t, asc), desc)
+}
+
+/// One integrator state: quaternion (w, i, j, k) and absolute rate W.
+#[derive(Clone, Copy)]
+struct X<T> {
+    q: Q4<T>,
+    w_abs: V3<T>,
+}
+
+impl<T: Scalar> X<T> {
+    fn axpy(&self, h: f64, d: &X<T>) -> X<T> {
+        X {
+            q: [0, 1, 2, 3].map(|i| self.q[i] + d.q[i] * h),
+            w_abs: [0, 1, 2].map(|i| self.w_abs[i] + d.w_abs[i] * h),
+        }
+    }
+}
+
+impl FitDynamics {
+    /// The model of a spacecraft with the given torques.
+    pub fn new(spacecraft: &Spacecraft, torques: TorqueSwitches) -> Result<Self> {
+        let j = spacecraft.inertia_body_kg_m2;
+        let inv = j.try_inverse().ok_or(AttitudeError::Spacecraft {
+            reason: "inertia tensor is singular",
+        })?;
+        let rods = crate::dynamics::RodSet::from_spacecraft(spacecraft)
+            .map_err(|_| AttitudeError::Spacecraft {
+                reason: "a hysteresis rod is invalid",
+            })?
+            .rods()
+            .to_vec();
+        let m = spacecraft.magnet_dipole_body_a_m2;
+        Ok(Self {
+            inertia_kg_m2: mat3(&j),
+            inertia_inv: mat3(&inv),
+            dipole_body_a_m2: [m.x, m.y, m.z],
+            rods,
+            torques,
+        })
+    }
+
+    /// The same model with the inertia tensor scaled to `inertia_kg_m2`.
+    pub fn with_inertia(&self, inertia_kg_m2: &nalgebra::Matrix3<f64>) -> Option<Self> {
+        let inv = inertia_kg_m2.try_inverse()?;
+        Some(Self {
+            inertia_kg_m2: mat3(inertia_kg_m2),
+            inertia_inv: mat3(&inv),
+            ..self.clone()
+        })
+    }
+
+    /// Largest over smallest principal moment (bounds the body-frame nutation rate).
+    pub fn inertia_spread(&self) -> f64 {
+        let j = nalgebra::Matrix3::from_fn(|r, c| self.inertia_kg_m2[r][c]);
+        let p = nalgebra::SymmetricEigen::new(j).eigenvalues;
+        p.max() / p.min().max(f64::MIN_POSITIVE)
+    }
+
+    fn h_body<T: Scalar>(b_body_t: &V3<T>) -> V3<T> {
+        b_body_t.map(|b| b * (1.0 / MU0_T_M_PER_A))
+    }
+
+    fn derivative<T: Scalar>(
+        &self,
+        env: &EnvSample,
+        x: &X<T>,
+        rods: &[T],
+        dipole_scale: T,
+    ) -> X<T> {
+        let r = dcm(&x.q);
+        let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
+        let b_body = mul_tf(&r, &b_orb);
+        let mut torque = [T::from(0.0); 3];
+        if self.torques.gravity_gradient {
+            let radial = [r[0][2], r[1][2], r[2][2]];
+            let gg = cross(&radial, &mul_mf(&self.inertia_kg_m2, &radial));
+            torque = [0, 1, 2].map(|i| torque[i] + gg[i] * (3.0 * env.mu_over_r3_s2));
+        }
+        let mut dipole = [T::from(0.0); 3];
+        if self.torques.magnet {
+            dipole = self.dipole_body_a_m2.map(|m| dipole_scale * m);
+        }
+        if self.torques.hysteresis && !self.rods.is_empty() {
+            let h = Self::h_body(&b_body);
+            for (rod, b_old) in self.rods.iter().zip(rods) {
+                let a = &rod.axis_body;
+                let h_rod = h[0] * a.x + h[1] * a.y + h[2] * a.z;
+                let m = (play(rod, *b_old, h_rod) * (1.0 / MU0_T_M_PER_A) - h_rod) * rod.volume_m3;
+                dipole = [
+                    dipole[0] + m * a.x,
+                    dipole[1] + m * a.y,
+                    dipole[2] + m * a.z,
+                ];
+            }
+        }
+        let mt = cross(&dipole, &b_body);
+        let jw = mul_mf(&self.inertia_kg_m2, &x.w_abs);
+        let gyro = cross(&x.w_abs, &jw);
+        let net = [0, 1, 2].map(|i| torque[i] + mt[i] - gyro[i]);
+        let dw = mul_mf(&self.inertia_inv, &net); // eq. (1)
+        let w_orb = [env.w_orb_rad_s.x, env.w_orb_rad_s.y, env.w_orb_rad_s.z];
+        let rw = mul_tf(&r, &w_orb);
+        let w = [0, 1, 2].map(|i| x.w_abs[i] - rw[i]);
+        // eq. (2), Hamilton form: dq/dt = -1/2 (0, w) q
+        let [qw, qx, qy, qz] = x.q;
+        let dot = w[0] * qx + w[1] * qy + w[2] * qz;
+        let c = cross(&w, &[qx, qy, qz]);
+        let dq = [
+            dot * 0.5,
+            -(w[0] * qw + c[0]) * 0.5,
+            -(w[1] * qw + c[1]) * 0.5,
+            -(w[2] * qw + c[2]) * 0.5,
+        ];
+        X { q: dq, w_abs: dw }
+    }
+
+    fn advance_rods<T: Scalar>(&self, env: &EnvSample, q: &Q4<T>, rods: &mut [T]) {
+        if !self.torques.hysteresis {
+            return;
+        }
+        let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
+        let h = Self::h_body(&mul_tf(&dcm(q), &b_orb));
+        for (rod, b) in self.rods.iter().zip(rods.iter_mut()) {
+            let a = &rod.axis_body;
+            *b = play(rod, *b, h[0] * a.x + h[1] * a.y + h[2] * a.z);
+        }
+    }
+
+    /// Integrates from `q0` and the relative rate `w_rel0_body_rad_s` at `t0_s` (rods demagnetised and
+    /// brought onto their loops by the initial field, as [`crate::dynamics::RodSet::demagnetised_b_t`])
+    /// to each of `t_out_s` (sorted, >= `t0_s`), in RK4 steps of at most `h_max_s`.
+    pub fn propagate<T: Scalar>(
+        &self,
+        env: &TabulatedEnvironment,
+        q0: Q4<T>,
+        w_rel0_body_rad_s: V3<T>,
+        dipole_scale: T,
+        t0_s: f64,
+        t_out_s: &[f64],
+        h_max_s: f64,
+    ) -> Result<Trajectory<T>> {
+        let e0 = env.sample(t0_s);
+        let w_orb0 = [e0.w_orb_rad_s.x, e0.w_orb_rad_s.y, e0.w_orb_rad_s.z];
+        let rw = mul_tf(&dcm(&q0), &w_orb0);
+        let mut x = X {
+            q: q0,
+            w_abs: [0, 1, 2].map(|i| w_rel0_body_rad_s[i] + rw[i]),
+        };
+        let mut rods = vec![T::from(0.0); self.rods.len()];
+        self.advance_rods(&e0, &x.q, &mut rods);
+        let mut out = Trajectory {
+            q_orb_to_body: Vec::with_capacity(t_out_s.len()),
+            w_rel_body_rad_s: Vec::with_capacity(t_out_s.len()),
+        };
+        let mut t = t0_s;
+        for &t_next in t_out_s {
+            if !(t_next >= t && t_next.is_finite()) {
+                return Err(AttitudeError::TimesNotIncreasing { t_s: t_next });
+            }
+            let n = ((t_next - t) / h_max_s - 1e-9).ceil().max(0.0) as usize;
+            let h = if n > 0 { (t_next - t) / n as f64 } else { 0.0 };
+            for _ in 0..n {
+                x = self.rk4_step(env, t, h, &x, &rods, dipole_scale);
+                t += h;
+                self.advance_rods(&env.sample(t), &x.q, &mut rods);
+            }
+            t = t_next;
+            if !x.q.iter().chain(&x.w_abs).all(|v| v.re().is_finite()) {
+                return Err(AttitudeError::Diverged { t_s: t });
+            }
+            let e = env.sample(t);
+            let rw = mul_tf(
+                &dcm(&x.q),
+                &[e.w_orb_rad_s.x, e.w_orb_rad_s.y, e.w_orb_rad_s.z],
+            );
+            out.q_orb_to_body.push(x.q);
+            out.w_rel_body_rad_s
+                .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
+        }
+        Ok(out)
+    }
+
+    fn rk4_step<T: Scalar>(
+        &self,
+        env: &TabulatedEnvironment,
+        t: f64,
+        h: f64,
+        x: &X<T>,
+        rods: &[T],
+        scale: T,
+    ) -> X<T> {
+        let (e0, em, e1) = (env.sample(t), env.sample(t + 0.5 * h), env.sample(t + h));
+        let k1 = self.derivative(&e0, x, rods, scale);
+        let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale);
+        let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale);
+        let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale);
+        let mut next = *x;
+        for i in 0..4 {
+            next.q[i] += (k1.q[i] + (k2.q[i] + k3.q[i]) * 2.0 + k4.q[i]) * (h / 6.0);
+        }
+        for i in 0..3 {
+            next.w_abs[i] +=
+                (k1.w_abs[i] + (k2.w_abs[i] + k3.w_abs[i]) * 2.0 + k4.w_abs[i]) * (h / 6.0);
+        }
+        let n = (next.q[0] * next.q[0]
+            + next.q[1] * next.q[1]
+            + next.q[2] * next.q[2]
+            + next.q[3] * next.q[3])
+            .sqrt();
+        next.q = next.q.map(|c| c / n);
+        next
+    }
+}

@@ -1,0 +1,125 @@
+//! Output files of the reconstruction: `attitude.csv`, the JSON result under `attitude`, and a CCSDS
+//! Attitude Ephemeris Message (AEM, KVN form).
+//!
+//! # attitude.csv (a contract: these columns first, more may follow)
+//! `time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s,sigma_deg`: UTC time, the paper's quaternion of
+//! `q_orb_to_body` scalar last (q0 >= 0), the body rate relative to the orbital frame in body axes,
+//! and the 1-sigma attitude uncertainty.
+//!
+//! # AEM
+//! CCSDS 504.0-B-1 (and -B-2) keywords, `ATTITUDE_TYPE = QUATERNION`, `QUATERNION_TYPE = LAST`. The
+//! orbital frame of the paper (Zo radial, Yo along r x v) is not a standard `REF_FRAME`: it is
+//! labelled `REF_FRAME_A = LVLH_ZR_YN` with a COMMENT explaining the axes, `REF_FRAME_B = SC_BODY_1`,
+//! `ATTITUDE_DIR = A2B` (the quaternion takes components in frame A to frame B). The data lines carry
+//! the epoch and (q1, q2, q3, qc) of the same rotation as `attitude.csv`.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::{AttitudeFit, Result};
+
+/// The columns of `attitude.csv`, in order.
+pub const ATTITUDE_COLUMNS: &str = "time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s,sigma_deg";
+
+/// `attitude.csv` as text.
+pub fn attitude_csv(fit: &AttitudeFit) -> String {
+    let mut out = String::with_capacity(110 * (fit.history.len() + 1));
+    out.push_str(ATTITUDE_COLUMNS);
+    out.push('\n');
+    for s in &fit.history {
+        let q = s.q_orb_to_body;
+        let w = s.w_rel_body_deg_s;
+        let _ = writeln!(
+            out,
+            "{},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.4}",
+            s.time.to_iso8601_ms(),
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            w[0],
+            w[1],
+            w[2],
+            s.sigma_deg
+        );
+    }
+    out
+}
+
+/// Identification of the object in the AEM header.
+#[derive(Debug, Clone)]
+pub struct AemHeader {
+    /// OBJECT_NAME.
+    pub object_name: String,
+    /// OBJECT_ID (international designator), e.g. `1998-067NC`.
+    pub object_id: String,
+    /// ORIGINATOR.
+    pub originator: String,
+}
+
+/// The AEM (KVN) of the history.
+pub fn aem(fit: &AttitudeFit, header: &AemHeader, creation_date: &str) -> String {
+    let (Some(first), Some(last)) = (fit.history.first(), fit.history.last()) else {
+        return String::new();
+    };
+    let iso = |t: &crate::time::Epoch| t.to_iso8601_ms().trim_end_matches('Z').to_owned();
+    let mut o = String::new();
+    let _ = writeln!(o, "CCSDS_AEM_VERS = 1.0");
+    let _ = writeln!(o, "CREATION_DATE = {creation_date}");
+    let _ = writeln!(o, "ORIGINATOR = {}", header.originator);
+    o.push_str("\nMETA_START\n");
+    o.push_str("COMMENT Attitude reconstructed by calval from the magnetometer (paper eq. (6)).\n");
+    o.push_str("COMMENT REF_FRAME_A LVLH_ZR_YN is the orbital frame: Z along the radius vector,\n");
+    o.push_str("COMMENT Y along the orbit normal r x v, X = Y x Z (along the velocity on a circular orbit).\n");
+    let _ = writeln!(o, "OBJECT_NAME = {}", header.object_name);
+    let _ = writeln!(o, "OBJECT_ID = {}", header.object_id);
+    o.push_str("CENTER_NAME = EARTH\nREF_FRAME_A = LVLH_ZR_YN\nREF_FRAME_B = SC_BODY_1\n");
+    o.push_str("ATTITUDE_DIR = A2B\nTIME_SYSTEM = UTC\n");
+    let _ = writeln!(o, "START_TIME = {}", iso(&first.time));
+    let _ = writeln!(o, "STOP_TIME = {}", iso(&last.time));
+    o.push_str("ATTITUDE_TYPE = QUATERNION\nQUATERNION_TYPE = LAST\nMETA_STOP\n\nDATA_START\n");
+    for s in &fit.history {
+        let q = s.q_orb_to_body;
+        let _ = writeln!(
+            o,
+            "{} {:.9} {:.9} {:.9} {:.9}",
+            iso(&s.time),
+            q[0],
+            q[1],
+            q[2],
+            q[3]
+        );
+    }
+    o.push_str("DATA_STOP\n");
+    o
+}
+
+#[derive(Serialize)]
+struct Wrapped<'a> {
+    attitude: &'a AttitudeFit,
+}
+
+/// The JSON result, `{"attitude": {...}}`.
+pub fn result_json(fit: &AttitudeFit) -> String {
+    let mut s = serde_json::to_string_pretty(&Wrapped { attitude: fit }).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// Writes `attitude.csv`, `attitude.json` and `attitude.aem` into `dir` (each atomically).
+pub fn write_outputs(
+    fit: &AttitudeFit,
+    dir: &Path,
+    header: &AemHeader,
+    creation_date: &str,
+) -> Result<()> {
+    crate::io::write_atomic(&dir.join("attitude.csv"), attitude_csv(fit).as_bytes())?;
+    crate::io::write_atomic(&dir.join("attitude.json"), result_json(fit).as_bytes())?;
+    crate::io::write_atomic(
+        &dir.join("attitude.aem"),
+        aem(fit, header, creation_date).as_bytes(),
+    )?;
+    Ok(())
+}

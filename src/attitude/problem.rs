@@ -1,0 +1,345 @@
+//! The least-squares problem of one arc: parameters, residuals (paper eq. (6), the joint-calibration
+//! vector residual, the Sun term, the Huber loss) and their Jacobian by forward-mode AD.
+//!
+//! # Parameters
+//! `theta = [delta (3), w_rel0 (3), (dipole scale - 1), (bias correction (3), L (6))]`:
+//! `q0 = normalise(1, delta / 2) * q_ref` (a smooth chart around a reference attitude, valid for turns
+//! under 180 deg), `w_rel0` in rad/s, body axes; the calibrated body field is
+//! `D^T (I + L) C0 (B_meas - b0 - db)` with `L` lower triangular (rows l00; l10 l11; l20 l21 l22).
+
+use argmin::core::{Error, Jacobian, Operator};
+use nalgebra::{Const, DMatrix, DVector, Matrix3, Vector3};
+use num_dual::DualSVec64;
+
+use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, dcm, mul_tf};
+use super::{AttitudeInput, MagCalibration, Result};
+
+/// Which unknowns are fitted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Magnet dipole scale.
+    pub dipole: bool,
+    /// Bias and matrix refinement.
+    pub calib: bool,
+}
+
+impl Layout {
+    /// Parameters that drive the motion.
+    pub fn n_dyn(&self) -> usize {
+        6 + usize::from(self.dipole)
+    }
+    /// All parameters.
+    pub fn n(&self) -> usize {
+        self.n_dyn() + if self.calib { 9 } else { 0 }
+    }
+}
+
+/// Indices of the lower triangle, in parameter order.
+pub const LOWER: [(usize, usize); 6] = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
+
+/// One arc of the fit.
+#[derive(Debug, Clone)]
+pub struct FitProblem<'a> {
+    pub input: &'a AttitudeInput,
+    pub dynamics: &'a FitDynamics,
+    pub calibration: &'a MagCalibration,
+    pub c0: Matrix3<f64>,
+    pub q_ref: Q4<f64>,
+    pub layout: Layout,
+    /// Samples `start..end`; the state is estimated at `start`.
+    pub start: usize,
+    pub end: usize,
+    pub offsets_s: &'a [f64],
+    pub h_max_s: f64,
+    pub huber: f64,
+}
+
+/// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian.
+struct Block {
+    k: usize,
+    r: Vector3<f64>,
+    kind: Kind,
+}
+
+#[derive(Clone, Copy)]
+enum Kind {
+    /// Vector residual (joint calibration): predicted = A b_orb_nt, sigma in nT.
+    Vector { sigma_nt: f64 },
+    /// Direction residual: predicted = A b_orb_unit, sigma in rad.
+    Direction { sigma_rad: f64 },
+    /// Sun residual.
+    Sun { sigma_rad: f64 },
+}
+
+fn v3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Hamilton product of a generic and an f64 quaternion.
+fn qmul<T: Scalar>(p: &Q4<T>, q: &Q4<f64>) -> Q4<T> {
+    let [pw, px, py, pz] = *p;
+    let [qw, qx, qy, qz] = *q;
+    [
+        pw * qw - px * qx - py * qy - pz * qz,
+        pw * qx + px * qw + py * qz - pz * qy,
+        pw * qy - px * qz + py * qw + pz * qx,
+        pw * qz + px * qy - py * qx + pz * qw,
+    ]
+}
+
+impl FitProblem<'_> {
+    /// `q0` of the parameters `delta`.
+    pub fn q0<T: Scalar>(&self, delta: &[T]) -> Q4<T> {
+        let d = [T::from(1.0), delta[0] * 0.5, delta[1] * 0.5, delta[2] * 0.5];
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + d[3] * d[3]).sqrt();
+        qmul(&d.map(|c| c / n), &self.q_ref)
+    }
+
+    /// Predicted motion at samples `start..end` from the motion parameters.
+    pub fn trajectory<T: Scalar>(&self, p: &[T]) -> Result<Trajectory<T>> {
+        let scale = if self.layout.dipole {
+            p[6] + 1.0
+        } else {
+            T::from(1.0)
+        };
+        self.dynamics.propagate(
+            &self.input.table,
+            self.q0(&p[0..3]),
+            [p[3], p[4], p[5]],
+            scale,
+            self.offsets_s[self.start],
+            &self.offsets_s[self.start..self.end],
+            self.h_max_s,
+        )
+    }
+
+    /// Calibrated body field of sample k, nT.
+    pub fn calibrated_body_nt(&self, theta: &DVector<f64>, k: usize) -> Option<Vector3<f64>> {
+        let meas = self.input.reading(k)?;
+        let (bias, l) = self.calibration_of(theta);
+        Some(
+            self.calibration.dcm_body_to_mag.transpose()
+                * (Matrix3::identity() + l)
+                * self.c0
+                * (meas - bias),
+        )
+    }
+
+    /// Bias and refinement of the parameters.
+    pub fn calibration_of(&self, theta: &DVector<f64>) -> (Vector3<f64>, Matrix3<f64>) {
+        let mut l = Matrix3::zeros();
+        let mut bias = self.calibration.bias_nt;
+        if self.layout.calib {
+            let o = self.layout.n_dyn();
+            bias += Vector3::new(theta[o], theta[o + 1], theta[o + 2]);
+            for (i, &(r, c)) in LOWER.iter().enumerate() {
+                l[(r, c)] = theta[o + 3 + i];
+            }
+        }
+        (bias, l)
+    }
+
+    fn blocks(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> Vec<Block> {
+        let sigma_nt = self.calibration.noise_sigma_nt;
+        let mut out = Vec::with_capacity(2 * (self.end - self.start));
+        for k in self.start..self.end {
+            let r_orb_to_body =
+                Matrix3::from_fn(|r, c| dcm(&traj.q_orb_to_body[k - self.start])[r][c]);
+            if let Some(b_cal) = self.calibrated_body_nt(theta, k) {
+                let b_orb = self.input.b_orb_nt[k];
+                let (r, kind) = if self.layout.calib {
+                    (
+                        (b_cal - r_orb_to_body * b_orb) / sigma_nt,
+                        Kind::Vector { sigma_nt },
+                    )
+                } else {
+                    let sigma_rad = sigma_nt / b_orb.norm();
+                    let r = (b_cal.normalize() - r_orb_to_body * b_orb.normalize()) / sigma_rad;
+                    (r, Kind::Direction { sigma_rad })
+                };
+                out.push(Block { k, r, kind });
+            }
+            if let Some(Some(s)) = self.input.sun_body.get(k) {
+                let r =
+                    (s.sun_body_unit - r_orb_to_body * self.input.sun_orb_unit[k]) / s.sigma_rad;
+                out.push(Block {
+                    k,
+                    r,
+                    kind: Kind::Sun {
+                        sigma_rad: s.sigma_rad,
+                    },
+                });
+            }
+        }
+        out
+    }
+
+    /// Huber factor sqrt(rho(e)) / e of a residual of norm e (sigmas).
+    fn loss_factor(&self, e: f64) -> f64 {
+        if self.huber <= 0.0 || e <= self.huber {
+            1.0
+        } else {
+            (2.0 * self.huber / e - self.huber * self.huber / (e * e)).sqrt()
+        }
+    }
+
+    /// Residuals after the loss, and the number of down-weighted samples.
+    pub fn residuals_with_count(&self, theta: &DVector<f64>) -> Result<(DVector<f64>, usize)> {
+        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let blocks = self.blocks(theta, &traj);
+        let mut r = DVector::zeros(3 * blocks.len());
+        let mut down = 0;
+        for (i, b) in blocks.iter().enumerate() {
+            let f = self.loss_factor(b.r.norm());
+            down += usize::from(f < 1.0);
+            r.fixed_rows_mut::<3>(3 * i).copy_from(&(b.r * f));
+        }
+        Ok((r, down))
+    }
+
+    /// Raw residual angles of the magnetometer (deg) and of the Sun (deg) per used sample.
+    pub fn residual_angles_deg(&self, theta: &DVector<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
+        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let (mut mag, mut sun) = (vec![], vec![]);
+        for k in self.start..self.end {
+            let a = Matrix3::from_fn(|r, c| dcm(&traj.q_orb_to_body[k - self.start])[r][c]);
+            if let Some(b) = self.calibrated_body_nt(theta, k) {
+                mag.push(b.angle(&(a * self.input.b_orb_nt[k])).to_degrees());
+            }
+            if let Some(Some(s)) = self.input.sun_body.get(k) {
+                sun.push(
+                    s.sun_body_unit
+                        .angle(&(a * self.input.sun_orb_unit[k]))
+                        .to_degrees(),
+                );
+            }
+        }
+        Ok((mag, sun))
+    }
+
+    /// The motion with its derivatives with respect to the motion parameters.
+    pub fn dual_trajectory<const P: usize>(
+        &self,
+        theta: &DVector<f64>,
+    ) -> Result<Trajectory<DualSVec64<P>>> {
+        let p: Vec<DualSVec64<P>> = (0..P)
+            .map(|i| DualSVec64::from_re(theta[i]).derivative(i))
+            .collect();
+        self.trajectory(&p)
+    }
+
+    fn jacobian_p<const P: usize>(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
+        let traj = self.dual_trajectory::<P>(theta)?;
+        let re = Trajectory {
+            q_orb_to_body: traj.q_orb_to_body.iter().map(|q| q.map(|c| c.re)).collect(),
+            w_rel_body_rad_s: vec![],
+        };
+        let blocks = self.blocks(theta, &re);
+        let mut jac = DMatrix::zeros(3 * blocks.len(), self.layout.n());
+        let d_t = self.calibration.dcm_body_to_mag.transpose();
+        let (bias, l) = self.calibration_of(theta);
+        for (i, b) in blocks.iter().enumerate() {
+            let f = self.loss_factor(b.r.norm());
+            let a = dcm(&traj.q_orb_to_body[b.k - self.start]);
+            let (v_orb, sigma) = match b.kind {
+                Kind::Vector { sigma_nt } => (self.input.b_orb_nt[b.k], sigma_nt),
+                Kind::Direction { sigma_rad } => (self.input.b_orb_nt[b.k].normalize(), sigma_rad),
+                Kind::Sun { sigma_rad } => (self.input.sun_orb_unit[b.k], sigma_rad),
+            };
+            let pred = mul_tf(&a, &v3(&v_orb));
+            for (row, c) in pred.iter().enumerate() {
+                let d = c.eps.clone().unwrap_generic(Const::<P>, Const::<1>);
+                for col in 0..P {
+                    jac[(3 * i + row, col)] = -d[col] * f / sigma;
+                }
+            }
+            if let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) {
+                let o = self.layout.n_dyn();
+                let d_bias = -(d_t * (Matrix3::identity() + l) * self.c0) * (f / sigma_nt);
+                jac.view_mut((3 * i, o), (3, 3)).copy_from(&d_bias);
+                let u = self.c0 * (meas - bias);
+                for (m, &(r, c)) in LOWER.iter().enumerate() {
+                    let col: Vector3<f64> = d_t.column(r) * (u[c] * f / sigma_nt);
+                    jac.view_mut((3 * i, o + 3 + m), (3, 1)).copy_from(&col);
+                }
+            }
+        }
+        Ok(jac)
+    }
+
+    /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed).
+    pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
+        if self.layout.dipole {
+            self.jacobian_p::<7>(theta)
+        } else {
+            self.jacobian_p::<6>(theta)
+        }
+    }
+
+    /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation vector,
+    /// body axes) with respect to the motion parameters.
+    pub fn attitude_sensitivities(&self, theta: &DVector<f64>) -> Result<Vec<DMatrix<f64>>> {
+        fn go<const P: usize>(
+            pb: &FitProblem<'_>,
+            theta: &DVector<f64>,
+        ) -> Result<Vec<DMatrix<f64>>> {
+            let traj = pb.dual_trajectory::<P>(theta)?;
+            Ok(traj
+                .q_orb_to_body
+                .iter()
+                .map(|q| {
+                    let re = q.map(|c| c.re);
+                    let conj = [re[0], -re[1], -re[2], -re[3]];
+                    let d: Vec<_> = q
+                        .iter()
+                        .map(|c| c.eps.clone().unwrap_generic(Const::<P>, Const::<1>))
+                        .collect();
+                    DMatrix::from_fn(3, P, |r, j| {
+                        let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];
+                        2.0 * qmul(&dq, &conj)[r + 1]
+                    })
+                })
+                .collect())
+        }
+        if self.layout.dipole {
+            go::<7>(self, theta)
+        } else {
+            go::<6>(self, theta)
+        }
+    }
+}
+
+impl Operator for FitProblem<'_> {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+    fn apply(&self, theta: &DVector<f64>) -> std::result::Result<DVector<f64>, Error> {
+        Ok(self.residuals_with_count(theta)?.0)
+    }
+}
+
+impl Jacobian for FitProblem<'_> {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+    fn jacobian(&self, theta: &DVector<f64>) -> std::result::Result<DMatrix<f64>, Error> {
+        Ok(self.jacobian_matrix(theta)?)
+    }
+}
+
+/// The paper's (q1, q2, q3, q0) of Hamilton components, q0 >= 0.
+pub fn paper_of(q: &Q4<f64>) -> [f64; 4] {
+    let uq = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+        q[0], q[1], q[2], q[3],
+    ));
+    crate::frames::paper_components(&uq)
+}
+
+/// Hamilton components of a unit quaternion.
+pub fn hamilton_of(q: &nalgebra::UnitQuaternion<f64>) -> Q4<f64> {
+    let c = q.quaternion();
+    [c.w, c.i, c.j, c.k]
+}
+
+/// V3 of an f64 array.
+pub fn vec3(v: &V3<f64>) -> Vector3<f64> {
+    Vector3::new(v[0], v[1], v[2])
+}

@@ -1,0 +1,157 @@
+//! The result of a fit, serialised under `attitude.*` in the JSON result.
+
+use serde::Serialize;
+
+use super::MotionAnalysis;
+use crate::time::Epoch;
+
+/// How the fit ended (an outcome, not an error).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FitStatus {
+    /// Converged, residuals within the noise.
+    Converged,
+    /// The solver stopped without meeting its tests, or the residuals exceed the noise.
+    NotConverged,
+    /// Two distinct minima of (nearly) equal cost.
+    Ambiguous,
+    /// The normal matrix is (nearly) singular: some unknown is not determined by the data.
+    Unobservable,
+}
+
+/// The fitted initial state with 1-sigma uncertainties.
+#[derive(Debug, Clone, Serialize)]
+pub struct Xi {
+    /// Epoch of xi (the first telemetry sample), ISO 8601 UTC.
+    pub epoch: String,
+    /// Vector part (q1, q2, q3) of the paper's quaternion of `q_orb_to_body` (q0 >= 0).
+    pub q_vec: [f64; 3],
+    /// Its 1-sigma.
+    pub q_vec_sigma: [f64; 3],
+    /// Scalar part q0.
+    pub q0: f64,
+    /// Body rate relative to the orbital frame, body axes, deg/s.
+    pub w_rel_body_deg_s: [f64; 3],
+    /// Its 1-sigma, deg/s.
+    pub w_rel_body_sigma_deg_s: [f64; 3],
+    /// Magnet dipole scale (1 = the spacecraft file), when fitted.
+    pub dipole_scale: Option<f64>,
+    /// Its 1-sigma.
+    pub dipole_scale_sigma: Option<f64>,
+}
+
+/// The jointly refined magnetometer calibration.
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibrationEstimate {
+    /// Bias, nT, sensing axes.
+    pub bias_nt: [f64; 3],
+    /// Its 1-sigma, nT.
+    pub bias_sigma_nt: [f64; 3],
+    /// The correction C (rows) with B_mag = C (B_meas - bias).
+    pub correction: [[f64; 3]; 3],
+    /// The matrix M = C^-1 (rows) of B_meas = M B_mag + bias.
+    pub matrix: [[f64; 3]; 3],
+}
+
+/// Fit statistics.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitStatistics {
+    /// Magnetometer samples used.
+    pub samples: usize,
+    /// Sun samples used.
+    pub sun_samples: usize,
+    /// Samples down-weighted by the robust loss.
+    pub downweighted: usize,
+    /// Reduced chi-square (cost per degree of freedom, after the loss).
+    pub chi2_reduced: f64,
+    /// Angle between measured and predicted field: rms, median, 99th percentile, max, deg.
+    pub residual_rms_deg: f64,
+    /// Median, deg.
+    pub residual_q50_deg: f64,
+    /// 99th percentile, deg.
+    pub residual_q99_deg: f64,
+    /// Largest, deg.
+    pub residual_max_deg: f64,
+    /// Sun residual rms, deg (None without Sun data).
+    pub sun_residual_rms_deg: Option<f64>,
+    /// Solver iterations on the final arc.
+    pub iterations: u64,
+    /// Condition number of the normal matrix.
+    pub condition: f64,
+    /// 1-sigma attitude uncertainty over the pass (rms of the three axes combined): mean, max, deg.
+    pub attitude_sigma_mean_deg: f64,
+    /// Max, deg.
+    pub attitude_sigma_max_deg: f64,
+}
+
+/// The global search.
+#[derive(Debug, Clone, Serialize)]
+pub struct SearchReport {
+    /// Candidates screened.
+    pub candidates: usize,
+    /// Candidates refined.
+    pub refined: usize,
+    /// Refined starts that reached the best minimum.
+    pub same_minimum: usize,
+    /// Distinct minima found among the refined starts.
+    pub distinct_minima: usize,
+    /// Cost of the second-best distinct minimum over the best (None when only one).
+    pub second_cost_ratio: Option<f64>,
+    /// Length of the search arc, s.
+    pub arc_s: f64,
+    /// Rate bound suggested by the data, deg/s.
+    pub rate_bound_deg_s: f64,
+    /// Arcs of the continuation to the whole pass, s.
+    pub continuation_arcs_s: Vec<f64>,
+}
+
+/// One window of a windowed fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct WindowReport {
+    /// First sample time.
+    pub start: String,
+    /// Last sample time.
+    pub stop: String,
+    /// Reduced chi-square.
+    pub chi2_reduced: f64,
+    /// Residual rms, deg.
+    pub residual_rms_deg: f64,
+    /// Why the window was used.
+    pub reason: String,
+}
+
+/// One reconstructed sample.
+#[derive(Debug, Clone, Serialize)]
+pub struct AttitudeSample {
+    /// Time.
+    #[serde(skip)]
+    pub time: Epoch,
+    /// Paper's (q1, q2, q3, q0) of `q_orb_to_body`.
+    pub q_orb_to_body: [f64; 4],
+    /// Body rate relative to the orbital frame, body axes, deg/s.
+    pub w_rel_body_deg_s: [f64; 3],
+    /// 1-sigma attitude uncertainty, deg.
+    pub sigma_deg: f64,
+}
+
+/// Everything the fit found.
+#[derive(Debug, Clone, Serialize)]
+pub struct AttitudeFit {
+    /// Outcome.
+    pub status: FitStatus,
+    /// The fitted initial state.
+    pub xi: Xi,
+    /// The joint calibration, when estimated.
+    pub calibration: Option<CalibrationEstimate>,
+    /// Statistics.
+    pub statistics: FitStatistics,
+    /// The global search.
+    pub search: SearchReport,
+    /// Windows (empty: one arc).
+    pub windows: Vec<WindowReport>,
+    /// The numbers the paper reports per pass.
+    pub motion: MotionAnalysis,
+    /// The history, one entry per telemetry sample (written to `attitude.csv`, not to JSON).
+    #[serde(skip)]
+    pub history: Vec<AttitudeSample>,
+}

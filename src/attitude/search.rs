@@ -1,0 +1,293 @@
+//! The global start and the fit over the whole pass: candidates from a low-discrepancy set, screened
+//! on a short arc, the best refined in parallel, the minimum carried over growing arcs.
+
+use nalgebra::{DVector, Unit, UnitQuaternion, Vector3};
+
+use super::model::FitDynamics;
+use super::problem::{FitProblem, Layout, hamilton_of};
+use super::{AttitudeError, AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
+use crate::spacecraft::Spacecraft;
+
+/// Fewest valid magnetometer samples of a fit.
+const MIN_SAMPLES: usize = 10;
+/// Largest field turn between two samples used for the rate bound, rad (beyond it aliasing).
+const RATE_BOUND_MAX_TURN_RAD: f64 = 1.0;
+/// Share of the pass from which the joint calibration is switched on in the continuation.
+pub(super) const CALIBRATION_ARC_SHARE: f64 = 0.4;
+
+/// What the data say before any fit.
+pub(super) struct DataHints {
+    /// Index of the first valid magnetometer sample.
+    pub k0: usize,
+    /// Measured field direction per sample (initial calibration), body axes.
+    pub b_body_unit: Vec<Option<Vector3<f64>>>,
+    /// Upper bound of the body rate relative to the orbital frame, rad/s.
+    pub rate_bound_rad_s: f64,
+}
+
+fn nth_percentile(mut v: Vec<f64>, p: f64) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+pub(super) fn data_hints(
+    input: &AttitudeInput,
+    cal: &MagCalibration,
+    rate_floor_rad_s: f64,
+) -> Result<DataHints> {
+    let c0 = cal.correction().ok_or(AttitudeError::BadInput {
+        what: "calibration matrix",
+        index: 0,
+    })?;
+    let d_t = cal.dcm_body_to_mag.transpose();
+    let b_body_unit: Vec<_> = (0..input.times.len())
+        .map(|k| {
+            input
+                .reading(k)
+                .and_then(|m| (d_t * c0 * (m - cal.bias_nt)).try_normalize(1e-9))
+        })
+        .collect();
+    let valid: Vec<usize> = (0..b_body_unit.len())
+        .filter(|&k| b_body_unit[k].is_some())
+        .collect();
+    if valid.len() < MIN_SAMPLES {
+        return Err(AttitudeError::TooFewSamples {
+            valid: valid.len(),
+            needed: MIN_SAMPLES,
+        });
+    }
+    let t = input.offsets_s();
+    let mut bound = 0.0f64;
+    for m in [1usize, 2, 4, 8, 16] {
+        let rates: Vec<f64> = valid
+            .windows(m + 1)
+            .filter_map(|w| {
+                let (a, b) = (w[0], w[m]);
+                let turn = b_body_unit[a]?.angle(&b_body_unit[b]?);
+                (turn < RATE_BOUND_MAX_TURN_RAD).then(|| turn / (t[b] - t[a]))
+            })
+            .collect();
+        bound = bound.max(nth_percentile(rates, 0.95));
+    }
+    Ok(DataHints {
+        k0: valid[0],
+        b_body_unit,
+        rate_bound_rad_s: 1.2 * bound + rate_floor_rad_s,
+    })
+}
+
+/// The j-th element (j >= 1) of the van der Corput sequence in `base`.
+pub fn halton(mut j: usize, base: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while j > 0 {
+        f /= base as f64;
+        r += f * (j % base) as f64;
+        j /= base;
+    }
+    r
+}
+
+/// A start: attitude at t0 and relative rate (rad/s).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Start {
+    pub q: UnitQuaternion<f64>,
+    pub w_rad_s: Vector3<f64>,
+}
+
+/// Candidate `j` of the low-discrepancy set: the rotation psi about the first measured field
+/// direction (the attitude is otherwise fixed by that direction) and the rate along it.
+pub(super) fn candidate(input: &AttitudeInput, hints: &DataHints, j: usize) -> Start {
+    let k0 = hints.k0;
+    let b_body = hints.b_body_unit[k0].unwrap_or_else(Vector3::z);
+    let b_orb = input.b_orb_nt[k0].normalize();
+    let align = UnitQuaternion::rotation_between(&b_orb, &b_body).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+    });
+    let psi = std::f64::consts::TAU * halton(j, 2);
+    let w_par = (2.0 * halton(j, 3) - 1.0) * hints.rate_bound_rad_s;
+    let q = UnitQuaternion::from_axis_angle(&Unit::new_normalize(b_body), psi) * align;
+    // Rate across the field from its apparent motion: w x b = A db_orb/dt - db_body/dt.
+    let t = input.offsets_s();
+    let next = (k0 + 1..input.times.len()).find(|&k| {
+        hints.b_body_unit[k].is_some_and(|b| b.angle(&b_body) > 0.02 || t[k] - t[k0] > 10.0)
+    });
+    let w_perp = next.map_or_else(Vector3::zeros, |k1| {
+        let dt = t[k1] - t[k0];
+        let db_body = (hints.b_body_unit[k1].unwrap_or(b_body) - b_body) / dt;
+        let db_orb = (input.b_orb_nt[k1].normalize() - b_orb) / dt;
+        b_body.cross(&(q * db_orb - db_body))
+    });
+    Start {
+        q,
+        w_rad_s: w_perp + b_body * w_par,
+    }
+}
+
+/// Shared context of the fits of one pass.
+pub(super) struct Context<'a> {
+    pub input: &'a AttitudeInput,
+    pub dynamics: FitDynamics,
+    pub calibration: &'a MagCalibration,
+    pub settings: &'a FitSettings,
+    pub offsets_s: Vec<f64>,
+    pub h_max_s: f64,
+    pub inertia_body_kg_m2: nalgebra::Matrix3<f64>,
+}
+
+impl<'a> Context<'a> {
+    pub fn problem(
+        &'a self,
+        start: &Start,
+        layout: Layout,
+        first: usize,
+        end: usize,
+    ) -> Result<FitProblem<'a>> {
+        let c0 = self
+            .calibration
+            .correction()
+            .ok_or(AttitudeError::BadInput {
+                what: "calibration matrix",
+                index: 0,
+            })?;
+        Ok(FitProblem {
+            input: self.input,
+            dynamics: &self.dynamics,
+            calibration: self.calibration,
+            c0,
+            q_ref: hamilton_of(&start.q),
+            layout,
+            start: first,
+            end,
+            offsets_s: &self.offsets_s,
+            h_max_s: self.h_max_s,
+            huber: self.settings.huber_threshold,
+        })
+    }
+
+    /// The parameter vector of a start in a problem centred on it.
+    pub fn theta0(start: &Start, layout: Layout, calib: Option<&DVector<f64>>) -> DVector<f64> {
+        let mut x = DVector::zeros(layout.n());
+        x.fixed_rows_mut::<3>(3).copy_from(&start.w_rad_s);
+        if let (true, Some(c)) = (layout.calib, calib) {
+            let o = layout.n_dyn();
+            x.rows_mut(o, 9).copy_from(c);
+        }
+        x
+    }
+}
+
+/// One refined start.
+#[derive(Debug, Clone)]
+pub(super) struct Refined {
+    pub start: Start,
+    pub cost: f64,
+    pub converged: bool,
+}
+
+/// Solves one problem from a start; returns the start at the minimum.
+pub(super) fn refine(
+    ctx: &Context<'_>,
+    start: &Start,
+    layout: Layout,
+    end: usize,
+    iters: u64,
+    calib: Option<&DVector<f64>>,
+) -> Result<(Refined, DVector<f64>, u64)> {
+    let problem = ctx.problem(start, layout, 0, end)?;
+    let x0 = Context::theta0(start, layout, calib);
+    let out = super::lm::solve(problem.clone(), x0, iters, ctx.settings.cost_tol_rel)
+        .map_err(|_| AttitudeError::Diverged { t_s: 0.0 })?;
+    let q = problem.q0(&out.x.as_slice()[0..3]);
+    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
+    let refined = Start {
+        q,
+        w_rad_s: Vector3::new(out.x[3], out.x[4], out.x[5]),
+    };
+    Ok((
+        Refined {
+            start: refined,
+            cost: out.cost,
+            converged: out.converged,
+        },
+        out.x,
+        out.iterations,
+    ))
+}
+
+/// The whole fit: global search, continuation, windows, covariance, analysis.
+pub fn fit_attitude(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+) -> Result<AttitudeFit> {
+    input.validate()?;
+    settings.validate()?;
+    if !(calibration.noise_sigma_nt.is_finite() && calibration.noise_sigma_nt > 0.0) {
+        return Err(AttitudeError::BadSetting {
+            name: "noise_sigma_nt",
+            value: calibration.noise_sigma_nt,
+        });
+    }
+    let hints = data_hints(
+        input,
+        calibration,
+        settings.search.rate_floor_deg_s.to_radians(),
+    )?;
+    let h_max_s = settings
+        .max_step_s
+        .min(settings.max_angle_per_step_rad / (2.0 * hints.rate_bound_rad_s));
+    let ctx = Context {
+        input,
+        dynamics: FitDynamics::new(spacecraft, settings.torques)?,
+        calibration,
+        settings,
+        offsets_s: input.offsets_s(),
+        h_max_s,
+        inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
+    };
+    super::finish::global_fit(&ctx, &hints)
+}
+
+/// Residual angles (rms, deg) of the field direction predicted from a given initial state with the
+/// initial calibration (a check of a start or of a known solution; no fit).
+pub fn residual_rms_deg_at(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    q0_orb_to_body: &UnitQuaternion<f64>,
+    w_rel0_body_rad_s: &Vector3<f64>,
+) -> Result<f64> {
+    input.validate()?;
+    let hints = data_hints(
+        input,
+        calibration,
+        settings.search.rate_floor_deg_s.to_radians(),
+    )?;
+    let ctx = Context {
+        input,
+        dynamics: FitDynamics::new(spacecraft, settings.torques)?,
+        calibration,
+        settings,
+        offsets_s: input.offsets_s(),
+        h_max_s: settings
+            .max_step_s
+            .min(settings.max_angle_per_step_rad / (2.0 * hints.rate_bound_rad_s)),
+        inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
+    };
+    let start = Start {
+        q: *q0_orb_to_body,
+        w_rad_s: *w_rel0_body_rad_s,
+    };
+    let layout = Layout {
+        dipole: false,
+        calib: false,
+    };
+    let pb = ctx.problem(&start, layout, 0, input.times.len())?;
+    let (mag, _) = pb.residual_angles_deg(&Context::theta0(&start, layout, None))?;
+    Ok((mag.iter().map(|x| x * x).sum::<f64>() / mag.len().max(1) as f64).sqrt())
+}

@@ -1,0 +1,176 @@
+//! Settings of the fit, with documented defaults and checks.
+
+use super::{AttitudeError, Result};
+use crate::dynamics::TorqueSwitches;
+
+/// Settings of the attitude fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitSettings {
+    /// Estimate the magnetometer bias and a lower-triangular refinement of its correction matrix
+    /// together with the motion, on the vector residual (default true).
+    pub joint_calibration: bool,
+    /// Estimate a scale of the magnet's dipole (default false).
+    pub fit_dipole_scale: bool,
+    /// Torques of the motion model (default: all).
+    pub torques: TorqueSwitches,
+    /// Huber threshold on each sample's residual norm, in sigmas (default 4.0, the 99.9 % point of a
+    /// 3-D Gaussian; 0 turns the robust loss off).
+    pub huber_threshold: f64,
+    /// Largest integration step, s (default 1.0).
+    pub max_step_s: f64,
+    /// Largest rotation per integration step, rad, at the rate bound of the data (default 0.05).
+    pub max_angle_per_step_rad: f64,
+    /// Levenberg-Marquardt iterations per arc (default 40).
+    pub max_iterations: u64,
+    /// Stop when the cost decreases by less than this fraction in an iteration (default 1e-8).
+    pub cost_tol_rel: f64,
+    /// Ratio of the reduced chi-square to call the fit converged (default 3.0; above it the fit is
+    /// retried over windows).
+    pub chi2_converged: f64,
+    /// Largest condition number of the normal matrix for an observable fit (default 1e14).
+    pub max_condition: f64,
+    /// Global search.
+    pub search: SearchSettings,
+    /// Overlapping windows.
+    pub windows: WindowSettings,
+}
+
+impl Default for FitSettings {
+    fn default() -> Self {
+        Self {
+            joint_calibration: true,
+            fit_dipole_scale: false,
+            torques: TorqueSwitches::default(),
+            huber_threshold: 4.0,
+            max_step_s: 1.0,
+            max_angle_per_step_rad: 0.05,
+            max_iterations: 40,
+            cost_tol_rel: 1e-8,
+            chi2_converged: 3.0,
+            max_condition: 1e14,
+            search: SearchSettings::default(),
+            windows: WindowSettings::default(),
+        }
+    }
+}
+
+/// Settings of the global start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchSettings {
+    /// Low-discrepancy candidates screened by their cost on the search arc (default 256).
+    pub candidates: usize,
+    /// Best candidates refined by Levenberg-Marquardt, in parallel (default 12).
+    pub refined: usize,
+    /// Iterations per refined candidate (default 15).
+    pub iterations: u64,
+    /// Turns of the fastest apparent rotation in the search arc (default 2.0).
+    pub arc_turns: f64,
+    /// Shortest search arc, s (default 3.0).
+    pub arc_min_s: f64,
+    /// Longest search arc, s (default 300.0).
+    pub arc_max_s: f64,
+    /// Floor of the rate bound, deg/s (default 2.0).
+    pub rate_floor_deg_s: f64,
+    /// Two minima are the same when their attitudes at t0 differ by less than this, deg (default 3).
+    pub same_minimum_deg: f64,
+    /// Two distinct minima are ambiguous when their costs differ by less than this fraction
+    /// (default 0.05).
+    pub ambiguous_cost_rel: f64,
+    /// Each growing arc is this many times the previous one (default 2.5).
+    pub arc_growth: f64,
+}
+
+impl Default for SearchSettings {
+    fn default() -> Self {
+        Self {
+            candidates: 256,
+            refined: 12,
+            iterations: 15,
+            arc_turns: 2.0,
+            arc_min_s: 3.0,
+            arc_max_s: 300.0,
+            rate_floor_deg_s: 2.0,
+            same_minimum_deg: 3.0,
+            ambiguous_cost_rel: 0.05,
+            arc_growth: 2.5,
+        }
+    }
+}
+
+/// Overlapping windows, used when one arc does not fit within the noise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindowSettings {
+    /// Allow windows (default true).
+    pub enabled: bool,
+    /// Window length, s (default 2400).
+    pub length_s: f64,
+    /// Overlap of neighbouring windows, s (default 600).
+    pub overlap_s: f64,
+}
+
+impl Default for WindowSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            length_s: 2400.0,
+            overlap_s: 600.0,
+        }
+    }
+}
+
+impl FitSettings {
+    /// Checks every number.
+    pub fn validate(&self) -> Result<()> {
+        let s = &self.search;
+        let positive = [
+            ("max_step_s", self.max_step_s),
+            ("max_angle_per_step_rad", self.max_angle_per_step_rad),
+            ("cost_tol_rel", self.cost_tol_rel),
+            ("chi2_converged", self.chi2_converged),
+            ("max_condition", self.max_condition),
+            ("search.arc_turns", s.arc_turns),
+            ("search.arc_min_s", s.arc_min_s),
+            ("search.arc_max_s", s.arc_max_s),
+            ("search.rate_floor_deg_s", s.rate_floor_deg_s),
+            ("search.same_minimum_deg", s.same_minimum_deg),
+            ("search.ambiguous_cost_rel", s.ambiguous_cost_rel),
+            ("windows.length_s", self.windows.length_s),
+        ];
+        for (name, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(AttitudeError::BadSetting { name, value });
+            }
+        }
+        let checks = [
+            (
+                "huber_threshold",
+                self.huber_threshold,
+                self.huber_threshold >= 0.0,
+            ),
+            ("search.arc_growth", s.arc_growth, s.arc_growth > 1.0),
+            ("search.arc_max_s", s.arc_max_s, s.arc_max_s >= s.arc_min_s),
+            (
+                "search.candidates",
+                s.candidates as f64,
+                s.candidates >= s.refined,
+            ),
+            ("search.refined", s.refined as f64, s.refined >= 1),
+            (
+                "max_iterations",
+                self.max_iterations as f64,
+                self.max_iterations >= 1,
+            ),
+            (
+                "windows.overlap_s",
+                self.windows.overlap_s,
+                (0.0..self.windows.length_s).contains(&self.windows.overlap_s),
+            ),
+        ];
+        for (name, value, ok) in checks {
+            if !(ok && value.is_finite()) {
+                return Err(AttitudeError::BadSetting { name, value });
+            }
+        }
+        Ok(())
+    }
+}

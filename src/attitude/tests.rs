@@ -1,0 +1,151 @@
+//! Unit tests of the fit's building blocks: the model against the reference dynamics, the AD
+//! Jacobian against central differences, the periodogram.
+
+use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
+use proptest::prelude::*;
+
+use super::model::FitDynamics;
+use super::problem::{FitProblem, Layout, hamilton_of};
+use super::{AttitudeInput, MagCalibration};
+use crate::dynamics::{
+    AttitudeModel, AttitudeState, DynamicsSettings, EnvSample, Environment, TabulatedEnvironment,
+    TorqueSwitches,
+};
+use crate::spacecraft::Spacecraft;
+use crate::time::Epoch;
+
+/// RK4 at 0.05 s against Dormand-Prince at 1e-9 over 300 s at 5 deg/s: both far below 1e-6 rad.
+const MODEL_TOL_RAD: f64 = 1e-5;
+/// Central differences with step 1e-6 on residuals of order 1e2: truncation ~1e-10 relative,
+/// round-off ~1e-8 absolute per entry; the AD Jacobian must agree to this relative level.
+const JACOBIAN_TOL_REL: f64 = 1e-4;
+
+fn spacecraft() -> Spacecraft {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    Spacecraft::read_toml(&root.join("calib/tns0-2/spacecraft.toml")).unwrap()
+}
+
+/// A synthetic environment: a field turning slowly in orbital axes, the orbital rate of the ISS.
+fn table(span_s: f64) -> TabulatedEnvironment {
+    let n = span_s as usize + 3;
+    let w0 = 1.13e-3;
+    let samples = (0..n)
+        .map(|k| {
+            let u = 2.0 * w0 * k as f64;
+            let b = Vector3::new(2.0e-5 * u.cos(), 3.0e-6, 3.5e-5 * u.sin() + 1.0e-5);
+            EnvSample::circular(w0, b)
+        })
+        .collect();
+    TabulatedEnvironment::new(0.0, 1.0, samples).unwrap()
+}
+
+#[test]
+fn model_matches_the_reference_dynamics() {
+    let sc = spacecraft();
+    let env = table(300.0);
+    let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+    let q0 = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
+    let w0 = Vector3::new(2.0, -3.0, 3.0).map(f64::to_radians);
+    let t_out: Vec<f64> = (0..=30).map(|k| 10.0 * k as f64).collect();
+    let traj = fit
+        .propagate(
+            &env,
+            hamilton_of(&q0),
+            [w0.x, w0.y, w0.z],
+            1.0,
+            0.0,
+            &t_out,
+            0.05,
+        )
+        .unwrap();
+    let model = AttitudeModel::new(&sc, DynamicsSettings::default()).unwrap();
+    let e0 = env.sample(0.0);
+    let h = q0 * e0.b_orb_t / crate::dynamics::hysteresis::MU0_T_M_PER_A;
+    let rods = model.rods().demagnetised_b_t(&h);
+    let s0 = AttitudeState::from_relative_rate(q0, w0, &e0, rods);
+    let reference = model.propagate(&env, &s0, 0.0, &t_out).unwrap();
+    for (k, s) in reference.iter().enumerate() {
+        let c = traj.q_orb_to_body[k];
+        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(c[0], c[1], c[2], c[3]));
+        let err = q.angle_to(&s.q_orb_to_body);
+        assert!(err < MODEL_TOL_RAD, "t = {} s: {err:e} rad", t_out[k]);
+    }
+}
+
+fn synthetic_input(span_s: f64, joint: bool) -> (AttitudeInput, MagCalibration) {
+    let env = table(span_s);
+    let t0 = Epoch::parse_iso8601("2017-10-02T12:02:27Z").unwrap();
+    let n = span_s as usize / 2;
+    let times: Vec<Epoch> = (0..n)
+        .map(|k| t0.add_seconds(2.0 * k as f64).unwrap())
+        .collect();
+    let b_orb_nt: Vec<Vector3<f64>> = (0..n)
+        .map(|k| env.sample(2.0 * k as f64).b_orb_t * 1e9)
+        .collect();
+    // Readings: any plausible values (the Jacobian check does not need them to fit).
+    let mag_nt = b_orb_nt
+        .iter()
+        .map(|b| [Some(b.z + 300.0), Some(-b.x), Some(b.y + 50.0)])
+        .collect();
+    let cal = MagCalibration::uncalibrated(Matrix3::identity(), if joint { 100.0 } else { 100.0 });
+    let input = AttitudeInput {
+        times,
+        mag_nt,
+        sun_orb_unit: vec![Vector3::x(); n],
+        b_orb_nt,
+        table: env,
+        sun_body: vec![],
+    };
+    (input, cal)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(6))]
+    #[test]
+    fn ad_jacobian_matches_central_differences(
+        roll in -3.0f64..3.0, pitch in -1.5f64..1.5, yaw in -3.0f64..3.0,
+        wx in -3.0f64..3.0, wy in -3.0f64..3.0, wz in -3.0f64..3.0, joint in any::<bool>(), dipole in any::<bool>()
+    ) {
+        let sc = spacecraft();
+        let (input, cal) = synthetic_input(120.0, joint);
+        let dynamics = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+        let offsets = input.offsets_s();
+        let layout = Layout { dipole, calib: joint };
+        let pb = FitProblem {
+            input: &input, dynamics: &dynamics, calibration: &cal, c0: Matrix3::identity(),
+            q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),
+            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0,
+        };
+        let mut theta = DVector::from_fn(layout.n(), |i, _| 0.01 * (i as f64 + 1.0).sin());
+        theta[3] = wx.to_radians(); theta[4] = wy.to_radians(); theta[5] = wz.to_radians();
+        let jac = pb.jacobian_matrix(&theta).unwrap();
+        let scale = jac.abs().max();
+        for col in 0..layout.n() {
+            let step = 1e-6;
+            let (mut plus, mut minus) = (theta.clone(), theta.clone());
+            plus[col] += step; minus[col] -= step;
+            let fd = (pb.residuals_with_count(&plus).unwrap().0 - pb.residuals_with_count(&minus).unwrap().0) / (2.0 * step);
+            let diff = (&fd - jac.column(col)).abs().max();
+            prop_assert!(diff < JACOBIAN_TOL_REL * scale, "column {col}: {diff:e} vs scale {scale:e}");
+        }
+    }
+}
+
+#[test]
+fn periodogram_finds_a_sine_period() {
+    let t: Vec<f64> = (0..3000).map(|k| k as f64).collect();
+    let x: Vec<f64> = t
+        .iter()
+        .map(|t| 3.0 + 2.0 * (std::f64::consts::TAU * t / 540.0).sin())
+        .collect();
+    let p = super::analysis::dominant_period_s(&t, &x).unwrap();
+    assert!((p - 540.0).abs() < 0.02 * 540.0, "{p}");
+}
+
+#[test]
+fn halton_is_the_van_der_corput_sequence() {
+    let got: Vec<f64> = (1..=4).map(|j| super::search::halton(j, 2)).collect();
+    for (g, e) in got.iter().zip([0.5, 0.25, 0.75, 0.125]) {
+        assert!((g - e).abs() < 1e-15);
+    }
+}
