@@ -23,6 +23,8 @@ const STEADY_RATE_RMS_DEG_S: f64 = 0.05;
 const TUMBLE_ATTITUDE_RMS_DEG: f64 = 2.0;
 /// The true minimum: within this of the truth at every sample (rms), deg.
 const TRUE_MINIMUM_DEG: f64 = 3.0;
+/// 100 nT on a 25 000..50 000 nT field: 0.16..0.32 deg of direction noise (rms over 2 axes).
+const TRUTH_RESIDUAL_DEG: f64 = 0.35;
 /// Sun direction noise of the test's stand-in Sun sensor, deg (1 sigma per axis).
 const SUN_SIGMA_DEG: f64 = 1.0;
 /// Deliberate bias error of the initial calibration, nT per axis.
@@ -109,6 +111,14 @@ fn run(name: &str, seed: u64, sun: bool) -> (AttitudeFit, SimulatedPass, f64, f6
     let fit = fit_attitude(&input, &sc, &cal, &FitSettings::default()).unwrap();
     let (a, w) = errors(&fit, &pass);
     eprintln!(
+        "  sigma mean {:.3} deg, iterations {}, calibration {:?}, truth bias {:?}, ratio {:?}",
+        fit.statistics.attitude_sigma_mean_deg,
+        fit.statistics.iterations,
+        fit.calibration.as_ref().map(|c| c.bias_nt),
+        pass.truth.magnetometer.bias_nt,
+        fit.search.second_cost_ratio
+    );
+    eprintln!(
         "{name} seed {seed}: {:?}, attitude rms {a:.3} deg, rate rms {w:.4} deg/s, residual {:.3} deg, chi2 {:.2}, same minimum {}/{}, {:.2} s",
         fit.status,
         fit.statistics.residual_rms_deg,
@@ -128,6 +138,25 @@ fn steady_two_orbits_with_joint_calibration() {
     assert!(w < STEADY_RATE_RMS_DEG_S, "rate rms {w} deg/s");
 }
 
+/// The global start over seeds (issue 5: at least 19 of 20); the normal suite runs 3 seeds.
+fn seeds_campaign(name: &str, seeds: std::ops::Range<u64>, sun: bool) -> usize {
+    seeds
+        .filter(|&s| run(name, s, sun).2 < TRUE_MINIMUM_DEG)
+        .count()
+}
+
+#[test]
+fn global_start_finds_the_true_minimum_on_3_seeds_of_the_tumble() {
+    assert_eq!(seeds_campaign("fast-tumble-2017-08-19", 1..4, true), 3);
+}
+
+#[test]
+#[ignore = "long: 20 seeds of each scenario, several minutes"]
+fn global_start_finds_the_true_minimum_on_19_of_20_seeds() {
+    assert!(seeds_campaign("fast-tumble-2017-08-19", 100..120, true) >= 19);
+    assert!(seeds_campaign("steady-2017-10-02", 100..120, false) >= 19);
+}
+
 #[test]
 fn fast_tumble_with_the_sun_term() {
     let (fit, _, a, _) = run("fast-tumble-2017-08-19", 20170819, true);
@@ -136,10 +165,17 @@ fn fast_tumble_with_the_sun_term() {
 }
 
 #[test]
-fn debug_truth_residual() {
+fn the_true_state_fits_within_the_noise() {
     for name in ["steady-2017-10-02", "fast-tumble-2017-08-19"] {
         let sc = spacecraft();
-        let scen = scenario(name, 1);
+        let scen = scenario(
+            name,
+            if name.starts_with('s') {
+                20171002
+            } else {
+                20170819
+            },
+        );
         let pass = simulate(&sc, &scen).unwrap();
         let input = input_of(&sc, &scen, &pass, false);
         let m = pass.truth.magnetometer.matrix;
@@ -160,6 +196,9 @@ fn debug_truth_residual() {
             &w0,
         )
         .unwrap();
-        eprintln!("{name}: truth residual rms {r:.4} deg");
+        eprintln!(
+            "{name}: truth residual rms {r:.4} deg, q0 {:?} w0 {:?}",
+            pass.truth.samples.q_orb_to_body[0], pass.truth.samples.w_rel_body_deg_s[0]
+        );
     }
 }

@@ -12,6 +12,9 @@ use super::{
     SearchReport, Xi,
 };
 
+/// Once an arc would cover this share of the pass, the next arc is the whole pass.
+const CONTINUATION_JUMP_SHARE: f64 = 0.6;
+
 fn percentile(v: &[f64], p: f64) -> f64 {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
@@ -35,7 +38,10 @@ fn end_of_arc(ctx: &Context<'_>, arc_s: f64) -> usize {
 }
 
 /// Clusters refined starts by attitude; returns (best, starts at the best, distinct minima, ratio).
-fn cluster(refined: &[Refined], tol_deg: f64) -> (Refined, usize, usize, Option<f64>) {
+fn cluster(
+    refined: &[Refined],
+    tol_deg: f64,
+) -> (Refined, Option<Refined>, usize, usize, Option<f64>) {
     let mut sorted: Vec<&Refined> = refined.iter().filter(|r| r.cost.is_finite()).collect();
     sorted.sort_by(|a, b| a.cost.total_cmp(&b.cost));
     let mut heads: Vec<(&Refined, usize)> = vec![];
@@ -50,7 +56,8 @@ fn cluster(refined: &[Refined], tol_deg: f64) -> (Refined, usize, usize, Option<
     }
     let best = heads[0].0.clone();
     let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
-    (best, heads[0].1, heads.len(), ratio)
+    let second = heads.get(1).map(|(h, _)| (*h).clone());
+    (best, second, heads[0].1, heads.len(), ratio)
 }
 
 pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<AttitudeFit> {
@@ -89,7 +96,22 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
     if refined.is_empty() {
         return Err(super::AttitudeError::Diverged { t_s: 0.0 });
     }
-    let (best, same, distinct, ratio) = cluster(&refined, s.same_minimum_deg);
+    let (best, second, same, distinct, ratio) = cluster(&refined, s.same_minimum_deg);
+    if std::env::var_os("CALVAL_TRACE").is_some() {
+        eprintln!(
+            "arc {arc_s} s, rate bound {rate_deg_s} deg/s, h {} s",
+            ctx.h_max_s
+        );
+        for r in &refined {
+            eprintln!(
+                "  refined cost {:.4e} conv {} q {:?} w {:?}",
+                r.cost,
+                r.converged,
+                crate::frames::paper_components(&r.start.q),
+                r.start.w_rad_s.map(f64::to_degrees)
+            );
+        }
+    }
     let mut report = SearchReport {
         candidates: s.candidates,
         refined: refined.len(),
@@ -100,15 +122,38 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
         rate_bound_deg_s: rate_deg_s,
         continuation_arcs_s: vec![],
     };
-    let (start, theta, layout, iterations, converged) =
-        continuation(ctx, best.start, arc_s, &mut report)?;
-    let ambiguous = ratio.is_some_and(|r| r < 1.0 + s.ambiguous_cost_rel);
+    // The runner-up minimum of the search arc, when nearly as good, is carried to the whole pass
+    // too (in parallel): two distinct minima of equal cost there make the fit ambiguous.
+    let runner_up = second.filter(|_| ratio.is_some_and(|r| r < 1.0 + s.ambiguous_cost_rel));
+    let mut report_b = report.clone();
+    let (main, other) = rayon::join(
+        || continuation(ctx, best.start, arc_s, &mut report),
+        || runner_up.map(|r| continuation(ctx, r.start, arc_s, &mut report_b)),
+    );
+    let (start, theta, layout, iterations, converged, cost) = main?;
+    let mut ambiguous = false;
+    report.second_cost_ratio = None;
+    if let Some(Ok(b)) = other {
+        let distinct = angle_deg(&start, &b.0) > s.same_minimum_deg;
+        let ratio_final = b.5 / cost.max(1e-300);
+        if distinct {
+            report.second_cost_ratio = Some(ratio_final);
+            report_b.second_cost_ratio = Some(1.0 / ratio_final);
+        }
+        ambiguous = distinct && (ratio_final - 1.0).abs() < s.ambiguous_cost_rel;
+        if distinct && ratio_final < 1.0 {
+            let (start, theta, layout, iterations, converged, _) = b;
+            return assemble(
+                ctx, &start, &theta, layout, iterations, converged, ambiguous, report_b,
+            );
+        }
+    }
     assemble(
         ctx, &start, &theta, layout, iterations, converged, ambiguous, report,
     )
 }
 
-type Continued = (Start, DVector<f64>, Layout, u64, bool);
+type Continued = (Start, DVector<f64>, Layout, u64, bool, f64);
 
 /// Carries a minimum over arcs growing by `arc_growth` until the whole pass.
 fn continuation(
@@ -122,7 +167,10 @@ fn continuation(
     let mut arc = arc_s;
     let mut calib: Option<DVector<f64>> = None;
     loop {
-        arc = (arc * ctx.settings.search.arc_growth).min(total_s);
+        arc *= ctx.settings.search.arc_growth;
+        if arc > CONTINUATION_JUMP_SHARE * total_s {
+            arc = total_s;
+        }
         let end = end_of_arc(ctx, arc);
         let last = end == n;
         let joint = ctx.settings.joint_calibration
@@ -138,6 +186,14 @@ fn continuation(
         };
         let (r, x, it) = refine(ctx, &start, layout, end, iters, calib.as_ref())?;
         report.continuation_arcs_s.push(ctx.offsets_s[end - 1]);
+        if std::env::var_os("CALVAL_TRACE").is_some() {
+            eprintln!(
+                "  arc {arc} s: cost {:.4e} q {:?} w {:?}",
+                r.cost,
+                crate::frames::paper_components(&r.start.q),
+                r.start.w_rad_s.map(f64::to_degrees)
+            );
+        }
         start = r.start;
         if joint {
             calib = Some(x.rows(layout.n_dyn(), 9).into_owned());
@@ -146,7 +202,7 @@ fn continuation(
             // Re-centred parameters: delta = 0 at the minimum.
             let mut theta = x;
             theta.fixed_rows_mut::<3>(0).fill(0.0);
-            return Ok((start, theta, layout, it, r.converged));
+            return Ok((start, theta, layout, it, r.converged, r.cost));
         }
     }
 }

@@ -175,3 +175,34 @@ impl AttitudeInput {
         Ok(())
     }
 }
+
+/// Gauss-Newton iterations of the magnitude-only bias estimate.
+const MAGNITUDE_BIAS_ITERATIONS: usize = 30;
+
+impl AttitudeInput {
+    /// Paper eq. (4): the bias minimising sum (|B_o| - |C (B_meas - b)|)^2 with the calibration's
+    /// matrix, from `cal.bias_nt` (a start for the joint refinement when no bias is known); `None`
+    /// when it does not converge or the matrix is singular.
+    pub fn magnitude_bias_nt(&self, cal: &MagCalibration) -> Option<Vector3<f64>> {
+        let c = cal.correction()?;
+        let mut b = cal.bias_nt;
+        for _ in 0..MAGNITUDE_BIAS_ITERATIONS {
+            let (mut jtj, mut jtr) = (Matrix3::zeros(), Vector3::zeros());
+            for k in 0..self.times.len() {
+                let Some(m) = self.reading(k) else { continue };
+                let v = c * (m - b);
+                let norm = v.norm().max(1e-9);
+                let r = self.b_orb_nt[k].norm() - norm;
+                let j = (c.transpose() * v) / norm; // d r / d b
+                jtj += j * j.transpose();
+                jtr += j * r;
+            }
+            let step = jtj.try_inverse()? * jtr;
+            b -= step;
+            if step.norm() < 1e-3 {
+                return b.iter().all(|x| x.is_finite()).then_some(b);
+            }
+        }
+        None
+    }
+}

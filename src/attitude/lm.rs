@@ -98,7 +98,7 @@ where
         let g = j.tr_mul(&r);
         let diag = DVector::from_fn(a.nrows(), |i, _| a[(i, i)].max(1e-30));
         if self.lambda < 0.0 {
-            self.lambda = self.tau * diag.max();
+            self.lambda = self.tau; // Marquardt scaling: the damping is relative to diag(J^T J)
         }
         for _ in 0..self.max_trials {
             let mut damped = a.clone();

@@ -91,11 +91,12 @@ pub struct SearchReport {
     pub candidates: usize,
     /// Candidates refined.
     pub refined: usize,
-    /// Refined starts that reached the best minimum.
+    /// Refined starts that reached the best minimum on the search arc.
     pub same_minimum: usize,
     /// Distinct minima found among the refined starts.
     pub distinct_minima: usize,
-    /// Cost of the second-best distinct minimum over the best (None when only one).
+    /// Cost of the runner-up distinct minimum over the best, after both were carried to the whole
+    /// pass (None when only one minimum was found).
     pub second_cost_ratio: Option<f64>,
     /// Length of the search arc, s.
     pub arc_s: f64,

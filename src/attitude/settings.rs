@@ -18,13 +18,13 @@ pub struct FitSettings {
     pub huber_threshold: f64,
     /// Largest integration step, s (default 1.0).
     pub max_step_s: f64,
-    /// Largest rotation per integration step, rad, at the rate bound of the data (default 0.05).
+    /// Largest rotation per integration step, rad, at twice the rate bound of the data (default 0.1).
     pub max_angle_per_step_rad: f64,
     /// Levenberg-Marquardt iterations per arc (default 40).
     pub max_iterations: u64,
-    /// Stop when the cost decreases by less than this fraction in an iteration (default 1e-8).
+    /// Stop when the cost decreases by less than this fraction in an iteration (default 1e-7).
     pub cost_tol_rel: f64,
-    /// Ratio of the reduced chi-square to call the fit converged (default 3.0; above it the fit is
+    /// Ratio of the reduced chi-square to call the fit converged (default 1.5; above it the fit is
     /// retried over windows).
     pub chi2_converged: f64,
     /// Largest condition number of the normal matrix for an observable fit (default 1e14).
@@ -43,10 +43,10 @@ impl Default for FitSettings {
             torques: TorqueSwitches::default(),
             huber_threshold: 4.0,
             max_step_s: 1.0,
-            max_angle_per_step_rad: 0.05,
+            max_angle_per_step_rad: 0.1,
             max_iterations: 40,
-            cost_tol_rel: 1e-8,
-            chi2_converged: 3.0,
+            cost_tol_rel: 1e-7,
+            chi2_converged: 1.5,
             max_condition: 1e14,
             search: SearchSettings::default(),
             windows: WindowSettings::default(),

@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch (binary only).
 
+mod attitude;
 mod env;
 mod simulate;
 
@@ -59,6 +60,8 @@ enum Command {
     Env(env::EnvArgs),
     /// A telemetry pass of known truth from a scenario: DIR/telemetry.csv and DIR/truth.json.
     Simulate(simulate::SimulateArgs),
+    /// Attitude reconstruction of a pass: DIR/attitude.csv, attitude.json, attitude.aem.
+    Attitude(attitude::AttitudeArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
@@ -85,6 +88,7 @@ pub fn run() -> Result<Outcome, CliError> {
     match cli.command {
         Command::Env(args) => env::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Attitude(args) => attitude::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
 }

@@ -1,0 +1,103 @@
+//! `calval attitude`: the attitude reconstruction of one pass.
+
+use std::path::PathBuf;
+
+use calval::attitude::output::{AemHeader, write_outputs};
+use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration, fit_attitude};
+use calval::environment::EnvironmentModel;
+use calval::geomag::IgrfModel;
+use calval::io::telemetry::Telemetry;
+use calval::orbit::{Orbit, TleFile};
+use calval::spacecraft::Spacecraft;
+use clap::Args;
+use nalgebra::Vector3;
+
+use super::{CliError, Outcome};
+
+#[derive(Args)]
+pub struct AttitudeArgs {
+    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
+    #[arg(long)]
+    spacecraft: PathBuf,
+    /// Telemetry CSV of the pass.
+    #[arg(long)]
+    telemetry: PathBuf,
+    /// TLE file (the set nearest before the first sample is used).
+    #[arg(long)]
+    tle: PathBuf,
+    /// Initial magnetometer bias, nT, sensing axes, as X,Y,Z (default: the magnitude-only estimate
+    /// of paper eq. (4) from zero; the joint refinement then estimates bias and matrix, the matrix
+    /// starting from identity).
+    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    bias_nt: Option<Vec<f64>>,
+    /// Output folder: attitude.csv, attitude.json, attitude.aem.
+    #[arg(long)]
+    out: PathBuf,
+}
+
+pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
+    let spacecraft = Spacecraft::read_toml(&args.spacecraft)?;
+    let telemetry = Telemetry::read(&args.telemetry, &spacecraft.columns)?;
+    let Some(first) = telemetry.times.first() else {
+        return Err(CliError(format!(
+            "{}: no data rows",
+            args.telemetry.display()
+        )));
+    };
+    let tle = TleFile::read(&args.tle)?;
+    let choice = tle.choose_for(first);
+    if let Some(w) = &choice.warning {
+        eprintln!("calval: warning: {w}");
+    }
+    let orbit = Orbit::new(choice.set)?;
+    let igrf = IgrfModel::igrf14()?;
+    let model = EnvironmentModel::new(&orbit, &igrf);
+    let input = AttitudeInput::from_telemetry(&model, &telemetry)
+        .map_err(|e| CliError(format!("{}: {e}", args.telemetry.display())))?;
+    let mut calibration = MagCalibration::uncalibrated(
+        spacecraft.magnetometer.dcm_body_to_mag,
+        spacecraft.magnetometer.noise_sigma_nt,
+    );
+    if let Some(b) = &args.bias_nt {
+        if !b.iter().all(|v| v.is_finite()) {
+            return Err(CliError(format!(
+                "argument --bias-nt: {b:?} is not three finite numbers"
+            )));
+        }
+        calibration.bias_nt = Vector3::new(b[0], b[1], b[2]);
+    } else if let Some(b) = input.magnitude_bias_nt(&calibration) {
+        // No bias given: start from the magnitude-only estimate of paper eq. (4).
+        eprintln!(
+            "calval attitude: starting bias from eq. (4): {:.1}, {:.1}, {:.1} nT",
+            b.x, b.y, b.z
+        );
+        calibration.bias_nt = b;
+    }
+    let fit = fit_attitude(&input, &spacecraft, &calibration, &FitSettings::default())
+        .map_err(|e| CliError(format!("{}: {e}", args.telemetry.display())))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| CliError(format!("{}: cannot create: {e}", args.out.display())))?;
+    let header = AemHeader {
+        object_name: spacecraft.name.clone(),
+        object_id: "UNKNOWN".into(),
+        originator: "CALVAL".into(),
+    };
+    write_outputs(
+        &fit,
+        &args.out,
+        &header,
+        &first.to_iso8601_ms().trim_end_matches('Z').to_owned(),
+    )?;
+    eprintln!(
+        "calval attitude: {:?}, residual rms {:.3} deg, {} of {} starts at the best minimum; written to {}",
+        fit.status,
+        fit.statistics.residual_rms_deg,
+        fit.search.same_minimum,
+        fit.search.refined,
+        args.out.display()
+    );
+    Ok(match fit.status {
+        FitStatus::Converged => Outcome::Success,
+        _ => Outcome::ValidationFailed,
+    })
+}
