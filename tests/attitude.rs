@@ -196,9 +196,6 @@ fn the_true_state_fits_within_the_noise() {
             &w0,
         )
         .unwrap();
-        eprintln!(
-            "{name}: truth residual rms {r:.4} deg, q0 {:?} w0 {:?}",
-            pass.truth.samples.q_orb_to_body[0], pass.truth.samples.w_rel_body_deg_s[0]
-        );
+        assert!(r < TRUTH_RESIDUAL_DEG, "{name}: {r} deg");
     }
 }

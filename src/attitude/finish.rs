@@ -321,7 +321,6 @@ fn xi_of(
         -sign
             * q[r + 1]
                 .eps
-                .clone()
                 .unwrap_generic(nalgebra::Const::<3>, nalgebra::Const::<1>)[c]
     });
     let cq = &g * cov.view((0, 0), (3, 3)) * g.transpose();

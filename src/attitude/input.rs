@@ -162,8 +162,10 @@ impl AttitudeInput {
         }
         let bad_sun = |o: &Option<SunObservation>| {
             o.is_some_and(|s| {
-                !(finite(&s.sun_body_unit) && s.sun_body_unit.norm() > 0.5)
-                    || !(s.sigma_rad.is_finite() && s.sigma_rad > 0.0)
+                !(finite(&s.sun_body_unit)
+                    && s.sun_body_unit.norm() > 0.5
+                    && s.sigma_rad.is_finite()
+                    && s.sigma_rad > 0.0)
             })
         };
         if let Some(index) = self.sun_body.iter().position(bad_sun) {

@@ -242,6 +242,7 @@ impl FitDynamics {
     /// Integrates from `q0` and the relative rate `w_rel0_body_rad_s` at `t0_s` (rods demagnetised and
     /// brought onto their loops by the initial field, as [`crate::dynamics::RodSet::demagnetised_b_t`])
     /// to each of `t_out_s` (sorted, >= `t0_s`), in RK4 steps of at most `h_max_s`.
+    #[allow(clippy::too_many_arguments)] // the initial state, its time, the outputs, the step
     pub fn propagate<T: Scalar>(
         &self,
         env: &TabulatedEnvironment,

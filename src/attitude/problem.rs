@@ -248,7 +248,7 @@ impl FitProblem<'_> {
             };
             let pred = mul_tf(&a, &v3(&v_orb));
             for (row, c) in pred.iter().enumerate() {
-                let d = c.eps.clone().unwrap_generic(Const::<P>, Const::<1>);
+                let d = c.eps.unwrap_generic(Const::<P>, Const::<1>);
                 for col in 0..P {
                     jac[(3 * i + row, col)] = -d[col] * f / sigma;
                 }
@@ -292,7 +292,7 @@ impl FitProblem<'_> {
                     let conj = [re[0], -re[1], -re[2], -re[3]];
                     let d: Vec<_> = q
                         .iter()
-                        .map(|c| c.eps.clone().unwrap_generic(Const::<P>, Const::<1>))
+                        .map(|c| c.eps.unwrap_generic(Const::<P>, Const::<1>))
                         .collect();
                     DMatrix::from_fn(3, P, |r, j| {
                         let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];

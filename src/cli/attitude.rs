@@ -86,7 +86,7 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         &fit,
         &args.out,
         &header,
-        &first.to_iso8601_ms().trim_end_matches('Z').to_owned(),
+        first.to_iso8601_ms().trim_end_matches('Z'),
     )?;
     eprintln!(
         "calval attitude: {:?}, residual rms {:.3} deg, {} of {} starts at the best minimum; written to {}",
