@@ -1,5 +1,6 @@
 //! Command-line parsing and dispatch (binary only).
 
+mod attitude;
 mod damping;
 mod design;
 mod env;
@@ -68,6 +69,8 @@ enum Command {
     Design(design::DesignArgs),
     /// Magnetometer calibration of one pass against IGRF (bias, matrix, 1-sigma, history).
     Magcal(magcal::MagcalArgs),
+    /// Attitude reconstruction of a pass: DIR/attitude.csv, attitude.json, attitude.aem.
+    Attitude(attitude::AttitudeArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
@@ -97,6 +100,7 @@ pub fn run() -> Result<Outcome, CliError> {
         Command::Damping(args) => damping::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Magcal(args) => magcal::run(&args),
+        Command::Attitude(args) => attitude::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
 }
