@@ -12,6 +12,7 @@ pub mod frames;
 pub mod geomag;
 pub mod io;
 pub mod orbit;
+pub mod pipeline;
 pub mod report;
 pub mod sensors;
 pub mod simulate;

@@ -112,21 +112,3 @@ fn push_row(out: &mut String, s: &EnvironmentSample) {
         s.illum
     );
 }
-
-/// `calval demo` for now: the environment of the 2017-10-02 steady pass (two orbits at 1 s) from the
-/// bundled ISS element sets, written to `out/env.csv`.
-pub fn demo(out: &Path) -> Result<Outcome, CliError> {
-    let tle = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle");
-    let start = Epoch::parse_iso8601("2017-10-02T12:02:27Z")?;
-    let csv = env_csv(&tle, &start, 11_200.0, 1.0)?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| CliError(format!("{}: cannot create: {e}", out.display())))?;
-    let path = out.join("env.csv");
-    write_atomic(&path, csv.as_bytes())?;
-    println!(
-        "calval demo: wrote {} ({} rows)",
-        path.display(),
-        csv.lines().count() - 1
-    );
-    Ok(Outcome::Success)
-}

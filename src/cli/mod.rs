@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch (binary only).
 
 mod attitude;
+mod calibrate;
 mod damping;
 mod design;
 mod env;
@@ -59,6 +60,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// One pass end to end: calibrate, reconstruct the attitude, validate, report.
+    Calibrate(calibrate::CalibrateArgs),
     /// Orbit, geomagnetic field and Sun along a TLE's orbit, one CSV row per step.
     Env(env::EnvArgs),
     /// A telemetry pass of known truth from a scenario: DIR/telemetry.csv and DIR/truth.json.
@@ -71,7 +74,7 @@ enum Command {
     Magcal(magcal::MagcalArgs),
     /// Attitude reconstruction of a pass: DIR/attitude.csv, attitude.json, attitude.aem.
     Attitude(attitude::AttitudeArgs),
-    /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
+    /// The main job on the bundled TNS-0 No. 2 data: simulate the steady pass and calibrate it, into reports/demo/.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "reports/demo")]
@@ -101,6 +104,7 @@ pub fn run() -> Result<Outcome, CliError> {
         Command::Simulate(args) => simulate::run(&args),
         Command::Magcal(args) => magcal::run(&args),
         Command::Attitude(args) => attitude::run(&args),
-        Command::Demo { out } => env::demo(&out),
+        Command::Calibrate(args) => calibrate::run_calibrate(&args),
+        Command::Demo { out } => calibrate::demo(&out),
     }
 }

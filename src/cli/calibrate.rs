@@ -1,0 +1,133 @@
+//! `calval calibrate`: one pass end to end, and `calval demo`, the same on the bundled TNS-0 No. 2 data.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use calval::pipeline::{PassOutcome, PipelineInputs, Progress, Quiet, run};
+use calval::simulate::{Scenario, simulate};
+use calval::spacecraft::Spacecraft;
+use calval::validate::Verdict;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::{CliError, Outcome};
+
+#[derive(Args)]
+pub struct CalibrateArgs {
+    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
+    #[arg(long)]
+    spacecraft: PathBuf,
+    /// Telemetry CSV of the pass.
+    #[arg(long)]
+    telemetry: PathBuf,
+    /// TLE file (the set nearest before the pass start is used).
+    #[arg(long)]
+    tle: PathBuf,
+    /// A previous calibration document to use as the prior (default: the latest earlier pass in the
+    /// spacecraft's history).
+    #[arg(long)]
+    prior: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long)]
+    out: PathBuf,
+    /// History folder (default: `history/` beside the spacecraft file).
+    #[arg(long)]
+    history_dir: Option<PathBuf>,
+}
+
+/// A spinner with the current step on a terminal; nothing otherwise.
+struct Spinner(ProgressBar);
+
+impl Progress for Spinner {
+    fn step(&mut self, name: &str) {
+        self.0.set_message(name.to_owned());
+    }
+}
+
+fn run_pass(inputs: &PipelineInputs) -> Result<PassOutcome, CliError> {
+    let outcome = if std::io::stderr().is_terminal() {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {elapsed} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        bar.enable_steady_tick(Duration::from_millis(120));
+        let mut spinner = Spinner(bar);
+        let outcome = run(inputs, &mut spinner);
+        spinner.0.finish_and_clear();
+        outcome
+    } else {
+        run(inputs, &mut Quiet)
+    }?;
+    if let Some(w) = &outcome.ctx.tle_warning {
+        eprintln!("calval: warning: {w}");
+    }
+    for w in &outcome.quality.warnings {
+        eprintln!("calval: warning: {}: {w}", inputs.telemetry.display());
+    }
+    for c in &outcome.validation.checks {
+        let q95 = c.stats.map_or("no data".to_owned(), |q| {
+            format!("q95 {:.3} {}", q.q95, c.unit)
+        });
+        eprintln!(
+            "calval: {:?}: {} {}: {q95} (threshold {:.3})",
+            c.verdict, c.sensor, c.metric, c.threshold
+        );
+    }
+    Ok(outcome)
+}
+
+fn outcome_of(o: &PassOutcome, out: &Path) -> Outcome {
+    eprintln!(
+        "calval: {:?}, outputs in {}",
+        o.attitude.status,
+        out.display()
+    );
+    if o.validation.overall == Verdict::Fail {
+        eprintln!(
+            "calval: validation failed for: {}",
+            o.validation.failed.join(", ")
+        );
+        Outcome::ValidationFailed
+    } else {
+        Outcome::Success
+    }
+}
+
+pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
+    let inputs = PipelineInputs {
+        spacecraft: args.spacecraft.clone(),
+        telemetry: args.telemetry.clone(),
+        tle: args.tle.clone(),
+        prior: args.prior.clone(),
+        out_dir: args.out.clone(),
+        history_dir: args.history_dir.clone(),
+    };
+    let o = run_pass(&inputs)?;
+    Ok(outcome_of(&o, &args.out))
+}
+
+/// The main job on bundled data: simulates the TNS-0 No. 2 steady pass of 2017-10-02 and calibrates
+/// it end to end into `out` (history in `out/history`, so that the repository stays clean).
+pub fn demo(out: &Path) -> Result<Outcome, CliError> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let spacecraft_path = root.join("calib/tns0-2/spacecraft.toml");
+    let spacecraft = Spacecraft::read_toml(&spacecraft_path)?;
+    let scenario = Scenario::read(&root.join("fixtures/scenarios/steady-2017-10-02.toml"))?;
+    eprintln!("calval demo: simulating {} ...", scenario.name);
+    let pass = simulate(&spacecraft, &scenario)?;
+    let pass_dir = out.join("pass");
+    pass.write(&pass_dir, &spacecraft)?;
+    let inputs = PipelineInputs {
+        spacecraft: spacecraft_path,
+        telemetry: pass_dir.join("telemetry.csv"),
+        tle: scenario.tle.clone(),
+        prior: None,
+        out_dir: out.to_owned(),
+        history_dir: Some(out.join("history")),
+    };
+    let o = run_pass(&inputs)?;
+    println!("calval demo: report {}", out.join("report.html").display());
+    Ok(outcome_of(&o, out))
+}

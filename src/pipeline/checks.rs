@@ -1,0 +1,158 @@
+//! Validation of the fitted attitude against the sensors: residuals as quantiles against thresholds.
+//!
+//! # Default thresholds (from the sensor noise)
+//! - magnetometer direction: q95 of the angle between the measured (calibrated) and the predicted
+//!   field direction within 1 deg + 4 sigma_dir, sigma_dir = noise / median |B| (the fit's attitude
+//!   budget plus the noise);
+//! - magnetometer magnitude: q95 of | |B_cal| - |B_IGRF| | within 250 nT + 4 noise (IGRF omits the
+//!   crust and the external fields, a few hundred nT in low orbit).
+
+use nalgebra::{Matrix3, Vector3};
+use serde::Serialize;
+
+use super::context::PassContext;
+use crate::attitude::AttitudeFit;
+use crate::calibrate::magnetometer::MagnetometerCalibration;
+use crate::frames::from_paper_components;
+use crate::validate::{Quantiles, Verdict};
+
+/// Fixed part of the direction threshold, deg.
+pub const DIRECTION_BASE_DEG: f64 = 1.0;
+/// Fixed part of the magnitude threshold, nT.
+pub const MAGNITUDE_BASE_NT: f64 = 250.0;
+/// Noise multiple in the thresholds.
+pub const NOISE_MULTIPLE: f64 = 4.0;
+
+/// One check of one sensor.
+#[derive(Debug, Clone, Serialize)]
+pub struct Check {
+    /// Sensor name (`magnetometer`, `pd1`, `uv`, `ir`, ...).
+    pub sensor: String,
+    /// What is measured.
+    pub metric: String,
+    /// Unit of the statistics and the threshold.
+    pub unit: String,
+    /// Quantiles of the residuals (absent without data).
+    pub stats: Option<Quantiles>,
+    /// Threshold on q95.
+    pub threshold: f64,
+    /// Outcome.
+    pub verdict: Verdict,
+}
+
+impl Check {
+    /// A check of `values` against a q95 threshold.
+    pub fn q95(
+        sensor: &str,
+        metric: &str,
+        unit: &str,
+        values: impl IntoIterator<Item = f64>,
+        threshold: f64,
+    ) -> Self {
+        let stats = Quantiles::of(values);
+        Self {
+            sensor: sensor.into(),
+            metric: metric.into(),
+            unit: unit.into(),
+            verdict: Verdict::from_q95(stats.as_ref(), threshold),
+            stats,
+            threshold,
+        }
+    }
+}
+
+/// Per-sample magnetometer residuals of the fitted attitude, for the checks and the report.
+pub struct MagResiduals {
+    /// Angle between measured and predicted field direction, deg (NaN where missing).
+    pub direction_deg: Vec<f64>,
+    /// |B_cal| - |B_IGRF|, nT (NaN where missing).
+    pub magnitude_nt: Vec<f64>,
+    /// Calibrated field, body axes, nT (NaN where missing).
+    pub b_cal_body_nt: Vec<Vector3<f64>>,
+    /// Predicted field, body axes, nT.
+    pub b_pred_body_nt: Vec<Vector3<f64>>,
+}
+
+/// The correction C and bias b of B_body = dcm_mag_to_body C (B_meas - b): the attitude fit's joint
+/// estimate when it made one, else the magnitude-only calibration (its symmetric matrix).
+pub fn correction(
+    fit: &AttitudeFit,
+    magcal: &MagnetometerCalibration,
+) -> (Matrix3<f64>, Vector3<f64>) {
+    match &fit.calibration {
+        Some(c) => (
+            Matrix3::from_fn(|r, k| c.correction[r][k]),
+            Vector3::from(c.bias_nt),
+        ),
+        None => {
+            let s = Matrix3::from_fn(|r, k| magcal.matrix[r][k]);
+            (
+                s.try_inverse().unwrap_or_else(Matrix3::identity),
+                Vector3::from(magcal.bias_nt),
+            )
+        }
+    }
+}
+
+/// Residuals of every sample.
+pub fn mag_residuals(
+    ctx: &PassContext,
+    fit: &AttitudeFit,
+    magcal: &MagnetometerCalibration,
+) -> MagResiduals {
+    let (c, b) = correction(fit, magcal);
+    let s_inv = Matrix3::from_fn(|r, k| magcal.matrix[r][k])
+        .try_inverse()
+        .unwrap_or_else(Matrix3::identity);
+    let mag_to_body = ctx.spacecraft.magnetometer.dcm_body_to_mag.transpose();
+    let mut r = MagResiduals {
+        direction_deg: vec![],
+        magnitude_nt: vec![],
+        b_cal_body_nt: vec![],
+        b_pred_body_nt: vec![],
+    };
+    for (k, s) in fit.history.iter().enumerate() {
+        let predicted = from_paper_components(s.q_orb_to_body) * ctx.env[k].b_orb_nt;
+        let reading = ctx.telemetry.mag_nt[k];
+        let (cal, magnitude) = match reading {
+            [Some(x), Some(y), Some(z)] => {
+                let m = Vector3::new(x, y, z);
+                (
+                    mag_to_body * (c * (m - b)),
+                    (s_inv * (m - Vector3::from(magcal.bias_nt))).norm()
+                        - ctx.env[k].b_teme_nt.norm(),
+                )
+            }
+            _ => (Vector3::repeat(f64::NAN), f64::NAN),
+        };
+        r.direction_deg.push(cal.angle(&predicted).to_degrees());
+        r.magnitude_nt.push(magnitude);
+        r.b_cal_body_nt.push(cal);
+        r.b_pred_body_nt.push(predicted);
+    }
+    r
+}
+
+/// The magnetometer checks.
+pub fn magnetometer_checks(ctx: &PassContext, res: &MagResiduals) -> Vec<Check> {
+    let noise = ctx.spacecraft.magnetometer.noise_sigma_nt;
+    let median_b =
+        Quantiles::of(ctx.env.iter().map(|e| e.b_teme_nt.norm())).map_or(30_000.0, |q| q.q50);
+    let sigma_dir_deg = (noise / median_b).to_degrees();
+    vec![
+        Check::q95(
+            "magnetometer",
+            "direction residual",
+            "deg",
+            res.direction_deg.iter().copied(),
+            DIRECTION_BASE_DEG + NOISE_MULTIPLE * sigma_dir_deg,
+        ),
+        Check::q95(
+            "magnetometer",
+            "magnitude residual",
+            "nT",
+            res.magnitude_nt.iter().map(|m| m.abs()),
+            MAGNITUDE_BASE_NT + NOISE_MULTIPLE * noise,
+        ),
+    ]
+}

@@ -1,0 +1,115 @@
+//! What every step of a pass reads: the spacecraft, the telemetry, the orbit and the environment at
+//! every telemetry time, loaded once.
+
+use std::path::{Path, PathBuf};
+
+use sha2::{Digest, Sha256};
+
+use super::{PipelineError, Result};
+use crate::environment::{EnvironmentModel, EnvironmentSample};
+use crate::geomag::IgrfModel;
+use crate::io::telemetry::Telemetry;
+use crate::orbit::{Orbit, TleFile};
+use crate::spacecraft::Spacecraft;
+
+/// An input file with its SHA-256, for the provenance of the result.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct InputFile {
+    /// Path as given.
+    pub path: String,
+    /// SHA-256 of its bytes, hex.
+    pub sha256: String,
+}
+
+impl InputFile {
+    fn hash(path: &Path) -> Result<Self> {
+        let bytes = std::fs::read(path).map_err(|source| PipelineError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        let digest = Sha256::digest(&bytes);
+        Ok(Self {
+            path: path.display().to_string(),
+            sha256: digest.iter().map(|b| format!("{b:02x}")).collect(),
+        })
+    }
+}
+
+/// The loaded pass.
+pub struct PassContext {
+    /// The spacecraft description.
+    pub spacecraft: Spacecraft,
+    /// Its file.
+    pub spacecraft_path: PathBuf,
+    /// The telemetry.
+    pub telemetry: Telemetry,
+    /// Its file.
+    pub telemetry_path: PathBuf,
+    /// The orbit of the element set chosen for the pass.
+    pub orbit: Orbit,
+    /// The field model.
+    pub igrf: IgrfModel,
+    /// The environment at every telemetry time.
+    pub env: Vec<EnvironmentSample>,
+    /// Line of the element set used in its file.
+    pub tle_line: usize,
+    /// A warning about the element set's age.
+    pub tle_warning: Option<String>,
+    /// The input files with their hashes.
+    pub inputs: Vec<InputFile>,
+}
+
+impl PassContext {
+    /// Reads and checks the inputs and samples the environment.
+    pub fn load(spacecraft: &Path, telemetry: &Path, tle: &Path) -> Result<Self> {
+        let sc = Spacecraft::read_toml(spacecraft)?;
+        let t = Telemetry::read(telemetry, &sc.columns)?;
+        let first = *t.times.first().ok_or_else(|| PipelineError::Input {
+            path: telemetry.to_owned(),
+            reason: "no data rows".into(),
+        })?;
+        let file = TleFile::read(tle)?;
+        let choice = file.choose_for(&first);
+        let orbit = Orbit::new(choice.set)?;
+        let (tle_line, tle_warning) = (choice.set.line_no, choice.warning.clone());
+        let igrf = IgrfModel::igrf14()?;
+        let env = {
+            let model = EnvironmentModel::new(&orbit, &igrf);
+            t.times
+                .iter()
+                .map(|e| model.sample(e))
+                .collect::<std::result::Result<Vec<_>, _>>()?
+        };
+        let inputs = vec![
+            InputFile::hash(spacecraft)?,
+            InputFile::hash(telemetry)?,
+            InputFile::hash(tle)?,
+        ];
+        Ok(Self {
+            spacecraft: sc,
+            spacecraft_path: spacecraft.to_owned(),
+            telemetry: t,
+            telemetry_path: telemetry.to_owned(),
+            orbit,
+            igrf,
+            env,
+            tle_line,
+            tle_warning,
+            inputs,
+        })
+    }
+
+    /// An environment model over this pass's orbit and field.
+    pub fn environment_model(&self) -> EnvironmentModel<'_> {
+        EnvironmentModel::new(&self.orbit, &self.igrf)
+    }
+
+    /// Seconds since the first sample of each telemetry time.
+    pub fn offsets_s(&self) -> Vec<f64> {
+        self.telemetry
+            .times
+            .iter()
+            .map(|t| t.seconds_since(&self.telemetry.times[0]))
+            .collect()
+    }
+}

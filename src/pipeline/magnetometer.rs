@@ -1,0 +1,78 @@
+//! The magnetometer step of a pass: the attitude-independent calibration against the IGRF magnitude
+//! at every complete sample, with a prior from the spacecraft's history when there is one.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+
+use super::context::PassContext;
+use super::{PipelineError, Result};
+use crate::calibrate::history::CalibrationDocument;
+use crate::calibrate::magnetometer::{
+    self, MagCalSettings, MagnetometerCalibration, MagnetometerPrior,
+};
+use crate::time::Epoch;
+
+/// Calibrates the pass; `outliers` in the result are telemetry data-row indices.
+pub fn calibrate_pass(
+    ctx: &PassContext,
+    prior: Option<&MagnetometerPrior>,
+) -> Result<MagnetometerCalibration> {
+    let rows: Vec<usize> = (0..ctx.telemetry.times.len())
+        .filter(|&k| ctx.telemetry.mag_nt[k].iter().all(Option::is_some))
+        .collect();
+    if rows.is_empty() {
+        return Err(PipelineError::Input {
+            path: ctx.telemetry_path.clone(),
+            reason: "no row has all three magnetometer values".into(),
+        });
+    }
+    let b_meas_nt: Vec<Vector3<f64>> = rows
+        .iter()
+        .map(|&k| Vector3::from_fn(|a, _| ctx.telemetry.mag_nt[k][a].unwrap_or(f64::NAN)))
+        .collect();
+    let b_ref_norm_nt: Vec<f64> = rows.iter().map(|&k| ctx.env[k].b_teme_nt.norm()).collect();
+    let settings = MagCalSettings {
+        noise_sigma_nt: Some(ctx.spacecraft.magnetometer.noise_sigma_nt),
+        ..MagCalSettings::default()
+    };
+    let mut cal =
+        magnetometer::calibrate(&b_meas_nt, &b_ref_norm_nt, &settings, prior).map_err(|e| {
+            PipelineError::Step {
+                step: "magnetometer calibration",
+                reason: format!("{}: {e}", ctx.telemetry_path.display()),
+            }
+        })?;
+    cal.outliers = cal.outliers.iter().map(|&k| rows[k]).collect();
+    Ok(cal)
+}
+
+/// Reads a calibration document as a prior.
+pub fn read_prior(path: &Path) -> Result<MagnetometerPrior> {
+    let doc = CalibrationDocument::read(path).map_err(|e| PipelineError::Step {
+        step: "prior",
+        reason: e.to_string(),
+    })?;
+    MagnetometerPrior::from_calibration(&doc.magnetometer).map_err(|e| PipelineError::Step {
+        step: "prior",
+        reason: format!("{}: {e}", path.display()),
+    })
+}
+
+/// The latest calibration in `folder` of a pass that started before `start` (history files are named
+/// by their pass start, so name order is time order); `None` when there is none.
+pub fn latest_before(folder: &Path, start: &Epoch) -> Option<PathBuf> {
+    let mut candidates: Vec<(Epoch, PathBuf)> = std::fs::read_dir(folder)
+        .ok()?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .filter_map(|p| {
+            let doc = CalibrationDocument::read(&p).ok()?;
+            let t = Epoch::parse_iso8601(&doc.pass.start).ok()?;
+            (t < *start).then_some((t, p))
+        })
+        .collect();
+    candidates.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
+    candidates.pop().map(|(_, p)| p)
+}

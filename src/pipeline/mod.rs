@@ -1,0 +1,355 @@
+//! One command per pass: read and check the telemetry, sample the orbit, field and Sun, calibrate
+//! the magnetometer, reconstruct the attitude, validate it against the sensors, and write the
+//! result, the attitude history (CSV and CCSDS AEM), the HTML report and the new calibration into the
+//! spacecraft's history.
+//!
+//! # Outputs in the output folder
+//! `result.json` (keys below), `attitude.csv`, `attitude.aem`, `attitude.json`, `report.html`; and a
+//! new file in the history folder (default `history/` beside the spacecraft file), never replacing one.
+//!
+//! # `result.json` keys (a contract; more may be added)
+//! `calval_version`; `pass` (`spacecraft`, `start`, `end`, `duration_s`, `samples`); `inputs` (each
+//! `path`, `sha256`); `tle` (`line`, `warning`); `settings`; `data_quality` (see
+//! [`crate::validate::quality::DataQuality`]); `magnetometer` (the magnitude-only calibration, see
+//! [`crate::calibrate::magnetometer`]); `attitude` (the fit, see [`crate::attitude`], with `motion`);
+//! `validation` (`checks`: each `sensor`, `metric`, `unit`, `stats` {`n`, `q50`, `q95`, `max`,
+//! `rms`}, `threshold`, `verdict`; `overall`: `pass` or `fail`; `failed`: the failing sensors);
+//! `history_file`.
+
+mod checks;
+mod context;
+mod magnetometer;
+mod report;
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use thiserror::Error;
+
+pub use checks::{Check, MagResiduals};
+pub use context::{InputFile, PassContext};
+pub use magnetometer::{calibrate_pass, latest_before, read_prior};
+
+use crate::attitude::output::{AemHeader, write_outputs};
+use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, fit_attitude};
+use crate::calibrate::history::{self, CalibrationDocument, PassInfo};
+use crate::calibrate::magnetometer::MagnetometerCalibration;
+use crate::validate::Verdict;
+use crate::validate::quality::{self, DataQuality};
+
+/// Errors of a pass: bad input, or a step that could not run.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum PipelineError {
+    /// A file could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// An input is unusable as a whole.
+    #[error("{}: {reason}", path.display())]
+    Input {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The spacecraft file.
+    #[error(transparent)]
+    Spacecraft(#[from] crate::spacecraft::SpacecraftError),
+    /// The telemetry file.
+    #[error(transparent)]
+    Telemetry(#[from] crate::io::telemetry::TelemetryError),
+    /// The TLE file or the orbit.
+    #[error(transparent)]
+    Orbit(#[from] crate::orbit::OrbitError),
+    /// The field model.
+    #[error(transparent)]
+    Geomag(#[from] crate::geomag::GeomagError),
+    /// The environment.
+    #[error(transparent)]
+    Environment(#[from] crate::environment::EnvironmentError),
+    /// A step failed.
+    #[error("{step}: {reason}")]
+    Step {
+        /// The step.
+        step: &'static str,
+        /// Why.
+        reason: String,
+    },
+    /// An output could not be written.
+    #[error(transparent)]
+    Write(#[from] crate::io::WriteError),
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, PipelineError>;
+
+/// What to run on.
+#[derive(Debug, Clone)]
+pub struct PipelineInputs {
+    /// Spacecraft description.
+    pub spacecraft: PathBuf,
+    /// Telemetry CSV.
+    pub telemetry: PathBuf,
+    /// TLE file.
+    pub tle: PathBuf,
+    /// A previous calibration to use as the prior (else the latest earlier one in the history).
+    pub prior: Option<PathBuf>,
+    /// Output folder.
+    pub out_dir: PathBuf,
+    /// History folder (default `history/` beside the spacecraft file).
+    pub history_dir: Option<PathBuf>,
+}
+
+/// Told about each step as it starts, for a progress display.
+pub trait Progress {
+    /// A step starts.
+    fn step(&mut self, name: &str);
+}
+
+/// No progress display.
+pub struct Quiet;
+
+impl Progress for Quiet {
+    fn step(&mut self, _name: &str) {}
+}
+
+/// The pass summary written to `result.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PassInfoOut {
+    /// Spacecraft name.
+    pub spacecraft: String,
+    /// First sample.
+    pub start: String,
+    /// Last sample.
+    pub end: String,
+    /// Length, s.
+    pub duration_s: f64,
+    /// Rows.
+    pub samples: usize,
+}
+
+/// Verdicts of the validation.
+#[derive(Debug, Clone, Serialize)]
+pub struct Validation {
+    /// Every check.
+    pub checks: Vec<Check>,
+    /// `pass` when no check failed.
+    pub overall: Verdict,
+    /// Sensors with a failed check.
+    pub failed: Vec<String>,
+}
+
+/// Everything a pass produced.
+pub struct PassOutcome {
+    /// The loaded inputs.
+    pub ctx: PassContext,
+    /// Data quality.
+    pub quality: DataQuality,
+    /// Magnitude-only magnetometer calibration.
+    pub magnetometer: MagnetometerCalibration,
+    /// The attitude fit.
+    pub attitude: AttitudeFit,
+    /// Magnetometer residuals of the fit.
+    pub mag_residuals: MagResiduals,
+    /// Validation.
+    pub validation: Validation,
+    /// Where the calibration went in the history.
+    pub history_file: PathBuf,
+    /// The prior used, if any.
+    pub prior: Option<PathBuf>,
+}
+
+/// Runs a pass end to end and writes its outputs.
+pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassOutcome> {
+    progress.step("reading inputs and sampling orbit, field and Sun");
+    let ctx = PassContext::load(&inputs.spacecraft, &inputs.telemetry, &inputs.tle)?;
+    let columns = &ctx.spacecraft.columns;
+    let names: Vec<String> = columns
+        .mag
+        .iter()
+        .chain(&columns.photodiodes)
+        .chain([&columns.uv, &columns.ir])
+        .cloned()
+        .collect();
+    let quality = quality::check(&ctx.telemetry, &names);
+    let history_dir = inputs
+        .history_dir
+        .clone()
+        .unwrap_or_else(|| default_history_dir(&inputs.spacecraft));
+    let start = ctx.telemetry.times[0];
+    let prior_path = inputs
+        .prior
+        .clone()
+        .or_else(|| latest_before(&history_dir, &start));
+    let prior = prior_path.as_deref().map(read_prior).transpose()?;
+    progress.step("magnetometer calibration");
+    let magcal = calibrate_pass(&ctx, prior.as_ref())?;
+    progress.step("attitude reconstruction");
+    let attitude = fit_pass(&ctx, &magcal)?;
+    progress.step("validation");
+    let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
+    let validation = validate(checks::magnetometer_checks(&ctx, &mag_residuals));
+    progress.step("writing outputs");
+    std::fs::create_dir_all(&inputs.out_dir).map_err(|source| PipelineError::Io {
+        path: inputs.out_dir.clone(),
+        source,
+    })?;
+    let header = AemHeader {
+        object_name: ctx.spacecraft.name.clone(),
+        object_id: "UNKNOWN".into(),
+        originator: "CALVAL".into(),
+    };
+    write_outputs(
+        &attitude,
+        &inputs.out_dir,
+        &header,
+        start.to_iso8601_ms().trim_end_matches('Z'),
+    )
+    .map_err(|e| PipelineError::Step {
+        step: "attitude outputs",
+        reason: e.to_string(),
+    })?;
+    let history_file = append_history(&ctx, inputs, &magcal, prior_path.as_deref(), &history_dir)?;
+    let mut outcome = PassOutcome {
+        ctx,
+        quality,
+        magnetometer: magcal,
+        attitude,
+        mag_residuals,
+        validation,
+        history_file,
+        prior: prior_path,
+    };
+    let json = result_json(&outcome, inputs);
+    crate::io::write_atomic(&inputs.out_dir.join("result.json"), json.as_bytes())?;
+    progress.step("report");
+    let html = report::build(&outcome)
+        .to_html()
+        .map_err(|e| PipelineError::Step {
+            step: "report",
+            reason: e.to_string(),
+        })?;
+    crate::io::write_atomic(&inputs.out_dir.join("report.html"), html.as_bytes())?;
+    outcome.validation.failed.sort();
+    Ok(outcome)
+}
+
+fn default_history_dir(spacecraft: &Path) -> PathBuf {
+    spacecraft
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+        .join("history")
+}
+
+/// The attitude fit, starting from the magnitude-only calibration, with the joint refinement of bias
+/// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
+/// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
+fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<AttitudeFit> {
+    let input =
+        AttitudeInput::from_telemetry(&ctx.environment_model(), &ctx.telemetry).map_err(|e| {
+            PipelineError::Step {
+                step: "attitude input",
+                reason: format!("{}: {e}", ctx.telemetry_path.display()),
+            }
+        })?;
+    let calibration = MagCalibration {
+        matrix: nalgebra::Matrix3::from_fn(|r, k| magcal.matrix[r][k]),
+        bias_nt: nalgebra::Vector3::from(magcal.bias_nt),
+        dcm_body_to_mag: ctx.spacecraft.magnetometer.dcm_body_to_mag,
+        noise_sigma_nt: ctx.spacecraft.magnetometer.noise_sigma_nt,
+    };
+    let settings = FitSettings {
+        joint_calibration: true,
+        ..FitSettings::default()
+    };
+    fit_attitude(&input, &ctx.spacecraft, &calibration, &settings).map_err(|e| {
+        PipelineError::Step {
+            step: "attitude reconstruction",
+            reason: format!("{}: {e}", ctx.telemetry_path.display()),
+        }
+    })
+}
+
+fn validate(checks: Vec<Check>) -> Validation {
+    let mut failed: Vec<String> = checks
+        .iter()
+        .filter(|c| c.verdict == Verdict::Fail)
+        .map(|c| c.sensor.clone())
+        .collect();
+    failed.dedup();
+    let overall = if failed.is_empty() {
+        Verdict::Pass
+    } else {
+        Verdict::Fail
+    };
+    Validation {
+        checks,
+        overall,
+        failed,
+    }
+}
+
+fn append_history(
+    ctx: &PassContext,
+    inputs: &PipelineInputs,
+    magcal: &MagnetometerCalibration,
+    prior: Option<&Path>,
+    folder: &Path,
+) -> Result<PathBuf> {
+    let times = &ctx.telemetry.times;
+    let doc = CalibrationDocument {
+        magnetometer: magcal.clone(),
+        pass: PassInfo {
+            spacecraft: ctx.spacecraft.name.clone(),
+            start: times[0].to_iso8601_ms(),
+            end: times[times.len() - 1].to_iso8601_ms(),
+            telemetry: inputs.telemetry.display().to_string(),
+            tle: inputs.tle.display().to_string(),
+            prior: prior.map(|p| p.display().to_string()),
+            calval_version: env!("CARGO_PKG_VERSION").to_owned(),
+        },
+    };
+    history::append(folder, &times[0], doc.to_json().as_bytes()).map_err(|e| PipelineError::Step {
+        step: "history",
+        reason: e.to_string(),
+    })
+}
+
+fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
+    let times = &o.ctx.telemetry.times;
+    let pass = PassInfoOut {
+        spacecraft: o.ctx.spacecraft.name.clone(),
+        start: times[0].to_iso8601_ms(),
+        end: times[times.len() - 1].to_iso8601_ms(),
+        duration_s: times[times.len() - 1].seconds_since(&times[0]),
+        samples: times.len(),
+    };
+    let value = serde_json::json!({
+        "calval_version": env!("CARGO_PKG_VERSION"),
+        "pass": pass,
+        "inputs": o.ctx.inputs,
+        "tle": { "line": o.ctx.tle_line, "warning": o.ctx.tle_warning },
+        "settings": {
+            "prior": o.prior.as_ref().map(|p| p.display().to_string()),
+            "joint_calibration": true,
+            "out_dir": inputs.out_dir.display().to_string(),
+            "direction_threshold_base_deg": checks::DIRECTION_BASE_DEG,
+            "magnitude_threshold_base_nt": checks::MAGNITUDE_BASE_NT,
+            "threshold_noise_multiple": checks::NOISE_MULTIPLE,
+        },
+        "data_quality": o.quality,
+        "magnetometer": o.magnetometer,
+        "attitude": o.attitude,
+        "validation": o.validation,
+        "history_file": o.history_file.display().to_string(),
+    });
+    let mut s = serde_json::to_string_pretty(&value).unwrap_or_default();
+    s.push('\n');
+    s
+}

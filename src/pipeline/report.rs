@@ -1,0 +1,385 @@
+//! The pass report: the paper's figures and more, with every estimate, verdict and provenance.
+
+use super::PassOutcome;
+use crate::report::{Block, Figure, Report, Section, Series};
+use crate::validate::Verdict;
+
+fn fmt(x: f64, decimals: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.decimals$}")
+    } else {
+        "-".into()
+    }
+}
+
+fn series(name: &str, t: &[f64], y: impl Iterator<Item = f64>) -> Series {
+    Series::line(name, t.iter().copied().zip(y).collect())
+}
+
+fn opt_series(name: &str, t: &[f64], y: impl Iterator<Item = Option<f64>>) -> Series {
+    series(name, t, y.map(|v| v.unwrap_or(f64::NAN)))
+}
+
+/// Builds the report of a pass.
+pub fn build(o: &PassOutcome) -> Report {
+    let t = o.ctx.offsets_s();
+    let mut report = Report::new(&format!(
+        "calval: {} pass of {}",
+        o.ctx.spacecraft.name, o.ctx.telemetry.times[0]
+    ));
+    report.sections.push(summary(o));
+    report.sections.push(magnetometer(o, &t));
+    report.sections.push(attitude(o, &t));
+    report.sections.push(optical(o, &t));
+    report.sections.push(provenance(o));
+    report
+}
+
+fn summary(o: &PassOutcome) -> Section {
+    let mut s = Section::new("summary", "Summary and verdicts");
+    for c in &o.validation.checks {
+        let stats = c.stats.map_or("no data".to_owned(), |q| {
+            format!(
+                "q50 {} q95 {} max {} {}",
+                fmt(q.q50, 3),
+                fmt(q.q95, 3),
+                fmt(q.max, 3),
+                c.unit
+            )
+        });
+        s.push(Block::Verdict {
+            label: format!(
+                "{} {}: {stats} (threshold q95 <= {} {})",
+                c.sensor,
+                c.metric,
+                fmt(c.threshold, 3),
+                c.unit
+            ),
+            passed: c.verdict != Verdict::Fail,
+        });
+    }
+    let q = &o.quality;
+    let mut rows = vec![
+        vec!["samples".into(), q.samples.to_string()],
+        vec!["span, s".into(), fmt(q.span_s, 1)],
+        vec!["median step, s".into(), fmt(q.median_step_s, 3)],
+        vec!["gaps".into(), q.gaps.len().to_string()],
+        vec![
+            "magnetometer outlier rows".into(),
+            q.mag_outlier_rows.len().to_string(),
+        ],
+        vec!["saturated columns".into(), q.saturated.join(" ")],
+    ];
+    rows.extend(
+        q.missing
+            .iter()
+            .filter(|(_, n)| *n > 0)
+            .map(|(c, n)| vec![format!("missing in {c}"), n.to_string()]),
+    );
+    rows.extend(q.warnings.iter().map(|w| vec!["warning".into(), w.clone()]));
+    s.push(Block::Text("Data quality of the telemetry.".into()));
+    s.push(Block::Table {
+        header: vec!["item".into(), "value".into()],
+        rows,
+    });
+    s
+}
+
+fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
+    let mut s = Section::new("magnetometer", "Magnetometer");
+    let tm = &o.ctx.telemetry.mag_nt;
+    let raw = Figure::new(
+        "fig-mag-raw",
+        "Raw magnetometer readings (sensing axes)",
+        "time since start, s",
+        "B, nT",
+    )
+    .with(opt_series("x", t, tm.iter().map(|m| m[0])))
+    .with(opt_series("y", t, tm.iter().map(|m| m[1])))
+    .with(opt_series("z", t, tm.iter().map(|m| m[2])));
+    s.push(Block::Figure(raw));
+    let r = &o.mag_residuals;
+    let magnitude = Figure::new(
+        "fig-mag-magnitude",
+        "Calibrated field magnitude against IGRF-14 at the SGP4 position",
+        "time since start, s",
+        "|B|, nT",
+    )
+    .with(series(
+        "calibrated",
+        t,
+        r.b_cal_body_nt.iter().map(|b| b.norm()),
+    ))
+    .with(series(
+        "IGRF-14",
+        t,
+        o.ctx.env.iter().map(|e| e.b_teme_nt.norm()),
+    ));
+    s.push(Block::Figure(magnitude));
+    let m = &o.magnetometer;
+    let mut rows = Vec::new();
+    for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+        rows.push(vec![
+            format!("bias {axis}, nT"),
+            fmt(m.bias_nt[a], 1),
+            fmt(m.bias_sigma_nt[a], 1),
+            fmt(m.paper_bias_nt[a], 1),
+            fmt(m.paper_bias_sigma_nt[a], 1),
+        ]);
+    }
+    for r in 0..3 {
+        for c in r..3 {
+            rows.push(vec![
+                format!("matrix S[{r}][{c}]"),
+                fmt(m.matrix[r][c], 5),
+                fmt(m.matrix_sigma[r][c], 5),
+                "1 (bias only)".into(),
+                "-".into(),
+            ]);
+        }
+    }
+    rows.push(vec![
+        "residual rms before / after, nT".into(),
+        fmt(m.residual_rms_nt.before, 1),
+        fmt(m.residual_rms_nt.after, 1),
+        fmt(m.residual_rms_nt.paper, 1),
+        "-".into(),
+    ]);
+    s.push(Block::Text(format!("Magnitude-only calibration ({}), status {:?}; the paper's bias-only method of eq. (4) beside it. Weakest direction (sensing axes): [{}, {}, {}].", m.method, m.status, fmt(m.weakest_direction[0], 3), fmt(m.weakest_direction[1], 3), fmt(m.weakest_direction[2], 3))));
+    s.push(Block::Table {
+        header: [
+            "estimate",
+            "value",
+            "1-sigma",
+            "paper method",
+            "paper 1-sigma",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    });
+    if let Some(c) = &o.attitude.calibration {
+        let rows = (0..3)
+            .map(|a| {
+                vec![
+                    format!("bias {}, nT", ["x", "y", "z"][a]),
+                    fmt(c.bias_nt[a], 1),
+                    fmt(c.bias_sigma_nt[a], 1),
+                ]
+            })
+            .collect();
+        s.push(Block::Text(
+            "Joint refinement with the attitude (attitude-dependent calibration):".into(),
+        ));
+        s.push(Block::Table {
+            header: ["estimate", "value", "1-sigma"].map(String::from).to_vec(),
+            rows,
+        });
+    }
+    s
+}
+
+fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
+    let mut s = Section::new("attitude", "Attitude");
+    let r = &o.mag_residuals;
+    let mut dir = Figure::new(
+        "fig-field-direction",
+        "Measured (calibrated) against predicted field direction, body axes",
+        "time since start, s",
+        "unit vector component",
+    );
+    for (a, axis) in ["x", "y", "z"].iter().enumerate() {
+        dir = dir
+            .with(series(
+                &format!("measured {axis}"),
+                t,
+                r.b_cal_body_nt.iter().map(|b| b[a] / b.norm()),
+            ))
+            .with(series(
+                &format!("predicted {axis}"),
+                t,
+                r.b_pred_body_nt.iter().map(|b| b[a] / b.norm()),
+            ));
+    }
+    s.push(Block::Figure(dir));
+    s.push(Block::Figure(
+        Figure::new(
+            "fig-direction-residual",
+            "Field direction residual",
+            "time since start, s",
+            "angle, deg",
+        )
+        .with(series("residual", t, r.direction_deg.iter().copied())),
+    ));
+    let h = &o.attitude.history;
+    let mut quat = Figure::new(
+        "fig-quaternion",
+        "Quaternion orbital to body (q1, q2, q3, q0; scalar last)",
+        "time since start, s",
+        "component",
+    );
+    for (k, name) in ["q1", "q2", "q3", "q0"].iter().enumerate() {
+        quat = quat.with(series(name, t, h.iter().map(|s| s.q_orb_to_body[k])));
+    }
+    s.push(Block::Figure(quat));
+    let mut rates = Figure::new(
+        "fig-rates",
+        "Body rate relative to the orbital frame, body axes",
+        "time since start, s",
+        "rate, deg/s",
+    );
+    for (k, name) in ["x", "y", "z"].iter().enumerate() {
+        rates = rates.with(series(name, t, h.iter().map(|s| s.w_rel_body_deg_s[k])));
+    }
+    s.push(Block::Figure(rates));
+    let z_field = r
+        .b_pred_body_nt
+        .iter()
+        .map(|b| b.angle(&nalgebra::Vector3::z()).to_degrees());
+    s.push(Block::Figure(
+        Figure::new(
+            "fig-z-field",
+            "Angle between body Z (the magnet) and the local field",
+            "time since start, s",
+            "angle, deg",
+        )
+        .with(series("Z to B", t, z_field)),
+    ));
+    let (x, st, m) = (&o.attitude.xi, &o.attitude.statistics, &o.attitude.motion);
+    let mut rows: Vec<Vec<String>> = (0..3)
+        .map(|a| {
+            vec![
+                format!("q{} at t0", a + 1),
+                fmt(x.q_vec[a], 5),
+                fmt(x.q_vec_sigma[a], 5),
+            ]
+        })
+        .collect();
+    rows.extend((0..3).map(|a| {
+        vec![
+            format!("w{} at t0, deg/s", a + 1),
+            fmt(x.w_rel_body_deg_s[a], 4),
+            fmt(x.w_rel_body_sigma_deg_s[a], 4),
+        ]
+    }));
+    s.push(Block::Text(format!(
+        "Status {:?}; reduced chi2 {}; residual rms {} deg (q50 {}, q99 {}, max {}); {} of {} refined starts reached the best minimum; attitude 1-sigma mean {} deg.",
+        o.attitude.status, fmt(st.chi2_reduced, 3), fmt(st.residual_rms_deg, 3), fmt(st.residual_q50_deg, 3), fmt(st.residual_q99_deg, 3), fmt(st.residual_max_deg, 3),
+        o.attitude.search.same_minimum, o.attitude.search.refined, fmt(st.attitude_sigma_mean_deg, 3)
+    )));
+    s.push(Block::Table {
+        header: ["unknown", "value", "1-sigma"].map(String::from).to_vec(),
+        rows,
+    });
+    let motion = vec![
+        vec![
+            "Z to field, max / mean, deg".into(),
+            format!(
+                "{} / {}",
+                fmt(m.z_field_angle_max_deg, 2),
+                fmt(m.z_field_angle_mean_deg, 2)
+            ),
+        ],
+        vec!["spin about Z, deg/s".into(), fmt(m.spin_z_mean_deg_s, 3)],
+        vec![
+            "|w| mean / max, deg/s".into(),
+            format!(
+                "{} / {}",
+                fmt(m.rate_mean_deg_s, 3),
+                fmt(m.rate_max_deg_s, 3)
+            ),
+        ],
+        vec![
+            "dominant oscillation period, s".into(),
+            m.oscillation_period_s.map_or("-".into(), |p| fmt(p, 1)),
+        ],
+    ];
+    s.push(Block::Table {
+        header: vec!["motion".into(), "value".into()],
+        rows: motion,
+    });
+    s
+}
+
+fn optical(o: &PassOutcome, t: &[f64]) -> Section {
+    let mut s = Section::new("optical", "Sun and horizon sensors");
+    let tel = &o.ctx.telemetry;
+    let mut pd = Figure::new(
+        "fig-photodiodes-raw",
+        "Raw photodiode outputs",
+        "time since start, s",
+        "counts",
+    );
+    for (k, name) in o.ctx.spacecraft.columns.photodiodes.iter().enumerate() {
+        pd = pd.with(opt_series(
+            name,
+            t,
+            tel.photodiodes.iter().map(|r| r.get(k).copied().flatten()),
+        ));
+    }
+    s.push(Block::Figure(pd));
+    s.push(Block::Figure(
+        Figure::new(
+            "fig-uv-raw",
+            "Raw UV sensor output",
+            "time since start, s",
+            "counts",
+        )
+        .with(opt_series("uv", t, tel.uv.iter().copied())),
+    ));
+    s.push(Block::Figure(
+        Figure::new(
+            "fig-ir-raw",
+            "Raw IR horizon sensor output",
+            "time since start, s",
+            "counts",
+        )
+        .with(opt_series("ir", t, tel.ir.iter().copied())),
+    ));
+    s.push(Block::Figure(
+        Figure::new(
+            "fig-illumination",
+            "Illuminated fraction of the Sun (conical shadow)",
+            "time since start, s",
+            "fraction",
+        )
+        .with(series("illum", t, o.ctx.env.iter().map(|e| e.illum))),
+    ));
+    s
+}
+
+fn provenance(o: &PassOutcome) -> Section {
+    let mut s = Section::new("provenance", "Provenance");
+    let mut rows: Vec<Vec<String>> = o
+        .ctx
+        .inputs
+        .iter()
+        .map(|f| vec![f.path.clone(), f.sha256.clone()])
+        .collect();
+    rows.push(vec![
+        "calval version".into(),
+        env!("CARGO_PKG_VERSION").into(),
+    ]);
+    rows.push(vec![
+        "element set (line in the TLE file)".into(),
+        o.ctx.tle_line.to_string(),
+    ]);
+    if let Some(w) = &o.ctx.tle_warning {
+        rows.push(vec!["element set warning".into(), w.clone()]);
+    }
+    rows.push(vec![
+        "prior calibration".into(),
+        o.prior
+            .as_ref()
+            .map_or("none".into(), |p| p.display().to_string()),
+    ]);
+    rows.push(vec![
+        "new calibration in the history".into(),
+        o.history_file.display().to_string(),
+    ]);
+    s.push(Block::Table {
+        header: vec!["input".into(), "SHA-256 / value".into()],
+        rows,
+    });
+    s
+}

@@ -1,0 +1,228 @@
+//! `calval calibrate` end to end on simulated passes of known truth: the real binary in a temporary
+//! folder, its exit codes, its outputs and their agreement with the truth.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use calval::frames::from_paper_components;
+use calval::simulate::{Scenario, simulate};
+use calval::spacecraft::Spacecraft;
+
+const STEADY_ATTITUDE_RMS_DEG: f64 = 1.0; // issue 5 budget, steady two-orbit pass
+const BIAS_TOL_NT: f64 = 300.0; // joint bias against the truth (the magnitude-only one is weak here)
+const REPORT_MAX_BYTES: u64 = 5_000_000; // issue 7: the steady report stays under 5 MB
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn spacecraft_path() -> PathBuf {
+    root().join("calib/tns0-2/spacecraft.toml")
+}
+
+/// Simulates `name` into `dir/pass` and returns the truth.
+fn simulate_into(name: &str, dir: &Path) -> serde_json::Value {
+    let sc = Spacecraft::read_toml(&spacecraft_path()).unwrap();
+    let scenario = Scenario::read(&root().join(format!("fixtures/scenarios/{name}.toml"))).unwrap();
+    let pass = simulate(&sc, &scenario).unwrap();
+    pass.write(&dir.join("pass"), &sc).unwrap();
+    serde_json::from_str(&pass.truth.to_json()).unwrap()
+}
+
+fn calibrate(dir: &Path, spacecraft: &Path, telemetry: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_calval"))
+        .args(["calibrate", "--spacecraft"])
+        .arg(spacecraft)
+        .arg("--telemetry")
+        .arg(telemetry)
+        .arg("--tle")
+        .arg(root().join("fixtures/tle/iss-2017.tle"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .arg("--history-dir")
+        .arg(dir.join("history"))
+        .output()
+        .unwrap()
+}
+
+fn attitude_rms_error_deg(out: &Path, truth: &serde_json::Value) -> f64 {
+    let text = std::fs::read_to_string(out.join("attitude.csv")).unwrap();
+    let mut lines = text.lines();
+    assert!(
+        lines
+            .next()
+            .unwrap()
+            .starts_with("time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s")
+    );
+    let q_true = truth["samples"]["q_orb_to_body"].as_array().unwrap();
+    let mut sum_sq = 0.0;
+    let mut n = 0;
+    for (line, qt) in lines.zip(q_true) {
+        let c: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .take(4)
+            .map(|v| v.parse().unwrap())
+            .collect();
+        let qt: Vec<f64> = qt
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let err = from_paper_components([c[0], c[1], c[2], c[3]])
+            .angle_to(&from_paper_components([qt[0], qt[1], qt[2], qt[3]]));
+        sum_sq += err.to_degrees().powi(2);
+        n += 1;
+    }
+    assert_eq!(n, q_true.len());
+    (sum_sq / n as f64).sqrt()
+}
+
+#[test]
+fn steady_pass_end_to_end_agrees_with_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = simulate_into("steady-2017-10-02", dir.path());
+    let o = calibrate(
+        dir.path(),
+        &spacecraft_path(),
+        &dir.path().join("pass/telemetry.csv"),
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let out = dir.path().join("out");
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["validation"]["overall"], "pass");
+    assert_eq!(result["attitude"]["status"], "converged");
+    let rms = attitude_rms_error_deg(&out, &truth);
+    assert!(
+        rms < STEADY_ATTITUDE_RMS_DEG,
+        "attitude error rms {rms:.3} deg"
+    );
+    let bias_true = &truth["magnetometer"]["bias_nt"];
+    for a in 0..3 {
+        let est = result["attitude"]["calibration"]["bias_nt"][a]
+            .as_f64()
+            .unwrap();
+        assert!(
+            (est - bias_true[a].as_f64().unwrap()).abs() < BIAS_TOL_NT,
+            "bias {a}: {est}"
+        );
+    }
+    assert!(
+        result["pass"]["start"]
+            .as_str()
+            .unwrap()
+            .starts_with("2017-10-02T12:02:27")
+    );
+    assert!(
+        result["attitude"]["motion"]["rate_mean_deg_s"]
+            .as_f64()
+            .is_some()
+    );
+    let aem = std::fs::read_to_string(out.join("attitude.aem")).unwrap();
+    assert!(aem.contains("CCSDS_AEM_VERS") && aem.contains("QUATERNION_TYPE = LAST"));
+    assert!(std::fs::metadata(out.join("report.html")).unwrap().len() < REPORT_MAX_BYTES);
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("history"))
+            .unwrap()
+            .count(),
+        1
+    );
+}
+
+#[test]
+#[ignore = "needs chromium and tidy; .ci/run installs them and runs this"]
+fn steady_report_renders_in_a_browser() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate_into("steady-2017-10-02", dir.path());
+    let o = calibrate(
+        dir.path(),
+        &spacecraft_path(),
+        &dir.path().join("pass/telemetry.csv"),
+    );
+    assert!(
+        o.status.code().is_some_and(|c| c <= 1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report = dir.path().join("out/report.html");
+    common::browser::check_html_valid(&report);
+    common::browser::check_in_browser(
+        &report,
+        &[
+            "fig-mag-raw",
+            "fig-mag-magnitude",
+            "fig-field-direction",
+            "fig-direction-residual",
+            "fig-quaternion",
+            "fig-rates",
+            "fig-z-field",
+            "fig-photodiodes-raw",
+            "fig-uv-raw",
+            "fig-ir-raw",
+        ],
+    );
+}
+
+/// Runs `calibrate` on a broken input and expects exit code 2, `needle` in the message, and nothing in
+/// the output folder.
+fn fails(dir: &Path, spacecraft: &Path, telemetry: &Path, needle: &str) {
+    let o = calibrate(dir, spacecraft, telemetry);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(needle), "expected `{needle}` in: {stderr}");
+    let out = dir.join("out");
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().count() == 0,
+        "outputs were written"
+    );
+}
+
+#[test]
+fn bad_inputs_exit_2_naming_file_and_line_and_write_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = std::fs::read_to_string(
+        root().join("fixtures/passes/fast-tumble-2017-08-19/telemetry.csv"),
+    )
+    .unwrap();
+    let lines: Vec<&str> = good.lines().collect();
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let missing_column = write("missing.csv", good.replacen("mag_z,", "", 1));
+    fails(
+        dir.path(),
+        &spacecraft_path(),
+        &missing_column,
+        "missing.csv:1",
+    );
+    let mut cells: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    cells[5] = cells[5].replacen(',', ",abc", 1);
+    let non_numeric = write("cell.csv", cells.join("\n"));
+    fails(dir.path(), &spacecraft_path(), &non_numeric, "cell.csv:6");
+    let mut swapped: Vec<&str> = lines.clone();
+    swapped.swap(10, 11);
+    let order = write("order.csv", swapped.join("\n"));
+    fails(dir.path(), &spacecraft_path(), &order, "order.csv:12");
+    let sc_text = std::fs::read_to_string(spacecraft_path())
+        .unwrap()
+        .replacen("[magnet]\n", "[magnet]\ncolour = \"red\"\n", 1);
+    let sc_line = sc_text
+        .lines()
+        .position(|l| l.starts_with("colour"))
+        .unwrap()
+        + 1;
+    let bad_sc = write("spacecraft.toml", sc_text);
+    fails(
+        dir.path(),
+        &bad_sc,
+        &root().join("fixtures/passes/fast-tumble-2017-08-19/telemetry.csv"),
+        &format!("spacecraft.toml:{sc_line}"),
+    );
+}
