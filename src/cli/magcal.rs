@@ -9,19 +9,14 @@
 //! In the written document `magnetometer.outliers` are 0-based telemetry data-row indices (file line
 //! = index + 2), not indices among the samples used.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use calval::calibrate::history::{self, CalibrationDocument, PassInfo};
-use calval::calibrate::magnetometer::{self, MagCalSettings, MagnetometerPrior};
-use calval::environment::{EnvironmentError, EnvironmentModel};
-use calval::geomag::IgrfModel;
-use calval::io::telemetry::Telemetry;
 use calval::io::write_atomic;
-use calval::orbit::{Orbit, TleFile};
-use calval::spacecraft::Spacecraft;
-use calval::time::Epoch;
+use calval::pipeline::{
+    PassContext, append_to_history, calibrate_pass, calibration_document, default_history_dir,
+    read_prior,
+};
 use clap::Args;
-use nalgebra::Vector3;
 
 use super::{CliError, Outcome};
 
@@ -47,110 +42,20 @@ pub struct MagcalArgs {
     history_dir: Option<PathBuf>,
 }
 
-/// The samples with a complete magnetometer reading: their telemetry row, time and reading.
-struct Samples {
-    rows: Vec<usize>,
-    times: Vec<Epoch>,
-    b_meas_nt: Vec<Vector3<f64>>,
-}
-
-fn complete_samples(telemetry: &Telemetry, path: &Path) -> Result<Samples, CliError> {
-    let mut s = Samples {
-        rows: vec![],
-        times: vec![],
-        b_meas_nt: vec![],
-    };
-    for (row, (t, mag)) in telemetry.times.iter().zip(&telemetry.mag_nt).enumerate() {
-        if let [Some(x), Some(y), Some(z)] = *mag {
-            s.rows.push(row);
-            s.times.push(*t);
-            s.b_meas_nt.push(Vector3::new(x, y, z));
-        }
-    }
-    if s.rows.is_empty() {
-        return Err(CliError(format!(
-            "{}: no row has all three magnetometer values",
-            path.display()
-        )));
-    }
-    Ok(s)
-}
-
-fn reference_magnitudes(tle: &Path, times: &[Epoch]) -> Result<Vec<f64>, CliError> {
-    let file = TleFile::read(tle)?;
-    let choice = file.choose_for(&times[0]);
-    if let Some(w) = &choice.warning {
+pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
+    let prior = args.prior.as_deref().map(read_prior).transpose()?;
+    let ctx = PassContext::load(&args.spacecraft, &args.telemetry, &args.tle)?;
+    if let Some(w) = &ctx.tle_warning {
         eprintln!("calval: warning: {w}");
     }
-    let orbit = Orbit::new(choice.set).map_err(|e| CliError(format!("{}: {e}", tle.display())))?;
-    let igrf = IgrfModel::igrf14()?;
-    let model = EnvironmentModel::new(&orbit, &igrf);
-    times
-        .iter()
-        .map(|t| {
-            model
-                .sample(t)
-                .map(|s| s.b_teme_nt.norm())
-                .map_err(|e| match e {
-                    EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle.display())),
-                    other => CliError(other.to_string()),
-                })
-        })
-        .collect()
-}
-
-fn read_prior(path: &Path) -> Result<MagnetometerPrior, CliError> {
-    let doc = CalibrationDocument::read(path)?;
-    MagnetometerPrior::from_calibration(&doc.magnetometer)
-        .map_err(|e| CliError(format!("{}: {e}", path.display())))
-}
-
-pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
-    let spacecraft = Spacecraft::read_toml(&args.spacecraft)?;
-    let prior = args.prior.as_deref().map(read_prior).transpose()?;
-    let telemetry = Telemetry::read(&args.telemetry, &spacecraft.columns)?;
-    let samples = complete_samples(&telemetry, &args.telemetry)?;
-    let b_ref_norm_nt = reference_magnitudes(&args.tle, &samples.times)?;
-    let settings = MagCalSettings {
-        noise_sigma_nt: Some(spacecraft.magnetometer.noise_sigma_nt),
-        ..MagCalSettings::default()
-    };
-    let mut calibration = magnetometer::calibrate(
-        &samples.b_meas_nt,
-        &b_ref_norm_nt,
-        &settings,
-        prior.as_ref(),
-    )
-    .map_err(|e| CliError(format!("{}: {e}", args.telemetry.display())))?;
-    calibration.outliers = calibration
-        .outliers
-        .iter()
-        .map(|&k| samples.rows[k])
-        .collect();
-    let (start, end) = (samples.times[0], samples.times[samples.times.len() - 1]);
-    let document = CalibrationDocument {
-        magnetometer: calibration,
-        pass: PassInfo {
-            spacecraft: spacecraft.name.clone(),
-            start: start.to_iso8601_ms(),
-            end: end.to_iso8601_ms(),
-            telemetry: args.telemetry.display().to_string(),
-            tle: args.tle.display().to_string(),
-            prior: args.prior.as_ref().map(|p| p.display().to_string()),
-            calval_version: env!("CARGO_PKG_VERSION").to_owned(),
-        },
-    };
-    let json = document.to_json();
-    write_atomic(&args.out, json.as_bytes())?;
-    let folder = args.history_dir.clone().unwrap_or_else(|| {
-        let dir = args
-            .spacecraft
-            .parent()
-            .filter(|d| !d.as_os_str().is_empty())
-            .unwrap_or(Path::new("."));
-        dir.join("history")
-    });
-    let saved = history::append(&folder, &start, json.as_bytes())?;
+    let calibration = calibrate_pass(&ctx, prior.as_ref())?;
+    let document = calibration_document(&ctx, &args.tle, &calibration, args.prior.as_deref());
+    write_atomic(&args.out, document.to_json().as_bytes())?;
+    let folder = args
+        .history_dir
+        .clone()
+        .unwrap_or_else(|| default_history_dir(&args.spacecraft));
+    let saved = append_to_history(&folder, &ctx, &document)?;
     let m = &document.magnetometer;
     println!(
         "calval magcal: {} samples, status {}, bias [{:.0}, {:.0}, {:.0}] nT (1-sigma [{:.0}, {:.0}, {:.0}]), residual RMS {:.0} -> {:.0} nT, {} outliers; wrote {} and {}",

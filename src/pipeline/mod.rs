@@ -214,7 +214,8 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         step: "attitude outputs",
         reason: e.to_string(),
     })?;
-    let history_file = append_history(&ctx, inputs, &magcal, prior_path.as_deref(), &history_dir)?;
+    let doc = calibration_document(&ctx, &inputs.tle, &magcal, prior_path.as_deref());
+    let history_file = append_to_history(&history_dir, &ctx, &doc)?;
     let mut outcome = PassOutcome {
         ctx,
         quality,
@@ -239,7 +240,8 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     Ok(outcome)
 }
 
-fn default_history_dir(spacecraft: &Path) -> PathBuf {
+/// The history folder of a spacecraft file: `history/` beside it.
+pub fn default_history_dir(spacecraft: &Path) -> PathBuf {
     spacecraft
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -295,29 +297,39 @@ fn validate(checks: Vec<Check>) -> Validation {
     }
 }
 
-fn append_history(
+/// The calibration document of a pass, as written into the history.
+pub fn calibration_document(
     ctx: &PassContext,
-    inputs: &PipelineInputs,
+    tle: &Path,
     magcal: &MagnetometerCalibration,
     prior: Option<&Path>,
-    folder: &Path,
-) -> Result<PathBuf> {
+) -> CalibrationDocument {
     let times = &ctx.telemetry.times;
-    let doc = CalibrationDocument {
+    CalibrationDocument {
         magnetometer: magcal.clone(),
         pass: PassInfo {
             spacecraft: ctx.spacecraft.name.clone(),
             start: times[0].to_iso8601_ms(),
             end: times[times.len() - 1].to_iso8601_ms(),
-            telemetry: inputs.telemetry.display().to_string(),
-            tle: inputs.tle.display().to_string(),
+            telemetry: ctx.telemetry_path.display().to_string(),
+            tle: tle.display().to_string(),
             prior: prior.map(|p| p.display().to_string()),
             calval_version: env!("CARGO_PKG_VERSION").to_owned(),
         },
-    };
-    history::append(folder, &times[0], doc.to_json().as_bytes()).map_err(|e| PipelineError::Step {
-        step: "history",
-        reason: e.to_string(),
+    }
+}
+
+/// Adds a calibration document to the history folder, never replacing a file; returns its path.
+pub fn append_to_history(
+    folder: &Path,
+    ctx: &PassContext,
+    doc: &CalibrationDocument,
+) -> Result<PathBuf> {
+    history::append(folder, &ctx.telemetry.times[0], doc.to_json().as_bytes()).map_err(|e| {
+        PipelineError::Step {
+            step: "history",
+            reason: e.to_string(),
+        }
     })
 }
 
