@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod calibrate;
 pub mod dynamics;
 pub mod environment;
 pub mod frames;

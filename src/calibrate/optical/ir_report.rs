@@ -1,0 +1,171 @@
+//! The IR part of the result: detected crossings with their matched predictions, and the statistics.
+
+use serde::Serialize;
+
+use super::Result;
+use super::geometry::PassGeometry;
+use super::ir::{
+    DetectedCrossing, DetectionStatus, IrSettings, detect_crossings, match_crossings,
+    predict_crossings, sun_in_view_mask,
+};
+use crate::sensors::ir::CrossingKind;
+use crate::spacecraft::IrHorizonSensor;
+use crate::time::Epoch;
+
+/// One detected crossing (JSON `ir.crossings[k]`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IrCrossingReport {
+    /// Detected time, ISO 8601 UTC (ms).
+    pub time: String,
+    /// `entering` or `leaving` the Earth disk.
+    pub kind: &'static str,
+    /// Matched predicted time, ISO 8601 UTC (null when unmatched: a false detection).
+    pub predicted_time: Option<String>,
+    /// Detected minus predicted time, s (null when unmatched).
+    pub residual_s: Option<f64>,
+    /// The satellite was in the Earth's shadow (lit fraction 0).
+    pub in_eclipse: bool,
+}
+
+/// A predicted crossing without a detection (JSON `ir.missed_predictions[k]`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IrPredictionReport {
+    /// Predicted time, ISO 8601 UTC (ms).
+    pub time: String,
+    /// `entering` or `leaving`.
+    pub kind: &'static str,
+}
+
+/// The IR result (JSON `ir`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IrCalibration {
+    /// Outcome of the detection.
+    pub status: DetectionStatus,
+    /// Space level, counts.
+    pub space_level: f64,
+    /// Earth level, counts.
+    pub earth_level: f64,
+    /// Output noise estimate, counts.
+    pub noise_counts: f64,
+    /// Atmosphere height used in the prediction, km.
+    pub atmosphere_height_km: f64,
+    /// Detected crossings, in time order.
+    pub crossings: Vec<IrCrossingReport>,
+    /// Predicted crossings with no detection.
+    pub missed_predictions: Vec<IrPredictionReport>,
+    /// Number of detected crossings.
+    pub detected: usize,
+    /// Number of predicted crossings outside long telemetry gaps.
+    pub predicted: usize,
+    /// Detected crossings matched with a prediction.
+    pub matched: usize,
+    /// Predictions without a detection.
+    pub missed: usize,
+    /// Detections without a prediction.
+    #[serde(rename = "false")]
+    pub false_detections: usize,
+    /// Predicted crossings inside long telemetry gaps (not counted as missed).
+    pub predicted_in_gaps: usize,
+    /// RMS of the matched timing residuals, s.
+    pub residual_rms_s: f64,
+    /// Largest absolute matched timing residual, s.
+    pub residual_max_abs_s: f64,
+    /// Matched crossings in eclipse.
+    pub matched_in_eclipse: usize,
+}
+
+fn kind_name(kind: CrossingKind) -> &'static str {
+    match kind {
+        CrossingKind::Entering => "entering",
+        CrossingKind::Leaving => "leaving",
+    }
+}
+
+/// Detects, predicts and matches the crossings of a pass.
+pub fn calibrate(
+    ir: &IrHorizonSensor,
+    times: &[Epoch],
+    raw: &[Option<f64>],
+    geometry: &PassGeometry,
+    settings: &IrSettings,
+) -> Result<IrCalibration> {
+    let mask = settings
+        .sun_mask_margin_rad
+        .map(|margin| sun_in_view_mask(ir, geometry, margin));
+    let detection = detect_crossings(times, raw, mask.as_deref(), settings)?;
+    let all_predicted = predict_crossings(ir, times, geometry, settings)?;
+    let in_gap = |t: &Epoch| detection.gaps.iter().any(|(a, b)| t > a && t < b);
+    let predicted: Vec<DetectedCrossing> = all_predicted
+        .iter()
+        .filter(|c| !in_gap(&c.time))
+        .copied()
+        .collect();
+    let matches = match_crossings(&detection.crossings, &predicted, settings.match_window_s);
+    let eclipse_at = |t: &Epoch| {
+        let k = times
+            .partition_point(|s| s < t)
+            .min(times.len().saturating_sub(1));
+        geometry.illum.get(k).is_some_and(|il| *il <= 0.0)
+    };
+    let mut matched_pred = vec![false; predicted.len()];
+    let mut residuals = vec![];
+    let mut matched_in_eclipse = 0;
+    let crossings: Vec<IrCrossingReport> = detection
+        .crossings
+        .iter()
+        .zip(&matches)
+        .map(|(d, m)| {
+            let pred = m.map(|j| {
+                matched_pred[j] = true;
+                predicted[j]
+            });
+            let residual_s = pred.map(|p| d.time.seconds_since(&p.time));
+            let in_eclipse = eclipse_at(&d.time);
+            if let Some(r) = residual_s {
+                residuals.push(r);
+                matched_in_eclipse += usize::from(in_eclipse);
+            }
+            IrCrossingReport {
+                time: d.time.to_iso8601_ms(),
+                kind: kind_name(d.kind),
+                predicted_time: pred.map(|p| p.time.to_iso8601_ms()),
+                residual_s,
+                in_eclipse,
+            }
+        })
+        .collect();
+    let missed_predictions: Vec<IrPredictionReport> = predicted
+        .iter()
+        .zip(&matched_pred)
+        .filter(|(_, m)| !**m)
+        .map(|(p, _)| IrPredictionReport {
+            time: p.time.to_iso8601_ms(),
+            kind: kind_name(p.kind),
+        })
+        .collect();
+    let n_res = residuals.len();
+    Ok(IrCalibration {
+        status: detection.status,
+        space_level: detection.space_level,
+        earth_level: detection.earth_level,
+        noise_counts: detection.noise,
+        atmosphere_height_km: settings
+            .atmosphere_height_km
+            .unwrap_or(ir.atmosphere_height_km),
+        detected: crossings.len(),
+        predicted: predicted.len(),
+        matched: n_res,
+        missed: missed_predictions.len(),
+        false_detections: crossings.len() - n_res,
+        predicted_in_gaps: all_predicted.len() - predicted.len(),
+        residual_rms_s: if n_res > 0 {
+            (residuals.iter().map(|r| r * r).sum::<f64>() / n_res as f64).sqrt()
+        } else {
+            f64::NAN
+        },
+        residual_max_abs_s: residuals.iter().fold(0.0, |m, r| m.max(r.abs())),
+        matched_in_eclipse,
+        crossings,
+        missed_predictions,
+    })
+}

@@ -1,0 +1,325 @@
+//! Calibration of the optical sensors from a pass: photodiode I0, dark level and albedo gain (with
+//! the paper's attitude-free baseline beside them), the Sun direction in body axes, the UV sun sensor's
+//! I0, dark level and incidence angles, and the IR horizon sensor's limb crossings.
+//!
+//! Inputs are plain data: the [`Telemetry`], the environment per sample ([`OpticalSample`], built from
+//! [`crate::environment::EnvironmentSample`]), the reconstructed attitude per sample
+//! (`q_orb_to_body`, see [`crate::frames`]) and the [`Spacecraft`]. [`calibrate`] runs everything and
+//! returns an [`OpticalCalibration`], which serialises to the JSON result; each part is also callable
+//! on its own ([`photodiode::calibrate`], [`uv::calibrate`], [`ir_report::calibrate`],
+//! [`sun_direction::estimate`]).
+//!
+//! | part | model | method |
+//! | --- | --- | --- |
+//! | [`photodiode`] | `I = dark + I0 illum cos(phi) + g I0 E_albedo` (paper eq. (5) plus albedo) | constrained least squares (clarabel) |
+//! | [`sun_direction`] | `n_p . s = S_p` over the photodiodes that see the Sun | weighted least squares per sample |
+//! | [`uv`] | `I = dark + I0 illum cos(phi)`, no albedo | constrained least squares, then `acos` |
+//! | [`ir`] | step from space to Earth level at the limb | median filter, two-level split, hysteresis |
+//! | [`albedo_map`] | latitude-longitude reflectivity grid | CSV file |
+//!
+//! # Units
+//! Counts, s, rad (deg where a name says so).
+//!
+//! # Frames
+//! Body axes for sensor directions; TEME (uniform albedo) or ECEF (a map) for the albedo.
+//!
+//! # References
+//! Paper eq. (5) and section 2.2; the project digest `shared/docs/reference-mission.md`.
+
+pub mod albedo_map;
+pub mod geometry;
+pub mod ir;
+pub mod ir_report;
+pub mod lsq;
+pub mod photodiode;
+pub mod sun_direction;
+pub mod uv;
+
+use std::path::PathBuf;
+
+use nalgebra::UnitQuaternion;
+use serde::Serialize;
+use thiserror::Error;
+
+pub use geometry::{EarthAlbedo, OpticalSample, PassGeometry};
+pub use ir_report::IrCalibration;
+pub use photodiode::PhotodiodeCalibration;
+pub use sun_direction::{SunDirections, SunObservation};
+pub use uv::UvCalibration;
+
+use crate::io::telemetry::Telemetry;
+use crate::sensors::albedo::{AlbedoError, AlbedoSettings};
+use crate::sensors::ir::IrError;
+use crate::spacecraft::Spacecraft;
+
+/// Errors of the optical calibration: bad input, never a fit that did not converge.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum OpticalError {
+    /// Two inputs that must have one entry per sample differ in length.
+    #[error("{what}: {found} entries, expected {expected} (one per telemetry sample)")]
+    LengthMismatch {
+        /// Which input.
+        what: &'static str,
+        /// Expected length.
+        expected: usize,
+        /// Length found.
+        found: usize,
+    },
+    /// The albedo model refused its inputs (at a sample, or when built).
+    #[error("albedo model{}: {source}", index.map(|k| format!(" at sample {k}")).unwrap_or_default())]
+    Albedo {
+        /// 0-based sample, when at one.
+        index: Option<usize>,
+        /// The model's error.
+        source: AlbedoError,
+    },
+    /// The IR model refused its inputs.
+    #[error("IR horizon model: {source}")]
+    Ir {
+        /// The model's error.
+        source: IrError,
+    },
+    /// A reflectivity map could not be read.
+    #[error("{}: cannot read: {source}", path.display())]
+    MapIo {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A reflectivity map is malformed.
+    #[error("{}:{line}:{}{reason}", path.display(), if *column > 0 { format!("{column}: ") } else { " ".to_owned() })]
+    MapFormat {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column (0 for the whole line).
+        column: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A setting is out of its range.
+    #[error("setting `{name}` = {value} is invalid: expected {expected}")]
+    Settings {
+        /// Setting name.
+        name: &'static str,
+        /// Value given.
+        value: f64,
+        /// The valid range.
+        expected: &'static str,
+    },
+}
+
+/// Result alias of this module.
+pub type Result<T> = std::result::Result<T, OpticalError>;
+
+/// All settings of the optical calibration, with their defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OpticalSettings {
+    /// Grid of the albedo model (default 24 rings x 48 sectors).
+    pub albedo_grid: AlbedoSettings,
+    /// Photodiode fit.
+    pub photodiode: photodiode::PhotodiodeSettings,
+    /// Sun direction.
+    pub sun: sun_direction::SunDirectionSettings,
+    /// UV sensor.
+    pub uv: uv::UvSettings,
+    /// IR sensor.
+    pub ir: ir::IrSettings,
+}
+
+impl OpticalSettings {
+    /// Checks every setting's range.
+    pub fn validate(&self) -> Result<()> {
+        let deg90 = std::f64::consts::FRAC_PI_2;
+        let p = &self.photodiode;
+        let checks: [(&'static str, f64, bool, &'static str); 10] = [
+            (
+                "photodiode.albedo_gain_max",
+                p.albedo_gain_max,
+                p.albedo_gain_max > 0.0 && p.albedo_gain_max.is_finite(),
+                "a positive number",
+            ),
+            (
+                "photodiode.cone_edge_margin_rad",
+                p.cone_edge_margin_rad,
+                (0.0..deg90).contains(&p.cone_edge_margin_rad),
+                "[0, pi/2)",
+            ),
+            (
+                "photodiode.i0_min_counts",
+                p.i0_min_counts,
+                p.i0_min_counts > 0.0 && p.i0_min_counts.is_finite(),
+                "a positive number",
+            ),
+            (
+                "photodiode.sunlit_illum_min",
+                p.sunlit_illum_min,
+                (0.0..=1.0).contains(&p.sunlit_illum_min),
+                "[0, 1]",
+            ),
+            (
+                "uv.cone_edge_margin_rad",
+                self.uv.cone_edge_margin_rad,
+                (0.0..deg90).contains(&self.uv.cone_edge_margin_rad),
+                "[0, pi/2)",
+            ),
+            (
+                "sun.seen_fraction",
+                self.sun.seen_fraction,
+                self.sun.seen_fraction > 0.0 && self.sun.seen_fraction <= 1.0,
+                "(0, 1]",
+            ),
+            (
+                "ir.median_window",
+                self.ir.median_window as f64,
+                self.ir.median_window % 2 == 1,
+                "an odd number of samples",
+            ),
+            (
+                "ir.hysteresis_fraction",
+                self.ir.hysteresis_fraction,
+                (0.0..0.5).contains(&self.ir.hysteresis_fraction),
+                "[0, 0.5)",
+            ),
+            (
+                "ir.max_gap_periods",
+                self.ir.max_gap_periods,
+                self.ir.max_gap_periods >= 1.0 && self.ir.max_gap_periods.is_finite(),
+                "at least 1",
+            ),
+            (
+                "ir.match_window_s",
+                self.ir.match_window_s,
+                self.ir.match_window_s > 0.0 && self.ir.match_window_s.is_finite(),
+                "a positive number of seconds",
+            ),
+        ];
+        for (name, value, ok, expected) in checks {
+            if !ok {
+                return Err(OpticalError::Settings {
+                    name,
+                    value,
+                    expected,
+                });
+            }
+        }
+        self.albedo_grid
+            .validate()
+            .map_err(|source| OpticalError::Albedo {
+                index: None,
+                source,
+            })?;
+        match self.ir.atmosphere_height_km {
+            Some(h) if !(0.0..=200.0).contains(&h) => Err(OpticalError::Settings {
+                name: "ir.atmosphere_height_km",
+                value: h,
+                expected: "[0, 200] km",
+            }),
+            _ => Ok(()),
+        }
+    }
+}
+
+/// The inputs of a calibration, one entry per telemetry sample.
+#[derive(Debug, Clone, Copy)]
+pub struct OpticalInputs<'a> {
+    /// The telemetry.
+    pub telemetry: &'a Telemetry,
+    /// The environment at each telemetry time.
+    pub samples: &'a [OpticalSample],
+    /// The reconstructed attitude at each telemetry time.
+    pub q_orb_to_body: &'a [UnitQuaternion<f64>],
+    /// The spacecraft.
+    pub spacecraft: &'a Spacecraft,
+}
+
+/// The whole optical result (the JSON document).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OpticalCalibration {
+    /// One entry per photodiode, in telemetry order.
+    pub photodiodes: Vec<PhotodiodeCalibration>,
+    /// The UV sensor (null without one).
+    pub uv: Option<UvCalibration>,
+    /// The IR sensor (null without one).
+    pub ir: Option<IrCalibration>,
+    /// Sun directions in body axes.
+    pub sun_direction: SunDirections,
+}
+
+impl OpticalCalibration {
+    /// The result as pretty JSON.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+}
+
+/// Runs every optical calibration the spacecraft's sensors allow.
+pub fn calibrate(
+    inputs: &OpticalInputs<'_>,
+    albedo: &EarthAlbedo,
+    settings: &OpticalSettings,
+) -> Result<OpticalCalibration> {
+    settings.validate()?;
+    let sc = inputs.spacecraft;
+    let tm = inputs.telemetry;
+    let n = tm.len();
+    for (what, found) in [
+        ("environment samples", inputs.samples.len()),
+        ("attitude samples", inputs.q_orb_to_body.len()),
+        ("photodiode rows", tm.photodiodes.len()),
+        ("UV samples", tm.uv.len()),
+        ("IR samples", tm.ir.len()),
+    ] {
+        if found != n {
+            return Err(OpticalError::LengthMismatch {
+                what,
+                expected: n,
+                found,
+            });
+        }
+    }
+    let geometry = PassGeometry::new(
+        inputs.samples,
+        inputs.q_orb_to_body,
+        &sc.photodiodes,
+        albedo,
+    )?;
+    let photodiodes: Vec<PhotodiodeCalibration> = sc
+        .photodiodes
+        .iter()
+        .enumerate()
+        .map(|(p, pd)| {
+            let values: Vec<Option<f64>> = tm
+                .photodiodes
+                .iter()
+                .map(|row| row.get(p).copied().flatten())
+                .collect();
+            photodiode::calibrate(p, pd, &values, &geometry, &settings.photodiode)
+        })
+        .collect();
+    let sun_direction = sun_direction::estimate(
+        &tm.photodiodes,
+        &sc.photodiodes,
+        &photodiodes,
+        &geometry,
+        &settings.sun,
+    );
+    let uv = sc
+        .uv
+        .as_ref()
+        .map(|u| uv::calibrate(u, &tm.uv, &geometry, &settings.uv));
+    let ir = sc
+        .ir
+        .as_ref()
+        .map(|ir| ir_report::calibrate(ir, &tm.times, &tm.ir, &geometry, &settings.ir))
+        .transpose()?;
+    Ok(OpticalCalibration {
+        photodiodes,
+        uv,
+        ir,
+        sun_direction,
+    })
+}

@@ -1,0 +1,259 @@
+//! Photodiode calibration: the paper's attitude-free normalisation and a constrained fit of I0, the
+//! dark level and an albedo gain against the attitude.
+//!
+//! # Model
+//! ```text
+//! I_k = dark + I0 illum_k c_k + g I0 E_k + noise                      (paper eq. (5) plus albedo)
+//! c_k = cos(phi_k) inside the cone, else 0;  E_k = albedo irradiance on the sensor / E_sun
+//! ```
+//! With A = g I0 the model is linear in x = (dark, I0, A), so the fit is a least squares with the
+//! linear constraints dark >= 0, I0 >= [`PhotodiodeSettings::i0_min_counts`], A >= 0 and
+//! A <= g_max I0, solved in clarabel ([`super::lsq`]). g = A / I0 and its sigma follow by the delta
+//! method from the covariance of (I0, A). The same fit without the albedo column gives the residual
+//! the albedo term is compared with.
+//!
+//! Samples whose predicted Sun is within [`PhotodiodeSettings::cone_edge_margin_rad`] of the cone
+//! edge are left out of the fit (a small attitude error there flips the response between
+//! I0 cos(60 deg) and 0).
+//!
+//! # Units
+//! Counts; the albedo gain is dimensionless (1 when the Earth is as bright as the albedo model).
+//!
+//! # References
+//! Paper eq. (5) and section 2.2: dI from eclipse, I0 the largest sunlit I - dI, S = (I - dI) / I0.
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::geometry::PassGeometry;
+use super::lsq::{self, Constraint, FitStatus};
+use crate::sensors::cosine_in_cone;
+use crate::spacecraft::Photodiode;
+
+/// Settings of the photodiode calibration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhotodiodeSettings {
+    /// Upper bound of the albedo gain g. Default 3 (an Earth three times as bright as the model).
+    pub albedo_gain_max: f64,
+    /// Samples with the predicted Sun this close to the cone edge are not fitted, rad. Default 2 deg
+    /// (four times a 0.5 deg attitude error).
+    pub cone_edge_margin_rad: f64,
+    /// Floor of I0 in the fit (the constraint I0 > 0), counts. Default 1.
+    pub i0_min_counts: f64,
+    /// Lit fraction at or below which a sample is in shadow for the paper's dark level. Default 0.
+    pub shadow_illum_max: f64,
+    /// Lit fraction at or above which a sample is in full Sun for the paper's I0. Default 0.999.
+    pub sunlit_illum_min: f64,
+}
+
+impl Default for PhotodiodeSettings {
+    fn default() -> Self {
+        Self {
+            albedo_gain_max: 3.0,
+            cone_edge_margin_rad: 2f64.to_radians(),
+            i0_min_counts: 1.0,
+            shadow_illum_max: 0.0,
+            sunlit_illum_min: 0.999,
+        }
+    }
+}
+
+/// The calibration of one photodiode (JSON `photodiodes[k]`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhotodiodeCalibration {
+    /// Photodiode name (telemetry column).
+    pub name: String,
+    /// How the fit ended.
+    pub status: FitStatus,
+    /// Output for the Sun on the normal, counts.
+    pub i0: f64,
+    /// 1-sigma of `i0`, counts.
+    pub i0_sigma: f64,
+    /// Dark level, counts.
+    pub dark: f64,
+    /// 1-sigma of `dark`, counts.
+    pub dark_sigma: f64,
+    /// Albedo gain relative to the albedo model.
+    pub albedo_gain: f64,
+    /// 1-sigma of `albedo_gain`.
+    pub albedo_gain_sigma: f64,
+    /// Constraints active at the solution (their sigmas are those of the unconstrained problem).
+    pub active_constraints: Vec<&'static str>,
+    /// Residual RMS of the fit with the albedo term, counts.
+    pub residual_rms_counts: f64,
+    /// Residual RMS of the fit without the albedo term, counts.
+    pub residual_rms_no_albedo_counts: f64,
+    /// 1 - residual_rms_counts / residual_rms_no_albedo_counts: how much the albedo term removes.
+    pub albedo_rms_reduction: f64,
+    /// I0 of the fit without the albedo term, counts.
+    pub i0_no_albedo: f64,
+    /// Dark level of the fit without the albedo term, counts.
+    pub dark_no_albedo: f64,
+    /// Samples in the fit.
+    pub samples_used: usize,
+    /// The paper's I0: the largest sunlit I - dark, counts (null without sunlit samples).
+    pub paper_i0: Option<f64>,
+    /// The paper's dark level: median output in the Earth's shadow, counts (null without shadow).
+    pub paper_dark: Option<f64>,
+}
+
+/// The paper's attitude-free normalisation: (I0, dark).
+pub fn paper_baseline(
+    values: &[Option<f64>],
+    illum: &[f64],
+    settings: &PhotodiodeSettings,
+) -> (Option<f64>, Option<f64>) {
+    let mut shadow: Vec<f64> = values
+        .iter()
+        .zip(illum)
+        .filter(|(_, il)| **il <= settings.shadow_illum_max)
+        .filter_map(|(v, _)| v.filter(|v| v.is_finite()))
+        .collect();
+    let dark = median(&mut shadow);
+    let i0 = dark.and_then(|d| {
+        values
+            .iter()
+            .zip(illum)
+            .filter(|(_, il)| **il >= settings.sunlit_illum_min)
+            .filter_map(|(v, _)| v.filter(|v| v.is_finite()))
+            .map(|v| v - d)
+            .reduce(f64::max)
+    });
+    (i0, dark)
+}
+
+/// Median of finite values (sorts in place); `None` when empty.
+pub(crate) fn median(v: &mut [f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    Some(if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    })
+}
+
+/// The regressors of one photodiode: rows (direct `illum c`, albedo `E`) and outputs, for the
+/// samples the fit uses.
+struct Regressors {
+    direct: Vec<f64>,
+    albedo: Vec<f64>,
+    output: Vec<f64>,
+}
+
+fn regressors(
+    p: usize,
+    pd: &Photodiode,
+    values: &[Option<f64>],
+    geometry: &PassGeometry,
+    settings: &PhotodiodeSettings,
+) -> Regressors {
+    let normal = pd.normal_body.normalize();
+    let cos_edge_lo = (pd.half_angle_rad + settings.cone_edge_margin_rad).cos();
+    let cos_edge_hi = (pd.half_angle_rad - settings.cone_edge_margin_rad).cos();
+    let mut r = Regressors {
+        direct: vec![],
+        albedo: vec![],
+        output: vec![],
+    };
+    for (k, value) in values.iter().enumerate().take(geometry.len()) {
+        let Some(v) = value.filter(|v| v.is_finite()) else {
+            continue;
+        };
+        let sun = &geometry.sun_body_unit[k];
+        let illum = crate::sensors::unit_fraction(geometry.illum[k]);
+        let cos_phi = normal.dot(sun);
+        if illum > 0.0 && cos_phi > cos_edge_lo && cos_phi < cos_edge_hi {
+            continue;
+        }
+        r.direct
+            .push(illum * cosine_in_cone(&normal, sun, pd.half_angle_rad));
+        r.albedo.push(geometry.albedo_rel[k][p]);
+        r.output.push(v);
+    }
+    r
+}
+
+/// Calibrates photodiode `p` (index into the spacecraft's list and the albedo table) from its
+/// outputs `values`, one per sample of `geometry`.
+pub fn calibrate(
+    p: usize,
+    pd: &Photodiode,
+    values: &[Option<f64>],
+    geometry: &PassGeometry,
+    settings: &PhotodiodeSettings,
+) -> PhotodiodeCalibration {
+    let r = regressors(p, pd, values, geometry, settings);
+    let n = r.output.len();
+    let y = DVector::from_column_slice(&r.output);
+    let full = DMatrix::from_fn(n, 3, |i, j| match j {
+        0 => 1.0,
+        1 => r.direct[i],
+        _ => r.albedo[i],
+    });
+    let with = lsq::solve(&full, &y, &constraints(settings, true));
+    let bare = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { r.direct[i] });
+    let without = lsq::solve(&bare, &y, &constraints(settings, false));
+    let (dark, i0, a) = (with.x[0], with.x[1], with.x[2]);
+    let gain = a / i0;
+    let gain_sigma = with.covariance.as_ref().map_or(f64::NAN, |c| {
+        // g = A / I0: var g = (var A - 2 g cov(A, I0) + g^2 var I0) / I0^2.
+        ((c[(2, 2)] - 2.0 * gain * c[(1, 2)] + gain * gain * c[(1, 1)]).max(0.0)).sqrt() / i0
+    });
+    let (paper_i0, paper_dark) = paper_baseline(values, &geometry.illum, settings);
+    PhotodiodeCalibration {
+        name: pd.name.clone(),
+        status: with.status,
+        i0,
+        i0_sigma: with.sigma(1),
+        dark,
+        dark_sigma: with.sigma(0),
+        albedo_gain: gain,
+        albedo_gain_sigma: gain_sigma,
+        active_constraints: with.active.clone(),
+        residual_rms_counts: with.residual_rms,
+        residual_rms_no_albedo_counts: without.residual_rms,
+        albedo_rms_reduction: 1.0 - with.residual_rms / without.residual_rms,
+        i0_no_albedo: without.x[1],
+        dark_no_albedo: without.x[0],
+        samples_used: n,
+        paper_i0,
+        paper_dark,
+    }
+}
+
+/// dark >= 0, I0 >= floor and, with the albedo column, 0 <= A <= g_max I0; x = (dark, I0[, A]).
+fn constraints(settings: &PhotodiodeSettings, albedo: bool) -> Vec<Constraint> {
+    let mut c = vec![
+        Constraint {
+            coeffs: vec![-1.0, 0.0, 0.0],
+            bound: 0.0,
+            name: "dark >= 0",
+        },
+        Constraint {
+            coeffs: vec![0.0, -1.0, 0.0],
+            bound: -settings.i0_min_counts,
+            name: "i0 >= i0_min_counts",
+        },
+    ];
+    if albedo {
+        c.push(Constraint {
+            coeffs: vec![0.0, 0.0, -1.0],
+            bound: 0.0,
+            name: "albedo_gain >= 0",
+        });
+        c.push(Constraint {
+            coeffs: vec![0.0, -settings.albedo_gain_max, 1.0],
+            bound: 0.0,
+            name: "albedo_gain <= albedo_gain_max",
+        });
+    } else {
+        for row in &mut c {
+            row.coeffs.truncate(2);
+        }
+    }
+    c
+}

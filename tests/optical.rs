@@ -1,0 +1,265 @@
+//! Acceptance of the optical calibration on simulated passes of known truth (issue 6): the one-orbit
+//! tumbling pass with an eclipse (albedo 0.3), two seeds, the attitude perturbed by about 0.5 deg as a
+//! reconstruction would leave it.
+
+use std::path::PathBuf;
+
+use calval::calibrate::optical::ir::{Detection, IrSettings, detect_crossings, sun_in_view_mask};
+use calval::calibrate::optical::{
+    EarthAlbedo, OpticalCalibration, OpticalInputs, OpticalSample, OpticalSettings, PassGeometry,
+    calibrate,
+};
+use calval::environment::EnvironmentModel;
+use calval::frames::from_paper_components;
+use calval::geomag::IgrfModel;
+use calval::orbit::{Orbit, TleFile};
+use calval::sensors::albedo::DEFAULT_ALBEDO;
+use calval::simulate::{Scenario, SimulatedPass, simulate};
+use calval::spacecraft::Spacecraft;
+use calval::time::Epoch;
+use nalgebra::{UnitQuaternion, Vector3};
+
+const SEEDS: [u64; 2] = [20170823, 7];
+const I0_TOL_REL: f64 = 0.01; // issue 6: I0 within 1 %
+const DARK_TOL_COUNTS: f64 = 2.0; // issue 6: dark level within 2 counts
+const GAIN_TOL: f64 = 0.05; // issue 6: albedo gain within 0.05 of truth (1.0: same albedo as the model)
+const TRUE_I0_COUNTS: f64 = 1000.0; // calib/tns0-2/spacecraft.toml
+const TRUE_DARK_COUNTS: f64 = 20.0;
+const UV_ANGLE_RMS_MAX_DEG: f64 = 1.0; // issue 6
+const IR_DETECTED_MIN_REL: f64 = 0.98; // issue 6: at least 98 % of true crossings
+const IR_FALSE_MAX_REL: f64 = 0.01; // issue 6: at most 1 % false detections
+const SAMPLE_PERIOD_S: f64 = 1.0; // 1 Hz telemetry; timing error budget is one period
+const ATTITUDE_ERROR_DEG: f64 = 0.5;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+struct Case {
+    sc: Spacecraft,
+    pass: SimulatedPass,
+    samples: Vec<OpticalSample>,
+    q_perturbed: Vec<UnitQuaternion<f64>>,
+}
+
+fn case(seed: u64, missing_rate: f64) -> Case {
+    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml")).unwrap();
+    let mut scenario =
+        Scenario::read(&root().join("fixtures/scenarios/tumble-orbit-2017-08-23.toml")).unwrap();
+    scenario.seed = seed;
+    scenario.missing_rate = missing_rate;
+    if seed != SEEDS[0] {
+        // A second geometry as well as a second noise stream.
+        scenario.w0_rel_body_rad_s = Vector3::new(-3.0, 5.0, 4.0) * 1f64.to_radians();
+    }
+    let pass = simulate(&sc, &scenario).unwrap();
+    let tle = TleFile::read(&scenario.tle).unwrap();
+    let orbit = Orbit::new(tle.choose_for(&scenario.start).set).unwrap();
+    let igrf = IgrfModel::igrf14().unwrap();
+    let model = EnvironmentModel::new(&orbit, &igrf);
+    let samples = pass
+        .telemetry
+        .times
+        .iter()
+        .map(|t| OpticalSample::from(&model.sample(t).unwrap()))
+        .collect();
+    let q_perturbed = perturbed_attitude(&pass, seed);
+    Case {
+        sc,
+        pass,
+        samples,
+        q_perturbed,
+    }
+}
+
+/// The true attitude turned by a slowly varying error of about 0.5 deg (three sinusoids of
+/// different periods and phases per seed).
+fn perturbed_attitude(pass: &SimulatedPass, seed: u64) -> Vec<UnitQuaternion<f64>> {
+    let amp_rad = (ATTITUDE_ERROR_DEG / 3f64.sqrt()).to_radians() * 2f64.sqrt();
+    let phase = seed as f64 * 0.37;
+    pass.truth
+        .samples
+        .q_orb_to_body
+        .iter()
+        .enumerate()
+        .map(|(k, l)| {
+            let t = k as f64;
+            let err = Vector3::new(
+                (t / 170.0 + phase).sin(),
+                (t / 410.0 + 2.0 * phase).sin(),
+                (t / 260.0 + 3.0 * phase).cos(),
+            ) * amp_rad;
+            UnitQuaternion::from_scaled_axis(err) * from_paper_components(*l)
+        })
+        .collect()
+}
+
+fn run(c: &Case) -> OpticalCalibration {
+    let settings = OpticalSettings::default();
+    let albedo = EarthAlbedo::uniform(DEFAULT_ALBEDO, settings.albedo_grid).unwrap();
+    let inputs = OpticalInputs {
+        telemetry: &c.pass.telemetry,
+        samples: &c.samples,
+        q_orb_to_body: &c.q_perturbed,
+        spacecraft: &c.sc,
+    };
+    calibrate(&inputs, &albedo, &settings).unwrap()
+}
+
+#[test]
+fn photodiodes_uv_and_sun_direction_on_the_tumbling_orbit() {
+    for seed in SEEDS {
+        let c = case(seed, 0.01);
+        let result = run(&c);
+        for pd in &result.photodiodes {
+            eprintln!(
+                "seed {seed} {}: i0 {:.2} +- {:.2}, dark {:.2} +- {:.2}, gain {:.4} +- {:.4}, rms {:.2} vs {:.2} without albedo; paper i0 {:?} dark {:?}; active {:?}",
+                pd.name,
+                pd.i0,
+                pd.i0_sigma,
+                pd.dark,
+                pd.dark_sigma,
+                pd.albedo_gain,
+                pd.albedo_gain_sigma,
+                pd.residual_rms_counts,
+                pd.residual_rms_no_albedo_counts,
+                pd.paper_i0,
+                pd.paper_dark,
+                pd.active_constraints
+            );
+            assert!(pd.status.is_usable(), "{}: {:?}", pd.name, pd.status);
+            assert!(((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
+            assert!((pd.dark - TRUE_DARK_COUNTS).abs() < DARK_TOL_COUNTS);
+            assert!((pd.albedo_gain - 1.0).abs() < GAIN_TOL);
+            assert!(pd.residual_rms_counts < pd.residual_rms_no_albedo_counts);
+            assert!(pd.i0_sigma > 0.0 && pd.dark_sigma > 0.0 && pd.albedo_gain_sigma > 0.0);
+        }
+        let uv = result.uv.as_ref().unwrap();
+        eprintln!(
+            "seed {seed} uv: i0 {:.2} dark {:.2} angle rms {:.3} deg max {:.3} over {} (rejected {})",
+            uv.i0,
+            uv.dark,
+            uv.angle_residual_rms_deg,
+            uv.angle_residual_max_deg,
+            uv.angle_samples,
+            uv.angle_rejected
+        );
+        assert!(uv.angle_samples > 100);
+        assert!(uv.angle_residual_rms_deg < UV_ANGLE_RMS_MAX_DEG);
+        assert!(((uv.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
+        check_sun_directions(&c, &result);
+    }
+}
+
+/// The Sun directions agree with the truth within their stated sigmas (chi-square sense).
+fn check_sun_directions(c: &Case, result: &OpticalCalibration) {
+    let sun = &result.sun_direction;
+    let mut errors_deg = vec![];
+    let mut within_3_sigma = 0;
+    for o in &sun.observations {
+        let t = c.pass.truth.samples.sun_body_unit[o.index];
+        let truth = Vector3::new(t[0], t[1], t[2]);
+        let err = o.sun_body_unit.angle(&truth);
+        errors_deg.push(err.to_degrees());
+        within_3_sigma += usize::from(err < 3.0 * o.sigma_rad);
+        if err > 3.0 * o.sigma_rad && std::env::var("SUN_DEBUG").is_ok() {
+            eprintln!(
+                "k {} used {} err {:.2} sigma {:.2} truth {:?} est {:?}",
+                o.index,
+                o.sensors_used,
+                err.to_degrees(),
+                o.sigma_rad.to_degrees(),
+                truth.as_slice(),
+                o.sun_body_unit.as_slice()
+            );
+        }
+    }
+    errors_deg.sort_by(f64::total_cmp);
+    let n = errors_deg.len();
+    eprintln!(
+        "sun direction: {n} of {} lit samples (unseen {}, underdetermined {}, ambiguous {}); error q50 {:.2} q99 {:.2} deg; {} within 3 sigma",
+        sun.lit_samples,
+        sun.unseen,
+        sun.underdetermined,
+        sun.ambiguous,
+        errors_deg[n / 2],
+        errors_deg[n * 99 / 100],
+        within_3_sigma
+    );
+    assert!(n > 100);
+    assert!(within_3_sigma as f64 > 0.95 * n as f64);
+}
+
+fn truth_crossings(pass: &SimulatedPass) -> Vec<(Epoch, &'static str)> {
+    pass.truth
+        .ir_crossings
+        .iter()
+        .map(|c| (Epoch::parse_iso8601(&c.time).unwrap(), c.kind))
+        .collect()
+}
+
+/// Detection as the calibration runs it: Sun spikes masked with the (perturbed) attitude.
+fn detect(c: &Case) -> Detection {
+    let settings = IrSettings::default();
+    let albedo = EarthAlbedo::uniform(DEFAULT_ALBEDO, Default::default()).unwrap();
+    let geometry = PassGeometry::new(&c.samples, &c.q_perturbed, &[], &albedo).unwrap();
+    let ir = c.sc.ir.as_ref().unwrap();
+    let mask = sun_in_view_mask(ir, &geometry, settings.sun_mask_margin_rad.unwrap());
+    detect_crossings(
+        &c.pass.telemetry.times,
+        &c.pass.telemetry.ir,
+        Some(&mask),
+        &settings,
+    )
+    .unwrap()
+}
+
+#[test]
+fn ir_crossings_detected_with_missing_samples() {
+    for (seed, missing) in [(SEEDS[0], 0.0), (SEEDS[0], 0.02), (SEEDS[1], 0.02)] {
+        let c = case(seed, missing);
+        let truth = truth_crossings(&c.pass);
+        let detection = detect(&c);
+        let mut found = 0;
+        let mut worst_s: f64 = 0.0;
+        for (t, kind) in &truth {
+            let best = detection
+                .crossings
+                .iter()
+                .filter(|d| format!("{:?}", d.kind).to_lowercase() == *kind)
+                .map(|d| d.time.seconds_since(t).abs())
+                .fold(f64::INFINITY, f64::min);
+            if best < SAMPLE_PERIOD_S {
+                found += 1;
+                worst_s = worst_s.max(best);
+            }
+        }
+        let false_count = detection.crossings.len().saturating_sub(found);
+        eprintln!(
+            "seed {seed} missing {missing}: {} true, {found} found, {} detected, worst {worst_s:.3} s",
+            truth.len(),
+            detection.crossings.len()
+        );
+        assert!(truth.len() > 50);
+        assert!(found as f64 >= IR_DETECTED_MIN_REL * truth.len() as f64);
+        assert!(false_count as f64 <= IR_FALSE_MAX_REL * truth.len() as f64);
+        // Against the prediction from the perturbed attitude, through the full calibration.
+        let ir = run(&c).ir.unwrap();
+        eprintln!(
+            "  report: detected {} predicted {} matched {} missed {} false {} rms {:.3} s max {:.3} s, {} in eclipse",
+            ir.detected,
+            ir.predicted,
+            ir.matched,
+            ir.missed,
+            ir.false_detections,
+            ir.residual_rms_s,
+            ir.residual_max_abs_s,
+            ir.matched_in_eclipse
+        );
+        assert!(ir.matched as f64 >= IR_DETECTED_MIN_REL * ir.predicted as f64);
+        // Grazing crossings are slow, so a 0.5 deg attitude error moves a few predictions by more
+        // than a period; the detection itself is timed against the truth above.
+        assert!(ir.residual_rms_s < 0.5 * SAMPLE_PERIOD_S);
+        assert!(ir.matched_in_eclipse > 0);
+    }
+}
