@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use calval::calibrate::optical::albedo_map::ReflectivityMap;
 use calval::calibrate::optical::ir::{Detection, IrSettings, detect_crossings, sun_in_view_mask};
 use calval::calibrate::optical::{
     EarthAlbedo, OpticalCalibration, OpticalInputs, OpticalSample, OpticalSettings, PassGeometry,
@@ -261,5 +262,51 @@ fn ir_crossings_detected_with_missing_samples() {
         // than a period; the detection itself is timed against the truth above.
         assert!(ir.residual_rms_s < 0.5 * SAMPLE_PERIOD_S);
         assert!(ir.matched_in_eclipse > 0);
+    }
+}
+
+/// The gain scales with the Earth's brightness against the model, and a reflectivity map (the
+/// Earth-fixed path, read from a file) of the same uniform albedo gives the same gain as the sphere.
+#[test]
+fn albedo_gain_follows_the_earth_and_the_map_path_agrees() {
+    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml")).unwrap();
+    let mut c = case(SEEDS[0], 0.01);
+    let mut scenario =
+        Scenario::read(&root().join("fixtures/scenarios/tumble-orbit-2017-08-23.toml")).unwrap();
+    scenario.albedo = 0.15;
+    c.pass = simulate(&sc, &scenario).unwrap();
+    for pd in &run(&c).photodiodes {
+        assert!(
+            (pd.albedo_gain - 0.5).abs() < GAIN_TOL,
+            "{}: {}",
+            pd.name,
+            pd.albedo_gain
+        );
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("map.csv");
+    let row = vec!["0.15"; 36].join(",");
+    let text = format!(
+        "# uniform test map\nlat_step_deg=10,lon_step_deg=10\n{}",
+        format!("{row}\n").repeat(18)
+    );
+    std::fs::write(&path, text).unwrap();
+    let map = ReflectivityMap::read(&path).unwrap();
+    let settings = OpticalSettings::default();
+    let albedo = EarthAlbedo::map(map, settings.albedo_grid).unwrap();
+    let inputs = OpticalInputs {
+        telemetry: &c.pass.telemetry,
+        samples: &c.samples,
+        q_orb_to_body: &c.q_perturbed,
+        spacecraft: &c.sc,
+    };
+    for pd in &calibrate(&inputs, &albedo, &settings).unwrap().photodiodes {
+        assert!(
+            (pd.albedo_gain - 1.0).abs() < GAIN_TOL,
+            "{}: {}",
+            pd.name,
+            pd.albedo_gain
+        );
+        assert!(((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
     }
 }

@@ -238,8 +238,9 @@ fn polish(
     let feasible = rows
         .iter()
         .all(|(a, b)| a.dot(&w) <= b + POLISH_FEASIBILITY_REL * (1.0 + b.abs()));
-    // Multipliers of active inequality constraints must be non-negative (else the set is wrong).
-    let multipliers_ok = (0..k).all(|r| sol[m + r] <= POLISH_FEASIBILITY_REL);
+    // P w + q + A' lambda = 0: the multipliers of active inequality constraints must be
+    // non-negative, else the active set is wrong.
+    let multipliers_ok = (0..k).all(|r| sol[m + r] >= -POLISH_FEASIBILITY_REL);
     (feasible && multipliers_ok && w.iter().all(|v| v.is_finite())).then_some(w)
 }
 
