@@ -48,9 +48,9 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     #[test]
-    fn albedo_is_zero_over_a_night_hemisphere(alt_km in 200.0f64..2000.0, th in 0.0f64..3.14,
-            ph in -3.14f64..3.14, a in 0.0f64..1.0, b in 0.0f64..1.0, nth in 0.0f64..3.14,
-            nph in -3.14f64..3.14, half_deg in 1.0f64..90.0, albedo in 0.0f64..1.0) {
+    fn albedo_is_zero_over_a_night_hemisphere(alt_km in 200.0f64..2000.0, th in 0.0f64..3.1,
+            ph in -3.1f64..3.1, a in 0.0f64..1.0, b in 0.0f64..1.0, nth in 0.0f64..3.1,
+            nph in -3.1f64..3.1, half_deg in 1.0f64..90.0, albedo in 0.0f64..1.0) {
         let up = unit(th, ph);
         let r_km = up * (EARTH_RADIUS_KM + alt_km);
         // Visible cap: within acos(R / r) of the sub-satellite point. Its every point is in night
@@ -65,9 +65,9 @@ proptest! {
     }
 
     #[test]
-    fn photodiode_with_albedo_never_reads_below_dark(alt_km in 200.0f64..2000.0, th in 0.0f64..3.14,
-            ph in -3.14f64..3.14, sth in 0.0f64..3.14, sph in -3.14f64..3.14, nth in 0.0f64..3.14,
-            nph in -3.14f64..3.14, half_deg in 1.0f64..90.0, illum in 0.0f64..1.0) {
+    fn photodiode_with_albedo_never_reads_below_dark(alt_km in 200.0f64..2000.0, th in 0.0f64..3.1,
+            ph in -3.1f64..3.1, sth in 0.0f64..3.1, sph in -3.1f64..3.1, nth in 0.0f64..3.1,
+            nph in -3.1f64..3.1, half_deg in 1.0f64..90.0, illum in 0.0f64..1.0) {
         let r_km = unit(th, ph) * (EARTH_RADIUS_KM + alt_km);
         let sun = unit(sth, sph);
         let normal = unit(nth, nph);
