@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch (binary only).
 
 mod env;
+mod optical;
 mod simulate;
 
 use std::path::PathBuf;
@@ -59,6 +60,8 @@ enum Command {
     Env(env::EnvArgs),
     /// A telemetry pass of known truth from a scenario: DIR/telemetry.csv and DIR/truth.json.
     Simulate(simulate::SimulateArgs),
+    /// Photodiode, UV and IR calibration of a pass against a reconstructed attitude (JSON).
+    Optical(optical::OpticalArgs),
     /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
@@ -85,6 +88,7 @@ pub fn run() -> Result<Outcome, CliError> {
     match cli.command {
         Command::Env(args) => env::run(&args),
         Command::Simulate(args) => simulate::run(&args),
+        Command::Optical(args) => optical::run(&args),
         Command::Demo { out } => env::demo(&out),
     }
 }
