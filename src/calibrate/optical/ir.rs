@@ -11,7 +11,7 @@
 //!    the window (a median keeps monotone edges unchanged).
 //! 3. The space and Earth levels are the two modes of the filtered output: a two-cluster split
 //!    (cluster medians, iterated to a fixed partition) started from the 5th and 95th percentiles.
-//!    The noise is 1.4826 x the median absolute difference between raw and filtered output. The levels
+//!    The noise is from the median absolute deviation of consecutive differences. The levels
 //!    must be [`IrSettings::min_level_separation_sigma`] noise sigmas apart, else nothing is detected.
 //! 4. A hysteresis state machine: on space, the axis enters the disk when the output rises above
 //!    `mid + h (earth - space)`; on the disk it leaves when it falls below `mid - h (earth - space)`,
@@ -177,17 +177,7 @@ pub fn detect_crossings(
         .collect();
     let all: Vec<f64> = filtered.iter().flatten().copied().collect();
     let (space, earth) = two_levels(&all);
-    let mut dev: Vec<f64> = segments
-        .iter()
-        .zip(&filtered)
-        .flat_map(|(seg, f)| {
-            valid[seg.clone()]
-                .iter()
-                .zip(f)
-                .map(|(r, f)| (r.1 - f).abs())
-        })
-        .collect();
-    let noise = MAD_TO_SIGMA * median(&mut dev).unwrap_or(0.0);
+    let noise = noise_sigma(&valid, &segments);
     let at = |s: f64| t0.add_seconds(s).unwrap_or(t0);
     empty.gaps = segments
         .windows(2)
@@ -225,6 +215,20 @@ fn split_at_gaps(valid: &[(f64, f64)], max_gap_periods: f64) -> (Vec<std::ops::R
     }
     segments.push(start..valid.len());
     (segments, limit)
+}
+
+/// Noise sigma from the spread of consecutive differences inside the segments: 1.4826 times their
+/// median absolute deviation over sqrt(2) (edges and spikes are a minority of the differences).
+fn noise_sigma(valid: &[(f64, f64)], segments: &[std::ops::Range<usize>]) -> f64 {
+    let mut d: Vec<f64> = segments
+        .iter()
+        .flat_map(|seg| valid[seg.clone()].windows(2).map(|w| w[1].1 - w[0].1))
+        .collect();
+    let Some(centre) = median(&mut d) else {
+        return 0.0;
+    };
+    let mut dev: Vec<f64> = d.iter().map(|x| (x - centre).abs()).collect();
+    MAD_TO_SIGMA * median(&mut dev).unwrap_or(0.0) / std::f64::consts::SQRT_2
 }
 
 /// Running median of the values of `samples`; the window stays centred, so it shrinks towards the

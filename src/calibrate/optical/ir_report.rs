@@ -107,33 +107,16 @@ pub fn calibrate(
             .min(times.len().saturating_sub(1));
         geometry.illum.get(k).is_some_and(|il| *il <= 0.0)
     };
-    let mut matched_pred = vec![false; predicted.len()];
-    let mut residuals = vec![];
-    let mut matched_in_eclipse = 0;
     let crossings: Vec<IrCrossingReport> = detection
         .crossings
         .iter()
         .zip(&matches)
-        .map(|(d, m)| {
-            let pred = m.map(|j| {
-                matched_pred[j] = true;
-                predicted[j]
-            });
-            let residual_s = pred.map(|p| d.time.seconds_since(&p.time));
-            let in_eclipse = eclipse_at(&d.time);
-            if let Some(r) = residual_s {
-                residuals.push(r);
-                matched_in_eclipse += usize::from(in_eclipse);
-            }
-            IrCrossingReport {
-                time: d.time.to_iso8601_ms(),
-                kind: kind_name(d.kind),
-                predicted_time: pred.map(|p| p.time.to_iso8601_ms()),
-                residual_s,
-                in_eclipse,
-            }
-        })
+        .map(|(d, m)| crossing_report(d, m.map(|j| &predicted[j]), eclipse_at(&d.time)))
         .collect();
+    let mut matched_pred = vec![false; predicted.len()];
+    for j in matches.iter().flatten() {
+        matched_pred[*j] = true;
+    }
     let missed_predictions: Vec<IrPredictionReport> = predicted
         .iter()
         .zip(&matched_pred)
@@ -143,6 +126,7 @@ pub fn calibrate(
             kind: kind_name(p.kind),
         })
         .collect();
+    let residuals: Vec<f64> = crossings.iter().filter_map(|c| c.residual_s).collect();
     let n_res = residuals.len();
     Ok(IrCalibration {
         status: detection.status,
@@ -164,8 +148,25 @@ pub fn calibrate(
             f64::NAN
         },
         residual_max_abs_s: residuals.iter().fold(0.0, |m, r| m.max(r.abs())),
-        matched_in_eclipse,
+        matched_in_eclipse: crossings
+            .iter()
+            .filter(|c| c.in_eclipse && c.residual_s.is_some())
+            .count(),
         crossings,
         missed_predictions,
     })
+}
+
+fn crossing_report(
+    d: &DetectedCrossing,
+    predicted: Option<&DetectedCrossing>,
+    in_eclipse: bool,
+) -> IrCrossingReport {
+    IrCrossingReport {
+        time: d.time.to_iso8601_ms(),
+        kind: kind_name(d.kind),
+        predicted_time: predicted.map(|p| p.time.to_iso8601_ms()),
+        residual_s: predicted.map(|p| d.time.seconds_since(&p.time)),
+        in_eclipse,
+    }
 }

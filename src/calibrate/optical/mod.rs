@@ -136,7 +136,10 @@ impl OpticalSettings {
     pub fn validate(&self) -> Result<()> {
         let deg90 = std::f64::consts::FRAC_PI_2;
         let p = &self.photodiode;
-        let checks: [(&'static str, f64, bool, &'static str); 10] = [
+        let (sun, uv, ir) = (&self.sun, &self.uv, &self.ir);
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        let fraction = |v: f64| (0.0..=1.0).contains(&v);
+        let checks: [(&'static str, f64, bool, &'static str); 16] = [
             (
                 "photodiode.albedo_gain_max",
                 p.albedo_gain_max,
@@ -196,6 +199,43 @@ impl OpticalSettings {
                 self.ir.match_window_s,
                 self.ir.match_window_s > 0.0 && self.ir.match_window_s.is_finite(),
                 "a positive number of seconds",
+            ),
+            (
+                "ir.min_level_separation_sigma",
+                ir.min_level_separation_sigma,
+                positive(ir.min_level_separation_sigma),
+                "a positive number",
+            ),
+            (
+                "ir.sun_mask_margin_rad",
+                ir.sun_mask_margin_rad.unwrap_or(0.0),
+                ir.sun_mask_margin_rad
+                    .is_none_or(|m| (0.0..deg90).contains(&m)),
+                "[0, pi/2) or none",
+            ),
+            (
+                "sun.ambiguity_max_rad",
+                sun.ambiguity_max_rad,
+                (0.0..=std::f64::consts::PI).contains(&sun.ambiguity_max_rad),
+                "[0, pi]",
+            ),
+            (
+                "sun.illum_min",
+                sun.illum_min,
+                sun.illum_min > 0.0 && fraction(sun.illum_min),
+                "(0, 1]",
+            ),
+            (
+                "uv.i0_min_counts",
+                uv.i0_min_counts,
+                positive(uv.i0_min_counts),
+                "a positive number",
+            ),
+            (
+                "uv.angle_illum_min",
+                uv.angle_illum_min,
+                uv.angle_illum_min > 0.0 && fraction(uv.angle_illum_min),
+                "(0, 1]",
             ),
         ];
         for (name, value, ok, expected) in checks {
@@ -323,4 +363,24 @@ pub fn calibrate(
         ir,
         sun_direction,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_settings_are_valid_and_bad_ones_are_named() {
+        assert!(OpticalSettings::default().validate().is_ok());
+        let mut s = OpticalSettings::default();
+        s.ir.median_window = 4;
+        let e = s.validate().unwrap_err().to_string();
+        assert!(e.contains("ir.median_window"), "{e}");
+        let mut s = OpticalSettings::default();
+        s.photodiode.albedo_gain_max = -1.0;
+        assert!(s.validate().is_err());
+        let mut s = OpticalSettings::default();
+        s.ir.atmosphere_height_km = Some(500.0);
+        assert!(s.validate().is_err());
+    }
 }
