@@ -310,3 +310,64 @@ fn albedo_gain_follows_the_earth_and_the_map_path_agrees() {
         assert!(((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
     }
 }
+
+/// Every bundled scenario calibrates without error (short passes without eclipse, 10 Hz, a steady
+/// magnetic orientation where some photodiodes rarely see the Sun): statuses, not failures.
+#[test]
+fn every_bundled_pass_calibrates() {
+    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml")).unwrap();
+    for name in [
+        "fast-tumble-2017-08-19",
+        "rotation-y-2017-08-28",
+        "settling-2017-09-24",
+    ] {
+        let scenario =
+            Scenario::read(&root().join(format!("fixtures/scenarios/{name}.toml"))).unwrap();
+        let pass = simulate(&sc, &scenario).unwrap();
+        let tle = TleFile::read(&scenario.tle).unwrap();
+        let orbit = Orbit::new(tle.choose_for(&scenario.start).set).unwrap();
+        let igrf = IgrfModel::igrf14().unwrap();
+        let model = EnvironmentModel::new(&orbit, &igrf);
+        let samples: Vec<OpticalSample> = pass
+            .telemetry
+            .times
+            .iter()
+            .map(|t| OpticalSample::from(&model.sample(t).unwrap()))
+            .collect();
+        let q_perturbed = perturbed_attitude(&pass, 1);
+        let c = Case {
+            sc: sc.clone(),
+            pass,
+            samples,
+            q_perturbed,
+        };
+        let result = run(&c);
+        let json: serde_json::Value = serde_json::from_str(&result.to_json()).unwrap();
+        assert_eq!(json["photodiodes"].as_array().unwrap().len(), 6);
+        let ir = result.ir.as_ref().unwrap();
+        // Every detection is a real crossing (a 1 s graze of the settling pass is too shallow to see).
+        assert_eq!(ir.false_detections, 0, "{name}");
+        assert!(
+            result.photodiodes.iter().any(|p| p.status.is_usable()),
+            "{name}"
+        );
+        eprintln!(
+            "{name}: statuses {:?}; i0 {:?}; uv rms {:.2} deg; ir detected {} predicted {} matched {} rms {:.3} s",
+            result
+                .photodiodes
+                .iter()
+                .map(|p| p.status)
+                .collect::<Vec<_>>(),
+            result
+                .photodiodes
+                .iter()
+                .map(|p| p.i0.round())
+                .collect::<Vec<_>>(),
+            result.uv.as_ref().unwrap().angle_residual_rms_deg,
+            ir.detected,
+            ir.predicted,
+            ir.matched,
+            ir.residual_rms_s
+        );
+    }
+}

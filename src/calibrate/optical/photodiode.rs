@@ -30,6 +30,10 @@ use super::lsq::{self, Constraint, FitStatus};
 use crate::sensors::cosine_in_cone;
 use crate::spacecraft::Photodiode;
 
+/// Fewest fitted samples with the Sun in the cone for I0 and the albedo gain to be fitted; below it
+/// only the dark level is (status `unobservable`).
+pub const MIN_SUN_SAMPLES: usize = 10;
+
 /// Settings of the photodiode calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhotodiodeSettings {
@@ -188,6 +192,11 @@ pub fn calibrate(
 ) -> PhotodiodeCalibration {
     let r = regressors(p, pd, values, geometry, settings);
     let n = r.output.len();
+    let (paper_i0, paper_dark) = paper_baseline(values, &geometry.illum, settings);
+    let sunlit = r.direct.iter().filter(|d| **d > 0.0).count();
+    if sunlit < MIN_SUN_SAMPLES {
+        return dark_only(pd, &r, settings, paper_i0, paper_dark);
+    }
     let y = DVector::from_column_slice(&r.output);
     let full = DMatrix::from_fn(n, 3, |i, j| match j {
         0 => 1.0,
@@ -203,7 +212,6 @@ pub fn calibrate(
         // g = A / I0: var g = (var A - 2 g cov(A, I0) + g^2 var I0) / I0^2.
         ((c[(2, 2)] - 2.0 * gain * c[(1, 2)] + gain * gain * c[(1, 1)]).max(0.0)).sqrt() / i0
     });
-    let (paper_i0, paper_dark) = paper_baseline(values, &geometry.illum, settings);
     PhotodiodeCalibration {
         name: pd.name.clone(),
         status: with.status,
@@ -218,6 +226,48 @@ pub fn calibrate(
         residual_rms_no_albedo_counts: without.residual_rms,
         albedo_rms_reduction: 1.0 - with.residual_rms / without.residual_rms,
         i0_no_albedo: without.x[1],
+        dark_no_albedo: without.x[0],
+        samples_used: n,
+        paper_i0,
+        paper_dark,
+    }
+}
+
+/// When the Sun is (almost) never in the cone, I0 and the albedo gain are unobservable: the dark
+/// level alone is fitted, with the albedo share as a free non-negative term in counts.
+fn dark_only(
+    pd: &Photodiode,
+    r: &Regressors,
+    settings: &PhotodiodeSettings,
+    paper_i0: Option<f64>,
+    paper_dark: Option<f64>,
+) -> PhotodiodeCalibration {
+    let n = r.output.len();
+    let y = DVector::from_column_slice(&r.output);
+    let x = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { r.albedo[i] });
+    let mut c = constraints(settings, false);
+    c[1].name = "albedo_counts >= 0";
+    c[1].bound = 0.0;
+    let without = lsq::solve(&DMatrix::from_element(n, 1, 1.0), &y, &c[..1]);
+    let with = if r.albedo.iter().any(|e| *e > 0.0) {
+        lsq::solve(&x, &y, &c)
+    } else {
+        without.clone()
+    };
+    PhotodiodeCalibration {
+        name: pd.name.clone(),
+        status: FitStatus::Unobservable,
+        i0: f64::NAN,
+        i0_sigma: f64::NAN,
+        dark: with.x[0],
+        dark_sigma: with.sigma(0),
+        albedo_gain: f64::NAN,
+        albedo_gain_sigma: f64::NAN,
+        active_constraints: with.active.clone(),
+        residual_rms_counts: with.residual_rms,
+        residual_rms_no_albedo_counts: without.residual_rms,
+        albedo_rms_reduction: 1.0 - with.residual_rms / without.residual_rms,
+        i0_no_albedo: f64::NAN,
         dark_no_albedo: without.x[0],
         samples_used: n,
         paper_i0,
