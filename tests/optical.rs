@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use calval::calibrate::optical::albedo_map::ReflectivityMap;
 use calval::calibrate::optical::ir::{Detection, IrSettings, detect_crossings, sun_in_view_mask};
+use calval::calibrate::optical::sun_direction::projections;
 use calval::calibrate::optical::{
     EarthAlbedo, OpticalCalibration, OpticalInputs, OpticalSample, OpticalSettings, PassGeometry,
     calibrate,
@@ -189,6 +190,31 @@ fn check_sun_directions(c: &Case, result: &OpticalCalibration) {
     );
     assert!(n > 100);
     assert!(within_3_sigma as f64 > 0.95 * n as f64);
+    // Photodiode by photodiode: the projections agree with the true Sun within their sigmas.
+    let geometry = PassGeometry::new(
+        &c.samples,
+        &c.q_perturbed,
+        &c.sc.photodiodes,
+        &EarthAlbedo::uniform(DEFAULT_ALBEDO, Default::default()).unwrap(),
+    )
+    .unwrap();
+    let proj = projections(
+        &c.pass.telemetry.photodiodes,
+        &c.sc.photodiodes,
+        &result.photodiodes,
+        &geometry,
+        &Default::default(),
+    );
+    let within = proj
+        .iter()
+        .filter(|p| {
+            let t = c.pass.truth.samples.sun_body_unit[p.index];
+            (p.normal_body.dot(&Vector3::new(t[0], t[1], t[2])) - p.projection).abs()
+                < 3.0 * p.sigma
+        })
+        .count();
+    eprintln!("projections: {} of {} within 3 sigma", within, proj.len());
+    assert!(proj.len() > 1000 && within as f64 > 0.95 * proj.len() as f64);
 }
 
 fn truth_crossings(pass: &SimulatedPass) -> Vec<(Epoch, &'static str)> {
