@@ -167,16 +167,16 @@ pub fn projections(
             let Some(v) = row.get(p).copied().flatten() else {
                 continue;
             };
-            if let Some(pr) = project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings) {
-                if pr.seen {
-                    out.push(SunProjection {
-                        index: k,
-                        photodiode: p,
-                        normal_body: pr.normal,
-                        projection: pr.value,
-                        sigma: pr.sigma,
-                    });
-                }
+            if let Some(pr) = project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings)
+                && pr.seen
+            {
+                out.push(SunProjection {
+                    index: k,
+                    photodiode: p,
+                    normal_body: pr.normal,
+                    projection: pr.value,
+                    sigma: pr.sigma,
+                });
             }
         }
     }
