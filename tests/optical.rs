@@ -115,7 +115,7 @@ fn photodiodes_uv_and_sun_direction_on_the_tumbling_orbit() {
         let result = run(&c);
         for pd in &result.photodiodes {
             eprintln!(
-                "seed {seed} {}: i0 {:.2} +- {:.2}, dark {:.2} +- {:.2}, gain {:.4} +- {:.4}, rms {:.2} vs {:.2} without albedo; paper i0 {:?} dark {:?}; active {:?}",
+                "seed {seed} {}: i0 {:.2} +- {:.2}, dark {:.2} +- {:.2}, gain {:.4} +- {:.4}, rms {:.2} vs {:.2} without albedo; paper i0 {:?} dark {:?}; active {:?}, rejected {}",
                 pd.name,
                 pd.i0,
                 pd.i0_sigma,
@@ -127,7 +127,8 @@ fn photodiodes_uv_and_sun_direction_on_the_tumbling_orbit() {
                 pd.residual_rms_no_albedo_counts,
                 pd.paper_i0,
                 pd.paper_dark,
-                pd.active_constraints
+                pd.active_constraints,
+                pd.samples_rejected
             );
             assert!(pd.status.is_usable(), "{}: {:?}", pd.name, pd.status);
             assert!(((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
@@ -396,4 +397,46 @@ fn every_bundled_pass_calibrates() {
             ir.residual_rms_s
         );
     }
+}
+
+/// Telemetry glitches (1 % of the photodiode samples 300 counts high) are dropped as outliers and
+/// leave the calibration within its budgets.
+#[test]
+fn photodiode_outliers_are_rejected() {
+    let mut c = case(SEEDS[0], 0.01);
+    let mut corrupted = 0;
+    for (k, row) in c.pass.telemetry.photodiodes.iter_mut().enumerate() {
+        for (p, cell) in row.iter_mut().enumerate() {
+            if (k * 7 + p * 13) % 100 == 0
+                && let Some(v) = cell
+            {
+                *v += 300.0;
+                corrupted += 1;
+            }
+        }
+    }
+    let result = run(&c);
+    for pd in &result.photodiodes {
+        assert!(
+            ((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL,
+            "{}",
+            pd.i0
+        );
+        assert!(
+            (pd.dark - TRUE_DARK_COUNTS).abs() < DARK_TOL_COUNTS,
+            "{}",
+            pd.dark
+        );
+        assert!(
+            (pd.albedo_gain - 1.0).abs() < GAIN_TOL,
+            "{}",
+            pd.albedo_gain
+        );
+    }
+    let rejected: usize = result.photodiodes.iter().map(|p| p.samples_rejected).sum();
+    // The glitches in the fitted samples are all caught (a few near the cone edge are not fitted).
+    assert!(
+        rejected as f64 >= 0.9 * corrupted as f64 && rejected < corrupted + 20,
+        "{rejected} of {corrupted}"
+    );
 }

@@ -139,7 +139,7 @@ impl OpticalSettings {
         let (sun, uv, ir) = (&self.sun, &self.uv, &self.ir);
         let positive = |v: f64| v > 0.0 && v.is_finite();
         let fraction = |v: f64| (0.0..=1.0).contains(&v);
-        let checks: [(&'static str, f64, bool, &'static str); 16] = [
+        let checks: [(&'static str, f64, bool, &'static str); 17] = [
             (
                 "photodiode.albedo_gain_max",
                 p.albedo_gain_max,
@@ -236,6 +236,12 @@ impl OpticalSettings {
                 uv.angle_illum_min,
                 uv.angle_illum_min > 0.0 && fraction(uv.angle_illum_min),
                 "(0, 1]",
+            ),
+            (
+                "photodiode.outlier_sigma",
+                p.outlier_sigma.unwrap_or(3.0),
+                p.outlier_sigma.unwrap_or(3.0) >= 3.0,
+                "at least 3, or none",
             ),
         ];
         for (name, value, ok, expected) in checks {

@@ -33,6 +33,8 @@ use crate::spacecraft::Photodiode;
 /// Fewest fitted samples with the Sun in the cone for I0 and the albedo gain to be fitted; below it
 /// only the dark level is (status `unobservable`).
 pub const MIN_SUN_SAMPLES: usize = 10;
+/// Refits after dropping outliers, at most.
+pub const OUTLIER_MAX_PASSES: usize = 3;
 
 /// Settings of the photodiode calibration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,6 +50,9 @@ pub struct PhotodiodeSettings {
     pub shadow_illum_max: f64,
     /// Lit fraction at or above which a sample is in full Sun for the paper's I0. Default 0.999.
     pub sunlit_illum_min: f64,
+    /// Residuals beyond this many robust sigmas are outliers, dropped before a refit; `None` keeps
+    /// every sample. Default 6 (a 0.5 deg attitude error near the cone edge stays under 4 sigmas).
+    pub outlier_sigma: Option<f64>,
 }
 
 impl Default for PhotodiodeSettings {
@@ -58,6 +63,7 @@ impl Default for PhotodiodeSettings {
             i0_min_counts: 1.0,
             shadow_illum_max: 0.0,
             sunlit_illum_min: 0.999,
+            outlier_sigma: Some(6.0),
         }
     }
 }
@@ -95,6 +101,8 @@ pub struct PhotodiodeCalibration {
     pub dark_no_albedo: f64,
     /// Samples in the fit.
     pub samples_used: usize,
+    /// Samples dropped as outliers.
+    pub samples_rejected: usize,
     /// The paper's I0: the largest sunlit I - dark, counts (null without sunlit samples).
     pub paper_i0: Option<f64>,
     /// The paper's dark level: median output in the Earth's shadow, counts (null without shadow).
@@ -191,19 +199,14 @@ pub fn calibrate(
     settings: &PhotodiodeSettings,
 ) -> PhotodiodeCalibration {
     let r = regressors(p, pd, values, geometry, settings);
-    let n = r.output.len();
     let (paper_i0, paper_dark) = paper_baseline(values, &geometry.illum, settings);
     let sunlit = r.direct.iter().filter(|d| **d > 0.0).count();
     if sunlit < MIN_SUN_SAMPLES {
         return dark_only(pd, &r, settings, paper_i0, paper_dark);
     }
+    let (with, r, rejected) = fit_rejecting_outliers(r, settings);
+    let n = r.output.len();
     let y = DVector::from_column_slice(&r.output);
-    let full = DMatrix::from_fn(n, 3, |i, j| match j {
-        0 => 1.0,
-        1 => r.direct[i],
-        _ => r.albedo[i],
-    });
-    let with = lsq::solve(&full, &y, &constraints(settings, true));
     let bare = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { r.direct[i] });
     let without = lsq::solve(&bare, &y, &constraints(settings, false));
     let (dark, i0, a) = (with.x[0], with.x[1], with.x[2]);
@@ -228,8 +231,59 @@ pub fn calibrate(
         i0_no_albedo: without.x[1],
         dark_no_albedo: without.x[0],
         samples_used: n,
+        samples_rejected: rejected,
         paper_i0,
         paper_dark,
+    }
+}
+
+/// The fit with the albedo column; samples whose residual exceeds
+/// [`PhotodiodeSettings::outlier_sigma`] robust sigmas (1.4826 x the median absolute residual) are
+/// dropped and the fit repeated, up to [`OUTLIER_MAX_PASSES`] times. The regressors are the cached
+/// ones: no geometry or albedo is recomputed. Returns the fit, the kept samples, how many were dropped.
+fn fit_rejecting_outliers(
+    mut r: Regressors,
+    settings: &PhotodiodeSettings,
+) -> (lsq::LsqSolution, Regressors, usize) {
+    let mut rejected = 0;
+    let mut pass = 0;
+    loop {
+        pass += 1;
+        let n = r.output.len();
+        let y = DVector::from_column_slice(&r.output);
+        let x = DMatrix::from_fn(n, 3, |i, j| match j {
+            0 => 1.0,
+            1 => r.direct[i],
+            _ => r.albedo[i],
+        });
+        let fit = lsq::solve(&x, &y, &constraints(settings, true));
+        let Some(k_sigma) = settings
+            .outlier_sigma
+            .filter(|_| pass <= OUTLIER_MAX_PASSES)
+        else {
+            return (fit, r, rejected);
+        };
+        let residual = x * &fit.x - y;
+        let mut abs: Vec<f64> = residual.iter().map(|e| e.abs()).collect();
+        let limit = k_sigma * 1.4826 * median(&mut abs).unwrap_or(f64::INFINITY);
+        let keep: Vec<bool> = residual.iter().map(|e| e.abs() <= limit).collect();
+        let dropped = keep.iter().filter(|k| !**k).count();
+        if dropped == 0 || !fit.status.is_usable() {
+            return (fit, r, rejected);
+        }
+        rejected += dropped;
+        let pick = |v: &[f64]| {
+            v.iter()
+                .zip(&keep)
+                .filter(|(_, k)| **k)
+                .map(|(x, _)| *x)
+                .collect()
+        };
+        r = Regressors {
+            direct: pick(&r.direct),
+            albedo: pick(&r.albedo),
+            output: pick(&r.output),
+        };
     }
 }
 
@@ -270,6 +324,7 @@ fn dark_only(
         i0_no_albedo: f64::NAN,
         dark_no_albedo: without.x[0],
         samples_used: n,
+        samples_rejected: 0,
         paper_i0,
         paper_dark,
     }
