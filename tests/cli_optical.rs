@@ -39,6 +39,10 @@ fn write_pass(dir: &Path) {
 }
 
 fn optical(dir: &Path, attitude: &str) -> Output {
+    optical_with(dir, attitude, &[])
+}
+
+fn optical_with(dir: &Path, attitude: &str, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_calval"))
         .arg("optical")
         .arg("--spacecraft")
@@ -51,6 +55,7 @@ fn optical(dir: &Path, attitude: &str) -> Output {
         .arg(dir.join(attitude))
         .arg("--out")
         .arg(dir.join("optical.json"))
+        .args(extra)
         .output()
         .unwrap()
 }
@@ -107,5 +112,19 @@ fn writes_the_contract_keys_and_rejects_bad_attitude() {
     assert_eq!(o.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(stderr.contains("bad.csv:4:"), "{stderr}");
+    assert!(!dir.path().join("optical.json").exists());
+
+    // A reflectivity map with a bad value: exit 2 naming its line and column.
+    let map = dir.path().join("map.csv");
+    std::fs::write(
+        &map,
+        "# test\nlat_step_deg=90,lon_step_deg=180\n0.3,0.3\n0.3,nan\n",
+    )
+    .unwrap();
+    let map_arg = map.to_string_lossy().into_owned();
+    let o = optical_with(dir.path(), "attitude.csv", &["--albedo-map", &map_arg]);
+    assert_eq!(o.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("map.csv:4:2:"), "{stderr}");
     assert!(!dir.path().join("optical.json").exists());
 }
