@@ -45,9 +45,13 @@ struct Case {
 }
 
 fn case(seed: u64, missing_rate: f64) -> Case {
-    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml")).unwrap();
-    let mut scenario =
+    let scenario =
         Scenario::read(&root().join("fixtures/scenarios/tumble-orbit-2017-08-23.toml")).unwrap();
+    case_of(scenario, seed, missing_rate)
+}
+
+fn case_of(mut scenario: Scenario, seed: u64, missing_rate: f64) -> Case {
+    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml")).unwrap();
     scenario.seed = seed;
     scenario.missing_rate = missing_rate;
     if seed != SEEDS[0] {
@@ -438,5 +442,59 @@ fn photodiode_outliers_are_rejected() {
     assert!(
         rejected as f64 >= 0.9 * corrupted as f64 && rejected < corrupted + 20,
         "{rejected} of {corrupted}"
+    );
+}
+
+/// At 2 Hz the detection is still timed within one (shorter) period, and the atmosphere height of
+/// the prediction is the one configured: predicting the limb at the surface instead of 40 km up makes
+/// entering crossings come out early and leaving ones late against the predictions.
+#[test]
+fn ir_at_2_hz_and_the_atmosphere_height_of_the_prediction() {
+    let mut scenario =
+        Scenario::read(&root().join("fixtures/scenarios/tumble-orbit-2017-08-23.toml")).unwrap();
+    scenario.sample_rate_hz = 2.0;
+    scenario.duration_s = 2400.0;
+    let c = case_of(scenario, SEEDS[1], 0.02);
+    let truth = truth_crossings(&c.pass);
+    let detection = detect(&c);
+    let period_s = 0.5;
+    let found = truth
+        .iter()
+        .filter(|(t, kind)| {
+            detection.crossings.iter().any(|d| {
+                format!("{:?}", d.kind).to_lowercase() == *kind
+                    && d.time.seconds_since(t).abs() < period_s
+            })
+        })
+        .count();
+    assert!(
+        truth.len() > 20 && found as f64 >= IR_DETECTED_MIN_REL * truth.len() as f64,
+        "{found} of {}",
+        truth.len()
+    );
+    let mut settings = OpticalSettings::default();
+    let albedo = EarthAlbedo::uniform(DEFAULT_ALBEDO, settings.albedo_grid).unwrap();
+    let inputs = OpticalInputs {
+        telemetry: &c.pass.telemetry,
+        samples: &c.samples,
+        q_orb_to_body: &c.q_perturbed,
+        spacecraft: &c.sc,
+    };
+    settings.ir.atmosphere_height_km = Some(0.0);
+    let ir = calibrate(&inputs, &albedo, &settings).unwrap().ir.unwrap();
+    assert!((ir.atmosphere_height_km).abs() < 1e-12);
+    let mean = |kind: &str| {
+        let r: Vec<f64> = ir
+            .crossings
+            .iter()
+            .filter(|x| x.kind == kind)
+            .filter_map(|x| x.residual_s)
+            .collect();
+        r.iter().sum::<f64>() / r.len() as f64
+    };
+    let (entering_s, leaving_s) = (mean("entering"), mean("leaving"));
+    assert!(
+        entering_s < -0.05 && leaving_s > 0.05,
+        "{entering_s} {leaving_s}"
     );
 }
