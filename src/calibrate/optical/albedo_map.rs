@@ -79,28 +79,7 @@ impl ReflectivityMap {
                     &format!("more than the {n_lat} rows of the header's resolution"),
                 ));
             }
-            let cells: Vec<&str> = row.split(',').map(str::trim).collect();
-            if cells.len() != n_lon {
-                return Err(map_error(
-                    path,
-                    line,
-                    0,
-                    &format!("{} values, expected {n_lon}", cells.len()),
-                ));
-            }
-            for (c, cell) in cells.iter().enumerate() {
-                match cell.parse::<f64>() {
-                    Ok(v) if (0.0..=1.0).contains(&v) => values.push(v),
-                    _ => {
-                        return Err(map_error(
-                            path,
-                            line,
-                            c + 1,
-                            &format!("`{cell}` is not an albedo in [0, 1]"),
-                        ));
-                    }
-                }
-            }
+            parse_row(row, n_lon, path, line, &mut values)?;
         }
         if rows != n_lat {
             return Err(map_error(
@@ -143,6 +122,31 @@ impl Reflectivity for ReflectivityMap {
         let lon_deg = surface_unit.y.atan2(surface_unit.x).to_degrees();
         self.albedo_at_deg(lat_deg, lon_deg)
     }
+}
+
+/// Appends the `n_lon` albedos of one row to `values`.
+fn parse_row(
+    row: &str,
+    n_lon: usize,
+    path: &Path,
+    line: usize,
+    values: &mut Vec<f64>,
+) -> Result<()> {
+    let cells: Vec<&str> = row.split(',').map(str::trim).collect();
+    if cells.len() != n_lon {
+        let reason = format!("{} values, expected {n_lon}", cells.len());
+        return Err(map_error(path, line, 0, &reason));
+    }
+    for (c, cell) in cells.iter().enumerate() {
+        match cell.parse::<f64>() {
+            Ok(v) if (0.0..=1.0).contains(&v) => values.push(v),
+            _ => {
+                let reason = format!("`{cell}` is not an albedo in [0, 1]");
+                return Err(map_error(path, line, c + 1, &reason));
+            }
+        }
+    }
+    Ok(())
 }
 
 fn parse_header(header: &str, path: &Path, line: usize) -> Result<(f64, f64)> {

@@ -89,6 +89,62 @@ impl Default for IrSettings {
     }
 }
 
+impl IrSettings {
+    /// Checks the ranges: odd median window, hysteresis in [0, 0.5), gap limit at least one period,
+    /// positive match window and separation, margin in [0, pi/2), atmosphere in [0, 200] km.
+    pub fn validate(&self) -> Result<()> {
+        use super::{check_setting as check, is_margin, is_positive};
+        let w = self.median_window;
+        check(
+            "ir.median_window",
+            w as f64,
+            w % 2 == 1,
+            "an odd number of samples",
+        )?;
+        let h = self.hysteresis_fraction;
+        check(
+            "ir.hysteresis_fraction",
+            h,
+            (0.0..0.5).contains(&h),
+            "[0, 0.5)",
+        )?;
+        let g = self.max_gap_periods;
+        check(
+            "ir.max_gap_periods",
+            g,
+            g >= 1.0 && g.is_finite(),
+            "at least 1",
+        )?;
+        check(
+            "ir.match_window_s",
+            self.match_window_s,
+            is_positive(self.match_window_s),
+            "a positive number of seconds",
+        )?;
+        let sep = self.min_level_separation_sigma;
+        check(
+            "ir.min_level_separation_sigma",
+            sep,
+            is_positive(sep),
+            "a positive number",
+        )?;
+        let m = self.sun_mask_margin_rad.unwrap_or(0.0);
+        check(
+            "ir.sun_mask_margin_rad",
+            m,
+            is_margin(m),
+            "[0, pi/2), or none",
+        )?;
+        let a = self.atmosphere_height_km.unwrap_or(0.0);
+        check(
+            "ir.atmosphere_height_km",
+            a,
+            (0.0..=200.0).contains(&a),
+            "[0, 200] km, or none",
+        )
+    }
+}
+
 /// What the detection found.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]

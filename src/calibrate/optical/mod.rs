@@ -134,140 +134,45 @@ pub struct OpticalSettings {
 impl OpticalSettings {
     /// Checks every setting's range.
     pub fn validate(&self) -> Result<()> {
-        let deg90 = std::f64::consts::FRAC_PI_2;
-        let p = &self.photodiode;
-        let (sun, uv, ir) = (&self.sun, &self.uv, &self.ir);
-        let positive = |v: f64| v > 0.0 && v.is_finite();
-        let fraction = |v: f64| (0.0..=1.0).contains(&v);
-        let checks: [(&'static str, f64, bool, &'static str); 17] = [
-            (
-                "photodiode.albedo_gain_max",
-                p.albedo_gain_max,
-                p.albedo_gain_max > 0.0 && p.albedo_gain_max.is_finite(),
-                "a positive number",
-            ),
-            (
-                "photodiode.cone_edge_margin_rad",
-                p.cone_edge_margin_rad,
-                (0.0..deg90).contains(&p.cone_edge_margin_rad),
-                "[0, pi/2)",
-            ),
-            (
-                "photodiode.i0_min_counts",
-                p.i0_min_counts,
-                p.i0_min_counts > 0.0 && p.i0_min_counts.is_finite(),
-                "a positive number",
-            ),
-            (
-                "photodiode.sunlit_illum_min",
-                p.sunlit_illum_min,
-                (0.0..=1.0).contains(&p.sunlit_illum_min),
-                "[0, 1]",
-            ),
-            (
-                "uv.cone_edge_margin_rad",
-                self.uv.cone_edge_margin_rad,
-                (0.0..deg90).contains(&self.uv.cone_edge_margin_rad),
-                "[0, pi/2)",
-            ),
-            (
-                "sun.seen_fraction",
-                self.sun.seen_fraction,
-                self.sun.seen_fraction > 0.0 && self.sun.seen_fraction <= 1.0,
-                "(0, 1]",
-            ),
-            (
-                "ir.median_window",
-                self.ir.median_window as f64,
-                self.ir.median_window % 2 == 1,
-                "an odd number of samples",
-            ),
-            (
-                "ir.hysteresis_fraction",
-                self.ir.hysteresis_fraction,
-                (0.0..0.5).contains(&self.ir.hysteresis_fraction),
-                "[0, 0.5)",
-            ),
-            (
-                "ir.max_gap_periods",
-                self.ir.max_gap_periods,
-                self.ir.max_gap_periods >= 1.0 && self.ir.max_gap_periods.is_finite(),
-                "at least 1",
-            ),
-            (
-                "ir.match_window_s",
-                self.ir.match_window_s,
-                self.ir.match_window_s > 0.0 && self.ir.match_window_s.is_finite(),
-                "a positive number of seconds",
-            ),
-            (
-                "ir.min_level_separation_sigma",
-                ir.min_level_separation_sigma,
-                positive(ir.min_level_separation_sigma),
-                "a positive number",
-            ),
-            (
-                "ir.sun_mask_margin_rad",
-                ir.sun_mask_margin_rad.unwrap_or(0.0),
-                ir.sun_mask_margin_rad
-                    .is_none_or(|m| (0.0..deg90).contains(&m)),
-                "[0, pi/2) or none",
-            ),
-            (
-                "sun.ambiguity_max_rad",
-                sun.ambiguity_max_rad,
-                (0.0..=std::f64::consts::PI).contains(&sun.ambiguity_max_rad),
-                "[0, pi]",
-            ),
-            (
-                "sun.illum_min",
-                sun.illum_min,
-                sun.illum_min > 0.0 && fraction(sun.illum_min),
-                "(0, 1]",
-            ),
-            (
-                "uv.i0_min_counts",
-                uv.i0_min_counts,
-                positive(uv.i0_min_counts),
-                "a positive number",
-            ),
-            (
-                "uv.angle_illum_min",
-                uv.angle_illum_min,
-                uv.angle_illum_min > 0.0 && fraction(uv.angle_illum_min),
-                "(0, 1]",
-            ),
-            (
-                "photodiode.outlier_sigma",
-                p.outlier_sigma.unwrap_or(3.0),
-                p.outlier_sigma.unwrap_or(3.0) >= 3.0,
-                "at least 3, or none",
-            ),
-        ];
-        for (name, value, ok, expected) in checks {
-            if !ok {
-                return Err(OpticalError::Settings {
-                    name,
-                    value,
-                    expected,
-                });
-            }
-        }
+        self.photodiode.validate()?;
+        self.sun.validate()?;
+        self.uv.validate()?;
+        self.ir.validate()?;
         self.albedo_grid
             .validate()
             .map_err(|source| OpticalError::Albedo {
                 index: None,
                 source,
-            })?;
-        match self.ir.atmosphere_height_km {
-            Some(h) if !(0.0..=200.0).contains(&h) => Err(OpticalError::Settings {
-                name: "ir.atmosphere_height_km",
-                value: h,
-                expected: "[0, 200] km",
-            }),
-            _ => Ok(()),
-        }
+            })
     }
+}
+
+/// One range check of [`OpticalSettings::validate`]: `Err` naming the setting unless `ok`.
+pub(crate) fn check_setting(
+    name: &'static str,
+    value: f64,
+    ok: bool,
+    expected: &'static str,
+) -> Result<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(OpticalError::Settings {
+            name,
+            value,
+            expected,
+        })
+    }
+}
+
+/// A positive finite number.
+pub(crate) fn is_positive(v: f64) -> bool {
+    v > 0.0 && v.is_finite()
+}
+
+/// An angle margin in [0, pi/2).
+pub(crate) fn is_margin(v: f64) -> bool {
+    (0.0..std::f64::consts::FRAC_PI_2).contains(&v)
 }
 
 /// The inputs of a calibration, one entry per telemetry sample.

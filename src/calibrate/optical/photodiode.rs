@@ -68,6 +68,52 @@ impl Default for PhotodiodeSettings {
     }
 }
 
+impl PhotodiodeSettings {
+    /// Checks the ranges: positive gain bound and I0 floor, margin in [0, pi/2), lit fractions in
+    /// [0, 1], outlier threshold at least 3.
+    pub fn validate(&self) -> super::Result<()> {
+        use super::{check_setting as check, is_margin, is_positive};
+        let unit = |v: f64| (0.0..=1.0).contains(&v);
+        check(
+            "photodiode.albedo_gain_max",
+            self.albedo_gain_max,
+            is_positive(self.albedo_gain_max),
+            "a positive number",
+        )?;
+        check(
+            "photodiode.cone_edge_margin_rad",
+            self.cone_edge_margin_rad,
+            is_margin(self.cone_edge_margin_rad),
+            "[0, pi/2)",
+        )?;
+        check(
+            "photodiode.i0_min_counts",
+            self.i0_min_counts,
+            is_positive(self.i0_min_counts),
+            "a positive number",
+        )?;
+        check(
+            "photodiode.shadow_illum_max",
+            self.shadow_illum_max,
+            unit(self.shadow_illum_max),
+            "[0, 1]",
+        )?;
+        check(
+            "photodiode.sunlit_illum_min",
+            self.sunlit_illum_min,
+            unit(self.sunlit_illum_min),
+            "[0, 1]",
+        )?;
+        let k = self.outlier_sigma.unwrap_or(3.0);
+        check(
+            "photodiode.outlier_sigma",
+            k,
+            k >= 3.0 && k.is_finite(),
+            "at least 3, or none",
+        )
+    }
+}
+
 /// The calibration of one photodiode (JSON `photodiodes[k]`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhotodiodeCalibration {

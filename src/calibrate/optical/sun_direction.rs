@@ -56,6 +56,33 @@ impl Default for SunDirectionSettings {
     }
 }
 
+impl SunDirectionSettings {
+    /// Checks the ranges: fractions in (0, 1], ambiguity in [0, pi].
+    pub fn validate(&self) -> super::Result<()> {
+        use super::check_setting as check;
+        let frac = |v: f64| v > 0.0 && v <= 1.0;
+        check(
+            "sun.seen_fraction",
+            self.seen_fraction,
+            frac(self.seen_fraction),
+            "(0, 1]",
+        )?;
+        let a = self.ambiguity_max_rad;
+        check(
+            "sun.ambiguity_max_rad",
+            a,
+            (0.0..=std::f64::consts::PI).contains(&a),
+            "[0, pi]",
+        )?;
+        check(
+            "sun.illum_min",
+            self.illum_min,
+            frac(self.illum_min),
+            "(0, 1]",
+        )
+    }
+}
+
 /// One Sun direction, for the attitude reconstruction and the validation.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SunObservation {

@@ -47,6 +47,27 @@ impl Default for UvSettings {
     }
 }
 
+impl UvSettings {
+    /// Checks the ranges: margin in [0, pi/2), positive I0 floor, lit fraction in (0, 1].
+    pub fn validate(&self) -> super::Result<()> {
+        use super::{check_setting as check, is_margin, is_positive};
+        check(
+            "uv.cone_edge_margin_rad",
+            self.cone_edge_margin_rad,
+            is_margin(self.cone_edge_margin_rad),
+            "[0, pi/2)",
+        )?;
+        check(
+            "uv.i0_min_counts",
+            self.i0_min_counts,
+            is_positive(self.i0_min_counts),
+            "a positive number",
+        )?;
+        let f = self.angle_illum_min;
+        check("uv.angle_illum_min", f, f > 0.0 && f <= 1.0, "(0, 1]")
+    }
+}
+
 /// The UV calibration (JSON `uv`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct UvCalibration {
