@@ -138,38 +138,8 @@ pub fn read_attitude(
     for (row, record) in reader.records().enumerate() {
         let line = row as u64 + 2;
         let record = record.map_err(|e| csv_err(line, e))?;
-        let cell = |c: usize| record.get(index[c]).unwrap_or("");
-        let bad = |c: usize, expected| AttitudeFileError::BadCell {
-            path: path.to_owned(),
-            line,
-            column: COLUMNS[c],
-            found: cell(c).to_owned(),
-            expected,
-        };
-        let time = Epoch::parse_iso8601(cell(0)).map_err(|_| bad(0, "an ISO 8601 UTC time"))?;
-        let expected = telemetry_times.get(row);
-        if expected.is_none_or(|t| time.seconds_since(t).abs() > TIME_MATCH_ABS_S) {
-            return Err(AttitudeFileError::TimeMismatch {
-                path: path.to_owned(),
-                line,
-                row,
-                found: time.to_iso8601_ms(),
-                expected: expected.map(Epoch::to_iso8601_ms).unwrap_or_default(),
-            });
-        }
-        let mut values = [0.0; 7];
-        for (c, v) in values.iter_mut().enumerate() {
-            *v = cell(c + 1)
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| bad(c + 1, "a finite number"))?;
-        }
-        let l = [values[0], values[1], values[2], values[3]];
-        if l.iter().map(|x| x * x).sum::<f64>().sqrt() < QUATERNION_NORM_MIN {
-            return Err(bad(4, "part of a non-zero quaternion"));
-        }
-        out.push(from_paper_components(l));
+        let cells: Vec<&str> = index.iter().map(|&i| record.get(i).unwrap_or("")).collect();
+        out.push(parse_row(&cells, path, line, row, telemetry_times)?);
     }
     if out.len() != telemetry_times.len() {
         return Err(AttitudeFileError::RowCount {
@@ -179,6 +149,47 @@ pub fn read_attitude(
         });
     }
     Ok(out)
+}
+
+/// One data row (`cells` in [`COLUMNS`] order) at 1-based `line`, 0-based data `row`.
+fn parse_row(
+    cells: &[&str],
+    path: &Path,
+    line: u64,
+    row: usize,
+    telemetry_times: &[Epoch],
+) -> Result<UnitQuaternion<f64>, AttitudeFileError> {
+    let bad = |c: usize, expected| AttitudeFileError::BadCell {
+        path: path.to_owned(),
+        line,
+        column: COLUMNS[c],
+        found: cells[c].to_owned(),
+        expected,
+    };
+    let time = Epoch::parse_iso8601(cells[0]).map_err(|_| bad(0, "an ISO 8601 UTC time"))?;
+    let expected = telemetry_times.get(row);
+    if expected.is_none_or(|t| time.seconds_since(t).abs() > TIME_MATCH_ABS_S) {
+        return Err(AttitudeFileError::TimeMismatch {
+            path: path.to_owned(),
+            line,
+            row,
+            found: time.to_iso8601_ms(),
+            expected: expected.map(Epoch::to_iso8601_ms).unwrap_or_default(),
+        });
+    }
+    let mut values = [0.0; 7];
+    for (c, v) in values.iter_mut().enumerate() {
+        *v = cells[c + 1]
+            .parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| bad(c + 1, "a finite number"))?;
+    }
+    let l = [values[0], values[1], values[2], values[3]];
+    if l.iter().map(|x| x * x).sum::<f64>().sqrt() < QUATERNION_NORM_MIN {
+        return Err(bad(4, "part of a non-zero quaternion"));
+    }
+    Ok(from_paper_components(l))
 }
 
 #[cfg(test)]

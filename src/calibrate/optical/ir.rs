@@ -206,14 +206,7 @@ pub fn detect_crossings(
         }
     }
     let t0 = times.first().copied();
-    let valid: Vec<(f64, f64)> = times
-        .iter()
-        .zip(raw)
-        .enumerate()
-        .filter(|(k, _)| !sun_mask.is_some_and(|m| m[*k]))
-        .filter_map(|(_, (t, v))| v.filter(|v| v.is_finite()).map(|v| (t, v)))
-        .map(|(t, v)| (t.seconds_since(&t0.unwrap_or(*t)), v))
-        .collect();
+    let valid = valid_samples(times, raw, sun_mask);
     let mut empty = Detection {
         status: DetectionStatus::TooFewSamples,
         space_level: f64::NAN,
@@ -253,6 +246,27 @@ pub fn detect_crossings(
     }
     empty.status = DetectionStatus::Detected;
     Ok(empty)
+}
+
+/// (seconds since the first time, value) of the finite samples outside the Sun mask.
+fn valid_samples(
+    times: &[Epoch],
+    raw: &[Option<f64>],
+    sun_mask: Option<&[bool]>,
+) -> Vec<(f64, f64)> {
+    let Some(t0) = times.first() else {
+        return vec![];
+    };
+    times
+        .iter()
+        .zip(raw)
+        .enumerate()
+        .filter(|(k, _)| !sun_mask.is_some_and(|m| m.get(*k).copied().unwrap_or(false)))
+        .filter_map(|(_, (t, v))| {
+            v.filter(|v| v.is_finite())
+                .map(|v| (t.seconds_since(t0), v))
+        })
+        .collect()
 }
 
 /// Index ranges of the valid samples between gaps longer than `max_gap_periods` periods (the period

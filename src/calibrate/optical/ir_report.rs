@@ -113,19 +113,7 @@ pub fn calibrate(
         .zip(&matches)
         .map(|(d, m)| crossing_report(d, m.map(|j| &predicted[j]), eclipse_at(&d.time)))
         .collect();
-    let mut matched_pred = vec![false; predicted.len()];
-    for j in matches.iter().flatten() {
-        matched_pred[*j] = true;
-    }
-    let missed_predictions: Vec<IrPredictionReport> = predicted
-        .iter()
-        .zip(&matched_pred)
-        .filter(|(_, m)| !**m)
-        .map(|(p, _)| IrPredictionReport {
-            time: p.time.to_iso8601_ms(),
-            kind: kind_name(p.kind),
-        })
-        .collect();
+    let missed_predictions = unmatched(&predicted, &matches);
     let residuals: Vec<f64> = crossings.iter().filter_map(|c| c.residual_s).collect();
     let n_res = residuals.len();
     Ok(IrCalibration {
@@ -155,6 +143,23 @@ pub fn calibrate(
         crossings,
         missed_predictions,
     })
+}
+
+/// The predictions no detection was matched with.
+fn unmatched(predicted: &[DetectedCrossing], matches: &[Option<usize>]) -> Vec<IrPredictionReport> {
+    let mut matched = vec![false; predicted.len()];
+    for j in matches.iter().flatten() {
+        matched[*j] = true;
+    }
+    predicted
+        .iter()
+        .zip(&matched)
+        .filter(|(_, m)| !**m)
+        .map(|(p, _)| IrPredictionReport {
+            time: p.time.to_iso8601_ms(),
+            kind: kind_name(p.kind),
+        })
+        .collect()
 }
 
 fn crossing_report(

@@ -208,14 +208,8 @@ impl OpticalCalibration {
     }
 }
 
-/// Runs every optical calibration the spacecraft's sensors allow.
-pub fn calibrate(
-    inputs: &OpticalInputs<'_>,
-    albedo: &EarthAlbedo,
-    settings: &OpticalSettings,
-) -> Result<OpticalCalibration> {
-    settings.validate()?;
-    let sc = inputs.spacecraft;
+/// Every per-sample input has one entry per telemetry sample.
+fn check_lengths(inputs: &OpticalInputs<'_>) -> Result<()> {
     let tm = inputs.telemetry;
     let n = tm.len();
     for (what, found) in [
@@ -233,6 +227,19 @@ pub fn calibrate(
             });
         }
     }
+    Ok(())
+}
+
+/// Runs every optical calibration the spacecraft's sensors allow.
+pub fn calibrate(
+    inputs: &OpticalInputs<'_>,
+    albedo: &EarthAlbedo,
+    settings: &OpticalSettings,
+) -> Result<OpticalCalibration> {
+    settings.validate()?;
+    let sc = inputs.spacecraft;
+    let tm = inputs.telemetry;
+    check_lengths(inputs)?;
     let geometry = PassGeometry::new(
         inputs.samples,
         inputs.q_orb_to_body,
