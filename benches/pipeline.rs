@@ -15,7 +15,10 @@ fn two_orbits(c: &mut Criterion) {
     let sc = Spacecraft::read_toml(&spacecraft).unwrap();
     let scenario = Scenario::read(&root.join("fixtures/scenarios/steady-2017-10-02.toml")).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    simulate(&sc, &scenario).unwrap().write(&dir.path().join("pass"), &sc).unwrap();
+    simulate(&sc, &scenario)
+        .unwrap()
+        .write(&dir.path().join("pass"), &sc)
+        .unwrap();
     let inputs = PipelineInputs {
         spacecraft,
         telemetry: dir.path().join("pass/telemetry.csv"),

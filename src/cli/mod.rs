@@ -6,6 +6,7 @@ mod damping;
 mod design;
 mod env;
 mod magcal;
+mod optical;
 mod simulate;
 
 use std::path::PathBuf;
@@ -75,6 +76,9 @@ enum Command {
     /// Attitude reconstruction of a pass: DIR/attitude.csv, attitude.json, attitude.aem.
     Attitude(attitude::AttitudeArgs),
     /// The main job on the bundled TNS-0 No. 2 data: simulate the steady pass and calibrate it, into reports/demo/.
+    /// Photodiode, UV and IR calibration of a pass against a reconstructed attitude (JSON).
+    Optical(optical::OpticalArgs),
+    /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "reports/demo")]
@@ -106,5 +110,6 @@ pub fn run() -> Result<Outcome, CliError> {
         Command::Attitude(args) => attitude::run(&args),
         Command::Calibrate(args) => calibrate::run_calibrate(&args),
         Command::Demo { out } => calibrate::demo(&out),
+        Command::Optical(args) => optical::run(&args),
     }
 }
