@@ -162,8 +162,12 @@ fn steady_report_renders_in_a_browser() {
             "fig-rates",
             "fig-z-field",
             "fig-photodiodes-raw",
+            "fig-pd-pd1",
+            "fig-pd-pd6",
             "fig-uv-raw",
+            "fig-uv-angle",
             "fig-ir-raw",
+            "fig-illumination",
         ],
     );
 }
@@ -225,4 +229,39 @@ fn bad_inputs_exit_2_naming_file_and_line_and_write_nothing() {
         &root().join("fixtures/passes/fast-tumble-2017-08-19/telemetry.csv"),
         &format!("spacecraft.toml:{sc_line}"),
     );
+}
+
+#[test]
+fn settling_pass_passes_and_a_wrong_photodiode_normal_fails_that_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let telemetry = root().join("fixtures/passes/settling-2017-09-24/telemetry.csv");
+    let o = calibrate(dir.path(), &spacecraft_path(), &telemetry);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("out/result.json")).unwrap())
+            .unwrap();
+    assert_eq!(result["validation"]["overall"], "pass");
+    assert!(result["photodiodes"][0]["i0"].as_f64().is_some());
+
+    // pd1 looks along +X; the corrupted file says +Y.
+    let text = std::fs::read_to_string(spacecraft_path()).unwrap();
+    let at = text.find("name = \"pd1\"").unwrap();
+    let normal = at + text[at..].find("normal_body = [1.0, 0.0, 0.0]").unwrap();
+    let corrupted = format!(
+        "{}normal_body = [0.0, 1.0, 0.0]{}",
+        &text[..normal],
+        &text[normal + 29..]
+    );
+    let bad = dir.path().join("spacecraft.toml");
+    std::fs::write(&bad, corrupted).unwrap();
+    let dir2 = tempfile::tempdir().unwrap();
+    let o = calibrate(dir2.path(), &bad, &telemetry);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("validation failed for: pd1"), "{stderr}");
 }

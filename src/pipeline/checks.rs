@@ -133,6 +133,24 @@ pub fn mag_residuals(
     r
 }
 
+/// The attitude fit itself: a fit that did not converge (or is ambiguous or unobservable) fails,
+/// whatever its residuals.
+pub fn attitude_check(fit: &AttitudeFit) -> Check {
+    let converged = fit.status == crate::attitude::FitStatus::Converged;
+    Check {
+        sensor: "attitude".into(),
+        metric: format!("fit status {:?}, reduced chi2", fit.status),
+        unit: "1".into(),
+        stats: Quantiles::of([fit.statistics.chi2_reduced]),
+        threshold: f64::NAN,
+        verdict: if converged {
+            Verdict::Pass
+        } else {
+            Verdict::Fail
+        },
+    }
+}
+
 /// The magnetometer checks.
 pub fn magnetometer_checks(ctx: &PassContext, res: &MagResiduals) -> Vec<Check> {
     let noise = ctx.spacecraft.magnetometer.noise_sigma_nt;

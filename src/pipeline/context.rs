@@ -104,6 +104,17 @@ impl PassContext {
         EnvironmentModel::new(&self.orbit, &self.igrf)
     }
 
+    /// The median sampling rate, Hz.
+    pub fn sample_rate_hz(&self) -> f64 {
+        let steps: Vec<f64> = self
+            .telemetry
+            .times
+            .windows(2)
+            .map(|w| w[1].seconds_since(&w[0]))
+            .collect();
+        crate::validate::Quantiles::of(steps).map_or(1.0, |q| 1.0 / q.q50)
+    }
+
     /// Seconds since the first sample of each telemetry time.
     pub fn offsets_s(&self) -> Vec<f64> {
         self.telemetry

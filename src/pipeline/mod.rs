@@ -19,6 +19,7 @@
 mod checks;
 mod context;
 mod magnetometer;
+mod optical;
 mod report;
 
 use std::path::{Path, PathBuf};
@@ -29,6 +30,7 @@ use thiserror::Error;
 pub use checks::{Check, MagResiduals};
 pub use context::{InputFile, PassContext};
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
+pub use optical::OpticalResiduals;
 
 use crate::attitude::output::{AemHeader, write_outputs};
 use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, fit_attitude};
@@ -156,6 +158,10 @@ pub struct PassOutcome {
     pub attitude: AttitudeFit,
     /// Magnetometer residuals of the fit.
     pub mag_residuals: MagResiduals,
+    /// Photodiode, UV and IR calibration.
+    pub optical: crate::calibrate::optical::OpticalCalibration,
+    /// Their measured and predicted outputs.
+    pub optical_residuals: optical::OpticalResiduals,
     /// Validation.
     pub validation: Validation,
     /// Where the calibration went in the history.
@@ -191,9 +197,19 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     let magcal = calibrate_pass(&ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
     let attitude = fit_pass(&ctx, &magcal)?;
+    progress.step("optical calibration");
+    let (optical, optical_residuals) = optical::calibrate(&ctx, &attitude)?;
     progress.step("validation");
     let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
-    let validation = validate(checks::magnetometer_checks(&ctx, &mag_residuals));
+    let mut all_checks = vec![checks::attitude_check(&attitude)];
+    all_checks.extend(checks::magnetometer_checks(&ctx, &mag_residuals));
+    all_checks.extend(optical::checks(
+        &ctx,
+        &attitude,
+        &optical,
+        &optical_residuals,
+    ));
+    let validation = validate(all_checks);
     progress.step("writing outputs");
     std::fs::create_dir_all(&inputs.out_dir).map_err(|source| PipelineError::Io {
         path: inputs.out_dir.clone(),
@@ -222,6 +238,8 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         magnetometer: magcal,
         attitude,
         mag_residuals,
+        optical,
+        optical_residuals,
         validation,
         history_file,
         prior: prior_path,
@@ -358,6 +376,10 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "data_quality": o.quality,
         "magnetometer": o.magnetometer,
         "attitude": o.attitude,
+        "photodiodes": o.optical.photodiodes,
+        "uv": o.optical.uv,
+        "ir": o.optical.ir,
+        "sun_direction": { "observations": o.optical.sun_direction.observations.len() },
         "validation": o.validation,
         "history_file": o.history_file.display().to_string(),
     });
