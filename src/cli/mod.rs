@@ -1,6 +1,7 @@
 //! Command-line parsing and dispatch (binary only).
 
 mod attitude;
+mod bench;
 mod calibrate;
 mod damping;
 mod design;
@@ -61,6 +62,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Benchmark of calibrate end to end on simulated passes of growing length (time, peak memory).
+    Bench(bench::BenchArgs),
     /// One pass end to end: calibrate, reconstruct the attitude, validate, report.
     Calibrate(calibrate::CalibrateArgs),
     /// Orbit, geomagnetic field and Sun along a TLE's orbit, one CSV row per step.
@@ -109,6 +112,7 @@ pub fn run() -> Result<Outcome, CliError> {
         Command::Magcal(args) => magcal::run(&args),
         Command::Attitude(args) => attitude::run(&args),
         Command::Calibrate(args) => calibrate::run_calibrate(&args),
+        Command::Bench(args) => bench::run_bench(&args),
         Command::Demo { out } => calibrate::demo(&out),
         Command::Optical(args) => optical::run(&args),
     }

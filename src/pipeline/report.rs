@@ -394,8 +394,13 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
         rows,
     });
     s.push(Block::Figure(
-        Figure::new("fig-uv-raw", "Raw UV sensor output", "time since start, s", "counts")
-            .with(opt_series("uv", t, tel.uv.iter().copied())),
+        Figure::new(
+            "fig-uv-raw",
+            "Raw UV sensor output",
+            "time since start, s",
+            "counts",
+        )
+        .with(opt_series("uv", t, tel.uv.iter().copied())),
     ));
     if let Some(u) = &o.optical.uv {
         let fig = Figure::new(
