@@ -265,3 +265,32 @@ fn settling_pass_passes_and_a_wrong_photodiode_normal_fails_that_sensor() {
     assert_eq!(o.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("validation failed for: pd1"), "{stderr}");
 }
+
+#[test]
+fn small_passes_end_to_end_agree_with_the_truth() {
+    const SMALL_PASS_ATTITUDE_RMS_DEG: f64 = 2.0; // issue 5 budget of the fast tumble, the hardest
+    for name in [
+        "fast-tumble-2017-08-19",
+        "rotation-y-2017-08-28",
+        "settling-2017-09-24",
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let truth = simulate_into(name, dir.path());
+        let o = calibrate(
+            dir.path(),
+            &spacecraft_path(),
+            &dir.path().join("pass/telemetry.csv"),
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{name}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let rms = attitude_rms_error_deg(&dir.path().join("out"), &truth);
+        assert!(
+            rms < SMALL_PASS_ATTITUDE_RMS_DEG,
+            "{name}: attitude error rms {rms:.3} deg"
+        );
+    }
+}

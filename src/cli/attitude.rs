@@ -28,7 +28,7 @@ pub struct AttitudeArgs {
     /// Initial magnetometer bias, nT, sensing axes, as X,Y,Z (default: the magnitude-only estimate
     /// of paper eq. (4) from zero; the joint refinement then estimates bias and matrix, the matrix
     /// starting from identity).
-    #[arg(long, value_delimiter = ',', num_args = 3, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     bias_nt: Option<Vec<f64>>,
     /// Output folder: attitude.csv, attitude.json, attitude.aem.
     #[arg(long)]
@@ -59,7 +59,7 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         spacecraft.magnetometer.noise_sigma_nt,
     );
     if let Some(b) = &args.bias_nt {
-        if !b.iter().all(|v| v.is_finite()) {
+        if b.len() != 3 || !b.iter().all(|v| v.is_finite()) {
             return Err(CliError(format!(
                 "argument --bias-nt: {b:?} is not three finite numbers"
             )));

@@ -278,11 +278,15 @@ fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<Attit
                 reason: format!("{}: {e}", ctx.telemetry_path.display()),
             }
         })?;
+    // The magnitude-only bias starts the joint refinement; the matrix starts from identity, because
+    // the fit refines a lower-triangular correction (sensor x axis exact, the usual convention of
+    // axis non-orthogonality), which the symmetric S of the magnitude-only fit is not.
     let calibration = MagCalibration {
-        matrix: nalgebra::Matrix3::from_fn(|r, k| magcal.matrix[r][k]),
         bias_nt: nalgebra::Vector3::from(magcal.bias_nt),
-        dcm_body_to_mag: ctx.spacecraft.magnetometer.dcm_body_to_mag,
-        noise_sigma_nt: ctx.spacecraft.magnetometer.noise_sigma_nt,
+        ..MagCalibration::uncalibrated(
+            ctx.spacecraft.magnetometer.dcm_body_to_mag,
+            ctx.spacecraft.magnetometer.noise_sigma_nt,
+        )
     };
     let settings = FitSettings {
         joint_calibration: true,
