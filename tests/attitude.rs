@@ -10,6 +10,7 @@ use calval::environment::EnvironmentModel;
 use calval::frames::from_paper_components;
 use calval::geomag::IgrfModel;
 use calval::orbit::{Orbit, TleFile};
+use calval::simulate::scenario::InitialAttitude;
 use calval::simulate::{Scenario, SimulatedPass, simulate};
 use calval::spacecraft::Spacecraft;
 use nalgebra::{Matrix3, Vector3};
@@ -41,6 +42,41 @@ fn spacecraft() -> Spacecraft {
 fn scenario(name: &str, seed: u64) -> Scenario {
     let mut s = Scenario::read(&root().join(format!("fixtures/scenarios/{name}.toml"))).unwrap();
     s.seed = seed;
+    s
+}
+
+/// The scenario with its noise seed and an initial state drawn from the seed within plausible
+/// ranges: steady, body Z 2..12 deg from the field, any turn about it, each rate component within
+/// +-0.5 deg/s; tumble, any attitude, 60..75 deg/s about Z and 25..40 deg/s across it.
+fn varied_scenario(name: &str, seed: u64) -> Scenario {
+    use rand::Rng;
+    let mut s = scenario(name, seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    if name.starts_with("steady") {
+        s.initial = InitialAttitude::ZFromField {
+            offset_rad: rng.random_range(2.0f64..12.0).to_radians(),
+            spin_rad: rng.random_range(0.0..std::f64::consts::TAU),
+        };
+        s.w0_rel_body_rad_s = Vector3::from_fn(|_, _| rng.random_range(-0.5f64..0.5).to_radians());
+    } else {
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ));
+        s.initial = InitialAttitude::Quaternion(calval::frames::paper_components(&q));
+        let (across, azimuth) = (
+            rng.random_range(25.0f64..40.0),
+            rng.random_range(0.0..std::f64::consts::TAU),
+        );
+        s.w0_rel_body_rad_s = Vector3::new(
+            across * azimuth.cos(),
+            across * azimuth.sin(),
+            rng.random_range(60.0..75.0),
+        )
+        .map(f64::to_radians);
+    }
     s
 }
 
@@ -86,82 +122,135 @@ fn imperfect_calibration(sc: &Spacecraft, pass: &SimulatedPass) -> MagCalibratio
     }
 }
 
-/// RMS attitude error (deg) and rate error (deg/s) against the truth.
-fn errors(fit: &AttitudeFit, pass: &SimulatedPass) -> (f64, f64) {
+/// Errors of a fit against the truth.
+struct Errors {
+    /// RMS attitude error, deg.
+    attitude_rms_deg: f64,
+    /// RMS rate error, deg/s.
+    rate_rms_deg_s: f64,
+    /// RMS over the samples of the attitude error over its reported 1-sigma.
+    normalised_rms: f64,
+}
+
+fn errors(fit: &AttitudeFit, pass: &SimulatedPass) -> Errors {
     let s = &pass.truth.samples;
-    let n = fit.history.len();
-    let (mut a2, mut w2) = (0.0, 0.0);
+    let n = fit.history.len() as f64;
+    let (mut a2, mut w2, mut z2) = (0.0, 0.0, 0.0);
     for (k, h) in fit.history.iter().enumerate() {
         let q_fit = from_paper_components(h.q_orb_to_body);
         let q_true = from_paper_components(s.q_orb_to_body[k]);
-        a2 += q_fit.angle_to(&q_true).to_degrees().powi(2);
+        let e_deg = q_fit.angle_to(&q_true).to_degrees();
+        a2 += e_deg * e_deg;
+        z2 += (e_deg / h.sigma_deg).powi(2);
         w2 += (Vector3::from(h.w_rel_body_deg_s) - Vector3::from(s.w_rel_body_deg_s[k]))
             .norm_squared();
     }
-    ((a2 / n as f64).sqrt(), (w2 / n as f64).sqrt())
+    Errors {
+        attitude_rms_deg: (a2 / n).sqrt(),
+        rate_rms_deg_s: (w2 / n).sqrt(),
+        normalised_rms: (z2 / n).sqrt(),
+    }
 }
 
-fn run(name: &str, seed: u64, sun: bool) -> (AttitudeFit, SimulatedPass, f64, f64) {
+fn run_scenario(scen: &Scenario, sun: bool) -> (AttitudeFit, SimulatedPass, Errors) {
     let sc = spacecraft();
-    let scen = scenario(name, seed);
-    let pass = simulate(&sc, &scen).unwrap();
-    let input = input_of(&sc, &scen, &pass, sun);
+    let pass = simulate(&sc, scen).unwrap();
+    let input = input_of(&sc, scen, &pass, sun);
     let cal = imperfect_calibration(&sc, &pass);
     let t = std::time::Instant::now();
     let fit = fit_attitude(&input, &sc, &cal, &FitSettings::default()).unwrap();
-    let (a, w) = errors(&fit, &pass);
+    let e = errors(&fit, &pass);
     eprintln!(
-        "  sigma mean {:.3} deg, iterations {}, calibration {:?}, truth bias {:?}, ratio {:?}",
-        fit.statistics.attitude_sigma_mean_deg,
-        fit.statistics.iterations,
-        fit.calibration.as_ref().map(|c| c.bias_nt),
-        pass.truth.magnetometer.bias_nt,
-        fit.search.second_cost_ratio
-    );
-    eprintln!(
-        "{name} seed {seed}: {:?}, attitude rms {a:.3} deg, rate rms {w:.4} deg/s, residual {:.3} deg, chi2 {:.2}, same minimum {}/{}, {:.2} s",
+        "{} seed {}: {:?}, attitude rms {:.3} deg (sigma mean {:.3} deg, normalised rms {:.2}), rate rms {:.4} deg/s, residual {:.3} deg, chi2 {:.2}, same minimum {}/{}, carried {:?}, {:.2} s",
+        scen.name,
+        scen.seed,
         fit.status,
+        e.attitude_rms_deg,
+        fit.statistics.attitude_sigma_mean_deg,
+        e.normalised_rms,
+        e.rate_rms_deg_s,
         fit.statistics.residual_rms_deg,
         fit.statistics.chi2_reduced,
         fit.search.same_minimum,
         fit.search.refined,
+        fit.search.carried_minima,
         t.elapsed().as_secs_f64()
     );
-    (fit, pass, a, w)
+    (fit, pass, e)
+}
+
+fn run(name: &str, seed: u64, sun: bool) -> (AttitudeFit, SimulatedPass, Errors) {
+    run_scenario(&scenario(name, seed), sun)
+}
+
+/// The global start over seeds with varied initial states: how many reached the true minimum, and
+/// the normalised attitude errors of those.
+fn seeds_campaign(name: &str, seeds: std::ops::Range<u64>, sun: bool) -> (usize, Vec<f64>) {
+    let z: Vec<f64> = seeds
+        .map(|s| run_scenario(&varied_scenario(name, s), sun).2)
+        .filter(|e| e.attitude_rms_deg < TRUE_MINIMUM_DEG)
+        .map(|e| e.normalised_rms)
+        .collect();
+    (z.len(), z)
+}
+
+fn quantiles(v: &[f64]) -> (f64, f64) {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    (s[s.len() / 2], s[s.len() - 1])
 }
 
 #[test]
 fn steady_two_orbits_with_joint_calibration() {
-    let (fit, _, a, w) = run("steady-2017-10-02", 20171002, false);
+    let (fit, _, e) = run("steady-2017-10-02", 20171002, false);
     assert_eq!(fit.status, FitStatus::Converged);
-    assert!(a < STEADY_ATTITUDE_RMS_DEG, "attitude rms {a} deg");
-    assert!(w < STEADY_RATE_RMS_DEG_S, "rate rms {w} deg/s");
-}
-
-/// The global start over seeds (issue 5: at least 19 of 20); the normal suite runs 3 seeds.
-fn seeds_campaign(name: &str, seeds: std::ops::Range<u64>, sun: bool) -> usize {
-    seeds
-        .filter(|&s| run(name, s, sun).2 < TRUE_MINIMUM_DEG)
-        .count()
+    assert!(
+        e.attitude_rms_deg < STEADY_ATTITUDE_RMS_DEG,
+        "attitude rms {} deg",
+        e.attitude_rms_deg
+    );
+    assert!(
+        e.rate_rms_deg_s < STEADY_RATE_RMS_DEG_S,
+        "rate rms {} deg/s",
+        e.rate_rms_deg_s
+    );
 }
 
 #[test]
 fn global_start_finds_the_true_minimum_on_3_seeds_of_the_tumble() {
-    assert_eq!(seeds_campaign("fast-tumble-2017-08-19", 1..4, true), 3);
+    assert_eq!(seeds_campaign("fast-tumble-2017-08-19", 1..4, true).0, 3);
 }
 
 #[test]
-#[ignore = "long: 20 seeds of each scenario, several minutes"]
+fn global_start_finds_the_true_minimum_on_3_seeds_of_the_steady_pass() {
+    assert_eq!(seeds_campaign("steady-2017-10-02", 1..4, false).0, 3);
+}
+
+#[test]
+#[ignore = "long: 20 seeds of each scenario, about 3 minutes in release; cargo test --release --test attitude -- --ignored"]
 fn global_start_finds_the_true_minimum_on_19_of_20_seeds() {
-    assert!(seeds_campaign("fast-tumble-2017-08-19", 100..120, true) >= 19);
-    assert!(seeds_campaign("steady-2017-10-02", 100..120, false) >= 19);
+    for (name, sun) in [
+        ("fast-tumble-2017-08-19", true),
+        ("steady-2017-10-02", false),
+    ] {
+        let (found, z) = seeds_campaign(name, 100..120, sun);
+        let (q50, max) = quantiles(&z);
+        eprintln!(
+            "CAMPAIGN {name}: true minimum on {found} of 20 seeds; normalised attitude error rms q50 {q50:.2}, max {max:.2}"
+        );
+        assert!(found >= 19, "{name}: {found} of 20");
+    }
 }
 
 #[test]
 fn fast_tumble_with_the_sun_term() {
-    let (fit, _, a, _) = run("fast-tumble-2017-08-19", 20170819, true);
+    let (fit, _, e) = run("fast-tumble-2017-08-19", 20170819, true);
     assert!(fit.statistics.sun_samples > 0);
-    assert!(a < TUMBLE_ATTITUDE_RMS_DEG, "attitude rms {a} deg");
+    assert!(
+        e.attitude_rms_deg < TUMBLE_ATTITUDE_RMS_DEG,
+        "attitude rms {} deg",
+        e.attitude_rms_deg
+    );
 }
 
 #[test]

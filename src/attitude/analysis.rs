@@ -32,6 +32,12 @@ pub struct MotionAnalysis {
     pub rate_mean_deg_s: f64,
     /// Largest |w|, deg/s.
     pub rate_max_deg_s: f64,
+    /// Mean |w| over the pass (relative rate), deg/s: the number `calval damping` reads (equal to
+    /// `rate_mean_deg_s`).
+    pub rate_norm_mean_deg_s: f64,
+    /// 1-sigma of `rate_norm_mean_deg_s` propagated from the fit's covariance of xi, deg/s (None for
+    /// a history without a fit, e.g. the truth).
+    pub rate_norm_sigma_deg_s: Option<f64>,
     /// Dominant period of the Z-field angle, s (None when the pass is too short).
     pub oscillation_period_s: Option<f64>,
     /// Principal moments, ascending, kg m^2.
@@ -124,11 +130,14 @@ pub fn analyse(
         .max_by(|&a, &b| axis_p[a].abs().total_cmp(&axis_p[b].abs()))
         .unwrap_or(0);
     let sign = axis_p[big].signum();
+    let rate_norm_mean_deg_s = mean(&mut w.iter().map(|v| v.norm()));
     MotionAnalysis {
         z_field_angle_max_deg: angles.iter().copied().fold(0.0, f64::max),
         z_field_angle_mean_deg: mean(&mut angles.iter().copied()),
         spin_z_mean_deg_s: mean(&mut w.iter().map(|v| v.z)),
-        rate_mean_deg_s: mean(&mut w.iter().map(|v| v.norm())),
+        rate_mean_deg_s: rate_norm_mean_deg_s,
+        rate_norm_mean_deg_s,
+        rate_norm_sigma_deg_s: None,
         rate_max_deg_s: w.iter().map(|v| v.norm()).fold(0.0, f64::max),
         oscillation_period_s: dominant_period_s(&t[..n], &angles),
         principal_moments_kg_m2: order.map(|i| eig.eigenvalues[i]),

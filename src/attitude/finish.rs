@@ -6,7 +6,7 @@ use num_dual::DualSVec64;
 use rayon::prelude::*;
 
 use super::problem::{FitProblem, Layout, paper_of, vec3};
-use super::search::{Context, DataHints, Refined, Start, candidate, refine};
+use super::search::{Context, DataHints, Start, candidate, refine};
 use super::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Result,
     SearchReport, Xi,
@@ -14,6 +14,8 @@ use super::{
 
 /// Once an arc would cover this share of the pass, the next arc is the whole pass.
 const CONTINUATION_JUMP_SHARE: f64 = 0.6;
+/// Shortenings of one continuation arc at most.
+const MAX_BACKOFFS: usize = 2;
 
 fn percentile(v: &[f64], p: f64) -> f64 {
     let mut s = v.to_vec();
@@ -37,27 +39,61 @@ fn end_of_arc(ctx: &Context<'_>, arc_s: f64) -> usize {
         .clamp(10.min(n), n)
 }
 
-/// Clusters refined starts by attitude; returns (best, starts at the best, distinct minima, ratio).
-fn cluster(
-    refined: &[Refined],
-    tol_deg: f64,
-) -> (Refined, Option<Refined>, usize, usize, Option<f64>) {
-    let mut sorted: Vec<&Refined> = refined.iter().filter(|r| r.cost.is_finite()).collect();
-    sorted.sort_by(|a, b| a.cost.total_cmp(&b.cost));
-    let mut heads: Vec<(&Refined, usize)> = vec![];
-    for r in sorted {
+/// A minimum carried through the continuation.
+#[derive(Debug, Clone)]
+struct Track {
+    start: Start,
+    /// Joint calibration parameters of the last arc that estimated them.
+    calib: Option<DVector<f64>>,
+    /// Parameters at the minimum (attitude chart re-centred on `start`).
+    theta: DVector<f64>,
+    layout: Layout,
+    /// 1/2 |r|^2 at the minimum.
+    cost: f64,
+    iterations: u64,
+    converged: bool,
+}
+
+/// Distinct minima (cluster heads by attitude at t0), sorted by cost, each with the number of
+/// tracks that reached it.
+fn distinct(mut tracks: Vec<Track>, tol_deg: f64) -> Vec<(Track, usize)> {
+    tracks.retain(|t| t.cost.is_finite());
+    tracks.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let mut heads: Vec<(Track, usize)> = vec![];
+    for t in tracks {
         match heads
             .iter_mut()
-            .find(|(h, _)| angle_deg(&h.start, &r.start) < tol_deg)
+            .find(|(h, _)| angle_deg(&h.start, &t.start) < tol_deg)
         {
             Some(h) => h.1 += 1,
-            None => heads.push((r, 1)),
+            None => heads.push((t, 1)),
         }
     }
-    let best = heads[0].0.clone();
-    let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
-    let second = heads.get(1).map(|(h, _)| (*h).clone());
-    (best, second, heads[0].1, heads.len(), ratio)
+    heads
+}
+
+/// The minima worth carrying on: distinct, within `carry_cost_rel` of the best, at most `carried`.
+fn prune(heads: Vec<(Track, usize)>, ctx: &Context<'_>, limit: usize) -> Vec<Track> {
+    let s = &ctx.settings.search;
+    let best = heads.first().map_or(f64::INFINITY, |h| h.0.cost);
+    heads
+        .into_iter()
+        .filter(|(t, _)| t.cost <= best * (1.0 + s.carry_cost_rel))
+        .take(limit)
+        .map(|(t, _)| t)
+        .collect()
+}
+
+/// Residual components of the samples `0..end` (3 per magnetometer and per Sun sample).
+fn residual_count(ctx: &Context<'_>, end: usize) -> usize {
+    let sun = |k: usize| matches!(ctx.input.sun_body.get(k), Some(Some(_)));
+    (0..end)
+        .map(|k| 3 * (usize::from(ctx.input.reading(k).is_some()) + usize::from(sun(k))))
+        .sum()
+}
+
+fn chi2_of(ctx: &Context<'_>, t: &Track, end: usize) -> f64 {
+    2.0 * t.cost / (residual_count(ctx, end) as f64 - t.layout.n() as f64).max(1.0)
 }
 
 pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<AttitudeFit> {
@@ -85,125 +121,135 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let refined: Vec<Refined> = scored[..s.refined]
+    let refined: Vec<Track> = scored[..s.refined]
         .par_iter()
-        .filter_map(|(_, st)| {
-            refine(ctx, st, direction, arc_end, s.iterations, None)
-                .ok()
-                .map(|r| r.0)
-        })
+        .filter_map(|(_, st)| step(ctx, st, None, direction, arc_end, s.iterations).ok())
         .collect();
     if refined.is_empty() {
         return Err(super::AttitudeError::Diverged { t_s: 0.0 });
     }
-    let (best, second, same, distinct, ratio) = cluster(&refined, s.same_minimum_deg);
-    if std::env::var_os("CALVAL_TRACE").is_some() {
-        eprintln!(
-            "arc {arc_s} s, rate bound {rate_deg_s} deg/s, h {} s",
-            ctx.h_max_s
-        );
-        for r in &refined {
-            eprintln!(
-                "  refined cost {:.4e} conv {} q {:?} w {:?}",
-                r.cost,
-                r.converged,
-                crate::frames::paper_components(&r.start.q),
-                r.start.w_rad_s.map(f64::to_degrees)
-            );
-        }
-    }
+    let heads = distinct(refined.clone(), s.same_minimum_deg);
     let mut report = SearchReport {
         candidates: s.candidates,
         refined: refined.len(),
-        same_minimum: same,
-        distinct_minima: distinct,
-        second_cost_ratio: ratio,
+        same_minimum: heads[0].1,
+        distinct_minima: heads.len(),
+        second_cost_ratio: None,
         arc_s: ctx.offsets_s[arc_end - 1],
         rate_bound_deg_s: rate_deg_s,
         continuation_arcs_s: vec![],
+        carried_minima: vec![],
+        backoffs: 0,
     };
-    // The runner-up minimum of the search arc, when nearly as good, is carried to the whole pass
-    // too (in parallel): two distinct minima of equal cost there make the fit ambiguous.
-    let runner_up = second.filter(|_| ratio.is_some_and(|r| r < 1.0 + s.ambiguous_cost_rel));
-    let mut report_b = report.clone();
-    let (main, other) = rayon::join(
-        || continuation(ctx, best.start, arc_s, &mut report),
-        || runner_up.map(|r| continuation(ctx, r.start, arc_s, &mut report_b)),
-    );
-    let (start, theta, layout, iterations, converged, cost) = main?;
-    let mut ambiguous = false;
-    report.second_cost_ratio = None;
-    if let Some(Ok(b)) = other {
-        let distinct = angle_deg(&start, &b.0) > s.same_minimum_deg;
-        let ratio_final = b.5 / cost.max(1e-300);
-        if distinct {
-            report.second_cost_ratio = Some(ratio_final);
-            report_b.second_cost_ratio = Some(1.0 / ratio_final);
-        }
-        ambiguous = distinct && (ratio_final - 1.0).abs() < s.ambiguous_cost_rel;
-        if distinct && ratio_final < 1.0 {
-            let (start, theta, layout, iterations, converged, _) = b;
-            return assemble(
-                ctx, &start, &theta, layout, iterations, converged, ambiguous, report_b,
-            );
-        }
-    }
-    assemble(
-        ctx, &start, &theta, layout, iterations, converged, ambiguous, report,
-    )
+    let tracks = prune(heads, ctx, s.carried);
+    let finals = continuation(ctx, tracks, arc_s, &mut report)?;
+    let heads = distinct(finals, s.same_minimum_deg);
+    let best = heads[0].0.clone();
+    let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
+    report.second_cost_ratio = ratio;
+    let ambiguous = ratio.is_some_and(|r| r - 1.0 < s.ambiguous_cost_rel);
+    assemble(ctx, &best, ambiguous, report)
 }
 
-type Continued = (Start, DVector<f64>, Layout, u64, bool, f64);
+/// Solves one arc `0..end` from a track's start.
+fn step(
+    ctx: &Context<'_>,
+    start: &Start,
+    calib: Option<&DVector<f64>>,
+    layout: Layout,
+    end: usize,
+    iters: u64,
+) -> Result<Track> {
+    let (r, x, it) = refine(ctx, start, layout, end, iters, calib)?;
+    let mut theta = x;
+    theta.fixed_rows_mut::<3>(0).fill(0.0); // re-centred: delta = 0 at the minimum
+    let calib = if layout.calib {
+        Some(theta.rows(layout.n_dyn(), 9).into_owned())
+    } else {
+        calib.cloned()
+    };
+    Ok(Track {
+        start: r.start,
+        calib,
+        theta,
+        layout,
+        cost: r.cost,
+        iterations: it,
+        converged: r.converged,
+    })
+}
 
-/// Carries a minimum over arcs growing by `arc_growth` until the whole pass.
+/// Carries the minima over arcs growing by `arc_growth` until the whole pass, all in parallel,
+/// dropping those that fall behind the best. When no minimum fits a new arc within the noise
+/// (reduced chi-square above `chi2_converged`) while one fitted the previous arc, the arc is
+/// shortened (growth square-rooted, at most [`MAX_BACKOFFS`] times per arc): a long jump is what
+/// makes a continuation lose the motion.
 fn continuation(
     ctx: &Context<'_>,
-    mut start: Start,
+    mut tracks: Vec<Track>,
     arc_s: f64,
     report: &mut SearchReport,
-) -> Result<Continued> {
+) -> Result<Vec<Track>> {
     let n = ctx.offsets_s.len();
     let total_s = ctx.offsets_s[n - 1];
+    let s = &ctx.settings.search;
     let mut arc = arc_s;
-    let mut calib: Option<DVector<f64>> = None;
+    let mut fitted_prev = true;
     loop {
-        arc *= ctx.settings.search.arc_growth;
-        if arc > CONTINUATION_JUMP_SHARE * total_s {
-            arc = total_s;
+        let mut growth = s.arc_growth;
+        let mut backoffs = 0;
+        let (next, arc_next, end) = loop {
+            let mut a = arc * growth;
+            if a > CONTINUATION_JUMP_SHARE * total_s {
+                a = total_s;
+            }
+            let end = end_of_arc(ctx, a);
+            let last = end == n;
+            let layout = Layout {
+                dipole: last && ctx.settings.fit_dipole_scale,
+                calib: ctx.settings.joint_calibration
+                    && (last || a >= super::search::CALIBRATION_ARC_SHARE * total_s),
+            };
+            let iters = if last {
+                ctx.settings.max_iterations
+            } else {
+                s.iterations
+            };
+            let next: Vec<Track> = tracks
+                .par_iter()
+                .filter_map(|t| step(ctx, &t.start, t.calib.as_ref(), layout, end, iters).ok())
+                .collect();
+            let fits = next
+                .iter()
+                .any(|t| chi2_of(ctx, t, end) < ctx.settings.chi2_converged);
+            if fits || !fitted_prev || backoffs == MAX_BACKOFFS || next.is_empty() {
+                fitted_prev = fits;
+                break (next, a, end);
+            }
+            backoffs += 1;
+            report.backoffs += 1;
+            growth = growth.sqrt();
+        };
+        if next.is_empty() {
+            return Err(super::AttitudeError::Diverged {
+                t_s: ctx.offsets_s[end - 1],
+            });
         }
-        let end = end_of_arc(ctx, arc);
+        arc = arc_next;
         let last = end == n;
-        let joint = ctx.settings.joint_calibration
-            && (last || arc >= super::search::CALIBRATION_ARC_SHARE * total_s);
-        let layout = Layout {
-            dipole: last && ctx.settings.fit_dipole_scale,
-            calib: joint,
-        };
-        let iters = if last {
-            ctx.settings.max_iterations
+        // Before the whole pass (the costly arc) keep the best and one runner-up at most.
+        let limit = if last || arc * s.arc_growth > CONTINUATION_JUMP_SHARE * total_s {
+            2
         } else {
-            ctx.settings.search.iterations
+            s.carried
         };
-        let (r, x, it) = refine(ctx, &start, layout, end, iters, calib.as_ref())?;
+        let heads = distinct(next, s.same_minimum_deg);
         report.continuation_arcs_s.push(ctx.offsets_s[end - 1]);
-        if std::env::var_os("CALVAL_TRACE").is_some() {
-            eprintln!(
-                "  arc {arc} s: cost {:.4e} q {:?} w {:?}",
-                r.cost,
-                crate::frames::paper_components(&r.start.q),
-                r.start.w_rad_s.map(f64::to_degrees)
-            );
-        }
-        start = r.start;
-        if joint {
-            calib = Some(x.rows(layout.n_dyn(), 9).into_owned());
-        }
+        report.carried_minima.push(heads.len().min(limit));
         if last {
-            // Re-centred parameters: delta = 0 at the minimum.
-            let mut theta = x;
-            theta.fixed_rows_mut::<3>(0).fill(0.0);
-            return Ok((start, theta, layout, it, r.converged, r.cost));
+            return Ok(heads.into_iter().map(|(t, _)| t).collect());
         }
+        tracks = prune(heads, ctx, limit);
     }
 }
 
@@ -222,17 +268,14 @@ fn covariance(jac: &DMatrix<f64>, chi2: f64) -> (Option<DMatrix<f64>>, f64) {
     (cov, cond)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn assemble(
     ctx: &Context<'_>,
-    start: &Start,
-    theta: &DVector<f64>,
-    layout: Layout,
-    iterations: u64,
-    converged: bool,
+    track: &Track,
     ambiguous: bool,
     report: SearchReport,
 ) -> Result<AttitudeFit> {
+    let (start, theta, layout) = (&track.start, &track.theta, track.layout);
+    let (iterations, converged) = (track.iterations, track.converged);
     let n = ctx.offsets_s.len();
     let pb = ctx.problem(start, layout, 0, n)?;
     let (r, down) = pb.residuals_with_count(theta)?;
@@ -241,7 +284,7 @@ fn assemble(
     let jac = pb.jacobian_matrix(theta)?;
     let (cov, condition) = covariance(&jac, chi2);
     let cov = cov.unwrap_or_else(|| DMatrix::from_element(layout.n(), layout.n(), f64::NAN));
-    let sens = pb.attitude_sensitivities(theta)?;
+    let (sens, rate_gradient) = pb.attitude_sensitivities(theta)?;
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
     let sigma_deg: Vec<f64> = sens
@@ -291,7 +334,9 @@ fn assemble(
     };
     let xi = xi_of(ctx, &pb, theta, &cov, layout);
     let calibration = layout.calib.then(|| calibration_of(&pb, theta, &cov));
-    let motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2);
+    let mut motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2);
+    let rate_var = (&rate_gradient * &cov_dyn * rate_gradient.transpose())[(0, 0)];
+    motion.rate_norm_sigma_deg_s = Some(rate_var.max(0.0).sqrt().to_degrees());
     Ok(AttitudeFit {
         status,
         xi,

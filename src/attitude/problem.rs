@@ -9,7 +9,7 @@
 
 use argmin::core::{Error, Jacobian, Operator};
 use nalgebra::{Const, DMatrix, DVector, Matrix3, Vector3};
-use num_dual::DualSVec64;
+use num_dual::{DualNum, DualSVec64};
 
 use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, dcm, mul_tf};
 use super::{AttitudeInput, MagCalibration, Result};
@@ -277,14 +277,18 @@ impl FitProblem<'_> {
     }
 
     /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation vector,
-    /// body axes) with respect to the motion parameters.
-    pub fn attitude_sensitivities(&self, theta: &DVector<f64>) -> Result<Vec<DMatrix<f64>>> {
+    /// body axes) with respect to the motion parameters; and the gradient (1 x n_dyn, rad/s) of the
+    /// mean relative rate norm over the arc.
+    pub fn attitude_sensitivities(
+        &self,
+        theta: &DVector<f64>,
+    ) -> Result<(Vec<DMatrix<f64>>, DMatrix<f64>)> {
         fn go<const P: usize>(
             pb: &FitProblem<'_>,
             theta: &DVector<f64>,
-        ) -> Result<Vec<DMatrix<f64>>> {
+        ) -> Result<(Vec<DMatrix<f64>>, DMatrix<f64>)> {
             let traj = pb.dual_trajectory::<P>(theta)?;
-            Ok(traj
+            let attitude = traj
                 .q_orb_to_body
                 .iter()
                 .map(|q| {
@@ -299,7 +303,19 @@ impl FitProblem<'_> {
                         2.0 * qmul(&dq, &conj)[r + 1]
                     })
                 })
-                .collect())
+                .collect();
+            let n = traj.w_rel_body_rad_s.len().max(1) as f64;
+            let mut rate = DMatrix::zeros(1, P);
+            for w in &traj.w_rel_body_rad_s {
+                let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+                if norm.re > 0.0 {
+                    let d = norm.eps.unwrap_generic(Const::<P>, Const::<1>);
+                    for j in 0..P {
+                        rate[(0, j)] += d[j] / n;
+                    }
+                }
+            }
+            Ok((attitude, rate))
         }
         if self.layout.dipole {
             go::<7>(self, theta)

@@ -96,7 +96,7 @@ pub struct SearchReport {
     /// Distinct minima found among the refined starts.
     pub distinct_minima: usize,
     /// Cost of the runner-up distinct minimum over the best, after both were carried to the whole
-    /// pass (None when only one minimum was found).
+    /// pass (None when only one minimum reached it).
     pub second_cost_ratio: Option<f64>,
     /// Length of the search arc, s.
     pub arc_s: f64,
@@ -104,6 +104,10 @@ pub struct SearchReport {
     pub rate_bound_deg_s: f64,
     /// Arcs of the continuation to the whole pass, s.
     pub continuation_arcs_s: Vec<f64>,
+    /// Distinct minima carried over each of those arcs (the last: minima on the whole pass).
+    pub carried_minima: Vec<usize>,
+    /// Continuation arcs shortened because no carried minimum fitted within the noise.
+    pub backoffs: usize,
 }
 
 /// One window of a windowed fit.

@@ -78,6 +78,12 @@ pub struct SearchSettings {
     pub ambiguous_cost_rel: f64,
     /// Each growing arc is this many times the previous one (default 2.5).
     pub arc_growth: f64,
+    /// Distinct minima of the search arc carried through the continuation at most (default 4; two
+    /// on the whole pass).
+    pub carried: usize,
+    /// A minimum is carried on while its cost is within this fraction of the best one on the same
+    /// arc (default 0.25).
+    pub carry_cost_rel: f64,
 }
 
 impl Default for SearchSettings {
@@ -93,6 +99,8 @@ impl Default for SearchSettings {
             same_minimum_deg: 3.0,
             ambiguous_cost_rel: 0.05,
             arc_growth: 2.5,
+            carried: 4,
+            carry_cost_rel: 0.25,
         }
     }
 }
@@ -134,6 +142,7 @@ impl FitSettings {
             ("search.rate_floor_deg_s", s.rate_floor_deg_s),
             ("search.same_minimum_deg", s.same_minimum_deg),
             ("search.ambiguous_cost_rel", s.ambiguous_cost_rel),
+            ("search.carry_cost_rel", s.carry_cost_rel),
             ("windows.length_s", self.windows.length_s),
         ];
         for (name, value) in positive {
@@ -155,6 +164,7 @@ impl FitSettings {
                 s.candidates >= s.refined,
             ),
             ("search.refined", s.refined as f64, s.refined >= 1),
+            ("search.carried", s.carried as f64, s.carried >= 1),
             (
                 "max_iterations",
                 self.max_iterations as f64,
