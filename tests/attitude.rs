@@ -2,9 +2,10 @@
 
 use std::path::Path;
 
+use calval::attitude::analysis::analyse;
 use calval::attitude::{
-    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, SunObservation,
-    fit_attitude,
+    AttitudeFit, AttitudeInput, AttitudeSample, FitSettings, FitStatus, MagCalibration,
+    MotionAnalysis, SunObservation, fit_attitude,
 };
 use calval::environment::EnvironmentModel;
 use calval::frames::from_paper_components;
@@ -28,6 +29,8 @@ const TRUE_MINIMUM_DEG: f64 = 3.0;
 const TRUTH_RESIDUAL_DEG: f64 = 0.35;
 /// Sun direction noise of the test's stand-in Sun sensor, deg (1 sigma per axis).
 const SUN_SIGMA_DEG: f64 = 1.0;
+/// Issue 5: the motion analysis reports the deviation angle and period of the truth within 10 %.
+const MOTION_TOL_REL: f64 = 0.10;
 /// Deliberate bias error of the initial calibration, nT per axis.
 const BIAS_ERROR_NT: f64 = 300.0;
 
@@ -200,10 +203,67 @@ fn quantiles(v: &[f64]) -> (f64, f64) {
     (s[s.len() / 2], s[s.len() - 1])
 }
 
+/// The motion analysis of the truth's history (the same analysis as the fit's).
+fn truth_motion(sc: &Spacecraft, scen: &Scenario, pass: &SimulatedPass) -> MotionAnalysis {
+    let input = input_of(sc, scen, pass, false);
+    let s = &pass.truth.samples;
+    let history: Vec<AttitudeSample> = (0..s.time.len())
+        .map(|k| AttitudeSample {
+            time: input.times[k],
+            q_orb_to_body: s.q_orb_to_body[k],
+            w_rel_body_deg_s: s.w_rel_body_deg_s[k],
+            sigma_deg: 0.0,
+        })
+        .collect();
+    analyse(&input, &history, &sc.inertia_body_kg_m2)
+}
+
+fn assert_within_rel(what: &str, got: f64, truth: f64, tol_rel: f64) {
+    assert!(
+        (got - truth).abs() <= tol_rel * truth.abs(),
+        "{what}: {got} against the truth's {truth}"
+    );
+}
+
 #[test]
 fn steady_two_orbits_with_joint_calibration() {
-    let (fit, _, e) = run("steady-2017-10-02", 20171002, false);
+    let (fit, pass, e) = run("steady-2017-10-02", 20171002, false);
     assert_eq!(fit.status, FitStatus::Converged);
+    let truth = truth_motion(
+        &spacecraft(),
+        &scenario("steady-2017-10-02", 20171002),
+        &pass,
+    );
+    let m = &fit.motion;
+    eprintln!("motion: fit {m:?}\n        truth {truth:?}");
+    assert_within_rel(
+        "Z-field angle max",
+        m.z_field_angle_max_deg,
+        truth.z_field_angle_max_deg,
+        MOTION_TOL_REL,
+    );
+    assert_within_rel(
+        "Z-field angle mean",
+        m.z_field_angle_mean_deg,
+        truth.z_field_angle_mean_deg,
+        MOTION_TOL_REL,
+    );
+    assert_within_rel(
+        "dominant period",
+        m.oscillation_period_s.unwrap(),
+        truth.oscillation_period_s.unwrap(),
+        MOTION_TOL_REL,
+    );
+    assert_within_rel(
+        "mean rate norm",
+        m.rate_norm_mean_deg_s,
+        truth.rate_norm_mean_deg_s,
+        MOTION_TOL_REL,
+    );
+    assert!(
+        m.rate_norm_sigma_deg_s
+            .is_some_and(|s| s.is_finite() && s > 0.0)
+    );
     assert!(
         e.attitude_rms_deg < STEADY_ATTITUDE_RMS_DEG,
         "attitude rms {} deg",

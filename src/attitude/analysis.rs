@@ -48,16 +48,22 @@ pub struct MotionAnalysis {
     pub rotation_axis_angles_deg: [f64; 3],
 }
 
-/// Periodogram power of `x` (mean removed) at frequency `f_hz`.
-fn power(t_s: &[f64], x: &[f64], f_hz: f64) -> f64 {
-    let w = std::f64::consts::TAU * f_hz;
-    let (mut c, mut s) = (0.0, 0.0);
+/// Periodogram powers of `x` (mean removed) at the frequencies `f_min_hz + j df_hz`, j < `count`:
+/// per sample the phasor exp(i 2 pi f t) steps in frequency by the exact rotation exp(i 2 pi df t)
+/// (two `sin_cos` per sample instead of one per sample and frequency; the recurrence's rounding
+/// grows as j epsilon, below 1e-12 here).
+fn powers(t_s: &[f64], x: &[f64], f_min_hz: f64, df_hz: f64, count: usize) -> Vec<f64> {
+    let (mut c, mut s) = (vec![0.0; count], vec![0.0; count]);
     for (t, v) in t_s.iter().zip(x) {
-        let (sn, cs) = (w * t).sin_cos();
-        c += v * cs;
-        s += v * sn;
+        let (mut sn, mut cs) = (std::f64::consts::TAU * f_min_hz * t).sin_cos();
+        let (ds, dc) = (std::f64::consts::TAU * df_hz * t).sin_cos();
+        for j in 0..count {
+            c[j] += v * cs;
+            s[j] += v * sn;
+            (cs, sn) = (cs * dc - sn * ds, sn * dc + cs * ds);
+        }
     }
-    c * c + s * s
+    c.iter().zip(&s).map(|(c, s)| c * c + s * s).collect()
 }
 
 /// Dominant period (s) of a series, or None when it is too short.
@@ -75,11 +81,11 @@ pub fn dominant_period_s(t_s: &[f64], x: &[f64]) -> Option<f64> {
         return None;
     }
     let df = (1.0 / (span * OVERSAMPLING)).max((f_max - f_min) / MAX_FREQUENCIES as f64);
-    let freqs: Vec<f64> = (0..)
-        .map(|j| f_min + j as f64 * df)
-        .take_while(|f| *f <= f_max)
-        .collect();
-    let p: Vec<f64> = freqs.iter().map(|f| power(t_s, &xc, *f)).collect();
+    let count = ((f_max - f_min) / df).floor() as usize + 1;
+    let freqs: Vec<f64> = (0..count).map(|j| f_min + j as f64 * df).collect();
+    let t0 = t_s[0];
+    let t_rel: Vec<f64> = t_s.iter().map(|t| t - t0).collect();
+    let p = powers(&t_rel, &xc, f_min, df, count);
     let i = (0..p.len()).max_by(|&a, &b| p[a].total_cmp(&p[b]))?;
     let f = if i > 0 && i + 1 < p.len() {
         let (a, b, c) = (p[i - 1], p[i], p[i + 1]);

@@ -228,16 +228,35 @@ impl FitProblem<'_> {
         self.trajectory(&p)
     }
 
-    fn jacobian_p<const P: usize>(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
-        let traj = self.dual_trajectory::<P>(theta)?;
-        let re = Trajectory {
-            q_orb_to_body: traj.q_orb_to_body.iter().map(|q| q.map(|c| c.re)).collect(),
-            w_rel_body_rad_s: vec![],
-        };
-        let blocks = self.blocks(theta, &re);
-        let mut jac = DMatrix::zeros(3 * blocks.len(), self.layout.n());
-        let d_t = self.calibration.dcm_body_to_mag.transpose();
-        let (bias, l) = self.calibration_of(theta);
+    /// The motion with its derivatives with respect to the motion parameters `first..first + P`
+    /// (the others held fixed).
+    fn dual_trajectory_of<const P: usize>(
+        &self,
+        theta: &DVector<f64>,
+        first: usize,
+    ) -> Result<Trajectory<DualSVec64<P>>> {
+        let p: Vec<DualSVec64<P>> = (0..self.layout.n_dyn())
+            .map(|i| {
+                let x = DualSVec64::from_re(theta[i]);
+                if (first..first + P).contains(&i) {
+                    x.derivative(i - first)
+                } else {
+                    x
+                }
+            })
+            .collect();
+        self.trajectory(&p)
+    }
+
+    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks.
+    fn motion_columns<const P: usize>(
+        &self,
+        theta: &DVector<f64>,
+        first: usize,
+        blocks: &[Block],
+    ) -> Result<DMatrix<f64>> {
+        let traj = self.dual_trajectory_of::<P>(theta, first)?;
+        let mut jac = DMatrix::zeros(3 * blocks.len(), P);
         for (i, b) in blocks.iter().enumerate() {
             let f = self.loss_factor(b.r.norm());
             let a = dcm(&traj.q_orb_to_body[b.k - self.start]);
@@ -253,6 +272,35 @@ impl FitProblem<'_> {
                     jac[(3 * i + row, col)] = -d[col] * f / sigma;
                 }
             }
+        }
+        Ok(jac)
+    }
+
+    /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed): the motion
+    /// columns by forward AD through the integration, split in two halves integrated in parallel
+    /// (the integration is sequential in time, the derivative directions are not), the calibration
+    /// columns in closed form.
+    pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
+        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let blocks = self.blocks(theta, &traj);
+        let (left, right) = rayon::join(
+            || self.motion_columns::<3>(theta, 0, &blocks),
+            || {
+                if self.layout.dipole {
+                    self.motion_columns::<4>(theta, 3, &blocks)
+                } else {
+                    self.motion_columns::<3>(theta, 3, &blocks)
+                }
+            },
+        );
+        let (left, right) = (left?, right?);
+        let mut jac = DMatrix::zeros(3 * blocks.len(), self.layout.n());
+        jac.columns_mut(0, 3).copy_from(&left);
+        jac.columns_mut(3, right.ncols()).copy_from(&right);
+        let d_t = self.calibration.dcm_body_to_mag.transpose();
+        let (bias, l) = self.calibration_of(theta);
+        for (i, b) in blocks.iter().enumerate() {
+            let f = self.loss_factor(b.r.norm());
             if let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) {
                 let o = self.layout.n_dyn();
                 let d_bias = -(d_t * (Matrix3::identity() + l) * self.c0) * (f / sigma_nt);
@@ -265,15 +313,6 @@ impl FitProblem<'_> {
             }
         }
         Ok(jac)
-    }
-
-    /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed).
-    pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
-        if self.layout.dipole {
-            self.jacobian_p::<7>(theta)
-        } else {
-            self.jacobian_p::<6>(theta)
-        }
     }
 
     /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation vector,
