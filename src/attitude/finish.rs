@@ -14,8 +14,16 @@ use super::{
 
 /// Once an arc would cover this share of the pass, the next arc is the whole pass.
 const CONTINUATION_JUMP_SHARE: f64 = 0.6;
-/// Shortenings of one continuation arc at most.
-const MAX_BACKOFFS: usize = 2;
+/// Largest entry of a plausible joint refinement L of the correction matrix: real sensors' scale
+/// errors and non-orthogonality are a few percent and degrees; far larger entries are the
+/// degenerate minimum of a magnetically stabilised pass, where the field stays near body Z and a
+/// refinement that shrinks the transverse axes fits any turn about it.
+const MAX_REFINEMENT: f64 = 0.1;
+/// The back-off carries every minimum within this fraction of the best cost (twice the best).
+const RETRY_COST_REL: f64 = 1.0;
+/// The back-off refines the calibration jointly from arcs of this share of the pass: the initial
+/// calibration's error is what lets a wrong minimum fit the shorter arcs as well as the true one.
+const RETRY_CALIBRATION_SHARE: f64 = 0.1;
 
 fn percentile(v: &[f64], p: f64) -> f64 {
     let mut s = v.to_vec();
@@ -72,16 +80,58 @@ fn distinct(mut tracks: Vec<Track>, tol_deg: f64) -> Vec<(Track, usize)> {
     heads
 }
 
-/// The minima worth carrying on: distinct, within `carry_cost_rel` of the best, at most `carried`.
-fn prune(heads: Vec<(Track, usize)>, ctx: &Context<'_>, limit: usize) -> Vec<Track> {
-    let s = &ctx.settings.search;
+/// The minima worth carrying on: distinct, and within `carry_cost_rel` of the best or fitting the
+/// arc within the noise; at most `limit`.
+fn prune(
+    heads: Vec<(Track, usize)>,
+    ctx: &Context<'_>,
+    end: usize,
+    limit: usize,
+    cost_rel: f64,
+) -> Vec<Track> {
     let best = heads.first().map_or(f64::INFINITY, |h| h.0.cost);
     heads
         .into_iter()
-        .filter(|(t, _)| t.cost <= best * (1.0 + s.carry_cost_rel))
+        .filter(|(t, _)| {
+            t.cost <= best * (1.0 + cost_rel) || chi2_of(ctx, t, end) < ctx.settings.chi2_converged
+        })
         .take(limit)
         .map(|(t, _)| t)
         .collect()
+}
+
+/// A minimum of the whole pass that fits within the noise with a plausible calibration.
+fn acceptable(ctx: &Context<'_>, t: &Track) -> bool {
+    let plausible = t
+        .calib
+        .as_ref()
+        .is_none_or(|c| c.rows(3, 6).amax() < MAX_REFINEMENT);
+    plausible && chi2_of(ctx, t, ctx.offsets_s.len()) < ctx.settings.chi2_converged
+}
+
+/// The other minima a short arc of a slow motion hardly tells apart: the same body motion (same
+/// relative body rate) seen from an orbital frame turned half a turn, `q o rot(axis_orb, pi)`,
+/// about the field at t0 (both predict nearly the same body field while the field barely turns in
+/// orbital axes) and about each orbital axis (the gravity-gradient torque, even in the radius
+/// vector, is the same for all of them).
+fn mirrors(hints: &DataHints, input: &super::AttitudeInput, t: &Track) -> Vec<Start> {
+    let b_orb = input.b_orb_nt[hints.k0];
+    [
+        b_orb,
+        nalgebra::Vector3::x(),
+        nalgebra::Vector3::y(),
+        nalgebra::Vector3::z(),
+    ]
+    .iter()
+    .map(|axis| Start {
+        q: t.start.q
+            * nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Unit::new_normalize(*axis),
+                std::f64::consts::PI,
+            ),
+        w_rad_s: t.start.w_rad_s,
+    })
+    .collect()
 }
 
 /// Residual components of the samples `0..end` (3 per magnetometer and per Sun sample).
@@ -96,17 +146,39 @@ fn chi2_of(ctx: &Context<'_>, t: &Track, end: usize) -> f64 {
     2.0 * t.cost / (residual_count(ctx, end) as f64 - t.layout.n() as f64).max(1.0)
 }
 
-pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<AttitudeFit> {
+/// One attempt of the global start: the search arc, how many candidates, how many refined, how
+/// many minima carried, the arcs' growth, and whether the half-turn mirrors join.
+struct Attempt {
+    arc_s: f64,
+    candidates: usize,
+    refined: usize,
+    carried: usize,
+    growth: f64,
+    /// Minima within this fraction of the best cost are carried on.
+    cost_rel: f64,
+    /// Prune by cost on arcs without the joint calibration too (their costs are dominated by the
+    /// initial calibration's error, a wrong minimum can fit them as well as the true one).
+    prune_uncalibrated: bool,
+    /// Share of the pass from which the continuation arcs refine the calibration jointly.
+    calibration_share: f64,
+    mirrors: bool,
+}
+
+/// Screens and refines the candidates of an attempt on its search arc; the report of the search
+/// and the distinct minima.
+fn search_arc(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    at: &Attempt,
+) -> Result<(SearchReport, Vec<(Track, usize)>)> {
     let s = &ctx.settings.search;
-    let rate_deg_s = hints.rate_bound_rad_s.to_degrees();
-    let arc_s = (s.arc_turns * 360.0 / rate_deg_s).clamp(s.arc_min_s, s.arc_max_s);
-    let arc_end = end_of_arc(ctx, arc_s);
+    let arc_end = end_of_arc(ctx, at.arc_s);
     let direction = Layout {
         dipole: false,
         calib: false,
     };
     let screen = ctx.problem(&candidate(ctx.input, hints, 1), direction, 0, arc_end)?;
-    let mut scored: Vec<(f64, Start)> = (1..=s.candidates)
+    let mut scored: Vec<(f64, Start)> = (1..=at.candidates)
         .into_par_iter()
         .map(|j| {
             let st = candidate(ctx.input, hints, j);
@@ -121,28 +193,96 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
         })
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let refined: Vec<Track> = scored[..s.refined]
-        .par_iter()
-        .filter_map(|(_, st)| step(ctx, st, None, direction, arc_end, s.iterations).ok())
-        .collect();
+    let refine_arc = |starts: Vec<Start>| -> Vec<Track> {
+        starts
+            .par_iter()
+            .filter_map(|st| step(ctx, st, None, direction, arc_end, s.iterations).ok())
+            .collect()
+    };
+    let mut refined = refine_arc(scored.iter().take(at.refined).map(|c| c.1).collect());
     if refined.is_empty() {
         return Err(super::AttitudeError::Diverged { t_s: 0.0 });
     }
     let heads = distinct(refined.clone(), s.same_minimum_deg);
-    let mut report = SearchReport {
-        candidates: s.candidates,
+    let report = SearchReport {
+        candidates: at.candidates,
         refined: refined.len(),
         same_minimum: heads[0].1,
         distinct_minima: heads.len(),
         second_cost_ratio: None,
         arc_s: ctx.offsets_s[arc_end - 1],
-        rate_bound_deg_s: rate_deg_s,
+        rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
         continuation_arcs_s: vec![],
         carried_minima: vec![],
-        backoffs: 0,
+        retried: false,
     };
-    let tracks = prune(heads, ctx, s.carried);
-    let finals = continuation(ctx, tracks, arc_s, &mut report)?;
+    if at.mirrors {
+        refined.extend(refine_arc(
+            heads
+                .iter()
+                .flat_map(|(t, _)| mirrors(hints, ctx.input, t))
+                .collect(),
+        ));
+        return Ok((report, distinct(refined, s.same_minimum_deg)));
+    }
+    Ok((report, heads))
+}
+
+/// The search arc of an attempt, then the continuation of its minima to the whole pass.
+fn attempt(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    at: &Attempt,
+) -> Result<(SearchReport, Vec<Track>)> {
+    let (mut report, heads) = search_arc(ctx, hints, at)?;
+    let arc_end = end_of_arc(ctx, at.arc_s);
+    let tracks = prune(heads, ctx, arc_end, at.carried, at.cost_rel);
+    let finals = continuation(ctx, tracks, at, &mut report)?;
+    Ok((report, finals))
+}
+
+pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<AttitudeFit> {
+    let s = &ctx.settings.search;
+    let rate_deg_s = hints.rate_bound_rad_s.to_degrees();
+    let arc_s = (s.arc_turns * 360.0 / rate_deg_s).clamp(s.arc_min_s, s.arc_max_s);
+    let first = Attempt {
+        arc_s,
+        candidates: s.candidates,
+        refined: s.refined,
+        carried: s.carried,
+        growth: s.arc_growth,
+        cost_rel: s.carry_cost_rel,
+        prune_uncalibrated: true,
+        calibration_share: super::search::CALIBRATION_ARC_SHARE,
+        mirrors: false,
+    };
+    let (mut report, mut finals) = attempt(ctx, hints, &first)?;
+    if !finals.iter().any(|t| acceptable(ctx, t)) {
+        // Back off: a longer search arc, twice the candidates, every distinct minimum and its
+        // half-turn mirror carried, over arcs growing more slowly.
+        let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+        let second = Attempt {
+            arc_s: (arc_s * s.arc_growth).min(CONTINUATION_JUMP_SHARE * total_s / s.arc_growth),
+            candidates: 2 * s.candidates,
+            refined: 2 * s.refined,
+            carried: 2 * s.refined,
+            growth: s.arc_growth.sqrt(),
+            cost_rel: RETRY_COST_REL,
+            prune_uncalibrated: !ctx.settings.joint_calibration,
+            calibration_share: RETRY_CALIBRATION_SHARE,
+            mirrors: true,
+        };
+        let (retry, again) = attempt(ctx, hints, &second)?;
+        report = SearchReport {
+            retried: true,
+            ..retry
+        };
+        finals.extend(again);
+    }
+    // The best acceptable minimum, else the best.
+    if finals.iter().any(|t| acceptable(ctx, t)) {
+        finals.retain(|t| acceptable(ctx, t));
+    }
     let heads = distinct(finals, s.same_minimum_deg);
     let best = heads[0].0.clone();
     let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
@@ -179,69 +319,50 @@ fn step(
     })
 }
 
-/// Carries the minima over arcs growing by `arc_growth` until the whole pass, all in parallel,
-/// dropping those that fall behind the best. When no minimum fits a new arc within the noise
-/// (reduced chi-square above `chi2_converged`) while one fitted the previous arc, the arc is
-/// shortened (growth square-rooted, at most [`MAX_BACKOFFS`] times per arc): a long jump is what
-/// makes a continuation lose the motion.
+/// Carries the minima over arcs growing by `growth` until the whole pass, all in parallel,
+/// dropping those that fall behind the best.
 fn continuation(
     ctx: &Context<'_>,
     mut tracks: Vec<Track>,
-    arc_s: f64,
+    at: &Attempt,
     report: &mut SearchReport,
 ) -> Result<Vec<Track>> {
+    let growth = at.growth;
     let n = ctx.offsets_s.len();
     let total_s = ctx.offsets_s[n - 1];
     let s = &ctx.settings.search;
-    let mut arc = arc_s;
-    let mut fitted_prev = true;
+    let mut arc = at.arc_s;
     loop {
-        let mut growth = s.arc_growth;
-        let mut backoffs = 0;
-        let (next, arc_next, end) = loop {
-            let mut a = arc * growth;
-            if a > CONTINUATION_JUMP_SHARE * total_s {
-                a = total_s;
-            }
-            let end = end_of_arc(ctx, a);
-            let last = end == n;
-            let layout = Layout {
-                dipole: last && ctx.settings.fit_dipole_scale,
-                calib: ctx.settings.joint_calibration
-                    && (last || a >= super::search::CALIBRATION_ARC_SHARE * total_s),
-            };
-            let iters = if last {
-                ctx.settings.max_iterations
-            } else {
-                s.iterations
-            };
-            let next: Vec<Track> = tracks
-                .par_iter()
-                .filter_map(|t| step(ctx, &t.start, t.calib.as_ref(), layout, end, iters).ok())
-                .collect();
-            let fits = next
-                .iter()
-                .any(|t| chi2_of(ctx, t, end) < ctx.settings.chi2_converged);
-            if fits || !fitted_prev || backoffs == MAX_BACKOFFS || next.is_empty() {
-                fitted_prev = fits;
-                break (next, a, end);
-            }
-            backoffs += 1;
-            report.backoffs += 1;
-            growth = growth.sqrt();
+        arc *= growth;
+        if arc > CONTINUATION_JUMP_SHARE * total_s {
+            arc = total_s;
+        }
+        let end = end_of_arc(ctx, arc);
+        let last = end == n;
+        let layout = Layout {
+            dipole: last && ctx.settings.fit_dipole_scale,
+            calib: ctx.settings.joint_calibration
+                && (last || arc >= at.calibration_share * total_s),
         };
+        let iters = if last {
+            ctx.settings.max_iterations
+        } else {
+            s.iterations
+        };
+        let next: Vec<Track> = tracks
+            .par_iter()
+            .filter_map(|t| step(ctx, &t.start, t.calib.as_ref(), layout, end, iters).ok())
+            .collect();
         if next.is_empty() {
             return Err(super::AttitudeError::Diverged {
                 t_s: ctx.offsets_s[end - 1],
             });
         }
-        arc = arc_next;
-        let last = end == n;
         // Before the whole pass (the costly arc) keep the best and one runner-up at most.
-        let limit = if last || arc * s.arc_growth > CONTINUATION_JUMP_SHARE * total_s {
+        let limit = if last || arc * growth > CONTINUATION_JUMP_SHARE * total_s {
             2
         } else {
-            s.carried
+            s.carried.max(tracks.len())
         };
         let heads = distinct(next, s.same_minimum_deg);
         report.continuation_arcs_s.push(ctx.offsets_s[end - 1]);
@@ -249,7 +370,11 @@ fn continuation(
         if last {
             return Ok(heads.into_iter().map(|(t, _)| t).collect());
         }
-        tracks = prune(heads, ctx, limit);
+        tracks = if layout.calib || at.prune_uncalibrated {
+            prune(heads, ctx, end, limit, at.cost_rel)
+        } else {
+            heads.into_iter().take(limit).map(|(t, _)| t).collect()
+        };
     }
 }
 

@@ -106,8 +106,10 @@ pub struct SearchReport {
     pub continuation_arcs_s: Vec<f64>,
     /// Distinct minima carried over each of those arcs (the last: minima on the whole pass).
     pub carried_minima: Vec<usize>,
-    /// Continuation arcs shortened because no carried minimum fitted within the noise.
-    pub backoffs: usize,
+    /// True when no minimum carried to the whole pass fitted within the noise with a plausible
+    /// calibration, and the continuation was run again from every distinct minimum of the search
+    /// arc and their half-turn mirrors, over arcs growing more slowly (the arcs above are those).
+    pub retried: bool,
 }
 
 /// One window of a windowed fit.
