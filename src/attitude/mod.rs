@@ -18,12 +18,16 @@
 //! differentiation through the integration (`num_dual`), checked against central differences.
 //!
 //! # Global start
-//! [`search`]: a low-discrepancy (Halton) set over the rotation about the first measured field
-//! direction (the rest of the attitude sphere is fixed by that direction) times the rate along it
-//! within a bound the data suggest (the field's apparent rotation in the sensor frame gives the rate
-//! across it), screened on a short arc, the best refined in parallel (rayon), the minimum then carried
-//! over growing arcs to the whole pass; overlapping windows when one arc does not fit within the
-//! noise.
+//! [`search`] and `continuation`: a low-discrepancy (Halton) set over the rotation about the first
+//! measured field direction (the rest of the attitude sphere is fixed by that direction) times the
+//! rate along it within a bound the data suggest (the field's apparent rotation in the sensor frame
+//! gives the rate across it), screened on a short arc, the best refined in parallel (rayon); the
+//! distinct minima (up to `SearchSettings::carried`, those within `carry_cost_rel` of the best or
+//! fitting within the noise) carried in parallel over growing arcs to the whole pass. When none of
+//! them fits the whole pass within the noise (reduced chi-square under `chi2_converged`) with a
+//! plausible joint calibration, a back-off attempt runs: a longer search arc, twice the
+//! candidates, the half-turn mirrors of every minimum, slower arc growth, the joint calibration
+//! from shorter arcs on. Overlapping windows are not implemented yet (`WindowSettings` is unused).
 //!
 //! # Conventions
 //! [`crate::frames`]: `q_orb_to_body`, paper components scalar last.
@@ -34,6 +38,7 @@
 //! Halton (1960) for the low-discrepancy sets.
 
 pub mod analysis;
+mod continuation;
 mod finish;
 mod input;
 pub mod lm;

@@ -249,7 +249,7 @@ pub fn fit_attitude(
         h_max_s,
         inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
     };
-    super::finish::global_fit(&ctx, &hints)
+    super::continuation::global_fit(&ctx, &hints)
 }
 
 /// Residual angles (rms, deg) of the field direction predicted from a given initial state with the

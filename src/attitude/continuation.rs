@@ -1,0 +1,369 @@
+//! The global start: candidates screened on a short arc, the best refined in parallel, the
+//! distinct minima carried over growing arcs to the whole pass, and a back-off attempt when none
+//! of them fits the whole pass within the noise with a plausible calibration.
+
+use nalgebra::DVector;
+use rayon::prelude::*;
+
+use super::finish::assemble;
+use super::problem::{FitProblem, Layout};
+use super::search::{Context, DataHints, Start, candidate, refine};
+use super::{AttitudeFit, Result, SearchReport};
+
+/// Once an arc would cover this share of the pass, the next arc is the whole pass.
+const CONTINUATION_JUMP_SHARE: f64 = 0.6;
+/// Largest entry of a plausible joint refinement L of the correction matrix: real sensors' scale
+/// errors and non-orthogonality are a few percent and degrees; far larger entries are the
+/// degenerate minimum of a magnetically stabilised pass, where the field stays near body Z and a
+/// refinement that shrinks the transverse axes fits any turn about it.
+const MAX_REFINEMENT: f64 = 0.1;
+/// The back-off carries every minimum within this fraction of the best cost (twice the best).
+const RETRY_COST_REL: f64 = 1.0;
+/// The back-off refines the calibration jointly from arcs of this share of the pass: the initial
+/// calibration's error is what lets a wrong minimum fit the shorter arcs as well as the true one.
+const RETRY_CALIBRATION_SHARE: f64 = 0.1;
+
+fn angle_deg(a: &Start, b: &Start) -> f64 {
+    a.q.angle_to(&b.q).to_degrees()
+}
+
+/// Index of the first sample after `arc_s` seconds (at least the minimum sample count).
+fn end_of_arc(ctx: &Context<'_>, arc_s: f64) -> usize {
+    let n = ctx.offsets_s.len();
+    ctx.offsets_s
+        .iter()
+        .position(|&t| t > arc_s)
+        .unwrap_or(n)
+        .clamp(10.min(n), n)
+}
+
+/// A minimum carried through the continuation.
+#[derive(Debug, Clone)]
+pub(super) struct Track {
+    pub(super) start: Start,
+    /// Joint calibration parameters of the last arc that estimated them.
+    pub(super) calib: Option<DVector<f64>>,
+    /// Parameters at the minimum (attitude chart re-centred on `start`).
+    pub(super) theta: DVector<f64>,
+    pub(super) layout: Layout,
+    /// 1/2 |r|^2 at the minimum.
+    pub(super) cost: f64,
+    pub(super) iterations: u64,
+    pub(super) converged: bool,
+}
+
+/// Distinct minima (cluster heads by attitude at t0), sorted by cost, each with the number of
+/// tracks that reached it.
+fn distinct(mut tracks: Vec<Track>, tol_deg: f64) -> Vec<(Track, usize)> {
+    tracks.retain(|t| t.cost.is_finite());
+    tracks.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let mut heads: Vec<(Track, usize)> = vec![];
+    for t in tracks {
+        match heads
+            .iter_mut()
+            .find(|(h, _)| angle_deg(&h.start, &t.start) < tol_deg)
+        {
+            Some(h) => h.1 += 1,
+            None => heads.push((t, 1)),
+        }
+    }
+    heads
+}
+
+/// The minima worth carrying on: distinct, and within `carry_cost_rel` of the best or fitting the
+/// arc within the noise; at most `limit`.
+fn prune(
+    heads: Vec<(Track, usize)>,
+    ctx: &Context<'_>,
+    end: usize,
+    limit: usize,
+    cost_rel: f64,
+) -> Vec<Track> {
+    let best = heads.first().map_or(f64::INFINITY, |h| h.0.cost);
+    heads
+        .into_iter()
+        .filter(|(t, _)| {
+            t.cost <= best * (1.0 + cost_rel) || chi2_of(ctx, t, end) < ctx.settings.chi2_converged
+        })
+        .take(limit)
+        .map(|(t, _)| t)
+        .collect()
+}
+
+/// A minimum of the whole pass that fits within the noise with a plausible calibration.
+fn acceptable(ctx: &Context<'_>, t: &Track) -> bool {
+    let plausible = t
+        .calib
+        .as_ref()
+        .is_none_or(|c| c.rows(3, 6).amax() < MAX_REFINEMENT);
+    plausible && chi2_of(ctx, t, ctx.offsets_s.len()) < ctx.settings.chi2_converged
+}
+
+/// The other minima a short arc of a slow motion hardly tells apart: the same body motion (same
+/// relative body rate) seen from an orbital frame turned half a turn, `q o rot(axis_orb, pi)`,
+/// about the field at t0 (both predict nearly the same body field while the field barely turns in
+/// orbital axes) and about each orbital axis (the gravity-gradient torque, even in the radius
+/// vector, is the same for all of them).
+fn mirrors(hints: &DataHints, input: &super::AttitudeInput, t: &Track) -> Vec<Start> {
+    let b_orb = input.b_orb_nt[hints.k0];
+    [
+        b_orb,
+        nalgebra::Vector3::x(),
+        nalgebra::Vector3::y(),
+        nalgebra::Vector3::z(),
+    ]
+    .iter()
+    .map(|axis| Start {
+        q: t.start.q
+            * nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Unit::new_normalize(*axis),
+                std::f64::consts::PI,
+            ),
+        w_rad_s: t.start.w_rad_s,
+    })
+    .collect()
+}
+
+/// Residual components of the samples `0..end` (3 per magnetometer and per Sun sample).
+fn residual_count(ctx: &Context<'_>, end: usize) -> usize {
+    let sun = |k: usize| matches!(ctx.input.sun_body.get(k), Some(Some(_)));
+    (0..end)
+        .map(|k| 3 * (usize::from(ctx.input.reading(k).is_some()) + usize::from(sun(k))))
+        .sum()
+}
+
+fn chi2_of(ctx: &Context<'_>, t: &Track, end: usize) -> f64 {
+    2.0 * t.cost / (residual_count(ctx, end) as f64 - t.layout.n() as f64).max(1.0)
+}
+
+/// One attempt of the global start: the search arc, how many candidates, how many refined, how
+/// many minima carried, the arcs' growth, and whether the half-turn mirrors join.
+struct Attempt {
+    arc_s: f64,
+    candidates: usize,
+    refined: usize,
+    carried: usize,
+    growth: f64,
+    /// Minima within this fraction of the best cost are carried on.
+    cost_rel: f64,
+    /// Prune by cost on arcs without the joint calibration too (their costs are dominated by the
+    /// initial calibration's error, a wrong minimum can fit them as well as the true one).
+    prune_uncalibrated: bool,
+    /// Share of the pass from which the continuation arcs refine the calibration jointly.
+    calibration_share: f64,
+    mirrors: bool,
+}
+
+/// Screens and refines the candidates of an attempt on its search arc; the report of the search
+/// and the distinct minima.
+fn search_arc(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    at: &Attempt,
+) -> Result<(SearchReport, Vec<(Track, usize)>)> {
+    let s = &ctx.settings.search;
+    let arc_end = end_of_arc(ctx, at.arc_s);
+    let direction = Layout {
+        dipole: false,
+        calib: false,
+    };
+    let screen = ctx.problem(&candidate(ctx.input, hints, 1), direction, 0, arc_end)?;
+    let mut scored: Vec<(f64, Start)> = (1..=at.candidates)
+        .into_par_iter()
+        .map(|j| {
+            let st = candidate(ctx.input, hints, j);
+            let pb = FitProblem {
+                q_ref: super::problem::hamilton_of(&st.q),
+                ..screen.clone()
+            };
+            let cost = pb
+                .residuals_with_count(&Context::theta0(&st, direction, None))
+                .map_or(f64::INFINITY, |(r, _)| r.norm_squared());
+            (cost, st)
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let refine_arc = |starts: Vec<Start>| -> Vec<Track> {
+        starts
+            .par_iter()
+            .filter_map(|st| step(ctx, st, None, direction, arc_end, s.iterations).ok())
+            .collect()
+    };
+    let mut refined = refine_arc(scored.iter().take(at.refined).map(|c| c.1).collect());
+    if refined.is_empty() {
+        return Err(super::AttitudeError::Diverged { t_s: 0.0 });
+    }
+    let heads = distinct(refined.clone(), s.same_minimum_deg);
+    let report = SearchReport {
+        candidates: at.candidates,
+        refined: refined.len(),
+        same_minimum: heads[0].1,
+        distinct_minima: heads.len(),
+        second_cost_ratio: None,
+        arc_s: ctx.offsets_s[arc_end - 1],
+        rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
+        continuation_arcs_s: vec![],
+        carried_minima: vec![],
+        retried: false,
+    };
+    if at.mirrors {
+        refined.extend(refine_arc(
+            heads
+                .iter()
+                .flat_map(|(t, _)| mirrors(hints, ctx.input, t))
+                .collect(),
+        ));
+        return Ok((report, distinct(refined, s.same_minimum_deg)));
+    }
+    Ok((report, heads))
+}
+
+/// The search arc of an attempt, then the continuation of its minima to the whole pass.
+fn attempt(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    at: &Attempt,
+) -> Result<(SearchReport, Vec<Track>)> {
+    let (mut report, heads) = search_arc(ctx, hints, at)?;
+    let arc_end = end_of_arc(ctx, at.arc_s);
+    let tracks = prune(heads, ctx, arc_end, at.carried, at.cost_rel);
+    let finals = continuation(ctx, tracks, at, &mut report)?;
+    Ok((report, finals))
+}
+
+pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<AttitudeFit> {
+    let s = &ctx.settings.search;
+    let rate_deg_s = hints.rate_bound_rad_s.to_degrees();
+    let arc_s = (s.arc_turns * 360.0 / rate_deg_s).clamp(s.arc_min_s, s.arc_max_s);
+    let first = Attempt {
+        arc_s,
+        candidates: s.candidates,
+        refined: s.refined,
+        carried: s.carried,
+        growth: s.arc_growth,
+        cost_rel: s.carry_cost_rel,
+        prune_uncalibrated: true,
+        calibration_share: super::search::CALIBRATION_ARC_SHARE,
+        mirrors: false,
+    };
+    let (mut report, mut finals) = attempt(ctx, hints, &first)?;
+    if !finals.iter().any(|t| acceptable(ctx, t)) {
+        // Back off: a longer search arc, twice the candidates, every distinct minimum and its
+        // half-turn mirror carried, over arcs growing more slowly.
+        let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+        let second = Attempt {
+            arc_s: (arc_s * s.arc_growth).min(CONTINUATION_JUMP_SHARE * total_s / s.arc_growth),
+            candidates: 2 * s.candidates,
+            refined: 2 * s.refined,
+            carried: 2 * s.refined,
+            growth: s.arc_growth.sqrt(),
+            cost_rel: RETRY_COST_REL,
+            prune_uncalibrated: !ctx.settings.joint_calibration,
+            calibration_share: RETRY_CALIBRATION_SHARE,
+            mirrors: true,
+        };
+        let (retry, again) = attempt(ctx, hints, &second)?;
+        report = SearchReport {
+            retried: true,
+            ..retry
+        };
+        finals.extend(again);
+    }
+    // The best acceptable minimum, else the best.
+    if finals.iter().any(|t| acceptable(ctx, t)) {
+        finals.retain(|t| acceptable(ctx, t));
+    }
+    let heads = distinct(finals, s.same_minimum_deg);
+    let best = heads[0].0.clone();
+    let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
+    report.second_cost_ratio = ratio;
+    let ambiguous = ratio.is_some_and(|r| r - 1.0 < s.ambiguous_cost_rel);
+    assemble(ctx, &best, ambiguous, report)
+}
+
+/// Solves one arc `0..end` from a track's start.
+fn step(
+    ctx: &Context<'_>,
+    start: &Start,
+    calib: Option<&DVector<f64>>,
+    layout: Layout,
+    end: usize,
+    iters: u64,
+) -> Result<Track> {
+    let (r, x, it) = refine(ctx, start, layout, end, iters, calib)?;
+    let mut theta = x;
+    theta.fixed_rows_mut::<3>(0).fill(0.0); // re-centred: delta = 0 at the minimum
+    let calib = if layout.calib {
+        Some(theta.rows(layout.n_dyn(), 9).into_owned())
+    } else {
+        calib.cloned()
+    };
+    Ok(Track {
+        start: r.start,
+        calib,
+        theta,
+        layout,
+        cost: r.cost,
+        iterations: it,
+        converged: r.converged,
+    })
+}
+
+/// Carries the minima over arcs growing by `growth` until the whole pass, all in parallel,
+/// dropping those that fall behind the best.
+fn continuation(
+    ctx: &Context<'_>,
+    mut tracks: Vec<Track>,
+    at: &Attempt,
+    report: &mut SearchReport,
+) -> Result<Vec<Track>> {
+    let growth = at.growth;
+    let n = ctx.offsets_s.len();
+    let total_s = ctx.offsets_s[n - 1];
+    let s = &ctx.settings.search;
+    let mut arc = at.arc_s;
+    loop {
+        arc *= growth;
+        if arc > CONTINUATION_JUMP_SHARE * total_s {
+            arc = total_s;
+        }
+        let end = end_of_arc(ctx, arc);
+        let last = end == n;
+        let layout = Layout {
+            dipole: last && ctx.settings.fit_dipole_scale,
+            calib: ctx.settings.joint_calibration
+                && (last || arc >= at.calibration_share * total_s),
+        };
+        let iters = if last {
+            ctx.settings.max_iterations
+        } else {
+            s.iterations
+        };
+        let next: Vec<Track> = tracks
+            .par_iter()
+            .filter_map(|t| step(ctx, &t.start, t.calib.as_ref(), layout, end, iters).ok())
+            .collect();
+        if next.is_empty() {
+            return Err(super::AttitudeError::Diverged {
+                t_s: ctx.offsets_s[end - 1],
+            });
+        }
+        // Before the whole pass (the costly arc) keep the best and one runner-up at most.
+        let limit = if last || arc * growth > CONTINUATION_JUMP_SHARE * total_s {
+            2
+        } else {
+            s.carried.max(tracks.len())
+        };
+        let heads = distinct(next, s.same_minimum_deg);
+        report.continuation_arcs_s.push(ctx.offsets_s[end - 1]);
+        report.carried_minima.push(heads.len().min(limit));
+        if last {
+            return Ok(heads.into_iter().map(|(t, _)| t).collect());
+        }
+        tracks = if layout.calib || at.prune_uncalibrated {
+            prune(heads, ctx, end, limit, at.cost_rel)
+        } else {
+            heads.into_iter().take(limit).map(|(t, _)| t).collect()
+        };
+    }
+}
