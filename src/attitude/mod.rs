@@ -14,7 +14,7 @@
 //! ```
 //!
 //! with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
-//! solver written against argmin's `Solver` trait ([`lm`]), Jacobians by forward-mode automatic
+//! solver written against argmin's `Solver` trait ([`crate::calibrate::lm`], shared with the magnetometer calibration), Jacobians by forward-mode automatic
 //! differentiation through the integration (`num_dual`), checked against central differences.
 //!
 //! # Global start
@@ -41,7 +41,6 @@ pub mod analysis;
 mod continuation;
 mod finish;
 mod input;
-pub mod lm;
 pub mod model;
 pub mod output;
 mod problem;

@@ -1,6 +1,7 @@
 //! The global start and the fit over the whole pass: candidates from a low-discrepancy set, screened
 //! on a short arc, the best refined in parallel, the minimum carried over growing arcs.
 
+use crate::calibrate::lm::{self, LevenbergMarquardt};
 use nalgebra::{DVector, Unit, UnitQuaternion, Vector3};
 
 use super::model::FitDynamics;
@@ -187,6 +188,9 @@ pub(super) struct Refined {
     pub converged: bool,
 }
 
+/// Damping increases tried per LM iteration before the fit gives up on a start.
+const ATTITUDE_DAMPING_TRIES: u32 = 12;
+
 /// Solves one problem from a start; returns the start at the minimum.
 pub(super) fn refine(
     ctx: &Context<'_>,
@@ -198,21 +202,24 @@ pub(super) fn refine(
 ) -> Result<(Refined, DVector<f64>, u64)> {
     let problem = ctx.problem(start, layout, 0, end)?;
     let x0 = Context::theta0(start, layout, calib);
-    let out = super::lm::solve(problem.clone(), x0, iters, ctx.settings.cost_tol_rel)
+    let mut solver = LevenbergMarquardt::with_cost_tol_rel(ctx.settings.cost_tol_rel);
+    solver.max_damping_tries = ATTITUDE_DAMPING_TRIES;
+    let out = lm::solve(problem.clone(), solver, x0, iters)
         .map_err(|_| AttitudeError::Diverged { t_s: 0.0 })?;
-    let q = problem.q0(&out.x.as_slice()[0..3]);
+    let q = problem.q0(&out.param.as_slice()[0..3]);
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
     let refined = Start {
         q,
-        w_rad_s: Vector3::new(out.x[3], out.x[4], out.x[5]),
+        w_rad_s: Vector3::new(out.param[3], out.param[4], out.param[5]),
     };
     Ok((
         Refined {
             start: refined,
-            cost: out.cost,
+            // The shared solver's cost is |r|^2; the fit works with 1/2 |r|^2.
+            cost: 0.5 * out.cost,
             converged: out.converged,
         },
-        out.x,
+        out.param,
         out.iterations,
     ))
 }
