@@ -58,10 +58,12 @@ pub fn calibrate(
         q_orb_to_body: &q,
         spacecraft: &ctx.spacecraft,
     };
-    let cal = optical::calibrate(&inputs, &albedo, &settings).map_err(step)?;
+    // One albedo table serves the calibration and the predictions the checks compare with.
     let geometry =
         PassGeometry::new(&samples, &q, &ctx.spacecraft.photodiodes, &albedo).map_err(step)?;
-    Ok((residuals(ctx, &cal, &geometry), cal)).map(|(r, c)| (c, r))
+    let cal = optical::calibrate_with_geometry(&inputs, &geometry, &settings).map_err(step)?;
+    let residuals = residuals(ctx, &cal, &geometry);
+    Ok((cal, residuals))
 }
 
 fn residuals(ctx: &PassContext, cal: &OpticalCalibration, g: &PassGeometry) -> OpticalResiduals {

@@ -236,16 +236,34 @@ pub fn calibrate(
     albedo: &EarthAlbedo,
     settings: &OpticalSettings,
 ) -> Result<OpticalCalibration> {
-    settings.validate()?;
-    let sc = inputs.spacecraft;
-    let tm = inputs.telemetry;
     check_lengths(inputs)?;
     let geometry = PassGeometry::new(
         inputs.samples,
         inputs.q_orb_to_body,
-        &sc.photodiodes,
+        &inputs.spacecraft.photodiodes,
         albedo,
     )?;
+    calibrate_with_geometry(inputs, &geometry, settings)
+}
+
+/// [`calibrate`] with the pass geometry (attitude, Sun and albedo table) already built, for callers
+/// that use the same geometry for their own predictions.
+pub fn calibrate_with_geometry(
+    inputs: &OpticalInputs<'_>,
+    geometry: &PassGeometry,
+    settings: &OpticalSettings,
+) -> Result<OpticalCalibration> {
+    settings.validate()?;
+    let sc = inputs.spacecraft;
+    let tm = inputs.telemetry;
+    check_lengths(inputs)?;
+    if geometry.len() != tm.len() {
+        return Err(OpticalError::LengthMismatch {
+            what: "geometry samples",
+            expected: tm.len(),
+            found: geometry.len(),
+        });
+    }
     let photodiodes: Vec<PhotodiodeCalibration> = sc
         .photodiodes
         .iter()
@@ -256,24 +274,24 @@ pub fn calibrate(
                 .iter()
                 .map(|row| row.get(p).copied().flatten())
                 .collect();
-            photodiode::calibrate(p, pd, &values, &geometry, &settings.photodiode)
+            photodiode::calibrate(p, pd, &values, geometry, &settings.photodiode)
         })
         .collect();
     let sun_direction = sun_direction::estimate(
         &tm.photodiodes,
         &sc.photodiodes,
         &photodiodes,
-        &geometry,
+        geometry,
         &settings.sun,
     );
     let uv = sc
         .uv
         .as_ref()
-        .map(|u| uv::calibrate(u, &tm.uv, &geometry, &settings.uv));
+        .map(|u| uv::calibrate(u, &tm.uv, geometry, &settings.uv));
     let ir = sc
         .ir
         .as_ref()
-        .map(|ir| ir_report::calibrate(ir, &tm.times, &tm.ir, &geometry, &settings.ir))
+        .map(|ir| ir_report::calibrate(ir, &tm.times, &tm.ir, geometry, &settings.ir))
         .transpose()?;
     Ok(OpticalCalibration {
         photodiodes,
