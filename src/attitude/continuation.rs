@@ -205,6 +205,7 @@ fn search_arc(
         continuation_arcs_s: vec![],
         carried_minima: vec![],
         retried: false,
+        known_start: false,
     };
     if at.mirrors {
         refined.extend(refine_arc(
@@ -279,6 +280,59 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
     report.second_cost_ratio = ratio;
     let ambiguous = ratio.is_some_and(|r| r - 1.0 < s.ambiguous_cost_rel);
     assemble(ctx, &best, ambiguous, report)
+}
+
+/// The fit from a known start (no search): its continuation over arcs from `first_arc_s` (at most
+/// the whole pass) growing by the square root of the search's growth, one minimum carried.
+pub(super) fn fit_from(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    start: Start,
+    first_arc_s: f64,
+) -> Result<AttitudeFit> {
+    let s = &ctx.settings.search;
+    let growth = s.arc_growth.sqrt();
+    let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+    let at = Attempt {
+        arc_s: first_arc_s.min(total_s) / growth,
+        candidates: 0,
+        refined: 0,
+        carried: 1,
+        growth,
+        cost_rel: s.carry_cost_rel,
+        prune_uncalibrated: true,
+        calibration_share: super::search::CALIBRATION_ARC_SHARE,
+        mirrors: false,
+    };
+    let layout = Layout {
+        dipole: false,
+        calib: false,
+    };
+    let track = Track {
+        start,
+        calib: None,
+        theta: Context::theta0(&start, layout, None),
+        layout,
+        cost: f64::INFINITY,
+        iterations: 0,
+        converged: false,
+    };
+    let mut report = SearchReport {
+        candidates: 0,
+        refined: 0,
+        same_minimum: 0,
+        distinct_minima: 0,
+        second_cost_ratio: None,
+        arc_s: 0.0,
+        rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
+        continuation_arcs_s: vec![],
+        carried_minima: vec![],
+        retried: false,
+        known_start: true,
+    };
+    let finals = continuation(ctx, vec![track], &at, &mut report)?;
+    let heads = distinct(finals, s.same_minimum_deg);
+    assemble(ctx, &heads[0].0, false, report)
 }
 
 /// Solves one arc `0..end` from a track's start.

@@ -101,6 +101,32 @@ impl AttitudeInput {
         })
     }
 
+    /// Samples `first..end` as a pass of their own (t0 = `times[first]`; the environment table
+    /// rebased, not re-sampled).
+    pub fn window(&self, first: usize, end: usize) -> Result<Self> {
+        let n = self.times.len();
+        if !(first < end && end <= n && end - first >= 2) {
+            return Err(AttitudeError::LengthMismatch {
+                what: "window",
+                expected: n,
+                got: end,
+            });
+        }
+        let origin_s = self.times[first].seconds_since(&self.times[0]);
+        Ok(Self {
+            times: self.times[first..end].to_vec(),
+            mag_nt: self.mag_nt[first..end].to_vec(),
+            b_orb_nt: self.b_orb_nt[first..end].to_vec(),
+            sun_orb_unit: self.sun_orb_unit[first..end].to_vec(),
+            table: self.table.rebased(origin_s),
+            sun_body: if self.sun_body.is_empty() {
+                vec![]
+            } else {
+                self.sun_body[first..end].to_vec()
+            },
+        })
+    }
+
     /// Seconds since t0 of each sample.
     pub fn offsets_s(&self) -> Vec<f64> {
         self.times

@@ -27,7 +27,11 @@
 //! them fits the whole pass within the noise (reduced chi-square under `chi2_converged`) with a
 //! plausible joint calibration, a back-off attempt runs: a longer search arc, twice the
 //! candidates, the half-turn mirrors of every minimum, slower arc growth, the joint calibration
-//! from shorter arcs on. Overlapping windows are not implemented yet (`WindowSettings` is unused).
+//! from shorter arcs on.
+//!
+//! # Long passes
+//! When even that does not fit the whole pass within the noise, [`windows`] fits overlapping
+//! windows, each started from the motion of the one before, and stitches them.
 //!
 //! # Conventions
 //! [`crate::frames`]: `q_orb_to_body`, paper components scalar last.
@@ -47,6 +51,7 @@ mod problem;
 mod result;
 pub mod search;
 mod settings;
+mod windows;
 
 #[cfg(test)]
 mod tests;
@@ -59,7 +64,7 @@ pub use result::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
     WindowReport, Xi,
 };
-pub use search::{fit_attitude, residual_rms_deg_at};
+pub use search::{InitialState, fit_attitude, fit_attitude_from, residual_rms_deg_at};
 pub use settings::{FitSettings, SearchSettings, WindowSettings};
 
 /// Errors of this module (bad input; a fit that does not converge is a [`FitStatus`], not an error).

@@ -48,6 +48,8 @@ pub struct Trajectory<T> {
     pub q_orb_to_body: Vec<Q4<T>>,
     /// Body rate relative to the orbital frame, body axes, rad/s.
     pub w_rel_body_rad_s: Vec<V3<T>>,
+    /// Induction of each rod after the last output, T (the state a following window starts from).
+    pub rods_end_t: Vec<T>,
 }
 
 fn mat3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
@@ -239,9 +241,11 @@ impl FitDynamics {
         }
     }
 
-    /// Integrates from `q0` and the relative rate `w_rel0_body_rad_s` at `t0_s` (rods demagnetised and
-    /// brought onto their loops by the initial field, as [`crate::dynamics::RodSet::demagnetised_b_t`])
-    /// to each of `t_out_s` (sorted, >= `t0_s`), in RK4 steps of at most `h_max_s`.
+    /// Integrates from `q0` and the relative rate `w_rel0_body_rad_s` at `t0_s` to each of `t_out_s`
+    /// (sorted, >= `t0_s`), in RK4 steps of at most `h_max_s`. The rods start from `rods0_t` (T, one
+    /// per rod, e.g. the [`Trajectory::rods_end_t`] of a previous arc) or, when `None`, demagnetised
+    /// and brought onto their loops by the initial field, as
+    /// [`crate::dynamics::RodSet::demagnetised_b_t`].
     #[allow(clippy::too_many_arguments)] // the initial state, its time, the outputs, the step
     pub fn propagate<T: Scalar>(
         &self,
@@ -249,6 +253,7 @@ impl FitDynamics {
         q0: Q4<T>,
         w_rel0_body_rad_s: V3<T>,
         dipole_scale: T,
+        rods0_t: Option<&[f64]>,
         t0_s: f64,
         t_out_s: &[f64],
         h_max_s: f64,
@@ -260,11 +265,25 @@ impl FitDynamics {
             q: q0,
             w_abs: [0, 1, 2].map(|i| w_rel0_body_rad_s[i] + rw[i]),
         };
-        let mut rods = vec![T::from(0.0); self.rods.len()];
-        self.advance_rods(&e0, &x.q, &mut rods);
+        let mut rods = match rods0_t {
+            Some(b) if b.len() == self.rods.len() => b.iter().map(|&v| T::from(v)).collect(),
+            Some(b) => {
+                return Err(AttitudeError::LengthMismatch {
+                    what: "initial rod state",
+                    expected: self.rods.len(),
+                    got: b.len(),
+                });
+            }
+            None => {
+                let mut r = vec![T::from(0.0); self.rods.len()];
+                self.advance_rods(&e0, &x.q, &mut r);
+                r
+            }
+        };
         let mut out = Trajectory {
             q_orb_to_body: Vec::with_capacity(t_out_s.len()),
             w_rel_body_rad_s: Vec::with_capacity(t_out_s.len()),
+            rods_end_t: vec![],
         };
         let mut t = t0_s;
         for &t_next in t_out_s {
@@ -291,6 +310,7 @@ impl FitDynamics {
             out.w_rel_body_rad_s
                 .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
         }
+        out.rods_end_t = rods;
         Ok(out)
     }
 

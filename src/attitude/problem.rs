@@ -52,6 +52,8 @@ pub struct FitProblem<'a> {
     pub offsets_s: &'a [f64],
     pub h_max_s: f64,
     pub huber: f64,
+    /// Rod inductions at `start`, T (None: demagnetised and brought onto their loops there).
+    pub rods0_t: Option<&'a [f64]>,
 }
 
 /// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian.
@@ -107,6 +109,7 @@ impl FitProblem<'_> {
             self.q0(&p[0..3]),
             [p[3], p[4], p[5]],
             scale,
+            self.rods0_t,
             self.offsets_s[self.start],
             &self.offsets_s[self.start..self.end],
             self.h_max_s,

@@ -110,20 +110,35 @@ pub struct SearchReport {
     /// calibration, and the continuation was run again from every distinct minimum of the search
     /// arc and their half-turn mirrors, over arcs growing more slowly (the arcs above are those).
     pub retried: bool,
+    /// True when the fit started from a known state (a previous fit's, or the state a window
+    /// inherits from the one before it) without a search: candidates, refined, same_minimum and
+    /// distinct_minima are then 0.
+    pub known_start: bool,
 }
 
 /// One window of a windowed fit.
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowReport {
-    /// First sample time.
+    /// First sample time, ISO 8601 UTC.
     pub start: String,
     /// Last sample time.
     pub stop: String,
+    /// First sample of the stitched history taken from this window (the middle of the overlap
+    /// with the previous window).
+    pub used_from: String,
+    /// Last sample of the stitched history taken from this window.
+    pub used_to: String,
+    /// Outcome of the window's fit.
+    pub status: FitStatus,
+    /// Magnetometer samples of the window.
+    pub samples: usize,
     /// Reduced chi-square.
     pub chi2_reduced: f64,
     /// Residual rms, deg.
     pub residual_rms_deg: f64,
-    /// Why the window was used.
+    /// The jointly refined bias of this window, nT, sensing axes (None without joint calibration).
+    pub bias_nt: Option<[f64; 3]>,
+    /// Why the window was used and how it started.
     pub reason: String,
 }
 

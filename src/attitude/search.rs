@@ -136,9 +136,47 @@ pub(super) struct Context<'a> {
     pub offsets_s: Vec<f64>,
     pub h_max_s: f64,
     pub inertia_body_kg_m2: nalgebra::Matrix3<f64>,
+    /// Rod inductions at the first sample, T (None: demagnetised there).
+    pub rods0_t: Option<Vec<f64>>,
 }
 
 impl<'a> Context<'a> {
+    /// The context of a pass and what its data say; the rods start demagnetised.
+    pub fn new(
+        input: &'a AttitudeInput,
+        spacecraft: &Spacecraft,
+        calibration: &'a MagCalibration,
+        settings: &'a FitSettings,
+    ) -> Result<(Self, DataHints)> {
+        input.validate()?;
+        settings.validate()?;
+        if !(calibration.noise_sigma_nt.is_finite() && calibration.noise_sigma_nt > 0.0) {
+            return Err(AttitudeError::BadSetting {
+                name: "noise_sigma_nt",
+                value: calibration.noise_sigma_nt,
+            });
+        }
+        let hints = data_hints(
+            input,
+            calibration,
+            settings.search.rate_floor_deg_s.to_radians(),
+        )?;
+        let h_max_s = settings
+            .max_step_s
+            .min(settings.max_angle_per_step_rad / (2.0 * hints.rate_bound_rad_s));
+        let ctx = Context {
+            input,
+            dynamics: FitDynamics::new(spacecraft, settings.torques)?,
+            calibration,
+            settings,
+            offsets_s: input.offsets_s(),
+            h_max_s,
+            inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
+            rods0_t: None,
+        };
+        Ok((ctx, hints))
+    }
+
     pub fn problem(
         &'a self,
         start: &Start,
@@ -165,6 +203,11 @@ impl<'a> Context<'a> {
             offsets_s: &self.offsets_s,
             h_max_s: self.h_max_s,
             huber: self.settings.huber_threshold,
+            rods0_t: if first == 0 {
+                self.rods0_t.as_deref()
+            } else {
+                None
+            },
         })
     }
 
@@ -224,39 +267,68 @@ pub(super) fn refine(
     ))
 }
 
-/// The whole fit: global search, continuation, windows, covariance, analysis.
+/// The whole fit without a guess: global search, continuation, covariance, analysis; when the
+/// pass does not fit in one arc within the noise, overlapping windows ([`super::windows`]).
 pub fn fit_attitude(
     input: &AttitudeInput,
     spacecraft: &Spacecraft,
     calibration: &MagCalibration,
     settings: &FitSettings,
 ) -> Result<AttitudeFit> {
-    input.validate()?;
-    settings.validate()?;
-    if !(calibration.noise_sigma_nt.is_finite() && calibration.noise_sigma_nt > 0.0) {
-        return Err(AttitudeError::BadSetting {
-            name: "noise_sigma_nt",
-            value: calibration.noise_sigma_nt,
-        });
-    }
-    let hints = data_hints(
+    let (ctx, hints) = Context::new(input, spacecraft, calibration, settings)?;
+    let fit = super::continuation::global_fit(&ctx, &hints)?;
+    super::windows::or_windows(input, spacecraft, calibration, settings, fit, None)
+}
+
+/// A known initial state at the first sample (a previous fit's, or a window's start).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InitialState {
+    /// `q_orb_to_body` at the first sample.
+    pub q_orb_to_body: UnitQuaternion<f64>,
+    /// Body rate relative to the orbital frame, body axes, rad/s.
+    pub w_rel_body_rad_s: Vector3<f64>,
+    /// Rod inductions, T, one per rod of the spacecraft (None: demagnetised).
+    pub rods_t: Option<Vec<f64>>,
+}
+
+/// The fit from a known initial state (no global search): the state refined over arcs growing from
+/// `first_arc_s` to the whole pass, then as [`fit_attitude`] (windows when one arc does not fit).
+/// Used to refine a fit with more data (the Sun term) and to start each window of a windowed fit.
+pub fn fit_attitude_from(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    initial: &InitialState,
+    first_arc_s: f64,
+) -> Result<AttitudeFit> {
+    let fit = fit_one_arc_from(
         input,
-        calibration,
-        settings.search.rate_floor_deg_s.to_radians(),
-    )?;
-    let h_max_s = settings
-        .max_step_s
-        .min(settings.max_angle_per_step_rad / (2.0 * hints.rate_bound_rad_s));
-    let ctx = Context {
-        input,
-        dynamics: FitDynamics::new(spacecraft, settings.torques)?,
+        spacecraft,
         calibration,
         settings,
-        offsets_s: input.offsets_s(),
-        h_max_s,
-        inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
+        initial,
+        first_arc_s,
+    )?;
+    super::windows::or_windows(input, spacecraft, calibration, settings, fit, Some(initial))
+}
+
+/// One arc from a known initial state, no windows.
+pub(super) fn fit_one_arc_from(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    initial: &InitialState,
+    first_arc_s: f64,
+) -> Result<AttitudeFit> {
+    let (mut ctx, hints) = Context::new(input, spacecraft, calibration, settings)?;
+    ctx.rods0_t = initial.rods_t.clone();
+    let start = Start {
+        q: initial.q_orb_to_body,
+        w_rad_s: initial.w_rel_body_rad_s,
     };
-    super::continuation::global_fit(&ctx, &hints)
+    super::continuation::fit_from(&ctx, &hints, start, first_arc_s)
 }
 
 /// Residual angles (rms, deg) of the field direction predicted from a given initial state with the
@@ -269,23 +341,7 @@ pub fn residual_rms_deg_at(
     q0_orb_to_body: &UnitQuaternion<f64>,
     w_rel0_body_rad_s: &Vector3<f64>,
 ) -> Result<f64> {
-    input.validate()?;
-    let hints = data_hints(
-        input,
-        calibration,
-        settings.search.rate_floor_deg_s.to_radians(),
-    )?;
-    let ctx = Context {
-        input,
-        dynamics: FitDynamics::new(spacecraft, settings.torques)?,
-        calibration,
-        settings,
-        offsets_s: input.offsets_s(),
-        h_max_s: settings
-            .max_step_s
-            .min(settings.max_angle_per_step_rad / (2.0 * hints.rate_bound_rad_s)),
-        inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
-    };
+    let (ctx, _) = Context::new(input, spacecraft, calibration, settings)?;
     let start = Start {
         q: *q0_orb_to_body,
         w_rad_s: *w_rel0_body_rad_s,

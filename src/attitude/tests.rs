@@ -59,6 +59,7 @@ fn model_matches_the_reference_dynamics() {
             hamilton_of(&q0),
             [w0.x, w0.y, w0.z],
             1.0,
+            None,
             0.0,
             &t_out,
             0.05,
@@ -123,7 +124,7 @@ proptest! {
         let pb = FitProblem {
             input: &input, dynamics: &dynamics, calibration: &cal, c0: Matrix3::identity(),
             q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),
-            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0,
+            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0, rods0_t: None,
         };
         let mut theta = DVector::from_fn(layout.n(), |i, _| 0.01 * (i as f64 + 1.0).sin());
         theta[3] = wx.to_radians(); theta[4] = wy.to_radians(); theta[5] = wz.to_radians();
@@ -138,6 +139,73 @@ proptest! {
             prop_assert!(diff < tol_rel * scale, "column {col}: {diff:e} vs scale {scale:e} (rods {rods})");
         }
     }
+}
+
+/// Propagating to t1 and on from the state reached there (attitude, rate and rod inductions) is
+/// the same as propagating in one go: the semigroup law the windowed fit relies on.
+#[test]
+fn a_split_propagation_continues_the_motion_exactly() {
+    let sc = spacecraft();
+    let env = table(600.0);
+    let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+    let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
+    let w0 = Vector3::new(5.0, -4.0, 7.0).map(f64::to_radians);
+    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * k as f64).collect();
+    let whole = fit
+        .propagate(&env, q0, [w0.x, w0.y, w0.z], 1.0, None, 0.0, &t_out, 0.2)
+        .unwrap();
+    let split = 25;
+    let first = fit
+        .propagate(
+            &env,
+            q0,
+            [w0.x, w0.y, w0.z],
+            1.0,
+            None,
+            0.0,
+            &t_out[..=split],
+            0.2,
+        )
+        .unwrap();
+    let second = fit
+        .propagate(
+            &env,
+            first.q_orb_to_body[split],
+            first.w_rel_body_rad_s[split],
+            1.0,
+            Some(&first.rods_end_t),
+            t_out[split],
+            &t_out[split..],
+            0.2,
+        )
+        .unwrap();
+    assert!(
+        first.rods_end_t.iter().any(|b| b.abs() > 1e-4),
+        "rods never magnetised"
+    );
+    for (k, q) in second.q_orb_to_body.iter().enumerate() {
+        let a = whole.q_orb_to_body[split + k];
+        let d = (0..4).map(|i| (q[i] - a[i]).abs()).fold(0.0, f64::max);
+        assert!(d < 1e-9, "sample {}: {d:e}", split + k);
+    }
+    // Restarting the rods demagnetised instead is a different motion (the test can fail).
+    let fresh = fit
+        .propagate(
+            &env,
+            first.q_orb_to_body[split],
+            first.w_rel_body_rad_s[split],
+            1.0,
+            None,
+            t_out[split],
+            &t_out[split..],
+            0.2,
+        )
+        .unwrap();
+    let last = t_out.len() - 1 - split;
+    let d = (0..4)
+        .map(|i| (fresh.q_orb_to_body[last][i] - whole.q_orb_to_body[split + last][i]).abs())
+        .fold(0.0, f64::max);
+    assert!(d > 1e-9, "the rod state made no difference: {d:e}");
 }
 
 #[test]

@@ -146,6 +146,15 @@ impl TabulatedEnvironment {
         self.t0_s + self.step_s * (self.values.len() - 1) as f64
     }
 
+    /// The same table on a time axis whose zero is this one's `origin_s` (a window of a pass that
+    /// counts time from its own first sample).
+    pub fn rebased(&self, origin_s: f64) -> Self {
+        Self {
+            t0_s: self.t0_s - origin_s,
+            ..self.clone()
+        }
+    }
+
     /// True when `t_s` lies inside the table.
     pub fn covers(&self, t_s: f64) -> bool {
         (self.t0_s..=self.t_last_s()).contains(&t_s)

@@ -1,0 +1,399 @@
+//! Overlapping windows: when one arc over the whole pass does not fit within the noise (a long
+//! tumble is chaotic: the hysteresis rods' kinks and any model error grow until a single initial
+//! state cannot predict the end of the pass), the pass is cut into overlapping windows of at most
+//! `WindowSettings::length_s`, of equal length, and fitted one after the other:
+//!
+//! - the first window by the global search (or from the known initial state of the fit),
+//! - each further window from the state the previous window's motion reaches at its first sample
+//!   (attitude, rate and the rods' inductions), refined over arcs growing from half the overlap, so
+//!   that the start is always inside an arc the previous window fitted;
+//!
+//! and stitched: every sample is taken from the window whose centre part covers it (the switch is
+//! in the middle of each overlap). The result says which windows, why, and how each fitted.
+//!
+//! # Statistics of the stitched fit
+//! Residual quantiles and attitude sigmas are those of the stitched history (each sample with its
+//! own window's motion and calibration). The reduced chi-square is the windows' cost over their
+//! degrees of freedom; the overlaps count twice there, as in the calibration estimate, whose bias
+//! is the inverse-variance mean of the windows' biases with its sigma inflated by the square root
+//! of the samples the windows used over the distinct samples (data used twice is not twice the
+//! information).
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::problem::hamilton_of;
+use super::search::{Context, InitialState, fit_one_arc_from};
+use super::{
+    AttitudeFit, AttitudeInput, CalibrationEstimate, FitSettings, FitStatistics, FitStatus,
+    MagCalibration, Result, WindowReport,
+};
+use crate::frames::from_paper_components;
+use crate::spacecraft::Spacecraft;
+
+/// The windows of a pass: sample ranges `first..end` of at most `length_s`, overlapping by at
+/// least `overlap_s`, all of one length, covering every sample.
+pub(super) fn plan(offsets_s: &[f64], length_s: f64, overlap_s: f64) -> Vec<(usize, usize)> {
+    let n = offsets_s.len();
+    let total_s = offsets_s[n - 1];
+    if total_s <= length_s {
+        return vec![(0, n)];
+    }
+    let count = ((total_s - overlap_s) / (length_s - overlap_s)).ceil() as usize;
+    let len_s = (total_s + (count - 1) as f64 * overlap_s) / count as f64;
+    let step_s = len_s - overlap_s;
+    (0..count)
+        .map(|i| {
+            let (t_a, t_b) = (i as f64 * step_s, i as f64 * step_s + len_s);
+            let first = offsets_s.partition_point(|&t| t < t_a - 1e-9);
+            let end = if i + 1 == count {
+                n
+            } else {
+                offsets_s.partition_point(|&t| t <= t_b + 1e-9)
+            };
+            (first, end)
+        })
+        .collect()
+}
+
+/// Severity order of the statuses: the windowed fit is as good as its worst window.
+fn rank(s: FitStatus) -> u8 {
+    match s {
+        FitStatus::Converged => 0,
+        FitStatus::Ambiguous => 1,
+        FitStatus::NotConverged => 2,
+        FitStatus::Unobservable => 3,
+    }
+}
+
+/// The fit of one pass as it is when it fits in one arc (or windows are off or cannot help); else
+/// the windowed fit. `initial`: the known initial state the single-arc fit started from, if any.
+pub(super) fn or_windows(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    single: AttitudeFit,
+    initial: Option<&InitialState>,
+) -> Result<AttitudeFit> {
+    let w = &settings.windows;
+    let offsets_s = input.offsets_s();
+    let total_s = offsets_s[offsets_s.len() - 1];
+    if !w.enabled
+        || single.statistics.chi2_reduced < settings.chi2_converged
+        || total_s <= w.length_s
+    {
+        return Ok(single);
+    }
+    let windows = plan(&offsets_s, w.length_s, w.overlap_s);
+    let why = format!(
+        "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2}): {} windows of {:.0} s overlapping by at least {:.0} s",
+        total_s,
+        single.statistics.chi2_reduced,
+        settings.chi2_converged,
+        windows.len(),
+        offsets_s[windows[0].1 - 1],
+        w.overlap_s
+    );
+    let mut fits: Vec<AttitudeFit> = Vec::with_capacity(windows.len());
+    let mut reasons = Vec::with_capacity(windows.len());
+    let mut next: Option<InitialState> = initial.cloned();
+    for (i, &(first, end)) in windows.iter().enumerate() {
+        let sub = input.window(first, end)?;
+        let fit = match &next {
+            None => {
+                reasons.push(format!("{why}; window 1 by the global search"));
+                let (ctx, hints) = Context::new(&sub, spacecraft, calibration, settings)?;
+                super::continuation::global_fit(&ctx, &hints)?
+            }
+            Some(state) => {
+                reasons.push(if i == 0 {
+                    format!("{why}; window 1 from the known initial state")
+                } else {
+                    format!(
+                        "window {} from the motion of window {i} at {}",
+                        i + 1,
+                        sub.times[0].to_iso8601_ms()
+                    )
+                });
+                fit_one_arc_from(
+                    &sub,
+                    spacecraft,
+                    calibration,
+                    settings,
+                    state,
+                    0.5 * w.overlap_s,
+                )?
+            }
+        };
+        if let Some(&(next_first, _)) = windows.get(i + 1) {
+            let rods0 = if i == 0 {
+                initial.and_then(|s| s.rods_t.clone())
+            } else {
+                next.as_ref().and_then(|s| s.rods_t.clone())
+            };
+            next = Some(state_at(
+                &sub,
+                spacecraft,
+                calibration,
+                settings,
+                &fit,
+                rods0,
+                next_first - first,
+            )?);
+        }
+        fits.push(fit);
+    }
+    Ok(stitch(
+        input,
+        spacecraft,
+        calibration,
+        &windows,
+        fits,
+        reasons,
+    ))
+}
+
+/// The state a window's fitted motion reaches at its sample `k` (attitude, relative rate, rods).
+fn state_at(
+    sub: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    fit: &AttitudeFit,
+    rods0_t: Option<Vec<f64>>,
+    k: usize,
+) -> Result<InitialState> {
+    let (ctx, _) = Context::new(sub, spacecraft, calibration, settings)?;
+    let x = &fit.xi;
+    let q0 = from_paper_components([x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0]);
+    let w0 = Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians);
+    let traj = ctx.dynamics.propagate(
+        &sub.table,
+        hamilton_of(&q0),
+        [w0.x, w0.y, w0.z],
+        x.dipole_scale.unwrap_or(1.0),
+        rods0_t.as_deref(),
+        0.0,
+        &ctx.offsets_s[..=k],
+        ctx.h_max_s,
+    )?;
+    let q = traj.q_orb_to_body[k];
+    let w = traj.w_rel_body_rad_s[k];
+    Ok(InitialState {
+        q_orb_to_body: nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        )),
+        w_rel_body_rad_s: Vector3::new(w[0], w[1], w[2]),
+        rods_t: Some(traj.rods_end_t),
+    })
+}
+
+/// The correction matrix and bias a window's samples are calibrated with.
+fn window_calibration(fit: &AttitudeFit, cal: &MagCalibration) -> (Matrix3<f64>, Vector3<f64>) {
+    match &fit.calibration {
+        Some(c) => (
+            Matrix3::from_fn(|r, k| c.correction[r][k]),
+            Vector3::from(c.bias_nt),
+        ),
+        None => (
+            cal.correction().unwrap_or_else(Matrix3::identity),
+            cal.bias_nt,
+        ),
+    }
+}
+
+fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted
+        .get(((sorted.len().max(1) - 1) as f64 * p).round() as usize)
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// The stitched fit of the windows.
+fn stitch(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    cal: &MagCalibration,
+    windows: &[(usize, usize)],
+    fits: Vec<AttitudeFit>,
+    reasons: Vec<String>,
+) -> AttitudeFit {
+    let n = input.times.len();
+    // Core of window i: from the middle of its overlap with the previous one to the middle of the
+    // next overlap.
+    let cuts: Vec<usize> = (0..=windows.len())
+        .map(|i| match i {
+            0 => 0,
+            i if i == windows.len() => n,
+            i => (windows[i].0 + windows[i - 1].1).div_ceil(2),
+        })
+        .collect();
+    let mut history = Vec::with_capacity(n);
+    let (mut mag_deg, mut sun_deg) = (vec![], vec![]);
+    for (i, fit) in fits.iter().enumerate() {
+        let first = windows[i].0;
+        let (c, bias) = window_calibration(fit, cal);
+        let d_t = cal.dcm_body_to_mag.transpose();
+        for k in cuts[i]..cuts[i + 1] {
+            let h = fit.history[k - first].clone();
+            let a = from_paper_components(h.q_orb_to_body);
+            if let Some(m) = input.reading(k) {
+                mag_deg.push(
+                    (d_t * c * (m - bias))
+                        .angle(&(a * input.b_orb_nt[k]))
+                        .to_degrees(),
+                );
+            }
+            if let Some(Some(s)) = input.sun_body.get(k) {
+                sun_deg.push(
+                    s.sun_body_unit
+                        .angle(&(a * input.sun_orb_unit[k]))
+                        .to_degrees(),
+                );
+            }
+            history.push(h);
+        }
+    }
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    let mut sorted = mag_deg.clone();
+    sorted.sort_by(f64::total_cmp);
+    let dof = |f: &AttitudeFit| 3.0 * (f.statistics.samples + f.statistics.sun_samples) as f64;
+    let dof_sum: f64 = fits.iter().map(dof).sum();
+    let sigmas: Vec<f64> = history.iter().map(|h| h.sigma_deg).collect();
+    let statistics = FitStatistics {
+        samples: mag_deg.len(),
+        sun_samples: sun_deg.len(),
+        downweighted: fits.iter().map(|f| f.statistics.downweighted).sum(),
+        chi2_reduced: fits
+            .iter()
+            .map(|f| f.statistics.chi2_reduced * dof(f))
+            .sum::<f64>()
+            / dof_sum.max(1.0),
+        residual_rms_deg: rms(&mag_deg),
+        residual_q50_deg: percentile(&sorted, 0.5),
+        residual_q99_deg: percentile(&sorted, 0.99),
+        residual_max_deg: percentile(&sorted, 1.0),
+        sun_residual_rms_deg: (!sun_deg.is_empty()).then(|| rms(&sun_deg)),
+        iterations: fits.iter().map(|f| f.statistics.iterations).sum(),
+        condition: fits
+            .iter()
+            .map(|f| f.statistics.condition)
+            .fold(0.0, f64::max),
+        attitude_sigma_mean_deg: sigmas.iter().sum::<f64>() / sigmas.len().max(1) as f64,
+        attitude_sigma_max_deg: sigmas.iter().copied().fold(0.0, f64::max),
+    };
+    let reports: Vec<WindowReport> = fits
+        .iter()
+        .zip(reasons)
+        .enumerate()
+        .map(|(i, (f, reason))| WindowReport {
+            start: input.times[windows[i].0].to_iso8601_ms(),
+            stop: input.times[windows[i].1 - 1].to_iso8601_ms(),
+            used_from: input.times[cuts[i]].to_iso8601_ms(),
+            used_to: input.times[cuts[i + 1] - 1].to_iso8601_ms(),
+            status: f.status,
+            samples: f.statistics.samples,
+            chi2_reduced: f.statistics.chi2_reduced,
+            residual_rms_deg: f.statistics.residual_rms_deg,
+            bias_nt: f.calibration.as_ref().map(|c| c.bias_nt),
+            reason,
+        })
+        .collect();
+    let status = fits
+        .iter()
+        .map(|f| f.status)
+        .max_by_key(|s| rank(*s))
+        .unwrap_or(FitStatus::NotConverged);
+    let mut motion = super::analysis::analyse(input, &history, &spacecraft.inertia_body_kg_m2);
+    // The mean rate over the pass is the core-weighted mean of the windows' means; its sigma
+    // combines the windows' (independent) sigmas with the same weights.
+    motion.rate_norm_sigma_deg_s = fits
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let share = (cuts[i + 1] - cuts[i]) as f64 / n as f64;
+            f.motion.rate_norm_sigma_deg_s.map(|s| (share * s).powi(2))
+        })
+        .sum::<Option<f64>>()
+        .map(f64::sqrt);
+    let used: usize = fits.iter().map(|f| f.statistics.samples).sum();
+    let calibration = combined_calibration(&fits, used as f64 / mag_deg.len().max(1) as f64);
+    let first = fits.into_iter().next().expect("at least one window");
+    AttitudeFit {
+        status,
+        xi: first.xi,
+        calibration,
+        statistics,
+        search: first.search,
+        windows: reports,
+        motion,
+        history,
+    }
+}
+
+/// The windows' joint calibrations combined: bias by inverse variance (sigma inflated by the
+/// square root of `reuse`, the samples the windows used over the distinct samples), matrices by
+/// sample-weighted mean.
+fn combined_calibration(fits: &[AttitudeFit], reuse: f64) -> Option<CalibrationEstimate> {
+    let cals: Vec<(&CalibrationEstimate, f64)> = fits
+        .iter()
+        .map(|f| Some((f.calibration.as_ref()?, f.statistics.samples as f64)))
+        .collect::<Option<_>>()?;
+    let total: f64 = cals.iter().map(|c| c.1).sum();
+    let mut bias_nt = [0.0; 3];
+    let mut bias_sigma_nt = [0.0; 3];
+    for i in 0..3 {
+        let w: Vec<f64> = cals
+            .iter()
+            .map(|(c, _)| c.bias_sigma_nt[i].max(1e-9).powi(-2))
+            .collect();
+        let wsum: f64 = w.iter().sum();
+        bias_nt[i] = cals
+            .iter()
+            .zip(&w)
+            .map(|((c, _), w)| c.bias_nt[i] * w)
+            .sum::<f64>()
+            / wsum;
+        bias_sigma_nt[i] = (reuse.max(1.0) / wsum).sqrt();
+    }
+    let mean = |pick: fn(&CalibrationEstimate) -> [[f64; 3]; 3]| {
+        let mut m = [[0.0; 3]; 3];
+        for (c, s) in &cals {
+            let v = pick(c);
+            for r in 0..3 {
+                for k in 0..3 {
+                    m[r][k] += v[r][k] * s / total;
+                }
+            }
+        }
+        m
+    };
+    Some(CalibrationEstimate {
+        bias_nt,
+        bias_sigma_nt,
+        correction: mean(|c| c.correction),
+        matrix: mean(|c| c.matrix),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::plan;
+
+    #[test]
+    fn windows_cover_the_pass_with_the_overlap() {
+        let t: Vec<f64> = (0..=5600).map(f64::from).collect();
+        let w = plan(&t, 2400.0, 600.0);
+        assert_eq!(w.len(), 3);
+        assert_eq!(w[0].0, 0);
+        assert_eq!(w[2].1, t.len());
+        for p in w.windows(2) {
+            let overlap = t[p[0].1 - 1] - t[p[1].0];
+            assert!(overlap >= 600.0 - 1.0, "{overlap}");
+        }
+        for &(a, b) in &w {
+            assert!(t[b - 1] - t[a] <= 2400.0 + 1e-9);
+        }
+        assert_eq!(plan(&t[..2000], 2400.0, 600.0), vec![(0, 2000)]);
+    }
+}
