@@ -294,3 +294,49 @@ fn small_passes_end_to_end_agree_with_the_truth() {
         );
     }
 }
+
+/// The one-orbit tumble does not fit in one arc (the motion is chaotic over 5600 s): the fit goes
+/// to overlapping windows, says so, and the stitched attitude agrees with the truth.
+#[test]
+fn tumbling_orbit_is_fitted_in_windows_and_agrees_with_the_truth() {
+    const TUMBLE_ORBIT_ATTITUDE_RMS_DEG: f64 = 1.0; // the steady pass's budget of issue 5
+    let dir = tempfile::tempdir().unwrap();
+    let truth = simulate_into("tumble-orbit-2017-08-23", dir.path());
+    let o = calibrate(
+        dir.path(),
+        &spacecraft_path(),
+        &dir.path().join("pass/telemetry.csv"),
+    );
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let out = dir.path().join("out");
+    let result: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["attitude"]["status"], "converged");
+    let windows = result["attitude"]["windows"].as_array().unwrap();
+    assert!(windows.len() >= 2, "{windows:?}");
+    assert!(
+        windows[0]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("does not fit within the noise")
+    );
+    for w in windows {
+        assert_eq!(w["status"], "converged", "{w}");
+    }
+    let rms = attitude_rms_error_deg(&out, &truth);
+    assert!(
+        rms < TUMBLE_ORBIT_ATTITUDE_RMS_DEG,
+        "attitude error rms {rms:.3} deg"
+    );
+    let bias_true = &truth["magnetometer"]["bias_nt"];
+    for a in 0..3 {
+        let est = result["attitude"]["calibration"]["bias_nt"][a]
+            .as_f64()
+            .unwrap();
+        assert!(
+            (est - bias_true[a].as_f64().unwrap()).abs() < BIAS_TOL_NT,
+            "bias {a}: {est}"
+        );
+    }
+}
