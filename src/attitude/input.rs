@@ -4,7 +4,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::{AttitudeError, Result};
 use crate::dynamics::TabulatedEnvironment;
-use crate::environment::{EnvironmentModel, time_grid};
+use crate::environment::{EnvironmentModel, EnvironmentSample, time_grid};
 use crate::io::telemetry::Telemetry;
 use crate::simulate::{ENV_TABLE_STEP_S, dynamics_sample};
 use crate::time::Epoch;
@@ -70,6 +70,21 @@ impl AttitudeInput {
     /// The environment at the telemetry times (and tabulated for the dynamics) from an orbit and
     /// field model, with the telemetry's magnetometer readings; no Sun observations.
     pub fn from_telemetry(model: &EnvironmentModel<'_>, telemetry: &Telemetry) -> Result<Self> {
+        let samples = telemetry
+            .times
+            .iter()
+            .map(|t| model.sample(t))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        Self::from_samples(model, telemetry, &samples)
+    }
+
+    /// As [`Self::from_telemetry`], with the environment at the telemetry times already sampled
+    /// (`samples[k]` at `telemetry.times[k]`); the model tabulates it for the dynamics.
+    pub fn from_samples(
+        model: &EnvironmentModel<'_>,
+        telemetry: &Telemetry,
+        samples: &[EnvironmentSample],
+    ) -> Result<Self> {
         let n = telemetry.times.len();
         if n < 2 {
             return Err(AttitudeError::TooFewSamples {
@@ -77,14 +92,19 @@ impl AttitudeInput {
                 needed: 2,
             });
         }
-        let t0 = telemetry.times[0];
-        let mut b_orb_nt = Vec::with_capacity(n);
-        let mut sun_orb_unit = Vec::with_capacity(n);
-        for t in &telemetry.times {
-            let s = model.sample(t)?;
-            b_orb_nt.push(s.b_orb_nt);
-            sun_orb_unit.push(s.dcm_teme_to_orb * s.sun_teme_unit);
+        if samples.len() != n {
+            return Err(AttitudeError::LengthMismatch {
+                what: "environment samples",
+                expected: n,
+                got: samples.len(),
+            });
         }
+        let t0 = telemetry.times[0];
+        let b_orb_nt = samples.iter().map(|s| s.b_orb_nt).collect();
+        let sun_orb_unit = samples
+            .iter()
+            .map(|s| s.dcm_teme_to_orb * s.sun_teme_unit)
+            .collect();
         let span_s = telemetry.times[n - 1].seconds_since(&t0) + 2.0 * ENV_TABLE_STEP_S;
         let table_samples = time_grid(&t0, span_s, ENV_TABLE_STEP_S)?
             .iter()

@@ -64,7 +64,7 @@ pub use result::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
     WindowReport, Xi,
 };
-pub use search::{InitialState, fit_attitude, fit_attitude_from, residual_rms_deg_at};
+pub use search::{InitialState, fit_attitude, fit_attitude_from, refine_fit, residual_rms_deg_at};
 pub use settings::{FitSettings, SearchSettings, WindowSettings};
 
 /// Errors of this module (bad input; a fit that does not converge is a [`FitStatus`], not an error).

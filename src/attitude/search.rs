@@ -313,6 +313,45 @@ pub fn fit_attitude_from(
     super::windows::or_windows(input, spacecraft, calibration, settings, fit, Some(initial))
 }
 
+/// A previous fit refined with the same or more data (e.g. Sun directions added to the input), from
+/// its own initial state: one arc when it was one arc, the same windows (each started from the
+/// refined motion of the one before) when it was windowed. `calibration` is best the previous
+/// fit's joint calibration, so that the refinement starts at the previous minimum.
+pub fn refine_fit(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    previous: &AttitudeFit,
+) -> Result<AttitudeFit> {
+    let x = &previous.xi;
+    let initial = InitialState {
+        q_orb_to_body: crate::frames::from_paper_components([
+            x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0,
+        ]),
+        w_rel_body_rad_s: Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians),
+        rods_t: None,
+    };
+    if previous.windows.is_empty() {
+        let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
+        return fit_attitude_from(input, spacecraft, calibration, settings, &initial, total_s);
+    }
+    // The previous window 1's reason starts with why the pass was windowed, up to ": ".
+    let why = previous.windows[0]
+        .reason
+        .split(": ")
+        .next()
+        .unwrap_or_default();
+    super::windows::windowed(
+        input,
+        spacecraft,
+        calibration,
+        settings,
+        &format!("{why}; refined from the previous windowed fit"),
+        Some(&initial),
+    )
+}
+
 /// One arc from a known initial state, no windows.
 pub(super) fn fit_one_arc_from(
     input: &AttitudeInput,

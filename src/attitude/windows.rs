@@ -84,12 +84,31 @@ pub(super) fn or_windows(
     {
         return Ok(single);
     }
+    let why = format!(
+        "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2})",
+        total_s, single.statistics.chi2_reduced, settings.chi2_converged,
+    );
+    windowed(input, spacecraft, calibration, settings, &why, initial)
+}
+
+/// The windowed fit of a pass, `why` it is windowed; window 1 by the global search, or from
+/// `initial` when given. Each further window is refined over arcs growing from half the overlap
+/// even when refining a previous windowed fit: its start moves with the refined motion before it,
+/// and one step over a whole window of a chaotic motion does not converge (seen on the tumbling
+/// orbit: reduced chi2 17 instead of 0.95).
+pub(super) fn windowed(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    why: &str,
+    initial: Option<&InitialState>,
+) -> Result<AttitudeFit> {
+    let w = &settings.windows;
+    let offsets_s = input.offsets_s();
     let windows = plan(&offsets_s, w.length_s, w.overlap_s);
     let why = format!(
-        "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2}): {} windows of {:.0} s overlapping by at least {:.0} s",
-        total_s,
-        single.statistics.chi2_reduced,
-        settings.chi2_converged,
+        "{why}: {} windows of {:.0} s overlapping by at least {:.0} s",
         windows.len(),
         offsets_s[windows[0].1 - 1],
         w.overlap_s

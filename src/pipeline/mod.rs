@@ -12,6 +12,8 @@
 //! `path`, `sha256`); `tle` (`line`, `warning`); `settings`; `data_quality` (see
 //! [`crate::validate::quality::DataQuality`]); `magnetometer` (the magnitude-only calibration, see
 //! [`crate::calibrate::magnetometer`]); `attitude` (the fit, see [`crate::attitude`], with `motion`);
+//! `attitude_sun_term` (see [`SunTermReport`]: whether the photodiodes' Sun directions refined the
+//! fit, and the magnetometer-only fit's figures);
 //! `validation` (`checks`: each `sensor`, `metric`, `unit`, `stats` {`n`, `q50`, `q95`, `max`,
 //! `rms`}, `threshold`, `verdict`; `overall`: `pass` or `fail`; `failed`: the failing sensors);
 //! `history_file`.
@@ -21,6 +23,7 @@ mod context;
 mod magnetometer;
 mod optical;
 mod report;
+mod sun_term;
 
 use std::path::{Path, PathBuf};
 
@@ -31,6 +34,7 @@ pub use checks::{Check, MagResiduals};
 pub use context::{InputFile, PassContext};
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
+pub use sun_term::SunTermReport;
 
 use crate::attitude::output::{AemHeader, write_outputs};
 use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, fit_attitude};
@@ -154,8 +158,10 @@ pub struct PassOutcome {
     pub quality: DataQuality,
     /// Magnitude-only magnetometer calibration.
     pub magnetometer: MagnetometerCalibration,
-    /// The attitude fit.
+    /// The attitude fit (with the Sun term when it was used).
     pub attitude: AttitudeFit,
+    /// What the Sun term did, with the magnetometer-only fit's figures.
+    pub sun_term: SunTermReport,
     /// Magnetometer residuals of the fit.
     pub mag_residuals: MagResiduals,
     /// Photodiode, UV and IR calibration.
@@ -196,9 +202,26 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     progress.step("magnetometer calibration");
     let magcal = calibrate_pass(&ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
-    let attitude = fit_pass(&ctx, &magcal)?;
+    let pass_fit = fit_pass(&ctx, &magcal)?;
     progress.step("optical calibration");
-    let (optical, optical_residuals) = optical::calibrate(&ctx, &attitude)?;
+    let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
+    progress.step("attitude reconstruction with the Sun term");
+    let (refined, sun_term) = sun_term::refine(
+        &ctx,
+        &pass_fit.input,
+        &pass_fit.calibration,
+        &pass_fit.settings,
+        &pass_fit.fit,
+        &optical,
+    )?;
+    let attitude = match refined {
+        Some(fit) => {
+            progress.step("optical calibration with the refined attitude");
+            (optical, optical_residuals) = optical::calibrate(&ctx, &fit)?;
+            fit
+        }
+        None => pass_fit.fit,
+    };
     progress.step("validation");
     let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
     let mut all_checks = vec![checks::attitude_check(&attitude)];
@@ -237,6 +260,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         quality,
         magnetometer: magcal,
         attitude,
+        sun_term,
         mag_residuals,
         optical,
         optical_residuals,
@@ -267,17 +291,26 @@ pub fn default_history_dir(spacecraft: &Path) -> PathBuf {
         .join("history")
 }
 
+/// The magnetometer-only fit of a pass with what a refinement of it needs.
+struct PassFit {
+    input: AttitudeInput,
+    calibration: MagCalibration,
+    settings: FitSettings,
+    fit: AttitudeFit,
+}
+
 /// The attitude fit, starting from the magnitude-only calibration, with the joint refinement of bias
 /// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
 /// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
-fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<AttitudeFit> {
-    let input =
-        AttitudeInput::from_telemetry(&ctx.environment_model(), &ctx.telemetry).map_err(|e| {
-            PipelineError::Step {
-                step: "attitude input",
-                reason: format!("{}: {e}", ctx.telemetry_path.display()),
-            }
-        })?;
+fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<PassFit> {
+    let step = |step: &'static str| {
+        move |e: crate::attitude::AttitudeError| PipelineError::Step {
+            step,
+            reason: format!("{}: {e}", ctx.telemetry_path.display()),
+        }
+    };
+    let input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
+        .map_err(step("attitude input"))?;
     // The magnitude-only bias starts the joint refinement; the matrix starts from identity, because
     // the fit refines a lower-triangular correction (sensor x axis exact, the usual convention of
     // axis non-orthogonality), which the symmetric S of the magnitude-only fit is not.
@@ -292,11 +325,13 @@ fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<Attit
         joint_calibration: true,
         ..FitSettings::default()
     };
-    fit_attitude(&input, &ctx.spacecraft, &calibration, &settings).map_err(|e| {
-        PipelineError::Step {
-            step: "attitude reconstruction",
-            reason: format!("{}: {e}", ctx.telemetry_path.display()),
-        }
+    let fit = fit_attitude(&input, &ctx.spacecraft, &calibration, &settings)
+        .map_err(step("attitude reconstruction"))?;
+    Ok(PassFit {
+        input,
+        calibration,
+        settings,
+        fit,
     })
 }
 
@@ -380,6 +415,7 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "data_quality": o.quality,
         "magnetometer": o.magnetometer,
         "attitude": o.attitude,
+        "attitude_sun_term": o.sun_term,
         "photodiodes": o.optical.photodiodes,
         "uv": o.optical.uv,
         "ir": o.optical.ir,

@@ -1,0 +1,132 @@
+//! The Sun term of the attitude fit inside a pass: the photodiodes, calibrated against the
+//! magnetometer-only attitude, give Sun directions in body axes; the fit is refined with them
+//! (issue 5: over a short fast tumble the field hardly turns in the orbital frame and the rotation
+//! about it is weakly observable from the magnetometer alone) and the optical calibration is run
+//! again with the refined attitude.
+//!
+//! The magnetometer-only fit is kept in the result (`attitude_sun_term`) as the independent check:
+//! the refined attitude has seen the photodiodes, so their validation against it is no longer
+//! independent of them, while the UV sensor and the IR horizon sensor still are.
+
+use serde::Serialize;
+
+use super::context::PassContext;
+use super::{PipelineError, Result};
+use crate::attitude::{
+    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, SunObservation, refine_fit,
+};
+use crate::calibrate::optical::OpticalCalibration;
+use crate::frames::from_paper_components;
+
+/// Fewest Sun directions worth a refinement (below, a handful of samples could not change the fit
+/// but could pull it with an outlier).
+pub const MIN_SUN_OBSERVATIONS: usize = 10;
+
+/// What the Sun term did, in `result.json` under `attitude_sun_term`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SunTermReport {
+    /// Sun directions from the calibrated photodiodes offered to the fit.
+    pub observations: usize,
+    /// True when the refined fit (with the Sun term) is the pass's attitude.
+    pub used: bool,
+    /// Why it is used or not.
+    pub reason: String,
+    /// The magnetometer-only fit: status.
+    pub magnetometer_only_status: FitStatus,
+    /// Its reduced chi-square.
+    pub magnetometer_only_chi2_reduced: f64,
+    /// Its field-direction residual rms, deg.
+    pub magnetometer_only_residual_rms_deg: f64,
+    /// RMS over the pass of the angle between the magnetometer-only and the refined attitude, deg.
+    pub change_rms_deg: Option<f64>,
+}
+
+/// The refined fit when the Sun term helps, with the report; `None` for the fit when it is not used.
+pub fn refine(
+    ctx: &PassContext,
+    input: &AttitudeInput,
+    start_calibration: &MagCalibration,
+    settings: &FitSettings,
+    fit: &AttitudeFit,
+    optical: &OpticalCalibration,
+) -> Result<(Option<AttitudeFit>, SunTermReport)> {
+    let observations = &optical.sun_direction.observations;
+    let mut report = SunTermReport {
+        observations: observations.len(),
+        used: false,
+        reason: String::new(),
+        magnetometer_only_status: fit.status,
+        magnetometer_only_chi2_reduced: fit.statistics.chi2_reduced,
+        magnetometer_only_residual_rms_deg: fit.statistics.residual_rms_deg,
+        change_rms_deg: None,
+    };
+    if observations.len() < MIN_SUN_OBSERVATIONS {
+        report.reason = format!(
+            "{} Sun directions from the photodiodes, fewer than {MIN_SUN_OBSERVATIONS}",
+            observations.len()
+        );
+        return Ok((None, report));
+    }
+    if fit.status != FitStatus::Converged {
+        report.reason = format!(
+            "the magnetometer-only fit is {:?}: no refinement from it",
+            fit.status
+        );
+        return Ok((None, report));
+    }
+    let mut with_sun = input.clone();
+    with_sun.sun_body = vec![None; input.times.len()];
+    for o in observations {
+        if let Some(slot) = with_sun.sun_body.get_mut(o.index) {
+            *slot = Some(SunObservation {
+                sun_body_unit: o.sun_body_unit,
+                sigma_rad: o.sigma_rad,
+            });
+        }
+    }
+    // Start at the previous minimum: its joint calibration as the initial one.
+    let calibration = match &fit.calibration {
+        Some(c) => MagCalibration {
+            matrix: nalgebra::Matrix3::from_fn(|r, k| c.matrix[r][k]),
+            bias_nt: nalgebra::Vector3::from(c.bias_nt),
+            ..start_calibration.clone()
+        },
+        None => start_calibration.clone(),
+    };
+    let refined =
+        refine_fit(&with_sun, &ctx.spacecraft, &calibration, settings, fit).map_err(|e| {
+            PipelineError::Step {
+                step: "attitude reconstruction with the Sun term",
+                reason: format!("{}: {e}", ctx.telemetry_path.display()),
+            }
+        })?;
+    let n = fit.history.len().min(refined.history.len()).max(1);
+    let sum_sq: f64 = fit
+        .history
+        .iter()
+        .zip(&refined.history)
+        .map(|(a, b)| {
+            from_paper_components(a.q_orb_to_body)
+                .angle_to(&from_paper_components(b.q_orb_to_body))
+                .to_degrees()
+                .powi(2)
+        })
+        .sum();
+    report.change_rms_deg = Some((sum_sq / n as f64).sqrt());
+    if refined.status == FitStatus::Converged {
+        report.used = true;
+        report.reason = format!(
+            "{} Sun directions added: reduced chi2 {:.2}, Sun residual rms {:.2} deg",
+            refined.statistics.sun_samples,
+            refined.statistics.chi2_reduced,
+            refined.statistics.sun_residual_rms_deg.unwrap_or(f64::NAN)
+        );
+        Ok((Some(refined), report))
+    } else {
+        report.reason = format!(
+            "the fit with the Sun term is {:?} (reduced chi2 {:.2}): the magnetometer-only fit is kept",
+            refined.status, refined.statistics.chi2_reduced
+        );
+        Ok((None, report))
+    }
+}
