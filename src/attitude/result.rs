@@ -82,6 +82,11 @@ pub struct FitStatistics {
     pub attitude_sigma_mean_deg: f64,
     /// Max, deg.
     pub attitude_sigma_max_deg: f64,
+    /// Factor the attitude sigmas were multiplied by (1 for one arc): for windows, the rms of the
+    /// neighbouring windows' attitude disagreement over their overlaps over the rms of their
+    /// combined sigmas, when above 1 (the fit's model error, which the linearised covariance does
+    /// not see, shows there).
+    pub sigma_inflation: f64,
 }
 
 /// The global search.

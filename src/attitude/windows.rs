@@ -247,6 +247,7 @@ fn stitch(
             i => (windows[i].0 + windows[i - 1].1).div_ceil(2),
         })
         .collect();
+    let inflation = overlap_inflation(windows, &fits);
     let mut history = Vec::with_capacity(n);
     let (mut mag_deg, mut sun_deg) = (vec![], vec![]);
     for (i, fit) in fits.iter().enumerate() {
@@ -254,7 +255,8 @@ fn stitch(
         let (c, bias) = window_calibration(fit, cal);
         let d_t = cal.dcm_body_to_mag.transpose();
         for k in cuts[i]..cuts[i + 1] {
-            let h = fit.history[k - first].clone();
+            let mut h = fit.history[k - first].clone();
+            h.sigma_deg *= inflation;
             let a = from_paper_components(h.q_orb_to_body);
             if let Some(m) = input.reading(k) {
                 mag_deg.push(
@@ -300,6 +302,7 @@ fn stitch(
             .fold(0.0, f64::max),
         attitude_sigma_mean_deg: sigmas.iter().sum::<f64>() / sigmas.len().max(1) as f64,
         attitude_sigma_max_deg: sigmas.iter().copied().fold(0.0, f64::max),
+        sigma_inflation: inflation,
     };
     let reports: Vec<WindowReport> = fits
         .iter()
@@ -347,6 +350,33 @@ fn stitch(
         windows: reports,
         motion,
         history,
+    }
+}
+
+/// The factor on the attitude sigmas from the overlaps: sqrt(mean d^2 / mean (s_a^2 + s_b^2)) over
+/// every overlap sample, d the angle between the two windows' attitudes and s_a, s_b their sigmas,
+/// when above 1. A lower bound of the true factor: a window starts from the one before, so their
+/// errors are correlated and their disagreement understates them.
+fn overlap_inflation(windows: &[(usize, usize)], fits: &[AttitudeFit]) -> f64 {
+    let (mut d2, mut s2) = (0.0, 0.0);
+    for i in 1..windows.len() {
+        let (a, b) = (&fits[i - 1], &fits[i]);
+        for k in windows[i].0..windows[i - 1].1 {
+            let (ha, hb) = (
+                &a.history[k - windows[i - 1].0],
+                &b.history[k - windows[i].0],
+            );
+            d2 += from_paper_components(ha.q_orb_to_body)
+                .angle_to(&from_paper_components(hb.q_orb_to_body))
+                .to_degrees()
+                .powi(2);
+            s2 += ha.sigma_deg.powi(2) + hb.sigma_deg.powi(2);
+        }
+    }
+    if s2 > 0.0 {
+        (d2 / s2).sqrt().max(1.0)
+    } else {
+        1.0
     }
 }
 
