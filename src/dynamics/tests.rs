@@ -35,6 +35,10 @@ fn spacecraft(
         uv: None,
         ir: None,
         columns: TelemetryColumns::canonical(0),
+        object_name: None,
+        object_id: None,
+        orbit: Default::default(),
+        validation: Default::default(),
     }
 }
 

@@ -7,7 +7,12 @@
 //! # Frames and units
 //! Every vector is in body axes; SI units unless the field name says otherwise.
 
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
 use nalgebra::{Matrix3, Vector3};
+
+use crate::time::Epoch;
 
 pub mod toml_file;
 
@@ -37,6 +42,58 @@ pub struct Spacecraft {
     pub ir: Option<IrHorizonSensor>,
     /// Telemetry column names.
     pub columns: TelemetryColumns,
+    /// OBJECT_NAME of the attitude ephemeris (AEM); `name` when the file gives none.
+    pub object_name: Option<String>,
+    /// OBJECT_ID of the AEM, the international designator (e.g. `2017-049A`); `UNKNOWN` when the
+    /// file gives none.
+    pub object_id: Option<String>,
+    /// `[orbit]`: the spacecraft's own TLE file and its launch.
+    pub orbit: OrbitSources,
+    /// `[validation]`: thresholds that replace the defaults of the pass validation.
+    pub validation: ValidationThresholds,
+}
+
+/// Where a pass's element sets come from, and when the spacecraft was launched.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OrbitSources {
+    /// TLE file of `[orbit] tle`, resolved against the spacecraft file's folder.
+    pub tle: Option<PathBuf>,
+    /// 1-based line of that key in the spacecraft file (0 when absent), for errors.
+    pub tle_line: usize,
+    /// Launch (or deployment) time, from which the damping trend counts its days.
+    pub launch: Option<Epoch>,
+}
+
+/// Validation thresholds on q95 given by the spacecraft file; `None` keeps the default derived from
+/// the sensor noise (see `calval::pipeline`). Each is positive and finite.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ValidationThresholds {
+    /// Magnetometer direction residual, deg.
+    pub magnetometer_direction_deg: Option<f64>,
+    /// Magnetometer magnitude residual, nT.
+    pub magnetometer_magnitude_nt: Option<f64>,
+    /// Photodiode output residual (with the albedo model), counts, every photodiode.
+    pub photodiode_counts: Option<f64>,
+    /// The same for single photodiodes, by name (over `photodiode_counts`).
+    pub photodiode_counts_by_name: BTreeMap<String, f64>,
+    /// UV Sun incidence angle residual, deg.
+    pub uv_angle_deg: Option<f64>,
+    /// IR limb-crossing timing residual, s.
+    pub ir_timing_s: Option<f64>,
+    /// Largest IR miss rate (grazes excluded), fraction in (0, 1].
+    pub ir_miss_rate: Option<f64>,
+    /// Largest reduced chi2 of the attitude fit (by default only its status is judged).
+    pub attitude_chi2_reduced: Option<f64>,
+}
+
+impl ValidationThresholds {
+    /// The photodiode threshold of the file for `name`, counts, if any.
+    pub fn photodiode_counts_for(&self, name: &str) -> Option<f64> {
+        self.photodiode_counts_by_name
+            .get(name)
+            .copied()
+            .or(self.photodiode_counts)
+    }
 }
 
 /// Magnetic material of a hysteresis rod, for the parallelogram loop model.

@@ -217,4 +217,19 @@ pub enum Problem {
         /// Photodiodes described.
         photodiodes: usize,
     },
+    /// A time that does not parse as ISO 8601 UTC.
+    #[error("not an ISO 8601 UTC time: {message}")]
+    BadTime {
+        /// The parser's description.
+        message: String,
+    },
+    /// A key names a photodiode that `[[photodiodes]]` does not define.
+    #[error("no photodiode is named `{name}`")]
+    UnknownPhotodiode {
+        /// The name used.
+        name: String,
+    },
+    /// An empty path.
+    #[error("path is empty")]
+    EmptyPath,
 }

@@ -23,6 +23,9 @@
 //! | `[uv]` | table | no | `axis_body`, `half_angle_deg`, `i0_counts`, `dark_counts`, `noise_counts` as for a photodiode |
 //! | `[ir]` | table | no | `axis_body`, `fov_half_width_deg` in (0, 90], `earth_level_counts` > `space_level_counts` >= 0, `sun_spike_counts` >= 0, `noise_counts` > 0, `atmosphere_height_km` in [0, 200] (default 40) |
 //! | `[telemetry.columns]` | table | no | overrides of the CSV column names: `time`, `mag = [x, y, z]`, `photodiodes = [..]` (one per photodiode), `uv`, `ir` |
+//! | `object_name`, `object_id` | string | no | OBJECT_NAME (default: `name`) and OBJECT_ID (international designator, default `UNKNOWN`) of the AEM; not empty |
+//! | `[orbit]` | table | no | `tle`: the spacecraft's TLE file, relative to this file (used when `calibrate` gets no `--tle`); `launch`: ISO 8601 UTC launch or deployment time (the damping trend counts days from it) |
+//! | `[validation]` | table | no | thresholds on q95 replacing the defaults, each > 0: `magnetometer_direction_deg`, `magnetometer_magnitude_nt`, `photodiode_counts` (every photodiode), `[validation.photodiode_counts_by_name]` (`<photodiode name> = counts`), `uv_angle_deg`, `ir_timing_s`, `ir_miss_rate` in (0, 1], `attitude_chi2_reduced` (none by default: only the fit status) |
 //!
 //! Rods come out in file order: every `[[rods]]` entry, then each group's rods in the order of
 //! its `lengths_mm`. Without `[telemetry.columns]` the columns are `time`, `mag_x`, `mag_y`,
@@ -78,6 +81,7 @@
 //! level). See [`SpacecraftError`] and [`Problem`].
 
 mod error;
+mod pass_keys;
 mod schema;
 mod validate;
 
@@ -113,7 +117,8 @@ impl Spacecraft {
     /// Parses and checks a spacecraft description; `path` only names the file in errors.
     pub fn from_toml_str(text: &str, path: &Path) -> Result<Spacecraft> {
         let (doc, raw): (_, RawSpacecraft) = decode(text).map_err(|f| located_error(path, f))?;
-        validate::build(&raw, text).map_err(|fault| SpacecraftError::BadValue {
+        let dir = path.parent().unwrap_or(Path::new(""));
+        validate::build(&raw, text, dir).map_err(|fault| SpacecraftError::BadValue {
             path: path.to_owned(),
             line: doc.line(fault.span.start),
             key: doc.key_at(&fault.span),

@@ -18,6 +18,8 @@ pub(super) type Num = Spanned<f64>;
 #[serde(deny_unknown_fields, expecting = "a spacecraft description")]
 pub(super) struct RawSpacecraft {
     pub name: Spanned<String>,
+    pub object_name: Option<Spanned<String>>,
+    pub object_id: Option<Spanned<String>>,
     pub inertia_body_kg_m2: Mat3,
     pub magnet: RawMagnet,
     #[serde(default)]
@@ -32,6 +34,8 @@ pub(super) struct RawSpacecraft {
     pub uv: Option<RawUv>,
     pub ir: Option<RawIr>,
     pub telemetry: Option<RawTelemetry>,
+    pub orbit: Option<RawOrbit>,
+    pub validation: Option<RawValidation>,
     /// `[design]`: inputs of the design checks, read and checked by `crate::design`.
     #[serde(default)]
     #[allow(dead_code)]
@@ -134,4 +138,27 @@ pub(super) struct RawColumns {
     pub photodiodes: Option<Spanned<Vec<String>>>,
     pub uv: Option<String>,
     pub ir: Option<String>,
+}
+
+/// `[orbit]`: where the pass's element sets come from, and the launch.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "an [orbit] table")]
+pub(super) struct RawOrbit {
+    pub tle: Option<Spanned<String>>,
+    pub launch: Option<Spanned<String>>,
+}
+
+/// `[validation]`: thresholds on q95 that replace the defaults.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [validation] table")]
+pub(super) struct RawValidation {
+    pub magnetometer_direction_deg: Option<Num>,
+    pub magnetometer_magnitude_nt: Option<Num>,
+    pub photodiode_counts: Option<Num>,
+    #[serde(default)]
+    pub photodiode_counts_by_name: BTreeMap<String, Num>,
+    pub uv_angle_deg: Option<Num>,
+    pub ir_timing_s: Option<Num>,
+    pub ir_miss_rate: Option<Num>,
+    pub attitude_chi2_reduced: Option<Num>,
 }

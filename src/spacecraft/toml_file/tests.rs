@@ -1,6 +1,7 @@
 //! Tests of the spacecraft file: the bundled TNS-0 No. 2 file, every error's line and key, and
 //! the inertia checks under random rotations (in `proptests`).
 
+mod pass_keys;
 mod proptests;
 
 use std::path::{Path, PathBuf};
@@ -97,7 +98,7 @@ pub(super) fn edit(text: &str, old: &str, new: &str) -> String {
 }
 
 /// 1-based line of the one line of `text` that contains `needle`.
-fn line_with(text: &str, needle: &str) -> usize {
+pub(super) fn line_with(text: &str, needle: &str) -> usize {
     let lines: Vec<usize> = (1..)
         .zip(text.lines())
         .filter(|(_, l)| l.contains(needle))
@@ -108,7 +109,7 @@ fn line_with(text: &str, needle: &str) -> usize {
 }
 
 /// Loads `text`, expects an error and checks its line, key and file name.
-fn error_at(text: &str, line: usize, key: &str) -> SpacecraftError {
+pub(super) fn error_at(text: &str, line: usize, key: &str) -> SpacecraftError {
     let err = load(text).expect_err("the file must be rejected");
     assert_eq!(err.line(), Some(line), "line of {err}");
     assert_eq!(err.key(), Some(key), "key of {err}");

@@ -2,11 +2,13 @@
 
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
+use std::path::Path;
 
 use nalgebra::{Matrix3, Vector3};
 use toml::Spanned;
 
 use super::error::Problem;
+use super::pass_keys;
 use super::schema::{Mat3, Num, RawIr, RawMaterial, RawPhotodiode, RawSpacecraft, RawUv, Vec3};
 use crate::io::toml_doc::line_of;
 use crate::spacecraft::{
@@ -33,9 +35,9 @@ pub(super) struct Fault {
     pub problem: Problem,
 }
 
-type Checked<T> = Result<T, Fault>;
+pub(super) type Checked<T> = Result<T, Fault>;
 
-fn fault<T>(value: &Spanned<T>, problem: Problem) -> Fault {
+pub(super) fn fault<T>(value: &Spanned<T>, problem: Problem) -> Fault {
     Fault {
         span: value.span(),
         problem,
@@ -43,7 +45,7 @@ fn fault<T>(value: &Spanned<T>, problem: Problem) -> Fault {
 }
 
 /// A finite number inside `ok`, described by `allowed` for the error.
-fn number(value: &Num, ok: fn(f64) -> bool, allowed: &'static str) -> Checked<f64> {
+pub(super) fn number(value: &Num, ok: fn(f64) -> bool, allowed: &'static str) -> Checked<f64> {
     let x = *value.get_ref();
     if !x.is_finite() {
         return Err(fault(value, Problem::NotFinite { value: x }));
@@ -54,7 +56,7 @@ fn number(value: &Num, ok: fn(f64) -> bool, allowed: &'static str) -> Checked<f6
     Ok(x)
 }
 
-fn positive(value: &Num, allowed: &'static str) -> Checked<f64> {
+pub(super) fn positive(value: &Num, allowed: &'static str) -> Checked<f64> {
     number(value, |x| x > 0.0, allowed)
 }
 
@@ -337,8 +339,9 @@ fn columns(raw: &RawSpacecraft, photodiodes: &[Photodiode]) -> Checked<Telemetry
     Ok(columns)
 }
 
-/// Checks every value of `raw` and builds the model; `text` is the file, for line numbers.
-pub(super) fn build(raw: &RawSpacecraft, text: &str) -> Checked<Spacecraft> {
+/// Checks every value of `raw` and builds the model; `text` is the file, for line numbers, and `dir`
+/// its folder, against which relative paths are resolved.
+pub(super) fn build(raw: &RawSpacecraft, text: &str, dir: &Path) -> Checked<Spacecraft> {
     if raw.name.get_ref().trim().is_empty() {
         return Err(fault(&raw.name, Problem::EmptyName));
     }
@@ -353,6 +356,10 @@ pub(super) fn build(raw: &RawSpacecraft, text: &str) -> Checked<Spacecraft> {
             noise_sigma_nt: positive(&raw.magnetometer.noise_sigma_nt, "(0, inf) nT")?,
         },
         columns: columns(raw, &photodiodes)?,
+        object_name: pass_keys::optional_name(raw.object_name.as_ref())?,
+        object_id: pass_keys::optional_name(raw.object_id.as_ref())?,
+        orbit: pass_keys::orbit(raw.orbit.as_ref(), dir, text)?,
+        validation: pass_keys::validation(raw, &photodiodes)?,
         photodiodes,
         uv: raw.uv.as_ref().map(uv).transpose()?,
         ir: raw.ir.as_ref().map(ir).transpose()?,
