@@ -22,7 +22,7 @@ fn two_orbits(c: &mut Criterion) {
     let inputs = PipelineInputs {
         spacecraft,
         telemetry: dir.path().join("pass/telemetry.csv"),
-        tle: scenario.tle.clone(),
+        tle: Some(scenario.tle.clone()),
         prior: None,
         out_dir: dir.path().join("out"),
         history_dir: Some(dir.path().join("history")),

@@ -2,29 +2,24 @@
 
 use std::path::PathBuf;
 
-use calval::attitude::output::{AemHeader, write_outputs};
+use calval::attitude::output::write_outputs;
 use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration, fit_attitude};
 use calval::environment::EnvironmentModel;
 use calval::geomag::IgrfModel;
 use calval::io::telemetry::Telemetry;
-use calval::orbit::{Orbit, TleFile};
+use calval::orbit::Orbit;
+use calval::pipeline::aem_header;
 use calval::spacecraft::Spacecraft;
 use clap::Args;
 use nalgebra::Vector3;
 
+use super::pass_args::PassArgs;
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct AttitudeArgs {
-    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
-    #[arg(long)]
-    spacecraft: PathBuf,
-    /// Telemetry CSV of the pass.
-    #[arg(long)]
-    telemetry: PathBuf,
-    /// TLE file (the set nearest before the first sample is used).
-    #[arg(long)]
-    tle: PathBuf,
+    #[command(flatten)]
+    pass: PassArgs,
     /// Initial magnetometer bias, nT, sensing axes, as X,Y,Z (default: the magnitude-only estimate
     /// of paper eq. (4) from zero; the joint refinement then estimates bias and matrix, the matrix
     /// starting from identity).
@@ -36,15 +31,15 @@ pub struct AttitudeArgs {
 }
 
 pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
-    let spacecraft = Spacecraft::read_toml(&args.spacecraft)?;
-    let telemetry = Telemetry::read(&args.telemetry, &spacecraft.columns)?;
+    let spacecraft = Spacecraft::read_toml(&args.pass.spacecraft)?;
+    let telemetry = Telemetry::read(&args.pass.telemetry, &spacecraft.columns)?;
     let Some(first) = telemetry.times.first() else {
         return Err(CliError(format!(
             "{}: no data rows",
-            args.telemetry.display()
+            args.pass.telemetry.display()
         )));
     };
-    let tle = TleFile::read(&args.tle)?;
+    let (_, tle) = args.pass.read_tle(&spacecraft)?;
     let choice = tle.choose_for(first);
     if let Some(w) = &choice.warning {
         eprintln!("calval: warning: {w}");
@@ -53,7 +48,7 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
     let igrf = IgrfModel::igrf14()?;
     let model = EnvironmentModel::new(&orbit, &igrf);
     let input = AttitudeInput::from_telemetry(&model, &telemetry)
-        .map_err(|e| CliError(format!("{}: {e}", args.telemetry.display())))?;
+        .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     let mut calibration = MagCalibration::uncalibrated(
         spacecraft.magnetometer.dcm_body_to_mag,
         spacecraft.magnetometer.noise_sigma_nt,
@@ -74,14 +69,10 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         calibration.bias_nt = b;
     }
     let fit = fit_attitude(&input, &spacecraft, &calibration, &FitSettings::default())
-        .map_err(|e| CliError(format!("{}: {e}", args.telemetry.display())))?;
+        .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError(format!("{}: cannot create: {e}", args.out.display())))?;
-    let header = AemHeader {
-        object_name: spacecraft.name.clone(),
-        object_id: "UNKNOWN".into(),
-        originator: "CALVAL".into(),
-    };
+    let header = aem_header(&spacecraft);
     write_outputs(
         &fit,
         &args.out,

@@ -43,7 +43,7 @@ fn child(telemetry: &Path) -> Result<Outcome, CliError> {
     let inputs = PipelineInputs {
         spacecraft: root().join("calib/tns0-2/spacecraft.toml"),
         telemetry: telemetry.to_owned(),
-        tle: root().join("fixtures/tle/iss-2017.tle"),
+        tle: Some(root().join("fixtures/tle/iss-2017.tle")),
         prior: None,
         out_dir: dir.join("out"),
         history_dir: Some(dir.join("history")),

@@ -11,19 +11,13 @@ use calval::validate::Verdict;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use super::pass_args::PassArgs;
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
-    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
-    #[arg(long)]
-    spacecraft: PathBuf,
-    /// Telemetry CSV of the pass.
-    #[arg(long)]
-    telemetry: PathBuf,
-    /// TLE file (the set nearest before the pass start is used).
-    #[arg(long)]
-    tle: PathBuf,
+    #[command(flatten)]
+    pass: PassArgs,
     /// A previous calibration document to use as the prior (default: the latest earlier pass in the
     /// spacecraft's history).
     #[arg(long)]
@@ -97,9 +91,9 @@ fn outcome_of(o: &PassOutcome, out: &Path) -> Outcome {
 
 pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
     let inputs = PipelineInputs {
-        spacecraft: args.spacecraft.clone(),
-        telemetry: args.telemetry.clone(),
-        tle: args.tle.clone(),
+        spacecraft: args.pass.spacecraft.clone(),
+        telemetry: args.pass.telemetry.clone(),
+        tle: args.pass.tle.clone(),
         prior: args.prior.clone(),
         out_dir: args.out.clone(),
         history_dir: args.history_dir.clone(),
@@ -122,7 +116,7 @@ pub fn demo(out: &Path) -> Result<Outcome, CliError> {
     let inputs = PipelineInputs {
         spacecraft: spacecraft_path,
         telemetry: pass_dir.join("telemetry.csv"),
-        tle: scenario.tle.clone(),
+        tle: Some(scenario.tle.clone()),
         prior: None,
         out_dir: out.to_owned(),
         history_dir: Some(out.join("history")),

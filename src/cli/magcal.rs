@@ -18,19 +18,13 @@ use calval::pipeline::{
 };
 use clap::Args;
 
+use super::pass_args::PassArgs;
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct MagcalArgs {
-    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
-    #[arg(long)]
-    spacecraft: PathBuf,
-    /// Telemetry CSV of the pass.
-    #[arg(long)]
-    telemetry: PathBuf,
-    /// TLE file (the set nearest before the pass start is used).
-    #[arg(long)]
-    tle: PathBuf,
+    #[command(flatten)]
+    pass: PassArgs,
     /// A previous calibration document (JSON) used as a prior.
     #[arg(long)]
     prior: Option<PathBuf>,
@@ -44,17 +38,21 @@ pub struct MagcalArgs {
 
 pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
     let prior = args.prior.as_deref().map(read_prior).transpose()?;
-    let ctx = PassContext::load(&args.spacecraft, &args.telemetry, &args.tle)?;
+    let ctx = PassContext::load(
+        &args.pass.spacecraft,
+        &args.pass.telemetry,
+        args.pass.tle.as_deref(),
+    )?;
     if let Some(w) = &ctx.tle_warning {
         eprintln!("calval: warning: {w}");
     }
     let calibration = calibrate_pass(&ctx, prior.as_ref())?;
-    let document = calibration_document(&ctx, &args.tle, &calibration, args.prior.as_deref());
+    let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
     write_atomic(&args.out, document.to_json().as_bytes())?;
     let folder = args
         .history_dir
         .clone()
-        .unwrap_or_else(|| default_history_dir(&args.spacecraft));
+        .unwrap_or_else(|| default_history_dir(&args.pass.spacecraft));
     let saved = append_to_history(&folder, &ctx, &document)?;
     let m = &document.magnetometer;
     println!(

@@ -8,6 +8,7 @@ mod design;
 mod env;
 mod magcal;
 mod optical;
+mod pass_args;
 mod simulate;
 
 use std::path::PathBuf;
@@ -78,10 +79,9 @@ enum Command {
     Magcal(magcal::MagcalArgs),
     /// Attitude reconstruction of a pass: DIR/attitude.csv, attitude.json, attitude.aem.
     Attitude(attitude::AttitudeArgs),
-    /// The main job on the bundled TNS-0 No. 2 data: simulate the steady pass and calibrate it, into reports/demo/.
     /// Photodiode, UV and IR calibration of a pass against a reconstructed attitude (JSON).
     Optical(optical::OpticalArgs),
-    /// The main job on the bundled TNS-0 No. 2 data, written under reports/demo/.
+    /// The main job on the bundled TNS-0 No. 2 data: simulate the steady pass and calibrate it, into reports/demo/.
     Demo {
         /// Output folder.
         #[arg(long, default_value = "reports/demo")]

@@ -11,24 +11,18 @@ use calval::environment::{EnvironmentError, EnvironmentModel};
 use calval::geomag::IgrfModel;
 use calval::io::telemetry::Telemetry;
 use calval::io::write_atomic;
-use calval::orbit::{Orbit, TleFile};
+use calval::orbit::Orbit;
 use calval::sensors::albedo::DEFAULT_ALBEDO;
 use calval::spacecraft::Spacecraft;
 use clap::Args;
 
+use super::pass_args::PassArgs;
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct OpticalArgs {
-    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
-    #[arg(long)]
-    spacecraft: PathBuf,
-    /// Telemetry CSV.
-    #[arg(long)]
-    telemetry: PathBuf,
-    /// TLE file (the set nearest before the first telemetry time is used).
-    #[arg(long)]
-    tle: PathBuf,
+    #[command(flatten)]
+    pass: PassArgs,
     /// Reconstructed attitude CSV: time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s, one row per
     /// telemetry sample (q_orb_to_body, scalar last).
     #[arg(long)]
@@ -49,16 +43,16 @@ pub struct OpticalArgs {
 }
 
 pub fn run(args: &OpticalArgs) -> Result<Outcome, CliError> {
-    let sc = Spacecraft::read_toml(&args.spacecraft)?;
-    let telemetry = Telemetry::read(&args.telemetry, &sc.columns)?;
+    let sc = Spacecraft::read_toml(&args.pass.spacecraft)?;
+    let telemetry = Telemetry::read(&args.pass.telemetry, &sc.columns)?;
     let Some(first) = telemetry.times.first() else {
         return Err(CliError(format!(
             "{}: no telemetry samples",
-            args.telemetry.display()
+            args.pass.telemetry.display()
         )));
     };
     let q_orb_to_body = read_attitude(&args.attitude, &telemetry.times)?;
-    let tle = TleFile::read(&args.tle)?;
+    let (tle_path, tle) = args.pass.read_tle(&sc)?;
     let choice = tle.choose_for(first);
     if let Some(w) = &choice.warning {
         eprintln!("calval: warning: {w}");
@@ -72,7 +66,7 @@ pub fn run(args: &OpticalArgs) -> Result<Outcome, CliError> {
         .map(|t| model.sample(t).map(|s| OpticalSample::from(&s)))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| match e {
-            EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", args.tle.display())),
+            EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle_path.display())),
             other => CliError(other.to_string()),
         })?;
     let mut settings = OpticalSettings::default();

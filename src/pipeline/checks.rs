@@ -5,7 +5,12 @@
 //!   field direction within 1 deg + 4 sigma_dir, sigma_dir = noise / median |B| (the fit's attitude
 //!   budget plus the noise);
 //! - magnetometer magnitude: q95 of | |B_cal| - |B_IGRF| | within 250 nT + 4 noise (IGRF omits the
-//!   crust and the external fields, a few hundred nT in low orbit).
+//!   crust and the external fields, a few hundred nT in low orbit);
+//! - attitude: the fit's status only (converged passes), unless the spacecraft file sets
+//!   `validation.attitude_chi2_reduced`.
+//!
+//! The spacecraft file's `[validation]` table replaces any of them; each check records the value used
+//! and its [`ThresholdSource`].
 
 use nalgebra::{Matrix3, Vector3};
 use serde::Serialize;
@@ -23,6 +28,45 @@ pub const MAGNITUDE_BASE_NT: f64 = 250.0;
 /// Noise multiple in the thresholds.
 pub const NOISE_MULTIPLE: f64 = 4.0;
 
+/// Where a threshold comes from (`threshold_source` in `result.json`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum ThresholdSource {
+    /// The spacecraft file's `[validation]` table.
+    #[serde(rename = "spacecraft file")]
+    SpacecraftFile,
+    /// The default derived from the sensor noise (and the pass).
+    #[serde(rename = "default from sensor noise")]
+    SensorNoise,
+    /// A fixed default.
+    #[serde(rename = "default")]
+    Default,
+}
+
+/// A threshold and where it comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Threshold {
+    /// The value, in the unit of its check.
+    pub value: f64,
+    /// Its source.
+    pub source: ThresholdSource,
+}
+
+impl Threshold {
+    /// The spacecraft file's value when it gives one, else `default()` from `source`.
+    pub fn pick(file: Option<f64>, default: impl FnOnce() -> f64, source: ThresholdSource) -> Self {
+        match file {
+            Some(value) => Self {
+                value,
+                source: ThresholdSource::SpacecraftFile,
+            },
+            None => Self {
+                value: default(),
+                source,
+            },
+        }
+    }
+}
+
 /// One check of one sensor.
 #[derive(Debug, Clone, Serialize)]
 pub struct Check {
@@ -34,8 +78,10 @@ pub struct Check {
     pub unit: String,
     /// Quantiles of the residuals (absent without data).
     pub stats: Option<Quantiles>,
-    /// Threshold on q95.
+    /// Threshold on q95 (`null`: none, the verdict is the attitude fit's status).
     pub threshold: f64,
+    /// Where the threshold comes from.
+    pub threshold_source: ThresholdSource,
     /// Outcome.
     pub verdict: Verdict,
 }
@@ -47,16 +93,17 @@ impl Check {
         metric: &str,
         unit: &str,
         values: impl IntoIterator<Item = f64>,
-        threshold: f64,
+        threshold: Threshold,
     ) -> Self {
         let stats = Quantiles::of(values);
         Self {
             sensor: sensor.into(),
             metric: metric.into(),
             unit: unit.into(),
-            verdict: Verdict::from_q95(stats.as_ref(), threshold),
+            verdict: Verdict::from_q95(stats.as_ref(), threshold.value),
             stats,
-            threshold,
+            threshold: threshold.value,
+            threshold_source: threshold.source,
         }
     }
 }
@@ -134,16 +181,28 @@ pub fn mag_residuals(
 }
 
 /// The attitude fit itself: a fit that did not converge (or is ambiguous or unobservable) fails,
-/// whatever its residuals.
-pub fn attitude_check(fit: &AttitudeFit) -> Check {
+/// whatever its residuals; with `validation.attitude_chi2_reduced` in the spacecraft file, so does
+/// one whose reduced chi2 exceeds it.
+pub fn attitude_check(ctx: &PassContext, fit: &AttitudeFit) -> Check {
     let converged = fit.status == crate::attitude::FitStatus::Converged;
+    let limit = ctx.spacecraft.validation.attitude_chi2_reduced;
+    let stats = Quantiles::of([fit.statistics.chi2_reduced]);
+    let within = match limit {
+        Some(l) => Verdict::from_q95(stats.as_ref(), l) != Verdict::Fail,
+        None => true,
+    };
     Check {
         sensor: "attitude".into(),
         metric: format!("fit status {:?}, reduced chi2", fit.status),
         unit: "1".into(),
-        stats: Quantiles::of([fit.statistics.chi2_reduced]),
-        threshold: f64::NAN,
-        verdict: if converged {
+        stats,
+        threshold: limit.unwrap_or(f64::NAN),
+        threshold_source: if limit.is_some() {
+            ThresholdSource::SpacecraftFile
+        } else {
+            ThresholdSource::Default
+        },
+        verdict: if converged && within {
             Verdict::Pass
         } else {
             Verdict::Fail
@@ -157,20 +216,30 @@ pub fn magnetometer_checks(ctx: &PassContext, res: &MagResiduals) -> Vec<Check> 
     let median_b =
         Quantiles::of(ctx.env.iter().map(|e| e.b_teme_nt.norm())).map_or(30_000.0, |q| q.q50);
     let sigma_dir_deg = (noise / median_b).to_degrees();
+    let file = &ctx.spacecraft.validation;
+    let noise_based = ThresholdSource::SensorNoise;
     vec![
         Check::q95(
             "magnetometer",
             "direction residual",
             "deg",
             res.direction_deg.iter().copied(),
-            DIRECTION_BASE_DEG + NOISE_MULTIPLE * sigma_dir_deg,
+            Threshold::pick(
+                file.magnetometer_direction_deg,
+                || DIRECTION_BASE_DEG + NOISE_MULTIPLE * sigma_dir_deg,
+                noise_based,
+            ),
         ),
         Check::q95(
             "magnetometer",
             "magnitude residual",
             "nT",
             res.magnitude_nt.iter().map(|m| m.abs()),
-            MAGNITUDE_BASE_NT + NOISE_MULTIPLE * noise,
+            Threshold::pick(
+                file.magnetometer_magnitude_nt,
+                || MAGNITUDE_BASE_NT + NOISE_MULTIPLE * noise,
+                noise_based,
+            ),
         ),
     ]
 }

@@ -45,6 +45,8 @@ pub struct PassContext {
     pub telemetry: Telemetry,
     /// Its file.
     pub telemetry_path: PathBuf,
+    /// The TLE file used: the one given, else the spacecraft file's `[orbit] tle`.
+    pub tle_path: PathBuf,
     /// The orbit of the element set chosen for the pass.
     pub orbit: Orbit,
     /// The field model.
@@ -59,16 +61,41 @@ pub struct PassContext {
     pub inputs: Vec<InputFile>,
 }
 
+/// The TLE file of a pass: `given` (a `--tle` argument) when present, else the spacecraft file's
+/// `[orbit] tle`; an error when neither names one. A file named by the spacecraft file that cannot
+/// be read or parsed is reported at that key's line of `spacecraft_path`.
+pub fn read_tle(
+    given: Option<&Path>,
+    spacecraft: &Spacecraft,
+    spacecraft_path: &Path,
+) -> Result<(PathBuf, TleFile)> {
+    if let Some(path) = given {
+        return Ok((path.to_owned(), TleFile::read(path)?));
+    }
+    let Some(path) = &spacecraft.orbit.tle else {
+        return Err(PipelineError::NoTle {
+            spacecraft: spacecraft_path.to_owned(),
+        });
+    };
+    let file = TleFile::read(path).map_err(|source| PipelineError::SpacecraftTle {
+        spacecraft: spacecraft_path.to_owned(),
+        line: spacecraft.orbit.tle_line,
+        source,
+    })?;
+    Ok((path.clone(), file))
+}
+
 impl PassContext {
-    /// Reads and checks the inputs and samples the environment.
-    pub fn load(spacecraft: &Path, telemetry: &Path, tle: &Path) -> Result<Self> {
+    /// Reads and checks the inputs and samples the environment; without `tle`, the spacecraft
+    /// file's `[orbit] tle` is used.
+    pub fn load(spacecraft: &Path, telemetry: &Path, tle: Option<&Path>) -> Result<Self> {
         let sc = Spacecraft::read_toml(spacecraft)?;
         let t = Telemetry::read(telemetry, &sc.columns)?;
         let first = *t.times.first().ok_or_else(|| PipelineError::Input {
             path: telemetry.to_owned(),
             reason: "no data rows".into(),
         })?;
-        let file = TleFile::read(tle)?;
+        let (tle, file) = read_tle(tle, &sc, spacecraft)?;
         let choice = file.choose_for(&first);
         let orbit = Orbit::new(choice.set)?;
         let (tle_line, tle_warning) = (choice.set.line_no, choice.warning.clone());
@@ -83,13 +110,14 @@ impl PassContext {
         let inputs = vec![
             InputFile::hash(spacecraft)?,
             InputFile::hash(telemetry)?,
-            InputFile::hash(tle)?,
+            InputFile::hash(&tle)?,
         ];
         Ok(Self {
             spacecraft: sc,
             spacecraft_path: spacecraft.to_owned(),
             telemetry: t,
             telemetry_path: telemetry.to_owned(),
+            tle_path: tle,
             orbit,
             igrf,
             env,

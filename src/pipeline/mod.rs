@@ -27,8 +27,8 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use thiserror::Error;
 
-pub use checks::{Check, MagResiduals};
-pub use context::{InputFile, PassContext};
+pub use checks::{Check, MagResiduals, Threshold, ThresholdSource};
+pub use context::{InputFile, PassContext, read_tle};
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
 
@@ -74,6 +74,25 @@ pub enum PipelineError {
     /// The environment.
     #[error(transparent)]
     Environment(#[from] crate::environment::EnvironmentError),
+    /// No TLE file was given and the spacecraft file names none.
+    #[error(
+        "{}: no TLE file: the spacecraft file has no `[orbit] tle` key and none was given (--tle)",
+        spacecraft.display()
+    )]
+    NoTle {
+        /// The spacecraft file.
+        spacecraft: PathBuf,
+    },
+    /// The TLE file named by the spacecraft file's `[orbit] tle` is unusable.
+    #[error("{}:{line}: key `orbit.tle`: {source}", spacecraft.display())]
+    SpacecraftTle {
+        /// The spacecraft file.
+        spacecraft: PathBuf,
+        /// 1-based line of the key.
+        line: usize,
+        /// What is wrong with the TLE file (it names the file).
+        source: crate::orbit::OrbitError,
+    },
     /// A step failed.
     #[error("{step}: {reason}")]
     Step {
@@ -97,8 +116,8 @@ pub struct PipelineInputs {
     pub spacecraft: PathBuf,
     /// Telemetry CSV.
     pub telemetry: PathBuf,
-    /// TLE file.
-    pub tle: PathBuf,
+    /// TLE file (else the spacecraft file's `[orbit] tle`).
+    pub tle: Option<PathBuf>,
     /// A previous calibration to use as the prior (else the latest earlier one in the history).
     pub prior: Option<PathBuf>,
     /// Output folder.
@@ -173,7 +192,7 @@ pub struct PassOutcome {
 /// Runs a pass end to end and writes its outputs.
 pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassOutcome> {
     progress.step("reading inputs and sampling orbit, field and Sun");
-    let ctx = PassContext::load(&inputs.spacecraft, &inputs.telemetry, &inputs.tle)?;
+    let ctx = PassContext::load(&inputs.spacecraft, &inputs.telemetry, inputs.tle.as_deref())?;
     let columns = &ctx.spacecraft.columns;
     let names: Vec<String> = columns
         .mag
@@ -201,7 +220,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     let (optical, optical_residuals) = optical::calibrate(&ctx, &attitude)?;
     progress.step("validation");
     let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
-    let mut all_checks = vec![checks::attitude_check(&attitude)];
+    let mut all_checks = vec![checks::attitude_check(&ctx, &attitude)];
     all_checks.extend(checks::magnetometer_checks(&ctx, &mag_residuals));
     all_checks.extend(optical::checks(
         &ctx,
@@ -215,11 +234,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         path: inputs.out_dir.clone(),
         source,
     })?;
-    let header = AemHeader {
-        object_name: ctx.spacecraft.name.clone(),
-        object_id: "UNKNOWN".into(),
-        originator: "CALVAL".into(),
-    };
+    let header = aem_header(&ctx.spacecraft);
     write_outputs(
         &attitude,
         &inputs.out_dir,
@@ -230,7 +245,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         step: "attitude outputs",
         reason: e.to_string(),
     })?;
-    let doc = calibration_document(&ctx, &inputs.tle, &magcal, prior_path.as_deref());
+    let doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     let history_file = append_to_history(&history_dir, &ctx, &doc)?;
     let mut outcome = PassOutcome {
         ctx,
@@ -256,6 +271,16 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     crate::io::write_atomic(&inputs.out_dir.join("report.html"), html.as_bytes())?;
     outcome.validation.failed.sort();
     Ok(outcome)
+}
+
+/// The AEM identification of a spacecraft: its file's `object_name` (else `name`) and `object_id`
+/// (else `UNKNOWN`).
+pub fn aem_header(sc: &crate::spacecraft::Spacecraft) -> AemHeader {
+    AemHeader {
+        object_name: sc.object_name.clone().unwrap_or_else(|| sc.name.clone()),
+        object_id: sc.object_id.clone().unwrap_or_else(|| "UNKNOWN".into()),
+        originator: "CALVAL".into(),
+    }
 }
 
 /// The history folder of a spacecraft file: `history/` beside it.
@@ -322,7 +347,6 @@ fn validate(checks: Vec<Check>) -> Validation {
 /// The calibration document of a pass, as written into the history.
 pub fn calibration_document(
     ctx: &PassContext,
-    tle: &Path,
     magcal: &MagnetometerCalibration,
     prior: Option<&Path>,
 ) -> CalibrationDocument {
@@ -334,7 +358,7 @@ pub fn calibration_document(
             start: times[0].to_iso8601_ms(),
             end: times[times.len() - 1].to_iso8601_ms(),
             telemetry: ctx.telemetry_path.display().to_string(),
-            tle: tle.display().to_string(),
+            tle: ctx.tle_path.display().to_string(),
             prior: prior.map(|p| p.display().to_string()),
             calval_version: env!("CARGO_PKG_VERSION").to_owned(),
         },

@@ -3,7 +3,7 @@
 
 use nalgebra::UnitQuaternion;
 
-use super::checks::{Check, NOISE_MULTIPLE};
+use super::checks::{Check, NOISE_MULTIPLE, Threshold, ThresholdSource};
 use super::context::PassContext;
 use super::{PipelineError, Result};
 use crate::attitude::AttitudeFit;
@@ -120,6 +120,7 @@ pub fn checks(
     r: &OpticalResiduals,
 ) -> Vec<Check> {
     let sc = &ctx.spacecraft;
+    let file = &sc.validation;
     let tm = &ctx.telemetry;
     let mut out = Vec::new();
     for (p, pd) in sc.photodiodes.iter().enumerate() {
@@ -128,8 +129,14 @@ pub fn checks(
             .iter()
             .map(|row| row.get(p).copied().flatten().unwrap_or(f64::NAN))
             .collect();
-        let threshold = NOISE_MULTIPLE * pd.noise_counts
-            + PD_I0_FRACTION * cal.photodiodes[p].i0.max(pd.i0_counts);
+        let threshold = Threshold::pick(
+            file.photodiode_counts_for(&pd.name),
+            || {
+                NOISE_MULTIPLE * pd.noise_counts
+                    + PD_I0_FRACTION * cal.photodiodes[p].i0.max(pd.i0_counts)
+            },
+            ThresholdSource::SensorNoise,
+        );
         let abs = |pred: &[f64]| {
             measured
                 .iter()
@@ -160,11 +167,15 @@ pub fn checks(
             "Sun angle residual",
             "deg",
             r.uv_angle_deg.iter().map(|(m, q)| (m - q).abs()),
-            UV_ANGLE_DEG,
+            Threshold::pick(file.uv_angle_deg, || UV_ANGLE_DEG, ThresholdSource::Default),
         ));
     }
     if let (Some(_), Some(ir)) = (&sc.ir, &cal.ir) {
-        let threshold_s = ir_timing_threshold_s(ctx, fit, cal);
+        let threshold_s = Threshold::pick(
+            file.ir_timing_s,
+            || ir_timing_threshold_s(ctx, fit, cal),
+            ThresholdSource::SensorNoise,
+        );
         out.push(Check::q95(
             "ir",
             "crossing timing residual",
@@ -187,7 +198,11 @@ pub fn checks(
             "crossing miss rate (grazes excluded)",
             "fraction",
             [rate],
-            1.0 - IR_MATCH_RATE_MIN,
+            Threshold::pick(
+                file.ir_miss_rate,
+                || 1.0 - IR_MATCH_RATE_MIN,
+                ThresholdSource::Default,
+            ),
         ));
     }
     out
