@@ -4,15 +4,21 @@
 //!
 //! # Model
 //! |w|(t) = w_launch + slope t, t in days since launch, by weighted least squares (weights 1/sigma^2
-//! when every pass gives a sigma, else equal weights with sigma estimated from the residuals). The
+//! when every pass gives a sigma, else equal weights with sigma estimated from the residuals). With
+//! weights, the covariance is scaled by the reduced chi2 when that exceeds 1 (the per-pass sigmas,
+//! from each fit's covariance, know nothing of how far the damping is from a line). The
 //! predicted date is where the line reaches the threshold rate; its sigma comes from the fit's
 //! covariance by first-order propagation.
 
 use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
 
+use crate::calibrate::history::CalibrationDocument;
 use crate::report::{Figure, Series};
 use crate::time::Epoch;
+
+/// The body rate taken as magnetic orientation by default, deg/s.
+pub const DEFAULT_THRESHOLD_DEG_S: f64 = 1.0;
 
 /// One pass: when, and how fast the body turned.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -66,6 +72,36 @@ pub enum DampingError {
     },
 }
 
+/// The passes of a calibration history (documents in [`crate::calibrate::history::read_folder`]
+/// order) of spacecraft `spacecraft` whose attitude fit converged: one point per pass start, the
+/// last document of a pass calibrated more than once, days counted from `launch`.
+pub fn points_from_history(
+    docs: &[(std::path::PathBuf, CalibrationDocument)],
+    spacecraft: &str,
+    launch: &Epoch,
+) -> Vec<RatePoint> {
+    let mut by_start: std::collections::BTreeMap<Epoch, RatePoint> = Default::default();
+    for (_, doc) in docs {
+        let Some(a) = &doc.attitude else { continue };
+        let Ok(start) = Epoch::parse_iso8601(&doc.pass.start) else {
+            continue;
+        };
+        if doc.pass.spacecraft != spacecraft || a.status != "converged" {
+            continue;
+        }
+        by_start.insert(
+            start,
+            RatePoint {
+                pass: doc.pass.start.clone(),
+                days_since_launch: start.seconds_since(launch) / 86_400.0,
+                rate_deg_s: a.rate_norm_mean_deg_s,
+                rate_sigma_deg_s: a.rate_norm_sigma_deg_s,
+            },
+        );
+    }
+    by_start.into_values().collect()
+}
+
 /// Fits the trend.
 pub fn fit(
     passes: Vec<RatePoint>,
@@ -105,7 +141,16 @@ pub fn fit(
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
     let dof = (passes.len() as f64 - 2.0).max(1.0);
     let cov = if all_sigma {
-        n_inv
+        let chi2: f64 = passes
+            .iter()
+            .zip(&residuals)
+            .map(|(p, r)| weight(p) * r * r)
+            .sum();
+        if passes.len() > 2 {
+            n_inv * (chi2 / dof).max(1.0)
+        } else {
+            n_inv
+        }
     } else {
         n_inv * (rss / dof)
     };
@@ -221,6 +266,23 @@ mod tests {
         .collect();
         let f = fit(passes, 1.0, &launch()).unwrap();
         assert!(f.slope_sigma_deg_s_per_day > 0.0 && f.orientation_day_sigma.unwrap() > 0.0);
+        // Per-pass sigmas far below the scatter about the line: the scatter sets the 1-sigma.
+        let tight: Vec<RatePoint> = [
+            (2.0, 75.0),
+            (6.0, 67.0),
+            (11.0, 54.0),
+            (20.0, 38.0),
+            (30.0, 13.0),
+        ]
+        .iter()
+        .map(|&(d, r)| RatePoint {
+            rate_sigma_deg_s: Some(1e-4),
+            ..point(d, r)
+        })
+        .collect();
+        let g = fit(tight, 1.0, &launch()).unwrap();
+        let ratio = g.slope_sigma_deg_s_per_day / f.slope_sigma_deg_s_per_day;
+        assert!((ratio - 1.0).abs() < 1e-9, "sigma ratio {ratio}");
         assert!(matches!(
             fit(vec![point(3.0, 50.0), point(3.0, 40.0)], 1.0, &launch()),
             Err(DampingError::TooFewPasses { found: 1 })

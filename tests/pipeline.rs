@@ -32,19 +32,45 @@ fn simulate_into(name: &str, dir: &Path) -> serde_json::Value {
 }
 
 fn calibrate(dir: &Path, spacecraft: &Path, telemetry: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_calval"))
-        .args(["calibrate", "--spacecraft"])
+    calibrate_with(
+        dir,
+        spacecraft,
+        telemetry,
+        Some(&root().join("fixtures/tle/iss-2017.tle")),
+    )
+}
+
+/// `calval calibrate` into `dir/out` with the history in `dir/history`; without `tle`, no `--tle`.
+fn calibrate_with(dir: &Path, spacecraft: &Path, telemetry: &Path, tle: Option<&Path>) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_calval"));
+    c.args(["calibrate", "--spacecraft"])
         .arg(spacecraft)
         .arg("--telemetry")
-        .arg(telemetry)
-        .arg("--tle")
-        .arg(root().join("fixtures/tle/iss-2017.tle"))
-        .arg("--out")
+        .arg(telemetry);
+    if let Some(tle) = tle {
+        c.arg("--tle").arg(tle);
+    }
+    c.arg("--out")
         .arg(dir.join("out"))
         .arg("--history-dir")
         .arg(dir.join("history"))
         .output()
         .unwrap()
+}
+
+/// The bundled spacecraft file with its `[orbit] tle` made absolute (so that a copy in a temporary
+/// folder still finds it) and `extra` appended.
+fn spacecraft_copy(dir: &Path, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(spacecraft_path()).unwrap();
+    let tle = root().join("fixtures/tle/iss-2017.tle");
+    let text = text.replacen(
+        "tle = \"../../fixtures/tle/iss-2017.tle\"",
+        &format!("tle = {:?}", tle.display().to_string()),
+        1,
+    );
+    let path = dir.join("spacecraft.toml");
+    std::fs::write(&path, format!("{text}{extra}")).unwrap();
+    path
 }
 
 fn attitude_rms_error_deg(out: &Path, truth: &serde_json::Value) -> f64 {
@@ -293,4 +319,116 @@ fn small_passes_end_to_end_agree_with_the_truth() {
             "{name}: attitude error rms {rms:.3} deg"
         );
     }
+}
+
+fn read_result(out: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn spacecraft_file_thresholds_tle_and_object_name_are_used_and_the_damping_trend_grows() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = spacecraft_copy(
+        dir.path(),
+        "\n[validation]\nmagnetometer_direction_deg = 0.001\n",
+    );
+    let settling = root().join("fixtures/passes/settling-2017-09-24/telemetry.csv");
+    // No --tle: the spacecraft file's [orbit] tle.
+    let o = calibrate_with(dir.path(), &sc, &settling, None);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("validation failed for: magnetometer"),
+        "{stderr}"
+    );
+    let out = dir.path().join("out");
+    let result = read_result(&out);
+    let checks = result["validation"]["checks"].as_array().unwrap();
+    let direction = checks
+        .iter()
+        .find(|c| c["metric"] == "direction residual")
+        .unwrap();
+    assert_eq!(direction["threshold"], 0.001);
+    assert_eq!(direction["threshold_source"], "spacecraft file");
+    assert_eq!(direction["verdict"], "fail");
+    let magnitude = checks
+        .iter()
+        .find(|c| c["metric"] == "magnitude residual")
+        .unwrap();
+    assert_eq!(magnitude["threshold_source"], "default from sensor noise");
+    assert_eq!(magnitude["verdict"], "pass");
+    assert_eq!(result["attitude"]["status"], "converged");
+    assert!(
+        result["inputs"][2]["path"]
+            .as_str()
+            .unwrap()
+            .ends_with("iss-2017.tle")
+    );
+    let aem = std::fs::read_to_string(out.join("attitude.aem")).unwrap();
+    assert!(aem.contains("OBJECT_NAME = TNS-0 No. 2"), "{aem}");
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("needs at least two passes"));
+    assert!(!report.contains("fig-damping"));
+
+    // A second pass into the same history: the report fits the trend over both.
+    let o = calibrate_with(
+        dir.path(),
+        &sc,
+        &root().join("fixtures/passes/fast-tumble-2017-08-19/telemetry.csv"),
+        None,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let report = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(report.contains("<figure id=\"fig-damping\">"));
+    assert!(report.contains("Mean |w| of 2 passes"), "damping text");
+    assert!(report.contains("magnetic orientation"), "orientation date");
+    let history: Vec<serde_json::Value> = std::fs::read_dir(dir.path().join("history"))
+        .unwrap()
+        .map(|e| {
+            serde_json::from_str(&std::fs::read_to_string(e.unwrap().path()).unwrap()).unwrap()
+        })
+        .collect();
+    assert_eq!(history.len(), 2);
+    for h in &history {
+        assert!(h["attitude"]["rate_norm_mean_deg_s"].as_f64().is_some());
+        assert_eq!(h["attitude"]["status"], "converged");
+    }
+}
+
+#[test]
+fn without_a_tle_anywhere_calibrate_exits_2_naming_the_spacecraft_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let telemetry = root().join("fixtures/passes/fast-tumble-2017-08-19/telemetry.csv");
+    let text = std::fs::read_to_string(spacecraft_path()).unwrap();
+    let no_tle: String = text
+        .lines()
+        .filter(|l| !l.starts_with("tle = "))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let sc = dir.path().join("spacecraft.toml");
+    std::fs::write(&sc, no_tle).unwrap();
+    let o = calibrate_with(dir.path(), &sc, &telemetry, None);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("spacecraft.toml: no TLE file") && stderr.contains("--tle"),
+        "{stderr}"
+    );
+
+    // A copy of the bundled file elsewhere: its relative [orbit] tle points nowhere.
+    std::fs::write(&sc, &text).unwrap();
+    let line = text.lines().position(|l| l.starts_with("tle = ")).unwrap() + 1;
+    let o = calibrate_with(dir.path(), &sc, &telemetry, None);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&format!("spacecraft.toml:{line}: key `orbit.tle`")),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("out").exists(), "no outputs");
 }

@@ -1,7 +1,11 @@
 //! A report with figures opens in a real headless browser, is not blank, shows every figure, and
-//! is valid HTML.
+//! is valid HTML: a synthetic report, and the report of `calval calibrate` on a second pass of a
+//! spacecraft's history, which has every figure of a pass and the multi-pass damping trend.
 
 mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
 
 use calval::report::{Block, Figure, Report, Section, Series};
 
@@ -48,4 +52,67 @@ fn the_validity_check_rejects_a_stray_tag() {
     let path = dir.path().join("bad.html");
     std::fs::write(&path, "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>x</title></head><body><div>x</div></span></body></html>").unwrap();
     common::browser::check_html_valid(&path);
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `calval calibrate` of a bundled pass (TLE from the spacecraft file) into `out`, history `history`.
+fn calibrate(pass: &str, out: &Path, history: &Path) {
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .args(["calibrate", "--spacecraft"])
+        .arg(root().join("calib/tns0-2/spacecraft.toml"))
+        .arg("--telemetry")
+        .arg(root().join(format!("fixtures/passes/{pass}/telemetry.csv")))
+        .arg("--out")
+        .arg(out)
+        .arg("--history-dir")
+        .arg(history)
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{pass}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+#[ignore = "needs chromium and tidy; .ci/run installs them and runs this"]
+fn pass_report_with_the_damping_trend_renders_in_chromium_and_validates() {
+    let dir = tempfile::tempdir().unwrap();
+    let history = dir.path().join("history");
+    calibrate(
+        "fast-tumble-2017-08-19",
+        &dir.path().join("first"),
+        &history,
+    );
+    let out = dir.path().join("second");
+    calibrate("settling-2017-09-24", &out, &history);
+    let report = out.join("report.html");
+    let html = std::fs::read_to_string(&report).unwrap();
+    assert!(html.contains("Mean |w| of 2 passes"), "damping fit numbers");
+    common::browser::check_html_valid(&report);
+    common::browser::check_in_browser(
+        &report,
+        &[
+            "fig-mag-raw",
+            "fig-mag-magnitude",
+            "fig-field-direction",
+            "fig-direction-residual",
+            "fig-quaternion",
+            "fig-rates",
+            "fig-z-field",
+            "fig-photodiodes-raw",
+            "fig-pd-pd1",
+            "fig-pd-pd6",
+            "fig-uv-raw",
+            "fig-uv-angle",
+            "fig-ir-raw",
+            "fig-illumination",
+            "fig-damping",
+        ],
+    );
 }

@@ -1,7 +1,10 @@
 //! The calibration document (JSON) and the spacecraft's calibration history.
 //!
-//! A document is `{"magnetometer": {...}, "pass": {...}}`; the `magnetometer` object is described in
-//! [`super::magnetometer`]. The history of a spacecraft is a folder of such documents (by default
+//! A document is `{"magnetometer": {...}, "pass": {...}, "attitude": {...}}`; the `magnetometer`
+//! object is described in [`super::magnetometer`]; `attitude` (written by `calval calibrate`, absent
+//! from `calval magcal`'s documents and from those of earlier versions, which stay readable) holds
+//! the fit's `status` and the pass's mean body rate `rate_norm_mean_deg_s` with its 1-sigma
+//! `rate_norm_sigma_deg_s`, which the damping trend reads. The history of a spacecraft is a folder of such documents (by default
 //! `calib/<spacecraft>/history/`), one per pass, named `magcal_<pass start>.json` with the start as
 //! `YYYY-MM-DDTHH-MM-SS.sssZ` (no colons, sortable). A file there is never overwritten: a second
 //! calibration of the same pass gets a `_2`, `_3`, ... suffix.
@@ -74,6 +77,17 @@ pub struct PassInfo {
     pub calval_version: String,
 }
 
+/// The attitude of a pass, as far as the multi-pass damping trend needs it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PassAttitude {
+    /// The fit's status (`converged`, ...).
+    pub status: String,
+    /// Mean |w| over the pass, deg/s.
+    pub rate_norm_mean_deg_s: f64,
+    /// Its 1-sigma, deg/s (when known).
+    pub rate_norm_sigma_deg_s: Option<f64>,
+}
+
 /// The calibration document of one pass.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationDocument {
@@ -81,6 +95,9 @@ pub struct CalibrationDocument {
     pub magnetometer: MagnetometerCalibration,
     /// The pass it was computed from.
     pub pass: PassInfo,
+    /// The pass's attitude (`calval calibrate` only; absent in older documents).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub attitude: Option<PassAttitude>,
 }
 
 impl CalibrationDocument {
@@ -104,6 +121,41 @@ impl CalibrationDocument {
             column: e.column(),
             reason: e.to_string(),
         })
+    }
+}
+
+/// Every calibration document of a history folder, in file-name order (pass start, then the
+/// `_2`, `_3`, ... of a pass calibrated again), and the `.json` files that could not be read.
+/// A missing folder is an empty history.
+pub fn read_folder(folder: &Path) -> (Vec<(PathBuf, CalibrationDocument)>, Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return (vec![], vec![]);
+    };
+    let mut paths: Vec<PathBuf> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "json"))
+        .collect();
+    paths.sort_by_key(|p| order_key(p));
+    let (mut docs, mut unreadable) = (vec![], vec![]);
+    for p in paths {
+        match CalibrationDocument::read(&p) {
+            Ok(doc) => docs.push((p, doc)),
+            Err(_) => unreadable.push(p),
+        }
+    }
+    (docs, unreadable)
+}
+
+/// Sort key of a history file: its stem without the `_k` suffix, then k (1 without one).
+fn order_key(path: &Path) -> (String, u32) {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    match stem.rsplit_once('_') {
+        Some((head, k)) if k.parse::<u32>().is_ok() => (head.to_owned(), k.parse().unwrap_or(1)),
+        _ => (stem, 1),
     }
 }
 
@@ -193,5 +245,22 @@ mod tests {
             2,
             "no temporary file left"
         );
+    }
+
+    #[test]
+    fn folder_order_puts_recalibrations_after_their_pass() {
+        let p = |name: &str| order_key(Path::new(name));
+        let mut names = [
+            p("magcal_2017-10-02T12-02-27.000Z_10.json"),
+            p("magcal_2017-10-02T12-02-27.000Z_2.json"),
+            p("magcal_2017-10-02T12-02-27.000Z.json"),
+            p("magcal_2017-09-24T10-00-00.000Z.json"),
+        ];
+        names.sort();
+        let ks: Vec<u32> = names.iter().map(|n| n.1).collect();
+        assert_eq!(ks, [1, 1, 2, 10]);
+        assert!(names[0].0.contains("09-24"));
+        let (docs, bad) = read_folder(Path::new("/nonexistent/history"));
+        assert!(docs.is_empty() && bad.is_empty());
     }
 }

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use calval::damping::{RatePoint, figure, fit};
+use calval::damping::{DEFAULT_THRESHOLD_DEG_S, RatePoint, figure, fit};
 use calval::io::write_atomic;
 use calval::time::Epoch;
 use clap::Args;
@@ -18,7 +18,7 @@ pub struct DampingArgs {
     #[arg(long)]
     launch: String,
     /// Rate taken as magnetic orientation, deg/s.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = DEFAULT_THRESHOLD_DEG_S)]
     threshold_deg_s: f64,
     /// Output JSON file (standard output when absent).
     #[arg(long)]

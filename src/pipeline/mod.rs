@@ -18,6 +18,7 @@
 
 mod checks;
 mod context;
+mod damping;
 mod magnetometer;
 mod optical;
 mod report;
@@ -29,12 +30,13 @@ use thiserror::Error;
 
 pub use checks::{Check, MagResiduals, Threshold, ThresholdSource};
 pub use context::{InputFile, PassContext, read_tle};
+pub use damping::DampingTrend;
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
 
 use crate::attitude::output::{AemHeader, write_outputs};
 use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, fit_attitude};
-use crate::calibrate::history::{self, CalibrationDocument, PassInfo};
+use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::validate::Verdict;
 use crate::validate::quality::{self, DataQuality};
@@ -185,6 +187,8 @@ pub struct PassOutcome {
     pub validation: Validation,
     /// Where the calibration went in the history.
     pub history_file: PathBuf,
+    /// The damping trend over the history, this pass included.
+    pub damping: DampingTrend,
     /// The prior used, if any.
     pub prior: Option<PathBuf>,
 }
@@ -245,8 +249,17 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         step: "attitude outputs",
         reason: e.to_string(),
     })?;
-    let doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
+    let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
+    doc.attitude = Some(PassAttitude {
+        status: serde_json::to_value(attitude.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default(),
+        rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
+        rate_norm_sigma_deg_s: attitude.motion.rate_norm_sigma_deg_s,
+    });
     let history_file = append_to_history(&history_dir, &ctx, &doc)?;
+    let damping = damping::trend(&ctx.spacecraft, &history_dir);
     let mut outcome = PassOutcome {
         ctx,
         quality,
@@ -257,6 +270,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         optical_residuals,
         validation,
         history_file,
+        damping,
         prior: prior_path,
     };
     let json = result_json(&outcome, inputs);
@@ -362,6 +376,7 @@ pub fn calibration_document(
             prior: prior.map(|p| p.display().to_string()),
             calval_version: env!("CARGO_PKG_VERSION").to_owned(),
         },
+        attitude: None,
     }
 }
 

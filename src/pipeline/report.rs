@@ -31,6 +31,7 @@ pub fn build(o: &PassOutcome) -> Report {
     report.sections.push(magnetometer(o, &t));
     report.sections.push(attitude(o, &t));
     report.sections.push(optical(o, &t));
+    report.sections.push(super::damping::section(&o.damping));
     report.sections.push(provenance(o));
     report
 }
