@@ -13,8 +13,15 @@
 //! [`crate::validate::quality::DataQuality`]); `magnetometer` (the magnitude-only calibration, see
 //! [`crate::calibrate::magnetometer`]); `attitude` (the fit, see [`crate::attitude`], with `motion`);
 //! `validation` (`checks`: each `sensor`, `metric`, `unit`, `stats` {`n`, `q50`, `q95`, `max`,
-//! `rms`}, `threshold`, `verdict`; `overall`: `pass` or `fail`; `failed`: the failing sensors);
-//! `history_file`.
+//! `rms`}, `threshold`, `threshold_source` (see [`ThresholdSource`]), `verdict`; `overall`: `pass` or
+//! `fail`; `failed`: the failing sensors); `history_file`.
+//!
+//! # The TLE file
+//! The one given, else the spacecraft file's `[orbit] tle` ([`read_tle`]).
+//!
+//! # The report's damping trend
+//! The history folder's passes with a converged attitude, this one included, fitted as by
+//! `calval damping` (see [`DampingTrend`]).
 
 mod checks;
 mod context;
