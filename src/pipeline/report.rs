@@ -272,6 +272,55 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
         header: ["unknown", "value", "1-sigma"].map(String::from).to_vec(),
         rows,
     });
+    let sun = &o.sun_term;
+    s.push(Block::Text(format!(
+        "Sun term: {}. Magnetometer-only fit: {:?}, reduced chi2 {}, residual rms {} deg{}.",
+        sun.reason,
+        sun.magnetometer_only_status,
+        fmt(sun.magnetometer_only_chi2_reduced, 3),
+        fmt(sun.magnetometer_only_residual_rms_deg, 3),
+        sun.change_rms_deg.map_or(String::new(), |d| format!(
+            "; the refined attitude differs from it by {} deg rms",
+            fmt(d, 3)
+        ))
+    )));
+    if let Some(first) = o.attitude.windows.first() {
+        s.push(Block::Text(format!(
+            "Windows: {}. Attitude sigmas inflated {} times from the windows' disagreement over their overlaps.",
+            first.reason,
+            fmt(st.sigma_inflation, 2)
+        )));
+        s.push(Block::Table {
+            header: [
+                "window",
+                "used from",
+                "used to",
+                "status",
+                "samples",
+                "reduced chi2",
+                "residual rms, deg",
+            ]
+            .map(String::from)
+            .to_vec(),
+            rows: o
+                .attitude
+                .windows
+                .iter()
+                .enumerate()
+                .map(|(i, w)| {
+                    vec![
+                        (i + 1).to_string(),
+                        w.used_from.clone(),
+                        w.used_to.clone(),
+                        format!("{:?}", w.status),
+                        w.samples.to_string(),
+                        fmt(w.chi2_reduced, 3),
+                        fmt(w.residual_rms_deg, 3),
+                    ]
+                })
+                .collect(),
+        });
+    }
     let motion = vec![
         vec![
             "Z to field, max / mean, deg".into(),
