@@ -163,10 +163,7 @@ fn search_arc(
 ) -> Result<(SearchReport, Vec<(Track, usize)>)> {
     let s = &ctx.settings.search;
     let arc_end = end_of_arc(ctx, at.arc_s);
-    let direction = Layout {
-        dipole: false,
-        calib: false,
-    };
+    let direction = Layout::MOTION;
     let screen = ctx.problem(&candidate(ctx.input, hints, 1), direction, 0, arc_end)?;
     let mut scored: Vec<(f64, Start)> = (1..=at.candidates)
         .into_par_iter()
@@ -304,10 +301,7 @@ pub(super) fn fit_from(
         calibration_share: super::search::CALIBRATION_ARC_SHARE,
         mirrors: false,
     };
-    let layout = Layout {
-        dipole: false,
-        calib: false,
-    };
+    let layout = Layout::MOTION;
     let track = Track {
         start,
         calib: None,
@@ -387,6 +381,7 @@ fn continuation(
             dipole: last && ctx.settings.fit_dipole_scale,
             calib: ctx.settings.joint_calibration
                 && (last || arc >= at.calibration_share * total_s),
+            time_offset: last && ctx.settings.fit_time_offset,
         };
         let iters = if last {
             ctx.settings.max_iterations

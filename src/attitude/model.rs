@@ -65,7 +65,8 @@ pub fn mul_tf<T: Scalar>(m: &[[T; 3]; 3], v: &[f64; 3]) -> V3<T> {
     [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
 }
 
-fn cross<T: Scalar>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+/// `a x b`.
+pub fn cross<T: Scalar>(a: &V3<T>, b: &V3<T>) -> V3<T> {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],

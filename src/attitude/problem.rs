@@ -5,13 +5,23 @@
 //! `theta = [delta (3), w_rel0 (3), (dipole scale - 1), (bias correction (3), L (6))]`:
 //! `q0 = normalise(1, delta / 2) * q_ref` (a smooth chart around a reference attitude, valid for turns
 //! under 180 deg), `w_rel0` in rad/s, body axes; the calibrated body field is
-//! `D^T (I + L) C0 (B_meas - b0 - db)` with `L` lower triangular (rows l00; l10 l11; l20 l21 l22).
+//! `D^T (I + L) C0 (B_meas - b0 - db)` with `L` lower triangular (rows l00; l10 l11; l20 l21 l22);
+//! then the telemetry time offset `dt` (s, the true time of a sample minus its stamp) when fitted.
+//!
+//! # Time offset
+//! A sample stamped t_k was taken at t_k + dt; its prediction is the motion's there, to second
+//! order: `p(t_k + dt) = p + dt p' + dt^2 / 2 p''` for `p = A v_orb` (the field, its direction or
+//! the Sun), `p' = -w_rel x p + A dv_orb/dt` from the motion (`dv_orb/dt` by central differences
+//! of the environment at the samples) and `p''` by central differences of `p'` between the
+//! neighbouring samples. Valid while |w_rel| |dt| is well under a radian and the sampling resolves
+//! the motion (the first order alone biased a 3 s offset on the steady pass by 11 %: its
+//! oscillation's curvature).
 
 use argmin::core::{Error, Jacobian, Operator};
 use nalgebra::{Const, DMatrix, DVector, Matrix3, Vector3};
 use num_dual::{DualNum, DualSVec64};
 
-use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, dcm, mul_tf};
+use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, cross, dcm, mul_tf};
 use super::{AttitudeInput, MagCalibration, Result};
 
 /// Which unknowns are fitted.
@@ -21,16 +31,29 @@ pub struct Layout {
     pub dipole: bool,
     /// Bias and matrix refinement.
     pub calib: bool,
+    /// Telemetry time offset.
+    pub time_offset: bool,
 }
 
 impl Layout {
+    /// The attitude and rate only.
+    pub const MOTION: Self = Self {
+        dipole: false,
+        calib: false,
+        time_offset: false,
+    };
     /// Parameters that drive the motion.
     pub fn n_dyn(&self) -> usize {
         6 + usize::from(self.dipole)
     }
+    /// Index of the time offset, when fitted.
+    pub fn time_offset_index(&self) -> Option<usize> {
+        self.time_offset
+            .then(|| self.n_dyn() + if self.calib { 9 } else { 0 })
+    }
     /// All parameters.
     pub fn n(&self) -> usize {
-        self.n_dyn() + if self.calib { 9 } else { 0 }
+        self.n_dyn() + if self.calib { 9 } else { 0 } + usize::from(self.time_offset)
     }
 }
 
@@ -61,6 +84,8 @@ struct Block {
     k: usize,
     r: Vector3<f64>,
     kind: Kind,
+    /// Derivative of the prediction with respect to the time offset, sigmas per second.
+    p_dot: Vector3<f64>,
 }
 
 #[derive(Clone, Copy)]
@@ -128,6 +153,88 @@ impl FitProblem<'_> {
         )
     }
 
+    /// The time offset of the parameters, s (0 when not fitted).
+    pub fn time_offset_s(&self, theta: &DVector<f64>) -> f64 {
+        self.layout.time_offset_index().map_or(0.0, |i| theta[i])
+    }
+
+    /// Rate of an orbital-axes series at sample k (central differences; one-sided at the ends).
+    fn rate_orb(&self, series: &[Vector3<f64>], k: usize, unit: bool) -> Vector3<f64> {
+        let (a, b) = (k.max(self.start + 1) - 1, (k + 1).min(self.end - 1));
+        if b <= a {
+            return Vector3::zeros();
+        }
+        let v = |i: usize| {
+            if unit {
+                series[i].normalize()
+            } else {
+                series[i]
+            }
+        };
+        (v(b) - v(a)) / (self.offsets_s[b] - self.offsets_s[a])
+    }
+
+    /// The vector `v_orb` of sample k, its orbital rate, and its sigma, by kind.
+    fn target(&self, k: usize, kind: Kind) -> (Vector3<f64>, Vector3<f64>, f64) {
+        match kind {
+            Kind::Vector { sigma_nt } => (
+                self.input.b_orb_nt[k],
+                self.rate_orb(&self.input.b_orb_nt, k, false),
+                sigma_nt,
+            ),
+            Kind::Direction { sigma_rad } => (
+                self.input.b_orb_nt[k].normalize(),
+                self.rate_orb(&self.input.b_orb_nt, k, true),
+                sigma_rad,
+            ),
+            Kind::Sun { sigma_rad } => (
+                self.input.sun_orb_unit[k],
+                self.rate_orb(&self.input.sun_orb_unit, k, false),
+                sigma_rad,
+            ),
+        }
+    }
+
+    /// `p = A v_orb` of sample k and its rate `p'` along the motion.
+    fn p_and_rate<T: Scalar>(&self, traj: &Trajectory<T>, k: usize, kind: Kind) -> (V3<T>, V3<T>) {
+        let i = k - self.start;
+        let a = dcm(&traj.q_orb_to_body[i]);
+        let (v, v_dot, _) = self.target(k, kind);
+        let p = mul_tf(&a, &v3(&v));
+        let turn = cross(&traj.w_rel_body_rad_s[i], &p);
+        let drift = mul_tf(&a, &v3(&v_dot));
+        (p, [0, 1, 2].map(|r| drift[r] - turn[r]))
+    }
+
+    /// The prediction of sample k at its true time (stamp + `dt`), and its derivative with respect
+    /// to `dt` (module docs).
+    fn predicted<T: Scalar>(
+        &self,
+        traj: &Trajectory<T>,
+        k: usize,
+        kind: Kind,
+        dt: f64,
+    ) -> (V3<T>, V3<T>) {
+        let (p, p_dot) = self.p_and_rate(traj, k, kind);
+        if dt == 0.0 {
+            return (p, p_dot);
+        }
+        let (a, b) = (k.max(self.start + 1) - 1, (k + 1).min(self.end - 1));
+        if b <= a {
+            return ([0, 1, 2].map(|r| p[r] + p_dot[r] * dt), p_dot);
+        }
+        let (pa, pb) = (
+            self.p_and_rate(traj, a, kind).1,
+            self.p_and_rate(traj, b, kind).1,
+        );
+        let span = self.offsets_s[b] - self.offsets_s[a];
+        let p_ddot = [0, 1, 2].map(|r| (pb[r] - pa[r]) * (1.0 / span));
+        (
+            [0, 1, 2].map(|r| p[r] + p_dot[r] * dt + p_ddot[r] * (0.5 * dt * dt)),
+            [0, 1, 2].map(|r| p_dot[r] + p_ddot[r] * dt),
+        )
+    }
+
     /// Bias and refinement of the parameters.
     pub fn calibration_of(&self, theta: &DVector<f64>) -> (Vector3<f64>, Matrix3<f64>) {
         let mut l = Matrix3::zeros();
@@ -144,34 +251,34 @@ impl FitProblem<'_> {
 
     fn blocks(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> Vec<Block> {
         let sigma_nt = self.calibration.noise_sigma_nt;
+        let dt = self.time_offset_s(theta);
         let mut out = Vec::with_capacity(2 * (self.end - self.start));
         for k in self.start..self.end {
-            let r_orb_to_body =
-                Matrix3::from_fn(|r, c| dcm(&traj.q_orb_to_body[k - self.start])[r][c]);
-            if let Some(b_cal) = self.calibrated_body_nt(theta, k) {
-                let b_orb = self.input.b_orb_nt[k];
-                let (r, kind) = if self.layout.calib {
-                    (
-                        (b_cal - r_orb_to_body * b_orb) / sigma_nt,
-                        Kind::Vector { sigma_nt },
-                    )
-                } else {
-                    let sigma_rad = sigma_nt / b_orb.norm();
-                    let r = (b_cal.normalize() - r_orb_to_body * b_orb.normalize()) / sigma_rad;
-                    (r, Kind::Direction { sigma_rad })
-                };
-                out.push(Block { k, r, kind });
-            }
-            if let Some(Some(s)) = self.input.sun_body.get(k) {
-                let r =
-                    (s.sun_body_unit - r_orb_to_body * self.input.sun_orb_unit[k]) / s.sigma_rad;
+            let mut push = |meas: Vector3<f64>, kind: Kind| {
+                let sigma = self.target(k, kind).2;
+                let (p, d) = self.predicted(traj, k, kind, dt);
                 out.push(Block {
                     k,
-                    r,
-                    kind: Kind::Sun {
+                    r: (meas - vec3(&p)) / sigma,
+                    kind,
+                    p_dot: vec3(&d) / sigma,
+                });
+            };
+            if let Some(b_cal) = self.calibrated_body_nt(theta, k) {
+                if self.layout.calib {
+                    push(b_cal, Kind::Vector { sigma_nt });
+                } else {
+                    let sigma_rad = sigma_nt / self.input.b_orb_nt[k].norm();
+                    push(b_cal.normalize(), Kind::Direction { sigma_rad });
+                }
+            }
+            if let Some(Some(s)) = self.input.sun_body.get(k) {
+                push(
+                    s.sun_body_unit,
+                    Kind::Sun {
                         sigma_rad: s.sigma_rad,
                     },
-                });
+                );
             }
         }
         out
@@ -203,18 +310,18 @@ impl FitProblem<'_> {
     /// Raw residual angles of the magnetometer (deg) and of the Sun (deg) per used sample.
     pub fn residual_angles_deg(&self, theta: &DVector<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let dt = self.time_offset_s(theta);
         let (mut mag, mut sun) = (vec![], vec![]);
         for k in self.start..self.end {
-            let a = Matrix3::from_fn(|r, c| dcm(&traj.q_orb_to_body[k - self.start])[r][c]);
             if let Some(b) = self.calibrated_body_nt(theta, k) {
-                mag.push(b.angle(&(a * self.input.b_orb_nt[k])).to_degrees());
+                let pred = self
+                    .predicted(&traj, k, Kind::Vector { sigma_nt: 1.0 }, dt)
+                    .0;
+                mag.push(b.angle(&vec3(&pred)).to_degrees());
             }
             if let Some(Some(s)) = self.input.sun_body.get(k) {
-                sun.push(
-                    s.sun_body_unit
-                        .angle(&(a * self.input.sun_orb_unit[k]))
-                        .to_degrees(),
-                );
+                let pred = self.predicted(&traj, k, Kind::Sun { sigma_rad: 1.0 }, dt).0;
+                sun.push(s.sun_body_unit.angle(&vec3(&pred)).to_degrees());
             }
         }
         Ok((mag, sun))
@@ -259,16 +366,12 @@ impl FitProblem<'_> {
         blocks: &[Block],
     ) -> Result<DMatrix<f64>> {
         let traj = self.dual_trajectory_of::<P>(theta, first)?;
+        let dt = self.time_offset_s(theta);
         let mut jac = DMatrix::zeros(3 * blocks.len(), P);
         for (i, b) in blocks.iter().enumerate() {
             let f = self.loss_factor(b.r.norm());
-            let a = dcm(&traj.q_orb_to_body[b.k - self.start]);
-            let (v_orb, sigma) = match b.kind {
-                Kind::Vector { sigma_nt } => (self.input.b_orb_nt[b.k], sigma_nt),
-                Kind::Direction { sigma_rad } => (self.input.b_orb_nt[b.k].normalize(), sigma_rad),
-                Kind::Sun { sigma_rad } => (self.input.sun_orb_unit[b.k], sigma_rad),
-            };
-            let pred = mul_tf(&a, &v3(&v_orb));
+            let sigma = self.target(b.k, b.kind).2;
+            let pred = self.predicted(&traj, b.k, b.kind, dt).0;
             for (row, c) in pred.iter().enumerate() {
                 let d = c.eps.unwrap_generic(Const::<P>, Const::<1>);
                 for col in 0..P {
@@ -304,6 +407,9 @@ impl FitProblem<'_> {
         let (bias, l) = self.calibration_of(theta);
         for (i, b) in blocks.iter().enumerate() {
             let f = self.loss_factor(b.r.norm());
+            if let Some(c) = self.layout.time_offset_index() {
+                jac.view_mut((3 * i, c), (3, 1)).copy_from(&(-b.p_dot * f));
+            }
             if let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) {
                 let o = self.layout.n_dyn();
                 let d_bias = -(d_t * (Matrix3::identity() + l) * self.c0) * (f / sigma_nt);

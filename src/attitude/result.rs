@@ -38,6 +38,10 @@ pub struct Xi {
     pub dipole_scale: Option<f64>,
     /// Its 1-sigma.
     pub dipole_scale_sigma: Option<f64>,
+    /// Telemetry time offset (true time of a sample minus its stamp), s, when fitted.
+    pub time_offset_s: Option<f64>,
+    /// Its 1-sigma, s.
+    pub time_offset_sigma_s: Option<f64>,
 }
 
 /// The jointly refined magnetometer calibration.

@@ -385,10 +385,7 @@ pub fn residual_rms_deg_at(
         q: *q0_orb_to_body,
         w_rad_s: *w_rel0_body_rad_s,
     };
-    let layout = Layout {
-        dipole: false,
-        calib: false,
-    };
+    let layout = Layout::MOTION;
     let pb = ctx.problem(&start, layout, 0, input.times.len())?;
     let (mag, _) = pb.residual_angles_deg(&Context::theta0(&start, layout, None))?;
     Ok((mag.iter().map(|x| x * x).sum::<f64>() / mag.len().max(1) as f64).sqrt())

@@ -11,6 +11,10 @@ pub struct FitSettings {
     pub joint_calibration: bool,
     /// Estimate a scale of the magnet's dipole (default false).
     pub fit_dipole_scale: bool,
+    /// Estimate the telemetry time offset, the true time of a sample minus its stamp (default
+    /// false; observable only through the environment's change over the pass, and valid while the
+    /// rate times the offset is well under a radian).
+    pub fit_time_offset: bool,
     /// Torques of the motion model (default: all).
     pub torques: TorqueSwitches,
     /// Huber threshold on each sample's residual norm, in sigmas (default 4.0, the 99.9 % point of a
@@ -40,6 +44,7 @@ impl Default for FitSettings {
         Self {
             joint_calibration: true,
             fit_dipole_scale: false,
+            fit_time_offset: false,
             torques: TorqueSwitches::default(),
             huber_threshold: 4.0,
             max_step_s: 1.0,

@@ -112,7 +112,7 @@ proptest! {
     fn ad_jacobian_matches_central_differences(
         roll in -3.0f64..3.0, pitch in -1.5f64..1.5, yaw in -3.0f64..3.0,
         wx in -3.0f64..3.0, wy in -3.0f64..3.0, wz in -3.0f64..3.0, joint in any::<bool>(), dipole in any::<bool>(),
-        rods in any::<bool>()
+        rods in any::<bool>(), time_offset in any::<bool>()
     ) {
         let sc = spacecraft();
         let (input, cal) = synthetic_input(120.0);
@@ -120,7 +120,7 @@ proptest! {
         let tol_rel = if rods { JACOBIAN_WITH_RODS_TOL_REL } else { JACOBIAN_TOL_REL };
         let dynamics = FitDynamics::new(&sc, switches).unwrap();
         let offsets = input.offsets_s();
-        let layout = Layout { dipole, calib: joint };
+        let layout = Layout { dipole, calib: joint, time_offset };
         let pb = FitProblem {
             input: &input, dynamics: &dynamics, calibration: &cal, c0: Matrix3::identity(),
             q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),
@@ -128,6 +128,7 @@ proptest! {
         };
         let mut theta = DVector::from_fn(layout.n(), |i, _| 0.01 * (i as f64 + 1.0).sin());
         theta[3] = wx.to_radians(); theta[4] = wy.to_radians(); theta[5] = wz.to_radians();
+        if let Some(i) = layout.time_offset_index() { theta[i] = 0.3; }
         let jac = pb.jacobian_matrix(&theta).unwrap();
         let scale = jac.abs().max();
         for col in 0..layout.n() {
