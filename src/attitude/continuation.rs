@@ -151,6 +151,9 @@ struct Attempt {
     prune_uncalibrated: bool,
     /// Share of the pass from which the continuation arcs refine the calibration jointly.
     calibration_share: f64,
+    /// Share of the pass from which the joint calibration refines the matrix too (before it, the
+    /// refinement L is held at zero and only the bias is refined).
+    refinement_share: f64,
     mirrors: bool,
 }
 
@@ -186,7 +189,18 @@ fn search_arc(
     let refine_arc = |starts: Vec<Start>| -> Vec<Track> {
         starts
             .par_iter()
-            .filter_map(|st| step(ctx, st, None, direction, arc_end, s.iterations).ok())
+            .filter_map(|st| {
+                step(
+                    ctx,
+                    st,
+                    None,
+                    direction,
+                    arc_end,
+                    s.iterations,
+                    f64::INFINITY,
+                )
+                .ok()
+            })
             .collect()
     };
     let mut refined = refine_arc(scored.iter().take(at.refined).map(|c| c.1).collect());
@@ -226,6 +240,7 @@ fn attempt(
 ) -> Result<(SearchReport, Vec<Track>)> {
     let (mut report, heads) = search_arc(ctx, hints, at)?;
     let arc_end = end_of_arc(ctx, at.arc_s);
+
     let tracks = prune(heads, ctx, arc_end, at.carried, at.cost_rel);
     let finals = continuation(ctx, tracks, at, &mut report)?;
     Ok((report, finals))
@@ -244,12 +259,14 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
         cost_rel: s.carry_cost_rel,
         prune_uncalibrated: true,
         calibration_share: super::search::CALIBRATION_ARC_SHARE,
+        refinement_share: super::search::CALIBRATION_ARC_SHARE,
         mirrors: false,
     };
     let (mut report, mut finals) = attempt(ctx, hints, &first)?;
     if !finals.iter().any(|t| acceptable(ctx, t)) {
-        // Back off: a longer search arc, twice the candidates, every distinct minimum and its
-        // half-turn mirror carried, over arcs growing more slowly.
+        // Back off: from the first attempt's whole-pass bias, a longer search arc, twice the
+        // candidates, every distinct minimum and its half-turn mirror carried, over arcs growing
+        // more slowly, the bias alone refined from a tenth of the pass, the matrix too from 0.4.
         let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
         let second = Attempt {
             arc_s: (arc_s * s.arc_growth).min(CONTINUATION_JUMP_SHARE * total_s / s.arc_growth),
@@ -260,9 +277,10 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
             cost_rel: RETRY_COST_REL,
             prune_uncalibrated: !ctx.settings.joint_calibration,
             calibration_share: RETRY_CALIBRATION_SHARE,
+            refinement_share: super::search::CALIBRATION_ARC_SHARE,
             mirrors: true,
         };
-        let (retry, again) = attempt(ctx, hints, &second)?;
+        let (retry, again) = back_off(ctx, hints, second, &finals)?;
         report = SearchReport {
             retried: true,
             ..retry
@@ -281,6 +299,106 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
     assemble(ctx, &best, ambiguous, report)
 }
 
+/// The back-off attempt, from the bias the first attempt estimated on the whole pass when it has
+/// one ([`retry_bias_nt`]): its tracks are returned re-expressed with the context's initial bias.
+fn back_off(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    second: Attempt,
+    finals: &[Track],
+) -> Result<(SearchReport, Vec<Track>)> {
+    let s = &ctx.settings.search;
+    match retry_bias_nt(ctx, finals) {
+        Some(bias_nt) => {
+            let cal = super::MagCalibration {
+                bias_nt,
+                ..ctx.calibration.clone()
+            };
+            let rate_floor_rad_s = s.rate_floor_deg_s.to_radians();
+            let hints = super::search::data_hints(ctx.input, &cal, rate_floor_rad_s)?;
+            let rebiased = Context {
+                input: ctx.input,
+                dynamics: ctx.dynamics.clone(),
+                calibration: &cal,
+                settings: ctx.settings,
+                offsets_s: ctx.offsets_s.clone(),
+                h_max_s: ctx.h_max_s,
+                inertia_body_kg_m2: ctx.inertia_body_kg_m2,
+            };
+            // The short arcs' costs now measure the attitude, not the initial bias error.
+            let second = Attempt {
+                prune_uncalibrated: true,
+                ..second
+            };
+            let (retry, again) = attempt(&rebiased, &hints, &second)?;
+            let shift = bias_nt - ctx.calibration.bias_nt;
+            Ok((
+                retry,
+                again.into_iter().map(|t| shifted(t, &shift)).collect(),
+            ))
+        }
+        None => attempt(ctx, hints, &second),
+    }
+}
+
+/// The bias the back-off starts from: the joint estimate on the whole pass of the best minimum of
+/// the first attempt with a plausible refinement (the field's turn over the pass fixes the bias
+/// nearly as well at a wrong minimum, a half turn about the field, as at the true one; the initial
+/// bias's error is what made the short arcs ambiguous); when the best has an implausible
+/// refinement, the bias re-estimated from the initial one at its attitude with the refinement held
+/// at zero. `None` without a joint
+/// calibration.
+fn retry_bias_nt(ctx: &Context<'_>, finals: &[Track]) -> Option<nalgebra::Vector3<f64>> {
+    let n = ctx.offsets_s.len();
+    let best = finals
+        .iter()
+        .filter(|t| t.calib.is_some())
+        .min_by(|a, b| a.cost.total_cmp(&b.cost))?;
+    let plausible = |t: &Track| {
+        t.calib
+            .as_ref()
+            .is_some_and(|c| c.rows(3, 6).amax() < MAX_REFINEMENT)
+    };
+    let c = if plausible(best) {
+        best.calib.clone()?
+    } else {
+        // An implausible refinement leaves the bias across the shrunk axes undetermined: start
+        // from the initial bias.
+        let c = DVector::zeros(9);
+        let pinned = step(
+            ctx,
+            &best.start,
+            Some(&c),
+            best.layout,
+            n,
+            ctx.settings.max_iterations,
+            PINNED_REFINEMENT_SIGMA,
+        )
+        .ok()?;
+        pinned.calib?
+    };
+    Some(ctx.calibration.bias_nt + nalgebra::Vector3::new(c[0], c[1], c[2]))
+}
+
+/// Prior 1-sigma on the refinement that holds it at zero (a bias-only estimate).
+const PINNED_REFINEMENT_SIGMA: f64 = 1e-6;
+
+/// A track of a problem with the initial bias `b0 + shift` re-expressed with the initial bias `b0`.
+fn shifted(mut t: Track, shift: &nalgebra::Vector3<f64>) -> Track {
+    if t.layout.calib {
+        let o = t.layout.n_dyn();
+        for i in 0..3 {
+            t.theta[o + i] += shift[i];
+        }
+    }
+    if let Some(c) = t.calib.as_mut() {
+        for i in 0..3 {
+            c[i] += shift[i];
+        }
+    }
+    t
+}
+
 /// Solves one arc `0..end` from a track's start.
 fn step(
     ctx: &Context<'_>,
@@ -289,8 +407,9 @@ fn step(
     layout: Layout,
     end: usize,
     iters: u64,
+    l_sigma: f64,
 ) -> Result<Track> {
-    let (r, x, it) = refine(ctx, start, layout, end, iters, calib)?;
+    let (r, x, it) = refine(ctx, start, layout, end, iters, calib, l_sigma)?;
     let mut theta = x;
     theta.fixed_rows_mut::<3>(0).fill(0.0); // re-centred: delta = 0 at the minimum
     let calib = if layout.calib {
@@ -341,7 +460,14 @@ fn continuation(
         };
         let next: Vec<Track> = tracks
             .par_iter()
-            .filter_map(|t| step(ctx, &t.start, t.calib.as_ref(), layout, end, iters).ok())
+            .filter_map(|t| {
+                let sigma = if last || arc >= at.refinement_share * total_s {
+                    ctx.settings.refinement_sigma
+                } else {
+                    PINNED_REFINEMENT_SIGMA
+                };
+                step(ctx, &t.start, t.calib.as_ref(), layout, end, iters, sigma).ok()
+            })
             .collect();
         if next.is_empty() {
             return Err(super::AttitudeError::Diverged {

@@ -2,7 +2,8 @@
 //! on a short arc, the best refined in parallel, the minimum carried over growing arcs.
 
 use crate::calibrate::lm::{self, LevenbergMarquardt};
-use nalgebra::{DVector, Unit, UnitQuaternion, Vector3};
+use argmin::core::{Jacobian, Operator};
+use nalgebra::{DMatrix, DVector, Unit, UnitQuaternion, Vector3};
 
 use super::model::FitDynamics;
 use super::problem::{FitProblem, Layout, hamilton_of};
@@ -191,7 +192,67 @@ pub(super) struct Refined {
 /// Damping increases tried per LM iteration before the fit gives up on a start.
 const ATTITUDE_DAMPING_TRIES: u32 = 12;
 
-/// Solves one problem from a start; returns the start at the minimum.
+/// An arc's problem with a zero-mean Gaussian prior of 1-sigma `sigma` on each entry of the
+/// refinement L of the correction matrix (six rows `l_i / sigma` appended to the residuals): the
+/// data of a magnetically stabilised arc hardly tell L from the attitude about the field, and the
+/// prior keeps L within what a real sensor's scale and axis errors allow (`FitSettings::refinement_sigma`).
+#[derive(Clone)]
+struct Regularised<'a> {
+    problem: FitProblem<'a>,
+    sigma: f64,
+}
+
+impl Regularised<'_> {
+    /// First parameter of L, when the calibration is fitted.
+    fn l_offset(&self) -> Option<usize> {
+        self.problem
+            .layout
+            .calib
+            .then(|| self.problem.layout.n_dyn() + 3)
+    }
+}
+
+impl Operator for Regularised<'_> {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+    fn apply(
+        &self,
+        theta: &DVector<f64>,
+    ) -> std::result::Result<DVector<f64>, argmin::core::Error> {
+        let r = self.problem.apply(theta)?;
+        let Some(o) = self.l_offset() else {
+            return Ok(r);
+        };
+        let n = r.len();
+        let mut out = r.resize_vertically(n + 6, 0.0);
+        out.rows_mut(n, 6)
+            .copy_from(&(theta.rows(o, 6) / self.sigma));
+        Ok(out)
+    }
+}
+
+impl Jacobian for Regularised<'_> {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+    fn jacobian(
+        &self,
+        theta: &DVector<f64>,
+    ) -> std::result::Result<DMatrix<f64>, argmin::core::Error> {
+        let j = self.problem.jacobian(theta)?;
+        let Some(o) = self.l_offset() else {
+            return Ok(j);
+        };
+        let n = j.nrows();
+        let mut out = j.resize_vertically(n + 6, 0.0);
+        for i in 0..6 {
+            out[(n + i, o + i)] = self.sigma.recip();
+        }
+        Ok(out)
+    }
+}
+
+/// Solves one problem from a start; returns the start at the minimum. `l_sigma` is the prior's
+/// 1-sigma on each entry of the refinement L (see [`Regularised`]); the cost includes the prior.
 pub(super) fn refine(
     ctx: &Context<'_>,
     start: &Start,
@@ -199,12 +260,17 @@ pub(super) fn refine(
     end: usize,
     iters: u64,
     calib: Option<&DVector<f64>>,
+    l_sigma: f64,
 ) -> Result<(Refined, DVector<f64>, u64)> {
     let problem = ctx.problem(start, layout, 0, end)?;
     let x0 = Context::theta0(start, layout, calib);
     let mut solver = LevenbergMarquardt::with_cost_tol_rel(ctx.settings.cost_tol_rel);
     solver.max_damping_tries = ATTITUDE_DAMPING_TRIES;
-    let out = lm::solve(problem.clone(), solver, x0, iters)
+    let regularised = Regularised {
+        problem: problem.clone(),
+        sigma: l_sigma,
+    };
+    let out = lm::solve(regularised, solver, x0, iters)
         .map_err(|_| AttitudeError::Diverged { t_s: 0.0 })?;
     let q = problem.q0(&out.param.as_slice()[0..3]);
     let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));

@@ -29,6 +29,13 @@ pub struct FitSettings {
     pub chi2_converged: f64,
     /// Largest condition number of the normal matrix for an observable fit (default 1e14).
     pub max_condition: f64,
+    /// 1-sigma of the zero-mean Gaussian prior on each entry of the joint refinement L of the
+    /// correction matrix (default 0.05: real magnetometers' scale errors are a few percent and
+    /// their axes orthogonal within a few degrees, 0.05 rad = 2.9 deg; the scenarios' 0.5 % and
+    /// 1 deg sit well inside it, so the prior does not bias them, while the degenerate refinements
+    /// of a magnetically stabilised arc, which shrink the transverse axes by tens of percent, pay
+    /// for it).
+    pub refinement_sigma: f64,
     /// Global search.
     pub search: SearchSettings,
     /// Overlapping windows.
@@ -48,6 +55,7 @@ impl Default for FitSettings {
             cost_tol_rel: 1e-7,
             chi2_converged: 1.5,
             max_condition: 1e14,
+            refinement_sigma: 0.05,
             search: SearchSettings::default(),
             windows: WindowSettings::default(),
         }
@@ -136,6 +144,7 @@ impl FitSettings {
             ("cost_tol_rel", self.cost_tol_rel),
             ("chi2_converged", self.chi2_converged),
             ("max_condition", self.max_condition),
+            ("refinement_sigma", self.refinement_sigma),
             ("search.arc_turns", s.arc_turns),
             ("search.arc_min_s", s.arc_min_s),
             ("search.arc_max_s", s.arc_max_s),
