@@ -287,7 +287,7 @@ fn global_start_finds_the_true_minimum_on_3_seeds_of_the_steady_pass() {
 }
 
 #[test]
-#[ignore = "long: 20 seeds of each scenario, about 3 minutes in release; cargo test --release --test attitude -- --ignored"]
+#[ignore = "long: 20 seeds of each scenario, about 2.5 minutes in release (136 s measured); cargo test --release --test attitude -- --ignored"]
 fn global_start_finds_the_true_minimum_on_19_of_20_seeds() {
     for (name, sun) in [
         ("fast-tumble-2017-08-19", true),

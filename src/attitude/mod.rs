@@ -25,9 +25,11 @@
 //! distinct minima (up to `SearchSettings::carried`, those within `carry_cost_rel` of the best or
 //! fitting within the noise) carried in parallel over growing arcs to the whole pass. When none of
 //! them fits the whole pass within the noise (reduced chi-square under `chi2_converged`) with a
-//! plausible joint calibration, a back-off attempt runs: a longer search arc, twice the
-//! candidates, the half-turn mirrors of every minimum, slower arc growth, the joint calibration
-//! from shorter arcs on. Overlapping windows are not implemented yet (`WindowSettings` is unused).
+//! plausible joint calibration, a back-off attempt runs from the bias the first attempt estimated
+//! on the whole pass (the initial bias's error is what makes the short arcs ambiguous): a longer
+//! search arc, twice the candidates, the half-turn mirrors of every minimum, slower arc growth, the
+//! bias alone refined jointly from shorter arcs on, the matrix from `CALIBRATION_ARC_SHARE`. The
+//! matrix refinement has a Gaussian prior (`FitSettings::refinement_sigma`). Overlapping windows are not implemented yet (`WindowSettings` is unused).
 //!
 //! # Conventions
 //! [`crate::frames`]: `q_orb_to_body`, paper components scalar last.
