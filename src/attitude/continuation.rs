@@ -19,8 +19,9 @@ const CONTINUATION_JUMP_SHARE: f64 = 0.6;
 const MAX_REFINEMENT: f64 = 0.1;
 /// The back-off carries every minimum within this fraction of the best cost (twice the best).
 const RETRY_COST_REL: f64 = 1.0;
-/// The back-off refines the calibration jointly from arcs of this share of the pass: the initial
-/// calibration's error is what lets a wrong minimum fit the shorter arcs as well as the true one.
+/// The back-off refines the bias jointly from arcs of this share of the pass (the matrix from
+/// `CALIBRATION_ARC_SHARE`): the bias's error is what lets a wrong minimum fit the shorter arcs as
+/// well as the true one, while a short arc cannot tell the matrix refinement from the attitude.
 const RETRY_CALIBRATION_SHARE: f64 = 0.1;
 
 fn angle_deg(a: &Start, b: &Start) -> f64 {
