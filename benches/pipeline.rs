@@ -26,6 +26,7 @@ fn two_orbits(c: &mut Criterion) {
         prior: None,
         out_dir: dir.path().join("out"),
         history_dir: Some(dir.path().join("history")),
+        fit: Default::default(),
     };
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(10);

@@ -67,7 +67,7 @@ pub use result::{
     WindowReport, Xi,
 };
 pub use search::{InitialState, fit_attitude, fit_attitude_from, refine_fit, residual_rms_deg_at};
-pub use settings::{FitSettings, SearchSettings, WindowSettings};
+pub use settings::{FitOptions, FitSettings, SearchSettings, WindowSettings};
 
 /// Errors of this module (bad input; a fit that does not converge is a [`FitStatus`], not an error).
 #[derive(Debug, Error)]

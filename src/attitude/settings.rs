@@ -67,6 +67,28 @@ impl Default for FitSettings {
     }
 }
 
+/// The optional unknowns and the windows, as a user switches them (command-line flags).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FitOptions {
+    /// Fit the magnet's dipole scale.
+    pub dipole_scale: bool,
+    /// Fit the telemetry time offset.
+    pub time_offset: bool,
+    /// Never cut the pass into windows.
+    pub no_windows: bool,
+}
+
+impl FitOptions {
+    /// The settings with these options applied.
+    pub fn apply(&self, settings: FitSettings) -> FitSettings {
+        let mut s = settings;
+        s.fit_dipole_scale |= self.dipole_scale;
+        s.fit_time_offset |= self.time_offset;
+        s.windows.enabled &= !self.no_windows;
+        s
+    }
+}
+
 /// Settings of the global start.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SearchSettings {

@@ -13,13 +13,15 @@ use calval::spacecraft::Spacecraft;
 use clap::Args;
 use nalgebra::Vector3;
 
-use super::pass_args::PassArgs;
+use super::pass_args::{FitArgs, PassArgs};
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct AttitudeArgs {
     #[command(flatten)]
     pass: PassArgs,
+    #[command(flatten)]
+    fit: FitArgs,
     /// Initial magnetometer bias, nT, sensing axes, as X,Y,Z (default: the magnitude-only estimate
     /// of paper eq. (4) from zero; the joint refinement then estimates bias and matrix, the matrix
     /// starting from identity).
@@ -68,7 +70,8 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         );
         calibration.bias_nt = b;
     }
-    let fit = fit_attitude(&input, &spacecraft, &calibration, &FitSettings::default())
+    let settings = args.fit.options().apply(FitSettings::default());
+    let fit = fit_attitude(&input, &spacecraft, &calibration, &settings)
         .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError(format!("{}: cannot create: {e}", args.out.display())))?;

@@ -47,6 +47,7 @@ fn child(telemetry: &Path) -> Result<Outcome, CliError> {
         prior: None,
         out_dir: dir.join("out"),
         history_dir: Some(dir.join("history")),
+        fit: Default::default(),
     };
     let start = Instant::now();
     let o = run(&inputs, &mut Quiet)?;

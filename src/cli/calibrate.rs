@@ -11,13 +11,15 @@ use calval::validate::Verdict;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::pass_args::PassArgs;
+use super::pass_args::{FitArgs, PassArgs};
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
     #[command(flatten)]
     pass: PassArgs,
+    #[command(flatten)]
+    fit: FitArgs,
     /// A previous calibration document to use as the prior (default: the latest earlier pass in the
     /// spacecraft's history).
     #[arg(long)]
@@ -97,6 +99,7 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
         prior: args.prior.clone(),
         out_dir: args.out.clone(),
         history_dir: args.history_dir.clone(),
+        fit: args.fit.options(),
     };
     let o = run_pass(&inputs)?;
     Ok(outcome_of(&o, &args.out))
@@ -120,6 +123,7 @@ pub fn demo(out: &Path) -> Result<Outcome, CliError> {
         prior: None,
         out_dir: out.to_owned(),
         history_dir: Some(out.join("history")),
+        fit: Default::default(),
     };
     let o = run_pass(&inputs)?;
     println!("calval demo: report {}", out.join("report.html").display());

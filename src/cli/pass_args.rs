@@ -32,3 +32,29 @@ impl PassArgs {
         Ok(read_tle(self.tle.as_deref(), spacecraft, &self.spacecraft)?)
     }
 }
+
+/// The optional unknowns of the attitude fit and its windows.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct FitArgs {
+    /// Also fit a scale of the magnet's dipole (attitude.xi.dipole_scale).
+    #[arg(long)]
+    pub fit_dipole_scale: bool,
+    /// Also fit the telemetry time offset, the true time of a sample minus its stamp
+    /// (attitude.xi.time_offset_s).
+    #[arg(long)]
+    pub fit_time_offset: bool,
+    /// Fit the pass as one arc even when it does not fit within the noise (no windows).
+    #[arg(long)]
+    pub no_windows: bool,
+}
+
+impl FitArgs {
+    /// As the library's options.
+    pub fn options(&self) -> calval::attitude::FitOptions {
+        calval::attitude::FitOptions {
+            dipole_scale: self.fit_dipole_scale,
+            time_offset: self.fit_time_offset,
+            no_windows: self.no_windows,
+        }
+    }
+}

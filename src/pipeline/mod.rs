@@ -137,6 +137,8 @@ pub struct PipelineInputs {
     pub out_dir: PathBuf,
     /// History folder (default `history/` beside the spacecraft file).
     pub history_dir: Option<PathBuf>,
+    /// Optional unknowns of the attitude fit and its windows.
+    pub fit: crate::attitude::FitOptions,
 }
 
 /// Told about each step as it starts, for a progress display.
@@ -232,7 +234,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     progress.step("magnetometer calibration");
     let magcal = calibrate_pass(&ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
-    let pass_fit = fit_pass(&ctx, &magcal)?;
+    let pass_fit = fit_pass(&ctx, &magcal, &inputs.fit)?;
     progress.step("optical calibration");
     let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
     progress.step("attitude reconstruction with the Sun term");
@@ -348,7 +350,11 @@ struct PassFit {
 /// The attitude fit, starting from the magnitude-only calibration, with the joint refinement of bias
 /// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
 /// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
-fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<PassFit> {
+fn fit_pass(
+    ctx: &PassContext,
+    magcal: &MagnetometerCalibration,
+    options: &crate::attitude::FitOptions,
+) -> Result<PassFit> {
     let step = |step: &'static str| {
         move |e: crate::attitude::AttitudeError| PipelineError::Step {
             step,
@@ -367,10 +373,10 @@ fn fit_pass(ctx: &PassContext, magcal: &MagnetometerCalibration) -> Result<PassF
             ctx.spacecraft.magnetometer.noise_sigma_nt,
         )
     };
-    let settings = FitSettings {
+    let settings = options.apply(FitSettings {
         joint_calibration: true,
         ..FitSettings::default()
-    };
+    });
     let fit = fit_attitude(&input, &ctx.spacecraft, &calibration, &settings)
         .map_err(step("attitude reconstruction"))?;
     Ok(PassFit {
@@ -453,6 +459,9 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "settings": {
             "prior": o.prior.as_ref().map(|p| p.display().to_string()),
             "joint_calibration": true,
+            "fit_dipole_scale": inputs.fit.dipole_scale,
+            "fit_time_offset": inputs.fit.time_offset,
+            "windows": !inputs.fit.no_windows,
             "out_dir": inputs.out_dir.display().to_string(),
             "direction_threshold_base_deg": checks::DIRECTION_BASE_DEG,
             "magnitude_threshold_base_nt": checks::MAGNITUDE_BASE_NT,
