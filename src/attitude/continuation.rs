@@ -504,6 +504,7 @@ fn continuation(
             calib: ctx.settings.joint_calibration
                 && (last || arc >= at.calibration_share * total_s),
             time_offset: last && ctx.settings.fit_time_offset,
+            inertia: last && ctx.settings.fit_inertia_ratios,
         };
         let iters = if last {
             ctx.settings.max_iterations

@@ -149,6 +149,10 @@ fn xi_of(
         w_rel_body_sigma_deg_s: [3, 4, 5].map(|i| sig(i).to_degrees()),
         dipole_scale: layout.dipole.then(|| 1.0 + theta[6]),
         dipole_scale_sigma: layout.dipole.then(|| sig(6)),
+        inertia_scale: layout
+            .inertia_index()
+            .map(|i| [1.0 + theta[i], 1.0 + theta[i + 1]]),
+        inertia_scale_sigma: layout.inertia_index().map(|i| [sig(i), sig(i + 1)]),
         time_offset_s: layout.time_offset_index().map(|i| theta[i]),
         time_offset_sigma_s: layout.time_offset_index().map(sig),
     }

@@ -116,6 +116,70 @@ fn play<T: Scalar>(rod: &RodLoop, b_old_t: T, h_a_m: T) -> T {
     min_t(max_t(b_old_t, asc), desc)
 }
 
+/// An inertia tensor and its inverse applied to vectors of the fit's scalar: fixed (`f64`), or
+/// with fitted corrections (in the scalar itself, so that AD differentiates through them).
+trait InertiaOps<T: Scalar> {
+    /// `J v`.
+    fn j(&self, v: &V3<T>) -> V3<T>;
+    /// `J^-1 v`.
+    fn j_inv(&self, v: &V3<T>) -> V3<T>;
+}
+
+/// A fixed tensor, kg m^2, and its inverse.
+struct FixedInertia<'a> {
+    j: &'a [[f64; 3]; 3],
+    inv: &'a [[f64; 3]; 3],
+}
+
+impl<T: Scalar> InertiaOps<T> for FixedInertia<'_> {
+    fn j(&self, v: &V3<T>) -> V3<T> {
+        mul_mf(self.j, v)
+    }
+    fn j_inv(&self, v: &V3<T>) -> V3<T> {
+        mul_mf(self.inv, v)
+    }
+}
+
+/// A tensor of the fit's scalar and its inverse.
+struct FittedInertia<T> {
+    j: [[T; 3]; 3],
+    inv: [[T; 3]; 3],
+}
+
+fn mul_tt<T: Scalar>(m: &[[T; 3]; 3], v: &V3<T>) -> V3<T> {
+    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+impl<T: Scalar> FittedInertia<T> {
+    /// `J + diag(c_x J_xx, c_y J_yy, 0)`: relative corrections of the x and y moments, J_zz held
+    /// (with the magnet's dipole along Z, the ratios J_xx / J_zz and J_yy / J_zz are what the
+    /// motion tells; the absolute scale acts as the dipole scale does).
+    fn corrected(j0: &[[f64; 3]; 3], c: [T; 2]) -> Self {
+        let mut j = j0.map(|row| row.map(T::from));
+        j[0][0] += c[0] * j0[0][0];
+        j[1][1] += c[1] * j0[1][1];
+        // Adjugate over determinant.
+        let m = |r: usize, k: usize| j[r][k];
+        let cof = |r: usize, k: usize| {
+            let (r1, r2) = ((r + 1) % 3, (r + 2) % 3);
+            let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+            m(r1, k1) * m(r2, k2) - m(r1, k2) * m(r2, k1)
+        };
+        let det = m(0, 0) * cof(0, 0) + m(0, 1) * cof(0, 1) + m(0, 2) * cof(0, 2);
+        let inv = [0, 1, 2].map(|r| [0, 1, 2].map(|k| cof(k, r) / det));
+        Self { j, inv }
+    }
+}
+
+impl<T: Scalar> InertiaOps<T> for FittedInertia<T> {
+    fn j(&self, v: &V3<T>) -> V3<T> {
+        mul_tt(&self.j, v)
+    }
+    fn j_inv(&self, v: &V3<T>) -> V3<T> {
+        mul_tt(&self.inv, v)
+    }
+}
+
 /// One integrator state: quaternion (w, i, j, k) and absolute rate W.
 #[derive(Clone, Copy)]
 struct X<T> {
@@ -130,6 +194,15 @@ impl<T: Scalar> X<T> {
             w_abs: [0, 1, 2].map(|i| self.w_abs[i] + d.w_abs[i] * h),
         }
     }
+}
+
+/// The initial state of one integration.
+struct Start<'a, T> {
+    q0: Q4<T>,
+    w_rel0_body_rad_s: V3<T>,
+    dipole_scale: T,
+    rods0_t: Option<&'a [f64]>,
+    t0_s: f64,
 }
 
 impl FitDynamics {
@@ -176,12 +249,13 @@ impl FitDynamics {
         b_body_t.map(|b| b * (1.0 / MU0_T_M_PER_A))
     }
 
-    fn derivative<T: Scalar>(
+    fn derivative<T: Scalar, I: InertiaOps<T>>(
         &self,
         env: &EnvSample,
         x: &X<T>,
         rods: &[T],
         dipole_scale: T,
+        inertia: &I,
     ) -> X<T> {
         let r = dcm(&x.q);
         let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
@@ -189,7 +263,7 @@ impl FitDynamics {
         let mut torque = [T::from(0.0); 3];
         if self.torques.gravity_gradient {
             let radial = [r[0][2], r[1][2], r[2][2]];
-            let gg = cross(&radial, &mul_mf(&self.inertia_kg_m2, &radial));
+            let gg = cross(&radial, &inertia.j(&radial));
             torque = [0, 1, 2].map(|i| torque[i] + gg[i] * (3.0 * env.mu_over_r3_s2));
         }
         let mut dipole = [T::from(0.0); 3];
@@ -210,10 +284,10 @@ impl FitDynamics {
             }
         }
         let mt = cross(&dipole, &b_body);
-        let jw = mul_mf(&self.inertia_kg_m2, &x.w_abs);
+        let jw = inertia.j(&x.w_abs);
         let gyro = cross(&x.w_abs, &jw);
         let net = [0, 1, 2].map(|i| torque[i] + mt[i] - gyro[i]);
-        let dw = mul_mf(&self.inertia_inv, &net); // eq. (1)
+        let dw = inertia.j_inv(&net); // eq. (1)
         let w_orb = [env.w_orb_rad_s.x, env.w_orb_rad_s.y, env.w_orb_rad_s.z];
         let rw = mul_tf(&r, &w_orb);
         let w = [0, 1, 2].map(|i| x.w_abs[i] - rw[i]);
@@ -246,7 +320,8 @@ impl FitDynamics {
     /// (sorted, >= `t0_s`), in RK4 steps of at most `h_max_s`. The rods start from `rods0_t` (T, one
     /// per rod, e.g. the [`Trajectory::rods_end_t`] of a previous arc) or, when `None`, demagnetised
     /// and brought onto their loops by the initial field, as
-    /// [`crate::dynamics::RodSet::demagnetised_b_t`].
+    /// [`crate::dynamics::RodSet::demagnetised_b_t`]. `inertia_corrections`: relative corrections
+    /// of J_xx and J_yy (see `FittedInertia`), None for the spacecraft's tensor.
     #[allow(clippy::too_many_arguments)] // the initial state, its time, the outputs, the step
     pub fn propagate<T: Scalar>(
         &self,
@@ -254,11 +329,55 @@ impl FitDynamics {
         q0: Q4<T>,
         w_rel0_body_rad_s: V3<T>,
         dipole_scale: T,
+        inertia_corrections: Option<[T; 2]>,
         rods0_t: Option<&[f64]>,
         t0_s: f64,
         t_out_s: &[f64],
         h_max_s: f64,
     ) -> Result<Trajectory<T>> {
+        let start = Start {
+            q0,
+            w_rel0_body_rad_s,
+            dipole_scale,
+            rods0_t,
+            t0_s,
+        };
+        match inertia_corrections {
+            Some(c) => self.run(
+                env,
+                start,
+                t_out_s,
+                h_max_s,
+                &FittedInertia::corrected(&self.inertia_kg_m2, c),
+            ),
+            None => self.run(
+                env,
+                start,
+                t_out_s,
+                h_max_s,
+                &FixedInertia {
+                    j: &self.inertia_kg_m2,
+                    inv: &self.inertia_inv,
+                },
+            ),
+        }
+    }
+
+    fn run<T: Scalar, I: InertiaOps<T>>(
+        &self,
+        env: &TabulatedEnvironment,
+        start: Start<'_, T>,
+        t_out_s: &[f64],
+        h_max_s: f64,
+        inertia: &I,
+    ) -> Result<Trajectory<T>> {
+        let Start {
+            q0,
+            w_rel0_body_rad_s,
+            dipole_scale,
+            rods0_t,
+            t0_s,
+        } = start;
         let e0 = env.sample(t0_s);
         let w_orb0 = [e0.w_orb_rad_s.x, e0.w_orb_rad_s.y, e0.w_orb_rad_s.z];
         let rw = mul_tf(&dcm(&q0), &w_orb0);
@@ -294,7 +413,7 @@ impl FitDynamics {
             let n = ((t_next - t) / h_max_s - 1e-9).ceil().max(0.0) as usize;
             let h = if n > 0 { (t_next - t) / n as f64 } else { 0.0 };
             for _ in 0..n {
-                x = self.rk4_step(env, t, h, &x, &rods, dipole_scale);
+                x = self.rk4_step(env, t, h, &x, &rods, dipole_scale, inertia);
                 t += h;
                 self.advance_rods(&env.sample(t), &x.q, &mut rods);
             }
@@ -315,7 +434,8 @@ impl FitDynamics {
         Ok(out)
     }
 
-    fn rk4_step<T: Scalar>(
+    #[allow(clippy::too_many_arguments)] // the state, the step, the model's parameters
+    fn rk4_step<T: Scalar, I: InertiaOps<T>>(
         &self,
         env: &TabulatedEnvironment,
         t: f64,
@@ -323,12 +443,13 @@ impl FitDynamics {
         x: &X<T>,
         rods: &[T],
         scale: T,
+        inertia: &I,
     ) -> X<T> {
         let (e0, em, e1) = (env.sample(t), env.sample(t + 0.5 * h), env.sample(t + h));
-        let k1 = self.derivative(&e0, x, rods, scale);
-        let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale);
-        let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale);
-        let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale);
+        let k1 = self.derivative(&e0, x, rods, scale, inertia);
+        let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
+        let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
+        let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
         let mut next = *x;
         for i in 0..4 {
             next.q[i] += (k1.q[i] + (k2.q[i] + k3.q[i]) * 2.0 + k4.q[i]) * (h / 6.0);

@@ -2,7 +2,8 @@
 //! vector residual, the Sun term, the Huber loss) and their Jacobian by forward-mode AD.
 //!
 //! # Parameters
-//! `theta = [delta (3), w_rel0 (3), (dipole scale - 1), (bias correction (3), L (6))]`:
+//! `theta = [delta (3), w_rel0 (3), (dipole scale - 1), (c_x, c_y), (bias correction (3), L (6)),
+//! (dt)]`, `c_x`, `c_y` the relative corrections of J_xx and J_yy:
 //! `q0 = normalise(1, delta / 2) * q_ref` (a smooth chart around a reference attitude, valid for turns
 //! under 180 deg), `w_rel0` in rad/s, body axes; the calibrated body field is
 //! `D^T (I + L) C0 (B_meas - b0 - db)` with `L` lower triangular (rows l00; l10 l11; l20 l21 l22);
@@ -33,6 +34,8 @@ pub struct Layout {
     pub calib: bool,
     /// Telemetry time offset.
     pub time_offset: bool,
+    /// Relative corrections of the x and y principal moments (J_zz held).
+    pub inertia: bool,
 }
 
 impl Layout {
@@ -41,10 +44,15 @@ impl Layout {
         dipole: false,
         calib: false,
         time_offset: false,
+        inertia: false,
     };
     /// Parameters that drive the motion.
     pub fn n_dyn(&self) -> usize {
-        6 + usize::from(self.dipole)
+        6 + usize::from(self.dipole) + 2 * usize::from(self.inertia)
+    }
+    /// Index of the two inertia corrections, when fitted.
+    pub fn inertia_index(&self) -> Option<usize> {
+        self.inertia.then(|| 6 + usize::from(self.dipole))
     }
     /// Index of the time offset, when fitted.
     pub fn time_offset_index(&self) -> Option<usize> {
@@ -129,11 +137,13 @@ impl FitProblem<'_> {
         } else {
             T::from(1.0)
         };
+        let inertia = self.layout.inertia_index().map(|i| [p[i], p[i + 1]]);
         self.dynamics.propagate(
             &self.input.table,
             self.q0(&p[0..3]),
             [p[3], p[4], p[5]],
             scale,
+            inertia,
             self.rods0_t,
             self.offsets_s[self.start],
             &self.offsets_s[self.start..self.end],
@@ -391,12 +401,11 @@ impl FitProblem<'_> {
         let blocks = self.blocks(theta, &traj);
         let (left, right) = rayon::join(
             || self.motion_columns::<3>(theta, 0, &blocks),
-            || {
-                if self.layout.dipole {
-                    self.motion_columns::<4>(theta, 3, &blocks)
-                } else {
-                    self.motion_columns::<3>(theta, 3, &blocks)
-                }
+            || match self.layout.n_dyn() - 3 {
+                3 => self.motion_columns::<3>(theta, 3, &blocks),
+                4 => self.motion_columns::<4>(theta, 3, &blocks),
+                5 => self.motion_columns::<5>(theta, 3, &blocks),
+                _ => self.motion_columns::<6>(theta, 3, &blocks),
             },
         );
         let (left, right) = (left?, right?);
@@ -465,10 +474,11 @@ impl FitProblem<'_> {
             }
             Ok((attitude, rate))
         }
-        if self.layout.dipole {
-            go::<7>(self, theta)
-        } else {
-            go::<6>(self, theta)
+        match self.layout.n_dyn() {
+            6 => go::<6>(self, theta),
+            7 => go::<7>(self, theta),
+            8 => go::<8>(self, theta),
+            _ => go::<9>(self, theta),
         }
     }
 }

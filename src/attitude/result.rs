@@ -38,6 +38,10 @@ pub struct Xi {
     pub dipole_scale: Option<f64>,
     /// Its 1-sigma.
     pub dipole_scale_sigma: Option<f64>,
+    /// Fitted J_xx and J_yy over the spacecraft file's (J_zz held), when fitted.
+    pub inertia_scale: Option<[f64; 2]>,
+    /// Their 1-sigma.
+    pub inertia_scale_sigma: Option<[f64; 2]>,
     /// Telemetry time offset (true time of a sample minus its stamp), s, when fitted.
     pub time_offset_s: Option<f64>,
     /// Its 1-sigma, s.

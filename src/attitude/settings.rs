@@ -15,6 +15,9 @@ pub struct FitSettings {
     /// false; observable only through the environment's change over the pass, and valid while the
     /// rate times the offset is well under a radian).
     pub fit_time_offset: bool,
+    /// Estimate relative corrections of the x and y moments of inertia, J_zz held (default false;
+    /// observable through the gyroscopic and gravity-gradient motion, best on a tumble).
+    pub fit_inertia_ratios: bool,
     /// Torques of the motion model (default: all).
     pub torques: TorqueSwitches,
     /// Huber threshold on each sample's residual norm, in sigmas (default 4.0, the 99.9 % point of a
@@ -52,6 +55,7 @@ impl Default for FitSettings {
             joint_calibration: true,
             fit_dipole_scale: false,
             fit_time_offset: false,
+            fit_inertia_ratios: false,
             torques: TorqueSwitches::default(),
             huber_threshold: 4.0,
             max_step_s: 1.0,
@@ -74,6 +78,8 @@ pub struct FitOptions {
     pub dipole_scale: bool,
     /// Fit the telemetry time offset.
     pub time_offset: bool,
+    /// Fit the x and y moments of inertia relative to z.
+    pub inertia_ratios: bool,
     /// Never cut the pass into windows.
     pub no_windows: bool,
 }
@@ -84,6 +90,7 @@ impl FitOptions {
         let mut s = settings;
         s.fit_dipole_scale |= self.dipole_scale;
         s.fit_time_offset |= self.time_offset;
+        s.fit_inertia_ratios |= self.inertia_ratios;
         s.windows.enabled &= !self.no_windows;
         s
     }

@@ -60,6 +60,7 @@ fn model_matches_the_reference_dynamics() {
             [w0.x, w0.y, w0.z],
             1.0,
             None,
+            None,
             0.0,
             &t_out,
             0.05,
@@ -112,7 +113,7 @@ proptest! {
     fn ad_jacobian_matches_central_differences(
         roll in -3.0f64..3.0, pitch in -1.5f64..1.5, yaw in -3.0f64..3.0,
         wx in -3.0f64..3.0, wy in -3.0f64..3.0, wz in -3.0f64..3.0, joint in any::<bool>(), dipole in any::<bool>(),
-        rods in any::<bool>(), time_offset in any::<bool>()
+        rods in any::<bool>(), time_offset in any::<bool>(), inertia in any::<bool>()
     ) {
         let sc = spacecraft();
         let (input, cal) = synthetic_input(120.0);
@@ -120,7 +121,7 @@ proptest! {
         let tol_rel = if rods { JACOBIAN_WITH_RODS_TOL_REL } else { JACOBIAN_TOL_REL };
         let dynamics = FitDynamics::new(&sc, switches).unwrap();
         let offsets = input.offsets_s();
-        let layout = Layout { dipole, calib: joint, time_offset };
+        let layout = Layout { dipole, calib: joint, time_offset, inertia };
         let pb = FitProblem {
             input: &input, dynamics: &dynamics, calibration: &cal, c0: Matrix3::identity(),
             q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),
@@ -153,7 +154,17 @@ fn a_split_propagation_continues_the_motion_exactly() {
     let w0 = Vector3::new(5.0, -4.0, 7.0).map(f64::to_radians);
     let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * k as f64).collect();
     let whole = fit
-        .propagate(&env, q0, [w0.x, w0.y, w0.z], 1.0, None, 0.0, &t_out, 0.2)
+        .propagate(
+            &env,
+            q0,
+            [w0.x, w0.y, w0.z],
+            1.0,
+            None,
+            None,
+            0.0,
+            &t_out,
+            0.2,
+        )
         .unwrap();
     let split = 25;
     let first = fit
@@ -162,6 +173,7 @@ fn a_split_propagation_continues_the_motion_exactly() {
             q0,
             [w0.x, w0.y, w0.z],
             1.0,
+            None,
             None,
             0.0,
             &t_out[..=split],
@@ -174,6 +186,7 @@ fn a_split_propagation_continues_the_motion_exactly() {
             first.q_orb_to_body[split],
             first.w_rel_body_rad_s[split],
             1.0,
+            None,
             Some(&first.rods_end_t),
             t_out[split],
             &t_out[split..],
@@ -196,6 +209,7 @@ fn a_split_propagation_continues_the_motion_exactly() {
             first.q_orb_to_body[split],
             first.w_rel_body_rad_s[split],
             1.0,
+            None,
             None,
             t_out[split],
             &t_out[split..],

@@ -191,6 +191,7 @@ fn state_at(
         hamilton_of(&q0),
         [w0.x, w0.y, w0.z],
         x.dipole_scale.unwrap_or(1.0),
+        x.inertia_scale.map(|c| [c[0] - 1.0, c[1] - 1.0]),
         rods0_t.as_deref(),
         0.0,
         &ctx.offsets_s[..=k],

@@ -43,6 +43,9 @@ pub struct FitArgs {
     /// (attitude.xi.time_offset_s).
     #[arg(long)]
     pub fit_time_offset: bool,
+    /// Also fit the x and y moments of inertia relative to z (attitude.xi.inertia_scale).
+    #[arg(long)]
+    pub fit_inertia_ratios: bool,
     /// Fit the pass as one arc even when it does not fit within the noise (no windows).
     #[arg(long)]
     pub no_windows: bool,
@@ -54,6 +57,7 @@ impl FitArgs {
         calval::attitude::FitOptions {
             dipole_scale: self.fit_dipole_scale,
             time_offset: self.fit_time_offset,
+            inertia_ratios: self.fit_inertia_ratios,
             no_windows: self.no_windows,
         }
     }

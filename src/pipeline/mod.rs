@@ -461,6 +461,7 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
             "joint_calibration": true,
             "fit_dipole_scale": inputs.fit.dipole_scale,
             "fit_time_offset": inputs.fit.time_offset,
+            "fit_inertia_ratios": inputs.fit.inertia_ratios,
             "windows": !inputs.fit.no_windows,
             "out_dir": inputs.out_dir.display().to_string(),
             "direction_threshold_base_deg": checks::DIRECTION_BASE_DEG,
