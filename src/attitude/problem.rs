@@ -184,24 +184,21 @@ impl FitProblem<'_> {
         (v(b) - v(a)) / (self.offsets_s[b] - self.offsets_s[a])
     }
 
-    /// The vector `v_orb` of sample k, its orbital rate, and its sigma, by kind.
-    fn target(&self, k: usize, kind: Kind) -> (Vector3<f64>, Vector3<f64>, f64) {
+    /// The vector `v_orb` of sample k and its sigma, by kind.
+    fn target(&self, k: usize, kind: Kind) -> (Vector3<f64>, f64) {
         match kind {
-            Kind::Vector { sigma_nt } => (
-                self.input.b_orb_nt[k],
-                self.rate_orb(&self.input.b_orb_nt, k, false),
-                sigma_nt,
-            ),
-            Kind::Direction { sigma_rad } => (
-                self.input.b_orb_nt[k].normalize(),
-                self.rate_orb(&self.input.b_orb_nt, k, true),
-                sigma_rad,
-            ),
-            Kind::Sun { sigma_rad } => (
-                self.input.sun_orb_unit[k],
-                self.rate_orb(&self.input.sun_orb_unit, k, false),
-                sigma_rad,
-            ),
+            Kind::Vector { sigma_nt } => (self.input.b_orb_nt[k], sigma_nt),
+            Kind::Direction { sigma_rad } => (self.input.b_orb_nt[k].normalize(), sigma_rad),
+            Kind::Sun { sigma_rad } => (self.input.sun_orb_unit[k], sigma_rad),
+        }
+    }
+
+    /// The orbital rate of `v_orb` at sample k, by kind.
+    fn target_rate(&self, k: usize, kind: Kind) -> Vector3<f64> {
+        match kind {
+            Kind::Vector { .. } => self.rate_orb(&self.input.b_orb_nt, k, false),
+            Kind::Direction { .. } => self.rate_orb(&self.input.b_orb_nt, k, true),
+            Kind::Sun { .. } => self.rate_orb(&self.input.sun_orb_unit, k, false),
         }
     }
 
@@ -209,7 +206,7 @@ impl FitProblem<'_> {
     fn p_and_rate<T: Scalar>(&self, traj: &Trajectory<T>, k: usize, kind: Kind) -> (V3<T>, V3<T>) {
         let i = k - self.start;
         let a = dcm(&traj.q_orb_to_body[i]);
-        let (v, v_dot, _) = self.target(k, kind);
+        let (v, v_dot) = (self.target(k, kind).0, self.target_rate(k, kind));
         let p = mul_tf(&a, &v3(&v));
         let turn = cross(&traj.w_rel_body_rad_s[i], &p);
         let drift = mul_tf(&a, &v3(&v_dot));
@@ -225,6 +222,11 @@ impl FitProblem<'_> {
         kind: Kind,
         dt: f64,
     ) -> (V3<T>, V3<T>) {
+        if !self.layout.time_offset {
+            let i = k - self.start;
+            let p = mul_tf(&dcm(&traj.q_orb_to_body[i]), &v3(&self.target(k, kind).0));
+            return (p, [T::from(0.0); 3]);
+        }
         let (p, p_dot) = self.p_and_rate(traj, k, kind);
         if dt == 0.0 {
             return (p, p_dot);
@@ -265,7 +267,7 @@ impl FitProblem<'_> {
         let mut out = Vec::with_capacity(2 * (self.end - self.start));
         for k in self.start..self.end {
             let mut push = |meas: Vector3<f64>, kind: Kind| {
-                let sigma = self.target(k, kind).2;
+                let sigma = self.target(k, kind).1;
                 let (p, d) = self.predicted(traj, k, kind, dt);
                 out.push(Block {
                     k,
@@ -380,7 +382,7 @@ impl FitProblem<'_> {
         let mut jac = DMatrix::zeros(3 * blocks.len(), P);
         for (i, b) in blocks.iter().enumerate() {
             let f = self.loss_factor(b.r.norm());
-            let sigma = self.target(b.k, b.kind).2;
+            let sigma = self.target(b.k, b.kind).1;
             let pred = self.predicted(&traj, b.k, b.kind, dt).0;
             for (row, c) in pred.iter().enumerate() {
                 let d = c.eps.unwrap_generic(Const::<P>, Const::<1>);
