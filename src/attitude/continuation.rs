@@ -216,6 +216,8 @@ fn search_arc(
         rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
         continuation_arcs_s: vec![],
         carried_minima: vec![],
+        continuation_chi2: vec![],
+        long_pass: false,
         retried: false,
         known_start: false,
     };
@@ -262,7 +264,8 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
         mirrors: false,
     };
     let (mut report, mut finals) = attempt(ctx, hints, &first)?;
-    if !finals.iter().any(|t| acceptable(ctx, t)) {
+    report.long_pass = long_pass(ctx, &report);
+    if !report.long_pass && !finals.iter().any(|t| acceptable(ctx, t)) {
         // Back off: from the first attempt's whole-pass bias, a longer search arc, twice the
         // candidates, every distinct minimum and its half-turn mirror carried, over arcs growing
         // more slowly, the bias alone refined from a tenth of the pass, the matrix too from 0.4.
@@ -341,6 +344,8 @@ pub(super) fn fit_from(
         rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
         continuation_arcs_s: vec![],
         carried_minima: vec![],
+        continuation_chi2: vec![],
+        long_pass: false,
         retried: false,
         known_start: true,
     };
@@ -450,6 +455,27 @@ fn shifted(mut t: Track, shift: &nalgebra::Vector3<f64>) -> Track {
     t
 }
 
+/// A whole-pass misfit this many times the convergence threshold, right after an arc that fitted,
+/// is a motion the model cannot carry over the pass (the one-orbit tumble: reduced chi2 155 after
+/// 1.0 on the arc before), not a wrong minimum (those misfit by a few times the noise: 2.2 on the
+/// steady seeds that needed the back-off).
+const GROSS_MISFIT: f64 = 10.0;
+
+/// The first attempt failed on the whole pass only because the pass is long: windows will follow
+/// (enabled, the pass longer than a window), the whole pass misfits grossly, the arc before it
+/// fitted within the noise.
+fn long_pass(ctx: &Context<'_>, report: &SearchReport) -> bool {
+    let w = &ctx.settings.windows;
+    let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+    let chi2 = &report.continuation_chi2;
+    let limit = ctx.settings.chi2_converged;
+    w.enabled
+        && total_s > w.length_s
+        && chi2.len() >= 2
+        && chi2[chi2.len() - 1] > GROSS_MISFIT * limit
+        && chi2[chi2.len() - 2] < limit
+}
+
 /// Solves one arc `0..end` from a track's start.
 fn step(
     ctx: &Context<'_>,
@@ -536,6 +562,9 @@ fn continuation(
         let heads = distinct(next, s.same_minimum_deg);
         report.continuation_arcs_s.push(ctx.offsets_s[end - 1]);
         report.carried_minima.push(heads.len().min(limit));
+        report
+            .continuation_chi2
+            .push(chi2_of(ctx, &heads[0].0, end));
         if last {
             return Ok(heads.into_iter().map(|(t, _)| t).collect());
         }

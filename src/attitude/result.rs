@@ -119,6 +119,12 @@ pub struct SearchReport {
     pub continuation_arcs_s: Vec<f64>,
     /// Distinct minima carried over each of those arcs (the last: minima on the whole pass).
     pub carried_minima: Vec<usize>,
+    /// Reduced chi-square of the best minimum on each of those arcs.
+    pub continuation_chi2: Vec<f64>,
+    /// True when the whole pass misfit grossly right after the arc before it fitted within the
+    /// noise (a motion one initial state cannot carry over the pass, not a wrong minimum): the
+    /// back-off was skipped and the pass goes to windows.
+    pub long_pass: bool,
     /// True when no minimum carried to the whole pass fitted within the noise with a plausible
     /// calibration, and the continuation was run again from every distinct minimum of the search
     /// arc and their half-turn mirrors, over arcs growing more slowly (the arcs above are those).
