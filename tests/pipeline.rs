@@ -107,27 +107,24 @@ fn attitude_rms_error_deg(out: &Path, truth: &serde_json::Value) -> f64 {
     (sum_sq / n as f64).sqrt()
 }
 
-#[test]
-fn steady_pass_end_to_end_agrees_with_the_truth() {
+/// Simulates `name`, calibrates it with the bundled spacecraft file and checks it exits 0: the
+/// folder, the truth and `result.json`.
+fn calibrated(name: &str) -> (tempfile::TempDir, serde_json::Value, serde_json::Value) {
     let dir = tempfile::tempdir().unwrap();
-    let truth = simulate_into("steady-2017-10-02", dir.path());
+    let truth = simulate_into(name, dir.path());
     let o = calibrate(
         dir.path(),
         &spacecraft_path(),
         &dir.path().join("pass/telemetry.csv"),
     );
     let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{stderr}");
-    let out = dir.path().join("out");
-    let result: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
-    assert_eq!(result["validation"]["overall"], "pass");
-    assert_eq!(result["attitude"]["status"], "converged");
-    let rms = attitude_rms_error_deg(&out, &truth);
-    assert!(
-        rms < STEADY_ATTITUDE_RMS_DEG,
-        "attitude error rms {rms:.3} deg"
-    );
+    assert_eq!(o.status.code(), Some(0), "{name}: {stderr}");
+    let result = read_result(&dir.path().join("out"));
+    (dir, truth, result)
+}
+
+/// The joint bias of the fit against the truth's, per axis.
+fn assert_bias_agrees(result: &serde_json::Value, truth: &serde_json::Value) {
     let bias_true = &truth["magnetometer"]["bias_nt"];
     for a in 0..3 {
         let est = result["attitude"]["calibration"]["bias_nt"][a]
@@ -138,6 +135,20 @@ fn steady_pass_end_to_end_agrees_with_the_truth() {
             "bias {a}: {est}"
         );
     }
+}
+
+#[test]
+fn steady_pass_end_to_end_agrees_with_the_truth() {
+    let (dir, truth, result) = calibrated("steady-2017-10-02");
+    let out = dir.path().join("out");
+    assert_eq!(result["validation"]["overall"], "pass");
+    assert_eq!(result["attitude"]["status"], "converged");
+    let rms = attitude_rms_error_deg(&out, &truth);
+    assert!(
+        rms < STEADY_ATTITUDE_RMS_DEG,
+        "attitude error rms {rms:.3} deg"
+    );
+    assert_bias_agrees(&result, &truth);
     assert!(
         result["pass"]["start"]
             .as_str()
@@ -300,19 +311,8 @@ fn small_passes_end_to_end_agree_with_the_truth() {
         "rotation-y-2017-08-28",
         "settling-2017-09-24",
     ] {
-        let dir = tempfile::tempdir().unwrap();
-        let truth = simulate_into(name, dir.path());
-        let o = calibrate(
-            dir.path(),
-            &spacecraft_path(),
-            &dir.path().join("pass/telemetry.csv"),
-        );
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{name}: {}",
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let (dir, truth, result) = calibrated(name);
+        assert_eq!(result["attitude"]["status"], "converged", "{name}");
         let rms = attitude_rms_error_deg(&dir.path().join("out"), &truth);
         assert!(
             rms < SMALL_PASS_ATTITUDE_RMS_DEG,
@@ -326,18 +326,8 @@ fn small_passes_end_to_end_agree_with_the_truth() {
 #[test]
 fn tumbling_orbit_is_fitted_in_windows_and_agrees_with_the_truth() {
     const TUMBLE_ORBIT_ATTITUDE_RMS_DEG: f64 = 1.0; // the steady pass's budget of issue 5
-    let dir = tempfile::tempdir().unwrap();
-    let truth = simulate_into("tumble-orbit-2017-08-23", dir.path());
-    let o = calibrate(
-        dir.path(),
-        &spacecraft_path(),
-        &dir.path().join("pass/telemetry.csv"),
-    );
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let (dir, truth, result) = calibrated("tumble-orbit-2017-08-23");
     let out = dir.path().join("out");
-    let result: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
     assert_eq!(result["attitude"]["status"], "converged");
     let windows = result["attitude"]["windows"].as_array().unwrap();
     assert!(windows.len() >= 2, "{windows:?}");
@@ -355,16 +345,7 @@ fn tumbling_orbit_is_fitted_in_windows_and_agrees_with_the_truth() {
         rms < TUMBLE_ORBIT_ATTITUDE_RMS_DEG,
         "attitude error rms {rms:.3} deg"
     );
-    let bias_true = &truth["magnetometer"]["bias_nt"];
-    for a in 0..3 {
-        let est = result["attitude"]["calibration"]["bias_nt"][a]
-            .as_f64()
-            .unwrap();
-        assert!(
-            (est - bias_true[a].as_f64().unwrap()).abs() < BIAS_TOL_NT,
-            "bias {a}: {est}"
-        );
-    }
+    assert_bias_agrees(&result, &truth);
 }
 
 fn read_result(out: &Path) -> serde_json::Value {
