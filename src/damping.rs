@@ -252,34 +252,28 @@ mod tests {
         );
     }
 
+    /// Days since launch and |w| of five noisy passes, deg/s.
+    const NOISY: [(f64, f64); 5] = [
+        (2.0, 75.0),
+        (6.0, 67.0),
+        (11.0, 54.0),
+        (20.0, 38.0),
+        (30.0, 13.0),
+    ];
+
     #[test]
     fn noisy_rates_give_an_honest_sigma_and_too_few_passes_fail() {
-        let passes: Vec<RatePoint> = [
-            (2.0, 75.0),
-            (6.0, 67.0),
-            (11.0, 54.0),
-            (20.0, 38.0),
-            (30.0, 13.0),
-        ]
-        .iter()
-        .map(|&(d, r)| point(d, r))
-        .collect();
+        let passes: Vec<RatePoint> = NOISY.iter().map(|&(d, r)| point(d, r)).collect();
         let f = fit(passes, 1.0, &launch()).unwrap();
         assert!(f.slope_sigma_deg_s_per_day > 0.0 && f.orientation_day_sigma.unwrap() > 0.0);
         // Per-pass sigmas far below the scatter about the line: the scatter sets the 1-sigma.
-        let tight: Vec<RatePoint> = [
-            (2.0, 75.0),
-            (6.0, 67.0),
-            (11.0, 54.0),
-            (20.0, 38.0),
-            (30.0, 13.0),
-        ]
-        .iter()
-        .map(|&(d, r)| RatePoint {
-            rate_sigma_deg_s: Some(1e-4),
-            ..point(d, r)
-        })
-        .collect();
+        let tight: Vec<RatePoint> = NOISY
+            .iter()
+            .map(|&(d, r)| RatePoint {
+                rate_sigma_deg_s: Some(1e-4),
+                ..point(d, r)
+            })
+            .collect();
         let g = fit(tight, 1.0, &launch()).unwrap();
         let ratio = g.slope_sigma_deg_s_per_day / f.slope_sigma_deg_s_per_day;
         assert!((ratio - 1.0).abs() < 1e-9, "sigma ratio {ratio}");

@@ -188,25 +188,7 @@ fn steady_report_renders_in_a_browser() {
     );
     let report = dir.path().join("out/report.html");
     common::browser::check_html_valid(&report);
-    common::browser::check_in_browser(
-        &report,
-        &[
-            "fig-mag-raw",
-            "fig-mag-magnitude",
-            "fig-field-direction",
-            "fig-direction-residual",
-            "fig-quaternion",
-            "fig-rates",
-            "fig-z-field",
-            "fig-photodiodes-raw",
-            "fig-pd-pd1",
-            "fig-pd-pd6",
-            "fig-uv-raw",
-            "fig-uv-angle",
-            "fig-ir-raw",
-            "fig-illumination",
-        ],
-    );
+    common::browser::check_in_browser(&report, &common::browser::PASS_FIGURES);
 }
 
 /// Runs `calibrate` on a broken input and expects exit code 2, `needle` in the message, and nothing in

@@ -95,24 +95,7 @@ fn pass_report_with_the_damping_trend_renders_in_chromium_and_validates() {
     let html = std::fs::read_to_string(&report).unwrap();
     assert!(html.contains("Mean |w| of 2 passes"), "damping fit numbers");
     common::browser::check_html_valid(&report);
-    common::browser::check_in_browser(
-        &report,
-        &[
-            "fig-mag-raw",
-            "fig-mag-magnitude",
-            "fig-field-direction",
-            "fig-direction-residual",
-            "fig-quaternion",
-            "fig-rates",
-            "fig-z-field",
-            "fig-photodiodes-raw",
-            "fig-pd-pd1",
-            "fig-pd-pd6",
-            "fig-uv-raw",
-            "fig-uv-angle",
-            "fig-ir-raw",
-            "fig-illumination",
-            "fig-damping",
-        ],
-    );
+    let mut figures = common::browser::PASS_FIGURES.to_vec();
+    figures.push("fig-damping");
+    common::browser::check_in_browser(&report, &figures);
 }

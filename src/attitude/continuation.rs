@@ -211,15 +211,8 @@ fn search_arc(
         refined: refined.len(),
         same_minimum: heads[0].1,
         distinct_minima: heads.len(),
-        second_cost_ratio: None,
         arc_s: ctx.offsets_s[arc_end - 1],
-        rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
-        continuation_arcs_s: vec![],
-        carried_minima: vec![],
-        continuation_chi2: vec![],
-        long_pass: false,
-        retried: false,
-        known_start: false,
+        ..SearchReport::none(hints.rate_bound_rad_s.to_degrees())
     };
     if at.mirrors {
         refined.extend(refine_arc(
@@ -335,19 +328,8 @@ pub(super) fn fit_from(
         converged: false,
     };
     let mut report = SearchReport {
-        candidates: 0,
-        refined: 0,
-        same_minimum: 0,
-        distinct_minima: 0,
-        second_cost_ratio: None,
-        arc_s: 0.0,
-        rate_bound_deg_s: hints.rate_bound_rad_s.to_degrees(),
-        continuation_arcs_s: vec![],
-        carried_minima: vec![],
-        continuation_chi2: vec![],
-        long_pass: false,
-        retried: false,
         known_start: true,
+        ..SearchReport::none(hints.rate_bound_rad_s.to_degrees())
     };
     let finals = continuation(ctx, vec![track], &at, &mut report)?;
     let heads = distinct(finals, s.same_minimum_deg);

@@ -135,6 +135,27 @@ pub struct SearchReport {
     pub known_start: bool,
 }
 
+impl SearchReport {
+    /// The report of a fit that has not searched yet: every count 0, every list empty.
+    pub fn none(rate_bound_deg_s: f64) -> Self {
+        Self {
+            candidates: 0,
+            refined: 0,
+            same_minimum: 0,
+            distinct_minima: 0,
+            second_cost_ratio: None,
+            arc_s: 0.0,
+            rate_bound_deg_s,
+            continuation_arcs_s: vec![],
+            carried_minima: vec![],
+            continuation_chi2: vec![],
+            long_pass: false,
+            retried: false,
+            known_start: false,
+        }
+    }
+}
+
 /// One window of a windowed fit.
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowReport {

@@ -4,7 +4,7 @@
 use nalgebra::{DVector, Matrix3, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 
-use super::model::FitDynamics;
+use super::model::{FitDynamics, Q4};
 use super::problem::{FitProblem, Layout, hamilton_of};
 use super::{AttitudeInput, MagCalibration};
 use crate::dynamics::{
@@ -153,46 +153,27 @@ fn a_split_propagation_continues_the_motion_exactly() {
     let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
     let w0 = Vector3::new(5.0, -4.0, 7.0).map(f64::to_radians);
     let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * k as f64).collect();
-    let whole = fit
-        .propagate(
+    // From state (q, w, rods) at t_out[from] to the outputs from there on (up to `to`).
+    let run = |q: Q4<f64>, w: [f64; 3], rods: Option<&[f64]>, from: usize, to: usize| {
+        fit.propagate(
             &env,
-            q0,
-            [w0.x, w0.y, w0.z],
+            q,
+            w,
             1.0,
             None,
-            None,
-            0.0,
-            &t_out,
+            rods,
+            t_out[from],
+            &t_out[from..=to],
             0.2,
         )
-        .unwrap();
+        .unwrap()
+    };
+    let last = t_out.len() - 1;
+    let whole = run(q0, [w0.x, w0.y, w0.z], None, 0, last);
     let split = 25;
-    let first = fit
-        .propagate(
-            &env,
-            q0,
-            [w0.x, w0.y, w0.z],
-            1.0,
-            None,
-            None,
-            0.0,
-            &t_out[..=split],
-            0.2,
-        )
-        .unwrap();
-    let second = fit
-        .propagate(
-            &env,
-            first.q_orb_to_body[split],
-            first.w_rel_body_rad_s[split],
-            1.0,
-            None,
-            Some(&first.rods_end_t),
-            t_out[split],
-            &t_out[split..],
-            0.2,
-        )
-        .unwrap();
+    let first = run(q0, [w0.x, w0.y, w0.z], None, 0, split);
+    let (q_s, w_s) = (first.q_orb_to_body[split], first.w_rel_body_rad_s[split]);
+    let second = run(q_s, w_s, Some(&first.rods_end_t), split, last);
     assert!(
         first.rods_end_t.iter().any(|b| b.abs() > 1e-4),
         "rods never magnetised"
@@ -203,22 +184,9 @@ fn a_split_propagation_continues_the_motion_exactly() {
         assert!(d < 1e-9, "sample {}: {d:e}", split + k);
     }
     // Restarting the rods demagnetised instead is a different motion (the test can fail).
-    let fresh = fit
-        .propagate(
-            &env,
-            first.q_orb_to_body[split],
-            first.w_rel_body_rad_s[split],
-            1.0,
-            None,
-            None,
-            t_out[split],
-            &t_out[split..],
-            0.2,
-        )
-        .unwrap();
-    let last = t_out.len() - 1 - split;
+    let fresh = run(q_s, w_s, None, split, last);
     let d = (0..4)
-        .map(|i| (fresh.q_orb_to_body[last][i] - whole.q_orb_to_body[split + last][i]).abs())
+        .map(|i| (fresh.q_orb_to_body[last - split][i] - whole.q_orb_to_body[last][i]).abs())
         .fold(0.0, f64::max);
     assert!(d > 1e-9, "the rod state made no difference: {d:e}");
 }

@@ -78,3 +78,21 @@ pub fn check_html_valid(html: &Path) {
         "tidy: {report}"
     );
 }
+
+/// The figures every pass report has (the damping trend only with two passes or more).
+pub const PASS_FIGURES: [&str; 14] = [
+    "fig-mag-raw",
+    "fig-mag-magnitude",
+    "fig-field-direction",
+    "fig-direction-residual",
+    "fig-quaternion",
+    "fig-rates",
+    "fig-z-field",
+    "fig-photodiodes-raw",
+    "fig-pd-pd1",
+    "fig-pd-pd6",
+    "fig-uv-raw",
+    "fig-uv-angle",
+    "fig-ir-raw",
+    "fig-illumination",
+];
