@@ -1,10 +1,8 @@
 //! Output files of the reconstruction: `attitude.csv`, the JSON result under `attitude`, and a CCSDS
 //! Attitude Ephemeris Message (AEM, KVN form).
 //!
-//! # attitude.csv (a contract: these columns first, more may follow)
-//! `time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s,sigma_deg`: UTC time, the paper's quaternion of
-//! `q_orb_to_body` scalar last (q0 >= 0), the body rate relative to the orbital frame in body axes,
-//! and the 1-sigma attitude uncertainty.
+//! # attitude.csv
+//! The format and its one writer and reader are in [`crate::io::attitude_csv`].
 //!
 //! # AEM
 //! CCSDS 504.0-B-1 (and -B-2) keywords, `ATTITUDE_TYPE = QUATERNION`, `QUATERNION_TYPE = LAST`. The
@@ -19,33 +17,19 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::{AttitudeFit, Result};
+use crate::io::attitude_csv::AttitudeRow;
 
 /// The columns of `attitude.csv`, in order.
-pub const ATTITUDE_COLUMNS: &str = "time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s,sigma_deg";
+pub use crate::io::attitude_csv::ATTITUDE_COLUMNS;
 
-/// `attitude.csv` as text.
+/// `attitude.csv` as text ([`crate::io::attitude_csv`]).
 pub fn attitude_csv(fit: &AttitudeFit) -> String {
-    let mut out = String::with_capacity(110 * (fit.history.len() + 1));
-    out.push_str(ATTITUDE_COLUMNS);
-    out.push('\n');
-    for s in &fit.history {
-        let q = s.q_orb_to_body;
-        let w = s.w_rel_body_deg_s;
-        let _ = writeln!(
-            out,
-            "{},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.4}",
-            s.time.to_iso8601_ms(),
-            q[0],
-            q[1],
-            q[2],
-            q[3],
-            w[0],
-            w[1],
-            w[2],
-            s.sigma_deg
-        );
-    }
-    out
+    crate::io::attitude_csv::to_text(fit.history.iter().map(|s| AttitudeRow {
+        time: s.time,
+        q_orb_to_body: s.q_orb_to_body,
+        w_rel_body_deg_s: s.w_rel_body_deg_s,
+        sigma_deg: s.sigma_deg,
+    }))
 }
 
 /// Identification of the object in the AEM header.

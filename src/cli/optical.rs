@@ -3,12 +3,12 @@
 use std::path::PathBuf;
 
 use calval::calibrate::optical::albedo_map::ReflectivityMap;
-use calval::calibrate::optical::attitude_file::read_attitude;
 use calval::calibrate::optical::{
     EarthAlbedo, OpticalInputs, OpticalSample, OpticalSettings, calibrate,
 };
 use calval::environment::{EnvironmentError, EnvironmentModel};
 use calval::geomag::IgrfModel;
+use calval::io::attitude_csv::read_attitude;
 use calval::io::telemetry::Telemetry;
 use calval::io::write_atomic;
 use calval::orbit::Orbit;

@@ -1,5 +1,6 @@
 //! Files calval reads and writes, and the one way it writes them: atomically.
 
+pub mod attitude_csv;
 pub mod telemetry;
 pub mod toml_doc;
 

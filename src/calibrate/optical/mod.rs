@@ -27,7 +27,6 @@
 //! Paper eq. (5) and section 2.2; the project digest `shared/docs/reference-mission.md`.
 
 pub mod albedo_map;
-pub mod attitude_file;
 pub mod geometry;
 pub mod ir;
 pub mod ir_report;

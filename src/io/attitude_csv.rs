@@ -1,16 +1,18 @@
-//! The reconstructed attitude as the optical calibration reads it: a CSV file with one row per
-//! telemetry sample.
+//! `attitude.csv`, the reconstructed attitude with one row per telemetry sample: written by the
+//! attitude reconstruction ([`to_text`]), read by the optical calibration ([`read_attitude`]).
 //!
 //! ```text
-//! time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s
-//! 2017-08-23T22:05:13.000Z,-0.2,0.1,0.6,0.766,4.0,-3.0,6.0
+//! time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s,sigma_deg
+//! 2017-08-23T22:05:13.000Z,-0.2,0.1,0.6,0.766,4.0,-3.0,6.0,0.02
 //! ```
 //!
-//! `q1..q0` are the paper's components (scalar last) of `q_orb_to_body` ([`crate::frames`]),
-//! normalised on reading; the rates (body rate relative to the orbital frame, body axes, deg/s) are
-//! read and checked but not used here. Columns are found by name (any order, extra columns ignored).
-//! The times must be those of the telemetry, row for row (to [`TIME_MATCH_ABS_S`]). Every error
-//! names the file and the 1-based line (the header is line 1).
+//! A contract: these columns first, more may follow. UTC time; `q1..q0` the paper's components
+//! (scalar last, q0 >= 0 when written) of `q_orb_to_body` ([`crate::frames`]), normalised on
+//! reading; the body rate relative to the orbital frame, body axes, deg/s (read and checked, not
+//! used by the reader); `sigma_deg` the 1-sigma attitude uncertainty (optional on reading). Columns
+//! are found by name (any order, extra columns ignored). The times must be those of the telemetry,
+//! row for row (to [`TIME_MATCH_ABS_S`]). Every error names the file and the 1-based line (the
+//! header is line 1).
 
 use std::path::{Path, PathBuf};
 
@@ -26,6 +28,48 @@ pub const TIME_MATCH_ABS_S: f64 = 5e-4;
 /// Smallest norm of the four quaternion components before normalisation.
 const QUATERNION_NORM_MIN: f64 = 1e-6;
 
+/// The header written: the columns read, then `sigma_deg`.
+pub const ATTITUDE_COLUMNS: &str = "time,q1,q2,q3,q0,w_x_deg_s,w_y_deg_s,w_z_deg_s,sigma_deg";
+
+/// One row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AttitudeRow {
+    /// UTC time.
+    pub time: Epoch,
+    /// Paper's (q1, q2, q3, q0) of `q_orb_to_body`.
+    pub q_orb_to_body: [f64; 4],
+    /// Body rate relative to the orbital frame, body axes, deg/s.
+    pub w_rel_body_deg_s: [f64; 3],
+    /// 1-sigma attitude uncertainty, deg.
+    pub sigma_deg: f64,
+}
+
+/// The file's text of the rows.
+pub fn to_text(rows: impl ExactSizeIterator<Item = AttitudeRow>) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::with_capacity(110 * (rows.len() + 1));
+    out.push_str(ATTITUDE_COLUMNS);
+    out.push('\n');
+    for r in rows {
+        let (q, w) = (r.q_orb_to_body, r.w_rel_body_deg_s);
+        let _ = writeln!(
+            out,
+            "{},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.4}",
+            r.time.to_iso8601_ms(),
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            w[0],
+            w[1],
+            w[2],
+            r.sigma_deg
+        );
+    }
+    out
+}
+
+/// The columns the reader needs.
 const COLUMNS: [&str; 8] = [
     "time",
     "q1",
