@@ -375,6 +375,7 @@ fn back_off(
                 h_max_s: ctx.h_max_s,
                 inertia_body_kg_m2: ctx.inertia_body_kg_m2,
                 rods0_t: ctx.rods0_t.clone(),
+                whiten: ctx.whiten,
             };
             // The short arcs' costs now measure the attitude, not the initial bias error.
             let second = Attempt {
@@ -451,7 +452,7 @@ fn shifted(mut t: Track, shift: &nalgebra::Vector3<f64>) -> Track {
 }
 
 /// Solves one arc `0..end` from a track's start.
-fn step(
+pub(super) fn step(
     ctx: &Context<'_>,
     start: &Start,
     calib: Option<&DVector<f64>>,

@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3};
 use num_dual::DualSVec64;
 
-use super::continuation::Track;
+use super::continuation::{Track, step};
 use super::problem::{FitProblem, Layout, paper_of, vec3};
 use super::search::Context;
 use super::{
@@ -35,12 +35,39 @@ fn covariance(jac: &DMatrix<f64>, chi2: f64) -> (Option<DMatrix<f64>>, f64) {
     (cov, cond)
 }
 
+/// The minimum of the maximum-likelihood cost near the search's: with the joint calibration, the
+/// search weighs the vector residual in body axes with the sensor's sigma, a surrogate whose noise
+/// term shrinks with the correction and so pulls the refinement to shrink the axes across the field
+/// (on the steady pass 1-2 % and up to 0.3 deg of attitude, many sigmas, whatever the noise draw);
+/// the estimate is refined from there with the residual in the sensor's axes (`FitProblem::whiten`).
+fn polished(ctx: &Context<'_>, track: &Track) -> Result<Track> {
+    if !track.layout.calib {
+        return Ok(track.clone());
+    }
+    let mut t = step(
+        ctx,
+        &track.start,
+        track.calib.as_ref(),
+        track.layout,
+        ctx.offsets_s.len(),
+        ctx.settings.max_iterations,
+        ctx.settings.refinement_sigma,
+    )?;
+    // Stopped before the iteration limit without converging: no damping lowers the cost from
+    // there (a kink of the rods' play operator, where the one-sided Jacobian stalls the solver),
+    // a minimum to the model's resolution when the search's minimum was one.
+    t.converged |= track.converged && t.iterations < ctx.settings.max_iterations;
+    Ok(t)
+}
+
 pub(super) fn assemble(
     ctx: &Context<'_>,
     track: &Track,
     ambiguous: bool,
     report: SearchReport,
 ) -> Result<AttitudeFit> {
+    let ctx = &ctx.whitened();
+    let track = &polished(ctx, track)?;
     let (start, theta, layout) = (&track.start, &track.theta, track.layout);
     let (iterations, converged) = (track.iterations, track.converged);
     let n = ctx.offsets_s.len();

@@ -13,7 +13,8 @@
 //!           + sum_j | s_meas^j - A(t_j) s_o^j |^2 / sigma_sun,j^2                    (Sun term)
 //! ```
 //!
-//! with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
+//! (the search weighs the vector residual so, the final estimate in the sensor's axes,
+//! `| (B_meas - b) - ((I + L) C0)^-1 D A(t_k) B_o^k |^2 / sigma^2`, the maximum likelihood) with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
 //! solver written against argmin's `Solver` trait ([`crate::calibrate::lm`], shared with the magnetometer calibration), Jacobians by forward-mode automatic
 //! differentiation through the integration (`num_dual`), checked against central differences.
 //!

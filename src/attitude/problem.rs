@@ -8,6 +8,13 @@
 //! `D^T (I + L) C0 (B_meas - b0 - db)` with `L` lower triangular (rows l00; l10 l11; l20 l21 l22);
 //! then the telemetry time offset `dt` (s, the true time of a sample minus its stamp) when fitted.
 //!
+//! # Weighting of the joint residual
+//! The sensor's white noise is in the raw reading; in body axes the calibrated field carries it as
+//! `D^T K n` with `K = (I + L) C0`, so the body-axes difference over a fixed sigma has a noise term
+//! that shrinks with K. The search uses it (a smooth surrogate); the final estimate whitens it,
+//! `r = K^-1 D (calibrated - predicted) / sigma = (B_meas - b - K^-1 D p) / sigma`, the
+//! maximum-likelihood cost ([`FitProblem::whiten`]).
+//!
 //! # Time offset
 //! A sample stamped t_k was taken at t_k + dt; its prediction is the motion's there, to second
 //! order: `p(t_k + dt) = p + dt p' + dt^2 / 2 p''` for `p = A v_orb` (the field, its direction or
@@ -75,6 +82,10 @@ pub struct FitProblem<'a> {
     pub offsets_s: &'a [f64],
     pub h_max_s: f64,
     pub huber: f64,
+    /// Weigh the joint vector residual in the sensor's axes, `K^-1 D (calibrated - predicted)`
+    /// (the maximum-likelihood cost, module docs); false: in body axes with the sensor's sigma,
+    /// the search's surrogate, which favours refinements that shrink the correction.
+    pub whiten: bool,
     /// Rod inductions at `start`, T (None: demagnetised and brought onto their loops there).
     pub rods0_t: Option<&'a [f64]>,
 }
@@ -84,8 +95,11 @@ struct Block {
     k: usize,
     r: Vector3<f64>,
     kind: Kind,
-    /// Derivative of the prediction with respect to the time offset, sigmas per second.
+    /// Derivative of the residual with respect to the time offset, sigmas per second, negated.
     p_dot: Vector3<f64>,
+    /// Maps a body-axes difference (calibrated minus predicted) to the residual's axes: the
+    /// identity, or for the vector residual the whitening `K^-1 D` (module docs).
+    white: Matrix3<f64>,
 }
 
 #[derive(Clone, Copy)]
@@ -249,19 +263,42 @@ impl FitProblem<'_> {
         (bias, l)
     }
 
+    /// The whitening of the vector residual, `K^-1 D` with `K = (I + L) C0` (module docs): maps
+    /// calibrated minus predicted body field to raw reading minus predicted raw reading, whose
+    /// noise is the sensor's white noise whatever the calibration.
+    fn whitening(&self, theta: &DVector<f64>) -> Matrix3<f64> {
+        let (_, l) = self.calibration_of(theta);
+        ((Matrix3::identity() + l) * self.c0)
+            .try_inverse()
+            .map_or_else(
+                || Matrix3::from_element(f64::NAN),
+                |k_inv| k_inv * self.calibration.dcm_body_to_mag,
+            )
+    }
+
     fn blocks(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> Vec<Block> {
         let sigma_nt = self.calibration.noise_sigma_nt;
         let dt = self.time_offset_s(theta);
+        let white = if self.layout.calib && self.whiten {
+            self.whitening(theta)
+        } else {
+            Matrix3::identity()
+        };
         let mut out = Vec::with_capacity(2 * (self.end - self.start));
         for k in self.start..self.end {
             let mut push = |meas: Vector3<f64>, kind: Kind| {
                 let sigma = self.target(k, kind).2;
                 let (p, d) = self.predicted(traj, k, kind, dt);
+                let w = match kind {
+                    Kind::Vector { .. } => white,
+                    _ => Matrix3::identity(),
+                };
                 out.push(Block {
                     k,
-                    r: (meas - vec3(&p)) / sigma,
+                    r: w * (meas - vec3(&p)) / sigma,
                     kind,
-                    p_dot: vec3(&d) / sigma,
+                    p_dot: w * vec3(&d) / sigma,
+                    white: w,
                 });
             };
             if let Some(b_cal) = self.calibrated_body_nt(theta, k) {
@@ -372,12 +409,11 @@ impl FitProblem<'_> {
             let f = self.loss_factor(b.r.norm());
             let sigma = self.target(b.k, b.kind).2;
             let pred = self.predicted(&traj, b.k, b.kind, dt).0;
-            for (row, c) in pred.iter().enumerate() {
-                let d = c.eps.unwrap_generic(Const::<P>, Const::<1>);
-                for col in 0..P {
-                    jac[(3 * i + row, col)] = -d[col] * f / sigma;
-                }
-            }
+            let d = DMatrix::from_fn(3, P, |row, col| {
+                pred[row].eps.unwrap_generic(Const::<P>, Const::<1>)[col]
+            });
+            let rows = -(b.white * d) * (f / sigma);
+            jac.view_mut((3 * i, 0), (3, P)).copy_from(&rows);
         }
         Ok(jac)
     }
@@ -403,22 +439,35 @@ impl FitProblem<'_> {
         let mut jac = DMatrix::zeros(3 * blocks.len(), self.layout.n());
         jac.columns_mut(0, 3).copy_from(&left);
         jac.columns_mut(3, right.ncols()).copy_from(&right);
-        let d_t = self.calibration.dcm_body_to_mag.transpose();
         let (bias, l) = self.calibration_of(theta);
+        let k = (Matrix3::identity() + l) * self.c0;
+        let k_inv = k
+            .try_inverse()
+            .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
+        let d_t = self.calibration.dcm_body_to_mag.transpose();
         for (i, b) in blocks.iter().enumerate() {
             let f = self.loss_factor(b.r.norm());
             if let Some(c) = self.layout.time_offset_index() {
                 jac.view_mut((3 * i, c), (3, 1)).copy_from(&(-b.p_dot * f));
             }
-            if let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) {
-                let o = self.layout.n_dyn();
-                let d_bias = -(d_t * (Matrix3::identity() + l) * self.c0) * (f / sigma_nt);
-                jac.view_mut((3 * i, o), (3, 3)).copy_from(&d_bias);
-                let u = self.c0 * (meas - bias);
-                for (m, &(r, c)) in LOWER.iter().enumerate() {
-                    let col: Vector3<f64> = d_t.column(r) * (u[c] * f / sigma_nt);
-                    jac.view_mut((3 * i, o + 3 + m), (3, 1)).copy_from(&col);
-                }
+            let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
+                continue;
+            };
+            let o = self.layout.n_dyn();
+            let g = f / sigma_nt;
+            // Whitened: r = (B_meas - b - K^-1 D p) / sigma, so d/db = -I / sigma and, with
+            // v = K^-1 D p, d/dl_rc = K^-1 e_r (C0 v)_c / sigma (dK^-1 = -K^-1 dK K^-1).
+            // Surrogate: r = (D^T K (B_meas - b) - p) / sigma.
+            let (d_bias, cols, u) = if self.whiten {
+                let v = meas - bias - b.r * sigma_nt;
+                (-Matrix3::identity(), k_inv, self.c0 * v)
+            } else {
+                (-(d_t * k), d_t, self.c0 * (meas - bias))
+            };
+            jac.view_mut((3 * i, o), (3, 3)).copy_from(&(d_bias * g));
+            for (m, &(r, c)) in LOWER.iter().enumerate() {
+                let col: Vector3<f64> = cols.column(r) * (u[c] * g);
+                jac.view_mut((3 * i, o + 3 + m), (3, 1)).copy_from(&col);
             }
         }
         Ok(jac)

@@ -139,6 +139,8 @@ pub(super) struct Context<'a> {
     pub inertia_body_kg_m2: nalgebra::Matrix3<f64>,
     /// Rod inductions at the first sample, T (None: demagnetised there).
     pub rods0_t: Option<Vec<f64>>,
+    /// The problems' [`FitProblem::whiten`]: false for the search, true for the final estimate.
+    pub whiten: bool,
 }
 
 impl<'a> Context<'a> {
@@ -174,6 +176,7 @@ impl<'a> Context<'a> {
             h_max_s,
             inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
             rods0_t: None,
+            whiten: false,
         };
         Ok((ctx, hints))
     }
@@ -204,12 +207,28 @@ impl<'a> Context<'a> {
             offsets_s: &self.offsets_s,
             h_max_s: self.h_max_s,
             huber: self.settings.huber_threshold,
+            whiten: self.whiten,
             rods0_t: if first == 0 {
                 self.rods0_t.as_deref()
             } else {
                 None
             },
         })
+    }
+
+    /// The same context with the maximum-likelihood weighting of the joint residual.
+    pub fn whitened(&self) -> Context<'a> {
+        Context {
+            input: self.input,
+            dynamics: self.dynamics.clone(),
+            calibration: self.calibration,
+            settings: self.settings,
+            offsets_s: self.offsets_s.clone(),
+            h_max_s: self.h_max_s,
+            inertia_body_kg_m2: self.inertia_body_kg_m2,
+            rods0_t: self.rods0_t.clone(),
+            whiten: true,
+        }
     }
 
     /// The parameter vector of a start in a problem centred on it.

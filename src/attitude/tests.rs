@@ -94,7 +94,15 @@ fn synthetic_input(span_s: f64) -> (AttitudeInput, MagCalibration) {
         .iter()
         .map(|b| [Some(b.z + 300.0), Some(-b.x), Some(b.y + 50.0)])
         .collect();
-    let cal = MagCalibration::uncalibrated(Matrix3::identity(), 100.0);
+    // A rotated sensor with scale and axis errors, so that the whitening of the joint residual
+    // (K^-1 D) is exercised away from the identity.
+    let dcm_body_to_mag = *UnitQuaternion::from_euler_angles(0.2, -0.1, 0.4)
+        .to_rotation_matrix()
+        .matrix();
+    let cal = MagCalibration {
+        matrix: Matrix3::new(1.02, 0.0, 0.0, 0.015, 0.97, 0.0, -0.01, 0.02, 1.01),
+        ..MagCalibration::uncalibrated(dcm_body_to_mag, 100.0)
+    };
     let input = AttitudeInput {
         times,
         mag_nt,
@@ -112,7 +120,7 @@ proptest! {
     fn ad_jacobian_matches_central_differences(
         roll in -3.0f64..3.0, pitch in -1.5f64..1.5, yaw in -3.0f64..3.0,
         wx in -3.0f64..3.0, wy in -3.0f64..3.0, wz in -3.0f64..3.0, joint in any::<bool>(), dipole in any::<bool>(),
-        rods in any::<bool>(), time_offset in any::<bool>()
+        rods in any::<bool>(), time_offset in any::<bool>(), whiten in any::<bool>()
     ) {
         let sc = spacecraft();
         let (input, cal) = synthetic_input(120.0);
@@ -122,9 +130,9 @@ proptest! {
         let offsets = input.offsets_s();
         let layout = Layout { dipole, calib: joint, time_offset };
         let pb = FitProblem {
-            input: &input, dynamics: &dynamics, calibration: &cal, c0: Matrix3::identity(),
+            input: &input, dynamics: &dynamics, calibration: &cal, c0: cal.correction().unwrap(),
             q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),
-            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0, rods0_t: None,
+            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0, whiten, rods0_t: None,
         };
         let mut theta = DVector::from_fn(layout.n(), |i, _| 0.01 * (i as f64 + 1.0).sin());
         theta[3] = wx.to_radians(); theta[4] = wy.to_radians(); theta[5] = wz.to_radians();
