@@ -88,7 +88,9 @@ pub(super) fn or_windows(
         "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2})",
         total_s, single.statistics.chi2_reduced, settings.chi2_converged,
     );
-    windowed(input, spacecraft, calibration, settings, &why, initial)
+    // A window whose motion diverges is an outcome of the data, not bad input: the single arc's
+    // fit (not converged) is then the result.
+    Ok(windowed(input, spacecraft, calibration, settings, &why, initial).unwrap_or(single))
 }
 
 /// The windowed fit of a pass, `why` it is windowed; window 1 by the global search, or from
