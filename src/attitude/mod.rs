@@ -33,7 +33,7 @@
 //! matrix refinement has a Gaussian prior (`FitSettings::refinement_sigma`).
 //!
 //! # Long passes
-//! When even that does not fit the whole pass within the noise, [`windows`] fits overlapping
+//! When even that does not fit the whole pass within the noise, `windows` fits overlapping
 //! windows, each started from the motion of the one before, and stitches them.
 //!
 //! # Conventions
@@ -131,7 +131,7 @@ pub enum AttitudeError {
     Environment(#[from] crate::environment::EnvironmentError),
     /// The dynamics' environment table could not be built.
     #[error("environment table: {0}")]
-    Table(#[from] crate::dynamics::environment::EnvironmentError),
+    Table(#[from] crate::dynamics::env_table::TableError),
     /// An output could not be written.
     #[error(transparent)]
     Write(#[from] crate::io::WriteError),

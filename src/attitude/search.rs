@@ -353,7 +353,7 @@ pub(super) fn refine(
 }
 
 /// The whole fit without a guess: global search, continuation, covariance, analysis; when the
-/// pass does not fit in one arc within the noise, overlapping windows ([`super::windows`]).
+/// pass does not fit in one arc within the noise, overlapping windows (`windows`).
 pub fn fit_attitude(
     input: &AttitudeInput,
     spacecraft: &Spacecraft,

@@ -29,7 +29,7 @@
 //!
 //! # Circular orbit
 //! The paper's simplification is an environment with w_orb = (0, w0, 0) and mu/r^3 = w0^2
-//! ([`environment::EnvSample::circular`]).
+//! ([`env_table::EnvSample::circular`]).
 //!
 //! # Units
 //! SI: rad/s, T, A m^2, kg m^2, N m, J, seconds since the start of the pass.
@@ -41,7 +41,7 @@
 //! Paper eqs. (1) and (2) (`docs/reference-mission.md`); Wertz, "Spacecraft Attitude Determination
 //! and Control" (1978), sections 16.1 and 17.2; Shuster (1993) for the quaternion conventions.
 
-pub mod environment;
+pub mod env_table;
 pub mod hysteresis;
 pub mod integrator;
 mod model;
@@ -53,7 +53,7 @@ mod tests;
 use nalgebra::{UnitQuaternion, Vector3};
 use thiserror::Error;
 
-pub use environment::{ConstantEnvironment, EnvSample, Environment, TabulatedEnvironment};
+pub use env_table::{ConstantEnvironment, EnvSample, Environment, TabulatedEnvironment};
 pub use hysteresis::{RodLoop, RodSet};
 pub use model::AttitudeModel;
 pub use torques::TorqueSwitches;

@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix3, Quaternion, SVector, SymmetricEigen, UnitQuaternion, Vector3};
 
-use super::environment::Environment;
+use super::env_table::Environment;
 use super::hysteresis::{MU0_T_M_PER_A, RodSet};
 use super::integrator::{self, IntegrationStats, StepSystem};
 use super::torques::{dipole_body_n_m, gravity_gradient_body_n_m};

@@ -75,7 +75,7 @@ pub enum SimulateError {
     Dynamics(#[from] crate::dynamics::DynamicsError),
     /// The dynamics' environment table could not be built.
     #[error("environment table: {0}")]
-    Table(#[from] crate::dynamics::environment::EnvironmentError),
+    Table(#[from] crate::dynamics::env_table::TableError),
     /// A sensor model refused its inputs.
     #[error("sensor model: {0}")]
     Sensor(String),

@@ -42,31 +42,31 @@
 //! | --- | --- | --- | --- |
 //! | `method` | string | | `attitude_independent_lm_huber` |
 //! | `status` | string | | `converged`, `weakly_observable` or `not_converged` |
-//! | `bias_nt` | [3] | nT | bias `b` in sensing axes |
-//! | `bias_sigma_nt` | [3] | nT | 1-sigma of `bias_nt` (prior included) |
-//! | `matrix` | [3][3] rows | 1 | symmetric `S` of `M = S R`, rotation `R` taken as identity |
-//! | `matrix_sigma` | [3][3] rows | 1 | 1-sigma of each element of `matrix` |
+//! | `bias_nt` | `[3]` | nT | bias `b` in sensing axes |
+//! | `bias_sigma_nt` | `[3]` | nT | 1-sigma of `bias_nt` (prior included) |
+//! | `matrix` | `[3][3]` rows | 1 | symmetric `S` of `M = S R`, rotation `R` taken as identity |
+//! | `matrix_sigma` | `[3][3]` rows | 1 | 1-sigma of each element of `matrix` |
 //! | `matrix_convention` | string | | `symmetric` |
 //! | `residual_rms_nt.before` | number | nT | RMS of `|B_meas| - |B_ref|` (raw) |
 //! | `residual_rms_nt.after` | number | nT | RMS of `|S^-1 (B_meas - b)| - |B_ref|`, all samples |
 //! | `residual_rms_nt.after_inliers` | number | nT | the same without the outliers |
 //! | `residual_rms_nt.paper` | number | nT | RMS of `|B_meas - paper_bias| - |B_ref|` |
-//! | `paper_bias_nt` | [3] | nT | the paper's bias-only estimate, eq. (4) |
-//! | `paper_bias_sigma_nt` | [3] | nT | its 1-sigma from its own residual scatter |
-//! | `weakest_direction` | [3] | unit | sensor-axes direction in which the data know the bias least |
-//! | `observability.direction_spread` | [3] | 1 | ascending eigenvalues of mean `u u^T`, `u` the calibrated field direction (1/3 each: isotropic) |
-//! | `observability.weakest_direction` | [3] | unit | as `weakest_direction` |
+//! | `paper_bias_nt` | `[3]` | nT | the paper's bias-only estimate, eq. (4) |
+//! | `paper_bias_sigma_nt` | `[3]` | nT | its 1-sigma from its own residual scatter |
+//! | `weakest_direction` | `[3]` | unit | sensor-axes direction in which the data know the bias least |
+//! | `observability.direction_spread` | `[3]` | 1 | ascending eigenvalues of mean `u u^T`, `u` the calibrated field direction (1/3 each: isotropic) |
+//! | `observability.weakest_direction` | `[3]` | unit | as `weakest_direction` |
 //! | `observability.weakest_bias_sigma_nt` | number | nT | data-only bias 1-sigma along it |
 //! | `observability.largest_matrix_sigma` | number | 1 | data-only largest matrix-element 1-sigma |
 //! | `observability.condition_number` | number | 1 | of the data-only information (normalised parameters) |
-//! | `outliers` | [int] | | 0-based sample indices with residual > `outlier_k_sigma` sigma |
+//! | `outliers` | `[int]` | | 0-based sample indices with residual > `outlier_k_sigma` sigma |
 //! | `sample_count` | int | | samples used |
 //! | `noise_sigma_nt` | number | nT | noise level behind the sigmas |
 //! | `start` | string | | `linear_centred`, `bias_only`, `prior` or `sdp` |
 //! | `iterations` | int | | LM iterations over all reweightings |
 //! | `prior_used` | bool | | a prior entered the fit |
-//! | `covariance_order` | [9] string | | `bias_x_nt` .. `bias_z_nt`, `matrix_xx`, `matrix_xy`, `matrix_xz`, `matrix_yy`, `matrix_yz`, `matrix_zz` |
-//! | `covariance` | [9][9] | nT^2, nT, 1 | full covariance in that order (used as the next prior) |
+//! | `covariance_order` | `[9]` string | | `bias_x_nt` .. `bias_z_nt`, `matrix_xx`, `matrix_xy`, `matrix_xz`, `matrix_yy`, `matrix_yz`, `matrix_zz` |
+//! | `covariance` | `[9][9]` | nT^2, nT, 1 | full covariance in that order (used as the next prior) |
 //!
 //! # Units and frames
 //! Fields and biases in nT in the magnetometer's sensing axes; the matrix is dimensionless.

@@ -1,5 +1,6 @@
-//! The environment seen by the attitude model along a pass: geomagnetic field, orbital-frame rate
-//! and gravity-gradient strength, as functions of the time since the start of the pass.
+//! The environment table of the attitude model along a pass: geomagnetic field, orbital-frame rate
+//! and gravity-gradient strength, as functions of the time since the start of the pass (sampled
+//! from the orbit, field and Sun models of [`crate::environment`], or a closed form).
 //!
 //! # Units
 //! Field in tesla, rates in rad/s, mu/r^3 in s^-2, time in seconds since the start of the pass.
@@ -23,7 +24,7 @@ use thiserror::Error;
 /// Errors of this module.
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
-pub enum EnvironmentError {
+pub enum TableError {
     /// A table needs at least two samples.
     #[error("a tabulated environment needs at least 2 samples, got {count}")]
     TooFewSamples {
@@ -47,7 +48,7 @@ pub enum EnvironmentError {
 }
 
 /// Result alias of this module.
-pub type Result<T> = std::result::Result<T, EnvironmentError>;
+pub type Result<T> = std::result::Result<T, TableError>;
 
 /// The environment at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,16 +119,16 @@ impl TabulatedEnvironment {
     /// A table whose sample k is at `t0_s + k step_s`.
     pub fn new(t0_s: f64, step_s: f64, samples: Vec<EnvSample>) -> Result<Self> {
         if samples.len() < 2 {
-            return Err(EnvironmentError::TooFewSamples {
+            return Err(TableError::TooFewSamples {
                 count: samples.len(),
             });
         }
         if !(t0_s.is_finite() && step_s.is_finite() && step_s > 0.0) {
-            return Err(EnvironmentError::BadTimeAxis { t0_s, step_s });
+            return Err(TableError::BadTimeAxis { t0_s, step_s });
         }
         let values: Vec<[f64; 7]> = samples.into_iter().map(EnvSample::to_array).collect();
         if let Some(index) = values.iter().position(|v| v.iter().any(|c| !c.is_finite())) {
-            return Err(EnvironmentError::NotFinite { index });
+            return Err(TableError::NotFinite { index });
         }
         Ok(Self {
             t0_s,
@@ -255,17 +256,17 @@ mod tests {
         let s = EnvSample::circular(1e-3, Vector3::zeros());
         assert!(matches!(
             TabulatedEnvironment::new(0.0, 1.0, vec![s]),
-            Err(EnvironmentError::TooFewSamples { .. })
+            Err(TableError::TooFewSamples { .. })
         ));
         assert!(matches!(
             TabulatedEnvironment::new(0.0, 0.0, vec![s, s]),
-            Err(EnvironmentError::BadTimeAxis { .. })
+            Err(TableError::BadTimeAxis { .. })
         ));
         let mut bad = s;
         bad.mu_over_r3_s2 = f64::NAN;
         assert!(matches!(
             TabulatedEnvironment::new(0.0, 1.0, vec![s, bad]),
-            Err(EnvironmentError::NotFinite { index: 1 })
+            Err(TableError::NotFinite { index: 1 })
         ));
     }
 }
