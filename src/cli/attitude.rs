@@ -4,12 +4,7 @@ use std::path::PathBuf;
 
 use calval::attitude::output::write_outputs;
 use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration, fit_attitude};
-use calval::environment::EnvironmentModel;
-use calval::geomag::IgrfModel;
-use calval::io::telemetry::Telemetry;
-use calval::orbit::Orbit;
-use calval::pipeline::aem_header;
-use calval::spacecraft::Spacecraft;
+use calval::pipeline::{PassContext, aem_header};
 use clap::Args;
 use nalgebra::Vector3;
 
@@ -33,23 +28,16 @@ pub struct AttitudeArgs {
 }
 
 pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
-    let spacecraft = Spacecraft::read_toml(&args.pass.spacecraft)?;
-    let telemetry = Telemetry::read(&args.pass.telemetry, &spacecraft.columns)?;
-    let Some(first) = telemetry.times.first() else {
-        return Err(CliError(format!(
-            "{}: no data rows",
-            args.pass.telemetry.display()
-        )));
-    };
-    let (_, tle) = args.pass.read_tle(&spacecraft)?;
-    let choice = tle.choose_for(first);
-    if let Some(w) = &choice.warning {
+    let ctx = PassContext::load(
+        &args.pass.spacecraft,
+        &args.pass.telemetry,
+        args.pass.tle.as_deref(),
+    )?;
+    if let Some(w) = &ctx.tle_warning {
         eprintln!("calval: warning: {w}");
     }
-    let orbit = Orbit::new(choice.set)?;
-    let igrf = IgrfModel::igrf14()?;
-    let model = EnvironmentModel::new(&orbit, &igrf);
-    let input = AttitudeInput::from_telemetry(&model, &telemetry)
+    let (spacecraft, first) = (&ctx.spacecraft, &ctx.telemetry.times[0]);
+    let input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
         .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     let mut calibration = MagCalibration::uncalibrated(
         spacecraft.magnetometer.dcm_body_to_mag,
@@ -71,11 +59,11 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         calibration.bias_nt = b;
     }
     let settings = args.fit.options().apply(FitSettings::default());
-    let fit = fit_attitude(&input, &spacecraft, &calibration, &settings)
+    let fit = fit_attitude(&input, spacecraft, &calibration, &settings)
         .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     std::fs::create_dir_all(&args.out)
         .map_err(|e| CliError(format!("{}: cannot create: {e}", args.out.display())))?;
-    let header = aem_header(&spacecraft);
+    let header = aem_header(spacecraft);
     write_outputs(
         &fit,
         &args.out,

@@ -6,14 +6,10 @@ use calval::calibrate::optical::albedo_map::ReflectivityMap;
 use calval::calibrate::optical::{
     EarthAlbedo, OpticalInputs, OpticalSample, OpticalSettings, calibrate,
 };
-use calval::environment::{EnvironmentError, EnvironmentModel};
-use calval::geomag::IgrfModel;
 use calval::io::attitude_csv::read_attitude;
-use calval::io::telemetry::Telemetry;
 use calval::io::write_atomic;
-use calval::orbit::Orbit;
+use calval::pipeline::PassContext;
 use calval::sensors::albedo::DEFAULT_ALBEDO;
-use calval::spacecraft::Spacecraft;
 use clap::Args;
 
 use super::pass_args::PassArgs;
@@ -43,32 +39,17 @@ pub struct OpticalArgs {
 }
 
 pub fn run(args: &OpticalArgs) -> Result<Outcome, CliError> {
-    let sc = Spacecraft::read_toml(&args.pass.spacecraft)?;
-    let telemetry = Telemetry::read(&args.pass.telemetry, &sc.columns)?;
-    let Some(first) = telemetry.times.first() else {
-        return Err(CliError(format!(
-            "{}: no telemetry samples",
-            args.pass.telemetry.display()
-        )));
-    };
-    let q_orb_to_body = read_attitude(&args.attitude, &telemetry.times)?;
-    let (tle_path, tle) = args.pass.read_tle(&sc)?;
-    let choice = tle.choose_for(first);
-    if let Some(w) = &choice.warning {
+    let ctx = PassContext::load(
+        &args.pass.spacecraft,
+        &args.pass.telemetry,
+        args.pass.tle.as_deref(),
+    )?;
+    if let Some(w) = &ctx.tle_warning {
         eprintln!("calval: warning: {w}");
     }
-    let orbit = Orbit::new(choice.set)?;
-    let igrf = IgrfModel::igrf14()?;
-    let model = EnvironmentModel::new(&orbit, &igrf);
-    let samples = telemetry
-        .times
-        .iter()
-        .map(|t| model.sample(t).map(|s| OpticalSample::from(&s)))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| match e {
-            EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle_path.display())),
-            other => CliError(other.to_string()),
-        })?;
+    let (sc, telemetry) = (&ctx.spacecraft, &ctx.telemetry);
+    let q_orb_to_body = read_attitude(&args.attitude, &telemetry.times)?;
+    let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();
     let mut settings = OpticalSettings::default();
     settings.ir.atmosphere_height_km = args.atmosphere_height_km;
     let albedo = match &args.albedo_map {
@@ -77,10 +58,10 @@ pub fn run(args: &OpticalArgs) -> Result<Outcome, CliError> {
             .map_err(|e| CliError(format!("argument --albedo: {e}")))?,
     };
     let inputs = OpticalInputs {
-        telemetry: &telemetry,
+        telemetry,
         samples: &samples,
         q_orb_to_body: &q_orb_to_body,
-        spacecraft: &sc,
+        spacecraft: sc,
     };
     let result = calibrate(&inputs, &albedo, &settings)?;
     write_atomic(&args.out, result.to_json().as_bytes())?;

@@ -2,11 +2,7 @@
 
 use std::path::PathBuf;
 
-use calval::pipeline::read_tle;
-use calval::spacecraft::Spacecraft;
 use clap::Args;
-
-use super::CliError;
 
 /// One pass: its spacecraft, its telemetry and the element sets of its orbit.
 #[derive(Args, Debug, Clone)]
@@ -21,16 +17,6 @@ pub struct PassArgs {
     /// file's `[orbit] tle`.
     #[arg(long)]
     pub tle: Option<PathBuf>,
-}
-
-impl PassArgs {
-    /// The TLE file to use and its element sets (see [`read_tle`]).
-    pub fn read_tle(
-        &self,
-        spacecraft: &Spacecraft,
-    ) -> Result<(PathBuf, calval::orbit::TleFile), CliError> {
-        Ok(read_tle(self.tle.as_deref(), spacecraft, &self.spacecraft)?)
-    }
 }
 
 /// The optional unknowns of the attitude fit and its windows.
