@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use calval::attitude::output::write_outputs;
 use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration, fit_attitude};
-use calval::pipeline::{PassContext, aem_header};
+use calval::pipeline::aem_header;
 use clap::Args;
 use nalgebra::Vector3;
 
@@ -28,14 +28,7 @@ pub struct AttitudeArgs {
 }
 
 pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
-    let ctx = PassContext::load(
-        &args.pass.spacecraft,
-        &args.pass.telemetry,
-        args.pass.tle.as_deref(),
-    )?;
-    if let Some(w) = &ctx.tle_warning {
-        eprintln!("calval: warning: {w}");
-    }
+    let ctx = args.pass.load()?;
     let (spacecraft, first) = (&ctx.spacecraft, &ctx.telemetry.times[0]);
     let input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
         .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;

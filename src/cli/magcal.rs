@@ -13,8 +13,7 @@ use std::path::PathBuf;
 
 use calval::io::write_atomic;
 use calval::pipeline::{
-    PassContext, append_to_history, calibrate_pass, calibration_document, default_history_dir,
-    read_prior,
+    append_to_history, calibrate_pass, calibration_document, default_history_dir, read_prior,
 };
 use clap::Args;
 
@@ -38,14 +37,7 @@ pub struct MagcalArgs {
 
 pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
     let prior = args.prior.as_deref().map(read_prior).transpose()?;
-    let ctx = PassContext::load(
-        &args.pass.spacecraft,
-        &args.pass.telemetry,
-        args.pass.tle.as_deref(),
-    )?;
-    if let Some(w) = &ctx.tle_warning {
-        eprintln!("calval: warning: {w}");
-    }
+    let ctx = args.pass.load()?;
     let calibration = calibrate_pass(&ctx, prior.as_ref())?;
     let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
     write_atomic(&args.out, document.to_json().as_bytes())?;

@@ -8,7 +8,6 @@ use calval::calibrate::optical::{
 };
 use calval::io::attitude_csv::read_attitude;
 use calval::io::write_atomic;
-use calval::pipeline::PassContext;
 use calval::sensors::albedo::DEFAULT_ALBEDO;
 use clap::Args;
 
@@ -39,14 +38,7 @@ pub struct OpticalArgs {
 }
 
 pub fn run(args: &OpticalArgs) -> Result<Outcome, CliError> {
-    let ctx = PassContext::load(
-        &args.pass.spacecraft,
-        &args.pass.telemetry,
-        args.pass.tle.as_deref(),
-    )?;
-    if let Some(w) = &ctx.tle_warning {
-        eprintln!("calval: warning: {w}");
-    }
+    let ctx = args.pass.load()?;
     let (sc, telemetry) = (&ctx.spacecraft, &ctx.telemetry);
     let q_orb_to_body = read_attitude(&args.attitude, &telemetry.times)?;
     let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();

@@ -2,7 +2,10 @@
 
 use std::path::PathBuf;
 
+use calval::pipeline::PassContext;
 use clap::Args;
+
+use super::CliError;
 
 /// One pass: its spacecraft, its telemetry and the element sets of its orbit.
 #[derive(Args, Debug, Clone)]
@@ -17,6 +20,18 @@ pub struct PassArgs {
     /// file's `[orbit] tle`.
     #[arg(long)]
     pub tle: Option<PathBuf>,
+}
+
+impl PassArgs {
+    /// The pass's inputs read and checked, the environment sampled; the element set's warning (a set
+    /// far from the pass) printed.
+    pub fn load(&self) -> Result<PassContext, CliError> {
+        let ctx = PassContext::load(&self.spacecraft, &self.telemetry, self.tle.as_deref())?;
+        if let Some(w) = &ctx.tle_warning {
+            eprintln!("calval: warning: {w}");
+        }
+        Ok(ctx)
+    }
 }
 
 /// The optional unknowns of the attitude fit and its windows.
