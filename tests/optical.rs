@@ -44,6 +44,18 @@ struct Case {
     q_perturbed: Vec<UnitQuaternion<f64>>,
 }
 
+impl Case {
+    /// The optical calibration's inputs: the pass with the perturbed attitude.
+    fn inputs(&self) -> OpticalInputs<'_> {
+        OpticalInputs {
+            telemetry: &self.pass.telemetry,
+            samples: &self.samples,
+            q_orb_to_body: &self.q_perturbed,
+            spacecraft: &self.sc,
+        }
+    }
+}
+
 fn case(seed: u64, missing_rate: f64) -> Case {
     let scenario =
         Scenario::read(&root().join("fixtures/scenarios/tumble-orbit-2017-08-23.toml")).unwrap();
@@ -103,12 +115,7 @@ fn perturbed_attitude(pass: &SimulatedPass, seed: u64) -> Vec<UnitQuaternion<f64
 fn run(c: &Case) -> OpticalCalibration {
     let settings = OpticalSettings::default();
     let albedo = EarthAlbedo::uniform(DEFAULT_ALBEDO, settings.albedo_grid).unwrap();
-    let inputs = OpticalInputs {
-        telemetry: &c.pass.telemetry,
-        samples: &c.samples,
-        q_orb_to_body: &c.q_perturbed,
-        spacecraft: &c.sc,
-    };
+    let inputs = c.inputs();
     calibrate(&inputs, &albedo, &settings).unwrap()
 }
 
@@ -325,12 +332,7 @@ fn albedo_gain_follows_the_earth_and_the_map_path_agrees() {
     let map = ReflectivityMap::read(&path).unwrap();
     let settings = OpticalSettings::default();
     let albedo = EarthAlbedo::map(map, settings.albedo_grid).unwrap();
-    let inputs = OpticalInputs {
-        telemetry: &c.pass.telemetry,
-        samples: &c.samples,
-        q_orb_to_body: &c.q_perturbed,
-        spacecraft: &c.sc,
-    };
+    let inputs = c.inputs();
     for pd in &calibrate(&inputs, &albedo, &settings).unwrap().photodiodes {
         assert!(
             (pd.albedo_gain - 1.0).abs() < GAIN_TOL,
@@ -474,12 +476,7 @@ fn ir_at_2_hz_and_the_atmosphere_height_of_the_prediction() {
     );
     let mut settings = OpticalSettings::default();
     let albedo = EarthAlbedo::uniform(DEFAULT_ALBEDO, settings.albedo_grid).unwrap();
-    let inputs = OpticalInputs {
-        telemetry: &c.pass.telemetry,
-        samples: &c.samples,
-        q_orb_to_body: &c.q_perturbed,
-        spacecraft: &c.sc,
-    };
+    let inputs = c.inputs();
     settings.ir.atmosphere_height_km = Some(0.0);
     let ir = calibrate(&inputs, &albedo, &settings).unwrap().ir.unwrap();
     assert!((ir.atmosphere_height_km).abs() < 1e-12);
