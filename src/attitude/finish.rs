@@ -139,6 +139,7 @@ pub(super) fn assemble(
         statistics,
         search: report,
         windows: vec![],
+        windowed_because: None,
         motion,
         history,
     })

@@ -211,6 +211,10 @@ pub struct AttitudeFit {
     pub search: SearchReport,
     /// Windows (empty: one arc).
     pub windows: Vec<WindowReport>,
+    /// Why the pass was windowed (the start of each window 1 reason; None for one arc), kept so a
+    /// refinement over the same windows can say it again.
+    #[serde(skip)]
+    pub windowed_because: Option<String>,
     /// The numbers the paper reports per pass.
     pub motion: MotionAnalysis,
     /// The history, one entry per telemetry sample (written to `attitude.csv`, not to JSON).

@@ -421,12 +421,7 @@ pub fn refine_fit(
         let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
         return fit_attitude_from(input, spacecraft, calibration, settings, &initial, total_s);
     }
-    // The previous window 1's reason starts with why the pass was windowed, up to ": ".
-    let why = previous.windows[0]
-        .reason
-        .split(": ")
-        .next()
-        .unwrap_or_default();
+    let why = previous.windowed_because.as_deref().unwrap_or("windowed");
     super::windows::windowed(
         input,
         spacecraft,

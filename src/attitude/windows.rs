@@ -109,6 +109,7 @@ pub(super) fn windowed(
     let w = &settings.windows;
     let offsets_s = input.offsets_s();
     let windows = plan(&offsets_s, w.length_s, w.overlap_s);
+    let because = why.to_owned();
     let why = format!(
         "{why}: {} windows of {:.0} s overlapping by at least {:.0} s",
         windows.len(),
@@ -164,14 +165,9 @@ pub(super) fn windowed(
         }
         fits.push(fit);
     }
-    Ok(stitch(
-        input,
-        spacecraft,
-        calibration,
-        &windows,
-        fits,
-        reasons,
-    ))
+    let mut fit = stitch(input, spacecraft, calibration, &windows, fits, reasons);
+    fit.windowed_because = Some(because);
+    Ok(fit)
 }
 
 /// The state a window's fitted motion reaches at its sample `k` (attitude, relative rate, rods).
@@ -351,6 +347,7 @@ fn stitch(
         statistics,
         search: first.search,
         windows: reports,
+        windowed_because: None,
         motion,
         history,
     }
