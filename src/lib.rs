@@ -11,6 +11,7 @@ pub mod environment;
 pub mod frames;
 pub mod geomag;
 pub mod io;
+pub mod limits;
 pub mod orbit;
 pub mod pipeline;
 pub mod report;

@@ -41,6 +41,7 @@ fn photodiode(normal_body: Vector3<f64>, half_angle_deg: f64) -> Photodiode {
         i0_counts: 1000.0,
         dark_counts: 20.0,
         noise_counts: 2.0,
+        full_scale_counts: 4095.0,
     }
 }
 

@@ -14,6 +14,7 @@ fn ir() -> IrHorizonSensor {
         space_level_counts: 200.0,
         sun_spike_counts: 1500.0,
         noise_counts: 5.0,
+        full_scale_counts: 4095.0,
         atmosphere_height_km: 40.0,
     }
 }

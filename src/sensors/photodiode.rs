@@ -99,6 +99,7 @@ mod tests {
             i0_counts: 1000.0,
             dark_counts: 20.0,
             noise_counts: 2.0,
+            full_scale_counts: 4095.0,
         }
     }
 

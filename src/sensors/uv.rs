@@ -111,6 +111,7 @@ mod tests {
             i0_counts: 800.0,
             dark_counts: 15.0,
             noise_counts: 1.0,
+            full_scale_counts: 4095.0,
         }
     }
 

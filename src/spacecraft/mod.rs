@@ -153,6 +153,9 @@ pub struct Photodiode {
     pub dark_counts: f64,
     /// Output noise, counts (1 sigma).
     pub noise_counts: f64,
+    /// ADC full scale, counts (the largest output the converter can give; 4095 for 12 bits by
+    /// default). An output at 0 or at full scale is a saturated or stuck reading.
+    pub full_scale_counts: f64,
 }
 
 /// The UV sun sensor (cosine response inside its cone, blind to the Earth's albedo).
@@ -168,6 +171,9 @@ pub struct UvSensor {
     pub dark_counts: f64,
     /// Output noise, counts (1 sigma).
     pub noise_counts: f64,
+    /// ADC full scale, counts (the largest output the converter can give; 4095 for 12 bits by
+    /// default). An output at 0 or at full scale is a saturated or stuck reading.
+    pub full_scale_counts: f64,
 }
 
 /// The IR horizon sensor: high while its axis sees the Earth disk, low on space.
@@ -185,6 +191,9 @@ pub struct IrHorizonSensor {
     pub sun_spike_counts: f64,
     /// Output noise, counts (1 sigma).
     pub noise_counts: f64,
+    /// ADC full scale, counts (the largest output the converter can give; 4095 for 12 bits by
+    /// default). An output at 0 or at full scale is a saturated or stuck reading.
+    pub full_scale_counts: f64,
     /// Height of the IR-bright atmosphere above the surface, km (40 km by default).
     pub atmosphere_height_km: f64,
 }

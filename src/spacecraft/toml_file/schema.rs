@@ -96,6 +96,7 @@ pub(super) struct RawPhotodiode {
     pub i0_counts: Num,
     pub dark_counts: Num,
     pub noise_counts: Num,
+    pub full_scale_counts: Option<Num>,
 }
 
 /// `[uv]`
@@ -107,6 +108,7 @@ pub(super) struct RawUv {
     pub i0_counts: Num,
     pub dark_counts: Num,
     pub noise_counts: Num,
+    pub full_scale_counts: Option<Num>,
 }
 
 /// `[ir]`
@@ -119,6 +121,7 @@ pub(super) struct RawIr {
     pub space_level_counts: Num,
     pub sun_spike_counts: Num,
     pub noise_counts: Num,
+    pub full_scale_counts: Option<Num>,
     pub atmosphere_height_km: Option<Num>,
 }
 

@@ -248,6 +248,7 @@ fn photodiode(raw: &RawPhotodiode) -> Checked<Photodiode> {
         i0_counts: positive(&raw.i0_counts, "(0, inf) counts")?,
         dark_counts: non_negative(&raw.dark_counts, "[0, inf) counts")?,
         noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
     })
 }
 
@@ -274,6 +275,20 @@ fn uv(raw: &RawUv) -> Checked<UvSensor> {
         i0_counts: positive(&raw.i0_counts, "(0, inf) counts")?,
         dark_counts: non_negative(&raw.dark_counts, "[0, inf) counts")?,
         noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
+    })
+}
+
+/// ADC full scale of an optical sensor when the file does not give one: 12 bits, counts.
+pub const DEFAULT_FULL_SCALE_COUNTS: f64 = 4095.0;
+
+fn full_scale_counts(raw: Option<&Num>) -> Checked<f64> {
+    raw.map_or(Ok(DEFAULT_FULL_SCALE_COUNTS), |v| {
+        number(
+            v,
+            |x| (1.0..=16_777_215.0).contains(&x),
+            "[1, 2^24 - 1] counts",
+        )
     })
 }
 
@@ -301,6 +316,7 @@ fn ir(raw: &RawIr) -> Checked<IrHorizonSensor> {
         space_level_counts,
         sun_spike_counts: non_negative(&raw.sun_spike_counts, "[0, inf) counts")?,
         noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
         atmosphere_height_km,
     })
 }
