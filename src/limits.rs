@@ -1,7 +1,7 @@
 //! Physical ranges of everything calval reads from a file, stated once.
 //!
 //! A value outside its range never reaches a numeric routine: a telemetry cell outside it is excluded
-//! from the pass with the reason `out_of_range` (see the data-quality screening), and a column with
+//! from the pass with the reason `out_of_range` (see [`crate::validate::screen`]), and a column with
 //! more than [`OUT_OF_RANGE_COLUMN_FRACTION`] of its cells out of range is refused as a unit or format
 //! problem.
 //!

@@ -20,13 +20,13 @@ fn tumbling_orbit_recovers_bias_and_matrix() {
     let pass = simulate(&sc, &scenario).unwrap();
     let dir = tempfile::tempdir().unwrap();
     pass.write(dir.path(), &sc).unwrap();
-    let ctx = PassContext::load(
+    let mut ctx = PassContext::load(
         &sc_path,
         &dir.path().join("telemetry.csv"),
         Some(&scenario.tle),
     )
     .unwrap();
-    let cal = calibrate_pass(&ctx, None).unwrap();
+    let cal = calibrate_pass(&mut ctx, None).unwrap();
     let truth = &pass.truth.magnetometer;
     for a in 0..3 {
         let err = (cal.bias_nt[a] - truth.bias_nt[a]).abs();

@@ -65,7 +65,7 @@ fn case(seed: u64, missing_rate: f64) -> Case {
 fn case_of(mut scenario: Scenario, seed: u64, missing_rate: f64) -> Case {
     let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml")).unwrap();
     scenario.seed = seed;
-    scenario.missing_rate = missing_rate;
+    scenario.faults.missing_rate = missing_rate;
     if seed != SEEDS[0] {
         // A second geometry as well as a second noise stream.
         scenario.w0_rel_body_rad_s = Vector3::new(-3.0, 5.0, 4.0) * 1f64.to_radians();

@@ -88,8 +88,8 @@ fn telemetry_reads_back_and_faults_are_where_the_truth_says() {
     let scenario_path = root().join("fixtures/scenarios/tumble-orbit-2017-08-23.toml");
     let mut scenario = Scenario::read(&scenario_path).unwrap();
     scenario.duration_s = 1200.0; // a fifth of the orbit keeps the test short
-    scenario.missing_rate = 0.02;
-    scenario.outlier_rate = 0.01;
+    scenario.faults.missing_rate = 0.02;
+    scenario.faults.outlier_rate = 0.01;
     let pass = simulate(&sc, &scenario).unwrap();
     let dir = tempfile::tempdir().unwrap();
     pass.write(dir.path(), &sc).unwrap();

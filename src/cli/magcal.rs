@@ -37,8 +37,8 @@ pub struct MagcalArgs {
 
 pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
     let prior = args.prior.as_deref().map(read_prior).transpose()?;
-    let ctx = args.pass.load()?;
-    let calibration = calibrate_pass(&ctx, prior.as_ref())?;
+    let mut ctx = args.pass.load()?;
+    let calibration = calibrate_pass(&mut ctx, prior.as_ref())?;
     let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
     write_atomic(&args.out, document.to_json().as_bytes())?;
     let folder = args

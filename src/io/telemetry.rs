@@ -8,7 +8,9 @@
 //! - Names come from a [`TelemetryColumns`]; the columns may be in any order when read.
 //! - `time`: ISO 8601 UTC ([`Epoch::parse_iso8601`]); written with milliseconds and `Z`
 //!   ([`Epoch::to_iso8601_ms`]), so times are kept to the millisecond. Rows must be in strictly
-//!   increasing time order: a repeated time or a time going backwards is an error.
+//!   increasing time order: a time going backwards is an error, and so is a repeated time with other
+//!   values. A row that repeats the previous row exactly (two ground stations delivering one frame)
+//!   is dropped and reported ([`ReadReport::duplicate_rows`]).
 //! - `mag_*`: nT in magnetometer (sensing) axes; photodiodes, `uv`, `ir`: raw counts.
 //! - An empty cell is a missing value (`None`); any other cell must be a finite number.
 //! - The time, magnetometer and photodiode columns are required. The `uv` and `ir` columns are
@@ -118,8 +120,8 @@ pub enum TelemetryError {
         /// Why it failed.
         source: TimeError,
     },
-    /// The same time as the previous row.
-    #[error("{}:{line}: column `{column}`: time {time} repeats line {previous_line}", path.display())]
+    /// The same time as the previous row, with other values.
+    #[error("{}:{line}: column `{column}`: time {time} repeats line {previous_line} with other values", path.display())]
     DuplicateTime {
         /// The file.
         path: PathBuf,
@@ -171,6 +173,24 @@ pub struct Telemetry {
     pub ir: Vec<Option<f64>>,
 }
 
+/// A data row dropped because it repeats the previous row exactly.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DuplicateRow {
+    /// Its line in the file (1-based; the header is line 1).
+    pub line: u64,
+    /// The line of the row it repeats.
+    pub first_line: u64,
+}
+
+/// What reading a file found beside the data.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReadReport {
+    /// Rows dropped as exact repeats of the previous row.
+    pub duplicate_rows: Vec<DuplicateRow>,
+    /// The file line of each data row kept (1-based).
+    pub lines: Vec<u64>,
+}
+
 /// Where each wanted column is in the file.
 struct ColumnIndex {
     time: usize,
@@ -193,11 +213,16 @@ impl Telemetry {
 
     /// Reads a telemetry CSV file (see the module doc for the format).
     pub fn read(path: &Path, columns: &TelemetryColumns) -> Result<Self> {
+        Self::read_reporting(path, columns).map(|(t, _)| t)
+    }
+
+    /// As [`Self::read`], with what the reading found beside the data (rows dropped as repeats).
+    pub fn read_reporting(path: &Path, columns: &TelemetryColumns) -> Result<(Self, ReadReport)> {
         let file = std::fs::File::open(path).map_err(|source| TelemetryError::Io {
             path: path.to_owned(),
             source,
         })?;
-        Self::from_reader(std::io::BufReader::new(file), path, columns)
+        Self::from_reader_reporting(std::io::BufReader::new(file), path, columns)
     }
 
     /// Reads telemetry CSV from any reader; `path` only names the source in errors.
@@ -206,6 +231,15 @@ impl Telemetry {
         path: &Path,
         columns: &TelemetryColumns,
     ) -> Result<Self> {
+        Self::from_reader_reporting(reader, path, columns).map(|(t, _)| t)
+    }
+
+    /// As [`Self::from_reader`], with the [`ReadReport`].
+    pub fn from_reader_reporting<R: std::io::Read>(
+        reader: R,
+        path: &Path,
+        columns: &TelemetryColumns,
+    ) -> Result<(Self, ReadReport)> {
         let mut csv_reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
@@ -222,7 +256,9 @@ impl Telemetry {
         };
         let index = ColumnIndex::from_header(&header, path, columns)?;
         let mut telemetry = Telemetry::default();
+        let mut report = ReadReport::default();
         let mut previous_line = 1;
+        let mut previous_record: Option<csv::StringRecord> = None;
         for record in records {
             let record = record.map_err(|e| csv_error(path, e))?;
             let line = record.position().map_or(0, csv::Position::line);
@@ -242,9 +278,21 @@ impl Telemetry {
             };
             let time = row.time(index.time)?;
             if let Some(&previous) = telemetry.times.last() {
+                if time == previous
+                    && previous_record
+                        .as_ref()
+                        .is_some_and(|p| p.iter().eq(record.iter()))
+                {
+                    report.duplicate_rows.push(DuplicateRow {
+                        line,
+                        first_line: previous_line,
+                    });
+                    continue;
+                }
                 check_order(&row, time, previous, previous_line)?;
             }
             telemetry.times.push(time);
+            report.lines.push(line);
             telemetry.mag_nt.push([
                 row.number(index.mag[0], &columns.mag[0])?,
                 row.number(index.mag[1], &columns.mag[1])?,
@@ -263,8 +311,9 @@ impl Telemetry {
                 .ir
                 .push(index.ir.map_or(Ok(None), |i| row.number(i, &columns.ir))?);
             previous_line = line;
+            previous_record = Some(record);
         }
-        Ok(telemetry)
+        Ok((telemetry, report))
     }
 
     /// The CSV text: canonical header from `columns`, one row per time, fixed decimals (module doc).

@@ -8,9 +8,11 @@ use sha2::{Digest, Sha256};
 use super::{PipelineError, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
 use crate::geomag::IgrfModel;
-use crate::io::telemetry::Telemetry;
+use crate::io::telemetry::{ReadReport, Telemetry};
 use crate::orbit::{Orbit, TleFile};
 use crate::spacecraft::Spacecraft;
+use crate::validate::mask::{ExclusionMask, ExclusionReason};
+use crate::validate::screen::{self, Source};
 
 /// An input file with its SHA-256, for the provenance of the result.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -41,8 +43,15 @@ pub struct PassContext {
     pub spacecraft: Spacecraft,
     /// Its file.
     pub spacecraft_path: PathBuf,
-    /// The telemetry.
+    /// The telemetry every estimator reads: the file's, with every cell of the exclusion mask
+    /// missing.
     pub telemetry: Telemetry,
+    /// The telemetry as read (for the raw-data plots).
+    pub raw_telemetry: Telemetry,
+    /// The cells left out, by the screening and then by each estimator.
+    pub mask: ExclusionMask,
+    /// What reading the file found beside the data (rows dropped as repeats, lines).
+    pub read_report: ReadReport,
     /// Its file.
     pub telemetry_path: PathBuf,
     /// The TLE file used: the one given, else the spacecraft file's `[orbit] tle`.
@@ -85,12 +94,29 @@ pub fn read_tle(
     Ok((path.clone(), file))
 }
 
+/// The telemetry column names of a spacecraft in the mask's order: mag x, y, z, photodiodes, uv, ir.
+pub fn column_names(sc: &Spacecraft) -> Vec<String> {
+    let c = &sc.columns;
+    c.mag
+        .iter()
+        .chain(&c.photodiodes)
+        .chain([&c.uv, &c.ir])
+        .cloned()
+        .collect()
+}
+
 impl PassContext {
     /// Reads and checks the inputs and samples the environment; without `tle`, the spacecraft
     /// file's `[orbit] tle` is used.
     pub fn load(spacecraft: &Path, telemetry: &Path, tle: Option<&Path>) -> Result<Self> {
         let sc = Spacecraft::read_toml(spacecraft)?;
-        let t = Telemetry::read(telemetry, &sc.columns)?;
+        let (raw, read_report) = Telemetry::read_reporting(telemetry, &sc.columns)?;
+        let source = Source {
+            path: telemetry,
+            lines: &read_report.lines,
+        };
+        let mask = screen::screen(&raw, &sc, &column_names(&sc), &source)?;
+        let t = mask.apply(&raw);
         let first = *t.times.first().ok_or_else(|| PipelineError::Input {
             path: telemetry.to_owned(),
             reason: "no data rows".into(),
@@ -116,6 +142,9 @@ impl PassContext {
             spacecraft: sc,
             spacecraft_path: spacecraft.to_owned(),
             telemetry: t,
+            raw_telemetry: raw,
+            mask,
+            read_report,
             telemetry_path: telemetry.to_owned(),
             tle_path: tle,
             orbit,
@@ -125,6 +154,31 @@ impl PassContext {
             tle_warning,
             inputs,
         })
+    }
+
+    /// Leaves the given magnetometer samples out (an estimator's rejections) and updates the
+    /// telemetry the estimators read; returns how many were newly excluded.
+    pub fn exclude_mag_samples(&mut self, samples: &[usize], reason: ExclusionReason) -> usize {
+        let new = samples
+            .iter()
+            .filter(|&&k| self.mask.exclude_mag_sample(k, reason))
+            .count();
+        if new > 0 {
+            self.telemetry = self.mask.apply(&self.raw_telemetry);
+        }
+        new
+    }
+
+    /// Leaves the given cells (column index in [`column_names`] order, sample) out.
+    pub fn exclude_cells(&mut self, cells: &[(usize, usize)], reason: ExclusionReason) -> usize {
+        let new = cells
+            .iter()
+            .filter(|&&(c, k)| self.mask.exclude(c, k, reason))
+            .count();
+        if new > 0 {
+            self.telemetry = self.mask.apply(&self.raw_telemetry);
+        }
+        new
     }
 
     /// An environment model over this pass's orbit and field.

@@ -12,9 +12,48 @@ use crate::calibrate::magnetometer::{
     self, MagCalSettings, MagnetometerCalibration, MagnetometerPrior,
 };
 use crate::time::Epoch;
+use crate::validate::mask::ExclusionReason;
+use crate::validate::screen;
 
-/// Calibrates the pass; `outliers` in the result are telemetry data-row indices.
+/// Most calibrations of one pass: the first, then one after each round of magnitude outliers.
+const MAGNITUDE_SCREENING_ROUNDS: usize = 3;
+
+/// Calibrates the pass on the samples the screening kept, leaves out the samples whose calibrated
+/// magnitude disagrees with IGRF ([`screen::magnitude_outliers`]) and calibrates again without them
+/// until none is left; `outliers` in the result are telemetry data-row indices.
 pub fn calibrate_pass(
+    ctx: &mut PassContext,
+    prior: Option<&MagnetometerPrior>,
+) -> Result<MagnetometerCalibration> {
+    let mut cal = calibrate_once(ctx, prior)?;
+    for _ in 1..MAGNITUDE_SCREENING_ROUNDS {
+        let residuals = magnitude_residuals_nt(ctx, &cal);
+        let flagged =
+            screen::magnitude_outliers(&residuals, ctx.spacecraft.magnetometer.noise_sigma_nt);
+        if ctx.exclude_mag_samples(&flagged, ExclusionReason::MagnitudeOutlier) == 0 {
+            break;
+        }
+        cal = calibrate_once(ctx, prior)?;
+    }
+    Ok(cal)
+}
+
+/// |M^-1 (B_meas - b)| - |B_IGRF| of every complete sample, nT (`None` where missing).
+fn magnitude_residuals_nt(ctx: &PassContext, cal: &MagnetometerCalibration) -> Vec<Option<f64>> {
+    let Some(correction) = cal.matrix().try_inverse() else {
+        return vec![None; ctx.telemetry.times.len()];
+    };
+    let bias = cal.bias();
+    (0..ctx.telemetry.times.len())
+        .map(|k| {
+            let [x, y, z] = ctx.telemetry.mag_nt[k];
+            let m = Vector3::new(x?, y?, z?);
+            Some((correction * (m - bias)).norm() - ctx.env[k].b_teme_nt.norm())
+        })
+        .collect()
+}
+
+fn calibrate_once(
     ctx: &PassContext,
     prior: Option<&MagnetometerPrior>,
 ) -> Result<MagnetometerCalibration> {

@@ -39,7 +39,7 @@ use serde::Serialize;
 use thiserror::Error;
 
 pub use checks::{Check, MagResiduals, Threshold, ThresholdSource};
-pub use context::{InputFile, PassContext, read_tle};
+pub use context::{InputFile, PassContext, column_names, read_tle};
 pub use damping::DampingTrend;
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
@@ -117,6 +117,9 @@ pub enum PipelineError {
     /// An output could not be written.
     #[error(transparent)]
     Write(#[from] crate::io::WriteError),
+    /// The telemetry cannot be screened sample by sample (a column out of range as a whole).
+    #[error(transparent)]
+    Screen(#[from] crate::validate::screen::ScreenError),
 }
 
 /// Result alias of this module.
@@ -211,16 +214,8 @@ pub struct PassOutcome {
 /// Runs a pass end to end and writes its outputs.
 pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassOutcome> {
     progress.step("reading inputs and sampling orbit, field and Sun");
-    let ctx = PassContext::load(&inputs.spacecraft, &inputs.telemetry, inputs.tle.as_deref())?;
-    let columns = &ctx.spacecraft.columns;
-    let names: Vec<String> = columns
-        .mag
-        .iter()
-        .chain(&columns.photodiodes)
-        .chain([&columns.uv, &columns.ir])
-        .cloned()
-        .collect();
-    let quality = quality::check(&ctx.telemetry, &names);
+    let mut ctx = PassContext::load(&inputs.spacecraft, &inputs.telemetry, inputs.tle.as_deref())?;
+    let mut quality = quality::check(&ctx.raw_telemetry, &column_names(&ctx.spacecraft));
     let history_dir = inputs
         .history_dir
         .clone()
@@ -232,7 +227,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .or_else(|| latest_before(&history_dir, &start));
     let prior = prior_path.as_deref().map(read_prior).transpose()?;
     progress.step("magnetometer calibration");
-    let magcal = calibrate_pass(&ctx, prior.as_ref())?;
+    let magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
     let pass_fit = fit_pass(&ctx, &magcal, &inputs.fit)?;
     progress.step("optical calibration");
@@ -265,6 +260,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         &optical_residuals,
     ));
     let validation = validate(all_checks);
+    quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     progress.step("writing outputs");
     std::fs::create_dir_all(&inputs.out_dir).map_err(|source| PipelineError::Io {
         path: inputs.out_dir.clone(),

@@ -4,8 +4,8 @@
 use nalgebra::{Matrix3, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
 
+use super::faults::{FAULT_STREAM, random_unit};
 use super::motion::PassEnvironment;
 use super::scenario::Scenario;
 use super::{Result, SimulateError};
@@ -16,9 +16,6 @@ use crate::sensors::albedo::{AlbedoModel, UniformAlbedo};
 use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
 use crate::sensors::{ir, photodiode, uv};
 use crate::spacecraft::Spacecraft;
-
-/// Stream offset of the fault generator's seed, so that faults and noise are independent.
-const FAULT_STREAM: u64 = 0x5EED_FA17;
 
 /// What the sensors read, with the parts the truth records.
 pub(super) struct Measured {
@@ -145,12 +142,11 @@ pub(super) fn measure(
 /// Outliers on the magnetometer and empty cells everywhere, from their own random stream.
 fn inject_faults(sc: &Spacecraft, scenario: &Scenario, m: &mut Measured) {
     let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed ^ FAULT_STREAM);
-    let size_nt = scenario.outlier_sigma * sc.magnetometer.noise_sigma_nt;
+    let faults = &scenario.faults;
+    let size_nt = faults.outlier_sigma * sc.magnetometer.noise_sigma_nt;
     for k in 0..m.telemetry.times.len() {
-        if rng.random::<f64>() < scenario.outlier_rate {
-            let dir = Vector3::<f64>::from_fn(|_, _| StandardNormal.sample(&mut rng))
-                .try_normalize(1e-12)
-                .unwrap_or_else(Vector3::x);
+        if rng.random::<f64>() < faults.outlier_rate {
+            let dir = random_unit(&mut rng);
             for (axis, cell) in m.telemetry.mag_nt[k].iter_mut().enumerate() {
                 *cell = cell.map(|v| v + size_nt * dir[axis]);
             }
@@ -158,7 +154,7 @@ fn inject_faults(sc: &Spacecraft, scenario: &Scenario, m: &mut Measured) {
         }
         let columns = &sc.columns;
         let mut maybe_drop = |rng: &mut ChaCha8Rng, cell: &mut Option<f64>, name: &str| {
-            if cell.is_some() && rng.random::<f64>() < scenario.missing_rate {
+            if cell.is_some() && rng.random::<f64>() < faults.missing_rate {
                 *cell = None;
                 m.missing.push((k, name.to_owned()));
             }

@@ -16,8 +16,13 @@
 //! - faults: each cell is left empty with probability `missing_rate` and each magnetometer sample is
 //!   replaced by an outlier (the true reading plus `outlier_sigma` noise sigmas in a random direction)
 //!   with probability `outlier_rate`, both drawn from a second random stream so that the sensor noise
-//!   does not change with the fault rates; both are listed in the truth.
+//!   does not change with the fault rates; both are listed in the truth;
+//! - fault events of real downlinked telemetry ([`faults`]): magnetometer spikes, optical cells at 0
+//!   or full scale, stuck sensors, bursts of noise, rows left out, a gap, shifted stamps and repeated
+//!   rows, each switched on by a count or a rate in the scenario's `[faults]` and recorded in the
+//!   truth's `faults`.
 
+pub mod faults;
 mod measure;
 mod motion;
 pub mod scenario;
@@ -96,6 +101,8 @@ pub struct SimulatedPass {
     pub truth: Truth,
     /// A warning about the element set's age, to show the user.
     pub tle_warning: Option<String>,
+    /// Rows (indices into `telemetry`) that the written file repeats (the duplicate-row fault).
+    pub duplicate_rows: Vec<usize>,
 }
 
 /// Simulates a pass.
@@ -107,23 +114,46 @@ pub fn simulate(spacecraft: &Spacecraft, scenario: &Scenario) -> Result<Simulate
     let model = EnvironmentModel::new(&orbit, &igrf);
     let env = PassEnvironment::new(&model, scenario)?;
     let states = motion::true_motion(spacecraft, scenario, &env)?;
-    let measured = measure::measure(spacecraft, scenario, &env, &states)?;
-    let truth = Truth::new(spacecraft, scenario, choice.set, &env, &states, &measured)?;
+    let mut measured = measure::measure(spacecraft, scenario, &env, &states)?;
+    let grid_telemetry = std::mem::take(&mut measured.telemetry);
+    let faulty = faults::inject(spacecraft, &scenario.faults, scenario.seed, grid_telemetry);
+    let mut truth = Truth::new(spacecraft, scenario, choice.set, &env, &states, &measured)?;
+    truth.faults = faulty.log;
     Ok(SimulatedPass {
-        telemetry: measured.telemetry,
+        telemetry: faulty.telemetry,
         truth,
         tle_warning: choice.warning.clone(),
+        duplicate_rows: faulty.duplicate_rows,
     })
 }
 
 impl SimulatedPass {
+    /// The telemetry CSV as written, with the repeated rows of the duplicate-row fault.
+    pub fn csv(&self, spacecraft: &Spacecraft) -> String {
+        let csv = self.telemetry.to_csv_string(&spacecraft.columns);
+        if self.duplicate_rows.is_empty() {
+            return csv;
+        }
+        let mut out = String::with_capacity(csv.len() + 256 * self.duplicate_rows.len());
+        for (line_index, line) in csv.lines().enumerate() {
+            out.push_str(line);
+            out.push('\n');
+            // Line 0 is the header; data row r is line r + 1.
+            if line_index > 0 && self.duplicate_rows.binary_search(&(line_index - 1)).is_ok() {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+        out
+    }
+
     /// Writes `dir/telemetry.csv` and `dir/truth.json` (each atomically), creating `dir`.
     pub fn write(&self, dir: &std::path::Path, spacecraft: &Spacecraft) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(|source| SimulateError::Io {
             path: dir.to_owned(),
             source,
         })?;
-        let csv = self.telemetry.to_csv_string(&spacecraft.columns);
+        let csv = self.csv(spacecraft);
         let json = self.truth.to_json();
         crate::io::write_atomic(&dir.join("telemetry.csv"), csv.as_bytes())?;
         crate::io::write_atomic(&dir.join("truth.json"), json.as_bytes())?;

@@ -31,10 +31,20 @@
 //! albedo_rings = 24                     # albedo grid over the visible cap: rings of nadir angle ...
 //! albedo_sectors = 48                   # ... times azimuth sectors
 //!
-//! [faults]
+//! [faults]                             # all default to none (see crate::simulate::faults)
 //! missing_rate = 0.0                    # fraction of cells left empty
 //! outlier_rate = 0.0                    # fraction of magnetometer samples replaced by outliers
 //! outlier_sigma = 20.0                  # outlier size in noise sigmas
+//! missing_row_rate = 0.0                # fraction of rows left out
+//! mag_spikes = 0                        # one-axis magnetometer spikes of 20 000..60 000 nT
+//! optical_saturated_cells = 0           # optical cells at 0 or at the ADC full scale
+//! stuck_sensors = 0                     # sensors repeating one value ...
+//! stuck_samples = 30                    # ... for this many samples
+//! noise_bursts = 0                      # bursts of 10x noise on one sensor ...
+//! burst_s = 60.0                        # ... this long
+//! duplicate_rows = 0                    # rows written twice
+//! stamp_offsets = 0                     # time stamps off by 1..3 whole seconds
+//! gap_s = 0.0                           # one data gap this long
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -43,6 +53,7 @@ use nalgebra::Vector3;
 use serde::Deserialize;
 use toml::Spanned;
 
+use super::faults::FaultSettings;
 use super::{Result, SimulateError};
 use crate::dynamics::TorqueSwitches;
 use crate::io::toml_doc::{Document, TomlFaultKind, decode};
@@ -103,12 +114,8 @@ pub struct Scenario {
     pub albedo: f64,
     /// Grid of the albedo integration over the visible cap.
     pub albedo_grid: AlbedoSettings,
-    /// Fraction of cells left empty.
-    pub missing_rate: f64,
-    /// Fraction of magnetometer samples replaced by outliers.
-    pub outlier_rate: f64,
-    /// Outlier size in noise sigmas.
-    pub outlier_sigma: f64,
+    /// The telemetry faults injected.
+    pub faults: FaultSettings,
 }
 
 #[derive(Deserialize)]
@@ -209,6 +216,23 @@ struct RawFaults {
     outlier_rate: Spanned<f64>,
     #[serde(default = "default_outlier_sigma")]
     outlier_sigma: Spanned<f64>,
+    #[serde(default = "zero")]
+    missing_row_rate: Spanned<f64>,
+    #[serde(default)]
+    mag_spikes: usize,
+    #[serde(default)]
+    optical_saturated_cells: usize,
+    #[serde(default)]
+    stuck_sensors: usize,
+    stuck_samples: Option<Spanned<usize>>,
+    #[serde(default)]
+    noise_bursts: usize,
+    burst_s: Option<Spanned<f64>>,
+    #[serde(default)]
+    duplicate_rows: usize,
+    #[serde(default)]
+    stamp_offsets: usize,
+    gap_s: Option<Spanned<f64>>,
 }
 
 fn default_outlier_sigma() -> Spanned<f64> {
@@ -225,6 +249,16 @@ impl Default for RawFaults {
             missing_rate: zero(),
             outlier_rate: zero(),
             outlier_sigma: default_outlier_sigma(),
+            missing_row_rate: zero(),
+            mag_spikes: 0,
+            optical_saturated_cells: 0,
+            stuck_sensors: 0,
+            stuck_samples: None,
+            noise_bursts: 0,
+            burst_s: None,
+            duplicate_rows: 0,
+            stamp_offsets: 0,
+            gap_s: None,
         }
     }
 }
@@ -285,7 +319,6 @@ impl Scenario {
             }
         };
         let base = path.parent().unwrap_or(Path::new("."));
-        let faults = &raw.faults;
         Ok(Self {
             name: raw.name,
             tle: base.join(&raw.tle),
@@ -310,9 +343,7 @@ impl Scenario {
             },
             albedo: check.fraction(&raw.optical.albedo)?,
             albedo_grid: check.albedo_grid(&raw.optical)?,
-            missing_rate: check.fraction(&faults.missing_rate)?,
-            outlier_rate: check.fraction(&faults.outlier_rate)?,
-            outlier_sigma: check.positive(&faults.outlier_sigma)?,
+            faults: check.faults(&raw.faults)?,
         })
     }
 }
@@ -363,6 +394,44 @@ impl Checker<'_> {
                 e.to_string(),
             )),
         }
+    }
+
+    fn faults(&self, raw: &RawFaults) -> Result<FaultSettings> {
+        let default = FaultSettings::default();
+        let optional =
+            |v: &Option<Spanned<f64>>, or: f64| v.as_ref().map_or(Ok(or), |v| self.positive(v));
+        let stuck_samples = match &raw.stuck_samples {
+            Some(v) if *v.get_ref() < 2 => {
+                return Err(self.bad(
+                    v,
+                    format!("must be at least 2 samples, found {}", v.get_ref()),
+                ));
+            }
+            Some(v) => *v.get_ref(),
+            None => default.stuck_samples,
+        };
+        let gap_s = match &raw.gap_s {
+            Some(v) if !(v.get_ref().is_finite() && *v.get_ref() >= 0.0) => {
+                return Err(self.bad(v, format!("must be a length >= 0 s, found {}", v.get_ref())));
+            }
+            Some(v) => *v.get_ref(),
+            None => 0.0,
+        };
+        Ok(FaultSettings {
+            missing_rate: self.fraction(&raw.missing_rate)?,
+            outlier_rate: self.fraction(&raw.outlier_rate)?,
+            outlier_sigma: self.positive(&raw.outlier_sigma)?,
+            missing_row_rate: self.fraction(&raw.missing_row_rate)?,
+            mag_spikes: raw.mag_spikes,
+            optical_saturated_cells: raw.optical_saturated_cells,
+            stuck_sensors: raw.stuck_sensors,
+            stuck_samples,
+            noise_bursts: raw.noise_bursts,
+            burst_s: optional(&raw.burst_s, default.burst_s)?,
+            duplicate_rows: raw.duplicate_rows,
+            stamp_offsets: raw.stamp_offsets,
+            gap_s,
+        })
     }
 
     fn fraction(&self, value: &Spanned<f64>) -> Result<f64> {

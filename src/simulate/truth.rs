@@ -14,7 +14,14 @@
 //! - `ir_crossings`: true limb crossings of the IR boresight, each `time` and `kind`
 //!   (`entering` the Earth disk or `leaving` it);
 //! - `missing`: the empty cells, each `row` (0-based data row) and `column`;
-//! - `outliers`: the data rows whose magnetometer reading is an outlier.
+//! - `outliers`: the data rows whose magnetometer reading is an outlier;
+//! - `faults`: the fault events ([`super::faults::FaultLog`]): `mag_spikes` and `saturated` (each
+//!   `time`, `column`, `value`), `stuck` and `noise_bursts` (each `columns`, `start`, `end`),
+//!   `missing_rows` (times), `gaps` (each `after`, `rows`, `length_s`), `stamp_offsets` (each
+//!   `true_time`, `stamp`, `offset_s`), `duplicate_rows` (stamps of the rows written twice). Times
+//!   are the stamps the telemetry carries. With rows left out, `samples` still has one entry per
+//!   simulated time (match telemetry rows by `time`), and `missing` and `outliers` count rows of that
+//!   simulated grid.
 
 use serde::Serialize;
 
@@ -57,6 +64,8 @@ pub struct Truth {
     pub missing: Vec<TruthCell>,
     /// Rows with a magnetometer outlier.
     pub outliers: Vec<usize>,
+    /// The fault events injected.
+    pub faults: super::faults::FaultLog,
 }
 
 /// The element set used.
@@ -207,6 +216,7 @@ impl Truth {
                 })
                 .collect(),
             outliers: m.outliers.clone(),
+            faults: super::faults::FaultLog::default(),
         })
     }
 

@@ -129,6 +129,9 @@ impl HysteresisRod {
     }
 }
 
+/// ADC full scale of an optical sensor when the spacecraft file does not give one: 12 bits, counts.
+pub const DEFAULT_FULL_SCALE_COUNTS: f64 = 4095.0;
+
 /// Three-axis magnetometer.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Magnetometer {

@@ -3,7 +3,9 @@
 
 use serde::Serialize;
 
-use crate::io::telemetry::Telemetry;
+use crate::io::telemetry::{ReadReport, Telemetry};
+use crate::time::Epoch;
+use crate::validate::mask::{ExcludedCell, ExclusionCount, ExclusionMask};
 
 /// Plausible range of the geomagnetic field magnitude in low Earth orbit plus a magnetometer bias, nT.
 pub const MAG_PLAUSIBLE_NT: (f64, f64) = (5_000.0, 200_000.0);
@@ -11,6 +13,8 @@ pub const MAG_PLAUSIBLE_NT: (f64, f64) = (5_000.0, 200_000.0);
 pub const GAP_FACTOR: f64 = 1.5;
 /// Robust z-score (in scaled median absolute deviations) beyond which a sample is an outlier.
 pub const OUTLIER_Z: f64 = 8.0;
+/// A gap longer than this many median steps is also a warning.
+pub const GAP_WARNING_STEPS: f64 = 10.0;
 /// Consecutive identical extreme values that count as saturation.
 pub const SATURATION_RUN: usize = 5;
 
@@ -42,8 +46,43 @@ pub struct DataQuality {
     pub mag_outlier_rows: Vec<usize>,
     /// Columns with runs of identical extreme values (saturation).
     pub saturated: Vec<String>,
-    /// Human-readable warnings (units that look wrong, too few samples, ...).
+    /// Human-readable warnings (units that look wrong, too few samples, gaps, exclusions, ...).
     pub warnings: Vec<String>,
+    /// Rows dropped as exact repeats of the previous row.
+    pub duplicate_rows: usize,
+    /// Every cell left out of the pass, each `column`, `time`, `reason` (see [`crate::validate::mask`]).
+    pub excluded: Vec<ExcludedCell>,
+    /// Cells left out per column and reason.
+    pub excluded_counts: Vec<ExclusionCount>,
+}
+
+impl DataQuality {
+    /// Records the final exclusion mask of the pass and the rows the reader dropped, with a warning
+    /// for each kind.
+    pub fn record_exclusions(&mut self, mask: &ExclusionMask, times: &[Epoch], read: &ReadReport) {
+        self.excluded = mask.excluded(times);
+        self.excluded_counts = mask.counts();
+        self.duplicate_rows = read.duplicate_rows.len();
+        if let Some(first) = read.duplicate_rows.first() {
+            self.warnings.push(format!(
+                "{} rows repeat the previous row exactly and were dropped (first: line {} repeats line {})",
+                read.duplicate_rows.len(),
+                first.line,
+                first.first_line
+            ));
+        }
+        let mut by_reason: std::collections::BTreeMap<&str, usize> = Default::default();
+        for c in &self.excluded_counts {
+            *by_reason.entry(c.reason.as_str()).or_default() += c.count;
+        }
+        if !by_reason.is_empty() {
+            let parts: Vec<String> = by_reason.iter().map(|(r, n)| format!("{n} {r}")).collect();
+            self.warnings.push(format!(
+                "cells left out of every estimate: {}",
+                parts.join(", ")
+            ));
+        }
+    }
 }
 
 /// Checks one pass; `names` are the column names in the order mag x, y, z, photodiodes, uv, ir.
@@ -62,7 +101,7 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
             after: t.times[k].to_iso8601_ms(),
             length_s: *s,
         })
-        .collect();
+        .collect::<Vec<Gap>>();
     let columns = columns(t);
     let missing = names
         .iter()
@@ -101,6 +140,15 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
             "median magnetometer magnitude {m:.1} is outside {MAG_PLAUSIBLE_NT:?} nT{hint}"
         ));
     }
+    for gap in gaps
+        .iter()
+        .filter(|g: &&Gap| g.length_s > GAP_WARNING_STEPS * median_step_s)
+    {
+        warnings.push(format!(
+            "data gap of {:.0} s after {}",
+            gap.length_s, gap.after
+        ));
+    }
     if t.times.len() < 10 {
         warnings.push(format!("only {} samples", t.times.len()));
     }
@@ -114,6 +162,9 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
         mag_outlier_rows: outliers(&magnitudes),
         saturated,
         warnings,
+        duplicate_rows: 0,
+        excluded: vec![],
+        excluded_counts: vec![],
     }
 }
 
@@ -230,7 +281,8 @@ mod tests {
         assert_eq!(q.missing[4], ("uv".to_owned(), 100));
         assert_eq!(q.saturated, vec!["pd1".to_owned()]);
         assert!(q.mag_outlier_rows.contains(&50), "{:?}", q.mag_outlier_rows);
-        assert!(q.warnings.is_empty(), "{:?}", q.warnings);
+        assert_eq!(q.warnings.len(), 1, "{:?}", q.warnings);
+        assert!(q.warnings[0].starts_with("data gap of 32 s"), "{:?}", q.warnings);
     }
 
     #[test]

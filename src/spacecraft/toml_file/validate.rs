@@ -12,8 +12,8 @@ use super::pass_keys;
 use super::schema::{Mat3, Num, RawIr, RawMaterial, RawPhotodiode, RawSpacecraft, RawUv, Vec3};
 use crate::io::toml_doc::line_of;
 use crate::spacecraft::{
-    HysteresisRod, IrHorizonSensor, Magnetometer, Photodiode, RodMaterial, Spacecraft,
-    TelemetryColumns, UvSensor,
+    DEFAULT_FULL_SCALE_COUNTS, HysteresisRod, IrHorizonSensor, Magnetometer, Photodiode,
+    RodMaterial, Spacecraft, TelemetryColumns, UvSensor,
 };
 
 /// Largest |J_ij - J_ji| allowed, relative to the largest |J_ij| (files carry 4-6 digits; a
@@ -278,9 +278,6 @@ fn uv(raw: &RawUv) -> Checked<UvSensor> {
         full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
     })
 }
-
-/// ADC full scale of an optical sensor when the file does not give one: 12 bits, counts.
-pub const DEFAULT_FULL_SCALE_COUNTS: f64 = 4095.0;
 
 fn full_scale_counts(raw: Option<&Num>) -> Checked<f64> {
     raw.map_or(Ok(DEFAULT_FULL_SCALE_COUNTS), |v| {

@@ -1,0 +1,461 @@
+//! The telemetry faults of real downlinked passes, injected into a simulated pass and recorded in its
+//! truth: magnetometer spikes, optical cells stuck at 0 or at the ADC full scale, stuck sensors, bursts
+//! of noise, rows left out, a data gap, time stamps off by whole seconds and rows delivered twice.
+//!
+//! Every fault is drawn from its own random stream ([`FAULT_STREAM`] and [`EVENT_STREAM`] offsets of
+//! the scenario's seed), so that the sensor noise does not change when faults are switched on. Cell
+//! faults are placed first, on the simulated grid; then rows are left out (missing rows, the gap, and
+//! the rows a shifted time stamp jumps over), and faults on rows that were left out are dropped from the
+//! record.
+//!
+//! # Units
+//! nT for the magnetometer, counts for the optical sensors, s for times.
+
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+
+use crate::io::telemetry::Telemetry;
+use crate::spacecraft::Spacecraft;
+use crate::time::Epoch;
+
+/// Stream offset of the cell-level faults of earlier releases (empty cells, outliers).
+pub const FAULT_STREAM: u64 = 0x5EED_FA17;
+/// Stream offset of the fault events (spikes, stuck cells and sensors, bursts, rows, gap, stamps).
+pub const EVENT_STREAM: u64 = 0x5EED_FA18;
+
+/// Smallest and largest size of a magnetometer spike, nT (one axis, either sign).
+pub const SPIKE_RANGE_NT: (f64, f64) = (20_000.0, 60_000.0);
+/// Noise of a burst, in multiples of the sensor's own noise.
+pub const BURST_NOISE_FACTOR: f64 = 10.0;
+/// Largest whole-second offset of a time-stamp fault, s.
+pub const MAX_STAMP_OFFSET_S: i64 = 3;
+
+/// What faults a scenario injects, and how many (scenario file `[faults]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FaultSettings {
+    /// Fraction of cells left empty, every column.
+    pub missing_rate: f64,
+    /// Fraction of magnetometer samples replaced by outliers in a random direction.
+    pub outlier_rate: f64,
+    /// Outlier size, noise sigmas.
+    pub outlier_sigma: f64,
+    /// Fraction of rows left out.
+    pub missing_row_rate: f64,
+    /// Single-cell magnetometer spikes, one axis, [`SPIKE_RANGE_NT`] in size.
+    pub mag_spikes: usize,
+    /// Optical cells stuck at 0 or at the ADC full scale.
+    pub optical_saturated_cells: usize,
+    /// Sensors whose output repeats one value for [`Self::stuck_samples`] samples.
+    pub stuck_sensors: usize,
+    /// Length of a stuck run, samples.
+    pub stuck_samples: usize,
+    /// Bursts of [`BURST_NOISE_FACTOR`] times the noise on one sensor.
+    pub noise_bursts: usize,
+    /// Length of a burst, s.
+    pub burst_s: f64,
+    /// Rows delivered twice (two ground stations relaying one frame).
+    pub duplicate_rows: usize,
+    /// Time stamps off by a whole number of seconds (1 to [`MAX_STAMP_OFFSET_S`], either sign).
+    pub stamp_offsets: usize,
+    /// Length of one data gap, s (0: none).
+    pub gap_s: f64,
+}
+
+impl Default for FaultSettings {
+    /// No fault; outliers 20 sigma when a rate is set.
+    fn default() -> Self {
+        Self {
+            missing_rate: 0.0,
+            outlier_rate: 0.0,
+            outlier_sigma: 20.0,
+            missing_row_rate: 0.0,
+            mag_spikes: 0,
+            optical_saturated_cells: 0,
+            stuck_sensors: 0,
+            stuck_samples: 30,
+            noise_bursts: 0,
+            burst_s: 60.0,
+            duplicate_rows: 0,
+            stamp_offsets: 0,
+            gap_s: 0.0,
+        }
+    }
+}
+
+impl FaultSettings {
+    /// True when any fault event beyond empty cells and outliers is switched on.
+    pub fn has_events(&self) -> bool {
+        self.missing_row_rate > 0.0
+            || self.mag_spikes > 0
+            || self.optical_saturated_cells > 0
+            || self.stuck_sensors > 0
+            || self.noise_bursts > 0
+            || self.duplicate_rows > 0
+            || self.stamp_offsets > 0
+            || self.gap_s > 0.0
+    }
+}
+
+/// One faulty cell.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultCell {
+    /// Its time stamp in the telemetry, ISO 8601.
+    pub time: String,
+    /// Its column.
+    pub column: String,
+    /// The value written, nT or counts.
+    pub value: f64,
+}
+
+/// A run of samples of one sensor.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultSpan {
+    /// The sensor's columns.
+    pub columns: Vec<String>,
+    /// First time stamp of the run, ISO 8601.
+    pub start: String,
+    /// Last time stamp of the run, ISO 8601.
+    pub end: String,
+}
+
+/// A time stamp off by whole seconds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StampOffset {
+    /// The time the row was measured at, ISO 8601.
+    pub true_time: String,
+    /// The stamp it carries, ISO 8601.
+    pub stamp: String,
+    /// Stamp minus true time, s.
+    pub offset_s: f64,
+}
+
+/// A data gap.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultGap {
+    /// Last time stamp before the gap, ISO 8601.
+    pub after: String,
+    /// Rows left out.
+    pub rows: usize,
+    /// Time from the last sample before to the first after, s.
+    pub length_s: f64,
+}
+
+/// Every injected fault event (truth.json key `faults`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct FaultLog {
+    /// Magnetometer spikes.
+    pub mag_spikes: Vec<FaultCell>,
+    /// Optical cells at 0 or at full scale.
+    pub saturated: Vec<FaultCell>,
+    /// Stuck sensors.
+    pub stuck: Vec<FaultSpan>,
+    /// Bursts of noise.
+    pub noise_bursts: Vec<FaultSpan>,
+    /// Rows left out, by their time.
+    pub missing_rows: Vec<String>,
+    /// The data gap.
+    pub gaps: Vec<FaultGap>,
+    /// Time stamps off by whole seconds.
+    pub stamp_offsets: Vec<StampOffset>,
+    /// Rows written twice, by their time stamp.
+    pub duplicate_rows: Vec<String>,
+}
+
+/// The faulty pass: the telemetry rows kept, which rows the file repeats, and the record.
+pub struct FaultyPass {
+    /// The telemetry as read back (rows left out, stamps shifted, no repeated row).
+    pub telemetry: Telemetry,
+    /// For each kept row, its index on the simulated grid.
+    pub grid_rows: Vec<usize>,
+    /// Rows (indices into `telemetry`) the file writes twice.
+    pub duplicate_rows: Vec<usize>,
+    /// What was injected.
+    pub log: FaultLog,
+}
+
+/// A cell of the grid: (row, column index in [`columns`] order).
+type Cell = (usize, usize);
+
+/// The column names in the order of [`cell`]: mag x, y, z, photodiodes, uv, ir.
+fn columns(sc: &Spacecraft) -> Vec<String> {
+    let c = &sc.columns;
+    let mut names: Vec<String> = c.mag.to_vec();
+    names.extend(c.photodiodes.iter().cloned());
+    names.extend([c.uv.clone(), c.ir.clone()]);
+    names
+}
+
+fn cell(t: &mut Telemetry, (row, col): Cell) -> &mut Option<f64> {
+    let n_pd = t.photodiodes[row].len();
+    match col {
+        0..=2 => &mut t.mag_nt[row][col],
+        c if c < 3 + n_pd => &mut t.photodiodes[row][c - 3],
+        c if c == 3 + n_pd => &mut t.uv[row],
+        _ => &mut t.ir[row],
+    }
+}
+
+/// The optical columns a sensor of the spacecraft fills, with their full scale and noise, counts.
+fn optical_columns(sc: &Spacecraft) -> Vec<(usize, f64, f64)> {
+    let n_pd = sc.photodiodes.len();
+    let mut out: Vec<(usize, f64, f64)> = sc
+        .photodiodes
+        .iter()
+        .enumerate()
+        .map(|(p, pd)| (3 + p, pd.full_scale_counts, pd.noise_counts))
+        .collect();
+    if let Some(uv) = &sc.uv {
+        out.push((3 + n_pd, uv.full_scale_counts, uv.noise_counts));
+    }
+    if let Some(ir) = &sc.ir {
+        out.push((4 + n_pd, ir.full_scale_counts, ir.noise_counts));
+    }
+    out
+}
+
+/// A sensor: its columns and noise (the magnetometer's three axes, or one optical column).
+fn sensors(sc: &Spacecraft) -> Vec<(Vec<usize>, f64)> {
+    let mut out = vec![(vec![0, 1, 2], sc.magnetometer.noise_sigma_nt)];
+    out.extend(
+        optical_columns(sc)
+            .into_iter()
+            .map(|(c, _, noise)| (vec![c], noise)),
+    );
+    out
+}
+
+/// Injects the fault events of `settings` into `telemetry` (sampled on the simulated grid).
+pub fn inject(
+    sc: &Spacecraft,
+    settings: &FaultSettings,
+    seed: u64,
+    telemetry: Telemetry,
+) -> FaultyPass {
+    let n = telemetry.times.len();
+    let identity = || FaultyPass {
+        grid_rows: (0..telemetry.times.len()).collect(),
+        duplicate_rows: vec![],
+        log: FaultLog::default(),
+        telemetry: telemetry.clone(),
+    };
+    if !settings.has_events() || n < 10 {
+        return identity();
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ EVENT_STREAM);
+    let mut t = telemetry.clone();
+    let names = columns(sc);
+    let step_s = t.times[1].seconds_since(&t.times[0]);
+    let mut spikes: Vec<(Cell, f64)> = vec![];
+    for _ in 0..settings.mag_spikes {
+        let c = (rng.random_range(0..n), rng.random_range(0..3));
+        let size = rng.random_range(SPIKE_RANGE_NT.0..SPIKE_RANGE_NT.1);
+        let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
+        if let Some(v) = cell(&mut t, c).as_mut() {
+            *v += sign * size;
+            spikes.push((c, *v));
+        }
+    }
+    let optical = optical_columns(sc);
+    let mut saturated: Vec<(Cell, f64)> = vec![];
+    for _ in 0..settings.optical_saturated_cells.min(n) {
+        if optical.is_empty() {
+            break;
+        }
+        let (col, full_scale, _) = optical[rng.random_range(0..optical.len())];
+        let c = (rng.random_range(0..n), col);
+        let value = if rng.random::<bool>() {
+            0.0
+        } else {
+            full_scale
+        };
+        *cell(&mut t, c) = Some(value);
+        saturated.push((c, value));
+    }
+    let all_sensors = sensors(sc);
+    let mut stuck: Vec<(Vec<usize>, usize, usize)> = vec![];
+    for _ in 0..settings.stuck_sensors {
+        let (cols, _) = &all_sensors[rng.random_range(0..all_sensors.len())];
+        let len = settings.stuck_samples.clamp(2, n / 2);
+        let first = rng.random_range(0..n - len);
+        for &col in cols {
+            let held = *cell(&mut t, (first, col));
+            for row in first..first + len {
+                *cell(&mut t, (row, col)) = held;
+            }
+        }
+        stuck.push((cols.clone(), first, first + len - 1));
+    }
+    let mut bursts: Vec<(Vec<usize>, usize, usize)> = vec![];
+    let burst_rows = ((settings.burst_s / step_s).round() as usize).clamp(1, n / 2);
+    for _ in 0..settings.noise_bursts {
+        let (cols, noise) = &all_sensors[rng.random_range(0..all_sensors.len())];
+        let first = rng.random_range(0..n - burst_rows);
+        let extra = noise * (BURST_NOISE_FACTOR * BURST_NOISE_FACTOR - 1.0).sqrt();
+        for row in first..first + burst_rows {
+            for &col in cols {
+                let z: f64 = StandardNormal.sample(&mut rng);
+                if let Some(v) = cell(&mut t, (row, col)).as_mut() {
+                    *v += extra * z;
+                }
+            }
+        }
+        bursts.push((cols.clone(), first, first + burst_rows - 1));
+    }
+    let rows = RowPlan::draw(settings, &t.times, step_s, &mut rng);
+    let kept: Vec<usize> = (0..n).filter(|&k| rows.keep[k]).collect();
+    let telemetry_out = Telemetry {
+        times: kept.iter().map(|&k| rows.stamp[k]).collect(),
+        mag_nt: kept.iter().map(|&k| t.mag_nt[k]).collect(),
+        photodiodes: kept.iter().map(|&k| t.photodiodes[k].clone()).collect(),
+        uv: kept.iter().map(|&k| t.uv[k]).collect(),
+        ir: kept.iter().map(|&k| t.ir[k]).collect(),
+    };
+    let mut duplicate_rows: Vec<usize> = (0..settings.duplicate_rows.min(kept.len()))
+        .map(|_| rng.random_range(0..kept.len()))
+        .collect();
+    duplicate_rows.sort_unstable();
+    duplicate_rows.dedup();
+    let stamp = |k: usize| rows.stamp[k].to_iso8601_ms();
+    let cells = |list: &[(Cell, f64)]| -> Vec<FaultCell> {
+        list.iter()
+            .filter(|((row, _), _)| rows.keep[*row])
+            .map(|&((row, col), value)| FaultCell {
+                time: stamp(row),
+                column: names[col].clone(),
+                value,
+            })
+            .collect()
+    };
+    let spans = |list: &[(Vec<usize>, usize, usize)]| -> Vec<FaultSpan> {
+        list.iter()
+            .map(|(cols, first, last)| FaultSpan {
+                columns: cols.iter().map(|&c| names[c].clone()).collect(),
+                start: t.times[*first].to_iso8601_ms(),
+                end: t.times[*last].to_iso8601_ms(),
+            })
+            .collect()
+    };
+    let log = FaultLog {
+        mag_spikes: cells(&spikes),
+        saturated: cells(&saturated),
+        stuck: spans(&stuck),
+        noise_bursts: spans(&bursts),
+        missing_rows: rows.missing.iter().map(|&k| stamp(k)).collect(),
+        gaps: rows.gaps(&t.times),
+        stamp_offsets: rows
+            .offsets
+            .iter()
+            .map(|&(k, offset_s)| StampOffset {
+                true_time: t.times[k].to_iso8601_ms(),
+                stamp: stamp(k),
+                offset_s,
+            })
+            .collect(),
+        duplicate_rows: duplicate_rows
+            .iter()
+            .map(|&r| telemetry_out.times[r].to_iso8601_ms())
+            .collect(),
+    };
+    FaultyPass {
+        telemetry: telemetry_out,
+        grid_rows: kept,
+        duplicate_rows,
+        log,
+    }
+}
+
+/// Which grid rows the file keeps and with which stamps.
+struct RowPlan {
+    keep: Vec<bool>,
+    stamp: Vec<Epoch>,
+    /// Rows left out at random (not the gap's, not those under a shifted stamp).
+    missing: Vec<usize>,
+    /// The gap: first and last grid row left out.
+    gap: Option<(usize, usize)>,
+    /// Rows carrying a shifted stamp, with the shift, s.
+    offsets: Vec<(usize, f64)>,
+}
+
+impl RowPlan {
+    fn draw(settings: &FaultSettings, times: &[Epoch], step_s: f64, rng: &mut ChaCha8Rng) -> Self {
+        let n = times.len();
+        let mut plan = Self {
+            keep: vec![true; n],
+            stamp: times.to_vec(),
+            missing: vec![],
+            gap: None,
+            offsets: vec![],
+        };
+        let gap_rows = (settings.gap_s / step_s).round() as usize;
+        if gap_rows > 0 && gap_rows + 20 < n {
+            // Inside the middle of the pass, so that both sides have data.
+            let first =
+                rng.random_range(n / 5..(4 * n / 5).saturating_sub(gap_rows).max(n / 5 + 1));
+            let last = (first + gap_rows - 1).min(n - 2);
+            plan.keep[first..=last].fill(false);
+            plan.gap = Some((first, last));
+        }
+        let per_second = (1.0 / step_s).round().max(1.0) as usize;
+        for _ in 0..settings.stamp_offsets {
+            let seconds = rng.random_range(1..=MAX_STAMP_OFFSET_S) as usize;
+            let jump = seconds * per_second;
+            if n <= 2 * jump + 3 {
+                continue;
+            }
+            let k = rng.random_range(jump + 1..n - jump - 1);
+            let forward = rng.random::<bool>();
+            let over = if forward {
+                k + 1..=k + jump
+            } else {
+                k - jump..=k - 1
+            };
+            if !plan.keep[k] || over.clone().any(|r| !plan.keep[r]) {
+                continue;
+            }
+            for r in over {
+                plan.keep[r] = false;
+            }
+            let target = if forward { k + jump } else { k - jump };
+            plan.stamp[k] = times[target];
+            let offset_s = times[target].seconds_since(&times[k]);
+            plan.offsets.push((k, offset_s));
+        }
+        for k in 1..n - 1 {
+            if plan.keep[k]
+                && !plan.offsets.iter().any(|&(r, _)| r == k)
+                && rng.random::<f64>() < settings.missing_row_rate
+            {
+                plan.keep[k] = false;
+                plan.missing.push(k);
+            }
+        }
+        plan
+    }
+
+    fn gaps(&self, times: &[Epoch]) -> Vec<FaultGap> {
+        self.gap
+            .map(|(first, last)| {
+                let before = (0..first).rev().find(|&k| self.keep[k]).unwrap_or(0);
+                let after = (last + 1..times.len())
+                    .find(|&k| self.keep[k])
+                    .unwrap_or(last);
+                FaultGap {
+                    after: self.stamp[before].to_iso8601_ms(),
+                    rows: last - first + 1,
+                    length_s: self.stamp[after].seconds_since(&self.stamp[before]),
+                }
+            })
+            .into_iter()
+            .collect()
+    }
+}
+
+/// A random unit vector (for outliers in a random direction).
+pub fn random_unit(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    Vector3::<f64>::from_fn(|_, _| StandardNormal.sample(rng))
+        .try_normalize(1e-12)
+        .unwrap_or_else(Vector3::x)
+}

@@ -1,0 +1,388 @@
+//! The data-quality screening of a pass: which telemetry cells no estimator may use, found before
+//! anything is estimated.
+//!
+//! - `out_of_range`: outside the sensor's physical range ([`crate::limits`]); a column with more than
+//!   [`crate::limits::OUT_OF_RANGE_COLUMN_FRACTION`] of its cells out of range is an error (a unit or
+//!   format problem, not bad samples).
+//! - `saturated`: an optical output at or below 0 or at or above the ADC full scale (the spacecraft
+//!   file's `full_scale_counts`).
+//! - `stuck`: a run of identical values longer than the column's own repeat rate makes likely by
+//!   chance ([`stuck_run_length`]).
+//! - `spike`: a magnetometer axis farther than [`SPIKE_K`] local robust scales from the quadratic fit
+//!   of its neighbours (leave-one-out, refitted without the flagged samples).
+//! - `noise_burst`: magnetometer samples in a stretch whose robust scatter about that local fit is
+//!   [`BURST_FACTOR`] times the pass's median scatter.
+//!
+//! The magnetometer calibration then adds the magnitudes that disagree with IGRF, and the attitude
+//! fit its residual outliers (see [`super::mask`]).
+
+use std::path::PathBuf;
+
+use thiserror::Error;
+
+use super::mask::{ExclusionMask, ExclusionReason};
+use crate::io::telemetry::Telemetry;
+use crate::limits::{self, MAG_AXIS_ABS_MAX_NT, OUT_OF_RANGE_COLUMN_FRACTION};
+use crate::spacecraft::Spacecraft;
+
+/// A spike departs from the local fit by more than this many robust scales.
+pub const SPIKE_K: f64 = 10.0;
+/// ... and by more than this many sensor noise sigmas (a floor for quiet stretches).
+pub const SPIKE_NOISE_FLOOR: f64 = 8.0;
+/// Neighbours on each side used by the local fit.
+pub const SPIKE_HALF_WINDOW: usize = 3;
+/// Samples on each side of the stretch over which the local scatter is measured.
+pub const SCALE_HALF_WINDOW: usize = 30;
+/// The local scatter is measured once per this many samples.
+const SCALE_STRIDE: usize = 8;
+/// A burst's local scatter is this many times the pass's median scatter.
+pub const BURST_FACTOR: f64 = 4.0;
+/// Chance of one run of identical values as long as the stuck threshold, over the whole column.
+pub const STUCK_FALSE_ALARM: f64 = 1e-4;
+/// The shortest run of identical values called stuck.
+pub const STUCK_MIN_RUN: usize = 5;
+
+/// Errors of the screening: the telemetry cannot be screened sample by sample.
+#[derive(Debug, Error)]
+#[non_exhaustive]
+pub enum ScreenError {
+    /// A column is out of range as a whole: a unit or format problem.
+    #[error(
+        "{}:{line}: column `{column}`: {count} of {present} values ({percent:.1} %) are outside the physical range [{min}, {max}] {unit} (first: {first}); a unit or format problem: convert the column or declare its unit",
+        path.display()
+    )]
+    ColumnOutOfRange {
+        /// The telemetry file.
+        path: PathBuf,
+        /// Line of the first value out of range.
+        line: u64,
+        /// The column.
+        column: String,
+        /// Values out of range.
+        count: usize,
+        /// Values present.
+        present: usize,
+        /// count / present, percent.
+        percent: f64,
+        /// The range.
+        min: f64,
+        /// The range.
+        max: f64,
+        /// Its unit.
+        unit: &'static str,
+        /// The first value out of range.
+        first: f64,
+    },
+}
+
+/// Where the telemetry came from, for errors: its file and the line of each row.
+pub struct Source<'a> {
+    /// The file.
+    pub path: &'a std::path::Path,
+    /// The line of each data row.
+    pub lines: &'a [u64],
+}
+
+/// A column of the pass with what the screening needs to know of its sensor.
+struct Column {
+    values: Vec<Option<f64>>,
+    range: (f64, f64),
+    unit: &'static str,
+    /// Optical: the ADC full scale, counts.
+    full_scale_counts: Option<f64>,
+}
+
+fn columns(t: &Telemetry, sc: &Spacecraft) -> Vec<Column> {
+    let mag_range = (-MAG_AXIS_ABS_MAX_NT, MAG_AXIS_ABS_MAX_NT);
+    let mut out: Vec<Column> = (0..3)
+        .map(|a| Column {
+            values: t.mag_nt.iter().map(|m| m[a]).collect(),
+            range: mag_range,
+            unit: "nT",
+            full_scale_counts: None,
+        })
+        .collect();
+    let optical = |values: Vec<Option<f64>>, full_scale: f64| Column {
+        values,
+        range: limits::counts_range(full_scale),
+        unit: "counts",
+        full_scale_counts: Some(full_scale),
+    };
+    for (p, pd) in sc.photodiodes.iter().enumerate() {
+        let values = t
+            .photodiodes
+            .iter()
+            .map(|r| r.get(p).copied().flatten())
+            .collect();
+        out.push(optical(values, pd.full_scale_counts));
+    }
+    let fs = |s: Option<f64>| s.unwrap_or(crate::spacecraft::DEFAULT_FULL_SCALE_COUNTS);
+    out.push(optical(
+        t.uv.clone(),
+        fs(sc.uv.as_ref().map(|u| u.full_scale_counts)),
+    ));
+    out.push(optical(
+        t.ir.clone(),
+        fs(sc.ir.as_ref().map(|i| i.full_scale_counts)),
+    ));
+    out
+}
+
+/// Screens a pass; `names` are its columns (mag x, y, z, photodiodes, uv, ir).
+pub fn screen(
+    t: &Telemetry,
+    sc: &Spacecraft,
+    names: &[String],
+    source: &Source<'_>,
+) -> Result<ExclusionMask, ScreenError> {
+    let mut mask = ExclusionMask::new(names.to_vec(), t.times.len());
+    let columns = columns(t, sc);
+    for (c, column) in columns.iter().enumerate() {
+        out_of_range(c, column, names, source, &mut mask)?;
+        if let Some(full_scale) = column.full_scale_counts {
+            for (k, v) in column.values.iter().enumerate() {
+                if v.is_some_and(|v| v <= 0.0 || v >= full_scale) {
+                    mask.exclude(c, k, ExclusionReason::Saturated);
+                }
+            }
+        }
+        stuck(c, &column.values, &mut mask);
+    }
+    let offsets: Vec<f64> = t
+        .times
+        .iter()
+        .map(|e| e.seconds_since(&t.times[0]))
+        .collect();
+    for axis in 0..3 {
+        spikes_and_bursts(
+            axis,
+            &columns[axis].values,
+            &offsets,
+            sc.magnetometer.noise_sigma_nt,
+            &mut mask,
+        );
+    }
+    Ok(mask)
+}
+
+fn out_of_range(
+    c: usize,
+    column: &Column,
+    names: &[String],
+    source: &Source<'_>,
+    mask: &mut ExclusionMask,
+) -> Result<(), ScreenError> {
+    let (min, max) = column.range;
+    let bad: Vec<usize> = (0..column.values.len())
+        .filter(|&k| column.values[k].is_some_and(|v| !(min..=max).contains(&v)))
+        .collect();
+    let present = column.values.iter().flatten().count();
+    if !bad.is_empty() && bad.len() as f64 > OUT_OF_RANGE_COLUMN_FRACTION * present as f64 {
+        return Err(ScreenError::ColumnOutOfRange {
+            path: source.path.to_owned(),
+            line: source.lines.get(bad[0]).copied().unwrap_or(0),
+            column: names[c].clone(),
+            count: bad.len(),
+            present,
+            percent: 100.0 * bad.len() as f64 / present as f64,
+            min,
+            max,
+            unit: column.unit,
+            first: column.values[bad[0]].unwrap_or(f64::NAN),
+        });
+    }
+    for k in bad {
+        mask.exclude(c, k, ExclusionReason::OutOfRange);
+    }
+    Ok(())
+}
+
+/// The shortest run of identical values that chance alone would give less than [`STUCK_FALSE_ALARM`]
+/// times over `n` samples, when consecutive values repeat with probability `p_repeat`.
+pub fn stuck_run_length(p_repeat: f64, n: usize) -> usize {
+    let p = p_repeat.clamp(1e-9, 0.9);
+    let runs = (STUCK_FALSE_ALARM / n.max(1) as f64).ln() / p.ln();
+    (1.0 + runs.ceil()).max(STUCK_MIN_RUN as f64) as usize
+}
+
+fn stuck(c: usize, values: &[Option<f64>], mask: &mut ExclusionMask) {
+    let pairs: Vec<(f64, f64)> = values
+        .windows(2)
+        .filter_map(|w| Some((w[0]?, w[1]?)))
+        .collect();
+    if pairs.is_empty() {
+        return;
+    }
+    let repeats = pairs
+        .iter()
+        .filter(|(a, b)| a.to_bits() == b.to_bits())
+        .count();
+    let run_min = stuck_run_length(repeats as f64 / pairs.len() as f64, values.len());
+    let mut k = 0;
+    while k < values.len() {
+        let Some(v) = values[k] else {
+            k += 1;
+            continue;
+        };
+        let end = (k..values.len())
+            .find(|&j| values[j].is_none_or(|x| x.to_bits() != v.to_bits()))
+            .unwrap_or(values.len());
+        if end - k >= run_min {
+            for j in k..end {
+                mask.exclude(c, j, ExclusionReason::Stuck);
+            }
+        }
+        k = end.max(k + 1);
+    }
+}
+
+/// Leave-one-out prediction of `values[k]` by a quadratic in time through the usable neighbours
+/// within [`SPIKE_HALF_WINDOW`] samples (a line with fewer than four, nothing with fewer than two).
+fn predict(k: usize, values: &[Option<f64>], usable: &[bool], offsets_s: &[f64]) -> Option<f64> {
+    let lo = k.saturating_sub(SPIKE_HALF_WINDOW);
+    let hi = (k + SPIKE_HALF_WINDOW + 1).min(values.len());
+    let points: Vec<(f64, f64)> = (lo..hi)
+        .filter(|&j| j != k && usable[j])
+        .filter_map(|j| Some((offsets_s[j] - offsets_s[k], values[j]?)))
+        .collect();
+    let scale = points
+        .iter()
+        .map(|(x, _)| x.abs())
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    if points.len() < 4 {
+        // A line through the points, evaluated at 0.
+        let (mut a, mut b) = (nalgebra::Matrix2::zeros(), nalgebra::Vector2::zeros());
+        for (x, y) in &points {
+            let row = nalgebra::Vector2::new(1.0, x / scale);
+            a += row * row.transpose();
+            b += row * *y;
+        }
+        return a.lu().solve(&b).map(|c| c[0]);
+    }
+    let (mut a, mut b) = (nalgebra::Matrix3::zeros(), nalgebra::Vector3::zeros());
+    for (x, y) in &points {
+        let u = x / scale;
+        let row = nalgebra::Vector3::new(1.0, u, u * u);
+        a += row * row.transpose();
+        b += row * *y;
+    }
+    a.lu().solve(&b).map(|c| c[0])
+}
+
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return None;
+    }
+    let mid = v.len() / 2;
+    let (_, m, _) = v.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*m)
+}
+
+/// Robust scale (1.4826 MAD about 0) of the residuals within [`SCALE_HALF_WINDOW`] of each sample,
+/// measured every [`SCALE_STRIDE`] samples.
+fn local_scales(residuals: &[Option<f64>]) -> Vec<Option<f64>> {
+    let n = residuals.len();
+    let mut out = vec![None; n];
+    for start in (0..n).step_by(SCALE_STRIDE) {
+        let centre = (start + SCALE_STRIDE / 2).min(n - 1);
+        let lo = centre.saturating_sub(SCALE_HALF_WINDOW);
+        let hi = (centre + SCALE_HALF_WINDOW + 1).min(n);
+        let window: Vec<f64> = residuals[lo..hi]
+            .iter()
+            .flatten()
+            .map(|r| r.abs())
+            .collect();
+        let scale = (window.len() >= 5)
+            .then(|| median(window).map(|m| 1.4826 * m))
+            .flatten();
+        out[start..(start + SCALE_STRIDE).min(n)].fill(scale);
+    }
+    out
+}
+
+fn spikes_and_bursts(
+    axis: usize,
+    values: &[Option<f64>],
+    offsets_s: &[f64],
+    noise_sigma: f64,
+    mask: &mut ExclusionMask,
+) {
+    let n = values.len();
+    let mut usable: Vec<bool> = (0..n)
+        .map(|k| values[k].is_some() && !mask.mag_excluded(k))
+        .collect();
+    let mut residuals: Vec<Option<f64>> = vec![None; n];
+    for _pass in 0..3 {
+        residuals = (0..n)
+            .map(|k| {
+                let v = values[k]?;
+                if mask.mag_excluded(k) {
+                    return None;
+                }
+                predict(k, values, &usable, offsets_s).map(|p| v - p)
+            })
+            .collect();
+        let scales = local_scales(&residuals);
+        let mut changed = false;
+        for k in 0..n {
+            let (Some(r), Some(s)) = (residuals[k], scales[k]) else {
+                continue;
+            };
+            let flagged = r.abs() > (SPIKE_K * s).max(SPIKE_NOISE_FLOOR * noise_sigma);
+            if flagged == usable[k] {
+                usable[k] = !flagged;
+                changed = true;
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    for k in 0..n {
+        if values[k].is_some() && !usable[k] && !mask.mag_excluded(k) {
+            mask.exclude(axis, k, ExclusionReason::Spike);
+        }
+    }
+    // Bursts: stretches whose local scatter (spikes left out) is many times the pass's median.
+    let clean: Vec<Option<f64>> = (0..n).map(|k| residuals[k].filter(|_| usable[k])).collect();
+    let scales = local_scales(&clean);
+    let Some(typical) = median(scales.iter().flatten().copied().collect()) else {
+        return;
+    };
+    let limit = BURST_FACTOR * typical.max(noise_sigma);
+    for k in 0..n {
+        if scales[k].is_some_and(|s| s > limit) && values[k].is_some() {
+            mask.exclude(axis, k, ExclusionReason::NoiseBurst);
+        }
+    }
+}
+
+/// A calibrated magnitude is an outlier beyond this many robust scales of the magnitude residual ...
+pub const MAGNITUDE_K: f64 = 10.0;
+/// ... and beyond this many sensor noise sigmas.
+pub const MAGNITUDE_NOISE_FLOOR: f64 = 8.0;
+
+/// Samples whose magnitude residual (calibrated |B| minus the IGRF |B|, nT) departs from the running
+/// median of its neighbours (the slow part: crustal and external fields, calibration error) by more
+/// than [`MAGNITUDE_K`] robust scales and [`MAGNITUDE_NOISE_FLOOR`] noise sigmas.
+pub fn magnitude_outliers(residuals_nt: &[Option<f64>], noise_sigma_nt: f64) -> Vec<usize> {
+    let n = residuals_nt.len();
+    let centred: Vec<Option<f64>> = (0..n)
+        .map(|k| {
+            let r = residuals_nt[k]?;
+            let lo = k.saturating_sub(SCALE_HALF_WINDOW);
+            let hi = (k + SCALE_HALF_WINDOW + 1).min(n);
+            median(residuals_nt[lo..hi].iter().flatten().copied().collect()).map(|m| r - m)
+        })
+        .collect();
+    let scales = local_scales(&centred);
+    let Some(typical) = median(scales.iter().flatten().copied().collect()) else {
+        return vec![];
+    };
+    let limit = (MAGNITUDE_K * typical).max(MAGNITUDE_NOISE_FLOOR * noise_sigma_nt);
+    (0..n)
+        .filter(|&k| centred[k].is_some_and(|r| r.abs() > limit))
+        .collect()
+}
