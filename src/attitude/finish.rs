@@ -117,6 +117,7 @@ pub(super) fn assemble(
         attitude_sigma_mean_deg: sigma_deg.iter().sum::<f64>() / n as f64,
         attitude_sigma_max_deg: percentile(&sigma_deg, 1.0),
         sigma_inflation: 1.0,
+        rejected: 0,
     };
     let status = if condition > ctx.settings.max_condition || !cov[(0, 0)].is_finite() {
         FitStatus::Unobservable

@@ -95,6 +95,10 @@ pub struct FitStatistics {
     /// combined sigmas, when above 1 (the fit's model error, which the linearised covariance does
     /// not see, shows there).
     pub sigma_inflation: f64,
+    /// Magnetometer samples the pass's k-sigma rejection left out of this fit after an earlier fit
+    /// (0 when none; the samples the screening left out before any fit are not counted here). The
+    /// statistics and the status are those of the samples kept.
+    pub rejected: usize,
 }
 
 /// The global search.

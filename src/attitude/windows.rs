@@ -302,6 +302,7 @@ fn stitch(
         attitude_sigma_mean_deg: sigmas.iter().sum::<f64>() / sigmas.len().max(1) as f64,
         attitude_sigma_max_deg: sigmas.iter().copied().fold(0.0, f64::max),
         sigma_inflation: inflation,
+        rejected: 0,
     };
     let reports: Vec<WindowReport> = fits
         .iter()

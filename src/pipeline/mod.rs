@@ -30,6 +30,7 @@ mod context;
 mod damping;
 mod magnetometer;
 mod optical;
+mod rejection;
 mod report;
 mod sun_term;
 
@@ -229,7 +230,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     progress.step("magnetometer calibration");
     let magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
-    let pass_fit = fit_pass(&ctx, &magcal, &inputs.fit)?;
+    let pass_fit = fit_pass(&mut ctx, &magcal, &inputs.fit)?;
     progress.step("optical calibration");
     let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
     progress.step("attitude reconstruction with the Sun term");
@@ -347,17 +348,19 @@ struct PassFit {
 /// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
 /// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
 fn fit_pass(
-    ctx: &PassContext,
+    ctx: &mut PassContext,
     magcal: &MagnetometerCalibration,
     options: &crate::attitude::FitOptions,
 ) -> Result<PassFit> {
+    let path = ctx.telemetry_path.clone();
     let step = |step: &'static str| {
+        let path = path.clone();
         move |e: crate::attitude::AttitudeError| PipelineError::Step {
             step,
-            reason: format!("{}: {e}", ctx.telemetry_path.display()),
+            reason: format!("{}: {e}", path.display()),
         }
     };
-    let input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
+    let mut input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
         .map_err(step("attitude input"))?;
     // The magnitude-only bias starts the joint refinement; the matrix starts from identity, because
     // the fit refines a lower-triangular correction (sensor x axis exact, the usual convention of
@@ -375,6 +378,7 @@ fn fit_pass(
     });
     let fit = fit_attitude(&input, &ctx.spacecraft, &calibration, &settings)
         .map_err(step("attitude reconstruction"))?;
+    let fit = rejection::reject_and_refine(ctx, &mut input, &calibration, &settings, fit)?;
     Ok(PassFit {
         input,
         calibration,

@@ -11,12 +11,14 @@
 use serde::Serialize;
 
 use super::context::PassContext;
+use super::rejection::{REJECTION_ROUNDS, sun_residual_norms};
 use super::{PipelineError, Result};
 use crate::attitude::{
     AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, SunObservation, refine_fit,
 };
 use crate::calibrate::optical::OpticalCalibration;
 use crate::frames::from_paper_components;
+use crate::validate::screen;
 
 /// Fewest Sun directions worth a refinement (below, a handful of samples could not change the fit
 /// but could pull it with an outlier).
@@ -39,6 +41,8 @@ pub struct SunTermReport {
     pub magnetometer_only_residual_rms_deg: f64,
     /// RMS over the pass of the angle between the magnetometer-only and the refined attitude, deg.
     pub change_rms_deg: Option<f64>,
+    /// Sun directions the k-sigma rejection left out of the refined fit.
+    pub rejected: usize,
 }
 
 /// The refined fit when the Sun term helps, with the report; `None` for the fit when it is not used.
@@ -59,6 +63,7 @@ pub fn refine(
         magnetometer_only_chi2_reduced: fit.statistics.chi2_reduced,
         magnetometer_only_residual_rms_deg: fit.statistics.residual_rms_deg,
         change_rms_deg: None,
+        rejected: 0,
     };
     if observations.len() < MIN_SUN_OBSERVATIONS {
         report.reason = format!(
@@ -85,21 +90,29 @@ pub fn refine(
         }
     }
     // Start at the previous minimum: its joint calibration as the initial one.
-    let calibration = match &fit.calibration {
-        Some(c) => MagCalibration {
-            matrix: nalgebra::Matrix3::from_fn(|r, k| c.matrix[r][k]),
-            bias_nt: nalgebra::Vector3::from(c.bias_nt),
-            ..start_calibration.clone()
-        },
-        None => start_calibration.clone(),
-    };
-    let refined =
-        refine_fit(&with_sun, &ctx.spacecraft, &calibration, settings, fit).map_err(|e| {
+    let calibration = super::rejection::joint_calibration(fit, start_calibration);
+    let refine = |with_sun: &AttitudeInput| {
+        refine_fit(with_sun, &ctx.spacecraft, &calibration, settings, fit).map_err(|e| {
             PipelineError::Step {
                 step: "attitude reconstruction with the Sun term",
                 reason: format!("{}: {e}", ctx.telemetry_path.display()),
             }
-        })?;
+        })
+    };
+    let mut refined = refine(&with_sun)?;
+    // The k-sigma rejection of Sun directions (a shifted stamp, a burst of photodiode noise), each
+    // round refined again from the magnetometer-only minimum.
+    for _ in 0..REJECTION_ROUNDS {
+        let flagged = screen::fit_outliers(&sun_residual_norms(&with_sun, &refined), 2);
+        if flagged.is_empty() {
+            break;
+        }
+        for k in &flagged {
+            with_sun.sun_body[*k] = None;
+        }
+        report.rejected += flagged.len();
+        refined = refine(&with_sun)?;
+    }
     let n = fit.history.len().min(refined.history.len()).max(1);
     let sum_sq: f64 = fit
         .history

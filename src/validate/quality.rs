@@ -282,7 +282,11 @@ mod tests {
         assert_eq!(q.saturated, vec!["pd1".to_owned()]);
         assert!(q.mag_outlier_rows.contains(&50), "{:?}", q.mag_outlier_rows);
         assert_eq!(q.warnings.len(), 1, "{:?}", q.warnings);
-        assert!(q.warnings[0].starts_with("data gap of 32 s"), "{:?}", q.warnings);
+        assert!(
+            q.warnings[0].starts_with("data gap of 32 s"),
+            "{:?}",
+            q.warnings
+        );
     }
 
     #[test]

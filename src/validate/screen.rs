@@ -31,6 +31,8 @@ pub const SPIKE_K: f64 = 10.0;
 pub const SPIKE_NOISE_FLOOR: f64 = 8.0;
 /// Neighbours on each side used by the local fit.
 pub const SPIKE_HALF_WINDOW: usize = 3;
+/// An extrapolated prediction (edge of the pass or of a gap) is trusted this many times less.
+pub const EXTRAPOLATION_FACTOR: f64 = 3.0;
 /// Samples on each side of the stretch over which the local scatter is measured.
 pub const SCALE_HALF_WINDOW: usize = 30;
 /// The local scatter is measured once per this many samples.
@@ -238,13 +240,24 @@ fn stuck(c: usize, values: &[Option<f64>], mask: &mut ExclusionMask) {
 
 /// Leave-one-out prediction of `values[k]` by a quadratic in time through the usable neighbours
 /// within [`SPIKE_HALF_WINDOW`] samples (a line with fewer than four, nothing with fewer than two).
-fn predict(k: usize, values: &[Option<f64>], usable: &[bool], offsets_s: &[f64]) -> Option<f64> {
+/// Neighbours farther than `max_dt_s` (across a gap) take no part. The flag says whether the
+/// prediction is an extrapolation (a sample at the edge of the pass or of a gap, with neighbours on
+/// one side only), whose error is larger.
+fn predict(
+    k: usize,
+    values: &[Option<f64>],
+    usable: &[bool],
+    offsets_s: &[f64],
+    max_dt_s: f64,
+) -> Option<(f64, bool)> {
     let lo = k.saturating_sub(SPIKE_HALF_WINDOW);
     let hi = (k + SPIKE_HALF_WINDOW + 1).min(values.len());
     let points: Vec<(f64, f64)> = (lo..hi)
         .filter(|&j| j != k && usable[j])
         .filter_map(|j| Some((offsets_s[j] - offsets_s[k], values[j]?)))
+        .filter(|(dt, _)| dt.abs() <= max_dt_s)
         .collect();
+    let one_sided = !(points.iter().any(|p| p.0 < 0.0) && points.iter().any(|p| p.0 > 0.0));
     let scale = points
         .iter()
         .map(|(x, _)| x.abs())
@@ -258,7 +271,7 @@ fn predict(k: usize, values: &[Option<f64>], usable: &[bool], offsets_s: &[f64])
             a += row * row.transpose();
             b += row * *y;
         }
-        return a.lu().solve(&b).map(|c| c[0]);
+        return a.lu().solve(&b).map(|c| (c[0], one_sided));
     }
     let (mut a, mut b) = (nalgebra::Matrix3::zeros(), nalgebra::Vector3::zeros());
     for (x, y) in &points {
@@ -267,7 +280,7 @@ fn predict(k: usize, values: &[Option<f64>], usable: &[bool], offsets_s: &[f64])
         a += row * row.transpose();
         b += row * *y;
     }
-    a.lu().solve(&b).map(|c| c[0])
+    a.lu().solve(&b).map(|c| (c[0], one_sided))
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -310,27 +323,40 @@ fn spikes_and_bursts(
     mask: &mut ExclusionMask,
 ) {
     let n = values.len();
+    let steps: Vec<f64> = offsets_s.windows(2).map(|w| w[1] - w[0]).collect();
+    let Some(step_s) = median(steps) else {
+        return;
+    };
+    // Neighbours farther than the window's span (across a gap) do not take part.
+    let max_dt_s = 1.5 * SPIKE_HALF_WINDOW as f64 * step_s;
     let mut usable: Vec<bool> = (0..n)
         .map(|k| values[k].is_some() && !mask.mag_excluded(k))
         .collect();
     let mut residuals: Vec<Option<f64>> = vec![None; n];
     for _pass in 0..3 {
-        residuals = (0..n)
+        let predicted: Vec<Option<(f64, bool)>> = (0..n)
             .map(|k| {
                 let v = values[k]?;
                 if mask.mag_excluded(k) {
                     return None;
                 }
-                predict(k, values, &usable, offsets_s).map(|p| v - p)
+                predict(k, values, &usable, offsets_s, max_dt_s)
+                    .map(|(p, one_sided)| (v - p, one_sided))
             })
+            .collect();
+        // The scatter is measured on interpolations only.
+        residuals = predicted
+            .iter()
+            .map(|p| p.filter(|p| !p.1).map(|p| p.0))
             .collect();
         let scales = local_scales(&residuals);
         let mut changed = false;
         for k in 0..n {
-            let (Some(r), Some(s)) = (residuals[k], scales[k]) else {
+            let (Some((r, one_sided)), Some(s)) = (predicted[k], scales[k]) else {
                 continue;
             };
-            let flagged = r.abs() > (SPIKE_K * s).max(SPIKE_NOISE_FLOOR * noise_sigma);
+            let widen = if one_sided { EXTRAPOLATION_FACTOR } else { 1.0 };
+            let flagged = r.abs() > widen * (SPIKE_K * s).max(SPIKE_NOISE_FLOOR * noise_sigma);
             if flagged == usable[k] {
                 usable[k] = !flagged;
                 changed = true;
@@ -384,5 +410,26 @@ pub fn magnitude_outliers(residuals_nt: &[Option<f64>], noise_sigma_nt: f64) -> 
     let limit = (MAGNITUDE_K * typical).max(MAGNITUDE_NOISE_FLOOR * noise_sigma_nt);
     (0..n)
         .filter(|&k| centred[k].is_some_and(|r| r.abs() > limit))
+        .collect()
+}
+
+/// The attitude fit rejects a sample whose whitened residual (a vector in noise sigmas) is longer
+/// than this many robust scales: chi2 with 3 degrees of freedom (a magnetometer reading) exceeds 25
+/// with probability 1.5e-5, with 2 (a Sun direction) 3.7e-6.
+pub const FIT_K: f64 = 5.0;
+
+/// Samples whose whitened residual norm (`dof` components) exceeds [`FIT_K`] times the robust scale of
+/// the norms: 1 for a fit within the noise, else the square root of the median chi2 over the median
+/// of chi2 with `dof` degrees of freedom (Wilson-Hilferty), so that model error does not reject
+/// good samples.
+pub fn fit_outliers(norms: &[Option<f64>], dof: usize) -> Vec<usize> {
+    let Some(m) = median(norms.iter().flatten().map(|r| r * r).collect()) else {
+        return vec![];
+    };
+    let k = dof.max(1) as f64;
+    let chi2_median = k * (1.0 - 2.0 / (9.0 * k)).powi(3);
+    let scale = (m / chi2_median).max(1.0).sqrt();
+    (0..norms.len())
+        .filter(|&k| norms[k].is_some_and(|r| r > FIT_K * scale))
         .collect()
 }
