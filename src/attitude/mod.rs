@@ -45,6 +45,7 @@
 //! Halton (1960) for the low-discrepancy sets.
 
 pub mod analysis;
+pub mod arcs;
 mod continuation;
 mod finish;
 mod input;

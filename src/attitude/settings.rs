@@ -47,6 +47,8 @@ pub struct FitSettings {
     pub search: SearchSettings,
     /// Overlapping windows.
     pub windows: WindowSettings,
+    /// Arcs at data gaps.
+    pub arcs: super::arcs::ArcSettings,
 }
 
 impl Default for FitSettings {
@@ -67,6 +69,7 @@ impl Default for FitSettings {
             refinement_sigma: 0.05,
             search: SearchSettings::default(),
             windows: WindowSettings::default(),
+            arcs: super::arcs::ArcSettings::default(),
         }
     }
 }
@@ -187,6 +190,9 @@ impl FitSettings {
             ("search.ambiguous_cost_rel", s.ambiguous_cost_rel),
             ("search.carry_cost_rel", s.carry_cost_rel),
             ("windows.length_s", self.windows.length_s),
+            ("arcs.separate_gap_s", self.arcs.separate_gap_s),
+            ("arcs.split_gap_s", self.arcs.split_gap_s),
+            ("arcs.min_arc_s", self.arcs.min_arc_s),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

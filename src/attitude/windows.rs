@@ -78,10 +78,13 @@ pub(super) fn or_windows(
     let w = &settings.windows;
     let offsets_s = input.offsets_s();
     let total_s = offsets_s[offsets_s.len() - 1];
-    if !w.enabled
-        || single.statistics.chi2_reduced < settings.chi2_converged
-        || total_s <= w.length_s
-    {
+    if single.statistics.chi2_reduced < settings.chi2_converged {
+        return Ok(single);
+    }
+    if let Some(arcs) = super::arcs::or_arcs(input, spacecraft, calibration, settings, &single)? {
+        return Ok(arcs);
+    }
+    if !w.enabled || total_s <= w.length_s {
         return Ok(single);
     }
     let why = format!(
@@ -123,7 +126,7 @@ pub(super) fn windowed(
         let sub = input.window(first, end)?;
         let fit = match &next {
             None => {
-                reasons.push(format!("{why}; window 1 by the global search"));
+                reasons.push(format!("{why}; window {} by the global search", i + 1));
                 let (ctx, hints) = Context::new(&sub, spacecraft, calibration, settings)?;
                 super::continuation::global_fit(&ctx, &hints)?
             }
@@ -147,7 +150,8 @@ pub(super) fn windowed(
                 )?
             }
         };
-        if let Some(&(next_first, _)) = windows.get(i + 1) {
+        // A window after a gap that it does not overlap starts by the global search.
+        if let Some(&(next_first, _)) = windows.get(i + 1).filter(|(f, _)| *f < end) {
             let rods0 = if i == 0 {
                 initial.and_then(|s| s.rods_t.clone())
             } else {
@@ -162,6 +166,8 @@ pub(super) fn windowed(
                 rods0,
                 next_first - first,
             )?);
+        } else {
+            next = None;
         }
         fits.push(fit);
     }
@@ -227,8 +233,8 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// The stitched fit of the windows.
-fn stitch(
+/// The stitched fit of the windows (or of arcs: windows that do not overlap).
+pub(super) fn stitch(
     input: &AttitudeInput,
     spacecraft: &Spacecraft,
     cal: &MagCalibration,

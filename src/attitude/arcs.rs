@@ -1,0 +1,171 @@
+//! Passes with data gaps (two ground-station contacts in one file, a dropped downlink): arcs.
+//!
+//! - A gap longer than [`ArcSettings::separate_gap_s`] always cuts the pass into arcs, each with an
+//!   input of its own ([`AttitudeInput`] tabulates the environment over its own span only), so that a
+//!   gap of a day costs no more than its samples: nothing is sampled or propagated across it. The
+//!   caller fits each arc and merges them with [`merge`].
+//! - Across a shorter gap one arc is fitted through it; when that arc does not fit within the noise
+//!   and the pass has gaps of at least [`ArcSettings::split_gap_s`], the pass is fitted as arcs cut at
+//!   those gaps ([`or_arcs`]) before windows are tried.
+//!
+//! Arcs shorter than [`ArcSettings::min_arc_s`] are not cut off: they stay with their neighbour.
+//! The arcs' fits are stitched like windows that do not overlap: the arcs' joint calibrations are
+//! combined by inverse variance, the status is the worst arc's, and `windows` lists the arcs.
+
+use super::search::fit_attitude;
+use super::windows::stitch;
+use super::{AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, Result};
+use crate::spacecraft::Spacecraft;
+
+/// When a pass is fitted as arcs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcSettings {
+    /// A gap this long or longer always separates arcs, s (default 1800: 30 min, beyond which the
+    /// motion of a tumbling nanosatellite is not predictable from the state before it).
+    pub separate_gap_s: f64,
+    /// Gaps this long or longer cut the pass into arcs when one arc through them does not fit, s
+    /// (default 30).
+    pub split_gap_s: f64,
+    /// Shortest arc fitted on its own, s (default 120).
+    pub min_arc_s: f64,
+}
+
+impl Default for ArcSettings {
+    fn default() -> Self {
+        Self {
+            separate_gap_s: 1800.0,
+            split_gap_s: 30.0,
+            min_arc_s: 120.0,
+        }
+    }
+}
+
+/// The sample ranges `first..end` between the gaps of at least `min_gap_s`, each at least
+/// `min_arc_s` long (a shorter one is joined to its neighbour).
+pub fn split_at_gaps(offsets_s: &[f64], min_gap_s: f64, min_arc_s: f64) -> Vec<(usize, usize)> {
+    let n = offsets_s.len();
+    let mut cuts: Vec<usize> = (1..n)
+        .filter(|&k| offsets_s[k] - offsets_s[k - 1] >= min_gap_s)
+        .collect();
+    let span = |a: usize, b: usize| offsets_s[b - 1] - offsets_s[a];
+    // Drop the cuts that leave an arc too short, shortest arc first.
+    loop {
+        let bounds: Vec<usize> = std::iter::once(0)
+            .chain(cuts.iter().copied())
+            .chain(std::iter::once(n))
+            .collect();
+        let shortest = (0..bounds.len() - 1)
+            .map(|i| (i, span(bounds[i], bounds[i + 1])))
+            .filter(|&(_, s)| s < min_arc_s)
+            .min_by(|a, b| a.1.total_cmp(&b.1));
+        let Some((i, _)) = shortest else {
+            return bounds.windows(2).map(|w| (w[0], w[1])).collect();
+        };
+        if cuts.is_empty() {
+            return vec![(0, n)];
+        }
+        // Join the short arc i to its shorter-gap neighbour: remove cut i-1 or cut i.
+        let gap = |c: usize| offsets_s[cuts[c]] - offsets_s[cuts[c] - 1];
+        let remove = match (i.checked_sub(1), (i < cuts.len()).then_some(i)) {
+            (Some(a), Some(b)) => {
+                if gap(a) <= gap(b) {
+                    a
+                } else {
+                    b
+                }
+            }
+            (Some(a), None) => a,
+            (None, Some(b)) => b,
+            (None, None) => return vec![(0, n)],
+        };
+        cuts.remove(remove);
+    }
+}
+
+/// The fit of a pass whose single arc did not fit: arcs cut at the gaps of at least
+/// `split_gap_s`, each fitted on its own (and windowed when it needs to be), stitched; `None` when
+/// the pass has no such gap.
+pub(super) fn or_arcs(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    single: &AttitudeFit,
+) -> Result<Option<AttitudeFit>> {
+    let a = &settings.arcs;
+    let arcs = split_at_gaps(&input.offsets_s(), a.split_gap_s, a.min_arc_s);
+    if arcs.len() < 2 {
+        return Ok(None);
+    }
+    let why = format!(
+        "one arc through the data gaps does not fit within the noise (reduced chi2 {:.2}): {} arcs cut at gaps of {:.0} s or more",
+        single.statistics.chi2_reduced,
+        arcs.len(),
+        a.split_gap_s
+    );
+    let parts = arcs
+        .iter()
+        .map(|&(first, end)| {
+            let sub = input.window(first, end)?;
+            let fit = fit_attitude(&sub, spacecraft, calibration, settings)?;
+            Ok((first, end, fit))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Some(merge(input, spacecraft, calibration, parts, &why)))
+}
+
+/// The arcs' fits (`first..end` of `input` each) as one fit of `input`.
+pub fn merge(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    parts: Vec<(usize, usize, AttitudeFit)>,
+    why: &str,
+) -> AttitudeFit {
+    if parts.len() == 1 {
+        return parts.into_iter().next().expect("one part").2;
+    }
+    let ranges: Vec<(usize, usize)> = parts.iter().map(|p| (p.0, p.1)).collect();
+    let reasons: Vec<String> = parts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let kind = if p.2.windows.is_empty() {
+                "one arc"
+            } else {
+                "windowed"
+            };
+            format!("{why}; arc {} ({kind}, {:?})", i + 1, p.2.status)
+        })
+        .collect();
+    let fits: Vec<AttitudeFit> = parts.into_iter().map(|p| p.2).collect();
+    let rejected = fits.iter().map(|f| f.statistics.rejected).sum();
+    let mut fit = stitch(input, spacecraft, calibration, &ranges, fits, reasons);
+    fit.statistics.rejected = rejected;
+    fit.windowed_because = Some(why.to_owned());
+    fit
+}
+
+/// True when every arc converged.
+pub fn all_converged(fits: &[&AttitudeFit]) -> bool {
+    fits.iter().all(|f| f.status == FitStatus::Converged)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::split_at_gaps;
+
+    #[test]
+    fn cuts_at_long_gaps_and_keeps_short_arcs_with_a_neighbour() {
+        let mut t: Vec<f64> = (0..600).map(f64::from).collect();
+        t.extend((0..600).map(|k| 4000.0 + f64::from(k)));
+        t.extend((0..50).map(|k| 90_000.0 + f64::from(k)));
+        assert_eq!(split_at_gaps(&t, 30.0, 120.0), vec![(0, 600), (600, 1250)]);
+        assert_eq!(
+            split_at_gaps(&t, 30.0, 10.0),
+            vec![(0, 600), (600, 1200), (1200, 1250)]
+        );
+        assert_eq!(split_at_gaps(&t[..600], 30.0, 120.0), vec![(0, 600)]);
+        assert_eq!(split_at_gaps(&t, 1e6, 120.0), vec![(0, 1250)]);
+    }
+}
