@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
@@ -27,6 +28,7 @@ fn two_orbits(c: &mut Criterion) {
         out_dir: dir.path().join("out"),
         history_dir: Some(dir.path().join("history")),
         fit: Default::default(),
+        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
     };
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(10);

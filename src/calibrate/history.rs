@@ -166,41 +166,91 @@ pub fn file_stem(start: &Epoch) -> String {
 
 /// Writes `bytes` as a new file in `folder` (created if missing) named after `start`, never replacing
 /// an existing file: the content goes to a temporary file first, which is then hard-linked under the
-/// final name (which fails if the name exists) and removed. Returns the path written.
+/// final name (which fails if the name exists) and removed. Returns the path written. On error no
+/// file is left, nor the folder if this call created it.
 pub fn append(folder: &Path, start: &Epoch, bytes: &[u8]) -> Result<PathBuf> {
-    let io = |path: &Path, action: &'static str| {
-        let path = path.to_owned();
-        move |source| HistoryError::Io {
-            path,
-            action,
+    let stem = file_stem(start);
+    write_new(folder, &stem, bytes, |tmp| {
+        link_first_free(folder, &stem, tmp)
+    })
+}
+
+/// The name [`append`] would give the next document of the pass starting at `start` (the first
+/// free one), so that a result can name its history file before the file is written.
+pub fn next_name(folder: &Path, start: &Epoch) -> PathBuf {
+    let stem = file_stem(start);
+    (1..=MAX_SAME_PASS_FILES)
+        .map(|k| folder.join(candidate(&stem, k)))
+        .find(|p| !p.exists())
+        .unwrap_or_else(|| folder.join(candidate(&stem, MAX_SAME_PASS_FILES + 1)))
+}
+
+/// Writes `bytes` as the new history file `path` (its folder created if missing), failing when the
+/// name is taken; on error no file is left, nor the folder if this call created it.
+pub fn append_as(path: &Path, bytes: &[u8]) -> Result<()> {
+    let folder = path.parent().unwrap_or(Path::new("."));
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    write_new(folder, &stem, bytes, |tmp| {
+        std::fs::hard_link(tmp, path).map_err(|source| HistoryError::Io {
+            path: path.to_owned(),
+            action: "cannot write",
+            source,
+        })
+    })
+}
+
+/// Writes a temporary file in `folder` and hands it to `link`, which names it; cleans up after.
+fn write_new<T>(
+    folder: &Path,
+    stem: &str,
+    bytes: &[u8],
+    link: impl FnOnce(&Path) -> Result<T>,
+) -> Result<T> {
+    let mut created = Vec::new();
+    crate::io::staging::create_folders(folder, &mut created).map_err(|source| {
+        HistoryError::Io {
+            path: folder.to_owned(),
+            action: "cannot create the folder",
             source,
         }
-    };
-    std::fs::create_dir_all(folder).map_err(io(folder, "cannot create the folder"))?;
-    let stem = file_stem(start);
+    })?;
     let tmp = folder.join(format!(".{stem}.{}.tmp", std::process::id()));
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
         f.sync_all()
     })();
-    if let Err(e) = written {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(&tmp, "cannot write")(e));
-    }
-    let result = link_first_free(folder, &stem, &tmp);
+    let result = match written {
+        Ok(()) => link(&tmp),
+        Err(source) => Err(HistoryError::Io {
+            path: tmp.clone(),
+            action: "cannot write",
+            source,
+        }),
+    };
     let _ = std::fs::remove_file(&tmp);
+    if result.is_err() {
+        for f in created.iter().rev() {
+            let _ = std::fs::remove_dir(f);
+        }
+    }
     result
+}
+
+fn candidate(stem: &str, k: u32) -> String {
+    if k == 1 {
+        format!("{stem}.json")
+    } else {
+        format!("{stem}_{k}.json")
+    }
 }
 
 fn link_first_free(folder: &Path, stem: &str, tmp: &Path) -> Result<PathBuf> {
     for k in 1..=MAX_SAME_PASS_FILES {
-        let name = if k == 1 {
-            format!("{stem}.json")
-        } else {
-            format!("{stem}_{k}.json")
-        };
-        let path = folder.join(name);
+        let path = folder.join(candidate(stem, k));
         match std::fs::hard_link(tmp, &path) {
             Ok(()) => return Ok(path),
             Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
@@ -237,6 +287,14 @@ mod tests {
         assert_eq!(
             b.file_name().unwrap(),
             "magcal_2017-10-02T12-02-27.000Z_2.json"
+        );
+        assert_eq!(
+            next_name(&folder, &t).file_name().unwrap(),
+            "magcal_2017-10-02T12-02-27.000Z_3.json"
+        );
+        assert!(
+            append_as(&a, b"again").is_err(),
+            "a taken name is never replaced"
         );
         assert_eq!(std::fs::read(&a).unwrap(), b"first");
         assert_eq!(std::fs::read(&b).unwrap(), b"second");

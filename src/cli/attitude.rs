@@ -2,8 +2,10 @@
 
 use std::path::PathBuf;
 
-use calval::attitude::output::write_outputs;
+use calval::attitude::output::{aem, attitude_csv, result_json};
 use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration, fit_attitude};
+use calval::io::paths::OutputPath;
+use calval::io::staging::Staging;
 use calval::pipeline::aem_header;
 use clap::Args;
 use nalgebra::Vector3;
@@ -27,8 +29,12 @@ pub struct AttitudeArgs {
     out: PathBuf,
 }
 
+/// The files written into `--out`, in the order of their texts.
+const OUTPUT_FILES: [&str; 3] = ["attitude.csv", "attitude.json", "attitude.aem"];
+
 pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
-    let ctx = args.pass.load()?;
+    let outputs = vec![OutputPath::folder("--out", &args.out, &OUTPUT_FILES)];
+    let ctx = args.pass.load(vec![], outputs)?;
     let (spacecraft, first) = (&ctx.spacecraft, &ctx.telemetry.times[0]);
     let input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
         .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
@@ -54,15 +60,18 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
     let settings = args.fit.options().apply(FitSettings::default());
     let fit = fit_attitude(&input, spacecraft, &calibration, &settings)
         .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| CliError(format!("{}: cannot create: {e}", args.out.display())))?;
     let header = aem_header(spacecraft);
-    write_outputs(
-        &fit,
-        &args.out,
-        &header,
-        first.to_iso8601_ms().trim_end_matches('Z'),
-    )?;
+    let creation = first.to_iso8601_ms();
+    let texts = [
+        attitude_csv(&fit),
+        result_json(&fit),
+        aem(&fit, &header, creation.trim_end_matches('Z')),
+    ];
+    let mut staging = Staging::new();
+    for (name, text) in OUTPUT_FILES.iter().zip(&texts) {
+        staging.stage(&args.out.join(name), text.as_bytes())?;
+    }
+    staging.commit()?.finish();
     eprintln!(
         "calval attitude: {:?}, residual rms {:.3} deg, {} of {} starts at the best minimum; written to {}",
         fit.status,

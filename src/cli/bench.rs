@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
@@ -48,6 +49,7 @@ fn child(telemetry: &Path) -> Result<Outcome, CliError> {
         out_dir: dir.join("out"),
         history_dir: Some(dir.join("history")),
         fit: Default::default(),
+        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
     };
     let start = Instant::now();
     let o = run(&inputs, &mut Quiet)?;
@@ -82,6 +84,14 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
     durations.push(args.hours * 3600.0);
     durations.retain(|d| *d <= args.hours * 3600.0 + 1.0);
     let tmp = std::env::temp_dir().join(format!("calval-bench-{}", std::process::id()));
+    calval::io::paths::check(
+        &[],
+        &[calval::io::paths::OutputPath::folder(
+            "temporary folder",
+            &tmp,
+            &[],
+        )],
+    )?;
     println!("pass_h samples calibrate_s us_per_sample peak_rss_mb status");
     for duration_s in durations {
         scenario.duration_s = duration_s;

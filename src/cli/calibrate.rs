@@ -4,6 +4,9 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use calval::io::paths::{self, InputPath, OutputPath};
+use calval::io::staging::create_folders;
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PassOutcome, PipelineInputs, Progress, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
@@ -100,6 +103,7 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
         out_dir: args.out.clone(),
         history_dir: args.history_dir.clone(),
         fit: args.fit.options(),
+        max_tle_age_days: args.pass.max_tle_age_days()?,
     };
     let o = run_pass(&inputs)?;
     Ok(outcome_of(&o, &args.out))
@@ -110,12 +114,28 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
 pub fn demo(out: &Path) -> Result<Outcome, CliError> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let spacecraft_path = root.join("calib/tns0-2/spacecraft.toml");
+    let scenario_path = root.join("fixtures/scenarios/steady-2017-10-02.toml");
+    let pass_dir = out.join("pass");
+    paths::check(
+        &[
+            InputPath::new("bundled spacecraft", &spacecraft_path),
+            InputPath::new("bundled scenario", &scenario_path),
+        ],
+        &[OutputPath::folder(
+            "--out folder: pass",
+            &pass_dir,
+            &["telemetry.csv", "truth.json"],
+        )],
+    )?;
     let spacecraft = Spacecraft::read_toml(&spacecraft_path)?;
-    let scenario = Scenario::read(&root.join("fixtures/scenarios/steady-2017-10-02.toml"))?;
+    let scenario = Scenario::read(&scenario_path)?;
     eprintln!("calval demo: simulating {} ...", scenario.name);
     let pass = simulate(&spacecraft, &scenario)?;
-    let pass_dir = out.join("pass");
-    pass.write(&pass_dir, &spacecraft)?;
+    // The simulated pass is an input of the calibration, so it is written first; it is removed
+    // again (with the folders made for it) when the calibration fails.
+    let mut created = Vec::new();
+    create_folders(&pass_dir, &mut created)?;
+    let written = pass.write(&pass_dir, &spacecraft);
     let inputs = PipelineInputs {
         spacecraft: spacecraft_path,
         telemetry: pass_dir.join("telemetry.csv"),
@@ -124,8 +144,23 @@ pub fn demo(out: &Path) -> Result<Outcome, CliError> {
         out_dir: out.to_owned(),
         history_dir: Some(out.join("history")),
         fit: Default::default(),
+        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
     };
-    let o = run_pass(&inputs)?;
+    let outcome = written
+        .map_err(CliError::from)
+        .and_then(|()| run_pass(&inputs));
+    let o = match outcome {
+        Ok(o) => o,
+        Err(e) => {
+            for name in ["telemetry.csv", "truth.json"] {
+                let _ = std::fs::remove_file(pass_dir.join(name));
+            }
+            for folder in created.iter().rev() {
+                let _ = std::fs::remove_dir(folder);
+            }
+            return Err(e);
+        }
+    };
     println!("calval demo: report {}", out.join("report.html").display());
     Ok(outcome_of(&o, out))
 }

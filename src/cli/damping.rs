@@ -3,7 +3,8 @@
 use std::path::{Path, PathBuf};
 
 use calval::damping::{DEFAULT_THRESHOLD_DEG_S, RatePoint, figure, fit};
-use calval::io::write_atomic;
+use calval::io::paths::{self, InputPath, OutputPath};
+use calval::io::staging::Staging;
 use calval::time::Epoch;
 use clap::Args;
 
@@ -69,6 +70,16 @@ fn read_point(dir: &Path, launch: &Epoch) -> Result<RatePoint, CliError> {
 }
 
 pub fn run(args: &DampingArgs) -> Result<Outcome, CliError> {
+    let inputs: Vec<InputPath> = args
+        .passes
+        .iter()
+        .map(|d| InputPath::new("pass folder", d.join("result.json")))
+        .collect();
+    let outputs: Vec<OutputPath> = [("--out", &args.out), ("--plot", &args.plot)]
+        .into_iter()
+        .filter_map(|(role, p)| p.as_ref().map(|p| OutputPath::file(role, p)))
+        .collect();
+    paths::check(&inputs, &outputs)?;
     let launch = Epoch::parse_iso8601(&args.launch)
         .map_err(|e| CliError(format!("argument --launch: {e}")))?;
     if !(args.threshold_deg_s > 0.0 && args.threshold_deg_s.is_finite()) {
@@ -89,12 +100,14 @@ pub fn run(args: &DampingArgs) -> Result<Outcome, CliError> {
     };
     let json = serde_json::json!({ "damping": result });
     let text = format!("{}\n", serde_json::to_string_pretty(&json)?);
+    let mut staging = Staging::new();
     match &args.out {
-        Some(path) => write_atomic(path, text.as_bytes())?,
+        Some(path) => staging.stage(path, text.as_bytes())?,
         None => print!("{text}"),
     }
     if let (Some(path), Some(svg)) = (&args.plot, svg) {
-        write_atomic(path, svg.as_bytes())?;
+        staging.stage(path, svg.as_bytes())?;
     }
+    staging.commit()?.finish();
     Ok(Outcome::Success)
 }

@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 
 use calval::design::{design, resonance_figure};
-use calval::io::write_atomic;
+use calval::io::paths::{self, InputPath, OutputPath};
+use calval::io::staging::Staging;
 use calval::spacecraft::Spacecraft;
 use clap::Args;
 
@@ -23,6 +24,14 @@ pub struct DesignArgs {
 }
 
 pub fn run(args: &DesignArgs) -> Result<Outcome, CliError> {
+    let outputs: Vec<OutputPath> = [("--out", &args.out), ("--plot", &args.plot)]
+        .into_iter()
+        .filter_map(|(role, p)| p.as_ref().map(|p| OutputPath::file(role, p)))
+        .collect();
+    paths::check(
+        &[InputPath::new("--spacecraft", &args.spacecraft)],
+        &outputs,
+    )?;
     let spacecraft = Spacecraft::read_toml(&args.spacecraft)?;
     let result = design(&spacecraft, &args.spacecraft)?;
     let svg = match &args.plot {
@@ -33,12 +42,14 @@ pub fn run(args: &DesignArgs) -> Result<Outcome, CliError> {
         "{}\n",
         serde_json::to_string_pretty(&serde_json::json!({ "design": result }))?
     );
+    let mut staging = Staging::new();
     match &args.out {
-        Some(path) => write_atomic(path, json.as_bytes())?,
+        Some(path) => staging.stage(path, json.as_bytes())?,
         None => print!("{json}"),
     }
     if let (Some(path), Some(svg)) = (&args.plot, svg) {
-        write_atomic(path, svg.as_bytes())?;
+        staging.stage(path, svg.as_bytes())?;
     }
+    staging.commit()?.finish();
     Ok(Outcome::Success)
 }

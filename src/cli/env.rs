@@ -5,11 +5,14 @@ use std::path::{Path, PathBuf};
 
 use calval::environment::{EnvironmentError, EnvironmentModel, EnvironmentSample};
 use calval::geomag::IgrfModel;
+use calval::io::paths::{self, InputPath, OutputPath};
 use calval::io::write_atomic;
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::orbit::{Orbit, TleFile};
 use calval::time::Epoch;
 use clap::Args;
 
+use super::pass_args::max_tle_age_days;
 use super::{CliError, Outcome};
 
 /// The columns of `calval env`, in order (a contract: more may follow, none may change).
@@ -34,6 +37,10 @@ pub struct EnvArgs {
     /// Output CSV file (written atomically); standard output when absent.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Largest distance between the element set's epoch and --start, days: a set farther away is
+    /// refused before SGP4 runs (a warning is shown from 7 days).
+    #[arg(long, default_value_t = DEFAULT_MAX_TLE_AGE_DAYS)]
+    max_tle_age_days: f64,
 }
 
 pub fn run(args: &EnvArgs) -> Result<Outcome, CliError> {
@@ -51,7 +58,20 @@ pub fn run(args: &EnvArgs) -> Result<Outcome, CliError> {
             args.duration_s
         )));
     }
-    let csv = env_csv(&args.tle, &start, args.duration_s, args.step_s)?;
+    let max_age_days = max_tle_age_days(args.max_tle_age_days)?;
+    let outputs: Vec<OutputPath> = args
+        .out
+        .iter()
+        .map(|o| OutputPath::file("--out", o))
+        .collect();
+    paths::check(&[InputPath::new("--tle", &args.tle)], &outputs)?;
+    let csv = env_csv(
+        &args.tle,
+        &start,
+        args.duration_s,
+        args.step_s,
+        max_age_days,
+    )?;
     match &args.out {
         Some(path) => write_atomic(path, csv.as_bytes())?,
         None => print!("{csv}"),
@@ -60,20 +80,27 @@ pub fn run(args: &EnvArgs) -> Result<Outcome, CliError> {
 }
 
 /// The whole CSV in memory, so that an error half-way leaves no partial output.
-fn env_csv(tle: &Path, start: &Epoch, duration_s: f64, step_s: f64) -> Result<String, CliError> {
+fn env_csv(
+    tle: &Path,
+    start: &Epoch,
+    duration_s: f64,
+    step_s: f64,
+    max_age_days: f64,
+) -> Result<String, CliError> {
     let file = TleFile::read(tle)?;
     let choice = file.choose_for(start);
+    choice.check_age(&file, start, max_age_days)?;
     if let Some(w) = &choice.warning {
         eprintln!("calval: warning: {w}");
     }
-    let orbit = Orbit::new(choice.set)?;
+    let orbit = Orbit::new(choice.set).map_err(|e| CliError(format!("{}: {e}", tle.display())))?;
     let igrf = IgrfModel::igrf14()?;
     let model = EnvironmentModel::new(&orbit, &igrf);
     let samples = model
         .series(start, duration_s, step_s)
         .map_err(|e| match e {
             EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle.display())),
-            other => CliError(other.to_string()),
+            other => CliError(format!("argument --start {start}: {other}")),
         })?;
     let mut out = String::with_capacity(260 * (samples.len() + 1));
     out.push_str(ENV_COLUMNS);

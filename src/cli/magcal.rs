@@ -11,10 +11,10 @@
 
 use std::path::PathBuf;
 
-use calval::io::write_atomic;
-use calval::pipeline::{
-    append_to_history, calibrate_pass, calibration_document, default_history_dir, read_prior,
-};
+use calval::calibrate::history;
+use calval::io::paths::{InputPath, OutputPath};
+use calval::io::staging::Staging;
+use calval::pipeline::{calibrate_pass, calibration_document, default_history_dir, read_prior};
 use clap::Args;
 
 use super::pass_args::PassArgs;
@@ -36,16 +36,31 @@ pub struct MagcalArgs {
 }
 
 pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
-    let prior = args.prior.as_deref().map(read_prior).transpose()?;
-    let ctx = args.pass.load()?;
-    let calibration = calibrate_pass(&ctx, prior.as_ref())?;
-    let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
-    write_atomic(&args.out, document.to_json().as_bytes())?;
     let folder = args
         .history_dir
         .clone()
         .unwrap_or_else(|| default_history_dir(&args.pass.spacecraft));
-    let saved = append_to_history(&folder, &ctx, &document)?;
+    let extra_inputs = args
+        .prior
+        .iter()
+        .map(|p| InputPath::new("--prior", p))
+        .collect();
+    let outputs = vec![
+        OutputPath::file("--out", &args.out),
+        OutputPath::folder("--history-dir", &folder, &[]),
+    ];
+    let ctx = args.pass.load(extra_inputs, outputs)?;
+    let prior = args.prior.as_deref().map(read_prior).transpose()?;
+    let calibration = calibrate_pass(&ctx, prior.as_ref())?;
+    let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
+    let bytes = document.to_json();
+    // All or nothing: --out in place first, then the history document; if that fails, --out is
+    // put back as it was (dropping `committed` undoes the move).
+    let mut staging = Staging::new();
+    staging.stage(&args.out, bytes.as_bytes())?;
+    let committed = staging.commit()?;
+    let saved = history::append(&folder, &ctx.telemetry.times[0], bytes.as_bytes())?;
+    committed.finish();
     let m = &document.magnetometer;
     println!(
         "calval magcal: {} samples, status {}, bias [{:.0}, {:.0}, {:.0}] nT (1-sigma [{:.0}, {:.0}, {:.0}]), residual RMS {:.0} -> {:.0} nT, {} outliers; wrote {} and {}",

@@ -7,6 +7,7 @@ use calval::calibrate::optical::{
     EarthAlbedo, OpticalInputs, OpticalSample, OpticalSettings, calibrate,
 };
 use calval::io::attitude_csv::read_attitude;
+use calval::io::paths::{InputPath, OutputPath};
 use calval::io::write_atomic;
 use calval::sensors::albedo::DEFAULT_ALBEDO;
 use clap::Args;
@@ -38,7 +39,15 @@ pub struct OpticalArgs {
 }
 
 pub fn run(args: &OpticalArgs) -> Result<Outcome, CliError> {
-    let ctx = args.pass.load()?;
+    let mut extra_inputs = vec![InputPath::new("--attitude", &args.attitude)];
+    extra_inputs.extend(
+        args.albedo_map
+            .iter()
+            .map(|m| InputPath::new("--albedo-map", m)),
+    );
+    let ctx = args
+        .pass
+        .load(extra_inputs, vec![OutputPath::file("--out", &args.out)])?;
     let (sc, telemetry) = (&ctx.spacecraft, &ctx.telemetry);
     let q_orb_to_body = read_attitude(&args.attitude, &telemetry.times)?;
     let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();

@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use calval::pipeline::PassContext;
+use calval::io::paths::{InputPath, OutputPath};
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
+use calval::pipeline::{LoadOptions, PassContext};
 use clap::Args;
 
 use super::CliError;
@@ -20,17 +22,53 @@ pub struct PassArgs {
     /// file's `[orbit] tle`.
     #[arg(long)]
     pub tle: Option<PathBuf>,
+    /// Largest distance between the element set's epoch and the pass start, days: a set farther
+    /// away is refused before SGP4 runs (a warning is shown from 7 days).
+    #[arg(long, default_value_t = DEFAULT_MAX_TLE_AGE_DAYS)]
+    pub max_tle_age_days: f64,
 }
 
 impl PassArgs {
+    /// `--max-tle-age-days`, checked: a positive finite number of days.
+    pub fn max_tle_age_days(&self) -> Result<f64, CliError> {
+        max_tle_age_days(self.max_tle_age_days)
+    }
+
     /// The pass's inputs read and checked, the environment sampled; the element set's warning (a set
-    /// far from the pass) printed.
-    pub fn load(&self) -> Result<PassContext, CliError> {
-        let ctx = PassContext::load(&self.spacecraft, &self.telemetry, self.tle.as_deref())?;
+    /// far from the pass) printed. The paths of the whole command are checked first: its other
+    /// inputs (`extra_inputs`) and every output, so that nothing is computed for a command that
+    /// could not write its result.
+    pub fn load(
+        &self,
+        extra_inputs: Vec<InputPath>,
+        outputs: Vec<OutputPath>,
+    ) -> Result<PassContext, CliError> {
+        let options = LoadOptions {
+            extra_inputs,
+            outputs,
+            max_tle_age_days: self.max_tle_age_days()?,
+        };
+        let ctx = PassContext::load_with(
+            &self.spacecraft,
+            &self.telemetry,
+            self.tle.as_deref(),
+            &options,
+        )?;
         if let Some(w) = &ctx.tle_warning {
             eprintln!("calval: warning: {w}");
         }
         Ok(ctx)
+    }
+}
+
+/// A `--max-tle-age-days` value, checked: a positive finite number of days.
+pub fn max_tle_age_days(days: f64) -> Result<f64, CliError> {
+    if days > 0.0 && days.is_finite() {
+        Ok(days)
+    } else {
+        Err(CliError(format!(
+            "argument --max-tle-age-days: {days} is not a positive number of days"
+        )))
     }
 }
 

@@ -1,6 +1,8 @@
 //! Files calval reads and writes, and the one way it writes them: atomically.
 
 pub mod attitude_csv;
+pub mod paths;
+pub mod staging;
 pub mod telemetry;
 pub mod toml_doc;
 

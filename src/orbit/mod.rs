@@ -42,6 +42,27 @@ pub enum OrbitError {
         /// The file.
         path: PathBuf,
     },
+    /// The element set nearest the pass is too far from it in time.
+    #[error(
+        "{}:{line}: the element set of epoch {epoch} is {:.1} days {} the pass start {start}, more than the {max_age_days} days allowed: get an element set nearer the pass (or allow it with --max-tle-age-days)",
+        path.display(),
+        age_days.abs(),
+        if *age_days >= 0.0 { "before" } else { "after" }
+    )]
+    TleTooFar {
+        /// The TLE file.
+        path: PathBuf,
+        /// Line 1's line number.
+        line: usize,
+        /// The set's epoch.
+        epoch: Epoch,
+        /// The pass start.
+        start: Epoch,
+        /// Pass start minus epoch, days.
+        age_days: f64,
+        /// The limit, days.
+        max_age_days: f64,
+    },
     /// The elements cannot be turned into SGP4 constants.
     #[error("element set at line {line}: SGP4 cannot initialise: {reason}")]
     Elements {

@@ -13,8 +13,19 @@ use std::path::{Path, PathBuf};
 use super::{OrbitError, Result};
 use crate::time::Epoch;
 
-/// Age of an element set beyond which a warning is raised, days.
+/// Age of the nearest earlier set beyond which a nearer later set is chosen instead, days.
 pub const TLE_MAX_AGE_DAYS: f64 = 3.0;
+
+/// Distance between an element set's epoch and the pass start beyond which a warning is raised,
+/// days: SGP4's along-track error grows by a few km a day, so a week-old set is already tens of km
+/// off, which is still a fraction of a degree of field direction in low Earth orbit.
+pub const TLE_WARN_AGE_DAYS: f64 = 7.0;
+
+/// Distance between an element set's epoch and the pass start beyond which the set is refused by
+/// default, days (`--max-tle-age-days`): after a month the along-track error of a low orbit reaches
+/// hundreds of km and the drag term may have diverged, so the field and Sun along the orbit would
+/// be those of another place.
+pub const DEFAULT_MAX_TLE_AGE_DAYS: f64 = 30.0;
 
 /// One element set with where it came from.
 #[derive(Debug, Clone)]
@@ -49,7 +60,8 @@ pub struct TleChoice<'a> {
     pub set: &'a TleSet,
     /// Pass start minus element epoch, days (negative when the epoch is after the start).
     pub age_days: f64,
-    /// A warning to show the user, when the set is older (or newer) than [`TLE_MAX_AGE_DAYS`].
+    /// A warning to show the user, when the set is more than [`TLE_WARN_AGE_DAYS`] from the start
+    /// or later than it.
     pub warning: Option<String>,
 }
 
@@ -149,7 +161,7 @@ impl TleFile {
     /// The set for a pass starting at `start`: the one whose epoch is nearest before it; but when that
     /// one is more than [`TLE_MAX_AGE_DAYS`] old and a later set is nearer in time, the later one
     /// (SGP4 propagates backwards as well as forwards). A warning is raised when the chosen set is more
-    /// than [`TLE_MAX_AGE_DAYS`] away from the start, or when it is later than the start.
+    /// than [`TLE_WARN_AGE_DAYS`] away from the start, or when it is later than the start.
     pub fn choose_for(&self, start: &Epoch) -> TleChoice<'_> {
         let age = |s: &TleSet| start.seconds_since(&s.epoch) / 86_400.0;
         let nearest = |later: bool| {
@@ -166,7 +178,7 @@ impl TleFile {
             (None, None) => unreachable!("a TleFile always holds at least one set"),
         };
         let age_days = age(set);
-        let warning = (age_days.abs() > TLE_MAX_AGE_DAYS || age_days < 0.0).then(|| {
+        let warning = (age_days.abs() > TLE_WARN_AGE_DAYS || age_days < 0.0).then(|| {
             format!(
                 "{}: the element set at line {} (epoch {}) is {:.2} days {} the pass start {}",
                 self.path.display(),
@@ -182,6 +194,25 @@ impl TleFile {
             age_days,
             warning,
         }
+    }
+}
+
+impl TleChoice<'_> {
+    /// Refuses the set when its epoch is more than `max_age_days` from `start` (either side), before
+    /// SGP4 runs: the error names the file, the set's line, its epoch, the start, the age and the
+    /// remedy. `file` is the file the set was chosen from.
+    pub fn check_age(&self, file: &TleFile, start: &Epoch, max_age_days: f64) -> Result<()> {
+        if self.age_days.abs() <= max_age_days {
+            return Ok(());
+        }
+        Err(OrbitError::TleTooFar {
+            path: file.path.clone(),
+            line: self.set.line_no,
+            epoch: self.set.epoch,
+            start: *start,
+            age_days: self.age_days,
+            max_age_days,
+        })
     }
 }
 
@@ -281,6 +312,18 @@ mod tests {
         assert!(choice.age_days < 0.0 && choice.warning.is_some());
         // Long after the last set: the last one, with a warning.
         let choice = f.choose_for(&Epoch::parse_iso8601("2017-12-01T00:00:00Z").unwrap());
-        assert!(choice.age_days > TLE_MAX_AGE_DAYS && choice.warning.is_some());
+        assert!(choice.age_days > TLE_WARN_AGE_DAYS && choice.warning.is_some());
+        // 60 days: refused at the default limit, with the file, line, epoch and start.
+        let start = Epoch::parse_iso8601("2017-12-10T00:00:00Z").unwrap();
+        let choice = f.choose_for(&start);
+        let err = choice
+            .check_age(&f, &start, DEFAULT_MAX_TLE_AGE_DAYS)
+            .unwrap_err();
+        let text = err.to_string();
+        assert!(
+            text.contains("iss-2017.tle:") && text.contains("2017-12-10"),
+            "{text}"
+        );
+        assert!(choice.check_age(&f, &start, 90.0).is_ok());
     }
 }

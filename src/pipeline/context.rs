@@ -8,9 +8,12 @@ use sha2::{Digest, Sha256};
 use super::{PipelineError, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
 use crate::geomag::IgrfModel;
+use crate::io::paths::{self, InputPath, OutputPath};
 use crate::io::telemetry::Telemetry;
+use crate::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use crate::orbit::{Orbit, TleFile};
 use crate::spacecraft::Spacecraft;
+use crate::time::Epoch;
 
 /// An input file with its SHA-256, for the provenance of the result.
 #[derive(Debug, Clone, serde::Serialize)]
@@ -85,11 +88,61 @@ pub fn read_tle(
     Ok((path.clone(), file))
 }
 
+/// What a command adds to the reading of a pass: its other inputs and its outputs, checked with the
+/// pass's own files before any work, and the largest element-set age it accepts.
+#[derive(Debug, Clone)]
+pub struct LoadOptions {
+    /// Inputs besides the spacecraft, telemetry and TLE files (a prior, an attitude file, ...).
+    pub extra_inputs: Vec<InputPath>,
+    /// Every output of the command (files and folders).
+    pub outputs: Vec<OutputPath>,
+    /// Largest |pass start - element epoch| accepted, days.
+    pub max_tle_age_days: f64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        Self {
+            extra_inputs: Vec::new(),
+            outputs: Vec::new(),
+            max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
+        }
+    }
+}
+
 impl PassContext {
     /// Reads and checks the inputs and samples the environment; without `tle`, the spacecraft
     /// file's `[orbit] tle` is used.
     pub fn load(spacecraft: &Path, telemetry: &Path, tle: Option<&Path>) -> Result<Self> {
+        Self::load_with(spacecraft, telemetry, tle, &LoadOptions::default())
+    }
+
+    /// As [`PassContext::load`], checking first the paths of the command (`options`: no output is
+    /// an input, every output folder writable) and refusing an element set more than
+    /// `options.max_tle_age_days` from the pass start, both before any computing.
+    pub fn load_with(
+        spacecraft: &Path,
+        telemetry: &Path,
+        tle: Option<&Path>,
+        options: &LoadOptions,
+    ) -> Result<Self> {
+        let mut inputs = vec![
+            InputPath::new("--spacecraft", spacecraft),
+            InputPath::new("--telemetry", telemetry),
+        ];
+        inputs.extend(tle.map(|t| InputPath::new("--tle", t)));
+        inputs.extend(options.extra_inputs.iter().cloned());
+        paths::check(&inputs, &options.outputs)?;
         let sc = Spacecraft::read_toml(spacecraft)?;
+        if let (None, Some(from_file)) = (tle, &sc.orbit.tle) {
+            let role = format!(
+                "key `orbit.tle` at {}:{}",
+                spacecraft.display(),
+                sc.orbit.tle_line
+            );
+            inputs.push(InputPath::new(role, from_file));
+            paths::check(&inputs, &options.outputs)?;
+        }
         let t = Telemetry::read(telemetry, &sc.columns)?;
         let first = *t.times.first().ok_or_else(|| PipelineError::Input {
             path: telemetry.to_owned(),
@@ -97,15 +150,26 @@ impl PassContext {
         })?;
         let (tle, file) = read_tle(tle, &sc, spacecraft)?;
         let choice = file.choose_for(&first);
-        let orbit = Orbit::new(choice.set)?;
+        choice.check_age(&file, &first, options.max_tle_age_days)?;
+        let orbit = Orbit::new(choice.set).map_err(|source| PipelineError::TleSet {
+            path: tle.clone(),
+            source,
+        })?;
         let (tle_line, tle_warning) = (choice.set.line_no, choice.warning.clone());
         let igrf = IgrfModel::igrf14()?;
         let env = {
             let model = EnvironmentModel::new(&orbit, &igrf);
-            t.times
-                .iter()
-                .map(|e| model.sample(e))
-                .collect::<std::result::Result<Vec<_>, _>>()?
+            let sampled = t.times.iter().map(|e| model.sample(e).map_err(|s| (e, s)));
+            sampled
+                .collect::<std::result::Result<Vec<_>, _>>()
+                .map_err(|(time, source)| PipelineError::Sample {
+                    telemetry: telemetry.to_owned(),
+                    line: telemetry_line_of(telemetry, &sc.columns.time, time),
+                    time: *time,
+                    tle: tle.clone(),
+                    tle_line,
+                    source,
+                })?
         };
         let inputs = vec![
             InputFile::hash(spacecraft)?,
@@ -151,4 +215,33 @@ impl PassContext {
             .map(|t| t.seconds_since(&self.telemetry.times[0]))
             .collect()
     }
+}
+
+/// The 1-based line of the first telemetry row stamped `time` (0 when it cannot be found): read
+/// again, only to name the line of an error.
+fn telemetry_line_of(path: &Path, time_column: &str, time: &Epoch) -> u64 {
+    let Ok(mut reader) = csv::ReaderBuilder::new()
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_path(path)
+    else {
+        return 0;
+    };
+    let Some(index) = reader
+        .headers()
+        .ok()
+        .and_then(|h| h.iter().position(|c| c == time_column))
+    else {
+        return 0;
+    };
+    reader
+        .records()
+        .map_while(std::result::Result::ok)
+        .find(|r| {
+            r.get(index)
+                .and_then(|cell| Epoch::parse_iso8601(cell).ok())
+                .is_some_and(|t| t == *time)
+        })
+        .and_then(|r| r.position().map(csv::Position::line))
+        .unwrap_or(0)
 }

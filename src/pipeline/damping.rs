@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::calibrate::history::read_folder;
+use crate::calibrate::history::{CalibrationDocument, read_folder};
 use crate::damping::{DEFAULT_THRESHOLD_DEG_S, DampingFit, figure, fit, points_from_history};
 use crate::report::{Block, Section};
 use crate::spacecraft::Spacecraft;
@@ -26,9 +26,15 @@ pub struct DampingTrend {
     pub fit: Option<DampingFit>,
 }
 
-/// The trend of spacecraft `sc` over the history folder `folder`.
-pub fn trend(sc: &Spacecraft, folder: &Path) -> DampingTrend {
-    let (docs, unreadable) = read_folder(folder);
+/// The trend of spacecraft `sc` over the history folder `folder`, with `this` pass's document (its
+/// future history file and content) when it is not yet written there.
+pub fn trend(
+    sc: &Spacecraft,
+    folder: &Path,
+    this: Option<(&Path, &CalibrationDocument)>,
+) -> DampingTrend {
+    let (mut docs, unreadable) = read_folder(folder);
+    docs.extend(this.map(|(p, d)| (p.to_owned(), d.clone())));
     let first_start = docs
         .iter()
         .filter(|(_, d)| d.attitude.is_some())

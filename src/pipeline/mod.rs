@@ -6,6 +6,8 @@
 //! # Outputs in the output folder
 //! `result.json` (keys below), `attitude.csv`, `attitude.aem`, `attitude.json`, `report.html`; and a
 //! new file in the history folder (default `history/` beside the spacecraft file), never replacing one.
+//! Every path is checked before any work ([`crate::io::paths`]), and the outputs are written all or
+//! nothing: into a staging folder, then moved into place, the history document last ([`run`]).
 //!
 //! # `result.json` keys (a contract; more may be added)
 //! `calval_version`; `pass` (`spacecraft`, `start`, `end`, `duration_s`, `samples`); `inputs` (each
@@ -39,16 +41,18 @@ use serde::Serialize;
 use thiserror::Error;
 
 pub use checks::{Check, MagResiduals, Threshold, ThresholdSource};
-pub use context::{InputFile, PassContext, read_tle};
+pub use context::{InputFile, LoadOptions, PassContext, read_tle};
 pub use damping::DampingTrend;
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
 
-use crate::attitude::output::{AemHeader, write_outputs};
+use crate::attitude::output::{self as attitude_output, AemHeader};
 use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, fit_attitude};
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
+use crate::io::paths::{InputPath, OutputPath};
+use crate::io::staging::Staging;
 use crate::validate::Verdict;
 use crate::validate::quality::{self, DataQuality};
 
@@ -106,6 +110,37 @@ pub enum PipelineError {
         /// What is wrong with the TLE file (it names the file).
         source: crate::orbit::OrbitError,
     },
+    /// The paths of the command (checked before any work).
+    #[error(transparent)]
+    Paths(#[from] crate::io::paths::PathError),
+    /// SGP4 cannot start from the chosen element set.
+    #[error("{}: {source}", path.display())]
+    TleSet {
+        /// The TLE file.
+        path: PathBuf,
+        /// What SGP4 said (it names the set's line).
+        source: crate::orbit::OrbitError,
+    },
+    /// The orbit, field or Sun cannot be sampled at a telemetry time.
+    #[error(
+        "{}:{line}: time {time}: {source} (orbit from the element set at {}:{tle_line})",
+        telemetry.display(),
+        tle.display()
+    )]
+    Sample {
+        /// The telemetry file.
+        telemetry: PathBuf,
+        /// 1-based line of the row (0 when unknown).
+        line: u64,
+        /// The row's time.
+        time: crate::time::Epoch,
+        /// The TLE file.
+        tle: PathBuf,
+        /// Line 1 of the element set.
+        tle_line: usize,
+        /// What failed.
+        source: crate::environment::EnvironmentError,
+    },
     /// A step failed.
     #[error("{step}: {reason}")]
     Step {
@@ -139,7 +174,19 @@ pub struct PipelineInputs {
     pub history_dir: Option<PathBuf>,
     /// Optional unknowns of the attitude fit and its windows.
     pub fit: crate::attitude::FitOptions,
+    /// Largest |pass start - element epoch| accepted, days
+    /// ([`crate::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS`] by default).
+    pub max_tle_age_days: f64,
 }
+
+/// The files `calibrate` writes into its output folder.
+pub const OUTPUT_FILES: [&str; 5] = [
+    "result.json",
+    "attitude.csv",
+    "attitude.json",
+    "attitude.aem",
+    "report.html",
+];
 
 /// Told about each step as it starts, for a progress display.
 pub trait Progress {
@@ -208,10 +255,31 @@ pub struct PassOutcome {
     pub prior: Option<PathBuf>,
 }
 
-/// Runs a pass end to end and writes its outputs.
+/// Runs a pass end to end and writes its outputs: all of them or none (see [`write_pass`]).
 pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassOutcome> {
-    progress.step("reading inputs and sampling orbit, field and Sun");
-    let ctx = PassContext::load(&inputs.spacecraft, &inputs.telemetry, inputs.tle.as_deref())?;
+    progress.step("checking paths, reading inputs and sampling orbit, field and Sun");
+    let history_dir = inputs
+        .history_dir
+        .clone()
+        .unwrap_or_else(|| default_history_dir(&inputs.spacecraft));
+    let options = LoadOptions {
+        extra_inputs: inputs
+            .prior
+            .iter()
+            .map(|p| InputPath::new("--prior", p))
+            .collect(),
+        outputs: vec![
+            OutputPath::folder("--out", &inputs.out_dir, &OUTPUT_FILES),
+            OutputPath::folder("--history-dir", &history_dir, &[]),
+        ],
+        max_tle_age_days: inputs.max_tle_age_days,
+    };
+    let ctx = PassContext::load_with(
+        &inputs.spacecraft,
+        &inputs.telemetry,
+        inputs.tle.as_deref(),
+        &options,
+    )?;
     let columns = &ctx.spacecraft.columns;
     let names: Vec<String> = columns
         .mag
@@ -221,10 +289,6 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .cloned()
         .collect();
     let quality = quality::check(&ctx.telemetry, &names);
-    let history_dir = inputs
-        .history_dir
-        .clone()
-        .unwrap_or_else(|| default_history_dir(&inputs.spacecraft));
     let start = ctx.telemetry.times[0];
     let prior_path = inputs
         .prior
@@ -265,22 +329,6 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         &optical_residuals,
     ));
     let validation = validate(all_checks);
-    progress.step("writing outputs");
-    std::fs::create_dir_all(&inputs.out_dir).map_err(|source| PipelineError::Io {
-        path: inputs.out_dir.clone(),
-        source,
-    })?;
-    let header = aem_header(&ctx.spacecraft);
-    write_outputs(
-        &attitude,
-        &inputs.out_dir,
-        &header,
-        start.to_iso8601_ms().trim_end_matches('Z'),
-    )
-    .map_err(|e| PipelineError::Step {
-        step: "attitude outputs",
-        reason: e.to_string(),
-    })?;
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     doc.attitude = Some(PassAttitude {
         status: serde_json::to_value(attitude.status)
@@ -290,8 +338,8 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
         rate_norm_sigma_deg_s: attitude.motion.rate_norm_sigma_deg_s,
     });
-    let history_file = append_to_history(&history_dir, &ctx, &doc)?;
-    let damping = damping::trend(&ctx.spacecraft, &history_dir);
+    let history_file = history::next_name(&history_dir, &start);
+    let damping = damping::trend(&ctx.spacecraft, &history_dir, Some((&history_file, &doc)));
     let mut outcome = PassOutcome {
         ctx,
         quality,
@@ -306,18 +354,52 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         damping,
         prior: prior_path,
     };
-    let json = result_json(&outcome, inputs);
-    crate::io::write_atomic(&inputs.out_dir.join("result.json"), json.as_bytes())?;
-    progress.step("report");
-    let html = report::build(&outcome)
+    progress.step("writing outputs and report");
+    write_pass(&outcome, inputs, &doc)?;
+    outcome.validation.failed.sort();
+    Ok(outcome)
+}
+
+/// Writes the outputs of a pass, all or nothing: every file is written into a staging folder, then
+/// moved into the output folder; the history document comes last, and when it cannot be written
+/// the move is undone, so a failed run leaves no new file in the output folder or the history.
+fn write_pass(o: &PassOutcome, inputs: &PipelineInputs, doc: &CalibrationDocument) -> Result<()> {
+    let json = result_json(o, inputs);
+    let html = report::build(o)
         .to_html()
         .map_err(|e| PipelineError::Step {
             step: "report",
             reason: e.to_string(),
         })?;
-    crate::io::write_atomic(&inputs.out_dir.join("report.html"), html.as_bytes())?;
-    outcome.validation.failed.sort();
-    Ok(outcome)
+    let start = o.ctx.telemetry.times[0].to_iso8601_ms();
+    let aem = attitude_output::aem(
+        &o.attitude,
+        &aem_header(&o.ctx.spacecraft),
+        start.trim_end_matches('Z'),
+    );
+    let csv = attitude_output::attitude_csv(&o.attitude);
+    let attitude_json = attitude_output::result_json(&o.attitude);
+    let files: [(&str, &[u8]); 5] = [
+        ("result.json", json.as_bytes()),
+        ("attitude.csv", csv.as_bytes()),
+        ("attitude.json", attitude_json.as_bytes()),
+        ("attitude.aem", aem.as_bytes()),
+        ("report.html", html.as_bytes()),
+    ];
+    let mut staging = Staging::new();
+    for (name, bytes) in files {
+        staging.stage(&inputs.out_dir.join(name), bytes)?;
+    }
+    let committed = staging.commit()?;
+    // On error `committed` is dropped, which undoes the move.
+    history::append_as(&o.history_file, doc.to_json().as_bytes()).map_err(|e| {
+        PipelineError::Step {
+            step: "history",
+            reason: e.to_string(),
+        }
+    })?;
+    committed.finish();
+    Ok(())
 }
 
 /// The AEM identification of a spacecraft: its file's `object_name` (else `name`) and `object_id`

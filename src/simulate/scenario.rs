@@ -81,6 +81,8 @@ pub struct Scenario {
     pub name: String,
     /// The TLE file, resolved against the scenario's folder.
     pub tle: PathBuf,
+    /// 1-based line of the `tle` key in the scenario file, for errors.
+    pub tle_line: usize,
     /// Pass start.
     pub start: Epoch,
     /// Pass length, s.
@@ -115,7 +117,7 @@ pub struct Scenario {
 #[serde(deny_unknown_fields)]
 struct RawScenario {
     name: String,
-    tle: PathBuf,
+    tle: Spanned<PathBuf>,
     start: Spanned<String>,
     duration_s: Spanned<f64>,
     sample_rate_hz: Spanned<f64>,
@@ -288,7 +290,8 @@ impl Scenario {
         let faults = &raw.faults;
         Ok(Self {
             name: raw.name,
-            tle: base.join(&raw.tle),
+            tle: base.join(raw.tle.get_ref()),
+            tle_line: doc.line(raw.tle.span().start),
             start,
             duration_s: check.positive(&raw.duration_s)?,
             sample_rate_hz: check.positive(&raw.sample_rate_hz)?,
