@@ -49,8 +49,8 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         OutputPath::file("--out", &args.out),
         OutputPath::folder("--history-dir", &folder, &[]),
     ];
-    let ctx = args.pass.load(extra_inputs, outputs)?;
     let prior = args.prior.as_deref().map(read_prior).transpose()?;
+    let ctx = args.pass.load(extra_inputs, outputs)?;
     let calibration = calibrate_pass(&ctx, prior.as_ref())?;
     let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
     let bytes = document.to_json();

@@ -27,6 +27,7 @@ use crate::geomag::{IGRF_REFERENCE_RADIUS_KM, IgrfModel};
 use crate::io::toml_doc::{TomlFaultKind, decode};
 use crate::report::{Figure, Series};
 use crate::spacecraft::Spacecraft;
+use crate::spacecraft::toml_file::DesignKeys;
 use crate::time::Epoch;
 use resonance::CurvePoint;
 
@@ -67,24 +68,10 @@ pub enum DesignError {
     Rods(String),
 }
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RawDesign {
-    equatorial_inertia_kg_m2: Option<f64>,
-    magnet_height_mm: Option<f64>,
-    magnet_radius_mm: Option<f64>,
-    magnet_induction_t: Option<f64>,
-    orbit_height_km: Option<f64>,
-    inclination_deg: Option<f64>,
-    field_strength_a_m: Option<f64>,
-    earth_dipole_t_m3: Option<f64>,
-    epoch: Option<String>,
-}
-
 #[derive(Deserialize)]
 struct DesignFile {
     #[serde(default)]
-    design: RawDesign,
+    design: DesignKeys,
 }
 
 /// The result of the design checks (JSON keys under `design`).

@@ -25,6 +25,34 @@ pub enum WriteError {
     },
 }
 
+/// Why a text input could not be read.
+#[derive(Debug)]
+pub enum TextReadError {
+    /// The file could not be read.
+    Io(std::io::Error),
+    /// The bytes are not UTF-8: the 1-based line and column (in bytes) of the first bad byte.
+    NotUtf8 {
+        /// 1-based line.
+        line: usize,
+        /// 1-based column, bytes.
+        column: usize,
+    },
+}
+
+/// Reads a text file, locating the first invalid UTF-8 byte by line and column; each reader names
+/// the file in its own error.
+pub fn read_text(path: &Path) -> Result<String, TextReadError> {
+    let bytes = std::fs::read(path).map_err(TextReadError::Io)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+        let line_start = good.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        TextReadError::NotUtf8 {
+            line: good.iter().filter(|&&b| b == b'\n').count() + 1,
+            column: good.len() - line_start + 1,
+        }
+    })
+}
+
 /// Writes `bytes` to `path` through a temporary file in the same folder that is renamed into place,
 /// so that a reader never sees half a file and an error leaves no partial output behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
@@ -69,6 +97,13 @@ mod tests {
         assert_eq!(std::fs::read(&path).unwrap(), b"b\n");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
         assert!(write_atomic(&dir.path().join("missing/out.csv"), b"x").is_err());
+        std::fs::write(dir.path().join("bad.tle"), b"ok\nab\xffc\n").unwrap();
+        let bad = read_text(&dir.path().join("bad.tle"));
+        assert!(
+            matches!(bad, Err(TextReadError::NotUtf8 { line: 2, column: 3 })),
+            "{bad:?}"
+        );
+        std::fs::remove_file(dir.path().join("bad.tle")).unwrap();
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 }

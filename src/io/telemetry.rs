@@ -46,6 +46,12 @@ pub enum TelemetryError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// The path is a folder.
+    #[error("{}: cannot read: it is a folder, expected a telemetry CSV file", path.display())]
+    IsFolder {
+        /// The path.
+        path: PathBuf,
+    },
     /// The CSV itself is malformed (bad quoting, invalid UTF-8).
     #[error("{}:{line}: malformed CSV: {source}", path.display())]
     Csv {
@@ -193,6 +199,11 @@ impl Telemetry {
 
     /// Reads a telemetry CSV file (see the module doc for the format).
     pub fn read(path: &Path, columns: &TelemetryColumns) -> Result<Self> {
+        if path.is_dir() {
+            return Err(TelemetryError::IsFolder {
+                path: path.to_owned(),
+            });
+        }
         let file = std::fs::File::open(path).map_err(|source| TelemetryError::Io {
             path: path.to_owned(),
             source,

@@ -26,6 +26,16 @@ pub enum OrbitError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// The file is not UTF-8 text.
+    #[error("{}:{line}:{column}: not UTF-8 text (TLE files are ASCII)", path.display())]
+    NotUtf8 {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the first invalid byte.
+        line: usize,
+        /// 1-based column (in bytes).
+        column: usize,
+    },
     /// A TLE line is malformed.
     #[error("{}:{line}: {reason}", path.display())]
     Tle {

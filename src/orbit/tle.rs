@@ -11,6 +11,7 @@
 use std::path::{Path, PathBuf};
 
 use super::{OrbitError, Result};
+use crate::io::{TextReadError, read_text};
 use crate::time::Epoch;
 
 /// Age of the nearest earlier set beyond which a nearer later set is chosen instead, days.
@@ -81,9 +82,16 @@ pub fn checksum(line: &str) -> u32 {
 impl TleFile {
     /// Reads and checks every set of a TLE file.
     pub fn read(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|source| OrbitError::Io {
-            path: path.to_owned(),
-            source,
+        let text = read_text(path).map_err(|e| match e {
+            TextReadError::Io(source) => OrbitError::Io {
+                path: path.to_owned(),
+                source,
+            },
+            TextReadError::NotUtf8 { line, column } => OrbitError::NotUtf8 {
+                path: path.to_owned(),
+                line,
+                column,
+            },
         })?;
         Self::parse(&text, path)
     }

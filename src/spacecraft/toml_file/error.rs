@@ -17,6 +17,16 @@ pub enum SpacecraftError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// The file is not UTF-8 text.
+    #[error("{}:{line}:{column}: not UTF-8 text (save the file as UTF-8)", path.display())]
+    NotUtf8 {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line of the first invalid byte.
+        line: usize,
+        /// 1-based column (in bytes).
+        column: usize,
+    },
     /// The text is not valid TOML.
     #[error("{}:{line}:{column}: invalid TOML: {message}", path.display())]
     Syntax {
@@ -77,6 +87,17 @@ pub enum SpacecraftError {
     },
 }
 
+/// A number as the user wrote it when short, in exponent form when huge or tiny (1e308, not 309
+/// digits).
+fn short(value: f64) -> String {
+    let a = value.abs();
+    if a != 0.0 && !(1e-6..1e9).contains(&a) {
+        format!("{value:e}")
+    } else {
+        format!("{value}")
+    }
+}
+
 fn expected_suffix(expected: &str) -> String {
     if expected.is_empty() {
         String::new()
@@ -91,6 +112,7 @@ impl SpacecraftError {
         match self {
             Self::Io { .. } => None,
             Self::Syntax { line, .. }
+            | Self::NotUtf8 { line, .. }
             | Self::UnknownKey { line, .. }
             | Self::MissingKey { line, .. }
             | Self::WrongType { line, .. }
@@ -101,7 +123,7 @@ impl SpacecraftError {
     /// The dotted key the error names (`None` for I/O and syntax errors).
     pub fn key(&self) -> Option<&str> {
         match self {
-            Self::Io { .. } | Self::Syntax { .. } => None,
+            Self::Io { .. } | Self::Syntax { .. } | Self::NotUtf8 { .. } => None,
             Self::UnknownKey { key, .. }
             | Self::MissingKey { key, .. }
             | Self::WrongType { key, .. }
@@ -121,7 +143,7 @@ pub enum Problem {
         value: f64,
     },
     /// A number lies outside its allowed range.
-    #[error("{value} is outside the allowed range {allowed}")]
+    #[error("{} is outside the allowed range {allowed}", short(*value))]
     OutOfRange {
         /// The value, in the unit of its key.
         value: f64,

@@ -91,12 +91,14 @@ mod tests;
 use std::path::Path;
 
 pub use error::{Problem, SpacecraftError};
+pub use schema::DesignKeys;
 pub use validate::{
     DCM_ORTHONORMALITY_ABS, DEFAULT_ATMOSPHERE_HEIGHT_KM, INERTIA_SYMMETRY_REL,
     INERTIA_TRIANGLE_REL,
 };
 
 use crate::io::toml_doc::{TomlFault, TomlFaultKind, decode};
+use crate::io::{TextReadError, read_text};
 use schema::RawSpacecraft;
 
 use super::Spacecraft;
@@ -107,9 +109,16 @@ pub type Result<T> = std::result::Result<T, SpacecraftError>;
 impl Spacecraft {
     /// Reads and checks the spacecraft description in the TOML file at `path`.
     pub fn read_toml(path: &Path) -> Result<Spacecraft> {
-        let text = std::fs::read_to_string(path).map_err(|source| SpacecraftError::Io {
-            path: path.to_owned(),
-            source,
+        let text = read_text(path).map_err(|e| match e {
+            TextReadError::Io(source) => SpacecraftError::Io {
+                path: path.to_owned(),
+                source,
+            },
+            TextReadError::NotUtf8 { line, column } => SpacecraftError::NotUtf8 {
+                path: path.to_owned(),
+                line,
+                column,
+            },
         })?;
         Self::from_toml_str(&text, path)
     }

@@ -36,10 +36,36 @@ pub(super) struct RawSpacecraft {
     pub telemetry: Option<RawTelemetry>,
     pub orbit: Option<RawOrbit>,
     pub validation: Option<RawValidation>,
-    /// `[design]`: inputs of the design checks, read and checked by `crate::design`.
+    /// `[design]`: inputs of the design checks, their shape checked here for every command and
+    /// their values by `crate::design`.
     #[serde(default)]
     #[allow(dead_code)]
-    pub design: Option<toml::Table>,
+    pub design: Option<DesignKeys>,
+}
+
+/// `[design]`: the inputs of the design checks (see `crate::design` for their meaning), as
+/// written; unknown keys and wrong types are refused by every command that reads the file.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields, expecting = "a [design] table")]
+pub struct DesignKeys {
+    /// Equatorial moment of inertia, kg m^2.
+    pub equatorial_inertia_kg_m2: Option<f64>,
+    /// Magnet height, mm.
+    pub magnet_height_mm: Option<f64>,
+    /// Magnet radius, mm.
+    pub magnet_radius_mm: Option<f64>,
+    /// Magnet induction, T.
+    pub magnet_induction_t: Option<f64>,
+    /// Orbit height, km.
+    pub orbit_height_km: Option<f64>,
+    /// Inclination, deg.
+    pub inclination_deg: Option<f64>,
+    /// Field strength along the rods, A/m.
+    pub field_strength_a_m: Option<f64>,
+    /// Earth's dipole constant, T m^3.
+    pub earth_dipole_t_m3: Option<f64>,
+    /// Design epoch, ISO 8601 UTC.
+    pub epoch: Option<String>,
 }
 
 /// `[magnet]`

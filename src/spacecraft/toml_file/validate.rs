@@ -11,6 +11,7 @@ use super::error::Problem;
 use super::pass_keys;
 use super::schema::{Mat3, Num, RawIr, RawMaterial, RawPhotodiode, RawSpacecraft, RawUv, Vec3};
 use crate::io::toml_doc::line_of;
+use crate::limits::{self, Bounds};
 use crate::spacecraft::{
     HysteresisRod, IrHorizonSensor, Magnetometer, Photodiode, RodMaterial, Spacecraft,
     TelemetryColumns, UvSensor,
@@ -60,10 +61,6 @@ pub(super) fn positive(value: &Num, allowed: &'static str) -> Checked<f64> {
     number(value, |x| x > 0.0, allowed)
 }
 
-fn non_negative(value: &Num, allowed: &'static str) -> Checked<f64> {
-    number(value, |x| x >= 0.0, allowed)
-}
-
 /// A cone half-angle in (0, 90] deg, returned in rad.
 fn half_angle_rad(value: &Num) -> Checked<f64> {
     number(value, |x| x > 0.0 && x <= 90.0, "(0, 90] deg").map(f64::to_radians)
@@ -76,6 +73,23 @@ fn vector(value: &Vec3) -> Checked<Vector3<f64>> {
         Some(&x) => Err(fault(value, Problem::NotFinite { value: x })),
         None => Ok(v),
     }
+}
+
+/// The magnet's dipole: finite, its magnitude within [`limits::MAGNET_DIPOLE_NORM_A_M2`].
+fn dipole(value: &Vec3) -> Checked<Vector3<f64>> {
+    let m = vector(value)?;
+    let bounds = limits::MAGNET_DIPOLE_NORM_A_M2;
+    if !bounds.contains(m.norm()) {
+        let allowed = bounds.text;
+        return Err(fault(
+            value,
+            Problem::OutOfRange {
+                value: m.norm(),
+                allowed,
+            },
+        ));
+    }
+    Ok(m)
 }
 
 /// A non-zero direction, normalised.
@@ -98,10 +112,33 @@ fn matrix(value: &Mat3) -> Checked<Matrix3<f64>> {
     }
 }
 
+/// A finite number inside `bounds` (from [`crate::limits`]).
+fn bounded(value: &Num, bounds: &Bounds) -> Checked<f64> {
+    let x = *value.get_ref();
+    if !x.is_finite() {
+        return Err(fault(value, Problem::NotFinite { value: x }));
+    }
+    if !bounds.contains(x) {
+        let allowed = bounds.text;
+        return Err(fault(value, Problem::OutOfRange { value: x, allowed }));
+    }
+    Ok(x)
+}
+
 /// An inertia tensor: symmetric, positive definite, principal moments obeying the triangle
-/// inequality. Returned symmetrised.
+/// inequality and within [`limits::INERTIA_MOMENT_KG_M2`]. Returned symmetrised.
 fn inertia(value: &Mat3) -> Checked<Matrix3<f64>> {
     let j = matrix(value)?;
+    let bounds = limits::INERTIA_MOMENT_KG_M2;
+    let out_of_range = |x: f64| {
+        let allowed = bounds.text;
+        fault(value, Problem::OutOfRange { value: x, allowed })
+    };
+    // Elements first: an element beyond the largest moment allowed cannot belong to a tensor whose
+    // moments are allowed, and the eigen-solver is not asked about 1e308.
+    if j.amax() > bounds.max {
+        return Err(out_of_range(j.amax()));
+    }
     let scale = j.amax();
     let asymmetry_rel = if scale > 0.0 {
         (j - j.transpose()).amax() / scale
@@ -136,6 +173,9 @@ fn inertia(value: &Mat3) -> Checked<Matrix3<f64>> {
             value,
             Problem::InertiaTriangleInequality { moments_kg_m2 },
         ));
+    }
+    if let Some(&m) = [a, b, c].iter().find(|m| !bounds.contains(**m)) {
+        return Err(out_of_range(m));
     }
     Ok(j)
 }
@@ -245,9 +285,9 @@ fn photodiode(raw: &RawPhotodiode) -> Checked<Photodiode> {
         name: raw.name.get_ref().clone(),
         normal_body: direction(&raw.normal_body)?,
         half_angle_rad: half_angle_rad(&raw.half_angle_deg)?,
-        i0_counts: positive(&raw.i0_counts, "(0, inf) counts")?,
-        dark_counts: non_negative(&raw.dark_counts, "[0, inf) counts")?,
-        noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        i0_counts: bounded(&raw.i0_counts, &limits::OPTICAL_LEVEL_COUNTS)?,
+        dark_counts: bounded(&raw.dark_counts, &limits::OPTICAL_OFFSET_COUNTS)?,
+        noise_counts: bounded(&raw.noise_counts, &limits::OPTICAL_NOISE_COUNTS)?,
         full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
     })
 }
@@ -272,9 +312,9 @@ fn uv(raw: &RawUv) -> Checked<UvSensor> {
     Ok(UvSensor {
         axis_body: direction(&raw.axis_body)?,
         half_angle_rad: half_angle_rad(&raw.half_angle_deg)?,
-        i0_counts: positive(&raw.i0_counts, "(0, inf) counts")?,
-        dark_counts: non_negative(&raw.dark_counts, "[0, inf) counts")?,
-        noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        i0_counts: bounded(&raw.i0_counts, &limits::OPTICAL_LEVEL_COUNTS)?,
+        dark_counts: bounded(&raw.dark_counts, &limits::OPTICAL_OFFSET_COUNTS)?,
+        noise_counts: bounded(&raw.noise_counts, &limits::OPTICAL_NOISE_COUNTS)?,
         full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
     })
 }
@@ -284,11 +324,7 @@ pub const DEFAULT_FULL_SCALE_COUNTS: f64 = 4095.0;
 
 fn full_scale_counts(raw: Option<&Num>) -> Checked<f64> {
     raw.map_or(Ok(DEFAULT_FULL_SCALE_COUNTS), |v| {
-        number(
-            v,
-            |x| (1.0..=16_777_215.0).contains(&x),
-            "[1, 2^24 - 1] counts",
-        )
+        bounded(v, &limits::FULL_SCALE_COUNTS)
     })
 }
 
@@ -296,8 +332,8 @@ fn full_scale_counts(raw: Option<&Num>) -> Checked<f64> {
 pub const DEFAULT_ATMOSPHERE_HEIGHT_KM: f64 = 40.0;
 
 fn ir(raw: &RawIr) -> Checked<IrHorizonSensor> {
-    let earth_level_counts = non_negative(&raw.earth_level_counts, "[0, inf) counts")?;
-    let space_level_counts = non_negative(&raw.space_level_counts, "[0, inf) counts")?;
+    let earth_level_counts = bounded(&raw.earth_level_counts, &limits::OPTICAL_OFFSET_COUNTS)?;
+    let space_level_counts = bounded(&raw.space_level_counts, &limits::OPTICAL_OFFSET_COUNTS)?;
     if earth_level_counts <= space_level_counts {
         let problem = Problem::IrLevels {
             earth_level_counts,
@@ -314,8 +350,8 @@ fn ir(raw: &RawIr) -> Checked<IrHorizonSensor> {
         fov_half_width_rad: half_angle_rad(&raw.fov_half_width_deg)?,
         earth_level_counts,
         space_level_counts,
-        sun_spike_counts: non_negative(&raw.sun_spike_counts, "[0, inf) counts")?,
-        noise_counts: positive(&raw.noise_counts, "(0, inf) counts")?,
+        sun_spike_counts: bounded(&raw.sun_spike_counts, &limits::OPTICAL_OFFSET_COUNTS)?,
+        noise_counts: bounded(&raw.noise_counts, &limits::OPTICAL_NOISE_COUNTS)?,
         full_scale_counts: full_scale_counts(raw.full_scale_counts.as_ref())?,
         atmosphere_height_km,
     })
@@ -365,11 +401,14 @@ pub(super) fn build(raw: &RawSpacecraft, text: &str, dir: &Path) -> Checked<Spac
     Ok(Spacecraft {
         name: raw.name.get_ref().clone(),
         inertia_body_kg_m2: inertia(&raw.inertia_body_kg_m2)?,
-        magnet_dipole_body_a_m2: vector(&raw.magnet.dipole_body_a_m2)?,
+        magnet_dipole_body_a_m2: dipole(&raw.magnet.dipole_body_a_m2)?,
         rods: rods(raw)?,
         magnetometer: Magnetometer {
             dcm_body_to_mag: dcm(raw.magnetometer.dcm_body_to_mag.as_ref())?,
-            noise_sigma_nt: positive(&raw.magnetometer.noise_sigma_nt, "(0, inf) nT")?,
+            noise_sigma_nt: bounded(
+                &raw.magnetometer.noise_sigma_nt,
+                &limits::MAG_NOISE_SIGMA_NT,
+            )?,
         },
         columns: columns(raw, &photodiodes)?,
         object_name: pass_keys::optional_name(raw.object_name.as_ref())?,
