@@ -84,7 +84,10 @@ fn cli_writes_json_and_plot_and_rejects_unknown_design_keys() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(
-        stderr.contains(&format!("bad.toml:{line}: key `design.orbit_hight_km`")),
+        // The spacecraft loader refuses it, as any unknown key, for every command.
+        stderr.contains(&format!(
+            "bad.toml:{line}: unknown key `design.orbit_hight_km`"
+        )),
         "{stderr}"
     );
 }
