@@ -134,13 +134,14 @@ impl PassContext {
         inputs.extend(options.extra_inputs.iter().cloned());
         paths::check(&inputs, &options.outputs)?;
         let sc = Spacecraft::read_toml(spacecraft)?;
-        if let (None, Some(from_file)) = (tle, &sc.orbit.tle) {
+        let (tle_path, file) = read_tle(tle, &sc, spacecraft)?;
+        if tle.is_none() {
             let role = format!(
                 "key `orbit.tle` at {}:{}",
                 spacecraft.display(),
                 sc.orbit.tle_line
             );
-            inputs.push(InputPath::new(role, from_file));
+            inputs.push(InputPath::new(role, &tle_path));
             paths::check(&inputs, &options.outputs)?;
         }
         let t = Telemetry::read(telemetry, &sc.columns)?;
@@ -148,7 +149,7 @@ impl PassContext {
             path: telemetry.to_owned(),
             reason: "no data rows".into(),
         })?;
-        let (tle, file) = read_tle(tle, &sc, spacecraft)?;
+        let tle = tle_path;
         let choice = file.choose_for(&first);
         choice.check_age(&file, &first, options.max_tle_age_days)?;
         let orbit = Orbit::new(choice.set).map_err(|source| PipelineError::TleSet {
