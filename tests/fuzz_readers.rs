@@ -119,11 +119,11 @@ enum Mutation {
 fn mutation() -> impl Strategy<Value = Mutation> {
     let at = any::<usize>();
     prop_oneof![
-        (at.clone(), any::<u8>()).prop_map(|(at, byte)| Mutation::Flip { at, byte }),
-        (at.clone(), any::<u8>()).prop_map(|(at, byte)| Mutation::Insert { at, byte }),
-        (at.clone(), 1..64usize).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (at.clone(), 1..2000usize).prop_map(|(at, times)| Mutation::RepeatLine { at, times }),
-        (at.clone(), 0..EXTREMES.len()).prop_map(|(at, which)| Mutation::Extreme { at, which }),
+        (at, any::<u8>()).prop_map(|(at, byte)| Mutation::Flip { at, byte }),
+        (at, any::<u8>()).prop_map(|(at, byte)| Mutation::Insert { at, byte }),
+        (at, 1..64usize).prop_map(|(at, len)| Mutation::Delete { at, len }),
+        (at, 1..2000usize).prop_map(|(at, times)| Mutation::RepeatLine { at, times }),
+        (at, 0..EXTREMES.len()).prop_map(|(at, which)| Mutation::Extreme { at, which }),
         at.prop_map(|at| Mutation::Truncate { at }),
     ]
 }
@@ -242,8 +242,11 @@ fn read_scenario(bytes: &[u8]) {
     );
 }
 
+/// A reader's name, its valid seed file and the reading.
+type Reader = (&'static str, Vec<u8>, fn(&[u8]));
+
 /// The readers with their valid seed files.
-fn readers() -> Vec<(&'static str, Vec<u8>, fn(&[u8]))> {
+fn readers() -> Vec<Reader> {
     vec![
         ("telemetry", valid_telemetry(), read_telemetry as fn(&[u8])),
         ("tle", bundled("fixtures/tle/iss-2017.tle"), read_tle),

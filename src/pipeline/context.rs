@@ -169,7 +169,7 @@ impl PassContext {
                     time: *time,
                     tle: tle.clone(),
                     tle_line,
-                    source,
+                    source: Box::new(source),
                 })?
         };
         let inputs = vec![

@@ -138,8 +138,8 @@ pub enum PipelineError {
         tle: PathBuf,
         /// Line 1 of the element set.
         tle_line: usize,
-        /// What failed.
-        source: crate::environment::EnvironmentError,
+        /// What failed (boxed: it is large and rare).
+        source: Box<crate::environment::EnvironmentError>,
     },
     /// A step failed.
     #[error("{step}: {reason}")]
