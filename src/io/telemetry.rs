@@ -48,6 +48,12 @@ pub enum TelemetryError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// The path is a folder.
+    #[error("{}: cannot read: it is a folder, expected a telemetry CSV file", path.display())]
+    IsFolder {
+        /// The path.
+        path: PathBuf,
+    },
     /// The CSV itself is malformed (bad quoting, invalid UTF-8).
     #[error("{}:{line}: malformed CSV: {source}", path.display())]
     Csv {
@@ -218,6 +224,11 @@ impl Telemetry {
 
     /// As [`Self::read`], with what the reading found beside the data (rows dropped as repeats).
     pub fn read_reporting(path: &Path, columns: &TelemetryColumns) -> Result<(Self, ReadReport)> {
+        if path.is_dir() {
+            return Err(TelemetryError::IsFolder {
+                path: path.to_owned(),
+            });
+        }
         let file = std::fs::File::open(path).map_err(|source| TelemetryError::Io {
             path: path.to_owned(),
             source,
