@@ -147,6 +147,39 @@ impl AttitudeInput {
         })
     }
 
+    /// Arcs fitted separately, joined into one input of the whole pass for the merged fit's
+    /// statistics and stitching. Its environment table is the first arc's and does not cover the
+    /// others: a fit over the joined input fails its validation instead of propagating across the
+    /// gaps.
+    pub fn joined(parts: &[&AttitudeInput]) -> Result<Self> {
+        let Some(first) = parts.first() else {
+            return Err(AttitudeError::TooFewSamples {
+                valid: 0,
+                needed: 2,
+            });
+        };
+        let mut out = (*first).clone();
+        let with_sun = parts.iter().any(|p| !p.sun_body.is_empty());
+        if with_sun && out.sun_body.is_empty() {
+            out.sun_body = vec![None; out.times.len()];
+        }
+        for p in &parts[1..] {
+            out.times.extend_from_slice(&p.times);
+            out.mag_nt.extend_from_slice(&p.mag_nt);
+            out.b_orb_nt.extend_from_slice(&p.b_orb_nt);
+            out.sun_orb_unit.extend_from_slice(&p.sun_orb_unit);
+            if with_sun {
+                if p.sun_body.is_empty() {
+                    out.sun_body
+                        .extend(std::iter::repeat_n(None, p.times.len()));
+                } else {
+                    out.sun_body.extend_from_slice(&p.sun_body);
+                }
+            }
+        }
+        Ok(out)
+    }
+
     /// Seconds since t0 of each sample.
     pub fn offsets_s(&self) -> Vec<f64> {
         self.times

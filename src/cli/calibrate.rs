@@ -114,7 +114,7 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
 pub fn demo(out: &Path) -> Result<Outcome, CliError> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let spacecraft_path = root.join("calib/tns0-2/spacecraft.toml");
-    let scenario_path = root.join("fixtures/scenarios/steady-2017-10-02.toml");
+    let scenario_path = root.join("fixtures/scenarios/steady-2017-10-02-faulty.toml");
     let pass_dir = out.join("pass");
     paths::check(
         &[

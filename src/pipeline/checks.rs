@@ -87,6 +87,19 @@ pub struct Check {
 }
 
 impl Check {
+    /// A check of a sensor without enough valid samples to judge it.
+    pub fn insufficient(sensor: &str, metric: &str, unit: &str) -> Self {
+        Self {
+            sensor: sensor.into(),
+            metric: metric.into(),
+            unit: unit.into(),
+            verdict: Verdict::InsufficientData,
+            stats: None,
+            threshold: f64::NAN,
+            threshold_source: ThresholdSource::Default,
+        }
+    }
+
     /// A check of `values` against a q95 threshold.
     pub fn q95(
         sensor: &str,

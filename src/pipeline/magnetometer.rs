@@ -63,7 +63,21 @@ fn calibrate_once(
     if rows.is_empty() {
         return Err(PipelineError::Input {
             path: ctx.telemetry_path.clone(),
-            reason: "no row has all three magnetometer values".into(),
+            reason: format!(
+                "magnetometer: insufficient data: no row has three valid magnetometer values ({} of {} samples left out by the screening: {})",
+                (0..ctx.telemetry.times.len())
+                    .filter(|&k| ctx.mask.mag_excluded(k))
+                    .count(),
+                ctx.telemetry.times.len(),
+                ctx.mask
+                    .counts()
+                    .iter()
+                    .filter(|c| ctx.spacecraft.columns.mag.contains(&c.column))
+                    .take(3)
+                    .map(|c| format!("{} {} {}", c.count, c.column, c.reason.as_str()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         });
     }
     let b_meas_nt: Vec<Vector3<f64>> = rows

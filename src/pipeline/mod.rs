@@ -27,6 +27,7 @@
 //! The history folder's passes with a converged attitude, this one included, fitted as by
 //! `calval damping` (see [`DampingTrend`]).
 
+mod attitude_fit;
 mod checks;
 mod context;
 mod damping;
@@ -49,7 +50,7 @@ pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
 
 use crate::attitude::output::{self as attitude_output, AemHeader};
-use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, fit_attitude};
+use crate::attitude::AttitudeFit;
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::io::paths::{InputPath, OutputPath};
@@ -294,18 +295,11 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     progress.step("magnetometer calibration");
     let magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
-    let pass_fit = fit_pass(&mut ctx, &magcal, &inputs.fit)?;
+    let pass_fit = attitude_fit::fit_pass(&mut ctx, &magcal, &inputs.fit)?;
     progress.step("optical calibration");
     let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
     progress.step("attitude reconstruction with the Sun term");
-    let (refined, sun_term) = sun_term::refine(
-        &ctx,
-        &pass_fit.input,
-        &pass_fit.calibration,
-        &pass_fit.settings,
-        &pass_fit.fit,
-        &optical,
-    )?;
+    let (refined, sun_term) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
     let attitude = match refined {
         Some(fit) => {
             progress.step("optical calibration with the refined attitude");
@@ -418,61 +412,10 @@ pub fn default_history_dir(spacecraft: &Path) -> PathBuf {
         .join("history")
 }
 
-/// The magnetometer-only fit of a pass with what a refinement of it needs.
-struct PassFit {
-    input: AttitudeInput,
-    calibration: MagCalibration,
-    settings: FitSettings,
-    fit: AttitudeFit,
-}
-
-/// The attitude fit, starting from the magnitude-only calibration, with the joint refinement of bias
-/// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
-/// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
-fn fit_pass(
-    ctx: &mut PassContext,
-    magcal: &MagnetometerCalibration,
-    options: &crate::attitude::FitOptions,
-) -> Result<PassFit> {
-    let path = ctx.telemetry_path.clone();
-    let step = |step: &'static str| {
-        let path = path.clone();
-        move |e: crate::attitude::AttitudeError| PipelineError::Step {
-            step,
-            reason: format!("{}: {e}", path.display()),
-        }
-    };
-    let mut input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
-        .map_err(step("attitude input"))?;
-    // The magnitude-only bias starts the joint refinement; the matrix starts from identity, because
-    // the fit refines a lower-triangular correction (sensor x axis exact, the usual convention of
-    // axis non-orthogonality), which the symmetric S of the magnitude-only fit is not.
-    let calibration = MagCalibration {
-        bias_nt: nalgebra::Vector3::from(magcal.bias_nt),
-        ..MagCalibration::uncalibrated(
-            ctx.spacecraft.magnetometer.dcm_body_to_mag,
-            ctx.spacecraft.magnetometer.noise_sigma_nt,
-        )
-    };
-    let settings = options.apply(FitSettings {
-        joint_calibration: true,
-        ..FitSettings::default()
-    });
-    let fit = fit_attitude(&input, &ctx.spacecraft, &calibration, &settings)
-        .map_err(step("attitude reconstruction"))?;
-    let fit = rejection::reject_and_refine(ctx, &mut input, &calibration, &settings, fit)?;
-    Ok(PassFit {
-        input,
-        calibration,
-        settings,
-        fit,
-    })
-}
-
 fn validate(checks: Vec<Check>) -> Validation {
     let mut failed: Vec<String> = checks
         .iter()
-        .filter(|c| c.verdict == Verdict::Fail)
+        .filter(|c| matches!(c.verdict, Verdict::Fail | Verdict::InsufficientData))
         .map(|c| c.sensor.clone())
         .collect();
     failed.dedup();

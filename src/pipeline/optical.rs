@@ -111,6 +111,10 @@ fn residuals(ctx: &PassContext, cal: &OpticalCalibration, g: &PassGeometry) -> O
     r
 }
 
+/// Fewest valid samples of a sensor the spacecraft declares for its checks to judge it; with fewer
+/// (a missing column, a dead or stuck sensor) its checks say `insufficient_data`.
+pub const MIN_VALID_SAMPLES: usize = 10;
+
 /// The optical checks: every photodiode with and without the albedo model, the UV Sun angle, the IR
 /// crossing timing and match rate.
 pub fn checks(
@@ -123,7 +127,23 @@ pub fn checks(
     let file = &sc.validation;
     let tm = &ctx.telemetry;
     let mut out = Vec::new();
+    let too_few = |values: &mut dyn Iterator<Item = Option<f64>>| {
+        values.flatten().count() < MIN_VALID_SAMPLES
+    };
     for (p, pd) in sc.photodiodes.iter().enumerate() {
+        if too_few(
+            &mut tm
+                .photodiodes
+                .iter()
+                .map(|row| row.get(p).copied().flatten()),
+        ) {
+            out.push(Check::insufficient(
+                &pd.name,
+                "output residual with albedo model",
+                "counts",
+            ));
+            continue;
+        }
         let measured: Vec<f64> = tm
             .photodiodes
             .iter()
@@ -161,7 +181,9 @@ pub fn checks(
         no_albedo.verdict = crate::validate::Verdict::NotAvailable;
         out.push(no_albedo);
     }
-    if sc.uv.is_some() {
+    if sc.uv.is_some() && too_few(&mut tm.uv.iter().copied()) {
+        out.push(Check::insufficient("uv", "Sun angle residual", "deg"));
+    } else if sc.uv.is_some() {
         out.push(Check::q95(
             "uv",
             "Sun angle residual",
@@ -170,7 +192,14 @@ pub fn checks(
             Threshold::pick(file.uv_angle_deg, || UV_ANGLE_DEG, ThresholdSource::Default),
         ));
     }
-    if let (Some(_), Some(ir)) = (&sc.ir, &cal.ir) {
+    if sc.ir.is_some() && too_few(&mut tm.ir.iter().copied()) {
+        out.push(Check::insufficient("ir", "crossing timing residual", "s"));
+        out.push(Check::insufficient(
+            "ir",
+            "crossing miss rate (grazes excluded)",
+            "fraction",
+        ));
+    } else if let (Some(_), Some(ir)) = (&sc.ir, &cal.ir) {
         let threshold_s = Threshold::pick(
             file.ir_timing_s,
             || ir_timing_threshold_s(ctx, fit, cal),

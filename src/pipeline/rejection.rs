@@ -69,9 +69,11 @@ pub fn sun_residual_norms(input: &AttitudeInput, fit: &AttitudeFit) -> Vec<Optio
         .collect()
 }
 
-/// Rejects and refines until no residual is beyond the limit; returns the last fit.
+/// Rejects and refines until no residual is beyond the limit; returns the last fit. `input` is the
+/// pass's samples `first..` (an arc of it).
 pub fn reject_and_refine(
     ctx: &mut PassContext,
+    first: usize,
     input: &mut AttitudeInput,
     start: &MagCalibration,
     settings: &FitSettings,
@@ -82,13 +84,16 @@ pub fn reject_and_refine(
         if fit.history.len() != input.times.len() {
             break;
         }
-        let flagged = screen::fit_outliers(&residual_norms(ctx, input, &fit, start), 3);
+        let flagged: Vec<usize> = screen::fit_outliers(&residual_norms(ctx, input, &fit, start), 3)
+            .into_iter()
+            .map(|k| k + first)
+            .collect();
         let new = ctx.exclude_mag_samples(&flagged, ExclusionReason::FitResidual);
         if new == 0 {
             break;
         }
         rejected += new;
-        input.mag_nt = ctx.telemetry.mag_nt.clone();
+        input.mag_nt = ctx.telemetry.mag_nt[first..first + input.times.len()].to_vec();
         let calibration = joint_calibration(&fit, start);
         fit = refine_fit(input, &ctx.spacecraft, &calibration, settings, &fit).map_err(|e| {
             PipelineError::Step {

@@ -83,12 +83,66 @@ fn summary(o: &PassOutcome) -> Section {
         header: vec!["item".into(), "value".into()],
         rows,
     });
+    s.push(Block::Text(format!(
+        "Cells left out of every estimate ({} in all; marked \"excluded\" on the raw-data figures): \
+         by the screening before any fit, by the magnetometer calibration (magnitude outliers) and by \
+         the attitude fit's k-sigma rejection.",
+        q.excluded.len()
+    )));
+    s.push(Block::Table {
+        header: vec![
+            "column".into(),
+            "reason".into(),
+            "cells".into(),
+            "first".into(),
+        ],
+        rows: q
+            .excluded_counts
+            .iter()
+            .map(|c| {
+                let first = q
+                    .excluded
+                    .iter()
+                    .find(|e| e.column == c.column && e.reason == c.reason)
+                    .map_or(String::new(), |e| e.time.clone());
+                vec![
+                    c.column.clone(),
+                    c.reason.as_str().into(),
+                    c.count.to_string(),
+                    first,
+                ]
+            })
+            .collect(),
+    });
     s
+}
+
+/// The cells of mask columns `columns` left out of the pass, as points at their raw values.
+fn excluded_points(o: &PassOutcome, t: &[f64], columns: std::ops::Range<usize>) -> Series {
+    let raw = &o.ctx.raw_telemetry;
+    let n_pd = raw.photodiodes.first().map_or(0, Vec::len);
+    let value = |c: usize, k: usize| match c {
+        0..=2 => raw.mag_nt[k][c],
+        c if c < 3 + n_pd => raw.photodiodes[k].get(c - 3).copied().flatten(),
+        c if c == 3 + n_pd => raw.uv[k],
+        _ => raw.ir[k],
+    };
+    let mut points = vec![];
+    for c in columns {
+        for (k, &tk) in t.iter().enumerate() {
+            if o.ctx.mask.reason(c, k).is_some() {
+                if let Some(v) = value(c, k) {
+                    points.push((tk, v));
+                }
+            }
+        }
+    }
+    Series::points("excluded", points)
 }
 
 fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
     let mut s = Section::new("magnetometer", "Magnetometer");
-    let tm = &o.ctx.telemetry.mag_nt;
+    let tm = &o.ctx.raw_telemetry.mag_nt;
     let raw = Figure::new(
         "fig-mag-raw",
         "Raw magnetometer readings (sensing axes)",
@@ -97,7 +151,8 @@ fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
     )
     .with(opt_series("x", t, tm.iter().map(|m| m[0])))
     .with(opt_series("y", t, tm.iter().map(|m| m[1])))
-    .with(opt_series("z", t, tm.iter().map(|m| m[2])));
+    .with(opt_series("z", t, tm.iter().map(|m| m[2])))
+    .with(excluded_points(o, t, 0..3));
     s.push(Block::Figure(raw));
     let r = &o.mag_residuals;
     let magnitude = Figure::new(
@@ -353,7 +408,8 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
 
 fn optical(o: &PassOutcome, t: &[f64]) -> Section {
     let mut s = Section::new("optical", "Sun and horizon sensors");
-    let tel = &o.ctx.telemetry;
+    let tel = &o.ctx.raw_telemetry;
+    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
     let r = &o.optical_residuals;
     let mut pd = Figure::new(
         "fig-photodiodes-raw",
@@ -370,6 +426,7 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
                 .map(|row| row.get(k).copied().flatten()),
         ));
     }
+    let pd = pd.with(excluded_points(o, t, 3..3 + n_pd));
     s.push(Block::Figure(pd));
     for (k, c) in o.optical.photodiodes.iter().enumerate() {
         let fig = Figure::new(
@@ -450,7 +507,8 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
             "time since start, s",
             "counts",
         )
-        .with(opt_series("uv", t, tel.uv.iter().copied())),
+        .with(opt_series("uv", t, tel.uv.iter().copied()))
+        .with(excluded_points(o, t, 3 + n_pd..4 + n_pd)),
     ));
     if let Some(u) = &o.optical.uv {
         let fig = Figure::new(
@@ -485,14 +543,16 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
 
 /// The raw IR output with the detected and the predicted limb crossings marked at the two levels.
 fn ir_figure(o: &PassOutcome, t: &[f64]) -> Figure {
-    let tel = &o.ctx.telemetry;
+    let tel = &o.ctx.raw_telemetry;
+    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
     let mut fig = Figure::new(
         "fig-ir-raw",
         "IR horizon sensor output with detected and predicted limb crossings",
         "time since start, s",
         "counts",
     )
-    .with(opt_series("ir", t, tel.ir.iter().copied()));
+    .with(opt_series("ir", t, tel.ir.iter().copied()))
+    .with(excluded_points(o, t, 4 + n_pd..5 + n_pd));
     if let Some(ir) = &o.optical.ir {
         let t0 = tel.times[0];
         let at = |text: &str| {

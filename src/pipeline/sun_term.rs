@@ -46,15 +46,24 @@ pub struct SunTermReport {
 }
 
 /// The refined fit when the Sun term helps, with the report; `None` for the fit when it is not used.
+/// `input` holds the pass's samples `first..` (an arc of it): the Sun directions of those samples
+/// are used.
 pub fn refine(
     ctx: &PassContext,
+    first: usize,
     input: &AttitudeInput,
     start_calibration: &MagCalibration,
     settings: &FitSettings,
     fit: &AttitudeFit,
     optical: &OpticalCalibration,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
-    let observations = &optical.sun_direction.observations;
+    let end = first + input.times.len();
+    let observations: Vec<_> = optical
+        .sun_direction
+        .observations
+        .iter()
+        .filter(|o| (first..end).contains(&o.index))
+        .collect();
     let mut report = SunTermReport {
         observations: observations.len(),
         used: false,
@@ -81,8 +90,8 @@ pub fn refine(
     }
     let mut with_sun = input.clone();
     with_sun.sun_body = vec![None; input.times.len()];
-    for o in observations {
-        if let Some(slot) = with_sun.sun_body.get_mut(o.index) {
+    for o in &observations {
+        if let Some(slot) = with_sun.sun_body.get_mut(o.index - first) {
             *slot = Some(SunObservation {
                 sun_body_unit: o.sun_body_unit,
                 sigma_rad: o.sigma_rad,
@@ -141,5 +150,34 @@ pub fn refine(
             refined.status, refined.statistics.chi2_reduced
         );
         Ok((None, report))
+    }
+}
+
+/// One report for a pass fitted as arcs (`reports` with the arcs' sample counts): the Sun term is
+/// used when it is used in every arc; `fit` is the merged magnetometer-only fit.
+pub fn combine(fit: &AttitudeFit, reports: Vec<(SunTermReport, usize)>) -> SunTermReport {
+    if reports.len() == 1 {
+        return reports.into_iter().next().expect("one report").0;
+    }
+    let samples: usize = reports.iter().map(|r| r.1).sum();
+    let change = reports
+        .iter()
+        .map(|(r, n)| r.change_rms_deg.map(|c| c * c * *n as f64))
+        .sum::<Option<f64>>()
+        .map(|s| (s / samples.max(1) as f64).sqrt());
+    SunTermReport {
+        observations: reports.iter().map(|r| r.0.observations).sum(),
+        used: reports.iter().all(|r| r.0.used),
+        reason: reports
+            .iter()
+            .enumerate()
+            .map(|(i, r)| format!("arc {}: {}", i + 1, r.0.reason))
+            .collect::<Vec<_>>()
+            .join("; "),
+        magnetometer_only_status: fit.status,
+        magnetometer_only_chi2_reduced: fit.statistics.chi2_reduced,
+        magnetometer_only_residual_rms_deg: fit.statistics.residual_rms_deg,
+        change_rms_deg: change,
+        rejected: reports.iter().map(|r| r.0.rejected).sum(),
     }
 }

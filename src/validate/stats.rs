@@ -50,8 +50,12 @@ pub enum Verdict {
     Pass,
     /// Beyond its threshold.
     Fail,
-    /// No data to judge.
+    /// No data to judge (nothing to compare: e.g. a photodiode that never saw the Sun), or a figure
+    /// reported but not judged.
     NotAvailable,
+    /// The spacecraft has the sensor but the pass has too few valid samples of it to judge it (a
+    /// missing column, a dead or stuck sensor): a failure of the pass, named.
+    InsufficientData,
 }
 
 impl Verdict {

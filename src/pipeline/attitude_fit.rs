@@ -1,0 +1,169 @@
+//! The attitude step of a pass: the magnetometer-only fit (with the k-sigma rejection), then the Sun
+//! term. A pass with a data gap of at least `attitude.arcs.separate_gap_s` is fitted as arcs, each
+//! with an input of its own (the environment tabulated over the arc only, so that the gap costs
+//! nothing), and the arcs' fits are merged into one fit of the pass ([`crate::attitude::arcs`]).
+
+use super::context::PassContext;
+use super::sun_term::{self, SunTermReport};
+use super::{PipelineError, Result, rejection};
+use crate::attitude::arcs::{self, split_at_gaps};
+use crate::attitude::{
+    AttitudeFit, AttitudeInput, FitOptions, FitSettings, MagCalibration, fit_attitude,
+};
+use crate::calibrate::magnetometer::MagnetometerCalibration;
+use crate::calibrate::optical::OpticalCalibration;
+use crate::io::telemetry::Telemetry;
+
+/// One arc of the pass: its samples `first..end`, its input and its fit.
+pub(super) struct ArcFit {
+    pub first: usize,
+    pub input: AttitudeInput,
+    pub fit: AttitudeFit,
+}
+
+/// The magnetometer-only fit of a pass with what a refinement of it needs.
+pub(super) struct PassFit {
+    pub arcs: Vec<ArcFit>,
+    pub calibration: MagCalibration,
+    pub settings: FitSettings,
+    /// The fit of the whole pass (the arcs merged).
+    pub fit: AttitudeFit,
+}
+
+fn step_error(
+    ctx: &PassContext,
+    step: &'static str,
+) -> impl Fn(crate::attitude::AttitudeError) -> PipelineError {
+    let path = ctx.telemetry_path.clone();
+    move |e| PipelineError::Step {
+        step,
+        reason: format!("{}: {e}", path.display()),
+    }
+}
+
+/// The samples `first..end` of a telemetry pass.
+fn slice(t: &Telemetry, first: usize, end: usize) -> Telemetry {
+    Telemetry {
+        times: t.times[first..end].to_vec(),
+        mag_nt: t.mag_nt[first..end].to_vec(),
+        photodiodes: t.photodiodes[first..end].to_vec(),
+        uv: t.uv[first..end].to_vec(),
+        ir: t.ir[first..end].to_vec(),
+    }
+}
+
+/// The attitude fit, starting from the magnitude-only calibration, with the joint refinement of bias
+/// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
+/// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
+pub(super) fn fit_pass(
+    ctx: &mut PassContext,
+    magcal: &MagnetometerCalibration,
+    options: &FitOptions,
+) -> Result<PassFit> {
+    // The magnitude-only bias starts the joint refinement; the matrix starts from identity, because
+    // the fit refines a lower-triangular correction (sensor x axis exact, the usual convention of
+    // axis non-orthogonality), which the symmetric S of the magnitude-only fit is not.
+    let calibration = MagCalibration {
+        bias_nt: nalgebra::Vector3::from(magcal.bias_nt),
+        ..MagCalibration::uncalibrated(
+            ctx.spacecraft.magnetometer.dcm_body_to_mag,
+            ctx.spacecraft.magnetometer.noise_sigma_nt,
+        )
+    };
+    let settings = options.apply(FitSettings {
+        joint_calibration: true,
+        ..FitSettings::default()
+    });
+    let a = &settings.arcs;
+    let ranges = split_at_gaps(&ctx.offsets_s(), a.separate_gap_s, a.min_arc_s);
+    let mut parts = Vec::with_capacity(ranges.len());
+    for &(first, end) in &ranges {
+        let telemetry = slice(&ctx.telemetry, first, end);
+        let mut input =
+            AttitudeInput::from_samples(&ctx.environment_model(), &telemetry, &ctx.env[first..end])
+                .map_err(step_error(ctx, "attitude input"))?;
+        let fit = fit_attitude(&input, &ctx.spacecraft, &calibration, &settings)
+            .map_err(step_error(ctx, "attitude reconstruction"))?;
+        let fit =
+            rejection::reject_and_refine(ctx, first, &mut input, &calibration, &settings, fit)?;
+        parts.push(ArcFit { first, input, fit });
+    }
+    let fit = merged(ctx, &calibration, &settings, &parts, |p| p.fit.clone())?;
+    Ok(PassFit {
+        arcs: parts,
+        calibration,
+        settings,
+        fit,
+    })
+}
+
+fn why(parts: &[ArcFit], settings: &FitSettings) -> String {
+    format!(
+        "{} arcs separated by data gaps of {:.0} s or more, each fitted on its own",
+        parts.len(),
+        settings.arcs.separate_gap_s
+    )
+}
+
+/// The arcs' fits (as `pick` gives them) merged into one fit of the pass.
+fn merged(
+    ctx: &PassContext,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    parts: &[ArcFit],
+    pick: impl Fn(&ArcFit) -> AttitudeFit,
+) -> Result<AttitudeFit> {
+    if let [only] = parts {
+        return Ok(pick(only));
+    }
+    let inputs: Vec<&AttitudeInput> = parts.iter().map(|p| &p.input).collect();
+    let input = AttitudeInput::joined(&inputs).map_err(step_error(ctx, "attitude arcs"))?;
+    let ranges = parts
+        .iter()
+        .map(|p| (p.first, p.first + p.input.times.len(), pick(p)))
+        .collect();
+    Ok(arcs::merge(
+        &input,
+        &ctx.spacecraft,
+        calibration,
+        ranges,
+        &why(parts, settings),
+    ))
+}
+
+/// The Sun term over each arc; the refined fit (the arcs merged) when every arc's converged.
+pub(super) fn refine_with_sun(
+    ctx: &PassContext,
+    pass: &PassFit,
+    optical: &OpticalCalibration,
+) -> Result<(Option<AttitudeFit>, SunTermReport)> {
+    let mut refined = Vec::with_capacity(pass.arcs.len());
+    let mut reports = Vec::with_capacity(pass.arcs.len());
+    for arc in &pass.arcs {
+        let (fit, report) = sun_term::refine(
+            ctx,
+            arc.first,
+            &arc.input,
+            &pass.calibration,
+            &pass.settings,
+            &arc.fit,
+            optical,
+        )?;
+        refined.push(fit);
+        reports.push((report, arc.input.times.len()));
+    }
+    let report = sun_term::combine(&pass.fit, reports);
+    if !refined.iter().all(Option::is_some) {
+        return Ok((None, report));
+    }
+    let fits: Vec<AttitudeFit> = refined.into_iter().flatten().collect();
+    let fit = merged(ctx, &pass.calibration, &pass.settings, &pass.arcs, |p| {
+        let i = pass
+            .arcs
+            .iter()
+            .position(|a| a.first == p.first)
+            .unwrap_or(0);
+        fits[i].clone()
+    })?;
+    Ok((Some(fit), report))
+}
