@@ -49,8 +49,8 @@ pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
 
-use crate::attitude::output::{self as attitude_output, AemHeader};
 use crate::attitude::AttitudeFit;
+use crate::attitude::output::{self as attitude_output, AemHeader};
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::io::paths::{InputPath, OutputPath};

@@ -130,10 +130,10 @@ fn excluded_points(o: &PassOutcome, t: &[f64], columns: std::ops::Range<usize>) 
     let mut points = vec![];
     for c in columns {
         for (k, &tk) in t.iter().enumerate() {
-            if o.ctx.mask.reason(c, k).is_some() {
-                if let Some(v) = value(c, k) {
-                    points.push((tk, v));
-                }
+            if o.ctx.mask.reason(c, k).is_some()
+                && let Some(v) = value(c, k)
+            {
+                points.push((tk, v));
             }
         }
     }

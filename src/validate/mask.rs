@@ -108,7 +108,11 @@ impl ExclusionMask {
 
     /// Leaves out every magnetometer axis of a sample (a reading is used only whole).
     pub fn exclude_mag_sample(&mut self, sample: usize, reason: ExclusionReason) -> bool {
-        (0..3).fold(false, |any, axis| self.exclude(axis, sample, reason) || any)
+        let mut any = false;
+        for axis in 0..3 {
+            any |= self.exclude(axis, sample, reason);
+        }
+        any
     }
 
     /// Why a cell is left out, or `None`.

@@ -155,14 +155,9 @@ pub fn screen(
         .iter()
         .map(|e| e.seconds_since(&t.times[0]))
         .collect();
-    for axis in 0..3 {
-        spikes_and_bursts(
-            axis,
-            &columns[axis].values,
-            &offsets,
-            sc.magnetometer.noise_sigma_nt,
-            &mut mask,
-        );
+    for (axis, column) in columns.iter().take(3).enumerate() {
+        let noise_nt = sc.magnetometer.noise_sigma_nt;
+        spikes_and_bursts(axis, &column.values, &offsets, noise_nt, &mut mask);
     }
     Ok(mask)
 }
