@@ -17,7 +17,8 @@ fn steady(c: &mut Criterion) {
     let names = column_names(&sc);
     let mut group = c.benchmark_group("screen");
     for name in ["steady-2017-10-02", "steady-2017-10-02-faulty"] {
-        let scenario = Scenario::read(&root.join(format!("fixtures/scenarios/{name}.toml"))).unwrap();
+        let scenario =
+            Scenario::read(&root.join(format!("fixtures/scenarios/{name}.toml"))).unwrap();
         let t = simulate(&sc, &scenario).unwrap().telemetry;
         let lines: Vec<u64> = (0..t.times.len() as u64).map(|k| k + 2).collect();
         let source = Source {

@@ -14,7 +14,9 @@
 
 use super::search::fit_attitude;
 use super::windows::stitch;
-use super::{AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, Result};
+use super::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
+use crate::environment::{EnvironmentModel, EnvironmentSample};
+use crate::io::telemetry::Telemetry;
 use crate::spacecraft::Spacecraft;
 
 /// When a pass is fitted as arcs.
@@ -146,9 +148,77 @@ pub fn merge(
     fit
 }
 
-/// True when every arc converged.
-pub fn all_converged(fits: &[&AttitudeFit]) -> bool {
-    fits.iter().all(|f| f.status == FitStatus::Converged)
+/// The pass cut at its gaps of at least `settings.arcs.separate_gap_s` into arcs, each `(first,
+/// input)` with an input of its own (`samples[k]`: the environment at `telemetry.times[k]`).
+pub fn separate(
+    model: &EnvironmentModel<'_>,
+    telemetry: &Telemetry,
+    samples: &[EnvironmentSample],
+    settings: &FitSettings,
+) -> Result<Vec<(usize, AttitudeInput)>> {
+    let t0 = telemetry.times.first().copied();
+    let offsets: Vec<f64> = telemetry
+        .times
+        .iter()
+        .map(|t| t0.map_or(0.0, |t0| t.seconds_since(&t0)))
+        .collect();
+    let a = &settings.arcs;
+    split_at_gaps(&offsets, a.separate_gap_s, a.min_arc_s)
+        .into_iter()
+        .map(|(first, end)| {
+            let rows = telemetry.rows(first, end);
+            let input = AttitudeInput::from_samples(model, &rows, &samples[first..end])?;
+            Ok((first, input))
+        })
+        .collect()
+}
+
+/// The fits of separate arcs (each `(first, input, fit)`) as one fit of the pass.
+pub fn merge_separate(
+    parts: Vec<(usize, &AttitudeInput, AttitudeFit)>,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+) -> Result<AttitudeFit> {
+    if parts.len() == 1 {
+        return Ok(parts.into_iter().next().expect("one part").2);
+    }
+    let inputs: Vec<&AttitudeInput> = parts.iter().map(|p| p.1).collect();
+    let whole = AttitudeInput::joined(&inputs)?;
+    let why = format!(
+        "{} arcs separated by data gaps of {:.0} s or more, each fitted on its own",
+        parts.len(),
+        settings.arcs.separate_gap_s
+    );
+    let ranges = parts
+        .into_iter()
+        .map(|(first, input, fit)| (first, first + input.times.len(), fit))
+        .collect();
+    Ok(merge(&whole, spacecraft, calibration, ranges, &why))
+}
+
+/// The whole fit of a pass whose environment is sampled at its telemetry times: [`fit_attitude`] on
+/// each arc [`separate`] gives, merged.
+pub fn fit_separate(
+    model: &EnvironmentModel<'_>,
+    telemetry: &Telemetry,
+    samples: &[EnvironmentSample],
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+) -> Result<AttitudeFit> {
+    let arcs = separate(model, telemetry, samples, settings)?;
+    let fits = arcs
+        .iter()
+        .map(|(first, input)| {
+            Ok((
+                *first,
+                input,
+                fit_attitude(input, spacecraft, calibration, settings)?,
+            ))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    merge_separate(fits, spacecraft, calibration, settings)
 }
 
 #[cfg(test)]

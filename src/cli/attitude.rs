@@ -2,8 +2,9 @@
 
 use std::path::PathBuf;
 
+use calval::attitude::arcs::fit_separate;
 use calval::attitude::output::{aem, attitude_csv, result_json};
-use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration, fit_attitude};
+use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration};
 use calval::io::paths::OutputPath;
 use calval::io::staging::Staging;
 use calval::pipeline::aem_header;
@@ -58,8 +59,15 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         calibration.bias_nt = b;
     }
     let settings = args.fit.options().apply(FitSettings::default());
-    let fit = fit_attitude(&input, spacecraft, &calibration, &settings)
-        .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
+    let fit = fit_separate(
+        &ctx.environment_model(),
+        &ctx.telemetry,
+        &ctx.env,
+        spacecraft,
+        &calibration,
+        &settings,
+    )
+    .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     let header = aem_header(spacecraft);
     let creation = first.to_iso8601_ms();
     let texts = [

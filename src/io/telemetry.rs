@@ -217,6 +217,17 @@ impl Telemetry {
         self.times.is_empty()
     }
 
+    /// The samples `first..end` (panics when the range is not inside the pass).
+    pub fn rows(&self, first: usize, end: usize) -> Self {
+        Self {
+            times: self.times[first..end].to_vec(),
+            mag_nt: self.mag_nt[first..end].to_vec(),
+            photodiodes: self.photodiodes[first..end].to_vec(),
+            uv: self.uv[first..end].to_vec(),
+            ir: self.ir[first..end].to_vec(),
+        }
+    }
+
     /// Reads a telemetry CSV file (see the module doc for the format).
     pub fn read(path: &Path, columns: &TelemetryColumns) -> Result<Self> {
         Self::read_reporting(path, columns).map(|(t, _)| t)

@@ -6,13 +6,12 @@
 use super::context::PassContext;
 use super::sun_term::{self, SunTermReport};
 use super::{PipelineError, Result, rejection};
-use crate::attitude::arcs::{self, split_at_gaps};
+use crate::attitude::arcs;
 use crate::attitude::{
     AttitudeFit, AttitudeInput, FitOptions, FitSettings, MagCalibration, fit_attitude,
 };
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::calibrate::optical::OpticalCalibration;
-use crate::io::telemetry::Telemetry;
 
 /// One arc of the pass: its samples `first..end`, its input and its fit.
 pub(super) struct ArcFit {
@@ -41,17 +40,6 @@ fn step_error(
     }
 }
 
-/// The samples `first..end` of a telemetry pass.
-fn slice(t: &Telemetry, first: usize, end: usize) -> Telemetry {
-    Telemetry {
-        times: t.times[first..end].to_vec(),
-        mag_nt: t.mag_nt[first..end].to_vec(),
-        photodiodes: t.photodiodes[first..end].to_vec(),
-        uv: t.uv[first..end].to_vec(),
-        ir: t.ir[first..end].to_vec(),
-    }
-}
-
 /// The attitude fit, starting from the magnitude-only calibration, with the joint refinement of bias
 /// and matrix on (the magnitude-only calibration is weak on magnetically stabilised passes, and the
 /// joint one resolves what magnitudes cannot: the rotation part of the sensor matrix).
@@ -74,14 +62,15 @@ pub(super) fn fit_pass(
         joint_calibration: true,
         ..FitSettings::default()
     });
-    let a = &settings.arcs;
-    let ranges = split_at_gaps(&ctx.offsets_s(), a.separate_gap_s, a.min_arc_s);
-    let mut parts = Vec::with_capacity(ranges.len());
-    for &(first, end) in &ranges {
-        let telemetry = slice(&ctx.telemetry, first, end);
-        let mut input =
-            AttitudeInput::from_samples(&ctx.environment_model(), &telemetry, &ctx.env[first..end])
-                .map_err(step_error(ctx, "attitude input"))?;
+    let arcs = arcs::separate(
+        &ctx.environment_model(),
+        &ctx.telemetry,
+        &ctx.env,
+        &settings,
+    )
+    .map_err(step_error(ctx, "attitude input"))?;
+    let mut parts = Vec::with_capacity(arcs.len());
+    for (first, mut input) in arcs {
         let fit = fit_attitude(&input, &ctx.spacecraft, &calibration, &settings)
             .map_err(step_error(ctx, "attitude reconstruction"))?;
         let fit =
@@ -97,14 +86,6 @@ pub(super) fn fit_pass(
     })
 }
 
-fn why(parts: &[ArcFit], settings: &FitSettings) -> String {
-    format!(
-        "{} arcs separated by data gaps of {:.0} s or more, each fitted on its own",
-        parts.len(),
-        settings.arcs.separate_gap_s
-    )
-}
-
 /// The arcs' fits (as `pick` gives them) merged into one fit of the pass.
 fn merged(
     ctx: &PassContext,
@@ -113,22 +94,9 @@ fn merged(
     parts: &[ArcFit],
     pick: impl Fn(&ArcFit) -> AttitudeFit,
 ) -> Result<AttitudeFit> {
-    if let [only] = parts {
-        return Ok(pick(only));
-    }
-    let inputs: Vec<&AttitudeInput> = parts.iter().map(|p| &p.input).collect();
-    let input = AttitudeInput::joined(&inputs).map_err(step_error(ctx, "attitude arcs"))?;
-    let ranges = parts
-        .iter()
-        .map(|p| (p.first, p.first + p.input.times.len(), pick(p)))
-        .collect();
-    Ok(arcs::merge(
-        &input,
-        &ctx.spacecraft,
-        calibration,
-        ranges,
-        &why(parts, settings),
-    ))
+    let fits = parts.iter().map(|p| (p.first, &p.input, pick(p))).collect();
+    arcs::merge_separate(fits, &ctx.spacecraft, calibration, settings)
+        .map_err(step_error(ctx, "attitude arcs"))
 }
 
 /// The Sun term over each arc; the refined fit (the arcs merged) when every arc's converged.
