@@ -4,15 +4,17 @@
 //!   input of its own ([`AttitudeInput`] tabulates the environment over its own span only), so that a
 //!   gap of a day costs no more than its samples: nothing is sampled or propagated across it. The
 //!   caller fits each arc and merges them with [`merge`].
-//! - Across a shorter gap one arc is fitted through it; when that arc does not fit within the noise
-//!   and the pass has gaps of at least [`ArcSettings::split_gap_s`], the pass is fitted as arcs cut at
-//!   those gaps ([`or_arcs`]) before windows are tried.
+//! - Across a shorter gap one arc (or overlapping windows) is fitted through it; when that does not
+//!   fit within the noise and the pass has gaps of at least [`ArcSettings::split_gap_s`], the pass is
+//!   fitted as arcs cut at those gaps ([`or_arcs`]): the data on the two sides of such a gap may not
+//!   belong to one predictable motion.
 //!
-//! Arcs shorter than [`ArcSettings::min_arc_s`] are not cut off: they stay with their neighbour.
+//! Across the shorter gaps, arcs shorter than [`ArcSettings::min_arc_s`] are not cut off: they stay
+//! with their neighbour. Separate arcs are never joined.
 //! The arcs' fits are stitched like windows that do not overlap: the arcs' joint calibrations are
 //! combined by inverse variance, the status is the worst arc's, and `windows` lists the arcs.
 
-use super::search::fit_attitude;
+use super::search::{InitialState, fit_attitude, fit_attitude_from};
 use super::windows::stitch;
 use super::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
@@ -25,7 +27,8 @@ pub struct ArcSettings {
     /// A gap this long or longer always separates arcs, s (default 1800: 30 min, beyond which the
     /// motion of a tumbling nanosatellite is not predictable from the state before it).
     pub separate_gap_s: f64,
-    /// Gaps this long or longer cut the pass into arcs when one arc through them does not fit, s
+    /// Gaps this long or longer cut the pass into arcs when neither one arc through them nor windows
+    /// fit, s
     /// (default 30).
     pub split_gap_s: f64,
     /// Shortest arc fitted on its own, s (default 120).
@@ -145,7 +148,38 @@ pub fn merge(
     let mut fit = stitch(input, spacecraft, calibration, &ranges, fits, reasons);
     fit.statistics.rejected = rejected;
     fit.windowed_because = Some(why.to_owned());
+    fit.arcs = ranges;
     fit
+}
+
+/// A fit cut into arcs (`previous.arcs`) refined with the same or more data: each arc refined from
+/// the state the previous fit gives at its first sample, then merged again.
+pub(super) fn refine_arcs(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    previous: &AttitudeFit,
+) -> Result<AttitudeFit> {
+    let parts = previous
+        .arcs
+        .iter()
+        .map(|&(first, end)| {
+            let sub = input.window(first, end)?;
+            let h = &previous.history[first];
+            let initial = InitialState {
+                q_orb_to_body: crate::frames::from_paper_components(h.q_orb_to_body),
+                w_rel_body_rad_s: h.w_rel_body_deg_s.map(f64::to_radians).into(),
+                rods_t: None,
+            };
+            let total_s = sub.offsets_s().last().copied().unwrap_or(0.0);
+            let fit =
+                fit_attitude_from(&sub, spacecraft, calibration, settings, &initial, total_s)?;
+            Ok((first, end, fit))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let why = previous.windowed_because.clone().unwrap_or_default();
+    Ok(merge(input, spacecraft, calibration, parts, &why))
 }
 
 /// The pass cut at its gaps of at least `settings.arcs.separate_gap_s` into arcs, each `(first,
@@ -162,8 +196,9 @@ pub fn separate(
         .iter()
         .map(|t| t0.map_or(0.0, |t0| t.seconds_since(&t0)))
         .collect();
-    let a = &settings.arcs;
-    split_at_gaps(&offsets, a.separate_gap_s, a.min_arc_s)
+    // Never joined across such a gap, however short an arc: that would tabulate and propagate
+    // across it.
+    split_at_gaps(&offsets, settings.arcs.separate_gap_s, 0.0)
         .into_iter()
         .map(|(first, end)| {
             let rows = telemetry.rows(first, end);

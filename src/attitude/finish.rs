@@ -141,6 +141,7 @@ pub(super) fn assemble(
         search: report,
         windows: vec![],
         windowed_because: None,
+        arcs: vec![],
         motion,
         history,
     })

@@ -219,6 +219,10 @@ pub struct AttitudeFit {
     /// refinement over the same windows can say it again.
     #[serde(skip)]
     pub windowed_because: Option<String>,
+    /// The sample ranges `first..end` of the arcs the pass was cut into at its data gaps and fitted
+    /// separately (empty: not cut), so that a refinement refines each arc again.
+    #[serde(skip)]
+    pub arcs: Vec<(usize, usize)>,
     /// The numbers the paper reports per pass.
     pub motion: MotionAnalysis,
     /// The history, one entry per telemetry sample (written to `attitude.csv`, not to JSON).

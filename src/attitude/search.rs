@@ -417,6 +417,9 @@ pub fn refine_fit(
         w_rel_body_rad_s: Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians),
         rods_t: None,
     };
+    if !previous.arcs.is_empty() {
+        return super::arcs::refine_arcs(input, spacecraft, calibration, settings, previous);
+    }
     if previous.windows.is_empty() {
         let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
         return fit_attitude_from(input, spacecraft, calibration, settings, &initial, total_s);

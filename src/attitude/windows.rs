@@ -81,19 +81,26 @@ pub(super) fn or_windows(
     if single.statistics.chi2_reduced < settings.chi2_converged {
         return Ok(single);
     }
-    if let Some(arcs) = super::arcs::or_arcs(input, spacecraft, calibration, settings, &single)? {
-        return Ok(arcs);
+    let best = if w.enabled && total_s > w.length_s {
+        let why = format!(
+            "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2})",
+            total_s, single.statistics.chi2_reduced, settings.chi2_converged,
+        );
+        // A window whose motion diverges is an outcome of the data, not bad input: the single
+        // arc's fit (not converged) is then the result.
+        match windowed(input, spacecraft, calibration, settings, &why, initial) {
+            Ok(fit) if fit.status == FitStatus::Converged => return Ok(fit),
+            Ok(fit) if fit.statistics.chi2_reduced < single.statistics.chi2_reduced => fit,
+            _ => single,
+        }
+    } else {
+        single
+    };
+    // Neither one arc nor windows through the gaps: arcs cut at them.
+    match super::arcs::or_arcs(input, spacecraft, calibration, settings, &best)? {
+        Some(arcs) if arcs.statistics.chi2_reduced < best.statistics.chi2_reduced => Ok(arcs),
+        _ => Ok(best),
     }
-    if !w.enabled || total_s <= w.length_s {
-        return Ok(single);
-    }
-    let why = format!(
-        "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2})",
-        total_s, single.statistics.chi2_reduced, settings.chi2_converged,
-    );
-    // A window whose motion diverges is an outcome of the data, not bad input: the single arc's
-    // fit (not converged) is then the result.
-    Ok(windowed(input, spacecraft, calibration, settings, &why, initial).unwrap_or(single))
 }
 
 /// The windowed fit of a pass, `why` it is windowed; window 1 by the global search, or from
@@ -355,6 +362,7 @@ pub(super) fn stitch(
         search: first.search,
         windows: reports,
         windowed_because: None,
+        arcs: vec![],
         motion,
         history,
     }

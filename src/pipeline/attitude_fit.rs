@@ -124,7 +124,16 @@ pub(super) fn refine_with_sun(
     if !refined.iter().all(Option::is_some) {
         return Ok((None, report));
     }
-    let fits: Vec<AttitudeFit> = refined.into_iter().flatten().collect();
+    // The refinement starts from the k-sigma rejection's result: its count carries over.
+    let fits: Vec<AttitudeFit> = refined
+        .into_iter()
+        .flatten()
+        .zip(&pass.arcs)
+        .map(|(mut f, arc)| {
+            f.statistics.rejected = arc.fit.statistics.rejected;
+            f
+        })
+        .collect();
     let fit = merged(ctx, &pass.calibration, &pass.settings, &pass.arcs, |p| {
         let i = pass
             .arcs

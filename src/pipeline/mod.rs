@@ -293,9 +293,14 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .or_else(|| latest_before(&history_dir, &start));
     let prior = prior_path.as_deref().map(read_prior).transpose()?;
     progress.step("magnetometer calibration");
-    let magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
+    let mut magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     progress.step("attitude reconstruction");
+    let excluded_before_fit = ctx.mask.count();
     let pass_fit = attitude_fit::fit_pass(&mut ctx, &magcal, &inputs.fit)?;
+    if ctx.mask.count() > excluded_before_fit {
+        // The fit's rejections are left out of the magnitude-only calibration too.
+        magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
+    }
     progress.step("optical calibration");
     let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
     progress.step("attitude reconstruction with the Sun term");

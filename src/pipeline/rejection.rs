@@ -8,7 +8,9 @@ use nalgebra::Matrix3;
 
 use super::context::PassContext;
 use super::{PipelineError, Result};
-use crate::attitude::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, refine_fit};
+use crate::attitude::{
+    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, refine_fit,
+};
 use crate::frames::from_paper_components;
 use crate::validate::mask::ExclusionReason;
 use crate::validate::screen;
@@ -81,7 +83,10 @@ pub fn reject_and_refine(
 ) -> Result<AttitudeFit> {
     let mut rejected = 0;
     for _ in 0..REJECTION_ROUNDS {
-        if fit.history.len() != input.times.len() {
+        // An ambiguous or unobservable fit has no residuals to trust: rejecting what disagrees
+        // with one of its branches would remove the evidence for the other.
+        let judged = matches!(fit.status, FitStatus::Converged | FitStatus::NotConverged);
+        if fit.history.len() != input.times.len() || !judged {
             break;
         }
         let flagged: Vec<usize> = screen::fit_outliers(&residual_norms(ctx, input, &fit, start), 3)

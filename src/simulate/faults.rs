@@ -304,6 +304,15 @@ pub fn inject(
         }
         bursts.push((cols.clone(), first, first + burst_rows - 1));
     }
+    // A run written over a single-cell fault replaces it: the run is what the cell records.
+    let in_run = |&((row, col), _): &(Cell, f64)| {
+        stuck
+            .iter()
+            .chain(&bursts)
+            .any(|(cols, a, b)| cols.contains(&col) && (*a..=*b).contains(&row))
+    };
+    spikes.retain(|c| !in_run(c));
+    saturated.retain(|c| !in_run(c));
     let rows = RowPlan::draw(settings, &t.times, step_s, &mut rng);
     let kept: Vec<usize> = (0..n).filter(|&k| rows.keep[k]).collect();
     let telemetry_out = Telemetry {
@@ -329,12 +338,17 @@ pub fn inject(
             })
             .collect()
     };
+    // Spans by the stamps of their first and last kept rows; a span wholly left out is dropped.
     let spans = |list: &[(Vec<usize>, usize, usize)]| -> Vec<FaultSpan> {
         list.iter()
-            .map(|(cols, first, last)| FaultSpan {
-                columns: cols.iter().map(|&c| names[c].clone()).collect(),
-                start: t.times[*first].to_iso8601_ms(),
-                end: t.times[*last].to_iso8601_ms(),
+            .filter_map(|(cols, first, last)| {
+                let a = (*first..=*last).find(|&k| rows.keep[k])?;
+                let b = (*first..=*last).rev().find(|&k| rows.keep[k])?;
+                Some(FaultSpan {
+                    columns: cols.iter().map(|&c| names[c].clone()).collect(),
+                    start: stamp(a),
+                    end: stamp(b),
+                })
             })
             .collect()
     };
@@ -390,7 +404,7 @@ impl RowPlan {
             offsets: vec![],
         };
         let gap_rows = (settings.gap_s / step_s).round() as usize;
-        if gap_rows > 0 && gap_rows + 20 < n {
+        if gap_rows > 0 && gap_rows.saturating_add(20) < n {
             // Inside the middle of the pass, so that both sides have data.
             let first =
                 rng.random_range(n / 5..(4 * n / 5).saturating_sub(gap_rows).max(n / 5 + 1));

@@ -346,7 +346,7 @@ impl Scenario {
             },
             albedo: check.fraction(&raw.optical.albedo)?,
             albedo_grid: check.albedo_grid(&raw.optical)?,
-            faults: check.faults(&raw.faults)?,
+            faults: check.faults(&raw.faults, *raw.duration_s.get_ref())?,
         })
     }
 }
@@ -399,7 +399,7 @@ impl Checker<'_> {
         }
     }
 
-    fn faults(&self, raw: &RawFaults) -> Result<FaultSettings> {
+    fn faults(&self, raw: &RawFaults, duration_s: f64) -> Result<FaultSettings> {
         let default = FaultSettings::default();
         let optional =
             |v: &Option<Spanned<f64>>, or: f64| v.as_ref().map_or(Ok(or), |v| self.positive(v));
@@ -416,6 +416,15 @@ impl Checker<'_> {
         let gap_s = match &raw.gap_s {
             Some(v) if !(v.get_ref().is_finite() && *v.get_ref() >= 0.0) => {
                 return Err(self.bad(v, format!("must be a length >= 0 s, found {}", v.get_ref())));
+            }
+            Some(v) if *v.get_ref() >= 0.5 * duration_s => {
+                return Err(self.bad(
+                    v,
+                    format!(
+                        "must be shorter than half the pass ({duration_s} s), found {}",
+                        v.get_ref()
+                    ),
+                ));
             }
             Some(v) => *v.get_ref(),
             None => 0.0,

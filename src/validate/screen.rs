@@ -92,7 +92,13 @@ struct Column {
     unit: &'static str,
     /// Optical: the ADC full scale, counts.
     full_scale_counts: Option<f64>,
+    /// Optical: the declared dark level lies more than [`FLOOR_NOISE_SIGMAS`] noise sigmas above 0,
+    /// so that a reading at or below 0 is not noise about the dark level.
+    dark_clear_of_zero: bool,
 }
+
+/// How many noise sigmas above 0 a dark level must lie for a reading of 0 to count as saturated.
+pub const FLOOR_NOISE_SIGMAS: f64 = 4.0;
 
 fn columns(t: &Telemetry, sc: &Spacecraft) -> Vec<Column> {
     let mag_range = (-MAG_AXIS_ABS_MAX_NT, MAG_AXIS_ABS_MAX_NT);
@@ -102,13 +108,15 @@ fn columns(t: &Telemetry, sc: &Spacecraft) -> Vec<Column> {
             range: mag_range,
             unit: "nT",
             full_scale_counts: None,
+            dark_clear_of_zero: false,
         })
         .collect();
-    let optical = |values: Vec<Option<f64>>, full_scale: f64| Column {
+    let optical = |values: Vec<Option<f64>>, full_scale: f64, dark: f64, noise: f64| Column {
         values,
         range: limits::counts_range(full_scale),
         unit: "counts",
         full_scale_counts: Some(full_scale),
+        dark_clear_of_zero: dark > FLOOR_NOISE_SIGMAS * noise,
     };
     for (p, pd) in sc.photodiodes.iter().enumerate() {
         let values = t
@@ -116,17 +124,33 @@ fn columns(t: &Telemetry, sc: &Spacecraft) -> Vec<Column> {
             .iter()
             .map(|r| r.get(p).copied().flatten())
             .collect();
-        out.push(optical(values, pd.full_scale_counts));
+        out.push(optical(
+            values,
+            pd.full_scale_counts,
+            pd.dark_counts,
+            pd.noise_counts,
+        ));
     }
-    let fs = |s: Option<f64>| s.unwrap_or(crate::spacecraft::DEFAULT_FULL_SCALE_COUNTS);
-    out.push(optical(
-        t.uv.clone(),
-        fs(sc.uv.as_ref().map(|u| u.full_scale_counts)),
-    ));
-    out.push(optical(
-        t.ir.clone(),
-        fs(sc.ir.as_ref().map(|i| i.full_scale_counts)),
-    ));
+    // A column without its sensor in the spacecraft file reads as missing: any levels do.
+    let default_fs = crate::spacecraft::DEFAULT_FULL_SCALE_COUNTS;
+    out.push(match &sc.uv {
+        Some(u) => optical(
+            t.uv.clone(),
+            u.full_scale_counts,
+            u.dark_counts,
+            u.noise_counts,
+        ),
+        None => optical(t.uv.clone(), default_fs, 0.0, 1.0),
+    });
+    out.push(match &sc.ir {
+        Some(i) => optical(
+            t.ir.clone(),
+            i.full_scale_counts,
+            i.space_level_counts,
+            i.noise_counts,
+        ),
+        None => optical(t.ir.clone(), default_fs, 0.0, 1.0),
+    });
     out
 }
 
@@ -142,8 +166,14 @@ pub fn screen(
     for (c, column) in columns.iter().enumerate() {
         out_of_range(c, column, names, source, &mut mask)?;
         if let Some(full_scale) = column.full_scale_counts {
+            // The ADC floor is a saturation only for a sensor whose dark level stands clear of it.
+            let floor = if column.dark_clear_of_zero {
+                0.0
+            } else {
+                f64::NEG_INFINITY
+            };
             for (k, v) in column.values.iter().enumerate() {
-                if v.is_some_and(|v| v <= 0.0 || v >= full_scale) {
+                if v.is_some_and(|v| v <= floor || v >= full_scale) {
                     mask.exclude(c, k, ExclusionReason::Saturated);
                 }
             }
@@ -414,17 +444,31 @@ pub fn magnitude_outliers(residuals_nt: &[Option<f64>], noise_sigma_nt: f64) -> 
 pub const FIT_K: f64 = 5.0;
 
 /// Samples whose whitened residual norm (`dof` components) exceeds [`FIT_K`] times the robust scale of
-/// the norms: 1 for a fit within the noise, else the square root of the median chi2 over the median
-/// of chi2 with `dof` degrees of freedom (Wilson-Hilferty), so that model error does not reject
-/// good samples.
+/// the norms, the larger of the pass's and that of the samples within [`SCALE_HALF_WINDOW`]: 1 for a
+/// fit within the noise, else the square root of the median chi2 over the median of chi2 with `dof`
+/// degrees of freedom (Wilson-Hilferty). An isolated outlier stands out of its neighbours; a stretch
+/// the model does not follow (a window whose motion drifts from the data) does not, and is left to
+/// the fit: rejecting it would hide the model's failure and leave that stretch without data.
 pub fn fit_outliers(norms: &[Option<f64>], dof: usize) -> Vec<usize> {
-    let Some(m) = median(norms.iter().flatten().map(|r| r * r).collect()) else {
-        return vec![];
-    };
     let k = dof.max(1) as f64;
     let chi2_median = k * (1.0 - 2.0 / (9.0 * k)).powi(3);
-    let scale = (m / chi2_median).max(1.0).sqrt();
-    (0..norms.len())
-        .filter(|&k| norms[k].is_some_and(|r| r > FIT_K * scale))
+    let scale_of = |window: &[Option<f64>]| {
+        median(window.iter().flatten().map(|r| r * r).collect())
+            .map(|m| (m / chi2_median).max(1.0).sqrt())
+    };
+    let Some(global) = scale_of(norms) else {
+        return vec![];
+    };
+    let n = norms.len();
+    let mut local = vec![global; n];
+    for start in (0..n).step_by(SCALE_STRIDE) {
+        let centre = (start + SCALE_STRIDE / 2).min(n - 1);
+        let lo = centre.saturating_sub(SCALE_HALF_WINDOW);
+        let hi = (centre + SCALE_HALF_WINDOW + 1).min(n);
+        let scale = scale_of(&norms[lo..hi]).unwrap_or(global).max(global);
+        local[start..(start + SCALE_STRIDE).min(n)].fill(scale);
+    }
+    (0..n)
+        .filter(|&k| norms[k].is_some_and(|r| r > FIT_K * local[k]))
         .collect()
 }
