@@ -232,25 +232,18 @@ pub fn merge_separate(
     Ok(merge(&whole, spacecraft, calibration, ranges, &why))
 }
 
-/// The whole fit of a pass whose environment is sampled at its telemetry times: [`fit_attitude`] on
-/// each arc [`separate`] gives, merged.
+/// The whole fit of a pass from its [`separate`] arcs: [`fit_attitude`] on each, merged.
 pub fn fit_separate(
-    model: &EnvironmentModel<'_>,
-    telemetry: &Telemetry,
-    samples: &[EnvironmentSample],
+    arcs: &[(usize, AttitudeInput)],
     spacecraft: &Spacecraft,
     calibration: &MagCalibration,
     settings: &FitSettings,
 ) -> Result<AttitudeFit> {
-    let arcs = separate(model, telemetry, samples, settings)?;
     let fits = arcs
         .iter()
         .map(|(first, input)| {
-            Ok((
-                *first,
-                input,
-                fit_attitude(input, spacecraft, calibration, settings)?,
-            ))
+            let fit = fit_attitude(input, spacecraft, calibration, settings)?;
+            Ok((*first, input, fit))
         })
         .collect::<Result<Vec<_>>>()?;
     merge_separate(fits, spacecraft, calibration, settings)

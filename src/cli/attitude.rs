@@ -2,9 +2,9 @@
 
 use std::path::PathBuf;
 
-use calval::attitude::arcs::fit_separate;
+use calval::attitude::arcs::{fit_separate, separate};
 use calval::attitude::output::{aem, attitude_csv, result_json};
-use calval::attitude::{AttitudeInput, FitSettings, FitStatus, MagCalibration};
+use calval::attitude::{FitSettings, FitStatus, MagCalibration};
 use calval::io::paths::OutputPath;
 use calval::io::staging::Staging;
 use calval::pipeline::aem_header;
@@ -37,8 +37,20 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
     let outputs = vec![OutputPath::folder("--out", &args.out, &OUTPUT_FILES)];
     let ctx = args.pass.load(vec![], outputs)?;
     let (spacecraft, first) = (&ctx.spacecraft, &ctx.telemetry.times[0]);
-    let input = AttitudeInput::from_samples(&ctx.environment_model(), &ctx.telemetry, &ctx.env)
-        .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
+    let settings = args.fit.options().apply(FitSettings::default());
+    let arcs = separate(
+        &ctx.environment_model(),
+        &ctx.telemetry,
+        &ctx.env,
+        &settings,
+    )
+    .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
+    // The magnitude-only bias from the longest arc (arcs are separated at long data gaps).
+    let input = &arcs
+        .iter()
+        .max_by_key(|(_, a)| a.times.len())
+        .expect("a pass has at least one arc")
+        .1;
     let mut calibration = MagCalibration::uncalibrated(
         spacecraft.magnetometer.dcm_body_to_mag,
         spacecraft.magnetometer.noise_sigma_nt,
@@ -58,16 +70,8 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
         );
         calibration.bias_nt = b;
     }
-    let settings = args.fit.options().apply(FitSettings::default());
-    let fit = fit_separate(
-        &ctx.environment_model(),
-        &ctx.telemetry,
-        &ctx.env,
-        spacecraft,
-        &calibration,
-        &settings,
-    )
-    .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
+    let fit = fit_separate(&arcs, spacecraft, &calibration, &settings)
+        .map_err(|e| CliError(format!("{}: {e}", args.pass.telemetry.display())))?;
     let header = aem_header(spacecraft);
     let creation = first.to_iso8601_ms();
     let texts = [

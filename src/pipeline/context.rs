@@ -99,13 +99,7 @@ pub fn read_tle(
 
 /// The telemetry column names of a spacecraft in the mask's order: mag x, y, z, photodiodes, uv, ir.
 pub fn column_names(sc: &Spacecraft) -> Vec<String> {
-    let c = &sc.columns;
-    c.mag
-        .iter()
-        .chain(&c.photodiodes)
-        .chain([&c.uv, &c.ir])
-        .cloned()
-        .collect()
+    sc.columns.in_mask_order()
 }
 
 /// What a command adds to the reading of a pass: its other inputs and its outputs, checked with the

@@ -176,17 +176,8 @@ pub struct FaultyPass {
     pub log: FaultLog,
 }
 
-/// A cell of the grid: (row, column index in [`columns`] order).
+/// A cell of the grid: (row, column index in `TelemetryColumns::in_mask_order`).
 type Cell = (usize, usize);
-
-/// The column names in the order of [`cell`]: mag x, y, z, photodiodes, uv, ir.
-fn columns(sc: &Spacecraft) -> Vec<String> {
-    let c = &sc.columns;
-    let mut names: Vec<String> = c.mag.to_vec();
-    names.extend(c.photodiodes.iter().cloned());
-    names.extend([c.uv.clone(), c.ir.clone()]);
-    names
-}
 
 fn cell(t: &mut Telemetry, (row, col): Cell) -> &mut Option<f64> {
     let n_pd = t.photodiodes[row].len();
@@ -246,7 +237,7 @@ pub fn inject(
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ EVENT_STREAM);
     let mut t = telemetry.clone();
-    let names = columns(sc);
+    let names = sc.columns.in_mask_order();
     let step_s = t.times[1].seconds_since(&t.times[0]);
     let mut spikes: Vec<(Cell, f64)> = vec![];
     for _ in 0..settings.mag_spikes {

@@ -217,6 +217,17 @@ pub struct TelemetryColumns {
 }
 
 impl TelemetryColumns {
+    /// Every sensor column in the order of the pass's exclusion mask: mag x, y, z, the photodiodes,
+    /// uv, ir (see [`crate::validate::mask`]).
+    pub fn in_mask_order(&self) -> Vec<String> {
+        self.mag
+            .iter()
+            .chain(&self.photodiodes)
+            .chain([&self.uv, &self.ir])
+            .cloned()
+            .collect()
+    }
+
     /// The canonical names: `time,mag_x,mag_y,mag_z,pd1..pdN,uv,ir`.
     pub fn canonical(n_photodiodes: usize) -> Self {
         Self {
