@@ -7,7 +7,8 @@
 //! Per seed: the faulty pass's attitude error is at most twice the clean twin's plus
 //! [`ATTITUDE_SLACK_DEG`], and so are the joint bias and matrix errors (plus [`BIAS_SLACK_NT`] and
 //! [`MATRIX_SLACK`]); it converges whenever the clean twin does; every injected spike and optical
-//! saturation is excluded. Per scenario: false exclusions under 0.1 % of the samples.
+//! saturation is excluded. Per scenario: false exclusions (samples of a sensor without a fault behind
+//! them) under 0.1 % of the samples.
 //!
 //! `CALVAL_CAMPAIGN_SEEDS` (default 20) sets the seeds per scenario: CI runs a fixed 3-seed subset,
 //! README gives the full campaign's figures.
@@ -63,7 +64,8 @@ struct Run {
     samples: usize,
     /// Injected spikes and saturations not excluded.
     missed: Vec<String>,
-    /// Excluded cells with no fault behind them.
+    /// Excluded samples (of one sensor: a magnetometer reading counts once) with no fault behind
+    /// them.
     false_excluded: usize,
     seconds: f64,
 }
@@ -154,7 +156,19 @@ fn compare(truth: &Truth, o: &calval::pipeline::PassOutcome, seconds: f64) -> Ru
                 || in_span(c, t, &faults.noise_bursts)
                 || stamps.contains(t))
         })
-        .count();
+        // Counted per sample of a sensor: the magnetometer's three axes are one reading.
+        .map(|(c, t)| {
+            (
+                if c.starts_with("mag_") {
+                    "magnetometer"
+                } else {
+                    c
+                },
+                *t,
+            )
+        })
+        .collect::<HashSet<_>>()
+        .len();
     let n = o.attitude.history.len();
     Run {
         status: o.attitude.status,

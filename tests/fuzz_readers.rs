@@ -273,9 +273,16 @@ fn config(cases: u32) -> Config {
     }
 }
 
-/// `cases` inputs through `read`; the first failure, shrunk, as the error.
-fn fuzz(name: &str, valid: Vec<u8>, read: fn(&[u8]), cases: u32) -> Result<(), String> {
-    let mut runner = TestRunner::new(config(cases));
+/// `cases` inputs through `read`, drawn from the stream of `batch` (each batch its own inputs);
+/// the first failure, shrunk, as the error.
+fn fuzz(name: &str, valid: Vec<u8>, read: fn(&[u8]), cases: u32, batch: u64) -> Result<(), String> {
+    let mut seed = [0u8; 32];
+    seed[..8].copy_from_slice(&batch.to_le_bytes());
+    let rng = proptest::test_runner::TestRng::from_seed(
+        proptest::test_runner::RngAlgorithm::ChaCha,
+        &seed,
+    );
+    let mut runner = TestRunner::new_with_rng(config(cases), rng);
     runner
         .run(&input(valid), |bytes| timed(&bytes, read))
         .map_err(|e| format!("{name}: {e}"))
@@ -286,7 +293,7 @@ fn every_reader_survives_a_few_fuzzed_inputs() {
     for (name, valid, read) in readers() {
         assert!(!valid.is_empty(), "{name}: no seed file");
         read(&valid);
-        fuzz(name, valid, read, QUICK_CASES).unwrap();
+        fuzz(name, valid, read, QUICK_CASES, 0).unwrap();
     }
 }
 
@@ -313,10 +320,12 @@ fn campaign_of_a_minute_per_reader() {
         .unwrap_or(CAMPAIGN_SECONDS);
     for (name, valid, read) in readers() {
         let started = Instant::now();
-        let mut cases = 0u64;
+        let (mut cases, mut batch) = (0u64, 1u64);
+        // Small batches, each with inputs of its own, so that the minute is kept to within a batch.
         while started.elapsed() < Duration::from_secs(seconds) {
-            fuzz(name, valid.clone(), read, 256).unwrap();
-            cases += 256;
+            fuzz(name, valid.clone(), read, 16, batch).unwrap();
+            cases += 16;
+            batch += 1;
         }
         eprintln!(
             "{name}: {cases} inputs in {:.0} s, no panic, none over {CASE_TIME_LIMIT_S} s",
