@@ -97,6 +97,11 @@ impl Epoch {
             .or_else(|| s.strip_suffix("+00:00"))
             .unwrap_or(s);
         let b = s.as_bytes();
+        if !s.is_ascii() {
+            // Found by the reader fuzzing: a multi-byte character made the fixed-position slices
+            // below panic off a character boundary.
+            return Err(fail("not ASCII"));
+        }
         if b.len() < 19 {
             return Err(fail("too short"));
         }

@@ -23,6 +23,8 @@ use proptest::test_runner::{Config, FileFailurePersistence, TestCaseError, TestR
 
 /// Longest time one input may take to be read (or refused), s.
 const CASE_TIME_LIMIT_S: f64 = 5.0;
+/// Largest fuzzed input, bytes (a telemetry file of about 5 000 rows).
+const MAX_INPUT_BYTES: usize = 1 << 20;
 /// Cases per reader in a plain `cargo test`.
 const QUICK_CASES: u32 = 48;
 /// Default length of the campaign per reader, s.
@@ -153,10 +155,14 @@ fn apply(bytes: &mut Vec<u8>, m: &Mutation) {
                 .iter()
                 .position(|&b| b == b'\n')
                 .map_or(bytes.len(), |i| begin + i + 1);
-            let line = bytes[begin..end].to_vec();
-            for _ in 0..times {
-                bytes.splice(end..end, line.iter().copied());
-            }
+            // One splice of the whole repeated block, kept under MAX_INPUT_BYTES (repeating the
+            // last line, which has no line break, repeats the rest of the file: without the cap a
+            // few such mutations grow the input exponentially and the generator, not the reader,
+            // runs for minutes).
+            let line = &bytes[begin..end];
+            let times = times.min(MAX_INPUT_BYTES / line.len().max(1));
+            let block: Vec<u8> = line.repeat(times);
+            bytes.splice(end..end, block);
         }
         Mutation::Extreme { at, which } => {
             // Replaces the number (digits, '.', '-', 'e') around the position.
@@ -181,6 +187,7 @@ fn input(valid: Vec<u8>) -> impl Strategy<Value = Vec<u8>> {
         let mut bytes = valid.clone();
         for m in &ms {
             apply(&mut bytes, m);
+            bytes.truncate(MAX_INPUT_BYTES);
         }
         bytes
     });
