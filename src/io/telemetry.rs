@@ -217,6 +217,29 @@ impl Telemetry {
         self.times.is_empty()
     }
 
+    /// The value of sample `row` in `column`, columns in the exclusion mask's order (mag x, y, z, the
+    /// photodiodes, uv, ir: [`TelemetryColumns::in_mask_order`]); `None` when missing.
+    pub fn cell(&self, column: usize, row: usize) -> Option<f64> {
+        let n_pd = self.photodiodes[row].len();
+        match column {
+            0..=2 => self.mag_nt[row][column],
+            c if c < 3 + n_pd => self.photodiodes[row][c - 3],
+            c if c == 3 + n_pd => self.uv[row],
+            _ => self.ir[row],
+        }
+    }
+
+    /// As [`Self::cell`], to change the cell.
+    pub fn cell_mut(&mut self, column: usize, row: usize) -> &mut Option<f64> {
+        let n_pd = self.photodiodes[row].len();
+        match column {
+            0..=2 => &mut self.mag_nt[row][column],
+            c if c < 3 + n_pd => &mut self.photodiodes[row][c - 3],
+            c if c == 3 + n_pd => &mut self.uv[row],
+            _ => &mut self.ir[row],
+        }
+    }
+
     /// The samples `first..end` (panics when the range is not inside the pass).
     pub fn rows(&self, first: usize, end: usize) -> Self {
         Self {

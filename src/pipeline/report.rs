@@ -120,18 +120,11 @@ fn summary(o: &PassOutcome) -> Section {
 /// The cells of mask columns `columns` left out of the pass, as points at their raw values.
 fn excluded_points(o: &PassOutcome, t: &[f64], columns: std::ops::Range<usize>) -> Series {
     let raw = &o.ctx.raw_telemetry;
-    let n_pd = raw.photodiodes.first().map_or(0, Vec::len);
-    let value = |c: usize, k: usize| match c {
-        0..=2 => raw.mag_nt[k][c],
-        c if c < 3 + n_pd => raw.photodiodes[k].get(c - 3).copied().flatten(),
-        c if c == 3 + n_pd => raw.uv[k],
-        _ => raw.ir[k],
-    };
     let mut points = vec![];
     for c in columns {
         for (k, &tk) in t.iter().enumerate() {
             if o.ctx.mask.reason(c, k).is_some()
-                && let Some(v) = value(c, k)
+                && let Some(v) = raw.cell(c, k)
             {
                 points.push((tk, v));
             }

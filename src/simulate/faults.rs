@@ -168,8 +168,6 @@ pub struct FaultLog {
 pub struct FaultyPass {
     /// The telemetry as read back (rows left out, stamps shifted, no repeated row).
     pub telemetry: Telemetry,
-    /// For each kept row, its index on the simulated grid.
-    pub grid_rows: Vec<usize>,
     /// Rows (indices into `telemetry`) the file writes twice.
     pub duplicate_rows: Vec<usize>,
     /// What was injected.
@@ -180,13 +178,7 @@ pub struct FaultyPass {
 type Cell = (usize, usize);
 
 fn cell(t: &mut Telemetry, (row, col): Cell) -> &mut Option<f64> {
-    let n_pd = t.photodiodes[row].len();
-    match col {
-        0..=2 => &mut t.mag_nt[row][col],
-        c if c < 3 + n_pd => &mut t.photodiodes[row][c - 3],
-        c if c == 3 + n_pd => &mut t.uv[row],
-        _ => &mut t.ir[row],
-    }
+    t.cell_mut(col, row)
 }
 
 /// The optical columns a sensor of the spacecraft fills, with their full scale and noise, counts.
@@ -227,7 +219,6 @@ pub fn inject(
 ) -> FaultyPass {
     let n = telemetry.times.len();
     let identity = || FaultyPass {
-        grid_rows: (0..telemetry.times.len()).collect(),
         duplicate_rows: vec![],
         log: FaultLog::default(),
         telemetry: telemetry.clone(),
@@ -366,7 +357,6 @@ pub fn inject(
     };
     FaultyPass {
         telemetry: telemetry_out,
-        grid_rows: kept,
         duplicate_rows,
         log,
     }

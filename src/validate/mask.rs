@@ -135,22 +135,13 @@ impl ExclusionMask {
     pub fn apply(&self, telemetry: &Telemetry) -> Telemetry {
         let mut t = telemetry.clone();
         let n_pd = t.photodiodes.first().map_or(0, Vec::len);
+        let columns = self.columns.len().min(5 + n_pd);
         for k in 0..t.times.len().min(self.samples()) {
             if self.mag_excluded(k) {
                 t.mag_nt[k] = [None; 3];
             }
-            for p in 0..n_pd.min(self.columns.len().saturating_sub(5)) {
-                if self.cells[3 + p][k].is_some() {
-                    t.photodiodes[k][p] = None;
-                }
-            }
-            if self.cells.len() >= n_pd + 5 {
-                if self.cells[3 + n_pd][k].is_some() {
-                    t.uv[k] = None;
-                }
-                if self.cells[4 + n_pd][k].is_some() {
-                    t.ir[k] = None;
-                }
+            for c in (3..columns).filter(|&c| self.cells[c][k].is_some()) {
+                *t.cell_mut(c, k) = None;
             }
         }
         t
