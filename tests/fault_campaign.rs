@@ -4,6 +4,13 @@
 //! rows, a shifted stamp, a data gap), seed by seed, each calibrated end to end by the library
 //! (`pipeline::run`).
 //!
+//! The clean twin is the same seed simulated without faults, on the samples the faulty pass kept
+//! (its gap and missing rows left out too: [`SimulatedPass::on_grid_rows`]), so that the campaign
+//! measures what the faulty values cost. What lost samples cost is information, not robustness: on
+//! the 20-minute settling pass a 5-minute gap alone takes the attitude from 0.06 to 0.34 deg on one
+//! seed (1.4 times its reported sigma of 0.24 deg), and the faulty pass is 0.35 deg off; the gaps
+//! themselves are judged against the budgets by `benches/gaps.rs`.
+//!
 //! Per seed: the faulty pass's attitude error is at most twice the clean twin's plus
 //! [`ATTITUDE_SLACK_DEG`], and so are the joint bias and matrix errors (plus [`BIAS_SLACK_NT`] and
 //! [`MATRIX_SLACK`]); it converges whenever the clean twin does; every injected spike and optical
@@ -23,7 +30,7 @@ use std::path::{Path, PathBuf};
 use calval::attitude::{FitOptions, FitStatus};
 use calval::frames::from_paper_components;
 use calval::pipeline::{PipelineInputs, Quiet, run};
-use calval::simulate::{Scenario, Truth, simulate};
+use calval::simulate::{Scenario, SimulatedPass, Truth, simulate};
 use calval::spacecraft::Spacecraft;
 
 /// Attitude error allowance beyond twice the clean twin's, deg (issue 11).
@@ -76,18 +83,20 @@ fn in_span(column: &str, time: &str, spans: &[calval::simulate::faults::FaultSpa
     })
 }
 
-fn calibrate(sc_path: &Path, name: &str, seed: u64) -> Run {
-    let sc = Spacecraft::read_toml(sc_path).unwrap();
+fn simulate_pass(sc: &Spacecraft, name: &str, seed: u64) -> (SimulatedPass, PathBuf) {
     let mut scenario =
         Scenario::read(&root().join(format!("fixtures/scenarios/{name}.toml"))).unwrap();
     scenario.seed = seed;
-    let pass = simulate(&sc, &scenario).unwrap();
+    (simulate(sc, &scenario).unwrap(), scenario.tle)
+}
+
+fn calibrate(sc_path: &Path, sc: &Spacecraft, pass: &SimulatedPass, tle: &Path, tag: &str) -> Run {
     let dir = tempfile::tempdir().unwrap();
-    pass.write(&dir.path().join("pass"), &sc).unwrap();
+    pass.write(&dir.path().join("pass"), sc).unwrap();
     let inputs = PipelineInputs {
         spacecraft: sc_path.to_owned(),
         telemetry: dir.path().join("pass/telemetry.csv"),
-        tle: Some(scenario.tle.clone()),
+        tle: Some(tle.to_owned()),
         prior: None,
         out_dir: dir.path().join("out"),
         history_dir: Some(dir.path().join("history")),
@@ -95,7 +104,7 @@ fn calibrate(sc_path: &Path, name: &str, seed: u64) -> Run {
         max_tle_age_days: 30.0,
     };
     let clock = std::time::Instant::now();
-    let o = run(&inputs, &mut Quiet).unwrap_or_else(|e| panic!("{name} seed {seed}: {e}"));
+    let o = run(&inputs, &mut Quiet).unwrap_or_else(|e| panic!("{tag}: {e}"));
     let seconds = clock.elapsed().as_secs_f64();
     compare(&pass.truth, &o, seconds)
 }
@@ -190,11 +199,18 @@ fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
     println!(
         "scenario | seed | clean err deg | faulty err deg | clean s | faulty s | faulty status | false excl"
     );
+    let sc = Spacecraft::read_toml(&sc_path).unwrap();
     for name in SCENARIOS {
         let (mut false_total, mut samples_total) = (0, 0);
         for seed in seeds() {
-            let clean = calibrate(&sc_path, name, seed);
-            let faulty = calibrate(&sc_path, &format!("{name}-faulty"), seed);
+            let tag = format!("{name} seed {seed}");
+            let (faulty_pass, tle) = simulate_pass(&sc, &format!("{name}-faulty"), seed);
+            // The twin: the same seed without faults, on the samples the faulty pass kept.
+            let twin_pass = simulate_pass(&sc, name, seed)
+                .0
+                .on_grid_rows(&faulty_pass.grid_rows);
+            let clean = calibrate(&sc_path, &sc, &twin_pass, &tle, &tag);
+            let faulty = calibrate(&sc_path, &sc, &faulty_pass, &tle, &tag);
             println!(
                 "{name} | {seed} | {:.4} | {:.4} | {:.1} | {:.1} | {:?} | {}",
                 clean.attitude_rms_deg,
@@ -204,7 +220,6 @@ fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
                 faulty.status,
                 faulty.false_excluded
             );
-            let tag = format!("{name} seed {seed}");
             if faulty.attitude_rms_deg > 2.0 * clean.attitude_rms_deg + ATTITUDE_SLACK_DEG {
                 failures.push(format!(
                     "{tag}: attitude {:.4} deg, clean {:.4}",

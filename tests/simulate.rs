@@ -202,3 +202,44 @@ fn bad_scenario_exits_2_naming_file_line_and_key() {
         assert!(!out.exists());
     }
 }
+
+/// The fault-free twin on a faulty pass's samples (the fault campaign's comparison): the same rows,
+/// the same true values wherever the faults left a cell alone, the stamps the grid gave.
+#[test]
+fn fault_free_twin_on_the_rows_a_faulty_pass_kept() {
+    let (_, clean) = run("fast-tumble-2017-08-19");
+    let (_, faulty) = run("fast-tumble-2017-08-19-faulty");
+    assert!(
+        faulty.grid_rows.len() < clean.grid_rows.len(),
+        "rows left out"
+    );
+    assert_eq!(
+        clean.grid_rows,
+        (0..clean.telemetry.times.len()).collect::<Vec<_>>()
+    );
+    let twin = clean.on_grid_rows(&faulty.grid_rows);
+    assert_eq!(twin.grid_rows, faulty.grid_rows);
+    let (t, f) = (&twin.telemetry, &faulty.telemetry);
+    assert_eq!(t.times.len(), f.times.len());
+    let shifted = faulty.truth.faults.stamp_offsets.len();
+    let same_stamp = t.times.iter().zip(&f.times).filter(|(a, b)| a == b).count();
+    assert_eq!(same_stamp, t.times.len() - shifted);
+    // Every cell the faults left alone reads the same in both.
+    let (mut same, mut present) = (0, 0);
+    for k in 0..t.times.len() {
+        for a in 0..3 {
+            if let (Some(x), Some(y)) = (t.mag_nt[k][a], f.mag_nt[k][a]) {
+                present += 1;
+                same += usize::from(x == y);
+            }
+        }
+    }
+    // The spikes, and at most the three axes of a stuck run (20 samples) and a burst (5 s at 10 Hz).
+    let mag_faults = faulty.truth.faults.mag_spikes.len() + 3 * (20 + 50);
+    assert!(
+        present - same <= mag_faults,
+        "{} of {present} cells differ",
+        present - same
+    );
+    assert!(same > 0);
+}

@@ -16,7 +16,7 @@
 
 use super::search::{InitialState, fit_attitude, fit_attitude_from};
 use super::windows::stitch;
-use super::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
+use super::{AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
 use crate::io::telemetry::Telemetry;
 use crate::spacecraft::Spacecraft;
@@ -112,11 +112,53 @@ pub(super) fn or_arcs(
         .iter()
         .map(|&(first, end)| {
             let sub = input.window(first, end)?;
-            let fit = fit_attitude(&sub, spacecraft, calibration, settings)?;
+            let fit = fit_arc(&sub, spacecraft, calibration, settings, &why, None)?;
             Ok((first, end, fit))
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(Some(merge(input, spacecraft, calibration, parts, &why)))
+}
+
+/// One arc of a pass that one arc (or windows) through its gaps did not fit. An arc longer than a
+/// window is windowed, as the pass was: a single arc over most of a tumbling orbit can reach a
+/// reduced chi-square under the convergence limit and still be off by several of its own sigmas
+/// (seen on the tumbling orbit with a 5-min gap: 0.09 deg from the truth against a sigma of 0.01
+/// deg, where the windows of the same pass without the gap are 0.026 deg off). The single arc is
+/// the fallback when the windows do not converge. From `initial` when given, else by the global
+/// search.
+fn fit_arc(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    why: &str,
+    initial: Option<&InitialState>,
+) -> Result<AttitudeFit> {
+    let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
+    let single = || match initial {
+        Some(state) => fit_attitude_from(input, spacecraft, calibration, settings, state, total_s),
+        None => fit_attitude(input, spacecraft, calibration, settings),
+    };
+    let w = &settings.windows;
+    if !(w.enabled && total_s > w.length_s) {
+        return single();
+    }
+    let why = format!("{why}; an arc of {total_s:.0} s, longer than a window");
+    match super::windows::windowed(input, spacecraft, calibration, settings, &why, initial) {
+        Ok(fit) if fit.status == FitStatus::Converged => Ok(fit),
+        // A window whose motion diverges is an outcome of the data: the single arc is tried.
+        Ok(windowed) => {
+            let one = single()?;
+            Ok(
+                if windowed.statistics.chi2_reduced < one.statistics.chi2_reduced {
+                    windowed
+                } else {
+                    one
+                },
+            )
+        }
+        Err(_) => single(),
+    }
 }
 
 /// The arcs' fits (`first..end` of `input` each) as one fit of `input`.
@@ -161,6 +203,7 @@ pub(super) fn refine_arcs(
     settings: &FitSettings,
     previous: &AttitudeFit,
 ) -> Result<AttitudeFit> {
+    let why = previous.windowed_because.clone().unwrap_or_default();
     let parts = previous
         .arcs
         .iter()
@@ -172,13 +215,17 @@ pub(super) fn refine_arcs(
                 w_rel_body_rad_s: h.w_rel_body_deg_s.map(f64::to_radians).into(),
                 rods_t: None,
             };
-            let total_s = sub.offsets_s().last().copied().unwrap_or(0.0);
-            let fit =
-                fit_attitude_from(&sub, spacecraft, calibration, settings, &initial, total_s)?;
+            let fit = fit_arc(
+                &sub,
+                spacecraft,
+                calibration,
+                settings,
+                &why,
+                Some(&initial),
+            )?;
             Ok((first, end, fit))
         })
         .collect::<Result<Vec<_>>>()?;
-    let why = previous.windowed_because.clone().unwrap_or_default();
     Ok(merge(input, spacecraft, calibration, parts, &why))
 }
 

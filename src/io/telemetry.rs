@@ -251,6 +251,17 @@ impl Telemetry {
         }
     }
 
+    /// The samples `rows` (indices into this pass, in the order given).
+    pub fn select_rows(&self, rows: &[usize]) -> Self {
+        Self {
+            times: rows.iter().map(|&k| self.times[k]).collect(),
+            mag_nt: rows.iter().map(|&k| self.mag_nt[k]).collect(),
+            photodiodes: rows.iter().map(|&k| self.photodiodes[k].clone()).collect(),
+            uv: rows.iter().map(|&k| self.uv[k]).collect(),
+            ir: rows.iter().map(|&k| self.ir[k]).collect(),
+        }
+    }
+
     /// Reads a telemetry CSV file (see the module doc for the format).
     pub fn read(path: &Path, columns: &TelemetryColumns) -> Result<Self> {
         Self::read_reporting(path, columns).map(|(t, _)| t)

@@ -172,6 +172,8 @@ pub struct FaultyPass {
     pub duplicate_rows: Vec<usize>,
     /// What was injected.
     pub log: FaultLog,
+    /// The simulated grid's row behind each row of `telemetry` (rows left out are missing here).
+    pub grid_rows: Vec<usize>,
 }
 
 /// A cell of the grid: (row, column index in `TelemetryColumns::in_mask_order`).
@@ -222,6 +224,7 @@ pub fn inject(
         duplicate_rows: vec![],
         log: FaultLog::default(),
         telemetry: telemetry.clone(),
+        grid_rows: (0..n).collect(),
     };
     if !settings.has_events() || n < 10 {
         return identity();
@@ -297,13 +300,8 @@ pub fn inject(
     saturated.retain(|c| !in_run(c));
     let rows = RowPlan::draw(settings, &t.times, step_s, &mut rng);
     let kept: Vec<usize> = (0..n).filter(|&k| rows.keep[k]).collect();
-    let telemetry_out = Telemetry {
-        times: kept.iter().map(|&k| rows.stamp[k]).collect(),
-        mag_nt: kept.iter().map(|&k| t.mag_nt[k]).collect(),
-        photodiodes: kept.iter().map(|&k| t.photodiodes[k].clone()).collect(),
-        uv: kept.iter().map(|&k| t.uv[k]).collect(),
-        ir: kept.iter().map(|&k| t.ir[k]).collect(),
-    };
+    let mut telemetry_out = t.select_rows(&kept);
+    telemetry_out.times = kept.iter().map(|&k| rows.stamp[k]).collect();
     let mut duplicate_rows: Vec<usize> = (0..settings.duplicate_rows.min(kept.len()))
         .map(|_| rng.random_range(0..kept.len()))
         .collect();
@@ -359,6 +357,7 @@ pub fn inject(
         telemetry: telemetry_out,
         duplicate_rows,
         log,
+        grid_rows: kept,
     }
 }
 

@@ -103,6 +103,9 @@ pub struct SimulatedPass {
     pub tle_warning: Option<String>,
     /// Rows (indices into `telemetry`) that the written file repeats (the duplicate-row fault).
     pub duplicate_rows: Vec<usize>,
+    /// The simulated grid's row behind each row of `telemetry` (all rows unless the fault model
+    /// left some out).
+    pub grid_rows: Vec<usize>,
 }
 
 /// Simulates a pass.
@@ -124,10 +127,31 @@ pub fn simulate(spacecraft: &Spacecraft, scenario: &Scenario) -> Result<Simulate
         truth,
         tle_warning: choice.warning.clone(),
         duplicate_rows: faulty.duplicate_rows,
+        grid_rows: faulty.grid_rows,
     })
 }
 
 impl SimulatedPass {
+    /// This pass on the grid rows `rows` only (in order, each a row of this pass's grid), with the
+    /// same truth: a fault-free pass on the samples a faulty one kept (its `grid_rows`), so that
+    /// what the faults' values cost is told apart from what the lost samples cost.
+    pub fn on_grid_rows(&self, rows: &[usize]) -> Self {
+        let index: std::collections::HashMap<usize, usize> = self
+            .grid_rows
+            .iter()
+            .enumerate()
+            .map(|(k, &g)| (g, k))
+            .collect();
+        let keep: Vec<usize> = rows.iter().filter_map(|g| index.get(g).copied()).collect();
+        Self {
+            telemetry: self.telemetry.select_rows(&keep),
+            truth: self.truth.clone(),
+            tle_warning: self.tle_warning.clone(),
+            duplicate_rows: vec![],
+            grid_rows: keep.iter().map(|&k| self.grid_rows[k]).collect(),
+        }
+    }
+
     /// The telemetry CSV as written, with the repeated rows of the duplicate-row fault.
     pub fn csv(&self, spacecraft: &Spacecraft) -> String {
         let csv = self.telemetry.to_csv_string(&spacecraft.columns);

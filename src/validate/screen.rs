@@ -11,7 +11,8 @@
 //! - `spike`: a magnetometer axis farther than [`SPIKE_K`] local robust scales from the quadratic fit
 //!   of its neighbours (leave-one-out, refitted without the flagged samples).
 //! - `noise_burst`: magnetometer samples in a stretch whose robust scatter about that local fit is
-//!   [`BURST_FACTOR`] times the pass's median scatter.
+//!   [`BURST_FACTOR`] times the axis's median scatter (and that many noise sigmas). Optical bursts
+//!   are left to the optical calibrations' k-sigma rejections (see [`screen`]).
 //!
 //! The magnetometer calibration then adds the magnitudes that disagree with IGRF, and the attitude
 //! fit its residual outliers (see [`super::mask`]).
@@ -95,6 +96,8 @@ struct Column {
     /// Optical: the declared dark level lies more than [`FLOOR_NOISE_SIGMAS`] noise sigmas above 0,
     /// so that a reading at or below 0 is not noise about the dark level.
     dark_clear_of_zero: bool,
+    /// The sensor's noise sigma from the spacecraft file (nT or counts).
+    noise_sigma: f64,
 }
 
 /// How many noise sigmas above 0 a dark level must lie for a reading of 0 to count as saturated.
@@ -109,6 +112,7 @@ fn columns(t: &Telemetry, sc: &Spacecraft) -> Vec<Column> {
             unit: "nT",
             full_scale_counts: None,
             dark_clear_of_zero: false,
+            noise_sigma: sc.magnetometer.noise_sigma_nt,
         })
         .collect();
     let optical = |values: Vec<Option<f64>>, full_scale: f64, dark: f64, noise: f64| Column {
@@ -117,6 +121,7 @@ fn columns(t: &Telemetry, sc: &Spacecraft) -> Vec<Column> {
         unit: "counts",
         full_scale_counts: Some(full_scale),
         dark_clear_of_zero: dark > FLOOR_NOISE_SIGMAS * noise,
+        noise_sigma: noise,
     };
     for (p, pd) in sc.photodiodes.iter().enumerate() {
         let values = t
@@ -185,9 +190,21 @@ pub fn screen(
         .iter()
         .map(|e| e.seconds_since(&t.times[0]))
         .collect();
+    let Some(step_s) = median(offsets.windows(2).map(|w| w[1] - w[0]).collect()) else {
+        return Ok(mask);
+    };
+    // Neighbours farther than the window's span (across a gap) do not take part.
+    let local = LocalFit {
+        offsets_s: &offsets,
+        max_dt_s: 1.5 * SPIKE_HALF_WINDOW as f64 * step_s,
+    };
+    // Optical outputs are left to their calibrations' own rejections: at 1 Hz a photodiode
+    // crossing its cone edge or the IR sensor sweeping the limb departs from any local fit by far
+    // more than its noise over many samples, which a burst test would take for noise (measured:
+    // 3.5 % of a clean rotation-y pass's pd2 and IR samples).
     for (axis, column) in columns.iter().take(3).enumerate() {
-        let noise_nt = sc.magnetometer.noise_sigma_nt;
-        spikes_and_bursts(axis, &column.values, &offsets, noise_nt, &mut mask);
+        spikes(axis, &column.values, &local, column.noise_sigma, &mut mask);
+        bursts(axis, &column.values, &local, column.noise_sigma, &mut mask);
     }
     Ok(mask)
 }
@@ -340,41 +357,59 @@ fn local_scales(residuals: &[Option<f64>]) -> Vec<Option<f64>> {
     out
 }
 
-fn spikes_and_bursts(
+/// The time axis of the leave-one-out local fit.
+struct LocalFit<'a> {
+    offsets_s: &'a [f64],
+    /// Neighbours farther than this from the sample take no part, s.
+    max_dt_s: f64,
+}
+
+impl LocalFit<'_> {
+    /// Each sample's departure from the local fit of its usable neighbours, with whether that fit
+    /// is an extrapolation; `None` where the sample is absent or not `usable`.
+    fn residuals(&self, values: &[Option<f64>], usable: &[bool]) -> Vec<Option<(f64, bool)>> {
+        (0..values.len())
+            .map(|k| {
+                let v = values[k].filter(|_| usable[k])?;
+                predict(k, values, usable, self.offsets_s, self.max_dt_s)
+                    .map(|(p, one_sided)| (v - p, one_sided))
+            })
+            .collect()
+    }
+}
+
+/// The scatter is measured on interpolations only.
+fn interpolated(predicted: &[Option<(f64, bool)>]) -> Vec<Option<f64>> {
+    predicted
+        .iter()
+        .map(|p| p.filter(|p| !p.1).map(|p| p.0))
+        .collect()
+}
+
+/// Magnetometer spikes on one axis: farther from the local fit than [`SPIKE_K`] local robust scales
+/// and [`SPIKE_NOISE_FLOOR`] noise sigmas, refitted without the flagged samples.
+fn spikes(
     axis: usize,
     values: &[Option<f64>],
-    offsets_s: &[f64],
+    local: &LocalFit<'_>,
     noise_sigma: f64,
     mask: &mut ExclusionMask,
 ) {
     let n = values.len();
-    let steps: Vec<f64> = offsets_s.windows(2).map(|w| w[1] - w[0]).collect();
-    let Some(step_s) = median(steps) else {
-        return;
-    };
-    // Neighbours farther than the window's span (across a gap) do not take part.
-    let max_dt_s = 1.5 * SPIKE_HALF_WINDOW as f64 * step_s;
-    let mut usable: Vec<bool> = (0..n)
+    let screened: Vec<bool> = (0..n)
         .map(|k| values[k].is_some() && !mask.mag_excluded(k))
         .collect();
-    let mut residuals: Vec<Option<f64>> = vec![None; n];
+    let mut usable = screened.clone();
     for _pass in 0..3 {
+        // Every screened sample is predicted, flagged ones too, so that a sample can be cleared.
         let predicted: Vec<Option<(f64, bool)>> = (0..n)
             .map(|k| {
-                let v = values[k]?;
-                if mask.mag_excluded(k) {
-                    return None;
-                }
-                predict(k, values, &usable, offsets_s, max_dt_s)
+                let v = values[k].filter(|_| screened[k])?;
+                predict(k, values, &usable, local.offsets_s, local.max_dt_s)
                     .map(|(p, one_sided)| (v - p, one_sided))
             })
             .collect();
-        // The scatter is measured on interpolations only.
-        residuals = predicted
-            .iter()
-            .map(|p| p.filter(|p| !p.1).map(|p| p.0))
-            .collect();
-        let scales = local_scales(&residuals);
+        let scales = local_scales(&interpolated(&predicted));
         let mut changed = false;
         for k in 0..n {
             let (Some((r, one_sided)), Some(s)) = (predicted[k], scales[k]) else {
@@ -392,20 +427,33 @@ fn spikes_and_bursts(
         }
     }
     for k in 0..n {
-        if values[k].is_some() && !usable[k] && !mask.mag_excluded(k) {
+        if screened[k] && !usable[k] {
             mask.exclude(axis, k, ExclusionReason::Spike);
         }
     }
-    // Bursts: stretches whose local scatter (spikes left out) is many times the pass's median.
-    let clean: Vec<Option<f64>> = (0..n).map(|k| residuals[k].filter(|_| usable[k])).collect();
-    let scales = local_scales(&clean);
+}
+
+/// Noise bursts in column `c`: stretches whose local scatter about the local fit (excluded samples
+/// left out) is [`BURST_FACTOR`] times the column's median scatter and its noise sigma.
+fn bursts(
+    c: usize,
+    values: &[Option<f64>],
+    local: &LocalFit<'_>,
+    noise_sigma: f64,
+    mask: &mut ExclusionMask,
+) {
+    let n = values.len();
+    let usable: Vec<bool> = (0..n)
+        .map(|k| values[k].is_some() && mask.reason(c, k).is_none())
+        .collect();
+    let scales = local_scales(&interpolated(&local.residuals(values, &usable)));
     let Some(typical) = median(scales.iter().flatten().copied().collect()) else {
         return;
     };
     let limit = BURST_FACTOR * typical.max(noise_sigma);
     for k in 0..n {
         if scales[k].is_some_and(|s| s > limit) && values[k].is_some() {
-            mask.exclude(axis, k, ExclusionReason::NoiseBurst);
+            mask.exclude(c, k, ExclusionReason::NoiseBurst);
         }
     }
 }
