@@ -99,16 +99,19 @@ fn merged(
         .map_err(step_error(ctx, "attitude arcs"))
 }
 
-/// The Sun term over each arc; the refined fit (the arcs merged) when every arc's converged.
+/// The Sun term over each arc; the refined fit (the arcs merged) when it is used in at least one
+/// arc. An arc without Sun directions to use (in eclipse, or with too few) keeps its
+/// magnetometer-only fit: one arc in the Earth's shadow must not cost the other arcs their Sun term
+/// (seen on two steady contacts a day apart: the second contact 3.4 deg off instead of 0.9 deg).
 pub(super) fn refine_with_sun(
     ctx: &PassContext,
     pass: &PassFit,
     optical: &OpticalCalibration,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
-    let mut refined = Vec::with_capacity(pass.arcs.len());
+    let mut fits = Vec::with_capacity(pass.arcs.len());
     let mut reports = Vec::with_capacity(pass.arcs.len());
     for arc in &pass.arcs {
-        let (fit, report) = sun_term::refine(
+        let (refined, report) = sun_term::refine(
             ctx,
             arc.first,
             &arc.input,
@@ -117,30 +120,24 @@ pub(super) fn refine_with_sun(
             &arc.fit,
             optical,
         )?;
-        refined.push(fit);
+        // The refinement starts from the k-sigma rejection's result: its count carries over.
+        fits.push(refined.map(|mut f| {
+            f.statistics.rejected = arc.fit.statistics.rejected;
+            f
+        }));
         reports.push((report, arc.input.times.len()));
     }
     let report = sun_term::combine(&pass.fit, reports);
-    if !refined.iter().all(Option::is_some) {
+    if fits.iter().all(Option::is_none) {
         return Ok((None, report));
     }
-    // The refinement starts from the k-sigma rejection's result: its count carries over.
-    let fits: Vec<AttitudeFit> = refined
-        .into_iter()
-        .flatten()
-        .zip(&pass.arcs)
-        .map(|(mut f, arc)| {
-            f.statistics.rejected = arc.fit.statistics.rejected;
-            f
-        })
-        .collect();
     let fit = merged(ctx, &pass.calibration, &pass.settings, &pass.arcs, |p| {
         let i = pass
             .arcs
             .iter()
             .position(|a| a.first == p.first)
             .unwrap_or(0);
-        fits[i].clone()
+        fits[i].clone().unwrap_or_else(|| p.fit.clone())
     })?;
     Ok((Some(fit), report))
 }

@@ -29,7 +29,8 @@ pub const MIN_SUN_OBSERVATIONS: usize = 10;
 pub struct SunTermReport {
     /// Sun directions from the calibrated photodiodes offered to the fit.
     pub observations: usize,
-    /// True when the refined fit (with the Sun term) is the pass's attitude.
+    /// True when the refined fit (with the Sun term) is the pass's attitude (in at least one of its
+    /// arcs, for a pass fitted as separate arcs: `reason` names each arc's outcome).
     pub used: bool,
     /// Why it is used or not.
     pub reason: String,
@@ -154,20 +155,24 @@ pub fn refine(
 }
 
 /// One report for a pass fitted as arcs (`reports` with the arcs' sample counts): the Sun term is
-/// used when it is used in every arc; `fit` is the merged magnetometer-only fit.
+/// used when it is used in any arc (`reason` says which); `fit` is the merged magnetometer-only fit.
 pub fn combine(fit: &AttitudeFit, reports: Vec<(SunTermReport, usize)>) -> SunTermReport {
     if reports.len() == 1 {
         return reports.into_iter().next().expect("one report").0;
     }
     let samples: usize = reports.iter().map(|r| r.1).sum();
-    let change = reports
-        .iter()
-        .map(|(r, n)| r.change_rms_deg.map(|c| c * c * *n as f64))
-        .sum::<Option<f64>>()
-        .map(|s| (s / samples.max(1) as f64).sqrt());
+    // An arc that kept its magnetometer-only fit changed by 0.
+    let change = reports.iter().any(|r| r.0.used).then(|| {
+        let sum: f64 = reports
+            .iter()
+            .filter(|r| r.0.used)
+            .map(|(r, n)| r.change_rms_deg.map_or(0.0, |c| c * c * *n as f64))
+            .sum();
+        (sum / samples.max(1) as f64).sqrt()
+    });
     SunTermReport {
         observations: reports.iter().map(|r| r.0.observations).sum(),
-        used: reports.iter().all(|r| r.0.used),
+        used: reports.iter().any(|r| r.0.used),
         reason: reports
             .iter()
             .enumerate()

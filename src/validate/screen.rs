@@ -32,8 +32,19 @@ pub const SPIKE_K: f64 = 10.0;
 pub const SPIKE_NOISE_FLOOR: f64 = 8.0;
 /// Neighbours on each side used by the local fit.
 pub const SPIKE_HALF_WINDOW: usize = 3;
-/// An extrapolated prediction (edge of the pass or of a gap) is trusted this many times less.
-pub const EXTRAPOLATION_FACTOR: f64 = 3.0;
+/// An extrapolated prediction (edge of the pass or of a gap) is trusted this many times less:
+/// measured on the rotation about Y at 1 Hz, the last samples before a gap lie 30 to 60 local
+/// scales from the extrapolation of the samples before them (a spike of 20 000 nT or more still
+/// stands out, and the magnitude test and the fit's rejection stand behind this one).
+pub const EXTRAPOLATION_FACTOR: f64 = 10.0;
+/// A quadratic through neighbours on both sides but fewer than `2 SPIKE_HALF_WINDOW` of them (cells
+/// missing nearby) is trusted this many times less; a line through two or three neighbours is
+/// trusted as little as an extrapolation (measured on the rotation about Y at 1 Hz: a line through
+/// three neighbours 35 local scales from a sample the faults had not touched).
+pub const INCOMPLETE_FACTOR: f64 = 3.0;
+/// Rounds of the spike test: each flags the worst sample of a neighbourhood and clears the
+/// neighbours it spoiled.
+const SPIKE_PASSES: usize = 8;
 /// Samples on each side of the stretch over which the local scatter is measured.
 pub const SCALE_HALF_WINDOW: usize = 30;
 /// The local scatter is measured once per this many samples.
@@ -280,18 +291,40 @@ fn stuck(c: usize, values: &[Option<f64>], mask: &mut ExclusionMask) {
     }
 }
 
+/// What a local prediction stands on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Support {
+    /// A quadratic through all `2 SPIKE_HALF_WINDOW` neighbours.
+    Full,
+    /// A quadratic through neighbours on both sides, some of them missing.
+    Incomplete,
+    /// A line, or neighbours on one side only.
+    Extrapolated,
+}
+
+impl Support {
+    /// How many times larger than a full neighbourhood's its prediction error is allowed to be.
+    fn factor(self) -> f64 {
+        match self {
+            Self::Full => 1.0,
+            Self::Incomplete => INCOMPLETE_FACTOR,
+            Self::Extrapolated => EXTRAPOLATION_FACTOR,
+        }
+    }
+}
+
 /// Leave-one-out prediction of `values[k]` by a quadratic in time through the usable neighbours
 /// within [`SPIKE_HALF_WINDOW`] samples (a line with fewer than four, nothing with fewer than two).
-/// Neighbours farther than `max_dt_s` (across a gap) take no part. The flag says whether the
-/// prediction is an extrapolation (a sample at the edge of the pass or of a gap, with neighbours on
-/// one side only), whose error is larger.
+/// Neighbours farther than `max_dt_s` (across a gap) take no part. With the prediction comes what
+/// it stands on: an incomplete neighbourhood (cells missing nearby), or a line or an extrapolation
+/// (a sample at the edge of the pass or of a gap), errs more than a full one.
 fn predict(
     k: usize,
     values: &[Option<f64>],
     usable: &[bool],
     offsets_s: &[f64],
     max_dt_s: f64,
-) -> Option<(f64, bool)> {
+) -> Option<(f64, Support)> {
     let lo = k.saturating_sub(SPIKE_HALF_WINDOW);
     let hi = (k + SPIKE_HALF_WINDOW + 1).min(values.len());
     let points: Vec<(f64, f64)> = (lo..hi)
@@ -313,7 +346,7 @@ fn predict(
             a += row * row.transpose();
             b += row * *y;
         }
-        return a.lu().solve(&b).map(|c| (c[0], one_sided));
+        return a.lu().solve(&b).map(|c| (c[0], Support::Extrapolated));
     }
     let (mut a, mut b) = (nalgebra::Matrix3::zeros(), nalgebra::Vector3::zeros());
     for (x, y) in &points {
@@ -322,7 +355,14 @@ fn predict(
         a += row * row.transpose();
         b += row * *y;
     }
-    a.lu().solve(&b).map(|c| (c[0], one_sided))
+    let support = if one_sided {
+        Support::Extrapolated
+    } else if points.len() < 2 * SPIKE_HALF_WINDOW {
+        Support::Incomplete
+    } else {
+        Support::Full
+    };
+    a.lu().solve(&b).map(|c| (c[0], support))
 }
 
 fn median(mut v: Vec<f64>) -> Option<f64> {
@@ -367,22 +407,22 @@ struct LocalFit<'a> {
 impl LocalFit<'_> {
     /// Each sample's departure from the local fit of its usable neighbours, with whether that fit
     /// is an extrapolation; `None` where the sample is absent or not `usable`.
-    fn residuals(&self, values: &[Option<f64>], usable: &[bool]) -> Vec<Option<(f64, bool)>> {
+    fn residuals(&self, values: &[Option<f64>], usable: &[bool]) -> Vec<Option<(f64, Support)>> {
         (0..values.len())
             .map(|k| {
                 let v = values[k].filter(|_| usable[k])?;
                 predict(k, values, usable, self.offsets_s, self.max_dt_s)
-                    .map(|(p, one_sided)| (v - p, one_sided))
+                    .map(|(p, support)| (v - p, support))
             })
             .collect()
     }
 }
 
-/// The scatter is measured on interpolations only.
-fn interpolated(predicted: &[Option<(f64, bool)>]) -> Vec<Option<f64>> {
+/// The scatter is measured on the interpolations from full neighbourhoods only.
+fn interpolated(predicted: &[Option<(f64, Support)>]) -> Vec<Option<f64>> {
     predicted
         .iter()
-        .map(|p| p.filter(|p| !p.1).map(|p| p.0))
+        .map(|p| p.filter(|p| p.1 == Support::Full).map(|p| p.0))
         .collect()
 }
 
@@ -400,25 +440,44 @@ fn spikes(
         .map(|k| values[k].is_some() && !mask.mag_excluded(k))
         .collect();
     let mut usable = screened.clone();
-    for _pass in 0..3 {
+    for _pass in 0..SPIKE_PASSES {
         // Every screened sample is predicted, flagged ones too, so that a sample can be cleared.
-        let predicted: Vec<Option<(f64, bool)>> = (0..n)
+        let predicted: Vec<Option<(f64, Support)>> = (0..n)
             .map(|k| {
                 let v = values[k].filter(|_| screened[k])?;
                 predict(k, values, &usable, local.offsets_s, local.max_dt_s)
-                    .map(|(p, one_sided)| (v - p, one_sided))
+                    .map(|(p, support)| (v - p, support))
             })
             .collect();
         let scales = local_scales(&interpolated(&predicted));
+        // Each sample's departure in units of the limit of a full neighbourhood, and the factor
+        // its own prediction's support allows beyond that.
+        let departure: Vec<(f64, f64)> = (0..n)
+            .map(|k| match (predicted[k], scales[k]) {
+                (Some((r, support)), Some(s)) => (
+                    r.abs() / (SPIKE_K * s).max(SPIKE_NOISE_FLOOR * noise_sigma),
+                    support.factor(),
+                ),
+                _ => (0.0, 1.0),
+            })
+            .collect();
         let mut changed = false;
         for k in 0..n {
-            let (Some((r, one_sided)), Some(s)) = (predicted[k], scales[k]) else {
+            if predicted[k].is_none() || scales[k].is_none() {
                 continue;
-            };
-            let widen = if one_sided { EXTRAPOLATION_FACTOR } else { 1.0 };
-            let flagged = r.abs() > widen * (SPIKE_K * s).max(SPIKE_NOISE_FLOOR * noise_sigma);
-            if flagged == usable[k] {
-                usable[k] = !flagged;
+            }
+            let (d, allowed) = departure[k];
+            // A spike spoils its neighbours' predictions too, and departs most itself (its
+            // neighbours see it through their fits' weights): only the sample departing most in its
+            // neighbourhood (among those not yet flagged) is flagged in a round, and its neighbours
+            // are judged again without it.
+            let lo = k.saturating_sub(SPIKE_HALF_WINDOW);
+            let hi = (k + SPIKE_HALF_WINDOW + 1).min(n);
+            let worst = (lo..hi).all(|j| j == k || !usable[j] || departure[j].0 <= d);
+            let flag = d > allowed && worst;
+            let clear = d <= allowed;
+            if (flag && usable[k]) || (clear && !usable[k]) {
+                usable[k] = !usable[k];
                 changed = true;
             }
         }
@@ -519,4 +578,92 @@ pub fn fit_outliers(norms: &[Option<f64>], dof: usize) -> Vec<usize> {
     (0..n)
         .filter(|&k| norms[k].is_some_and(|r| r > FIT_K * local[k]))
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+    use rand_distr::{Distribution, Normal};
+
+    const NOISE_NT: f64 = 100.0;
+
+    /// One axis of a 45 000 nT field turning at `rate_deg_s`, sampled at 1 Hz with 100 nT noise,
+    /// 1 % of the cells missing and a 5-minute gap after sample 300.
+    fn rotating_axis(seed: u64, rate_deg_s: f64, phase: f64) -> (Vec<f64>, Vec<Option<f64>>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let noise = Normal::new(0.0, NOISE_NT).unwrap();
+        let uniform = rand::distr::Uniform::new(0.0, 1.0).unwrap();
+        let mut offsets = vec![];
+        let mut values = vec![];
+        for k in 0..900 {
+            let t = if k < 300 { k as f64 } else { k as f64 + 300.0 };
+            offsets.push(t);
+            let v = 45_000.0 * (rate_deg_s.to_radians() * t + phase).sin() + noise.sample(&mut rng);
+            values.push((uniform.sample(&mut rng) > 0.01).then_some(v));
+        }
+        (offsets, values)
+    }
+
+    fn flagged(offsets: &[f64], values: &[Option<f64>]) -> Vec<usize> {
+        let names = ["mag_x", "mag_y", "mag_z"].map(String::from).to_vec();
+        let mut mask = ExclusionMask::new(names, values.len());
+        let local = LocalFit {
+            offsets_s: offsets,
+            max_dt_s: 1.5 * SPIKE_HALF_WINDOW as f64,
+        };
+        spikes(0, values, &local, NOISE_NT, &mut mask);
+        (0..values.len())
+            .filter(|&k| mask.reason(0, k).is_some())
+            .collect()
+    }
+
+    /// Nothing is flagged on a clean rotation, up to the 12 deg/s of the rotation about Y.
+    #[test]
+    fn a_clean_rotation_has_no_spikes() {
+        for (seed, rate) in [(1, 0.5), (2, 4.0), (3, 12.0)] {
+            let (offsets, values) = rotating_axis(seed, rate, 0.3);
+            assert_eq!(
+                flagged(&offsets, &values),
+                Vec::<usize>::new(),
+                "rate {rate} deg/s"
+            );
+        }
+    }
+
+    /// A spike next to another, one at the edge of the gap and one beside a missing cell are each
+    /// flagged, and their neighbours are not (each round flags the worst of a neighbourhood).
+    #[test]
+    fn spikes_are_flagged_and_their_neighbours_cleared() {
+        let (offsets, mut values) = rotating_axis(4, 12.0, 1.0);
+        let spiked = [100, 101, 299, 500];
+        values[499] = None;
+        for (i, &k) in spiked.iter().enumerate() {
+            let v = values[k].unwrap_or(0.0);
+            values[k] = Some(v + if i % 2 == 0 { 25_000.0 } else { -40_000.0 });
+        }
+        assert_eq!(flagged(&offsets, &values), spiked.to_vec());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(48))]
+        /// Any spike of 20 000..60 000 nT on a rotation of up to 12 deg/s is flagged, and nothing
+        /// else.
+        #[test]
+        fn every_spike_and_nothing_else(
+            seed in 0u64..1000,
+            rate in 0.1f64..12.0,
+            phase in 0.0f64..6.28,
+            at in 0usize..900,
+            size in 20_000.0f64..60_000.0,
+            negative in proptest::bool::ANY,
+        ) {
+            let (offsets, mut values) = rotating_axis(seed, rate, phase);
+            let v = values[at].unwrap_or(0.0);
+            values[at] = Some(v + if negative { -size } else { size });
+            prop_assert_eq!(flagged(&offsets, &values), vec![at]);
+        }
+    }
 }
