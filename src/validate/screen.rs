@@ -655,7 +655,7 @@ mod tests {
         fn every_spike_and_nothing_else(
             seed in 0u64..1000,
             rate in 0.1f64..12.0,
-            phase in 0.0f64..6.28,
+            phase in 0.0f64..std::f64::consts::TAU,
             at in 0usize..900,
             size in 20_000.0f64..60_000.0,
             negative in proptest::bool::ANY,
