@@ -17,8 +17,9 @@
 //! saturation is excluded. Per scenario: false exclusions (samples of a sensor without a fault behind
 //! them) under 0.1 % of the samples.
 //!
-//! `CALVAL_CAMPAIGN_SEEDS` (default 20) sets the seeds per scenario: CI runs a fixed 3-seed subset,
-//! README gives the full campaign's figures.
+//! `CALVAL_CAMPAIGN_SEEDS` (default 20) sets the seeds per scenario: CI runs the fixed seeds
+//! 1001-1002 (`CALVAL_CAMPAIGN_SEEDS=2`), docs/robustness.md gives the full campaign's figures
+//! (README.md the summary).
 //!
 //! ```sh
 //! cargo test --release --test fault_campaign -- --ignored --nocapture
@@ -192,7 +193,7 @@ fn compare(truth: &Truth, o: &calval::pipeline::PassOutcome, seconds: f64) -> Ru
 }
 
 #[test]
-#[ignore = "long: 20 seeds x 5 scenarios, clean and faulty, about 30 minutes in release; CI runs CALVAL_CAMPAIGN_SEEDS=3"]
+#[ignore = "long: 20 seeds x 5 scenarios, clean and faulty, about 40 minutes in release; CI runs CALVAL_CAMPAIGN_SEEDS=2"]
 fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
     let sc_path = root().join("calib/tns0-2/spacecraft.toml");
     let mut failures = vec![];

@@ -1,5 +1,5 @@
 //! The bundled TNS-0 No. 2 description with the dynamics: it loads, its inertia is accepted, and its
-//! rods' hysteresis loss per cycle is the figure README.md reports beside the paper's 1.9e-6 J.
+//! rods' hysteresis loss per cycle is the figure docs/commands.md reports beside the paper's 1.9e-6 J.
 
 use std::path::Path;
 
@@ -20,7 +20,7 @@ fn bundled_rod_set_loss_per_cycle() {
     println!(
         "TNS-0 No. 2 rod set: {loss_j:.3e} J per cycle at {H_CYCLE_A_M} A/m (paper {PAPER_LOSS_J:e} J)"
     );
-    // Same order as the paper's figure; README.md reports 3.0e-6 J.
+    // Same order as the paper's figure; docs/commands.md reports 3.0e-6 J.
     assert!((loss_j - 3.0e-6).abs() < 0.05e-6, "{loss_j:e}");
     assert!(loss_j / PAPER_LOSS_J > 0.5 && loss_j / PAPER_LOSS_J < 2.0);
 }

@@ -1,6 +1,6 @@
 //! `calval bench`: `calibrate` end to end on simulated steady passes of growing length, each in a
 //! child process so that its time and peak memory are its own; shows how the cost grows with the
-//! pass length (the figures in README.md come from here).
+//! pass length (the figures in docs/benchmarks.md come from here).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
