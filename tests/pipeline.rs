@@ -441,3 +441,118 @@ fn without_a_tle_anywhere_calibrate_exits_2_naming_the_spacecraft_file() {
     );
     assert!(!dir.path().join("out").exists(), "no outputs");
 }
+
+/// Rewrites the telemetry CSV at `from` into `to`, each data row through `edit` (cells by header).
+fn rewrite_csv(
+    from: &Path,
+    to: &Path,
+    keep: impl Fn(&str) -> bool,
+    edit: impl Fn(&str, &str) -> String,
+) {
+    let text = std::fs::read_to_string(from).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let kept: Vec<usize> = (0..header.len()).filter(|&i| keep(header[i])).collect();
+    let mut out = kept
+        .iter()
+        .map(|&i| header[i])
+        .collect::<Vec<_>>()
+        .join(",")
+        + "\n";
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let row: Vec<String> = kept.iter().map(|&i| edit(header[i], cells[i])).collect();
+        out += &(row.join(",") + "\n");
+    }
+    std::fs::write(to, out).unwrap();
+}
+
+fn verdicts(result: &serde_json::Value, sensor: &str) -> Vec<String> {
+    result["validation"]["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["sensor"] == sensor)
+        .map(|c| c["verdict"].as_str().unwrap().to_owned())
+        .collect()
+}
+
+/// Issue 11: a pass without UV and IR columns keeps the other sensors' results and says
+/// `insufficient_data` for those two; a dead magnetometer (all zeros) gets its verdicts written with
+/// nothing else judged and nothing in the history. Both exit 1 naming the sensors.
+#[test]
+fn too_little_data_of_a_sensor_is_insufficient_data_and_exit_1_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate_into("fast-tumble-2017-08-19", dir.path());
+    let telemetry = dir.path().join("pass/telemetry.csv");
+
+    let optical_dir = dir.path().join("no-uv-ir");
+    std::fs::create_dir_all(&optical_dir).unwrap();
+    let no_uv_ir = optical_dir.join("telemetry.csv");
+    rewrite_csv(
+        &telemetry,
+        &no_uv_ir,
+        |h| h != "uv" && h != "ir",
+        |_, v| v.to_owned(),
+    );
+    let out = calibrate(&optical_dir, &spacecraft_path(), &no_uv_ir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("uv") && stderr.contains("ir"), "{stderr}");
+    let result = read_result(&optical_dir.join("out"));
+    assert_eq!(verdicts(&result, "uv"), ["insufficient_data"]);
+    assert!(
+        verdicts(&result, "ir")
+            .iter()
+            .all(|v| v == "insufficient_data")
+    );
+    assert_eq!(verdicts(&result, "magnetometer"), ["pass", "pass"]);
+    assert_eq!(result["attitude"]["status"], "converged");
+    let failed: Vec<&str> = result["validation"]["failed"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(failed, ["ir", "uv"]);
+
+    let dead_dir = dir.path().join("dead-magnetometer");
+    std::fs::create_dir_all(&dead_dir).unwrap();
+    let dead = dead_dir.join("telemetry.csv");
+    rewrite_csv(
+        &telemetry,
+        &dead,
+        |_| true,
+        |h, v| {
+            if h.starts_with("mag_") {
+                "0".into()
+            } else {
+                v.to_owned()
+            }
+        },
+    );
+    let out = calibrate(&dead_dir, &spacecraft_path(), &dead);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("magnetometer: insufficient data"),
+        "{stderr}"
+    );
+    let result = read_result(&dead_dir.join("out"));
+    assert!(result["magnetometer"].is_null() && result["attitude"].is_null());
+    assert_eq!(
+        verdicts(&result, "magnetometer"),
+        ["insufficient_data", "insufficient_data"]
+    );
+    assert_eq!(verdicts(&result, "pd1"), ["not_available"]);
+    assert_eq!(
+        result["validation"]["failed"],
+        serde_json::json!(["magnetometer"])
+    );
+    assert!(result["reason"].as_str().unwrap().contains("stuck"));
+    let report = std::fs::read_to_string(dead_dir.join("out/report.html")).unwrap();
+    assert!(report.contains("insufficient data"));
+    assert!(!dead_dir.join("out/attitude.csv").exists());
+    let history = dead_dir.join("history");
+    assert!(!history.exists() || std::fs::read_dir(&history).unwrap().next().is_none());
+}

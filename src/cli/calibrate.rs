@@ -7,7 +7,7 @@ use std::time::Duration;
 use calval::io::paths::{self, InputPath, OutputPath};
 use calval::io::staging::create_folders;
 use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
-use calval::pipeline::{PassOutcome, PipelineInputs, Progress, Quiet, run};
+use calval::pipeline::{PassOutcome, PipelineError, PipelineInputs, Progress, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
 use calval::validate::Verdict;
@@ -44,7 +44,9 @@ impl Progress for Spinner {
     }
 }
 
-fn run_pass(inputs: &PipelineInputs) -> Result<PassOutcome, CliError> {
+/// The pass's outcome; `None` when the pass was judged without an attitude (a dead magnetometer:
+/// its verdicts written, the message shown).
+fn run_pass(inputs: &PipelineInputs) -> Result<Option<PassOutcome>, CliError> {
     let outcome = if std::io::stderr().is_terminal() {
         let bar = ProgressBar::new_spinner();
         bar.set_style(
@@ -58,7 +60,15 @@ fn run_pass(inputs: &PipelineInputs) -> Result<PassOutcome, CliError> {
         outcome
     } else {
         run(inputs, &mut Quiet)
-    }?;
+    };
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(e @ PipelineError::NoMagnetometer { .. }) => {
+            eprintln!("calval: validation failed for: magnetometer: {e}");
+            return Ok(None);
+        }
+        Err(e) => return Err(e.into()),
+    };
     if let Some(w) = &outcome.ctx.tle_warning {
         eprintln!("calval: warning: {w}");
     }
@@ -74,7 +84,7 @@ fn run_pass(inputs: &PipelineInputs) -> Result<PassOutcome, CliError> {
             c.verdict, c.sensor, c.metric, c.threshold
         );
     }
-    Ok(outcome)
+    Ok(Some(outcome))
 }
 
 fn outcome_of(o: &PassOutcome, out: &Path) -> Outcome {
@@ -105,8 +115,10 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
         fit: args.fit.options(),
         max_tle_age_days: args.pass.max_tle_age_days()?,
     };
-    let o = run_pass(&inputs)?;
-    Ok(outcome_of(&o, &args.out))
+    Ok(match run_pass(&inputs)? {
+        Some(o) => outcome_of(&o, &args.out),
+        None => Outcome::ValidationFailed,
+    })
 }
 
 /// The main job on bundled data: simulates the TNS-0 No. 2 steady pass of 2017-10-02 and calibrates
@@ -162,5 +174,5 @@ pub fn demo(out: &Path) -> Result<Outcome, CliError> {
         }
     };
     println!("calval demo: report {}", out.join("report.html").display());
-    Ok(outcome_of(&o, out))
+    Ok(o.map_or(Outcome::ValidationFailed, |o| outcome_of(&o, out)))
 }

@@ -100,6 +100,15 @@ impl Check {
         }
     }
 
+    /// A check that cannot be judged in this pass (`not judged`: what it needs is missing, e.g. the
+    /// attitude of a pass whose magnetometer is dead).
+    pub fn not_judged(sensor: &str, metric: &str, unit: &str) -> Self {
+        Self {
+            verdict: Verdict::NotAvailable,
+            ..Self::insufficient(sensor, metric, unit)
+        }
+    }
+
     /// A check of `values` against a q95 threshold.
     pub fn q95(
         sensor: &str,

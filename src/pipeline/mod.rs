@@ -32,6 +32,7 @@ mod checks;
 mod context;
 mod damping;
 mod magnetometer;
+mod no_magnetometer;
 mod optical;
 mod rejection;
 mod report;
@@ -157,6 +158,18 @@ pub enum PipelineError {
     /// The telemetry cannot be screened sample by sample (a column out of range as a whole).
     #[error(transparent)]
     Screen(#[from] crate::validate::screen::ScreenError),
+    /// The magnetometer has too few valid samples: the pass is judged (`result.json` and
+    /// `report.html` written, the magnetometer `insufficient_data`, nothing else judged), but it has
+    /// no calibration and no attitude. `calibrate` exits 1.
+    #[error("{}: {reason} (result.json and report.html in {})", telemetry.display(), out_dir.display())]
+    NoMagnetometer {
+        /// The telemetry file.
+        telemetry: PathBuf,
+        /// What the screening found.
+        reason: String,
+        /// Where the verdicts went.
+        out_dir: PathBuf,
+    },
 }
 
 /// Result alias of this module.
@@ -228,7 +241,7 @@ pub struct Validation {
     pub checks: Vec<Check>,
     /// `pass` when no check failed.
     pub overall: Verdict,
-    /// Sensors with a failed check.
+    /// Sensors with a failed check (or `insufficient_data`), sorted.
     pub failed: Vec<String>,
 }
 
@@ -286,6 +299,9 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         &options,
     )?;
     let mut quality = quality::check(&ctx.raw_telemetry, &column_names(&ctx.spacecraft));
+    if no_magnetometer::too_few(&ctx) {
+        return Err(no_magnetometer::judge(&ctx, quality, inputs)?);
+    }
     let start = ctx.telemetry.times[0];
     let prior_path = inputs
         .prior
@@ -336,7 +352,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     });
     let history_file = history::next_name(&history_dir, &start);
     let damping = damping::trend(&ctx.spacecraft, &history_dir, Some((&history_file, &doc)));
-    let mut outcome = PassOutcome {
+    let outcome = PassOutcome {
         ctx,
         quality,
         magnetometer: magcal,
@@ -352,7 +368,6 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     };
     progress.step("writing outputs and report");
     write_pass(&outcome, inputs, &doc)?;
-    outcome.validation.failed.sort();
     Ok(outcome)
 }
 
@@ -423,6 +438,7 @@ fn validate(checks: Vec<Check>) -> Validation {
         .filter(|c| matches!(c.verdict, Verdict::Fail | Verdict::InsufficientData))
         .map(|c| c.sensor.clone())
         .collect();
+    failed.sort();
     failed.dedup();
     let overall = if failed.is_empty() {
         Verdict::Pass
