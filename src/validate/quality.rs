@@ -5,18 +5,14 @@ use serde::Serialize;
 
 use crate::io::telemetry::{ReadReport, Telemetry};
 use crate::time::Epoch;
-use crate::validate::mask::{ExcludedCell, ExclusionCount, ExclusionMask};
+use crate::validate::mask::{ExcludedCell, ExclusionCount, ExclusionMask, ExclusionReason};
 
 /// Plausible range of the geomagnetic field magnitude in low Earth orbit plus a magnetometer bias, nT.
 pub const MAG_PLAUSIBLE_NT: (f64, f64) = (5_000.0, 200_000.0);
 /// A step longer than this many median steps is a gap.
 pub const GAP_FACTOR: f64 = 1.5;
-/// Robust z-score (in scaled median absolute deviations) beyond which a sample is an outlier.
-pub const OUTLIER_Z: f64 = 8.0;
 /// A gap longer than this many median steps is also a warning.
 pub const GAP_WARNING_STEPS: f64 = 10.0;
-/// Consecutive identical extreme values that count as saturation.
-pub const SATURATION_RUN: usize = 5;
 
 /// A gap in the sampling.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -42,9 +38,11 @@ pub struct DataQuality {
     pub missing: Vec<(String, usize)>,
     /// Median magnetometer magnitude, nT.
     pub mag_median_nt: Option<f64>,
-    /// Rows whose magnetometer magnitude is an outlier (0-based).
+    /// Rows (0-based) whose magnetometer reading the screening or the magnetometer calibration left
+    /// out as a spike, a burst or a magnitude outlier (from the final mask; see `excluded` for
+    /// every cell and why).
     pub mag_outlier_rows: Vec<usize>,
-    /// Columns with runs of identical extreme values (saturation).
+    /// Columns with cells at 0 or at the ADC full scale (from the final mask: reason `saturated`).
     pub saturated: Vec<String>,
     /// Human-readable warnings (units that look wrong, too few samples, gaps, exclusions, ...).
     pub warnings: Vec<String>,
@@ -62,6 +60,26 @@ impl DataQuality {
     pub fn record_exclusions(&mut self, mask: &ExclusionMask, times: &[Epoch], read: &ReadReport) {
         self.excluded = mask.excluded(times);
         self.excluded_counts = mask.counts();
+        let outlier = |r: Option<ExclusionReason>| {
+            matches!(
+                r,
+                Some(
+                    ExclusionReason::Spike
+                        | ExclusionReason::NoiseBurst
+                        | ExclusionReason::MagnitudeOutlier
+                )
+            )
+        };
+        self.mag_outlier_rows = (0..mask.samples())
+            .filter(|&k| (0..3).any(|a| outlier(mask.reason(a, k))))
+            .collect();
+        self.saturated = self
+            .excluded_counts
+            .iter()
+            .filter(|c| c.reason == ExclusionReason::Saturated)
+            .map(|c| c.column.clone())
+            .collect();
+        self.saturated.dedup();
         self.duplicate_rows = read.duplicate_rows.len();
         if let Some(first) = read.duplicate_rows.first() {
             self.warnings.push(format!(
@@ -108,12 +126,6 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
         .zip(&columns)
         .map(|(n, c)| (n.clone(), c.iter().filter(|v| v.is_none()).count()))
         .collect();
-    let saturated = names
-        .iter()
-        .zip(&columns)
-        .filter(|(_, c)| saturates(c))
-        .map(|(n, _)| n.clone())
-        .collect();
     let magnitudes: Vec<f64> = t
         .mag_nt
         .iter()
@@ -159,8 +171,8 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
         gaps,
         missing,
         mag_median_nt,
-        mag_outlier_rows: outliers(&magnitudes),
-        saturated,
+        mag_outlier_rows: vec![],
+        saturated: vec![],
         warnings,
         duplicate_rows: 0,
         excluded: vec![],
@@ -186,54 +198,6 @@ fn columns(t: &Telemetry) -> Vec<Vec<Option<f64>>> {
 
 fn median(v: &[f64]) -> Option<f64> {
     crate::validate::stats::Quantiles::of(v.iter().copied()).map(|q| q.q50)
-}
-
-/// Rows whose value departs from a running median of 11 samples by more than [`OUTLIER_Z`] scaled MADs
-/// of those departures.
-fn outliers(values: &[f64]) -> Vec<usize> {
-    const HALF: usize = 5;
-    let departures: Vec<f64> = (0..values.len())
-        .map(|k| {
-            let window: Vec<f64> =
-                values[k.saturating_sub(HALF)..(k + HALF + 1).min(values.len())].to_vec();
-            median(&window).map_or(f64::NAN, |m| values[k] - m)
-        })
-        .collect();
-    let abs: Vec<f64> = departures.iter().map(|d| d.abs()).collect();
-    let Some(mad) = median(&abs) else {
-        return vec![];
-    };
-    let scale = (1.4826 * mad).max(1e-9);
-    departures
-        .iter()
-        .enumerate()
-        .filter(|(_, d)| d.abs() > OUTLIER_Z * scale)
-        .map(|(k, _)| k)
-        .collect()
-}
-
-/// True when the column's extreme value repeats [`SATURATION_RUN`] times in a row.
-fn saturates(column: &[Option<f64>]) -> bool {
-    let finite: Vec<f64> = column.iter().flatten().copied().collect();
-    let Some(max) = finite.iter().copied().reduce(f64::max) else {
-        return false;
-    };
-    let min = finite.iter().copied().fold(f64::INFINITY, f64::min);
-    if max - min <= 0.0 {
-        return false;
-    }
-    let mut run = 0;
-    for v in column {
-        run = if v.is_some_and(|x| x >= max) {
-            run + 1
-        } else {
-            0
-        };
-        if run >= SATURATION_RUN {
-            return true;
-        }
-    }
-    false
 }
 
 #[cfg(test)]
@@ -265,7 +229,7 @@ mod tests {
     }
 
     #[test]
-    fn finds_gaps_missing_saturation_and_outliers() {
+    fn finds_gaps_and_missing_cells() {
         let q = check(
             &pass(100, |k| {
                 if k == 50 {
@@ -279,8 +243,6 @@ mod tests {
         assert_eq!(q.gaps.len(), 1);
         assert!((q.gaps[0].length_s - 32.0).abs() < 1e-9);
         assert_eq!(q.missing[4], ("uv".to_owned(), 100));
-        assert_eq!(q.saturated, vec!["pd1".to_owned()]);
-        assert!(q.mag_outlier_rows.contains(&50), "{:?}", q.mag_outlier_rows);
         assert_eq!(q.warnings.len(), 1, "{:?}", q.warnings);
         assert!(
             q.warnings[0].starts_with("data gap of 32 s"),
