@@ -12,7 +12,6 @@ use std::time::Instant;
 
 use calval::attitude::FitStatus;
 use calval::frames::from_paper_components;
-use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, SimulatedPass, simulate};
 use calval::spacecraft::Spacecraft;
@@ -28,16 +27,12 @@ fn calibrate(
 ) -> (f64, FitStatus, usize, f64) {
     let dir = tempfile::tempdir().unwrap();
     pass.write(&dir.path().join("pass"), sc).unwrap();
-    let inputs = PipelineInputs {
-        spacecraft: spacecraft.to_owned(),
-        telemetry: dir.path().join("pass/telemetry.csv"),
-        tle: Some(tle.to_owned()),
-        prior: None,
-        out_dir: dir.path().join("out"),
-        history_dir: Some(dir.path().join("history")),
-        fit: Default::default(),
-        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
-    };
+    let inputs = PipelineInputs::in_folder(
+        spacecraft,
+        &dir.path().join("pass/telemetry.csv"),
+        tle,
+        dir.path(),
+    );
     let clock = Instant::now();
     let o = run(&inputs, &mut Quiet).unwrap();
     let secs = clock.elapsed().as_secs_f64();

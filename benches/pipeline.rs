@@ -4,7 +4,6 @@
 
 use std::path::Path;
 
-use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
@@ -20,16 +19,12 @@ fn two_orbits(c: &mut Criterion) {
         .unwrap()
         .write(&dir.path().join("pass"), &sc)
         .unwrap();
-    let inputs = PipelineInputs {
-        spacecraft,
-        telemetry: dir.path().join("pass/telemetry.csv"),
-        tle: Some(scenario.tle.clone()),
-        prior: None,
-        out_dir: dir.path().join("out"),
-        history_dir: Some(dir.path().join("history")),
-        fit: Default::default(),
-        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
-    };
+    let inputs = PipelineInputs::in_folder(
+        &spacecraft,
+        &dir.path().join("pass/telemetry.csv"),
+        &scenario.tle,
+        dir.path(),
+    );
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(10);
     group.bench_function("steady pass, two orbits at 1 Hz, report included", |b| {

@@ -28,7 +28,7 @@
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
-use calval::attitude::{FitOptions, FitStatus};
+use calval::attitude::FitStatus;
 use calval::frames::from_paper_components;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, SimulatedPass, Truth, simulate};
@@ -94,16 +94,12 @@ fn simulate_pass(sc: &Spacecraft, name: &str, seed: u64) -> (SimulatedPass, Path
 fn calibrate(sc_path: &Path, sc: &Spacecraft, pass: &SimulatedPass, tle: &Path, tag: &str) -> Run {
     let dir = tempfile::tempdir().unwrap();
     pass.write(&dir.path().join("pass"), sc).unwrap();
-    let inputs = PipelineInputs {
-        spacecraft: sc_path.to_owned(),
-        telemetry: dir.path().join("pass/telemetry.csv"),
-        tle: Some(tle.to_owned()),
-        prior: None,
-        out_dir: dir.path().join("out"),
-        history_dir: Some(dir.path().join("history")),
-        fit: FitOptions::default(),
-        max_tle_age_days: 30.0,
-    };
+    let inputs = PipelineInputs::in_folder(
+        sc_path,
+        &dir.path().join("pass/telemetry.csv"),
+        tle,
+        dir.path(),
+    );
     let clock = std::time::Instant::now();
     let o = run(&inputs, &mut Quiet).unwrap_or_else(|e| panic!("{tag}: {e}"));
     let seconds = clock.elapsed().as_secs_f64();

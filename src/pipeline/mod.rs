@@ -197,6 +197,23 @@ pub struct PipelineInputs {
     pub max_tle_age_days: f64,
 }
 
+impl PipelineInputs {
+    /// A pass calibrated with the default options into `dir/out`, its history in `dir/history`
+    /// (the layout of the tests, benchmarks and campaigns).
+    pub fn in_folder(spacecraft: &Path, telemetry: &Path, tle: &Path, dir: &Path) -> Self {
+        Self {
+            spacecraft: spacecraft.to_owned(),
+            telemetry: telemetry.to_owned(),
+            tle: Some(tle.to_owned()),
+            prior: None,
+            out_dir: dir.join("out"),
+            history_dir: Some(dir.join("history")),
+            fit: Default::default(),
+            max_tle_age_days: crate::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS,
+        }
+    }
+}
+
 /// The files `calibrate` writes into its output folder.
 pub const OUTPUT_FILES: [&str; 5] = [
     "result.json",
@@ -232,6 +249,21 @@ pub struct PassInfoOut {
     pub duration_s: f64,
     /// Rows.
     pub samples: usize,
+}
+
+impl PassInfoOut {
+    /// The summary of a loaded pass.
+    pub fn of(ctx: &PassContext) -> Self {
+        let times = &ctx.telemetry.times;
+        let (first, last) = (times[0], times[times.len() - 1]);
+        Self {
+            spacecraft: ctx.spacecraft.name.clone(),
+            start: first.to_iso8601_ms(),
+            end: last.to_iso8601_ms(),
+            duration_s: last.seconds_since(&first),
+            samples: times.len(),
+        }
+    }
 }
 
 /// Verdicts of the validation.
@@ -489,14 +521,7 @@ pub fn append_to_history(
 }
 
 fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
-    let times = &o.ctx.telemetry.times;
-    let pass = PassInfoOut {
-        spacecraft: o.ctx.spacecraft.name.clone(),
-        start: times[0].to_iso8601_ms(),
-        end: times[times.len() - 1].to_iso8601_ms(),
-        duration_s: times[times.len() - 1].seconds_since(&times[0]),
-        samples: times.len(),
-    };
+    let pass = PassInfoOut::of(&o.ctx);
     let value = serde_json::json!({
         "calval_version": env!("CARGO_PKG_VERSION"),
         "pass": pass,

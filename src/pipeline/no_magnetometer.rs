@@ -85,14 +85,7 @@ pub(super) fn judge(
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let validation = validate(checks(ctx));
     let reason = reason(ctx);
-    let times = &ctx.telemetry.times;
-    let pass = PassInfoOut {
-        spacecraft: ctx.spacecraft.name.clone(),
-        start: times[0].to_iso8601_ms(),
-        end: times[times.len() - 1].to_iso8601_ms(),
-        duration_s: times[times.len() - 1].seconds_since(&times[0]),
-        samples: times.len(),
-    };
+    let pass = PassInfoOut::of(ctx);
     let value = serde_json::json!({
         "calval_version": env!("CARGO_PKG_VERSION"),
         "pass": pass,
