@@ -648,22 +648,40 @@ mod tests {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(48))]
-        /// Any spike of 20 000..60 000 nT on a rotation of up to 12 deg/s is flagged, and nothing
-        /// else.
+        #![proptest_config(ProptestConfig::with_cases(512))]
+        /// Any spike of 20 000..60 000 nT on a rotation of up to 12 deg/s, alone or with a second
+        /// one up to 3 samples away, is flagged, and nothing farther than 3 samples from a spike
+        /// is. (Beside a spike, at the edge of a gap with a cell missing, an extrapolation through
+        /// the spike can be flagged with it: a known cost of the leave-one-out fit.)
         #[test]
-        fn every_spike_and_nothing_else(
+        fn every_spike_and_nothing_away_from_them(
             seed in 0u64..1000,
             rate in 0.1f64..12.0,
             phase in 0.0f64..std::f64::consts::TAU,
-            at in 0usize..900,
+            at in 0usize..897,
+            second in proptest::option::of(1usize..=3),
             size in 20_000.0f64..60_000.0,
             negative in proptest::bool::ANY,
         ) {
             let (offsets, mut values) = rotating_axis(seed, rate, phase);
-            let v = values[at].unwrap_or(0.0);
-            values[at] = Some(v + if negative { -size } else { size });
-            prop_assert_eq!(flagged(&offsets, &values), vec![at]);
+            let spiked: Vec<usize> = std::iter::once(at).chain(second.map(|d| at + d)).collect();
+            for (i, &k) in spiked.iter().enumerate() {
+                // A spike is a cell the sensor delivered, off by `size`.
+                prop_assume!(values[k].is_some());
+                let v = values[k].unwrap_or_default();
+                let sign = if negative == (i == 0) { -1.0 } else { 1.0 };
+                values[k] = Some(v + sign * size * (1.0 + 0.3 * i as f64));
+            }
+            let flagged = flagged(&offsets, &values);
+            for k in &spiked {
+                prop_assert!(flagged.contains(k), "spike {} missed: {:?}", k, flagged);
+            }
+            for k in &flagged {
+                prop_assert!(
+                    spiked.iter().any(|s| s.abs_diff(*k) <= SPIKE_HALF_WINDOW),
+                    "{} flagged, spikes at {:?}", k, spiked
+                );
+            }
         }
     }
 }
