@@ -182,7 +182,7 @@ pub fn merge(
             } else {
                 "windowed"
             };
-            format!("{why}; arc {} ({kind}, {:?})", i + 1, p.2.status)
+            format!("{why}; arc {} ({kind}, {})", i + 1, p.2.status.words())
         })
         .collect();
     let fits: Vec<AttitudeFit> = parts.into_iter().map(|p| p.2).collect();

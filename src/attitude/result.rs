@@ -19,6 +19,26 @@ pub enum FitStatus {
     Unobservable,
 }
 
+impl FitStatus {
+    /// The snake_case name written in the JSON (`converged`, `not_converged`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Converged => "converged",
+            Self::NotConverged => "not_converged",
+            Self::Ambiguous => "ambiguous",
+            Self::Unobservable => "unobservable",
+        }
+    }
+
+    /// The status in words, for the console and the report (`not converged`, ...).
+    pub fn words(self) -> &'static str {
+        match self {
+            Self::NotConverged => "not converged",
+            other => other.name(),
+        }
+    }
+}
+
 /// The fitted initial state with 1-sigma uncertainties.
 #[derive(Debug, Clone, Serialize)]
 pub struct Xi {
@@ -228,4 +248,23 @@ pub struct AttitudeFit {
     /// The history, one entry per telemetry sample (written to `attitude.csv`, not to JSON).
     #[serde(skip)]
     pub history: Vec<AttitudeSample>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FitStatus;
+
+    #[test]
+    fn status_names_are_the_json_ones_and_words_have_no_type_names() {
+        for s in [
+            FitStatus::Converged,
+            FitStatus::NotConverged,
+            FitStatus::Ambiguous,
+            FitStatus::Unobservable,
+        ] {
+            let json = serde_json::to_value(s).unwrap();
+            assert_eq!(json.as_str(), Some(s.name()));
+            assert_eq!(s.words(), s.name().replace('_', " "));
+        }
+    }
 }

@@ -85,8 +85,8 @@ pub fn run(args: &AttitudeArgs) -> Result<Outcome, CliError> {
     }
     staging.commit()?.finish();
     eprintln!(
-        "calval attitude: {:?}, residual rms {:.3} deg, {} of {} starts at the best minimum; written to {}",
-        fit.status,
+        "calval attitude: {}, residual rms {:.3} deg, {} of {} starts at the best minimum; written to {}",
+        fit.status.words(),
         fit.statistics.residual_rms_deg,
         fit.search.same_minimum,
         fit.search.refined,

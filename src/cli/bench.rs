@@ -54,11 +54,11 @@ fn child(telemetry: &Path) -> Result<Outcome, CliError> {
     let start = Instant::now();
     let o = run(&inputs, &mut Quiet)?;
     println!(
-        "{} {:.3} {} {:?}",
+        "{} {:.3} {} {}",
         o.ctx.telemetry.times.len(),
         start.elapsed().as_secs_f64(),
         peak_rss_kb().unwrap_or(0),
-        o.attitude.status
+        o.attitude.status.name()
     );
     Ok(Outcome::Success)
 }

@@ -19,7 +19,7 @@ use super::context::PassContext;
 use crate::attitude::AttitudeFit;
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::frames::from_paper_components;
-use crate::validate::{Quantiles, Verdict};
+use crate::validate::{Quantiles, Verdict, stats_words, threshold_words};
 
 /// Fixed part of the direction threshold, deg.
 pub const DIRECTION_BASE_DEG: f64 = 1.0;
@@ -128,6 +128,25 @@ impl Check {
             threshold_source: threshold.source,
         }
     }
+
+    /// The check in one line of words, the same on the console and in the report (without the
+    /// verdict): `magnetometer direction residual: q95 0.310 deg (threshold q95 <= 1.200 deg)`, see
+    /// [`stats_words`] and [`threshold_words`];
+    /// with `q50` and `max` when `full`.
+    pub fn words(&self, full: bool) -> String {
+        format!(
+            "{} {}: {} ({})",
+            self.sensor,
+            self.metric,
+            stats_words(self.stats.as_ref(), &self.unit, full),
+            threshold_words(
+                self.verdict,
+                self.threshold,
+                &self.unit,
+                self.stats.is_some_and(|q| q.n == 1)
+            )
+        )
+    }
 }
 
 /// Per-sample magnetometer residuals of the fitted attitude, for the checks and the report.
@@ -215,7 +234,7 @@ pub fn attitude_check(ctx: &PassContext, fit: &AttitudeFit) -> Check {
     };
     Check {
         sensor: "attitude".into(),
-        metric: format!("fit status {:?}, reduced chi2", fit.status),
+        metric: format!("fit status {}, reduced chi2", fit.status.words()),
         unit: "1".into(),
         stats,
         threshold: limit.unwrap_or(f64::NAN),

@@ -375,10 +375,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     doc.attitude = Some(PassAttitude {
-        status: serde_json::to_value(attitude.status)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_owned))
-            .unwrap_or_default(),
+        status: attitude.status.name().to_owned(),
         rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
         rate_norm_sigma_deg_s: attitude.motion.rate_norm_sigma_deg_s,
     });

@@ -11,7 +11,6 @@ use super::optical::MIN_VALID_SAMPLES;
 use super::{PassInfoOut, PipelineError, PipelineInputs, Result, Validation, validate};
 use crate::io::staging::Staging;
 use crate::report::{Block, Report, Section};
-use crate::validate::Verdict;
 use crate::validate::quality::DataQuality;
 
 /// Valid magnetometer readings (all three axes present after the screening) of the pass.
@@ -118,15 +117,6 @@ pub(super) fn judge(
     })
 }
 
-fn verdict_words(v: Verdict) -> &'static str {
-    match v {
-        Verdict::Pass => "pass",
-        Verdict::Fail => "fail",
-        Verdict::NotAvailable => "not judged",
-        Verdict::InsufficientData => "insufficient data",
-    }
-}
-
 fn report(
     ctx: &PassContext,
     quality: &DataQuality,
@@ -145,13 +135,7 @@ fn report(
         rows: validation
             .checks
             .iter()
-            .map(|c| {
-                vec![
-                    c.sensor.clone(),
-                    c.metric.clone(),
-                    verdict_words(c.verdict).into(),
-                ]
-            })
+            .map(|c| vec![c.sensor.clone(), c.metric.clone(), c.verdict.words().into()])
             .collect(),
     });
     r.sections.push(verdict);

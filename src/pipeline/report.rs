@@ -2,7 +2,6 @@
 
 use super::PassOutcome;
 use crate::report::{Block, Figure, Report, Section, Series};
-use crate::validate::Verdict;
 
 fn fmt(x: f64, decimals: usize) -> String {
     if x.is_finite() {
@@ -39,24 +38,9 @@ pub fn build(o: &PassOutcome) -> Report {
 fn summary(o: &PassOutcome) -> Section {
     let mut s = Section::new("summary", "Summary and verdicts");
     for c in &o.validation.checks {
-        let stats = c.stats.map_or("no data".to_owned(), |q| {
-            format!(
-                "q50 {} q95 {} max {} {}",
-                fmt(q.q50, 3),
-                fmt(q.q95, 3),
-                fmt(q.max, 3),
-                c.unit
-            )
-        });
         s.push(Block::Verdict {
-            label: format!(
-                "{} {}: {stats} (threshold q95 <= {} {})",
-                c.sensor,
-                c.metric,
-                fmt(c.threshold, 3),
-                c.unit
-            ),
-            passed: c.verdict != Verdict::Fail,
+            label: c.words(true),
+            verdict: c.verdict,
         });
     }
     let q = &o.quality;
@@ -194,7 +178,7 @@ fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
         fmt(m.residual_rms_nt.paper, 1),
         "-".into(),
     ]);
-    s.push(Block::Text(format!("Magnitude-only calibration ({}), status {:?}; the paper's bias-only method of eq. (4) beside it. Weakest direction (sensing axes): [{}, {}, {}].", m.method, m.status, fmt(m.weakest_direction[0], 3), fmt(m.weakest_direction[1], 3), fmt(m.weakest_direction[2], 3))));
+    s.push(Block::Text(format!("Magnitude-only calibration ({}), status {}; the paper's bias-only method of eq. (4) beside it. Weakest direction (sensing axes): [{}, {}, {}].", m.method, m.status.words(), fmt(m.weakest_direction[0], 3), fmt(m.weakest_direction[1], 3), fmt(m.weakest_direction[2], 3))));
     s.push(Block::Table {
         header: [
             "estimate",
@@ -312,8 +296,8 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
         ]
     }));
     s.push(Block::Text(format!(
-        "Status {:?}; reduced chi2 {}; residual rms {} deg (q50 {}, q99 {}, max {}); {} of {} refined starts reached the best minimum; attitude 1-sigma mean {} deg.",
-        o.attitude.status, fmt(st.chi2_reduced, 3), fmt(st.residual_rms_deg, 3), fmt(st.residual_q50_deg, 3), fmt(st.residual_q99_deg, 3), fmt(st.residual_max_deg, 3),
+        "Status {}; reduced chi2 {}; residual rms {} deg (q50 {}, q99 {}, max {}); {} of {} refined starts reached the best minimum; attitude 1-sigma mean {} deg.",
+        o.attitude.status.words(), fmt(st.chi2_reduced, 3), fmt(st.residual_rms_deg, 3), fmt(st.residual_q50_deg, 3), fmt(st.residual_q99_deg, 3), fmt(st.residual_max_deg, 3),
         o.attitude.search.same_minimum, o.attitude.search.refined, fmt(st.attitude_sigma_mean_deg, 3)
     )));
     s.push(Block::Table {
@@ -322,9 +306,9 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
     });
     let sun = &o.sun_term;
     s.push(Block::Text(format!(
-        "Sun term: {}. Magnetometer-only fit: {:?}, reduced chi2 {}, residual rms {} deg{}.",
+        "Sun term: {}. Magnetometer-only fit: {}, reduced chi2 {}, residual rms {} deg{}.",
         sun.reason,
-        sun.magnetometer_only_status,
+        sun.magnetometer_only_status.words(),
         fmt(sun.magnetometer_only_chi2_reduced, 3),
         fmt(sun.magnetometer_only_residual_rms_deg, 3),
         sun.change_rms_deg.map_or(String::new(), |d| format!(
@@ -360,7 +344,7 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
                         (i + 1).to_string(),
                         w.used_from.clone(),
                         w.used_to.clone(),
-                        format!("{:?}", w.status),
+                        w.status.words().into(),
                         w.samples.to_string(),
                         fmt(w.chi2_reduced, 3),
                         fmt(w.residual_rms_deg, 3),

@@ -84,8 +84,8 @@ pub fn refine(
     }
     if fit.status != FitStatus::Converged {
         report.reason = format!(
-            "the magnetometer-only fit is {:?}: no refinement from it",
-            fit.status
+            "the magnetometer-only fit is {}: no refinement from it",
+            fit.status.words()
         );
         return Ok((None, report));
     }
@@ -147,8 +147,9 @@ pub fn refine(
         Ok((Some(refined), report))
     } else {
         report.reason = format!(
-            "the fit with the Sun term is {:?} (reduced chi2 {:.2}): the magnetometer-only fit is kept",
-            refined.status, refined.statistics.chi2_reduced
+            "the fit with the Sun term is {} (reduced chi2 {:.2}): the magnetometer-only fit is kept",
+            refined.status.words(),
+            refined.statistics.chi2_reduced
         );
         Ok((None, report))
     }

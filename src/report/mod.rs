@@ -7,6 +7,8 @@ use std::fmt::Write as _;
 
 use thiserror::Error;
 
+use crate::validate::Verdict;
+
 pub use plot::{Figure, Mark, Series};
 
 /// Errors of building a report.
@@ -40,12 +42,13 @@ pub enum Block {
     },
     /// A figure, drawn when the report is rendered.
     Figure(Figure),
-    /// A verdict line: a label and whether it passed.
+    /// A verdict line: a label and its verdict, shown in [`Verdict::words`] with a style of its
+    /// own (pass green, fail red, not judged grey, insufficient data amber).
     Verdict {
         /// What was checked.
         label: String,
-        /// Passed or failed.
-        passed: bool,
+        /// The outcome.
+        verdict: Verdict,
     },
 }
 
@@ -90,7 +93,18 @@ const CSS: &str = "body{font-family:sans-serif;margin:2em auto;max-width:960px;c
 h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
 table{border-collapse:collapse;margin:.8em 0;font-size:.9em}td,th{border:1px solid #bbb;padding:.25em .6em;text-align:right}\
 th{background:#eee}td:first-child,th:first-child{text-align:left}figure{margin:1em 0}figcaption{font-size:.9em;color:#555}\
-.pass{color:#1a7f37;font-weight:bold}.fail{color:#c62828;font-weight:bold}nav a{margin-right:1em}";
+.pass{color:#1a7f37;font-weight:bold}.fail{color:#c62828;font-weight:bold}\
+.not-judged{color:#6e6e6e;font-weight:bold}.insufficient-data{color:#b35c00;font-weight:bold}nav a{margin-right:1em}";
+
+/// The CSS class of a verdict (see [`CSS`]).
+fn verdict_class(v: Verdict) -> &'static str {
+    match v {
+        Verdict::Pass => "pass",
+        Verdict::Fail => "fail",
+        Verdict::NotAvailable => "not-judged",
+        Verdict::InsufficientData => "insufficient-data",
+    }
+}
 
 /// Escapes text for HTML content and attribute values.
 pub fn escape(text: &str) -> String {
@@ -175,15 +189,12 @@ fn render_block(h: &mut String, block: &Block) -> Result<()> {
                 escape(&f.title)
             );
         }
-        Block::Verdict { label, passed } => {
-            let (class, word) = if *passed {
-                ("pass", "PASS")
-            } else {
-                ("fail", "FAIL")
-            };
+        Block::Verdict { label, verdict } => {
             let _ = writeln!(
                 h,
-                "<p><span class=\"{class}\">{word}</span> {}</p>",
+                "<p><span class=\"verdict {}\">{}</span> {}</p>",
+                verdict_class(*verdict),
+                verdict.words().to_uppercase(),
                 escape(label)
             );
         }
@@ -209,7 +220,7 @@ mod tests {
             ))
             .push(Block::Verdict {
                 label: "direction residual".into(),
-                passed: true,
+                verdict: Verdict::Pass,
             });
         let html = Report {
             title: "Pass".into(),
@@ -225,5 +236,40 @@ mod tests {
         for fetch in ["<script", "src=", "href=\"http", "@import", "url("] {
             assert!(!html.contains(fetch), "{fetch}");
         }
+    }
+
+    #[test]
+    fn each_verdict_has_its_words_and_style() {
+        let mut s = Section::new("summary", "Verdicts");
+        for (k, verdict) in [
+            Verdict::Pass,
+            Verdict::Fail,
+            Verdict::NotAvailable,
+            Verdict::InsufficientData,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            s.push(Block::Verdict {
+                label: format!("check {k}"),
+                verdict,
+            });
+        }
+        let html = Report {
+            title: "Pass".into(),
+            sections: vec![s],
+        }
+        .to_html()
+        .unwrap();
+        for line in [
+            "<span class=\"verdict pass\">PASS</span> check 0",
+            "<span class=\"verdict fail\">FAIL</span> check 1",
+            "<span class=\"verdict not-judged\">NOT JUDGED</span> check 2",
+            "<span class=\"verdict insufficient-data\">INSUFFICIENT DATA</span> check 3",
+        ] {
+            assert!(html.contains(line), "{line} in {html}");
+        }
+        assert_eq!(html.matches(">PASS<").count(), 1);
+        assert!(html.contains(".not-judged{") && html.contains(".insufficient-data{"));
     }
 }

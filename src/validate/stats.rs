@@ -67,6 +67,60 @@ impl Verdict {
             None => Verdict::NotAvailable,
         }
     }
+
+    /// The verdict in words, the same on the console and in the report: `pass`, `fail`, `not
+    /// judged`, `insufficient data` (the JSON keeps its snake_case names: `not_available`, ...).
+    pub fn words(self) -> &'static str {
+        match self {
+            Verdict::Pass => "pass",
+            Verdict::Fail => "fail",
+            Verdict::NotAvailable => "not judged",
+            Verdict::InsufficientData => "insufficient data",
+        }
+    }
+}
+
+/// A value with its unit as a person reads it: `81.600 counts`, and no unit for a dimensionless
+/// value (unit `1` or empty); `-` for a value that is not finite.
+pub fn with_unit(value: f64, decimals: usize, unit: &str) -> String {
+    if !value.is_finite() {
+        return "-".into();
+    }
+    match unit {
+        "" | "1" => format!("{value:.decimals$}"),
+        unit => format!("{value:.decimals$} {unit}"),
+    }
+}
+
+/// The statistics of a check in words: `q95 0.970 deg` (with `q50` and `max` when `full`), the
+/// value alone for a single number, `no data` without any.
+pub fn stats_words(stats: Option<&Quantiles>, unit: &str, full: bool) -> String {
+    match stats {
+        None => "no data".into(),
+        Some(q) if q.n == 1 => with_unit(q.q50, 3, unit),
+        Some(q) if full => format!(
+            "q50 {} q95 {} max {}",
+            with_unit(q.q50, 3, ""),
+            with_unit(q.q95, 3, ""),
+            with_unit(q.max, 3, unit)
+        ),
+        Some(q) => format!("q95 {}", with_unit(q.q95, 3, unit)),
+    }
+}
+
+/// The threshold of a check in words: `threshold q95 <= 58.000 counts` (`threshold <= 0.100` for
+/// a check of a single number, `single`); `no threshold` when it has none (NaN); for a check
+/// reported but not judged, `not judged against q95 <= 58.000 counts`.
+pub fn threshold_words(verdict: Verdict, threshold: f64, unit: &str, single: bool) -> String {
+    if !threshold.is_finite() {
+        return "no threshold".into();
+    }
+    let quantity = if single { "" } else { "q95 " };
+    let limit = format!("{quantity}<= {}", with_unit(threshold, 3, unit));
+    match verdict {
+        Verdict::NotAvailable => format!("not judged against {limit}"),
+        _ => format!("threshold {limit}"),
+    }
 }
 
 #[cfg(test)]
@@ -85,6 +139,40 @@ mod tests {
         );
         assert!(Quantiles::of([f64::NAN]).is_none());
         assert_eq!(Verdict::from_q95(None, 1.0), Verdict::NotAvailable);
+    }
+
+    #[test]
+    fn verdicts_and_thresholds_read_as_words() {
+        let words: Vec<&str> = [
+            Verdict::Pass,
+            Verdict::Fail,
+            Verdict::NotAvailable,
+            Verdict::InsufficientData,
+        ]
+        .iter()
+        .map(|v| v.words())
+        .collect();
+        assert_eq!(words, ["pass", "fail", "not judged", "insufficient data"]);
+        // The JSON names are a contract and stay snake_case.
+        let json = serde_json::to_string(&Verdict::NotAvailable).unwrap();
+        assert_eq!(json, "\"not_available\"");
+        assert_eq!(
+            threshold_words(Verdict::Pass, f64::NAN, "1", true),
+            "no threshold"
+        );
+        assert_eq!(
+            threshold_words(Verdict::Fail, 2.0, "1", true),
+            "threshold <= 2.000"
+        );
+        assert_eq!(
+            threshold_words(Verdict::NotAvailable, 58.0, "counts", false),
+            "not judged against q95 <= 58.000 counts"
+        );
+        let one = Quantiles::of([0.97]);
+        assert_eq!(stats_words(one.as_ref(), "1", true), "0.970");
+        let many = Quantiles::of((1..=101).map(f64::from));
+        assert_eq!(stats_words(many.as_ref(), "deg", false), "q95 96.000 deg");
+        assert_eq!(stats_words(None, "deg", false), "no data");
     }
 
     proptest! {

@@ -31,6 +31,15 @@ impl CalibrationStatus {
             Self::NotConverged => "not_converged",
         }
     }
+
+    /// The status in words, for the console and the report (`weakly observable`, ...).
+    pub fn words(&self) -> &'static str {
+        match self {
+            Self::Converged => "converged",
+            Self::WeaklyObservable => "weakly observable",
+            Self::NotConverged => "not converged",
+        }
+    }
 }
 
 /// RMS of the magnitude residuals `|B_cal| - |B_ref|`, nT.
