@@ -110,6 +110,19 @@ fn attitude_rms_error_deg(out: &Path, truth: &serde_json::Value) -> f64 {
 /// Simulates `name`, calibrates it with the bundled spacecraft file and checks it exits 0: the
 /// folder, the truth and `result.json`.
 fn calibrated(name: &str) -> (tempfile::TempDir, serde_json::Value, serde_json::Value) {
+    let (dir, truth, result, _) = calibrated_with_stderr(name);
+    (dir, truth, result)
+}
+
+/// As [`calibrated`], with the command's standard error.
+fn calibrated_with_stderr(
+    name: &str,
+) -> (
+    tempfile::TempDir,
+    serde_json::Value,
+    serde_json::Value,
+    String,
+) {
     let dir = tempfile::tempdir().unwrap();
     let truth = simulate_into(name, dir.path());
     let o = calibrate(
@@ -117,10 +130,83 @@ fn calibrated(name: &str) -> (tempfile::TempDir, serde_json::Value, serde_json::
         &spacecraft_path(),
         &dir.path().join("pass/telemetry.csv"),
     );
-    let stderr = String::from_utf8_lossy(&o.stderr);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(0), "{name}: {stderr}");
     let result = read_result(&dir.path().join("out"));
-    (dir, truth, result)
+    (dir, truth, result, stderr)
+}
+
+/// Rust type names of the verdicts and statuses, which the console and the report never show.
+const TYPE_NAMES: [&str; 7] = [
+    "NotAvailable",
+    "InsufficientData",
+    "WeaklyObservable",
+    "NotConverged",
+    "Converged",
+    "Ambiguous",
+    "Unobservable",
+];
+
+/// Issue 14: one verdict in words on the console and in the report, no `NaN`, no unit `1`, no type
+/// names; the history folder and the prior on the console and in `result.json`.
+fn assert_readable_verdicts(dir: &Path, result: &serde_json::Value, stderr: &str) {
+    for bad in TYPE_NAMES.iter().chain(&["NaN", " 1 (", "threshold NaN"]) {
+        assert!(!stderr.contains(bad), "`{bad}` in: {stderr}");
+    }
+    assert!(stderr.contains("calval: pass: magnetometer direction residual: q95 "));
+    assert!(
+        stderr.contains("calval: attitude converged, outputs in "),
+        "{stderr}"
+    );
+    let history = dir.join("history");
+    assert!(
+        stderr.contains(&format!(
+            "calval: history folder {}: this pass added as ",
+            history.display()
+        )),
+        "{stderr}"
+    );
+    assert!(stderr.contains("calval: prior: none"), "{stderr}");
+    assert_eq!(
+        result["settings"]["history_dir"],
+        history.display().to_string()
+    );
+    assert_eq!(result["settings"]["prior_source"], "none");
+    assert!(result["settings"]["prior"].is_null());
+    // Photodiode checks without the albedo model are reported, not judged: never PASS in the report.
+    let not_judged: Vec<&serde_json::Value> = result["validation"]["checks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["verdict"] == "not_available")
+        .collect();
+    assert!(!not_judged.is_empty());
+    let html = std::fs::read_to_string(dir.join("out/report.html")).unwrap();
+    for c in not_judged {
+        let label = format!(
+            "{} {}:",
+            c["sensor"].as_str().unwrap(),
+            c["metric"].as_str().unwrap()
+        );
+        let line = html
+            .lines()
+            .find(|l| l.contains(&label))
+            .unwrap_or_else(|| panic!("no verdict line for {label}"));
+        assert!(
+            line.contains("class=\"verdict not-judged\">NOT JUDGED<") && !line.contains("PASS"),
+            "{line}"
+        );
+        assert!(
+            stderr.contains(&format!("calval: not judged: {label}")),
+            "{stderr}"
+        );
+    }
+    for bad in TYPE_NAMES.iter().chain(&["NaN", "q95 &lt;= -"]) {
+        assert!(
+            !html.contains(&format!(">{bad}")) && !html.contains(&format!(" {bad} ")),
+            "`{bad}` in the report"
+        );
+    }
 }
 
 /// The joint bias of the fit against the truth's, per axis.
@@ -139,7 +225,8 @@ fn assert_bias_agrees(result: &serde_json::Value, truth: &serde_json::Value) {
 
 #[test]
 fn steady_pass_end_to_end_agrees_with_the_truth() {
-    let (dir, truth, result) = calibrated("steady-2017-10-02");
+    let (dir, truth, result, stderr) = calibrated_with_stderr("steady-2017-10-02");
+    assert_readable_verdicts(dir.path(), &result, &stderr);
     let out = dir.path().join("out");
     assert_eq!(result["validation"]["overall"], "pass");
     assert_eq!(result["attitude"]["status"], "converged");
@@ -550,6 +637,17 @@ fn too_little_data_of_a_sensor_is_insufficient_data_and_exit_1_naming_it() {
         serde_json::json!(["magnetometer"])
     );
     assert!(result["reason"].as_str().unwrap().contains("stuck"));
+    assert!(
+        stderr.contains(&format!(
+            "calval: history folder {}: nothing added",
+            dead_dir.join("history").display()
+        )),
+        "{stderr}"
+    );
+    assert_eq!(
+        result["settings"]["history_dir"],
+        dead_dir.join("history").display().to_string()
+    );
     let report = std::fs::read_to_string(dead_dir.join("out/report.html")).unwrap();
     assert!(report.contains("insufficient data"));
     assert!(!dead_dir.join("out/attitude.csv").exists());

@@ -7,7 +7,9 @@ use std::time::Duration;
 use calval::io::paths::{self, InputPath, OutputPath};
 use calval::io::staging::create_folders;
 use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
-use calval::pipeline::{PassOutcome, PipelineError, PipelineInputs, Progress, Quiet, run};
+use calval::pipeline::{
+    PassOutcome, PipelineError, PipelineInputs, Progress, Quiet, default_history_dir, run,
+};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
 use calval::validate::Verdict;
@@ -44,6 +46,14 @@ impl Progress for Spinner {
     }
 }
 
+/// The history folder of a pass: `--history-dir`, else `history/` beside the spacecraft file.
+fn history_dir(inputs: &PipelineInputs) -> PathBuf {
+    inputs
+        .history_dir
+        .clone()
+        .unwrap_or_else(|| default_history_dir(&inputs.spacecraft))
+}
+
 /// The pass's outcome; `None` when the pass was judged without an attitude (a dead magnetometer:
 /// its verdicts written, the message shown).
 fn run_pass(inputs: &PipelineInputs) -> Result<Option<PassOutcome>, CliError> {
@@ -64,6 +74,10 @@ fn run_pass(inputs: &PipelineInputs) -> Result<Option<PassOutcome>, CliError> {
     let outcome = match outcome {
         Ok(o) => o,
         Err(e @ PipelineError::NoMagnetometer { .. }) => {
+            eprintln!(
+                "calval: history folder {}: nothing added (no calibration without the magnetometer)",
+                history_dir(inputs).display()
+            );
             eprintln!("calval: validation failed for: magnetometer: {e}");
             return Ok(None);
         }
@@ -76,21 +90,30 @@ fn run_pass(inputs: &PipelineInputs) -> Result<Option<PassOutcome>, CliError> {
         eprintln!("calval: warning: {}: {w}", inputs.telemetry.display());
     }
     for c in &outcome.validation.checks {
-        let q95 = c.stats.map_or("no data".to_owned(), |q| {
-            format!("q95 {:.3} {}", q.q95, c.unit)
-        });
-        eprintln!(
-            "calval: {:?}: {} {}: {q95} (threshold {:.3})",
-            c.verdict, c.sensor, c.metric, c.threshold
-        );
+        eprintln!("calval: {}: {}", c.verdict.words(), c.words(false));
     }
+    eprintln!(
+        "calval: history folder {}: this pass added as {}",
+        outcome.history_dir.display(),
+        outcome.history_file.display()
+    );
+    eprintln!("calval: prior: {}", prior_words(&outcome, inputs));
     Ok(Some(outcome))
+}
+
+/// The prior of a pass in words: its file and where it came from, or none.
+fn prior_words(o: &PassOutcome, inputs: &PipelineInputs) -> String {
+    match (&o.prior, &inputs.prior) {
+        (Some(p), Some(_)) => format!("{} (--prior)", p.display()),
+        (Some(p), None) => format!("{} (the latest earlier pass in the history)", p.display()),
+        (None, _) => "none (no earlier pass in the history folder)".into(),
+    }
 }
 
 fn outcome_of(o: &PassOutcome, out: &Path) -> Outcome {
     eprintln!(
-        "calval: {:?}, outputs in {}",
-        o.attitude.status,
+        "calval: attitude {}, outputs in {}",
+        o.attitude.status.words(),
         out.display()
     );
     if o.validation.overall == Verdict::Fail {

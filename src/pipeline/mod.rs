@@ -16,6 +16,8 @@
 //! [`crate::calibrate::magnetometer`]); `attitude` (the fit, see [`crate::attitude`], with `motion`);
 //! `attitude_sun_term` (see [`SunTermReport`]: whether the photodiodes' Sun directions refined the
 //! fit, and the magnetometer-only fit's figures);
+//! `settings.prior` (the prior's file or `null`), `settings.prior_source` (`--prior`, `history` or
+//! `none`) and `settings.history_dir` (the history folder used);
 //! `validation` (`checks`: each `sensor`, `metric`, `unit`, `stats` {`n`, `q50`, `q95`, `max`,
 //! `rms`}, `threshold`, `threshold_source` (see [`ThresholdSource`]), `verdict`; `overall`: `pass` or
 //! `fail`; `failed`: the failing sensors); `history_file`.
@@ -297,6 +299,8 @@ pub struct PassOutcome {
     pub optical_residuals: optical::OpticalResiduals,
     /// Validation.
     pub validation: Validation,
+    /// The history folder: `--history-dir`, else `history/` beside the spacecraft file.
+    pub history_dir: PathBuf,
     /// Where the calibration went in the history.
     pub history_file: PathBuf,
     /// The damping trend over the history, this pass included.
@@ -332,7 +336,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     )?;
     let mut quality = quality::check(&ctx.raw_telemetry, &column_names(&ctx.spacecraft));
     if no_magnetometer::too_few(&ctx) {
-        return Err(no_magnetometer::judge(&ctx, quality, inputs)?);
+        return Err(no_magnetometer::judge(&ctx, quality, inputs, &history_dir)?);
     }
     let start = ctx.telemetry.times[0];
     let prior_path = inputs
@@ -391,6 +395,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         optical,
         optical_residuals,
         validation,
+        history_dir,
         history_file,
         damping,
         prior: prior_path,
@@ -517,6 +522,16 @@ pub fn append_to_history(
     })
 }
 
+/// Where the prior came from (`settings.prior_source` in `result.json`): `--prior`, `history` (the
+/// latest earlier pass in the history folder) or `none`.
+fn prior_source(used: bool, given: bool) -> &'static str {
+    match (used, given) {
+        (true, true) => "--prior",
+        (true, false) => "history",
+        (false, _) => "none",
+    }
+}
+
 fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
     let pass = PassInfoOut::of(&o.ctx);
     let value = serde_json::json!({
@@ -526,6 +541,8 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "tle": { "line": o.ctx.tle_line, "warning": o.ctx.tle_warning },
         "settings": {
             "prior": o.prior.as_ref().map(|p| p.display().to_string()),
+            "prior_source": prior_source(o.prior.is_some(), inputs.prior.is_some()),
+            "history_dir": o.history_dir.display().to_string(),
             "joint_calibration": true,
             "fit_dipole_scale": inputs.fit.dipole_scale,
             "fit_time_offset": inputs.fit.time_offset,

@@ -80,6 +80,7 @@ pub(super) fn judge(
     ctx: &PassContext,
     mut quality: DataQuality,
     inputs: &PipelineInputs,
+    history_dir: &std::path::Path,
 ) -> Result<PipelineError> {
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let validation = validate(checks(ctx));
@@ -90,7 +91,12 @@ pub(super) fn judge(
         "pass": pass,
         "inputs": ctx.inputs,
         "tle": { "line": ctx.tle_line, "warning": ctx.tle_warning },
-        "settings": { "out_dir": inputs.out_dir.display().to_string() },
+        "settings": {
+            "out_dir": inputs.out_dir.display().to_string(),
+            "prior": null,
+            "prior_source": "none",
+            "history_dir": history_dir.display().to_string(),
+        },
         "data_quality": quality,
         "magnetometer": null,
         "attitude": null,
