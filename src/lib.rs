@@ -3,6 +3,7 @@
 #![deny(clippy::float_cmp)]
 
 pub mod attitude;
+pub mod bundled;
 pub mod calibrate;
 pub mod damping;
 pub mod design;

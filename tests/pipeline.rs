@@ -654,3 +654,39 @@ fn too_little_data_of_a_sensor_is_insufficient_data_and_exit_1_naming_it() {
     let history = dead_dir.join("history");
     assert!(!history.exists() || std::fs::read_dir(&history).unwrap().next().is_none());
 }
+
+/// Issue 14: `calval demo` reads only what is compiled into the binary. Run from another folder, it
+/// writes the bundled spacecraft file, element sets and scenario under `--out`/bundled (where the
+/// spacecraft file's relative `[orbit] tle` finds the element sets) and the history into
+/// `--out`/history, and says where on the console.
+#[test]
+fn demo_writes_its_bundled_inputs_and_history_into_its_output_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("demo");
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .current_dir(dir.path())
+        .args(["demo", "--out", "demo"])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stderr}");
+    let spacecraft = out.join("bundled/calib/tns0-2/spacecraft.toml");
+    assert!(spacecraft.is_file() && out.join("bundled/fixtures/tle/iss-2017.tle").is_file());
+    let result = read_result(&out);
+    assert_eq!(
+        result["inputs"][0]["path"],
+        Path::new("demo/bundled/calib/tns0-2/spacecraft.toml")
+            .display()
+            .to_string()
+    );
+    assert_eq!(result["settings"]["history_dir"], "demo/history");
+    assert_eq!(std::fs::read_dir(out.join("history")).unwrap().count(), 1);
+    assert!(
+        stderr.contains("calval: history folder demo/history: this pass added as demo/history/"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("calval: prior: none"), "{stderr}");
+    for bad in TYPE_NAMES.iter().chain(&["NaN"]) {
+        assert!(!stderr.contains(bad), "`{bad}` in: {stderr}");
+    }
+}

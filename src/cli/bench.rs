@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use calval::bundled;
 use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
@@ -35,16 +36,20 @@ fn peak_rss_kb() -> Option<u64> {
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+/// The bundled files' folder of a bench run: `bundled/` in its temporary folder, beside the folder
+/// of each pass.
+fn bundled_root(tmp: &Path) -> PathBuf {
+    tmp.join("bundled")
 }
 
 fn child(telemetry: &Path) -> Result<Outcome, CliError> {
     let dir = telemetry.parent().unwrap_or(Path::new("."));
+    let tmp = dir.parent().unwrap_or(Path::new("."));
     let inputs = PipelineInputs {
-        spacecraft: root().join("calib/tns0-2/spacecraft.toml"),
+        spacecraft: bundled::TNS0_2_SPACECRAFT.path_in(&bundled_root(tmp)),
         telemetry: telemetry.to_owned(),
-        tle: Some(root().join("fixtures/tle/iss-2017.tle")),
+        // The spacecraft file's `[orbit] tle`: the bundled element sets beside it.
+        tle: None,
         prior: None,
         out_dir: dir.join("out"),
         history_dir: Some(dir.join("history")),
@@ -73,8 +78,6 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
             args.hours
         )));
     }
-    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml"))?;
-    let mut scenario = Scenario::read(&root().join("fixtures/scenarios/steady-2017-10-02.toml"))?;
     let mut durations = vec![ORBIT_S, 2.0 * ORBIT_S];
     let mut d = 4.0 * ORBIT_S;
     while d < args.hours * 3600.0 {
@@ -92,6 +95,10 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
             &[],
         )],
     )?;
+    let root = bundled_root(&tmp);
+    bundled::write_tree(&root, &mut Vec::new(), &mut Vec::new())?;
+    let sc = Spacecraft::read_toml(&bundled::TNS0_2_SPACECRAFT.path_in(&root))?;
+    let mut scenario = Scenario::read(&bundled::STEADY_SCENARIO.path_in(&root))?;
     println!("pass_h samples calibrate_s us_per_sample peak_rss_mb status");
     for duration_s in durations {
         scenario.duration_s = duration_s;

@@ -4,7 +4,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use calval::io::paths::{self, InputPath, OutputPath};
+use calval::bundled;
+use calval::io::paths::{self, OutputPath};
 use calval::io::staging::create_folders;
 use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{
@@ -145,50 +146,39 @@ pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
 }
 
 /// The main job on bundled data: simulates the TNS-0 No. 2 steady pass of 2017-10-02 and calibrates
-/// it end to end into `out` (history in `out/history`, so that the repository stays clean).
+/// it end to end into `out`. The bundled files (compiled into the binary) are written first under
+/// `out/bundled/` at their repository paths, so that the spacecraft file's `[orbit] tle` finds the
+/// bundled element sets; the history goes into `out/history`, so that nothing is written beside a
+/// source checkout.
 pub fn demo(out: &Path) -> Result<Outcome, CliError> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let spacecraft_path = root.join("calib/tns0-2/spacecraft.toml");
-    let scenario_path = root.join("fixtures/scenarios/steady-2017-10-02-faulty.toml");
+    let bundled_root = out.join("bundled");
+    let spacecraft_path = bundled::TNS0_2_SPACECRAFT.path_in(&bundled_root);
+    let scenario_path = bundled::STEADY_FAULTY_SCENARIO.path_in(&bundled_root);
     let pass_dir = out.join("pass");
-    paths::check(
-        &[
-            InputPath::new("bundled spacecraft", &spacecraft_path),
-            InputPath::new("bundled scenario", &scenario_path),
-        ],
-        &[OutputPath::folder(
-            "--out folder: pass",
-            &pass_dir,
-            &["telemetry.csv", "truth.json"],
-        )],
-    )?;
-    let spacecraft = Spacecraft::read_toml(&spacecraft_path)?;
-    let scenario = Scenario::read(&scenario_path)?;
-    eprintln!("calval demo: simulating {} ...", scenario.name);
-    let pass = simulate(&spacecraft, &scenario)?;
-    // The simulated pass is an input of the calibration, so it is written first; it is removed
-    // again (with the folders made for it) when the calibration fails.
-    let mut created = Vec::new();
-    create_folders(&pass_dir, &mut created)?;
-    let written = pass.write(&pass_dir, &spacecraft);
-    let inputs = PipelineInputs {
-        spacecraft: spacecraft_path,
-        telemetry: pass_dir.join("telemetry.csv"),
-        tle: Some(scenario.tle.clone()),
-        prior: None,
-        out_dir: out.to_owned(),
-        history_dir: Some(out.join("history")),
-        fit: Default::default(),
-        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
-    };
-    let outcome = written
-        .map_err(CliError::from)
-        .and_then(|()| run_pass(&inputs));
-    let o = match outcome {
+    let mut outputs = vec![OutputPath::folder(
+        "--out folder: pass",
+        &pass_dir,
+        &["telemetry.csv", "truth.json"],
+    )];
+    for (folder, names) in bundled::folders(&bundled_root) {
+        outputs.push(OutputPath::folder("--out folder: bundled", folder, &names));
+    }
+    paths::check(&[], &outputs)?;
+    // The bundled files and the simulated pass are inputs of the calibration, so they are written
+    // first; they are removed again (with the folders made for them) when a later step fails.
+    let (mut created, mut written) = (Vec::new(), Vec::new());
+    let o = demo_steps(
+        &spacecraft_path,
+        &scenario_path,
+        out,
+        &mut created,
+        &mut written,
+    );
+    let o = match o {
         Ok(o) => o,
         Err(e) => {
-            for name in ["telemetry.csv", "truth.json"] {
-                let _ = std::fs::remove_file(pass_dir.join(name));
+            for file in written.iter().rev() {
+                let _ = std::fs::remove_file(file);
             }
             for folder in created.iter().rev() {
                 let _ = std::fs::remove_dir(folder);
@@ -198,4 +188,34 @@ pub fn demo(out: &Path) -> Result<Outcome, CliError> {
     };
     println!("calval demo: report {}", out.join("report.html").display());
     Ok(o.map_or(Outcome::ValidationFailed, |o| outcome_of(&o, out)))
+}
+
+/// The steps of [`demo`] after its path checks; every file and folder it makes is recorded.
+fn demo_steps(
+    spacecraft_path: &Path,
+    scenario_path: &Path,
+    out: &Path,
+    created: &mut Vec<PathBuf>,
+    written: &mut Vec<PathBuf>,
+) -> Result<Option<PassOutcome>, CliError> {
+    bundled::write_tree(&out.join("bundled"), created, written)?;
+    let spacecraft = Spacecraft::read_toml(spacecraft_path)?;
+    let scenario = Scenario::read(scenario_path)?;
+    eprintln!("calval demo: simulating {} ...", scenario.name);
+    let pass = simulate(&spacecraft, &scenario)?;
+    let pass_dir = out.join("pass");
+    create_folders(&pass_dir, created)?;
+    written.extend(["telemetry.csv", "truth.json"].map(|n| pass_dir.join(n)));
+    pass.write(&pass_dir, &spacecraft)?;
+    let inputs = PipelineInputs {
+        spacecraft: spacecraft_path.to_owned(),
+        telemetry: pass_dir.join("telemetry.csv"),
+        tle: Some(scenario.tle.clone()),
+        prior: None,
+        out_dir: out.to_owned(),
+        history_dir: Some(out.join("history")),
+        fit: Default::default(),
+        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
+    };
+    run_pass(&inputs)
 }
