@@ -679,6 +679,12 @@ fn demo_writes_its_bundled_inputs_and_history_into_its_output_folder() {
             .display()
             .to_string()
     );
+    assert_eq!(
+        result["inputs"][2]["path"],
+        Path::new("demo/bundled/fixtures/tle/iss-2017.tle")
+            .display()
+            .to_string()
+    );
     assert_eq!(result["settings"]["history_dir"], "demo/history");
     assert_eq!(std::fs::read_dir(out.join("history")).unwrap().count(), 1);
     assert!(

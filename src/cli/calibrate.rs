@@ -210,7 +210,9 @@ fn demo_steps(
     let inputs = PipelineInputs {
         spacecraft: spacecraft_path.to_owned(),
         telemetry: pass_dir.join("telemetry.csv"),
-        tle: Some(scenario.tle.clone()),
+        // The element sets the scenario was simulated from (its `tle` names this file), by its
+        // plain path for the provenance.
+        tle: Some(bundled::ISS_2017_TLE.path_in(&out.join("bundled"))),
         prior: None,
         out_dir: out.to_owned(),
         history_dir: Some(out.join("history")),
