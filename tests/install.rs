@@ -5,8 +5,8 @@
 //! Ignored in a plain `cargo test` (it compiles calval and its dependencies once more, with the
 //! README's release build): `cargo test --locked --test install -- --ignored`. The build goes into
 //! `install-test/` under the target folder (`CARGO_TARGET_DIR`, else `target/`), a folder of its
-//! own so that it never waits for the lock of the running tests' build; the first run takes about
-//! 3 minutes on a 2-core machine, later ones only recompile calval.
+//! own so that it never waits for the lock of the running tests' build; the first run took 4.5
+//! minutes on a 2-core machine, later ones only recompile calval (2 minutes).
 
 use std::path::Path;
 use std::process::Command;
@@ -38,7 +38,7 @@ fn copy_tracked_files(from: &Path, to: &Path) {
 }
 
 #[test]
-#[ignore = "compiles and installs calval (about 3 minutes the first time); run with --ignored"]
+#[ignore = "compiles and installs calval (4.5 minutes the first time); run with --ignored"]
 fn installed_demo_runs_from_another_folder_without_the_source_tree() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let tmp = tempfile::tempdir().unwrap();
