@@ -7,7 +7,6 @@ use std::process::Command;
 use std::time::Instant;
 
 use calval::bundled;
-use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
@@ -45,17 +44,13 @@ fn bundled_root(tmp: &Path) -> PathBuf {
 fn child(telemetry: &Path) -> Result<Outcome, CliError> {
     let dir = telemetry.parent().unwrap_or(Path::new("."));
     let tmp = dir.parent().unwrap_or(Path::new("."));
-    let inputs = PipelineInputs {
-        spacecraft: bundled::TNS0_2_SPACECRAFT.path_in(&bundled_root(tmp)),
-        telemetry: telemetry.to_owned(),
-        // The spacecraft file's `[orbit] tle`: the bundled element sets beside it.
-        tle: None,
-        prior: None,
-        out_dir: dir.join("out"),
-        history_dir: Some(dir.join("history")),
-        fit: Default::default(),
-        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
-    };
+    let root = bundled_root(tmp);
+    let inputs = PipelineInputs::in_folder(
+        &bundled::TNS0_2_SPACECRAFT.path_in(&root),
+        telemetry,
+        &bundled::ISS_2017_TLE.path_in(&root),
+        dir,
+    );
     let start = Instant::now();
     let o = run(&inputs, &mut Quiet)?;
     println!(
