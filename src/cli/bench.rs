@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
+use calval::bundled;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
 use calval::spacecraft::Spacecraft;
@@ -35,30 +35,30 @@ fn peak_rss_kb() -> Option<u64> {
         .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
 }
 
-fn root() -> &'static Path {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
+/// The bundled files' folder of a bench run: `bundled/` in its temporary folder, beside the folder
+/// of each pass.
+fn bundled_root(tmp: &Path) -> PathBuf {
+    tmp.join("bundled")
 }
 
 fn child(telemetry: &Path) -> Result<Outcome, CliError> {
     let dir = telemetry.parent().unwrap_or(Path::new("."));
-    let inputs = PipelineInputs {
-        spacecraft: root().join("calib/tns0-2/spacecraft.toml"),
-        telemetry: telemetry.to_owned(),
-        tle: Some(root().join("fixtures/tle/iss-2017.tle")),
-        prior: None,
-        out_dir: dir.join("out"),
-        history_dir: Some(dir.join("history")),
-        fit: Default::default(),
-        max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
-    };
+    let tmp = dir.parent().unwrap_or(Path::new("."));
+    let root = bundled_root(tmp);
+    let inputs = PipelineInputs::in_folder(
+        &bundled::TNS0_2_SPACECRAFT.path_in(&root),
+        telemetry,
+        &bundled::ISS_2017_TLE.path_in(&root),
+        dir,
+    );
     let start = Instant::now();
     let o = run(&inputs, &mut Quiet)?;
     println!(
-        "{} {:.3} {} {:?}",
+        "{} {:.3} {} {}",
         o.ctx.telemetry.times.len(),
         start.elapsed().as_secs_f64(),
         peak_rss_kb().unwrap_or(0),
-        o.attitude.status
+        o.attitude.status.name()
     );
     Ok(Outcome::Success)
 }
@@ -73,8 +73,6 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
             args.hours
         )));
     }
-    let sc = Spacecraft::read_toml(&root().join("calib/tns0-2/spacecraft.toml"))?;
-    let mut scenario = Scenario::read(&root().join("fixtures/scenarios/steady-2017-10-02.toml"))?;
     let mut durations = vec![ORBIT_S, 2.0 * ORBIT_S];
     let mut d = 4.0 * ORBIT_S;
     while d < args.hours * 3600.0 {
@@ -92,6 +90,10 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
             &[],
         )],
     )?;
+    let root = bundled_root(&tmp);
+    bundled::write_tree(&root, &mut Vec::new(), &mut Vec::new())?;
+    let sc = Spacecraft::read_toml(&bundled::TNS0_2_SPACECRAFT.path_in(&root))?;
+    let mut scenario = Scenario::read(&bundled::STEADY_SCENARIO.path_in(&root))?;
     println!("pass_h samples calibrate_s us_per_sample peak_rss_mb status");
     for duration_s in durations {
         scenario.duration_s = duration_s;

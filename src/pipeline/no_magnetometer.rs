@@ -11,7 +11,6 @@ use super::optical::MIN_VALID_SAMPLES;
 use super::{PassInfoOut, PipelineError, PipelineInputs, Result, Validation, validate};
 use crate::io::staging::Staging;
 use crate::report::{Block, Report, Section};
-use crate::validate::Verdict;
 use crate::validate::quality::DataQuality;
 
 /// Valid magnetometer readings (all three axes present after the screening) of the pass.
@@ -81,6 +80,7 @@ pub(super) fn judge(
     ctx: &PassContext,
     mut quality: DataQuality,
     inputs: &PipelineInputs,
+    history_dir: &std::path::Path,
 ) -> Result<PipelineError> {
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let validation = validate(checks(ctx));
@@ -91,7 +91,12 @@ pub(super) fn judge(
         "pass": pass,
         "inputs": ctx.inputs,
         "tle": { "line": ctx.tle_line, "warning": ctx.tle_warning },
-        "settings": { "out_dir": inputs.out_dir.display().to_string() },
+        "settings": {
+            "out_dir": inputs.out_dir.display().to_string(),
+            "prior": null,
+            "prior_source": "none",
+            "history_dir": history_dir.display().to_string(),
+        },
         "data_quality": quality,
         "magnetometer": null,
         "attitude": null,
@@ -118,15 +123,6 @@ pub(super) fn judge(
     })
 }
 
-fn verdict_words(v: Verdict) -> &'static str {
-    match v {
-        Verdict::Pass => "pass",
-        Verdict::Fail => "fail",
-        Verdict::NotAvailable => "not judged",
-        Verdict::InsufficientData => "insufficient data",
-    }
-}
-
 fn report(
     ctx: &PassContext,
     quality: &DataQuality,
@@ -145,13 +141,7 @@ fn report(
         rows: validation
             .checks
             .iter()
-            .map(|c| {
-                vec![
-                    c.sensor.clone(),
-                    c.metric.clone(),
-                    verdict_words(c.verdict).into(),
-                ]
-            })
+            .map(|c| vec![c.sensor.clone(), c.metric.clone(), c.verdict.words().into()])
             .collect(),
     });
     r.sections.push(verdict);
