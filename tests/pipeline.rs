@@ -696,3 +696,58 @@ fn demo_writes_its_bundled_inputs_and_history_into_its_output_folder() {
         assert!(!stderr.contains(bad), "`{bad}` in: {stderr}");
     }
 }
+
+/// Issue 14: a history document of a pass whose magnetometer checks failed is kept, marked, and
+/// never used as a prior; a validated one is.
+#[test]
+fn a_pass_whose_magnetometer_checks_failed_never_becomes_a_prior() {
+    let dir = tempfile::tempdir().unwrap();
+    simulate_into("fast-tumble-2017-08-19", dir.path());
+    let telemetry = dir.path().join("pass/telemetry.csv");
+    let first = dir.path().join("first");
+    let out = calibrate(&first, &spacecraft_path(), &telemetry);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let written: Vec<PathBuf> = std::fs::read_dir(first.join("history"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(written.len(), 1);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&written[0]).unwrap()).unwrap();
+    assert_eq!(doc["magnetometer_validated"], true);
+    // Two earlier passes in a history of their own: a validated one two days before, and one a day
+    // before whose magnetometer checks failed.
+    let second = dir.path().join("second");
+    std::fs::create_dir_all(second.join("history")).unwrap();
+    let earlier = |days: i64, validated: bool| {
+        let mut d = doc.clone();
+        let start = d["pass"]["start"].as_str().unwrap().to_owned();
+        let day: i64 = start[8..10].parse().unwrap();
+        d["pass"]["start"] = format!("{}{:02}{}", &start[..8], day - days, &start[10..]).into();
+        d["magnetometer_validated"] = validated.into();
+        let path = second.join(format!("history/earlier_{days}.json"));
+        std::fs::write(&path, serde_json::to_string_pretty(&d).unwrap()).unwrap();
+        path
+    };
+    let good = earlier(2, true);
+    let _failed = earlier(1, false);
+    let out = calibrate(&second, &spacecraft_path(), &telemetry);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let result = read_result(&second.join("out"));
+    assert_eq!(
+        result["settings"]["prior"].as_str().map(PathBuf::from),
+        Some(good),
+        "{}",
+        result["settings"]
+    );
+}

@@ -98,9 +98,21 @@ pub struct CalibrationDocument {
     /// The pass's attitude (`calval calibrate` only; absent in older documents).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub attitude: Option<PassAttitude>,
+    /// True when every magnetometer check of the pass passed, false when one failed or could not be
+    /// judged (`calval calibrate` only; absent in `calval magcal` documents and older ones). A
+    /// document marked false is kept but never used as a prior.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnetometer_validated: Option<bool>,
 }
 
 impl CalibrationDocument {
+    /// Whether a later pass may take this calibration as its prior (not when the pass's own
+    /// magnetometer checks failed: a calibration in the wrong unit, or of a broken sensor, must not
+    /// propagate).
+    pub fn usable_as_prior(&self) -> bool {
+        self.magnetometer_validated != Some(false)
+    }
+
     /// Pretty JSON with a final newline.
     pub fn to_json(&self) -> String {
         let mut text = serde_json::to_string_pretty(self).expect("plain data always serialises");

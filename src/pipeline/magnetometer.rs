@@ -123,7 +123,7 @@ pub fn latest_before(folder: &Path, start: &Epoch) -> Option<PathBuf> {
         .filter_map(|p| {
             let doc = CalibrationDocument::read(&p).ok()?;
             let t = Epoch::parse_iso8601(&doc.pass.start).ok()?;
-            (t < *start).then_some((t, p))
+            (t < *start && doc.usable_as_prior()).then_some((t, p))
         })
         .collect();
     candidates.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.cmp(&b.1)));

@@ -383,6 +383,13 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
         rate_norm_sigma_deg_s: attitude.motion.rate_norm_sigma_deg_s,
     });
+    doc.magnetometer_validated = Some(
+        validation
+            .checks
+            .iter()
+            .filter(|c| c.sensor == "magnetometer")
+            .all(|c| c.verdict == Verdict::Pass),
+    );
     let history_file = history::next_name(&history_dir, &start);
     let damping = damping::trend(&ctx.spacecraft, &history_dir, Some((&history_file, &doc)));
     let outcome = PassOutcome {
@@ -505,6 +512,7 @@ pub fn calibration_document(
             calval_version: env!("CARGO_PKG_VERSION").to_owned(),
         },
         attitude: None,
+        magnetometer_validated: None,
     }
 }
 
