@@ -33,29 +33,28 @@ impl BundledFile {
     }
 }
 
+/// A [`BundledFile`] of the repository file at `$path`, its path written once.
+macro_rules! bundled {
+    ($path:literal) => {
+        BundledFile {
+            path: $path,
+            text: include_str!(concat!("../", $path)),
+        }
+    };
+}
+
 /// The TNS-0 No. 2 spacecraft file (its `[orbit] tle` names [`ISS_2017_TLE`]).
-pub const TNS0_2_SPACECRAFT: BundledFile = BundledFile {
-    path: "calib/tns0-2/spacecraft.toml",
-    text: include_str!("../calib/tns0-2/spacecraft.toml"),
-};
+pub const TNS0_2_SPACECRAFT: BundledFile = bundled!("calib/tns0-2/spacecraft.toml");
 
 /// Real ISS element sets of Aug-Oct 2017, standing in for TNS-0 No. 2.
-pub const ISS_2017_TLE: BundledFile = BundledFile {
-    path: "fixtures/tle/iss-2017.tle",
-    text: include_str!("../fixtures/tle/iss-2017.tle"),
-};
+pub const ISS_2017_TLE: BundledFile = bundled!("fixtures/tle/iss-2017.tle");
 
 /// The 2017-10-02 steady pass (`calval bench`).
-pub const STEADY_SCENARIO: BundledFile = BundledFile {
-    path: "fixtures/scenarios/steady-2017-10-02.toml",
-    text: include_str!("../fixtures/scenarios/steady-2017-10-02.toml"),
-};
+pub const STEADY_SCENARIO: BundledFile = bundled!("fixtures/scenarios/steady-2017-10-02.toml");
 
 /// The 2017-10-02 steady pass with the faults of real telemetry (`calval demo`).
-pub const STEADY_FAULTY_SCENARIO: BundledFile = BundledFile {
-    path: "fixtures/scenarios/steady-2017-10-02-faulty.toml",
-    text: include_str!("../fixtures/scenarios/steady-2017-10-02-faulty.toml"),
-};
+pub const STEADY_FAULTY_SCENARIO: BundledFile =
+    bundled!("fixtures/scenarios/steady-2017-10-02-faulty.toml");
 
 /// Every bundled file.
 pub const ALL: [BundledFile; 4] = [

@@ -540,13 +540,25 @@ fn prior_source(used: bool, given: bool) -> &'static str {
     }
 }
 
-fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
-    let pass = PassInfoOut::of(&o.ctx);
-    let value = serde_json::json!({
+/// `result.json` of a pass: the keys every pass has (`calval_version`, `pass`, `inputs`, `tle`)
+/// and the object `rest`, pretty, with a final newline.
+fn result_document(ctx: &PassContext, rest: serde_json::Value) -> String {
+    let mut value = serde_json::json!({
         "calval_version": env!("CARGO_PKG_VERSION"),
-        "pass": pass,
-        "inputs": o.ctx.inputs,
-        "tle": { "line": o.ctx.tle_line, "warning": o.ctx.tle_warning },
+        "pass": PassInfoOut::of(ctx),
+        "inputs": ctx.inputs,
+        "tle": { "line": ctx.tle_line, "warning": ctx.tle_warning },
+    });
+    if let (Some(all), serde_json::Value::Object(more)) = (value.as_object_mut(), rest) {
+        all.extend(more);
+    }
+    let mut s = serde_json::to_string_pretty(&value).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
+    let rest = serde_json::json!({
         "settings": {
             "prior": o.prior.as_ref().map(|p| p.display().to_string()),
             "prior_source": prior_source(o.prior.is_some(), inputs.prior.is_some()),
@@ -572,7 +584,5 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "validation": o.validation,
         "history_file": o.history_file.display().to_string(),
     });
-    let mut s = serde_json::to_string_pretty(&value).unwrap_or_default();
-    s.push('\n');
-    s
+    result_document(&o.ctx, rest)
 }

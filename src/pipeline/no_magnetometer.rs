@@ -8,7 +8,7 @@
 use super::checks::Check;
 use super::context::PassContext;
 use super::optical::MIN_VALID_SAMPLES;
-use super::{PassInfoOut, PipelineError, PipelineInputs, Result, Validation, validate};
+use super::{PipelineError, PipelineInputs, Result, Validation, result_document, validate};
 use crate::io::staging::Staging;
 use crate::report::{Block, Report, Section};
 use crate::validate::quality::DataQuality;
@@ -85,12 +85,7 @@ pub(super) fn judge(
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let validation = validate(checks(ctx));
     let reason = reason(ctx);
-    let pass = PassInfoOut::of(ctx);
-    let value = serde_json::json!({
-        "calval_version": env!("CARGO_PKG_VERSION"),
-        "pass": pass,
-        "inputs": ctx.inputs,
-        "tle": { "line": ctx.tle_line, "warning": ctx.tle_warning },
+    let rest = serde_json::json!({
         "settings": {
             "out_dir": inputs.out_dir.display().to_string(),
             "prior": null,
@@ -104,8 +99,7 @@ pub(super) fn judge(
         "validation": validation,
         "history_file": null,
     });
-    let mut json = serde_json::to_string_pretty(&value).unwrap_or_default();
-    json.push('\n');
+    let json = result_document(ctx, rest);
     let html = report(ctx, &quality, &validation, &reason)
         .to_html()
         .map_err(|e| PipelineError::Step {
