@@ -393,8 +393,21 @@ fn spacecraft_file_thresholds_tle_and_object_name_are_used_and_the_damping_trend
         .iter()
         .find(|c| c["metric"] == "magnitude residual")
         .unwrap();
-    assert_eq!(magnitude["threshold_source"], "default from sensor noise");
+    assert_eq!(magnitude["threshold_source"], "error model");
+    assert_eq!(magnitude["threshold_unit"], "sigma");
+    assert_eq!(magnitude["false_alarm_probability"], 0.001);
     assert_eq!(magnitude["verdict"], "pass");
+    // Issue 12: one final calibration, the joint one of a converged fit, in the result and in the
+    // history document.
+    assert_eq!(result["calibration"]["magnetometer"]["source"], "joint");
+    assert_eq!(
+        result["calibration"]["magnetometer"]["bias_nt"],
+        result["attitude"]["calibration"]["bias_nt"]
+    );
+    let history_file = result["history_file"].as_str().unwrap();
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(history_file).unwrap()).unwrap();
+    assert_eq!(doc["calibration"], result["calibration"]);
     assert_eq!(result["attitude"]["status"], "converged");
     assert!(
         result["inputs"][2]["path"]

@@ -200,7 +200,19 @@ fn calibration_of(
         .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
     let o = pb.layout.n_dyn();
     let rows = |a: &Matrix3<f64>| [0, 1, 2].map(|r| [a[(r, 0)], a[(r, 1)], a[(r, 2)]]);
+    // dC = dL C0: var(C_rk) = sum_j var(L_rj) C0_jk^2 over the lower-triangular L
+    let mut var_l = Matrix3::zeros();
+    for (i, &(r, c)) in super::problem::LOWER.iter().enumerate() {
+        var_l[(r, c)] = cov[(o + 3 + i, o + 3 + i)].max(0.0);
+    }
+    let sigma_c = Matrix3::from_fn(|r, k| {
+        (0..3)
+            .map(|j| var_l[(r, j)] * pb.c0[(j, k)].powi(2))
+            .sum::<f64>()
+            .sqrt()
+    });
     CalibrationEstimate {
+        correction_sigma: rows(&sigma_c),
         bias_nt: [bias.x, bias.y, bias.z],
         bias_sigma_nt: [0, 1, 2].map(|i| cov[(o + i, o + i)].max(0.0).sqrt()),
         correction: rows(&c),

@@ -77,6 +77,9 @@ pub struct CalibrationEstimate {
     pub bias_sigma_nt: [f64; 3],
     /// The correction C (rows) with B_mag = C (B_meas - bias).
     pub correction: [[f64; 3]; 3],
+    /// Its 1-sigma, element by element (from the covariance of the refinement L of
+    /// C = (I + L) C0; correlations left out).
+    pub correction_sigma: [[f64; 3]; 3],
     /// The matrix M = C^-1 (rows) of B_meas = M B_mag + bias.
     pub matrix: [[f64; 3]; 3],
 }

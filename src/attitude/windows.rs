@@ -432,9 +432,21 @@ fn combined_calibration(fits: &[AttitudeFit], reuse: f64) -> Option<CalibrationE
         }
         m
     };
+    // element by element by inverse variance, as the bias
+    let mut correction_sigma = [[0.0; 3]; 3];
+    for (r, row) in correction_sigma.iter_mut().enumerate() {
+        for (k, sigma) in row.iter_mut().enumerate() {
+            let wsum: f64 = cals
+                .iter()
+                .map(|(c, _)| c.correction_sigma[r][k].max(1e-12).powi(-2))
+                .sum();
+            *sigma = (reuse.max(1.0) / wsum).sqrt();
+        }
+    }
     Some(CalibrationEstimate {
         bias_nt,
         bias_sigma_nt,
+        correction_sigma,
         correction: mean(|c| c.correction),
         matrix: mean(|c| c.matrix),
     })

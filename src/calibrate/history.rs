@@ -103,6 +103,11 @@ pub struct CalibrationDocument {
     /// document marked false is kept but never used as a prior.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub magnetometer_validated: Option<bool>,
+    /// The pass's final calibration (`calval calibrate` only; absent in `calval magcal` documents
+    /// and older ones): see [`crate::calibrate::final_calibration`]. The prior of a later pass is
+    /// still `magnetometer`, the magnitude-only estimate it refines.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<super::final_calibration::FinalCalibration>,
 }
 
 impl CalibrationDocument {

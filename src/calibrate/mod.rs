@@ -6,6 +6,7 @@
 //! - [`lm`]: the Levenberg-Marquardt solver (an argmin `Solver`) the estimators share.
 //! - [`history`]: the calibration document and the spacecraft's calibration history.
 
+pub mod final_calibration;
 pub mod history;
 pub mod lm;
 pub mod magnetometer;

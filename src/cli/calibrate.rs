@@ -122,6 +122,9 @@ fn outcome_of(o: &PassOutcome, out: &Path) -> Outcome {
             "calval: validation failed for: {}",
             o.validation.failed.join(", ")
         );
+        for c in &o.validation.likely_causes {
+            eprintln!("calval: likely cause: {}: {}", c.sensor, c.reason);
+        }
         Outcome::ValidationFailed
     } else {
         Outcome::Success

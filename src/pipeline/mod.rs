@@ -38,22 +38,26 @@ mod no_magnetometer;
 mod optical;
 mod rejection;
 mod report;
+mod report_calibration;
 mod sun_term;
+mod validation;
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 use thiserror::Error;
 
-pub use checks::{Check, MagResiduals, Threshold, ThresholdSource};
+pub use checks::MagResiduals;
 pub use context::{InputFile, LoadOptions, PassContext, column_names, read_tle};
 pub use damping::DampingTrend;
 pub use magnetometer::{calibrate_pass, latest_before, read_prior};
 pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
+pub use validation::Validation;
 
 use crate::attitude::AttitudeFit;
 use crate::attitude::output::{self as attitude_output, AemHeader};
+use crate::calibrate::final_calibration::FinalCalibration;
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::io::paths::{InputPath, OutputPath};
@@ -268,25 +272,16 @@ impl PassInfoOut {
     }
 }
 
-/// Verdicts of the validation.
-#[derive(Debug, Clone, Serialize)]
-pub struct Validation {
-    /// Every check.
-    pub checks: Vec<Check>,
-    /// `pass` when no check failed.
-    pub overall: Verdict,
-    /// Sensors with a failed check (or `insufficient_data`), sorted.
-    pub failed: Vec<String>,
-}
-
 /// Everything a pass produced.
 pub struct PassOutcome {
     /// The loaded inputs.
     pub ctx: PassContext,
     /// Data quality.
     pub quality: DataQuality,
-    /// Magnitude-only magnetometer calibration.
+    /// Magnitude-only magnetometer calibration (the cross-check of `calibration`).
     pub magnetometer: MagnetometerCalibration,
+    /// The calibration the pass hands on (`calibration` in `result.json` and the history).
+    pub calibration: FinalCalibration,
     /// The attitude fit (with the Sun term when it was used).
     pub attitude: AttitudeFit,
     /// What the Sun term did, with the magnetometer-only fit's figures.
@@ -367,17 +362,17 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     };
     progress.step("validation");
     let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
-    let mut all_checks = vec![checks::attitude_check(&ctx, &attitude)];
-    all_checks.extend(checks::magnetometer_checks(&ctx, &mag_residuals));
-    all_checks.extend(optical::checks(
+    let (validation, calibration) = validation::validate_pass(
         &ctx,
         &attitude,
+        &magcal,
         &optical,
         &optical_residuals,
-    ));
-    let validation = validate(all_checks);
+        &mag_residuals,
+    );
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
+    doc.calibration = Some(calibration.clone());
     doc.attitude = Some(PassAttitude {
         status: attitude.status.name().to_owned(),
         rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
@@ -396,6 +391,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         ctx,
         quality,
         magnetometer: magcal,
+        calibration,
         attitude,
         sun_term,
         mag_residuals,
@@ -473,26 +469,6 @@ pub fn default_history_dir(spacecraft: &Path) -> PathBuf {
         .join("history")
 }
 
-fn validate(checks: Vec<Check>) -> Validation {
-    let mut failed: Vec<String> = checks
-        .iter()
-        .filter(|c| matches!(c.verdict, Verdict::Fail | Verdict::InsufficientData))
-        .map(|c| c.sensor.clone())
-        .collect();
-    failed.sort();
-    failed.dedup();
-    let overall = if failed.is_empty() {
-        Verdict::Pass
-    } else {
-        Verdict::Fail
-    };
-    Validation {
-        checks,
-        overall,
-        failed,
-    }
-}
-
 /// The calibration document of a pass, as written into the history.
 pub fn calibration_document(
     ctx: &PassContext,
@@ -513,6 +489,7 @@ pub fn calibration_document(
         },
         attitude: None,
         magnetometer_validated: None,
+        calibration: None,
     }
 }
 
@@ -569,11 +546,10 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
             "fit_inertia_ratios": inputs.fit.inertia_ratios,
             "windows": !inputs.fit.no_windows,
             "out_dir": inputs.out_dir.display().to_string(),
-            "direction_threshold_base_deg": checks::DIRECTION_BASE_DEG,
-            "magnitude_threshold_base_nt": checks::MAGNITUDE_BASE_NT,
-            "threshold_noise_multiple": checks::NOISE_MULTIPLE,
+            "false_alarm_probability": o.validation.false_alarm_probability,
         },
         "data_quality": o.quality,
+        "calibration": o.calibration,
         "magnetometer": o.magnetometer,
         "attitude": o.attitude,
         "attitude_sun_term": o.sun_term,

@@ -5,13 +5,14 @@
 //! exits 1 naming the magnetometer ([`PipelineError::NoMagnetometer`]). Nothing goes into the
 //! history: there is no calibration to keep.
 
-use super::checks::Check;
 use super::context::PassContext;
-use super::optical::MIN_VALID_SAMPLES;
-use super::{PipelineError, PipelineInputs, Result, Validation, result_document, validate};
+use super::validation::{Validation, verdicts};
+use super::{PipelineError, PipelineInputs, Result, result_document};
 use crate::io::staging::Staging;
 use crate::report::{Block, Report, Section};
+use crate::validate::Check;
 use crate::validate::quality::DataQuality;
+use crate::validate::sensor_checks::{MIN_VALID_SAMPLES, false_alarm_probability};
 
 /// Valid magnetometer readings (all three axes present after the screening) of the pass.
 pub(super) fn valid_readings(ctx: &PassContext) -> usize {
@@ -33,7 +34,7 @@ fn checks(ctx: &PassContext) -> Vec<Check> {
     let mut out = vec![
         Check::insufficient("magnetometer", "direction residual", "deg"),
         Check::insufficient("magnetometer", "magnitude residual", "nT"),
-        Check::not_judged("attitude", "fit status, reduced chi2", "1"),
+        Check::not_judged("attitude", "fit status, reduced chi2", ""),
     ];
     for pd in &sc.photodiodes {
         out.push(Check::not_judged(
@@ -83,7 +84,10 @@ pub(super) fn judge(
     history_dir: &std::path::Path,
 ) -> Result<PipelineError> {
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
-    let validation = validate(checks(ctx));
+    let validation = verdicts(
+        checks(ctx),
+        false_alarm_probability(&ctx.spacecraft.validation),
+    );
     let reason = reason(ctx);
     let rest = serde_json::json!({
         "settings": {

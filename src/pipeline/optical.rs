@@ -3,7 +3,6 @@
 
 use nalgebra::UnitQuaternion;
 
-use super::checks::{Check, NOISE_MULTIPLE, Threshold, ThresholdSource};
 use super::context::PassContext;
 use super::{PipelineError, Result};
 use crate::attitude::AttitudeFit;
@@ -13,17 +12,20 @@ use crate::calibrate::optical::{
 };
 use crate::frames::from_paper_components;
 use crate::sensors::cosine_in_cone;
+use crate::validate::error_model::ResidualSeries;
+use crate::validate::sensor_checks::{IrSeries, PhotodiodeSeries, UvSeries};
+use crate::validate::spread::{self, PhotodiodeTerms};
 
 /// The albedo of the model Earth the photodiode fit regresses on.
 pub const MODEL_ALBEDO: f64 = 0.3;
-/// Photodiode residual threshold beyond the noise: a fraction of I0 (attitude error, albedo model).
-pub const PD_I0_FRACTION: f64 = 0.05;
-/// UV Sun-angle threshold on q95, deg.
-pub const UV_ANGLE_DEG: f64 = 2.0;
-/// Least fraction of predicted IR crossings that must be detected.
-pub const IR_MATCH_RATE_MIN: f64 = 0.9;
 /// Margin inside the UV cone edge for the angle comparison, deg.
 const UV_EDGE_MARGIN_DEG: f64 = 2.0;
+/// Least margin from a photodiode's cone edge for its residual to be judged, deg: at the edge the
+/// predicted output jumps from `I0 cos(half angle)` to nothing, and any attitude error can put a
+/// sample on the other side.
+pub const PD_EDGE_MARGIN_DEG: f64 = 1.0;
+/// The edge margin in attitude sigmas (per axis), when that is larger.
+pub const PD_EDGE_MARGIN_SIGMAS: f64 = 4.0;
 
 /// Measured and predicted optical outputs per sample.
 pub struct OpticalResiduals {
@@ -33,6 +35,10 @@ pub struct OpticalResiduals {
     pub pd_predicted_no_albedo: Vec<Vec<f64>>,
     /// UV incidence angle measured and predicted, deg (NaN where not comparable).
     pub uv_angle_deg: Vec<(f64, f64)>,
+    /// The geometry of each photodiode prediction, `[photodiode][sample]` (`None` where it is not
+    /// judged: in the penumbra, or within the edge margin of the cone); the calibration and noise
+    /// terms are filled in by [`series`].
+    pub pd_terms: Vec<Vec<Option<PhotodiodeTerms>>>,
 }
 
 /// Calibrates the optical sensors with the fitted attitude.
@@ -62,17 +68,31 @@ pub fn calibrate(
     let geometry =
         PassGeometry::new(&samples, &q, &ctx.spacecraft.photodiodes, &albedo).map_err(step)?;
     let cal = optical::calibrate_with_geometry(&inputs, &geometry, &settings).map_err(step)?;
-    let residuals = residuals(ctx, &cal, &geometry);
+    let residuals = residuals(ctx, fit, &cal, &geometry);
     Ok((cal, residuals))
 }
 
-fn residuals(ctx: &PassContext, cal: &OpticalCalibration, g: &PassGeometry) -> OpticalResiduals {
+fn residuals(
+    ctx: &PassContext,
+    fit: &AttitudeFit,
+    cal: &OpticalCalibration,
+    g: &PassGeometry,
+) -> OpticalResiduals {
     let sc = &ctx.spacecraft;
     let mut r = OpticalResiduals {
         pd_predicted: vec![],
         pd_predicted_no_albedo: vec![],
         uv_angle_deg: vec![],
+        pd_terms: vec![],
     };
+    let margin_rad: Vec<f64> = fit
+        .history
+        .iter()
+        .map(|s| {
+            (PD_EDGE_MARGIN_SIGMAS * spread::attitude_axis_sigma_rad(s.sigma_deg))
+                .max(PD_EDGE_MARGIN_DEG.to_radians())
+        })
+        .collect();
     for (p, (pd, c)) in sc.photodiodes.iter().zip(&cal.photodiodes).enumerate() {
         let direct = |k: usize| {
             g.illum[k] * cosine_in_cone(&pd.normal_body, &g.sun_body_unit[k], pd.half_angle_rad)
@@ -85,6 +105,29 @@ fn residuals(ctx: &PassContext, cal: &OpticalCalibration, g: &PassGeometry) -> O
         r.pd_predicted_no_albedo.push(
             (0..g.len())
                 .map(|k| c.dark_no_albedo + c.i0_no_albedo * direct(k))
+                .collect(),
+        );
+        r.pd_terms.push(
+            (0..g.len())
+                .map(|k| {
+                    let incidence = pd.normal_body.angle(&g.sun_body_unit[k]);
+                    let lit = g.illum[k] > 0.0;
+                    let near_edge = (incidence - pd.half_angle_rad).abs() < margin_rad[k];
+                    if (lit && g.illum[k] < 1.0) || (lit && near_edge) {
+                        return None;
+                    }
+                    let inside = lit && incidence < pd.half_angle_rad;
+                    Some(PhotodiodeTerms {
+                        noise_counts: 0.0,
+                        i0_counts: c.i0,
+                        i0_sigma_counts: 0.0,
+                        dark_sigma_counts: 0.0,
+                        direct: direct(k),
+                        sin_incidence: if inside { incidence.sin() } else { 0.0 },
+                        albedo: c.albedo_gain * g.albedo_rel[k][p],
+                        attitude_rad: 0.0,
+                    })
+                })
                 .collect(),
         );
     }
@@ -111,130 +154,171 @@ fn residuals(ctx: &PassContext, cal: &OpticalCalibration, g: &PassGeometry) -> O
     r
 }
 
-/// Fewest valid samples of a sensor the spacecraft declares for its checks to judge it; with fewer
-/// (a missing column, a dead or stuck sensor) its checks say `insufficient_data`.
-pub const MIN_VALID_SAMPLES: usize = 10;
-
-/// The optical checks: every photodiode with and without the albedo model, the UV Sun angle, the IR
-/// crossing timing and match rate.
-pub fn checks(
+/// The optical residual series with their spread: every photodiode with and without the albedo
+/// model, the UV Sun angle, the IR crossing timing and miss rate.
+pub fn series(
     ctx: &PassContext,
     fit: &AttitudeFit,
     cal: &OpticalCalibration,
     r: &OpticalResiduals,
-) -> Vec<Check> {
+) -> (Vec<PhotodiodeSeries>, Option<UvSeries>, Option<IrSeries>) {
     let sc = &ctx.spacecraft;
-    let file = &sc.validation;
     let tm = &ctx.telemetry;
-    let mut out = Vec::new();
-    let too_few = |values: &mut dyn Iterator<Item = Option<f64>>| {
-        values.flatten().count() < MIN_VALID_SAMPLES
-    };
-    for (p, pd) in sc.photodiodes.iter().enumerate() {
-        if too_few(
-            &mut tm
+    let attitude_rad: Vec<f64> = fit
+        .history
+        .iter()
+        .map(|s| spread::attitude_axis_sigma_rad(s.sigma_deg))
+        .collect();
+    let valid = |values: &mut dyn Iterator<Item = Option<f64>>| values.flatten().count();
+    let photodiodes = sc
+        .photodiodes
+        .iter()
+        .enumerate()
+        .map(|(p, pd)| {
+            let measured: Vec<Option<f64>> = tm
                 .photodiodes
                 .iter()
-                .map(|row| row.get(p).copied().flatten()),
-        ) {
-            out.push(Check::insufficient(
-                &pd.name,
-                "output residual with albedo model",
-                "counts",
-            ));
-            continue;
+                .map(|row| row.get(p).copied().flatten())
+                .collect();
+            let mut out = PhotodiodeSeries {
+                name: pd.name.clone(),
+                valid_samples: valid(&mut measured.iter().copied()),
+                counts: ResidualSeries::new(),
+                counts_no_albedo: ResidualSeries::new(),
+            };
+            let c = &cal.photodiodes[p];
+            for (k, m) in measured.iter().enumerate() {
+                let (Some(m), Some(terms)) = (m, r.pd_terms[p][k]) else {
+                    continue;
+                };
+                let s = spread::photodiode_counts(&PhotodiodeTerms {
+                    noise_counts: pd.noise_counts,
+                    i0_counts: c.i0,
+                    i0_sigma_counts: c.i0_sigma,
+                    dark_sigma_counts: c.dark_sigma,
+                    attitude_rad: attitude_rad[k],
+                    ..terms
+                });
+                out.counts
+                    .push(m - r.pd_predicted[p][k], s.independent, s.common);
+                out.counts_no_albedo.push(
+                    m - r.pd_predicted_no_albedo[p][k],
+                    s.independent,
+                    s.common,
+                );
+            }
+            out
+        })
+        .collect();
+    let uv = match (&sc.uv, &cal.uv) {
+        (Some(uv), u) => {
+            let mut angle_deg = ResidualSeries::new();
+            if let Some(u) = u {
+                for (k, (m, q)) in r.uv_angle_deg.iter().enumerate() {
+                    let s = spread::uv_angle_rad(
+                        uv.noise_counts,
+                        u.i0,
+                        u.i0_sigma,
+                        u.dark_sigma,
+                        q.to_radians(),
+                        attitude_rad[k],
+                    );
+                    angle_deg.push(m - q, s.independent.to_degrees(), s.common.to_degrees());
+                }
+            }
+            Some(UvSeries {
+                valid_samples: valid(&mut tm.uv.iter().copied()),
+                angle_deg,
+            })
         }
-        let measured: Vec<f64> = tm
-            .photodiodes
-            .iter()
-            .map(|row| row.get(p).copied().flatten().unwrap_or(f64::NAN))
-            .collect();
-        let threshold = Threshold::pick(
-            file.photodiode_counts_for(&pd.name),
-            || {
-                NOISE_MULTIPLE * pd.noise_counts
-                    + PD_I0_FRACTION * cal.photodiodes[p].i0.max(pd.i0_counts)
-            },
-            ThresholdSource::SensorNoise,
-        );
-        let abs = |pred: &[f64]| {
-            measured
-                .iter()
-                .zip(pred)
-                .map(|(m, q)| (m - q).abs())
-                .collect::<Vec<_>>()
+        (None, _) => None,
+    };
+    let ir = sc.ir.as_ref().map(|ir| {
+        let timing = cal
+            .ir
+            .as_ref()
+            .map(|c| ir_timing_series(ctx, fit, ir, c, &attitude_rad));
+        IrSeries {
+            valid_samples: valid(&mut tm.ir.iter().copied()),
+            offset_s: timing.as_ref().map(|t| t.offset_s.clone()),
+            timing_s: timing.map(|t| t.residual_s),
+            miss_rate: cal.ir.as_ref().map_or(f64::NAN, |c| miss_rate(ctx, c)),
+        }
+    });
+    (photodiodes, uv, ir)
+}
+
+/// The IR crossing time residuals with their spread (the attitude and limb-height errors swept at
+/// the boresight's rate across the limb at each crossing), and their offset: the mean residual of
+/// the entries and that of the exits averaged, in which a limb height error cancels (it moves
+/// entries and exits opposite ways) while late stamps or a turn along the sweep do not.
+fn ir_timing_series(
+    ctx: &PassContext,
+    fit: &AttitudeFit,
+    ir: &crate::spacecraft::IrHorizonSensor,
+    cal: &crate::calibrate::optical::ir_report::IrCalibration,
+    attitude_rad: &[f64],
+) -> IrTiming {
+    let period_s = 1.0 / ctx.sample_rate_hz();
+    let rates = limb_rate_deg_s(ctx, fit, ir);
+    let horizon_km = crate::sensors::albedo::EARTH_RADIUS_KM + ir.atmosphere_height_km;
+    let mut out = IrTiming::default();
+    let (mut entering, mut leaving) = (vec![], vec![]);
+    let mut attitude_s = vec![];
+    for c in &cal.crossings {
+        let (Some(residual), Ok(t)) = (c.residual_s, crate::time::Epoch::parse_iso8601(&c.time))
+        else {
+            continue;
         };
-        out.push(Check::q95(
-            &pd.name,
-            "output residual with albedo model",
-            "counts",
-            abs(&r.pd_predicted[p]),
-            threshold,
-        ));
-        let mut no_albedo = Check::q95(
-            &pd.name,
-            "output residual without albedo model (for comparison)",
-            "counts",
-            abs(&r.pd_predicted_no_albedo[p]),
-            threshold,
-        );
-        no_albedo.verdict = crate::validate::Verdict::NotAvailable;
-        out.push(no_albedo);
+        let k = ctx
+            .telemetry
+            .times
+            .partition_point(|x| *x < t)
+            .min(rates.len().saturating_sub(1));
+        let height = spread::limb_height_rad(ctx.env[k].orbit.r_teme_km.norm(), horizon_km);
+        let rate_rad_s = rates[k].to_radians();
+        let s = spread::ir_timing_s(period_s, rate_rad_s, attitude_rad[k], height);
+        out.residual_s.push(residual, s.independent, s.common);
+        if s.common.is_finite() {
+            attitude_s.push(attitude_rad[k] / rate_rad_s);
+            match c.kind {
+                "entering" => entering.push(residual),
+                _ => leaving.push(residual),
+            }
+        }
     }
-    if sc.uv.is_some() && too_few(&mut tm.uv.iter().copied()) {
-        out.push(Check::insufficient("uv", "Sun angle residual", "deg"));
-    } else if sc.uv.is_some() {
-        out.push(Check::q95(
-            "uv",
-            "Sun angle residual",
-            "deg",
-            r.uv_angle_deg.iter().map(|(m, q)| (m - q).abs()),
-            Threshold::pick(file.uv_angle_deg, || UV_ANGLE_DEG, ThresholdSource::Default),
-        ));
-    }
-    if sc.ir.is_some() && too_few(&mut tm.ir.iter().copied()) {
-        out.push(Check::insufficient("ir", "crossing timing residual", "s"));
-        out.push(Check::insufficient(
-            "ir",
-            "crossing miss rate (grazes excluded)",
-            "fraction",
-        ));
-    } else if let (Some(_), Some(ir)) = (&sc.ir, &cal.ir) {
-        let threshold_s = Threshold::pick(
-            file.ir_timing_s,
-            || ir_timing_threshold_s(ctx, fit, cal),
-            ThresholdSource::SensorNoise,
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    if !entering.is_empty() && !leaving.is_empty() {
+        let independent = period_s * (2.0f64 / 12.0).sqrt();
+        let independent =
+            0.5 * independent * (1.0 / entering.len() as f64 + 1.0 / leaving.len() as f64).sqrt();
+        let common = crate::validate::Quantiles::of(attitude_s).map_or(f64::NAN, |q| q.q50);
+        out.offset_s.push(
+            0.5 * (mean(&entering) + mean(&leaving)),
+            independent,
+            common,
         );
-        out.push(Check::q95(
-            "ir",
-            "crossing timing residual",
-            "s",
-            ir.crossings
-                .iter()
-                .filter_map(|c| c.residual_s.map(f64::abs)),
-            threshold_s,
-        ));
-        let expected = ir.predicted.saturating_sub(ir.predicted_in_gaps);
-        let grazes = grazing_misses(ir, GRAZE_SAMPLES / ctx.sample_rate_hz());
-        let misses = ir.missed.saturating_sub(grazes);
-        let rate = if expected == 0 {
-            f64::NAN
-        } else {
-            misses as f64 / expected as f64
-        };
-        out.push(Check::q95(
-            "ir",
-            "crossing miss rate (grazes excluded)",
-            "fraction",
-            [rate],
-            Threshold::pick(
-                file.ir_miss_rate,
-                || 1.0 - IR_MATCH_RATE_MIN,
-                ThresholdSource::Default,
-            ),
-        ));
     }
     out
+}
+
+/// The IR timing residuals and their offset.
+#[derive(Debug, Default)]
+struct IrTiming {
+    residual_s: ResidualSeries,
+    offset_s: ResidualSeries,
+}
+
+/// Missed predicted crossings over those expected, grazes excluded (NaN without any expected).
+fn miss_rate(ctx: &PassContext, ir: &crate::calibrate::optical::ir_report::IrCalibration) -> f64 {
+    let expected = ir.predicted.saturating_sub(ir.predicted_in_gaps);
+    let grazes = grazing_misses(ir, GRAZE_SAMPLES / ctx.sample_rate_hz());
+    let misses = ir.missed.saturating_sub(grazes);
+    if expected == 0 {
+        f64::NAN
+    } else {
+        misses as f64 / expected as f64
+    }
 }
 
 /// A predicted entry and exit closer than this many sample periods is a graze of the limb, below
@@ -303,33 +387,4 @@ fn limb_rate_deg_s(
             }
         })
         .collect()
-}
-
-/// The IR timing threshold of a pass: one sample period plus the time the boresight takes to sweep
-/// the attitude budget (1 deg + 3 times the fit's mean attitude sigma) at the median limb rate of the
-/// crossings, since a slowly moving boresight turns a small attitude error into a large timing error.
-pub fn ir_timing_threshold_s(
-    ctx: &PassContext,
-    fit: &AttitudeFit,
-    cal: &OpticalCalibration,
-) -> f64 {
-    let period_s = 1.0 / ctx.sample_rate_hz();
-    let (Some(ir), Some(ir_cal)) = (&ctx.spacecraft.ir, &cal.ir) else {
-        return period_s;
-    };
-    let rates = limb_rate_deg_s(ctx, fit, ir);
-    let at_crossings = ir_cal.crossings.iter().filter_map(|c| {
-        let t = crate::time::Epoch::parse_iso8601(&c.time).ok()?;
-        let k = ctx
-            .telemetry
-            .times
-            .partition_point(|x| *x < t)
-            .min(rates.len().saturating_sub(1));
-        Some(rates[k])
-    });
-    let budget_deg = 1.0 + 3.0 * fit.statistics.attitude_sigma_mean_deg;
-    match crate::validate::Quantiles::of(at_crossings) {
-        Some(q) if q.q50 > 0.0 => period_s + budget_deg / q.q50,
-        _ => period_s,
-    }
 }

@@ -26,6 +26,10 @@ pub fn build(o: &PassOutcome) -> Report {
         "calval: {} pass of {}",
         o.ctx.spacecraft.name, o.ctx.telemetry.times[0]
     ));
+    report.sections.push(super::report_calibration::verdict(o));
+    report
+        .sections
+        .push(super::report_calibration::calibration(o));
     report.sections.push(summary(o));
     report.sections.push(magnetometer(o, &t));
     report.sections.push(attitude(o, &t));
@@ -36,8 +40,13 @@ pub fn build(o: &PassOutcome) -> Report {
 }
 
 fn summary(o: &PassOutcome) -> Section {
-    let mut s = Section::new("summary", "Summary and verdicts");
-    for c in &o.validation.checks {
+    let mut s = Section::new("summary", "Checks and data quality");
+    for c in o
+        .validation
+        .checks
+        .iter()
+        .filter(|c| !super::report_calibration::is_plausibility(&c.metric))
+    {
         s.push(Block::Verdict {
             label: c.words(true),
             verdict: c.verdict,

@@ -64,8 +64,10 @@ pub struct OrbitSources {
     pub launch: Option<Epoch>,
 }
 
-/// Validation thresholds on q95 given by the spacecraft file; `None` keeps the default derived from
-/// the sensor noise (see `calval::pipeline`). Each is positive and finite.
+/// The spacecraft file's `[validation]` table: thresholds on q95 that replace the error model's
+/// (see `calval::validate`), the false-alarm probability of the error-model thresholds, and the
+/// limits of a plausible calibration (see `calval::validate::plausibility`); `None` keeps the
+/// default. Each is positive and finite.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ValidationThresholds {
     /// Magnetometer direction residual, deg.
@@ -82,8 +84,18 @@ pub struct ValidationThresholds {
     pub ir_timing_s: Option<f64>,
     /// Largest IR miss rate (grazes excluded), fraction in (0, 1].
     pub ir_miss_rate: Option<f64>,
-    /// Largest reduced chi2 of the attitude fit (by default only its status is judged).
+    /// Largest reduced chi2 of the attitude fit (by default from the error model).
     pub attitude_chi2_reduced: Option<f64>,
+    /// False-alarm probability of each error-model threshold, in (0, 0.5).
+    pub false_alarm_probability: Option<f64>,
+    /// Largest rotation of the magnetometer axes the joint calibration may imply, deg.
+    pub magnetometer_axis_rotation_deg: Option<f64>,
+    /// Largest relative departure of a magnetometer axis scale from 1, in (0, 1).
+    pub magnetometer_scale_rel: Option<f64>,
+    /// Largest non-orthogonality of two magnetometer axes, deg.
+    pub magnetometer_nonorthogonality_deg: Option<f64>,
+    /// Largest relative departure of a photodiode's fitted I0 from the declared one, in (0, 1).
+    pub photodiode_i0_rel: Option<f64>,
 }
 
 impl ValidationThresholds {

@@ -108,21 +108,6 @@ pub fn stats_words(stats: Option<&Quantiles>, unit: &str, full: bool) -> String 
     }
 }
 
-/// The threshold of a check in words: `threshold q95 <= 58.000 counts` (`threshold <= 0.100` for
-/// a check of a single number, `single`); `no threshold` when it has none (NaN); for a check
-/// reported but not judged, `not judged against q95 <= 58.000 counts`.
-pub fn threshold_words(verdict: Verdict, threshold: f64, unit: &str, single: bool) -> String {
-    if !threshold.is_finite() {
-        return "no threshold".into();
-    }
-    let quantity = if single { "" } else { "q95 " };
-    let limit = format!("{quantity}<= {}", with_unit(threshold, 3, unit));
-    match verdict {
-        Verdict::NotAvailable => format!("not judged against {limit}"),
-        _ => format!("threshold {limit}"),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,18 +141,6 @@ mod tests {
         // The JSON names are a contract and stay snake_case.
         let json = serde_json::to_string(&Verdict::NotAvailable).unwrap();
         assert_eq!(json, "\"not_available\"");
-        assert_eq!(
-            threshold_words(Verdict::Pass, f64::NAN, "1", true),
-            "no threshold"
-        );
-        assert_eq!(
-            threshold_words(Verdict::Fail, 2.0, "1", true),
-            "threshold <= 2.000"
-        );
-        assert_eq!(
-            threshold_words(Verdict::NotAvailable, 58.0, "counts", false),
-            "not judged against q95 <= 58.000 counts"
-        );
         let one = Quantiles::of([0.97]);
         assert_eq!(stats_words(one.as_ref(), "1", true), "0.970");
         let many = Quantiles::of((1..=101).map(f64::from));

@@ -86,5 +86,28 @@ pub(super) fn validation(
             .map(|r| number(r, |x| x > 0.0 && x <= 1.0, "(0, 1]"))
             .transpose()?,
         attitude_chi2_reduced: optional_positive(v.attitude_chi2_reduced.as_ref(), "(0, inf)")?,
+        false_alarm_probability: v
+            .false_alarm_probability
+            .as_ref()
+            .map(|r| number(r, |x| x > 0.0 && x < 0.5, "(0, 0.5)"))
+            .transpose()?,
+        magnetometer_axis_rotation_deg: optional_positive(
+            v.magnetometer_axis_rotation_deg.as_ref(),
+            "(0, inf) deg",
+        )?,
+        magnetometer_scale_rel: v
+            .magnetometer_scale_rel
+            .as_ref()
+            .map(|r| number(r, |x| x > 0.0 && x < 1.0, "(0, 1)"))
+            .transpose()?,
+        magnetometer_nonorthogonality_deg: optional_positive(
+            v.magnetometer_nonorthogonality_deg.as_ref(),
+            "(0, inf) deg",
+        )?,
+        photodiode_i0_rel: v
+            .photodiode_i0_rel
+            .as_ref()
+            .map(|r| number(r, |x| x > 0.0 && x < 1.0, "(0, 1)"))
+            .transpose()?,
     })
 }

@@ -190,4 +190,9 @@ pub(super) struct RawValidation {
     pub ir_timing_s: Option<Num>,
     pub ir_miss_rate: Option<Num>,
     pub attitude_chi2_reduced: Option<Num>,
+    pub false_alarm_probability: Option<Num>,
+    pub magnetometer_axis_rotation_deg: Option<Num>,
+    pub magnetometer_scale_rel: Option<Num>,
+    pub magnetometer_nonorthogonality_deg: Option<Num>,
+    pub photodiode_i0_rel: Option<Num>,
 }

@@ -1,0 +1,186 @@
+//! The one calibration a pass hands on: `calibration` in `result.json` and in the history documents.
+//!
+//! A pass makes two magnetometer calibrations: the magnitude-only one (attitude independent, its
+//! matrix symmetric: it cannot see a rotation of the axes) and the joint one the attitude fit refines
+//! (bias and matrix against the attitude, 1-10 nT off where the magnitude-only one is 200 nT off on
+//! stabilised passes). The joint one is used when the attitude fit converged, else the magnitude-only
+//! one; the other stays in `result.json` as the cross-check (`magnetometer`, `attitude.calibration`).
+//!
+//! # Keys
+//! `magnetometer`: `source` (`joint` or `magnitude only`), `bias_nt` and `bias_sigma_nt` (sensing
+//! axes), `correction` and `correction_sigma` (rows of C in `B_mag = C (B_meas - bias)`),
+//! `matrix` (rows of M = C^-1 in `B_meas = M B_mag + bias`); `photodiodes` (each `name`, `i0_counts`,
+//! `i0_sigma_counts`, `dark_counts`, `dark_sigma_counts`, `albedo_gain`, `albedo_gain_sigma`);
+//! `uv` (`i0_counts`, `i0_sigma_counts`, `dark_counts`, `dark_sigma_counts`) or `null`; `ir`
+//! (`space_level_counts`, `earth_level_counts`, `noise_counts`) or `null`.
+
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+
+use super::magnetometer::MagnetometerCalibration;
+use super::optical::OpticalCalibration;
+
+/// Which estimate the magnetometer calibration is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum CalibrationSource {
+    /// Refined jointly with the attitude (the fit converged).
+    #[serde(rename = "joint")]
+    Joint,
+    /// From the field magnitudes alone.
+    #[serde(rename = "magnitude only")]
+    MagnitudeOnly,
+}
+
+/// The magnetometer calibration to use.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalMagnetometer {
+    /// Which estimate it is.
+    pub source: CalibrationSource,
+    /// Bias, nT, sensing axes.
+    pub bias_nt: [f64; 3],
+    /// Its 1-sigma, nT.
+    pub bias_sigma_nt: [f64; 3],
+    /// Rows of C in `B_mag = C (B_meas - bias)`.
+    pub correction: [[f64; 3]; 3],
+    /// Its 1-sigma, element by element.
+    pub correction_sigma: [[f64; 3]; 3],
+    /// Rows of M = C^-1 in `B_meas = M B_mag + bias`.
+    pub matrix: [[f64; 3]; 3],
+}
+
+impl FinalMagnetometer {
+    /// C as a matrix.
+    pub fn correction(&self) -> Matrix3<f64> {
+        Matrix3::from_fn(|r, k| self.correction[r][k])
+    }
+}
+
+/// A photodiode's calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalPhotodiode {
+    /// Its name.
+    pub name: String,
+    /// Output for the full Sun at normal incidence, counts.
+    pub i0_counts: f64,
+    /// Its 1-sigma, counts.
+    pub i0_sigma_counts: f64,
+    /// Dark level, counts.
+    pub dark_counts: f64,
+    /// Its 1-sigma, counts.
+    pub dark_sigma_counts: f64,
+    /// Gain on the albedo model's irradiance.
+    pub albedo_gain: f64,
+    /// Its 1-sigma.
+    pub albedo_gain_sigma: f64,
+}
+
+/// The UV sensor's calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalUv {
+    /// I0, counts.
+    pub i0_counts: f64,
+    /// Its 1-sigma, counts.
+    pub i0_sigma_counts: f64,
+    /// Dark level, counts.
+    pub dark_counts: f64,
+    /// Its 1-sigma, counts.
+    pub dark_sigma_counts: f64,
+}
+
+/// The IR horizon sensor's levels.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalIr {
+    /// Output looking at space, counts.
+    pub space_level_counts: f64,
+    /// Output looking at the Earth, counts.
+    pub earth_level_counts: f64,
+    /// Noise, counts.
+    pub noise_counts: f64,
+}
+
+/// The calibration a pass hands on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalCalibration {
+    /// The magnetometer.
+    pub magnetometer: FinalMagnetometer,
+    /// The photodiodes, in the spacecraft file's order.
+    pub photodiodes: Vec<FinalPhotodiode>,
+    /// The UV sensor.
+    pub uv: Option<FinalUv>,
+    /// The IR horizon sensor.
+    pub ir: Option<FinalIr>,
+}
+
+impl FinalCalibration {
+    /// The calibration of `magnetometer` (the pipeline picks the joint estimate when the attitude
+    /// fit converged with one, else [`FinalMagnetometer::magnitude_only`]) with the optical
+    /// calibrations as they are.
+    pub fn new(magnetometer: FinalMagnetometer, optical: Option<&OpticalCalibration>) -> Self {
+        let Some(o) = optical else {
+            return Self {
+                magnetometer,
+                photodiodes: vec![],
+                uv: None,
+                ir: None,
+            };
+        };
+        Self {
+            magnetometer,
+            photodiodes: o
+                .photodiodes
+                .iter()
+                .map(|p| FinalPhotodiode {
+                    name: p.name.clone(),
+                    i0_counts: p.i0,
+                    i0_sigma_counts: p.i0_sigma,
+                    dark_counts: p.dark,
+                    dark_sigma_counts: p.dark_sigma,
+                    albedo_gain: p.albedo_gain,
+                    albedo_gain_sigma: p.albedo_gain_sigma,
+                })
+                .collect(),
+            uv: o.uv.as_ref().map(|u| FinalUv {
+                i0_counts: u.i0,
+                i0_sigma_counts: u.i0_sigma,
+                dark_counts: u.dark,
+                dark_sigma_counts: u.dark_sigma,
+            }),
+            ir: o.ir.as_ref().map(|i| FinalIr {
+                space_level_counts: i.space_level,
+                earth_level_counts: i.earth_level,
+                noise_counts: i.noise_counts,
+            }),
+        }
+    }
+}
+
+impl FinalMagnetometer {
+    /// The magnitude-only calibration as C = S^-1, its sigma to first order (`dC = -C dS C`, elements'
+    /// variances only).
+    pub fn magnitude_only(m: &MagnetometerCalibration) -> FinalMagnetometer {
+        let s = m.matrix();
+        let c = s
+            .try_inverse()
+            .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
+        let var_s = Matrix3::from_fn(|r, k| m.matrix_sigma[r][k].powi(2));
+        // var(C_rk) = sum_ij C_ri^2 var(S_ij) C_jk^2
+        let sigma = Matrix3::from_fn(|r, k| {
+            let mut v = 0.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    v += c[(r, i)].powi(2) * var_s[(i, j)] * c[(j, k)].powi(2);
+                }
+            }
+            v.sqrt()
+        });
+        let rows = |a: &Matrix3<f64>| [0, 1, 2].map(|r| [a[(r, 0)], a[(r, 1)], a[(r, 2)]]);
+        FinalMagnetometer {
+            source: CalibrationSource::MagnitudeOnly,
+            bias_nt: m.bias_nt,
+            bias_sigma_nt: m.bias_sigma_nt,
+            correction: rows(&c),
+            correction_sigma: rows(&sigma),
+            matrix: m.matrix,
+        }
+    }
+}

@@ -1,0 +1,149 @@
+//! The report's opening: the pass's verdict with its likely cause, and the calibration it hands on
+//! (`calibration` in `result.json`), before the checks and the figures.
+
+use super::PassOutcome;
+use crate::calibrate::final_calibration::CalibrationSource;
+use crate::report::{Block, Section};
+
+fn fmt(x: f64, decimals: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.decimals$}")
+    } else {
+        "-".into()
+    }
+}
+
+/// The verdict of the pass and its likely causes.
+pub(super) fn verdict(o: &PassOutcome) -> Section {
+    let v = &o.validation;
+    let mut s = Section::new("verdict", "Verdict");
+    let label = if v.failed.is_empty() {
+        "every check passed".to_owned()
+    } else {
+        format!("failed: {}", v.failed.join(", "))
+    };
+    s.push(Block::Verdict {
+        label,
+        verdict: v.overall,
+    });
+    for c in &v.likely_causes {
+        s.push(Block::Text(format!(
+            "Likely cause: {}: {}.",
+            c.sensor, c.reason
+        )));
+    }
+    s.push(Block::Text(format!(
+        "Each residual check judges its residuals over their expected spread (sensor noise, \
+         calibration, attitude and model errors): its threshold, in sigma, is the error model's at a \
+         false-alarm probability of {} per check, unless the spacecraft file's [validation] table \
+         sets one. Checks marked \"follows from\" fail because of the sensor named.",
+        crate::validate::check::percent(v.false_alarm_probability)
+    )));
+    s
+}
+
+/// The calibration the pass hands on.
+pub(super) fn calibration(o: &PassOutcome) -> Section {
+    let c = &o.calibration;
+    let m = &c.magnetometer;
+    let mut s = Section::new("calibration", "Calibration to use");
+    let source = match m.source {
+        CalibrationSource::Joint => {
+            "refined jointly with the attitude (the fit converged); the magnitude-only calibration is the cross-check below"
+        }
+        CalibrationSource::MagnitudeOnly => {
+            "from the field magnitudes alone (the attitude fit did not converge, so no joint refinement is used)"
+        }
+    };
+    s.push(Block::Text(format!(
+        "Magnetometer: {source}. B_mag = C (B_meas - bias); the plausibility checks below compare C \
+         with the declared mounting."
+    )));
+    let axes = ["x", "y", "z"];
+    s.push(Block::Table {
+        header: vec![
+            "axis".into(),
+            "bias, nT".into(),
+            "sigma, nT".into(),
+            "C row".into(),
+            "sigma of C row".into(),
+        ],
+        rows: (0..3)
+            .map(|i| {
+                vec![
+                    axes[i].into(),
+                    fmt(m.bias_nt[i], 1),
+                    fmt(m.bias_sigma_nt[i], 1),
+                    m.correction[i].map(|x| fmt(x, 5)).join(" "),
+                    m.correction_sigma[i].map(|x| fmt(x, 5)).join(" "),
+                ]
+            })
+            .collect(),
+    });
+    let mut rows: Vec<Vec<String>> = c
+        .photodiodes
+        .iter()
+        .map(|p| {
+            vec![
+                p.name.clone(),
+                format!("{} +- {}", fmt(p.i0_counts, 1), fmt(p.i0_sigma_counts, 1)),
+                format!(
+                    "{} +- {}",
+                    fmt(p.dark_counts, 2),
+                    fmt(p.dark_sigma_counts, 2)
+                ),
+                format!(
+                    "{} +- {}",
+                    fmt(p.albedo_gain, 3),
+                    fmt(p.albedo_gain_sigma, 3)
+                ),
+            ]
+        })
+        .collect();
+    if let Some(u) = &c.uv {
+        rows.push(vec![
+            "uv".into(),
+            format!("{} +- {}", fmt(u.i0_counts, 1), fmt(u.i0_sigma_counts, 1)),
+            format!(
+                "{} +- {}",
+                fmt(u.dark_counts, 2),
+                fmt(u.dark_sigma_counts, 2)
+            ),
+            "-".into(),
+        ]);
+    }
+    s.push(Block::Table {
+        header: vec![
+            "sensor".into(),
+            "I0, counts".into(),
+            "dark, counts".into(),
+            "albedo gain".into(),
+        ],
+        rows,
+    });
+    if let Some(ir) = &c.ir {
+        s.push(Block::Text(format!(
+            "IR horizon sensor levels: space {} counts, Earth {} counts, noise {} counts.",
+            fmt(ir.space_level_counts, 1),
+            fmt(ir.earth_level_counts, 1),
+            fmt(ir.noise_counts, 2)
+        )));
+    }
+    for check in o
+        .validation
+        .checks
+        .iter()
+        .filter(|c| is_plausibility(&c.metric))
+    {
+        s.push(Block::Verdict {
+            label: check.words(false),
+            verdict: check.verdict,
+        });
+    }
+    s
+}
+
+/// True for the plausibility checks the calibration section shows (the summary shows the rest).
+pub(super) fn is_plausibility(metric: &str) -> bool {
+    metric.starts_with("calibration:")
+}

@@ -1,0 +1,372 @@
+//! The error model of a residual check: each sample's expected spread, the residuals normalised by
+//! it, and the threshold on their 95th percentile at a stated false-alarm probability.
+//!
+//! # The model
+//! A residual sample k (measured minus predicted, in the check's unit) is, for healthy sensors,
+//!
+//! ```text
+//! r_k = c_k + e_k,   e_k ~ N(0, s_ind_k^2) independent from sample to sample (sensor noise),
+//!                    c_k ~ N(0, s_com_k^2) common to the whole pass (attitude, calibration, model)
+//! ```
+//!
+//! and `z_k = r_k / sqrt(s_ind_k^2 + s_com_k^2)` is standard normal (a [`Dof::One`] residual) or,
+//! for an angle between two directions, the norm of a standard normal 2-vector (a [`Dof::Two`]
+//! residual, Rayleigh). The common part is the worst case for a quantile check: it moves every sample
+//! the same way, so it is taken as one draw for the whole pass at its own `1 - P/2` quantile. With
+//! `rho = s_com^2 / (s_ind^2 + s_com^2)` the samples then spread as `|sqrt(rho) a + sqrt(1 - rho) N|`,
+//! whose 95th percentile is the population threshold; the other `P/2` covers the sampling spread of
+//! the 95th percentile of n samples (`sqrt(0.05 0.95 / n) / f(q95)`, f the density there).
+//!
+//! A check fails when the q95 of `|z|` exceeds that threshold: for healthy sensors, with probability
+//! at most P per check ([`DEFAULT_FALSE_ALARM_PROBABILITY`], or the spacecraft file's
+//! `[validation] false_alarm_probability`). The campaigns of `tests/verdict_campaign.rs` measure it.
+
+/// Default false-alarm probability of one check for healthy sensors.
+pub const DEFAULT_FALSE_ALARM_PROBABILITY: f64 = 1e-3;
+
+/// Relative uncertainty of a noise sigma the spacecraft file declares: the independent part of
+/// every expected spread is taken this much larger (a declared noise is itself an estimate, from
+/// ground tests or an earlier pass; 10 % is a chi2 factor of 1.21).
+pub const NOISE_SIGMA_REL: f64 = 0.10;
+
+/// The distribution of a normalised residual sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Dof {
+    /// A signed scalar: |z| is half-normal.
+    One,
+    /// The angle between two directions, normalised by the per-axis sigma: Rayleigh.
+    Two,
+}
+
+/// A residual series with the expected spread of each sample, in one unit.
+#[derive(Debug, Clone, Default)]
+pub struct ResidualSeries {
+    /// Residual per sample (NaN where not compared): signed for [`Dof::One`], an angle (>= 0) for
+    /// [`Dof::Two`].
+    pub residual: Vec<f64>,
+    /// Independent part of each sample's sigma (per axis for [`Dof::Two`]).
+    pub sigma_independent: Vec<f64>,
+    /// Common part of each sample's sigma.
+    pub sigma_common: Vec<f64>,
+}
+
+impl ResidualSeries {
+    /// An empty series.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Adds a sample; a non-finite residual or sigma is skipped (not compared).
+    pub fn push(&mut self, residual: f64, sigma_independent: f64, sigma_common: f64) {
+        let finite = residual.is_finite()
+            && sigma_independent.is_finite()
+            && sigma_common.is_finite()
+            && sigma_independent + sigma_common > 0.0;
+        if finite {
+            self.residual.push(residual);
+            self.sigma_independent.push(sigma_independent);
+            self.sigma_common.push(sigma_common);
+        }
+    }
+
+    /// Number of compared samples.
+    pub fn len(&self) -> usize {
+        self.residual.len()
+    }
+
+    /// True without compared samples.
+    pub fn is_empty(&self) -> bool {
+        self.residual.is_empty()
+    }
+
+    /// Total sigma of each sample, the independent part enlarged by [`NOISE_SIGMA_REL`].
+    pub fn sigma_total(&self) -> Vec<f64> {
+        self.sigma_independent
+            .iter()
+            .zip(&self.sigma_common)
+            .map(|(i, c)| ((i * (1.0 + NOISE_SIGMA_REL)).powi(2) + c * c).sqrt())
+            .collect()
+    }
+
+    /// `|r_k| / sigma_k` of each sample.
+    pub fn normalised(&self) -> Vec<f64> {
+        self.residual
+            .iter()
+            .zip(self.sigma_total())
+            .map(|(r, s)| r.abs() / s)
+            .collect()
+    }
+
+    /// The common share `rho` of each sample's variance.
+    pub fn common_share(&self) -> Vec<f64> {
+        self.sigma_common
+            .iter()
+            .zip(self.sigma_total())
+            .map(|(c, s)| (c / s).powi(2))
+            .collect()
+    }
+
+    /// The threshold on the q95 of the normalised residuals at false-alarm probability
+    /// `probability` (the largest over the spread of the samples' common shares, q05 to q95); `None`
+    /// without samples.
+    pub fn threshold(&self, dof: Dof, probability: f64) -> Option<f64> {
+        let mut rho = self.common_share();
+        if rho.is_empty() {
+            return None;
+        }
+        if rho.len() == 1 {
+            // one value: |z| itself at its two-sided quantile
+            return Some(common_quantile(dof, probability));
+        }
+        rho.sort_by(f64::total_cmp);
+        let at = |p: f64| rho[((rho.len() - 1) as f64 * p).round() as usize];
+        let (lo, hi) = (at(0.05), at(0.95));
+        let steps = 8;
+        (0..=steps)
+            .map(|i| lo + (hi - lo) * i as f64 / steps as f64)
+            .map(|r| q95_threshold(dof, r, self.len(), probability))
+            .reduce(f64::max)
+    }
+}
+
+/// The threshold on the q95 of n normalised residuals with common share `rho` at false-alarm
+/// probability `probability` (see the module doc).
+pub fn q95_threshold(dof: Dof, rho: f64, n: usize, probability: f64) -> f64 {
+    let rho = rho.clamp(0.0, 1.0);
+    let half = probability / 2.0;
+    let shift = rho.sqrt() * common_quantile(dof, half);
+    let spread = (1.0 - rho).sqrt();
+    let q = shifted_quantile(dof, shift, spread, 0.95);
+    if spread == 0.0 || n == 0 {
+        return q;
+    }
+    let h = 1e-3 * spread.max(1e-3);
+    let density = (shifted_cdf(dof, shift, spread, q + h) - shifted_cdf(dof, shift, spread, q - h))
+        / (2.0 * h);
+    let sd = (0.05 * 0.95 / n as f64).sqrt() / density.max(1e-12);
+    q + normal_quantile(1.0 - half) * sd
+}
+
+/// The `1 - tail` quantile of the common draw's size: `|N(0, 1)|` for [`Dof::One`], Rayleigh for
+/// [`Dof::Two`].
+fn common_quantile(dof: Dof, tail: f64) -> f64 {
+    match dof {
+        Dof::One => normal_quantile(1.0 - tail / 2.0),
+        Dof::Two => (-2.0 * tail.ln()).sqrt(),
+    }
+}
+
+/// P(|shift e + spread N| <= x) for a unit vector e and N standard normal of `dof` components.
+pub fn shifted_cdf(dof: Dof, shift: f64, spread: f64, x: f64) -> f64 {
+    if x <= 0.0 {
+        return 0.0;
+    }
+    if spread == 0.0 {
+        return if shift <= x { 1.0 } else { 0.0 };
+    }
+    match dof {
+        Dof::One => normal_cdf((x - shift) / spread) - normal_cdf((-x - shift) / spread),
+        Dof::Two => rice_cdf(shift / spread, x / spread),
+    }
+}
+
+/// The `p` quantile of `|shift e + spread N|` (bisection on [`shifted_cdf`]).
+pub fn shifted_quantile(dof: Dof, shift: f64, spread: f64, p: f64) -> f64 {
+    if spread == 0.0 {
+        return shift;
+    }
+    let (mut lo, mut hi) = (0.0, shift + 12.0 * spread);
+    for _ in 0..80 {
+        let mid = 0.5 * (lo + hi);
+        if shifted_cdf(dof, shift, spread, mid) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// P(|v + N| <= x) for |v| = `nu` and N a standard normal 2-vector (the Rice distribution of unit
+/// scale): |v + N|^2 is a noncentral chi-square of 2 degrees of freedom and noncentrality nu^2, a
+/// Poisson(nu^2 / 2) mixture of central chi-squares of 2 + 2j degrees of freedom, and
+/// P(chi2_(2m) <= y) = P(Poisson(y / 2) >= m).
+fn rice_cdf(nu: f64, x: f64) -> f64 {
+    let (a, b) = (nu * nu / 2.0, x * x / 2.0);
+    let (mut weight, mut weights) = ((-a).exp(), 0.0);
+    // P(Poisson(b) <= j), grown term by term
+    let (mut term_b, mut below) = ((-b).exp(), (-b).exp());
+    let mut total = 0.0;
+    for j in 0..2000 {
+        total += weight * (1.0 - below).max(0.0);
+        weights += weight;
+        if weights > 1.0 - 1e-15 && j as f64 > a {
+            break;
+        }
+        weight *= a / (j + 1) as f64;
+        term_b *= b / (j + 1) as f64;
+        below += term_b;
+    }
+    total.clamp(0.0, 1.0)
+}
+
+/// The standard normal distribution function.
+pub fn normal_cdf(x: f64) -> f64 {
+    0.5 * erfc(-x / std::f64::consts::SQRT_2)
+}
+
+/// The standard normal quantile (bisection on [`normal_cdf`], to 1e-12).
+pub fn normal_quantile(p: f64) -> f64 {
+    let (mut lo, mut hi) = (-40.0, 40.0);
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if normal_cdf(mid) < p {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The complementary error function: the continued fraction for x > 2, the Maclaurin series of erf
+/// below (both to about 1e-15 relative; negative x by erfc(-x) = 2 - erfc(x)).
+pub fn erfc(x: f64) -> f64 {
+    if x < 0.0 {
+        return 2.0 - erfc(-x);
+    }
+    if x < 2.0 {
+        // erf x = 2/sqrt(pi) sum_n (-1)^n x^(2n+1) / (n! (2n+1))
+        let (mut term, mut sum) = (x, x);
+        for n in 1..200 {
+            term *= -x * x / n as f64;
+            let add = term / (2 * n + 1) as f64;
+            sum += add;
+            if add.abs() < 1e-17 * sum.abs() {
+                break;
+            }
+        }
+        return 1.0 - 2.0 / std::f64::consts::PI.sqrt() * sum;
+    }
+    // erfc x = exp(-x^2)/sqrt(pi) * 1/(x + (1/2)/(x + 1/(x + (3/2)/(x + 2/(x + ...))))), evaluated
+    // from the tail
+    let mut f = x;
+    for k in (1..60).rev() {
+        f = x + (k as f64 / 2.0) / f;
+    }
+    (-x * x).exp() / std::f64::consts::PI.sqrt() / f
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Agreement with published values of the special functions (Abramowitz and Stegun tables).
+    const TABLE_TOL: f64 = 1e-9;
+
+    #[test]
+    fn special_functions_match_published_values() {
+        // erfc(0.5) = 0.4795001222, erfc(1) = 0.1572992071, erfc(3) = 2.209049700e-5
+        assert!((erfc(0.5) - 0.479_500_122_2).abs() < TABLE_TOL);
+        assert!((erfc(1.0) - 0.157_299_207_1).abs() < TABLE_TOL);
+        assert!((erfc(3.0) / 2.209_049_700e-5 - 1.0).abs() < 1e-8);
+        assert!((normal_quantile(0.975) - 1.959_963_985).abs() < TABLE_TOL);
+        assert!((normal_quantile(0.999) - 3.090_232_306).abs() < TABLE_TOL);
+        // Rayleigh q95 = sqrt(-2 ln 0.05); the Rice cdf without shift is the Rayleigh cdf
+        let rayleigh_q95 = (-2.0 * 0.05f64.ln()).sqrt();
+        assert!((shifted_quantile(Dof::Two, 0.0, 1.0, 0.95) - rayleigh_q95).abs() < 1e-5);
+        assert!((shifted_quantile(Dof::One, 0.0, 1.0, 0.95) - 1.959_963_985).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rice_cdf_agrees_with_a_monte_carlo_of_the_shifted_vector() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (nu, x, n) = (1.5, 2.0, 200_000);
+        let inside = (0..n)
+            .filter(|_| {
+                let a: f64 = StandardNormal.sample(&mut rng);
+                let b: f64 = StandardNormal.sample(&mut rng);
+                (nu + a).hypot(b) <= x
+            })
+            .count();
+        let mc = inside as f64 / n as f64;
+        // binomial sigma of the estimate is 0.0011
+        assert!(
+            (rice_cdf(nu, x) - mc).abs() < 0.005,
+            "{} vs {mc}",
+            rice_cdf(nu, x)
+        );
+    }
+
+    /// The threshold's false-alarm rate, measured on simulated healthy series with a common and
+    /// an independent part: at most the stated probability (within the Monte Carlo's spread).
+    #[test]
+    fn thresholds_hold_their_false_alarm_probability() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let p = 0.02;
+        let trials = 2000;
+        for dof in [Dof::One, Dof::Two] {
+            for (rho, n) in [(0.0f64, 50), (0.3, 200), (0.8, 500), (0.98, 100)] {
+                let mut alarms = 0;
+                for _ in 0..trials {
+                    let mut draw = || -> f64 { StandardNormal.sample(&mut rng) };
+                    let common = [draw(), draw()];
+                    let mut s = ResidualSeries::new();
+                    let (si, sc): (f64, f64) = ((1.0 - rho).sqrt(), rho.sqrt());
+                    for _ in 0..n {
+                        let r = match dof {
+                            Dof::One => common[0] * sc + draw() * si,
+                            Dof::Two => {
+                                (common[0] * sc + draw() * si).hypot(common[1] * sc + draw() * si)
+                            }
+                        };
+                        // the series enlarges the independent sigma by NOISE_SIGMA_REL
+                        s.push(r, si / (1.0 + NOISE_SIGMA_REL), sc);
+                    }
+                    let z = crate::validate::Quantiles::of(s.normalised()).unwrap();
+                    if z.q95 > s.threshold(dof, p).unwrap() {
+                        alarms += 1;
+                    }
+                }
+                let rate = alarms as f64 / trials as f64;
+                eprintln!("{dof:?} rho {rho} n {n}: false-alarm rate {rate}");
+                // The split of P between the common draw and the sampling makes the threshold
+                // conservative by a factor 2 to 6 (measured: 0.35 % to 0.95 % at P = 2 %), not
+                // vacuous.
+                assert!(
+                    rate >= p / 10.0,
+                    "{dof:?} rho {rho} n {n}: {rate} far below {p}"
+                );
+                // 3 binomial sigmas above p
+                let limit = p + 3.0 * (p * (1.0 - p) / trials as f64).sqrt();
+                assert!(rate <= limit, "{dof:?} rho {rho} n {n}: {rate} > {limit}");
+            }
+        }
+    }
+
+    #[test]
+    fn thresholds_grow_as_the_false_alarm_probability_falls() {
+        for dof in [Dof::One, Dof::Two] {
+            for rho in [0.0, 0.5, 1.0] {
+                let t: Vec<f64> = [0.1, 0.01, 0.001]
+                    .iter()
+                    .map(|p| q95_threshold(dof, rho, 100, *p))
+                    .collect();
+                assert!(t[0] < t[1] && t[1] < t[2], "{dof:?} {rho}: {t:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn series_skip_samples_without_a_residual_or_a_sigma() {
+        let mut s = ResidualSeries::new();
+        s.push(f64::NAN, 1.0, 0.0);
+        s.push(1.0, f64::INFINITY, 0.0);
+        s.push(1.0, 0.0, 0.0);
+        assert!(s.is_empty() && s.threshold(Dof::One, 0.01).is_none());
+        s.push(2.0, 1.0 / (1.0 + NOISE_SIGMA_REL), 0.0);
+        assert!((s.normalised()[0] - 2.0).abs() < 1e-12);
+    }
+}
