@@ -113,7 +113,7 @@ fn residuals(
                     let incidence = pd.normal_body.angle(&g.sun_body_unit[k]);
                     let lit = g.illum[k] > 0.0;
                     let near_edge = (incidence - pd.half_angle_rad).abs() < margin_rad[k];
-                    if (lit && g.illum[k] < 1.0) || (lit && near_edge) {
+                    if lit && (g.illum[k] < 1.0 || near_edge) {
                         return None;
                     }
                     let inside = lit && incidence < pd.half_angle_rad;

@@ -81,6 +81,9 @@ pub struct Check {
     /// For a failure that follows from another one, the sensor named as its likely cause (see
     /// [`crate::validate::isolation`]).
     pub likely_cause: Option<String>,
+    /// Samples left out of the check in stretches of noise beyond the sensor's (telemetry noise
+    /// bursts, see [`ResidualSeries::without_noise_bursts`]).
+    pub noise_burst_samples: usize,
 }
 
 impl Check {
@@ -99,6 +102,7 @@ impl Check {
             threshold_source: ThresholdSource::Default,
             false_alarm_probability: None,
             likely_cause: None,
+            noise_burst_samples: 0,
         }
     }
 
@@ -132,6 +136,8 @@ impl Check {
     /// A check of a residual series with its error model: the q95 of the normalised residuals
     /// against the error model's threshold at `probability`, or, when the spacecraft file gives
     /// `file_limit` (in `unit`), the q95 of the residuals against it. `not judged` without samples.
+    /// A scalar series is judged without its noise bursts
+    /// ([`ResidualSeries::without_noise_bursts`]).
     pub fn of_series(
         sensor: &str,
         metric: &str,
@@ -141,6 +147,11 @@ impl Check {
         file_limit: Option<f64>,
         probability: f64,
     ) -> Self {
+        let (series, noise_burst_samples) = match dof {
+            Dof::One => series.without_noise_bursts(),
+            Dof::Two => (series.clone(), 0),
+        };
+        let series = &series;
         let stats = Quantiles::of(series.residual.iter().map(|r| r.abs()));
         let normalised = Quantiles::of(series.normalised());
         let sigma = Quantiles::of(series.sigma_total());
@@ -148,6 +159,7 @@ impl Check {
             stats,
             normalised,
             sigma,
+            noise_burst_samples,
             ..Self::not_judged(sensor, metric, unit)
         };
         match file_limit {
@@ -184,6 +196,12 @@ impl Check {
         let mut stats = stats_words(self.stats.as_ref(), &self.unit, full);
         if let Some(z) = &self.normalised {
             stats += &format!(", {}", with_unit(z.q95, 3, SIGMA_UNIT));
+        }
+        if self.noise_burst_samples > 0 {
+            stats += &format!(
+                ", {} samples in bursts of noise left out",
+                self.noise_burst_samples
+            );
         }
         let cause = match &self.likely_cause {
             Some(c) => format!("; follows from {c}"),

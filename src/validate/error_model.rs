@@ -29,6 +29,18 @@ pub const DEFAULT_FALSE_ALARM_PROBABILITY: f64 = 1e-3;
 /// ground tests or an earlier pass; 10 % is a chi2 factor of 1.21).
 pub const NOISE_SIGMA_REL: f64 = 0.10;
 
+/// Width of the window in which a stretch of excess noise is looked for, samples.
+pub const BURST_WINDOW: usize = 11;
+/// A stretch is noisier than its sensor when the median of its normalised sample-to-sample
+/// differences exceeds this many times their median for the declared noise (0.674).
+pub const BURST_FACTOR: f64 = 3.0;
+/// Largest share of a series left out as noise bursts: beyond it the sensor itself is noisier than
+/// declared, which its check must show, not hide. A third: a minute-long burst is a quarter of the
+/// UV samples of a 20-minute pass (measured on the settling pass, seed 1006).
+pub const BURST_SHARE_MAX: f64 = 1.0 / 3.0;
+/// Median of |N(0, 1)|.
+const HALF_NORMAL_MEDIAN: f64 = 0.674_489_750_196_081_7;
+
 /// The distribution of a normalised residual sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Dof {
@@ -104,6 +116,56 @@ impl ResidualSeries {
             .zip(self.sigma_total())
             .map(|(c, s)| (c / s).powi(2))
             .collect()
+    }
+
+    /// The series without its stretches of excess noise (telemetry noise bursts: a fault of the
+    /// downlink, not of the sensor's declaration), and how many samples that left out.
+    ///
+    /// A sample is in a burst when the median, over the [`BURST_WINDOW`] differences around it, of
+    /// `|r_k - r_(k-1)| / sqrt(s_ind_k^2 + s_ind_(k-1)^2)` exceeds [`BURST_FACTOR`] times its value
+    /// for the declared noise (the common part hardly changes from one sample to the next, and a
+    /// single jump, at a cone edge or a gap, does not move a median); the flagged stretches are
+    /// widened by half a window. A wrong declaration (an axis off, an I0 fallen) moves the residuals
+    /// smoothly and is not a burst; a sensor noisier than declared over more than
+    /// [`BURST_SHARE_MAX`] of the series keeps every sample.
+    pub fn without_noise_bursts(&self) -> (ResidualSeries, usize) {
+        let n = self.len();
+        if n < BURST_WINDOW + 1 {
+            return (self.clone(), 0);
+        }
+        let diff: Vec<f64> = (1..n)
+            .map(|k| {
+                let s = self.sigma_independent[k].hypot(self.sigma_independent[k - 1]);
+                (self.residual[k] - self.residual[k - 1]).abs() / s
+            })
+            .collect();
+        let half = BURST_WINDOW / 2;
+        let limit = BURST_FACTOR * HALF_NORMAL_MEDIAN;
+        let mut noisy = vec![false; n];
+        for c in 0..diff.len() {
+            let (lo, hi) = (c.saturating_sub(half), (c + half + 1).min(diff.len()));
+            let mut w: Vec<f64> = diff[lo..hi].to_vec();
+            w.sort_by(f64::total_cmp);
+            if w[w.len() / 2] > limit {
+                // difference c joins samples c and c + 1; widen by half a window
+                for flag in &mut noisy[c.saturating_sub(half)..(c + half + 2).min(n)] {
+                    *flag = true;
+                }
+            }
+        }
+        let left_out = noisy.iter().filter(|f| **f).count();
+        if left_out as f64 > BURST_SHARE_MAX * n as f64 {
+            return (self.clone(), 0);
+        }
+        let mut kept = ResidualSeries::new();
+        for k in (0..n).filter(|&k| !noisy[k]) {
+            kept.push(
+                self.residual[k],
+                self.sigma_independent[k],
+                self.sigma_common[k],
+            );
+        }
+        (kept, left_out)
     }
 
     /// The threshold on the q95 of the normalised residuals at false-alarm probability
@@ -357,6 +419,33 @@ mod tests {
                 assert!(t[0] < t[1] && t[1] < t[2], "{dof:?} {rho}: {t:?}");
             }
         }
+    }
+
+    #[test]
+    fn noise_bursts_are_left_out_and_smooth_departures_are_not() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut draw = || -> f64 { StandardNormal.sample(&mut rng) };
+        let mut burst = ResidualSeries::new();
+        let mut smooth = ResidualSeries::new();
+        let mut noisy_sensor = ResidualSeries::new();
+        for k in 0..300 {
+            let in_burst = (100..160).contains(&k);
+            burst.push(draw() * if in_burst { 10.0 } else { 1.0 }, 1.0, 0.0);
+            // a wrong declaration: a slow departure of many sigmas, and one jump (a cone edge)
+            let jump = if k == 200 { 30.0 } else { 0.0 };
+            smooth.push(draw() + 8.0 * (k as f64 / 50.0).sin() + jump, 1.0, 0.0);
+            noisy_sensor.push(draw() * 10.0, 1.0, 0.0);
+        }
+        let (kept, left_out) = burst.without_noise_bursts();
+        // the 60 burst samples and at most a window's width around them
+        assert!(
+            (60..=60 + BURST_WINDOW + 1).contains(&left_out),
+            "{left_out}"
+        );
+        let z = crate::validate::Quantiles::of(kept.normalised()).unwrap();
+        assert!(z.q95 < 3.0, "{z:?}");
+        assert_eq!(smooth.without_noise_bursts().1, 0);
+        assert_eq!(noisy_sensor.without_noise_bursts().1, 0);
     }
 
     #[test]
