@@ -3,12 +3,17 @@
 use super::PassOutcome;
 use crate::report::{Block, Figure, Report, Section, Series};
 
-fn fmt(x: f64, decimals: usize) -> String {
+pub(super) fn fmt(x: f64, decimals: usize) -> String {
     if x.is_finite() {
         format!("{x:.decimals$}")
     } else {
         "-".into()
     }
+}
+
+/// `value +- sigma` with `decimals`.
+pub(super) fn plus_minus(value: f64, sigma: f64, decimals: usize) -> String {
+    format!("{} +- {}", fmt(value, decimals), fmt(sigma, decimals))
 }
 
 fn series(name: &str, t: &[f64], y: impl Iterator<Item = f64>) -> Series {
@@ -450,13 +455,9 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
         .map(|c| {
             vec![
                 c.name.clone(),
-                format!("{} +- {}", fmt(c.i0, 1), fmt(c.i0_sigma, 1)),
-                format!("{} +- {}", fmt(c.dark, 2), fmt(c.dark_sigma, 2)),
-                format!(
-                    "{} +- {}",
-                    fmt(c.albedo_gain, 3),
-                    fmt(c.albedo_gain_sigma, 3)
-                ),
+                plus_minus(c.i0, c.i0_sigma, 1),
+                plus_minus(c.dark, c.dark_sigma, 2),
+                plus_minus(c.albedo_gain, c.albedo_gain_sigma, 3),
                 format!(
                     "{} / {}",
                     fmt(c.residual_rms_counts, 2),

@@ -5,13 +5,7 @@ use super::PassOutcome;
 use crate::calibrate::final_calibration::CalibrationSource;
 use crate::report::{Block, Section};
 
-fn fmt(x: f64, decimals: usize) -> String {
-    if x.is_finite() {
-        format!("{x:.decimals$}")
-    } else {
-        "-".into()
-    }
-}
+use super::report::{fmt, plus_minus};
 
 /// The verdict of the pass and its likely causes.
 pub(super) fn verdict(o: &PassOutcome) -> Section {
@@ -86,29 +80,17 @@ pub(super) fn calibration(o: &PassOutcome) -> Section {
         .map(|p| {
             vec![
                 p.name.clone(),
-                format!("{} +- {}", fmt(p.i0_counts, 1), fmt(p.i0_sigma_counts, 1)),
-                format!(
-                    "{} +- {}",
-                    fmt(p.dark_counts, 2),
-                    fmt(p.dark_sigma_counts, 2)
-                ),
-                format!(
-                    "{} +- {}",
-                    fmt(p.albedo_gain, 3),
-                    fmt(p.albedo_gain_sigma, 3)
-                ),
+                plus_minus(p.i0_counts, p.i0_sigma_counts, 1),
+                plus_minus(p.dark_counts, p.dark_sigma_counts, 2),
+                plus_minus(p.albedo_gain, p.albedo_gain_sigma, 3),
             ]
         })
         .collect();
     if let Some(u) = &c.uv {
         rows.push(vec![
             "uv".into(),
-            format!("{} +- {}", fmt(u.i0_counts, 1), fmt(u.i0_sigma_counts, 1)),
-            format!(
-                "{} +- {}",
-                fmt(u.dark_counts, 2),
-                fmt(u.dark_sigma_counts, 2)
-            ),
+            plus_minus(u.i0_counts, u.i0_sigma_counts, 1),
+            plus_minus(u.dark_counts, u.dark_sigma_counts, 2),
             "-".into(),
         ]);
     }

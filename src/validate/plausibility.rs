@@ -106,7 +106,10 @@ pub fn magnetometer(
     };
     let mut out = Vec::new();
     if rotation_observable {
-        let a = g.rotation_axis_body;
+        // rounded, + 0.0: a component of -1e-17 reads 0.00, not -0.00
+        let a = g
+            .rotation_axis_body
+            .map(|x| (x * 100.0).round() / 100.0 + 0.0);
         out.push(Check::q95(
             "magnetometer",
             &format!(
@@ -228,7 +231,7 @@ mod tests {
         // a sensor 2 deg non-orthogonal with 5 % scale error, mounted as declared
         let skew = Matrix3::new(
             1.0,
-            2f64.to_radians().sin(),
+            2f64.to_radians().tan(),
             0.0,
             0.0,
             1.0,
