@@ -73,7 +73,12 @@ fn too_little_data_of_a_sensor_is_insufficient_data_and_exit_1_naming_it() {
             .iter()
             .all(|v| v == "insufficient_data")
     );
-    assert_eq!(verdicts(&result, "magnetometer"), ["pass", "pass"]);
+    // its residual checks and the plausibility of its calibration
+    let magnetometer = verdicts(&result, "magnetometer");
+    assert!(
+        magnetometer.len() >= 4 && magnetometer.iter().all(|v| v == "pass"),
+        "{magnetometer:?}"
+    );
     assert_eq!(result["attitude"]["status"], "converged");
     let failed: Vec<&str> = result["validation"]["failed"]
         .as_array()

@@ -15,7 +15,25 @@
 //! (`space_level_counts`, `earth_level_counts`, `noise_counts`) or `null`.
 
 use nalgebra::Matrix3;
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// Readers of the numbers a document writes as `null` (a figure that is not finite: the I0 of a
+/// photodiode that never saw the Sun), read back as NaN.
+mod nullable {
+    use super::{Deserialize, Deserializer};
+
+    pub fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+
+    pub fn vector<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+        Ok(<[Option<f64>; 3]>::deserialize(d)?.map(|x| x.unwrap_or(f64::NAN)))
+    }
+
+    pub fn matrix<'de, D: Deserializer<'de>>(d: D) -> Result<[[f64; 3]; 3], D::Error> {
+        Ok(<[[Option<f64>; 3]; 3]>::deserialize(d)?.map(|r| r.map(|x| x.unwrap_or(f64::NAN))))
+    }
+}
 
 use super::magnetometer::MagnetometerCalibration;
 use super::optical::OpticalCalibration;
@@ -37,14 +55,19 @@ pub struct FinalMagnetometer {
     /// Which estimate it is.
     pub source: CalibrationSource,
     /// Bias, nT, sensing axes.
+    #[serde(deserialize_with = "nullable::vector")]
     pub bias_nt: [f64; 3],
     /// Its 1-sigma, nT.
+    #[serde(deserialize_with = "nullable::vector")]
     pub bias_sigma_nt: [f64; 3],
     /// Rows of C in `B_mag = C (B_meas - bias)`.
+    #[serde(deserialize_with = "nullable::matrix")]
     pub correction: [[f64; 3]; 3],
     /// Its 1-sigma, element by element.
+    #[serde(deserialize_with = "nullable::matrix")]
     pub correction_sigma: [[f64; 3]; 3],
     /// Rows of M = C^-1 in `B_meas = M B_mag + bias`.
+    #[serde(deserialize_with = "nullable::matrix")]
     pub matrix: [[f64; 3]; 3],
 }
 
@@ -61,16 +84,22 @@ pub struct FinalPhotodiode {
     /// Its name.
     pub name: String,
     /// Output for the full Sun at normal incidence, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub i0_counts: f64,
     /// Its 1-sigma, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub i0_sigma_counts: f64,
     /// Dark level, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub dark_counts: f64,
     /// Its 1-sigma, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub dark_sigma_counts: f64,
     /// Gain on the albedo model's irradiance.
+    #[serde(deserialize_with = "nullable::number")]
     pub albedo_gain: f64,
     /// Its 1-sigma.
+    #[serde(deserialize_with = "nullable::number")]
     pub albedo_gain_sigma: f64,
 }
 
@@ -78,12 +107,16 @@ pub struct FinalPhotodiode {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FinalUv {
     /// I0, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub i0_counts: f64,
     /// Its 1-sigma, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub i0_sigma_counts: f64,
     /// Dark level, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub dark_counts: f64,
     /// Its 1-sigma, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub dark_sigma_counts: f64,
 }
 
@@ -91,10 +124,13 @@ pub struct FinalUv {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FinalIr {
     /// Output looking at space, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub space_level_counts: f64,
     /// Output looking at the Earth, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub earth_level_counts: f64,
     /// Noise, counts.
+    #[serde(deserialize_with = "nullable::number")]
     pub noise_counts: f64,
 }
 
@@ -182,5 +218,40 @@ impl FinalMagnetometer {
             correction_sigma: rows(&sigma),
             matrix: m.matrix,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_calibration_with_figures_that_are_not_finite_reads_back() {
+        let c = FinalCalibration {
+            magnetometer: FinalMagnetometer {
+                source: CalibrationSource::Joint,
+                bias_nt: [1.0, f64::NAN, 3.0],
+                bias_sigma_nt: [1.0; 3],
+                correction: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, f64::NAN]],
+                correction_sigma: [[0.0; 3]; 3],
+                matrix: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            },
+            photodiodes: vec![FinalPhotodiode {
+                name: "pd1".into(),
+                i0_counts: f64::NAN,
+                i0_sigma_counts: f64::NAN,
+                dark_counts: 20.0,
+                dark_sigma_counts: 0.1,
+                albedo_gain: f64::NAN,
+                albedo_gain_sigma: f64::NAN,
+            }],
+            uv: None,
+            ir: None,
+        };
+        let json = serde_json::to_string(&c).unwrap();
+        let back: FinalCalibration = serde_json::from_str(&json).unwrap();
+        assert!(back.photodiodes[0].i0_counts.is_nan() && back.magnetometer.bias_nt[1].is_nan());
+        assert!((back.photodiodes[0].dark_counts - 20.0).abs() < 1e-12);
+        assert_eq!(back.magnetometer.source, CalibrationSource::Joint);
     }
 }

@@ -129,7 +129,7 @@ pub fn magnetometer(
     out.push(Check::q95(
         "magnetometer",
         &format!(
-            "calibration: largest axis scale departure from 1 (scales {:.3}/{:.3}/{:.3})",
+            "calibration: largest departure of an axis scale from one (scales {:.3}/{:.3}/{:.3})",
             g.scales[0], g.scales[1], g.scales[2]
         ),
         "",
