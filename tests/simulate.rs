@@ -243,3 +243,58 @@ fn fault_free_twin_on_the_rows_a_faulty_pass_kept() {
     );
     assert!(same > 0);
 }
+
+/// `albedo_map = "latitude-bands"`: the same motion and direct Sun, another albedo share (the bands'
+/// global mean is the scenario's albedo, their pattern is not the uniform Earth's); an unknown map
+/// is refused naming the key.
+#[test]
+fn a_latitude_band_earth_changes_the_albedo_share_only() {
+    let path = root().join("fixtures/scenarios/fast-tumble-2017-08-19.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let banded = text.replace(
+        "albedo = 0.3",
+        "albedo = 0.3\nalbedo_map = \"latitude-bands\"",
+    );
+    let scenario = Scenario::from_toml_str(&banded, &path).unwrap();
+    assert_eq!(
+        scenario.albedo_map,
+        calval::simulate::AlbedoMap::LatitudeBands
+    );
+    let sc = spacecraft();
+    let (_, uniform) = run("fast-tumble-2017-08-19");
+    let bands = simulate(&sc, &scenario).unwrap();
+    assert_eq!(bands.truth.albedo_map, "latitude-bands");
+    assert_eq!(uniform.truth.albedo_map, "uniform");
+    assert_eq!(
+        bands.truth.samples.q_orb_to_body,
+        uniform.truth.samples.q_orb_to_body
+    );
+    let shares = |p: &SimulatedPass| -> Vec<f64> {
+        p.truth
+            .samples
+            .photodiode_albedo_counts
+            .iter()
+            .flatten()
+            .copied()
+            .collect()
+    };
+    let (a, b) = (shares(&uniform), shares(&bands));
+    let differ = a
+        .iter()
+        .zip(&b)
+        .filter(|(x, y)| (*x - *y).abs() > 1.0)
+        .count();
+    assert!(
+        differ > a.len() / 10,
+        "{differ} of {} albedo shares differ",
+        a.len()
+    );
+    let bad = text.replace("albedo = 0.3", "albedo = 0.3\nalbedo_map = \"clouds\"");
+    let e = Scenario::from_toml_str(&bad, &path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("albedo_map") && e.contains("latitude-bands"),
+        "{e}"
+    );
+}

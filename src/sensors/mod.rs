@@ -23,6 +23,7 @@
 //! `shared/docs/reference-mission.md`.
 
 pub mod albedo;
+pub mod albedo_bands;
 pub mod ir;
 pub mod magnetometer;
 pub mod photodiode;

@@ -7,12 +7,13 @@ use rand_chacha::ChaCha8Rng;
 
 use super::faults::{FAULT_STREAM, random_unit};
 use super::motion::PassEnvironment;
-use super::scenario::Scenario;
+use super::scenario::{AlbedoMap, Scenario};
 use super::{Result, SimulateError};
 use crate::dynamics::AttitudeState;
 use crate::frames::dcm_of;
 use crate::io::telemetry::Telemetry;
-use crate::sensors::albedo::{AlbedoModel, UniformAlbedo};
+use crate::sensors::albedo::{AlbedoModel, Reflectivity, UniformAlbedo};
+use crate::sensors::albedo_bands::LatitudeBands;
 use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
 use crate::sensors::{ir, photodiode, uv};
 use crate::spacecraft::Spacecraft;
@@ -56,11 +57,15 @@ pub(super) fn measure(
         noise_nt,
     )
     .map_err(|e| SimulateError::Sensor(e.to_string()))?;
-    let albedo = AlbedoModel::new(
-        scenario.albedo_grid,
-        UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?,
-    )
-    .map_err(sensor_error)?;
+    let uniform = UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?;
+    let bands = LatitudeBands::with_mean(scenario.albedo);
+    let map = scenario.albedo_map;
+    // Evaluated in TEME: a latitude map does not depend on the Earth's rotation angle.
+    let reflectivity = move |surface_unit: &Vector3<f64>| match map {
+        AlbedoMap::Uniform => uniform.albedo_at(surface_unit),
+        AlbedoMap::LatitudeBands => bands.albedo_at(surface_unit),
+    };
+    let albedo = AlbedoModel::new(scenario.albedo_grid, reflectivity).map_err(sensor_error)?;
     let mut rng = ChaCha8Rng::seed_from_u64(scenario.seed);
     let n = env.samples.len();
     let mut m = Measured {

@@ -9,7 +9,8 @@
 //! # Sensor error models
 //! - magnetometer: B_meas = M B_true + b + noise in magnetometer axes ([`crate::sensors::magnetometer`]);
 //! - photodiodes: I0 cos(phi) inside the cone scaled by the lit fraction, plus the dark level, plus the
-//!   Earth's albedo (Lambertian sphere of the scenario's albedo over the visible cap), plus noise;
+//!   Earth's albedo (Lambertian sphere of the scenario's albedo, uniform or in latitude bands, over
+//!   the visible cap), plus noise;
 //! - UV sensor: cosine response inside its cone, no albedo;
 //! - IR horizon sensor: smooth step from space to Earth level across the limb (Earth radius plus the
 //!   atmosphere height), a Sun spike, noise; the true crossing times go into the truth;
@@ -33,7 +34,7 @@ use std::path::PathBuf;
 use thiserror::Error;
 
 pub use motion::{ENV_TABLE_STEP_S, MU_EARTH_KM3_S2, PassEnvironment, dynamics_sample};
-pub use scenario::Scenario;
+pub use scenario::{AlbedoMap, Scenario};
 pub use truth::Truth;
 
 use crate::environment::EnvironmentModel;

@@ -27,7 +27,8 @@
 //! nonorthogonality_deg = [1.0, 0.5, -0.7]  # y from x in the x-y plane; z from x; z from y
 //!
 //! [optical]
-//! albedo = 0.3                          # Lambertian Earth, uniform albedo
+//! albedo = 0.3                          # Lambertian Earth: the albedo, or a map's global mean
+//! albedo_map = "uniform"                # or "latitude-bands" (crate::sensors::albedo_bands)
 //! albedo_rings = 24                     # albedo grid over the visible cap: rings of nadir angle ...
 //! albedo_sectors = 48                   # ... times azimuth sectors
 //!
@@ -85,6 +86,27 @@ pub struct MagnetometerTruth {
     pub nonorthogonality_rad: Vector3<f64>,
 }
 
+/// The Earth's reflectivity in the simulator (scenario key `optical.albedo_map`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum AlbedoMap {
+    /// `"uniform"` (the default): the same albedo everywhere, as the calibration's model.
+    #[default]
+    Uniform,
+    /// `"latitude-bands"`: [`crate::sensors::albedo_bands::LatitudeBands`] with the scenario's
+    /// `albedo` as its global mean, an Earth that differs from the calibration's.
+    LatitudeBands,
+}
+
+impl AlbedoMap {
+    /// The scenario file's name of the map.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Uniform => "uniform",
+            Self::LatitudeBands => "latitude-bands",
+        }
+    }
+}
+
 /// A loaded, checked scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
@@ -112,8 +134,10 @@ pub struct Scenario {
     pub torques: TorqueSwitches,
     /// Magnetometer errors.
     pub magnetometer: MagnetometerTruth,
-    /// Earth albedo.
+    /// Earth albedo (the global mean of a map).
     pub albedo: f64,
+    /// The Earth's reflectivity pattern.
+    pub albedo_map: AlbedoMap,
     /// Grid of the albedo integration over the visible cap.
     pub albedo_grid: AlbedoSettings,
     /// The telemetry faults injected.
@@ -191,6 +215,7 @@ struct RawMagnetometer {
 struct RawOptical {
     #[serde(default = "default_albedo")]
     albedo: Spanned<f64>,
+    albedo_map: Option<Spanned<String>>,
     albedo_rings: Option<Spanned<usize>>,
     albedo_sectors: Option<Spanned<usize>>,
 }
@@ -203,6 +228,7 @@ impl Default for RawOptical {
     fn default() -> Self {
         Self {
             albedo: default_albedo(),
+            albedo_map: None,
             albedo_rings: None,
             albedo_sectors: None,
         }
@@ -345,6 +371,7 @@ impl Scenario {
                     .map(f64::to_radians),
             },
             albedo: check.fraction(&raw.optical.albedo)?,
+            albedo_map: check.albedo_map(&raw.optical)?,
             albedo_grid: check.albedo_grid(&raw.optical)?,
             faults: check.faults(&raw.faults, *raw.duration_s.get_ref())?,
         })
@@ -375,6 +402,24 @@ impl Checker<'_> {
         } else {
             Err(self.bad(value, format!("must be positive, found {v}")))
         }
+    }
+
+    fn albedo_map(&self, optical: &RawOptical) -> Result<AlbedoMap> {
+        let Some(v) = &optical.albedo_map else {
+            return Ok(AlbedoMap::default());
+        };
+        [AlbedoMap::Uniform, AlbedoMap::LatitudeBands]
+            .into_iter()
+            .find(|m| m.name() == v.get_ref())
+            .ok_or_else(|| {
+                self.bad(
+                    v,
+                    format!(
+                        "unknown albedo map `{}`, expected `uniform` or `latitude-bands`",
+                        v.get_ref()
+                    ),
+                )
+            })
     }
 
     fn albedo_grid(&self, optical: &RawOptical) -> Result<AlbedoSettings> {

@@ -5,7 +5,8 @@
 //! - `tle`: `file`, `line` (of line 1 of the set used), `epoch`;
 //! - `magnetometer`: `matrix` (rows of M in B_meas = M B_true + b, magnetometer axes), `bias_nt`,
 //!   `noise_sigma_nt`;
-//! - `albedo`: the Earth's albedo used;
+//! - `albedo`: the Earth's albedo used (the global mean of a map), `albedo_map`: `uniform` or
+//!   `latitude-bands` (see [`crate::sensors::albedo_bands`]);
 //! - `samples`: columns of equal length, one entry per telemetry row: `time`, `q_orb_to_body` (the
 //!   paper's (q1, q2, q3, q0), scalar last), `w_rel_body_deg_s` (body rate relative to the orbital frame,
 //!   body axes), `b_body_nt` (true field, body axes), `b_orb_nt` (field, orbital axes), `sun_body_unit`,
@@ -54,8 +55,10 @@ pub struct Truth {
     pub tle: TruthTle,
     /// Magnetometer errors.
     pub magnetometer: TruthMagnetometer,
-    /// Earth albedo.
+    /// Earth albedo (the global mean of a map).
     pub albedo: f64,
+    /// The Earth's reflectivity pattern: `uniform` or `latitude-bands`.
+    pub albedo_map: &'static str,
     /// Per-sample truth.
     pub samples: TruthSamples,
     /// True IR limb crossings.
@@ -196,6 +199,7 @@ impl Truth {
                 noise_sigma_nt: m.magnetometer.noise_sigma_nt,
             },
             albedo: scenario.albedo,
+            albedo_map: scenario.albedo_map.name(),
             samples,
             ir_crossings: crossings
                 .iter()
