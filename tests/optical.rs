@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use calval::calibrate::optical::albedo_map::ReflectivityMap;
 use calval::calibrate::optical::ir::{Detection, IrSettings, detect_crossings, sun_in_view_mask};
-use calval::calibrate::optical::sun_direction::projections;
+use calval::calibrate::optical::sun_projection::projections;
 use calval::calibrate::optical::{
     EarthAlbedo, OpticalCalibration, OpticalInputs, OpticalSample, OpticalSettings, PassGeometry,
     calibrate,
@@ -217,6 +217,19 @@ fn check_sun_directions(c: &Case, result: &OpticalCalibration) {
         &geometry,
         &Default::default(),
     );
+    let truth_of = |k: usize| {
+        let t = c.pass.truth.samples.sun_body_unit[k];
+        Vector3::new(t[0], t[1], t[2])
+    };
+    // Every unlit photodiode's bound holds at the true Sun (its cone edge margin left out).
+    let unlit: Vec<_> = proj.iter().filter(|p| !p.lit).collect();
+    let held = unlit
+        .iter()
+        .filter(|p| p.normal_body.dot(&truth_of(p.index)) <= p.cos_half_angle)
+        .count();
+    eprintln!("bounds: {held} of {} hold at the true Sun", unlit.len());
+    assert!(unlit.len() > 1000 && held == unlit.len());
+    let proj: Vec<_> = proj.into_iter().filter(|p| p.lit).collect();
     let within = proj
         .iter()
         .filter(|p| {

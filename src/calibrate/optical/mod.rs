@@ -13,6 +13,7 @@
 //! | --- | --- | --- |
 //! | [`photodiode`] | `I = dark + I0 illum cos(phi) + g I0 E_albedo` (paper eq. (5) plus albedo) | constrained least squares (clarabel) |
 //! | [`sun_direction`] | `n_p . s = S_p` over the photodiodes that see the Sun | weighted least squares per sample |
+//! | [`sun_projection`] | `S_p` per photodiode with its error model, for the attitude fit's Sun term | closed form |
 //! | [`uv`] | `I = dark + I0 illum cos(phi)`, no albedo | constrained least squares, then `acos` |
 //! | [`ir`] | step from space to Earth level at the limb | median filter, two-level split, hysteresis |
 //! | [`albedo_map`] | latitude-longitude reflectivity grid | CSV file |
@@ -33,6 +34,7 @@ pub mod ir_report;
 pub mod lsq;
 pub mod photodiode;
 pub mod sun_direction;
+pub mod sun_projection;
 pub mod uv;
 
 use std::path::PathBuf;
@@ -45,6 +47,7 @@ pub use geometry::{EarthAlbedo, OpticalSample, PassGeometry};
 pub use ir_report::IrCalibration;
 pub use photodiode::PhotodiodeCalibration;
 pub use sun_direction::{SunDirections, SunObservation};
+pub use sun_projection::SunProjection;
 pub use uv::UvCalibration;
 
 use crate::io::telemetry::Telemetry;
@@ -124,6 +127,8 @@ pub struct OpticalSettings {
     pub photodiode: photodiode::PhotodiodeSettings,
     /// Sun direction.
     pub sun: sun_direction::SunDirectionSettings,
+    /// Per-photodiode Sun projections for the attitude fit.
+    pub sun_projection: sun_projection::SunProjectionSettings,
     /// UV sensor.
     pub uv: uv::UvSettings,
     /// IR sensor.
@@ -135,6 +140,7 @@ impl OpticalSettings {
     pub fn validate(&self) -> Result<()> {
         self.photodiode.validate()?;
         self.sun.validate()?;
+        self.sun_projection.validate()?;
         self.uv.validate()?;
         self.ir.validate()?;
         self.albedo_grid
@@ -198,6 +204,10 @@ pub struct OpticalCalibration {
     pub ir: Option<IrCalibration>,
     /// Sun directions in body axes.
     pub sun_direction: SunDirections,
+    /// Every lit sample's photodiode projections with their error model, in sample order (the
+    /// attitude fit's Sun term; not in the JSON document, which has the Sun directions).
+    #[serde(skip)]
+    pub sun_projections: Vec<SunProjection>,
 }
 
 impl OpticalCalibration {
@@ -283,6 +293,13 @@ pub fn calibrate_with_geometry(
         geometry,
         &settings.sun,
     );
+    let sun_projections = sun_projection::projections(
+        &tm.photodiodes,
+        &sc.photodiodes,
+        &photodiodes,
+        geometry,
+        &settings.sun_projection,
+    );
     let uv = sc
         .uv
         .as_ref()
@@ -297,6 +314,7 @@ pub fn calibrate_with_geometry(
         uv,
         ir,
         sun_direction,
+        sun_projections,
     })
 }
 

@@ -159,57 +159,6 @@ pub fn estimate(
     out
 }
 
-/// One photodiode's measured projection of the Sun on its normal, for a reconstruction cost that
-/// takes the photodiodes one by one (`n . s_pred - projection`, weighted by 1 / sigma^2); only the
-/// photodiodes that see the Sun are listed.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct SunProjection {
-    /// 0-based telemetry sample.
-    pub index: usize,
-    /// 0-based photodiode.
-    pub photodiode: usize,
-    /// Unit normal, body axes.
-    pub normal_body: Vector3<f64>,
-    /// S = (I - dark - g I0 E_albedo) / (I0 illum): cos of the Sun's angle from the normal.
-    pub projection: f64,
-    /// 1-sigma of `projection`.
-    pub sigma: f64,
-}
-
-/// The projections of every lit sample's photodiodes that see the Sun.
-pub fn projections(
-    outputs: &[Vec<Option<f64>>],
-    photodiodes: &[Photodiode],
-    calibrations: &[PhotodiodeCalibration],
-    geometry: &PassGeometry,
-    settings: &SunDirectionSettings,
-) -> Vec<SunProjection> {
-    let mut out = vec![];
-    for (k, row) in outputs.iter().enumerate().take(geometry.len()) {
-        let illum = geometry.illum[k];
-        if illum < settings.illum_min {
-            continue;
-        }
-        for (p, (pd, cal)) in photodiodes.iter().zip(calibrations).enumerate() {
-            let Some(v) = row.get(p).copied().flatten() else {
-                continue;
-            };
-            if let Some(pr) = project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings)
-                && pr.seen
-            {
-                out.push(SunProjection {
-                    index: k,
-                    photodiode: p,
-                    normal_body: pr.normal,
-                    projection: pr.value,
-                    sigma: pr.sigma,
-                });
-            }
-        }
-    }
-    out
-}
-
 fn project(
     pd: &Photodiode,
     cal: &PhotodiodeCalibration,
