@@ -125,16 +125,17 @@ fn mirrors(hints: &DataHints, input: &super::AttitudeInput, t: &Track) -> Vec<St
     .collect()
 }
 
-/// Residual components of the samples `0..end` (3 per magnetometer and per Sun sample).
+/// Measured residual components of the samples `0..end` (3 per magnetometer and per Sun
+/// direction, 1 per lit photodiode).
 fn residual_count(ctx: &Context<'_>, end: usize) -> usize {
-    let sun = |k: usize| matches!(ctx.input.sun_body.get(k), Some(Some(_)));
-    (0..end)
-        .map(|k| 3 * (usize::from(ctx.input.reading(k).is_some()) + usize::from(sun(k))))
-        .sum()
+    (0..end).map(|k| ctx.input.residual_components(k)).sum()
 }
 
 fn chi2_of(ctx: &Context<'_>, t: &Track, end: usize) -> f64 {
-    2.0 * t.cost / (residual_count(ctx, end) as f64 - t.layout.n() as f64).max(1.0)
+    // The offsets' priors are one residual each, against the parameter each adds.
+    let priors = t.layout.sun_offsets + if t.layout.sun_bias { 3 } else { 0 };
+    let count = residual_count(ctx, end) + priors;
+    2.0 * t.cost / (count as f64 - t.layout.n() as f64).max(1.0)
 }
 
 /// One attempt of the global start: the search arc, how many candidates, how many refined, how
@@ -508,12 +509,19 @@ fn continuation(
         }
         let end = end_of_arc(ctx, arc);
         let last = end == n;
+        let photodiodes = ctx.input.sun_photodiodes.iter().any(|e| !e.is_empty());
         let layout = Layout {
             dipole: last && ctx.settings.fit_dipole_scale,
             calib: ctx.settings.joint_calibration
                 && (last || arc >= at.calibration_share * total_s),
             time_offset: last && ctx.settings.fit_time_offset,
             inertia: last && ctx.settings.fit_inertia_ratios,
+            sun_offsets: if last && photodiodes {
+                ctx.input.sun_offset_sigmas.len()
+            } else {
+                0
+            },
+            sun_bias: last && photodiodes && ctx.input.sun_bias_sigma.is_some(),
         };
         let iters = if last {
             ctx.settings.max_iterations

@@ -73,7 +73,8 @@ pub(super) fn assemble(
     let n = ctx.offsets_s.len();
     let pb = ctx.problem(start, layout, 0, n)?;
     let (r, down) = pb.residuals_with_count(theta)?;
-    let dof = (r.len() as f64 - layout.n() as f64).max(1.0);
+    // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
+    let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);
     let chi2 = r.norm_squared() / dof;
     let jac = pb.jacobian_matrix(theta)?;
     let (cov, condition) = covariance(&jac, chi2);
@@ -101,10 +102,13 @@ pub(super) fn assemble(
         })
         .collect();
     let (mag_deg, sun_deg) = pb.residual_angles_deg(theta)?;
+    let photodiodes = pb.photodiode_residuals(theta)?;
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
     let statistics = FitStatistics {
         samples: mag_deg.len(),
-        sun_samples: sun_deg.len(),
+        sun_samples: sun_deg.len() - photodiodes.equations,
+        sun_photodiode_equations: photodiodes.equations,
+        sun_photodiode_bounds_violated: photodiodes.bounds_violated,
         downweighted: down,
         chi2_reduced: chi2,
         residual_rms_deg: rms(&mag_deg),
@@ -112,6 +116,7 @@ pub(super) fn assemble(
         residual_q99_deg: percentile(&mag_deg, 0.99),
         residual_max_deg: percentile(&mag_deg, 1.0),
         sun_residual_rms_deg: (!sun_deg.is_empty()).then(|| rms(&sun_deg)),
+        sun_photodiode_residual_rms_sigma: photodiodes.rms_sigma(),
         iterations,
         condition,
         attitude_sigma_mean_deg: sigma_deg.iter().sum::<f64>() / n as f64,
@@ -185,6 +190,18 @@ fn xi_of(
         inertia_scale_sigma: layout.inertia_index().map(|i| [sig(i), sig(i + 1)]),
         time_offset_s: layout.time_offset_index().map(|i| theta[i]),
         time_offset_sigma_s: layout.time_offset_index().map(sig),
+        sun_photodiode_offsets: layout
+            .sun_offset_index()
+            .map(|o| (o..o + layout.sun_offsets).map(|i| theta[i]).collect()),
+        sun_photodiode_offsets_sigma: layout
+            .sun_offset_index()
+            .map(|o| (o..o + layout.sun_offsets).map(sig).collect()),
+        sun_bias_orb: layout
+            .sun_bias_index()
+            .map(|o| [theta[o], theta[o + 1], theta[o + 2]]),
+        sun_bias_orb_sigma: layout
+            .sun_bias_index()
+            .map(|o| [sig(o), sig(o + 1), sig(o + 2)]),
     }
 }
 

@@ -2,6 +2,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::sun_photodiodes::PhotodiodeSunEquation;
 use super::{AttitudeError, Result};
 use crate::dynamics::TabulatedEnvironment;
 use crate::environment::{EnvironmentModel, EnvironmentSample, time_grid};
@@ -62,8 +63,17 @@ pub struct AttitudeInput {
     pub sun_orb_unit: Vec<Vector3<f64>>,
     /// Environment table of the dynamics, t = 0 at `times[0]`.
     pub table: TabulatedEnvironment,
-    /// Measured Sun directions (empty, or one entry per time).
+    /// Measured Sun directions (empty, or one entry per time), from a Sun sensor that gives one.
     pub sun_body: Vec<Option<SunObservation>>,
+    /// The photodiodes' Sun equations and bounds (empty, or one list per time; see
+    /// [`super::sun_photodiodes`]).
+    pub sun_photodiodes: Vec<Vec<PhotodiodeSunEquation>>,
+    /// Prior 1-sigma of each photodiode's offset of its Sun projection, fitted with the
+    /// photodiode equations (empty: no offsets fitted; see [`super::sun_photodiodes`]).
+    pub sun_offset_sigmas: Vec<f64>,
+    /// Prior 1-sigma of each orbital-axes component of the bias of the photodiodes' Sun, fitted
+    /// with the photodiode equations (None: not fitted; see [`super::sun_photodiodes`]).
+    pub sun_bias_sigma: Option<f64>,
 }
 
 impl AttitudeInput {
@@ -118,6 +128,9 @@ impl AttitudeInput {
             sun_orb_unit,
             table,
             sun_body: vec![],
+            sun_photodiodes: vec![],
+            sun_offset_sigmas: vec![],
+            sun_bias_sigma: None,
         })
     }
 
@@ -144,6 +157,13 @@ impl AttitudeInput {
             } else {
                 self.sun_body[first..end].to_vec()
             },
+            sun_photodiodes: if self.sun_photodiodes.is_empty() {
+                vec![]
+            } else {
+                self.sun_photodiodes[first..end].to_vec()
+            },
+            sun_offset_sigmas: self.sun_offset_sigmas.clone(),
+            sun_bias_sigma: self.sun_bias_sigma,
         })
     }
 
@@ -163,6 +183,10 @@ impl AttitudeInput {
         if with_sun && out.sun_body.is_empty() {
             out.sun_body = vec![None; out.times.len()];
         }
+        let with_pd = parts.iter().any(|p| !p.sun_photodiodes.is_empty());
+        if with_pd && out.sun_photodiodes.is_empty() {
+            out.sun_photodiodes = vec![vec![]; out.times.len()];
+        }
         for p in &parts[1..] {
             out.times.extend_from_slice(&p.times);
             out.mag_nt.extend_from_slice(&p.mag_nt);
@@ -176,6 +200,14 @@ impl AttitudeInput {
                     out.sun_body.extend_from_slice(&p.sun_body);
                 }
             }
+            if with_pd {
+                if p.sun_photodiodes.is_empty() {
+                    out.sun_photodiodes
+                        .extend(std::iter::repeat_n(vec![], p.times.len()));
+                } else {
+                    out.sun_photodiodes.extend_from_slice(&p.sun_photodiodes);
+                }
+            }
         }
         Ok(out)
     }
@@ -186,6 +218,23 @@ impl AttitudeInput {
             .iter()
             .map(|t| t.seconds_since(&self.times[0]))
             .collect()
+    }
+
+    /// The photodiode Sun equations and bounds of sample k (none when there are none).
+    pub fn photodiode_equations(&self, k: usize) -> &[PhotodiodeSunEquation] {
+        self.sun_photodiodes.get(k).map_or(&[], Vec::as_slice)
+    }
+
+    /// Measured residual components of sample k: 3 per magnetometer reading and per Sun direction,
+    /// 1 per lit photodiode equation (a bound is not a measurement).
+    pub fn residual_components(&self, k: usize) -> usize {
+        3 * (usize::from(self.reading(k).is_some())
+            + usize::from(matches!(self.sun_body.get(k), Some(Some(_)))))
+            + self
+                .photodiode_equations(k)
+                .iter()
+                .filter(|e| e.is_lit())
+                .count()
     }
 
     /// A reading with all three axes present.
@@ -215,6 +264,42 @@ impl AttitudeInput {
                 what: "sun_body",
                 expected: n,
                 got: self.sun_body.len(),
+            });
+        }
+        if !self.sun_photodiodes.is_empty() && self.sun_photodiodes.len() != n {
+            return Err(AttitudeError::LengthMismatch {
+                what: "sun_photodiodes",
+                expected: n,
+                got: self.sun_photodiodes.len(),
+            });
+        }
+        if self
+            .sun_bias_sigma
+            .is_some_and(|s| !(s.is_finite() && s > 0.0))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_bias_sigma",
+                index: 0,
+            });
+        }
+        if let Some(index) = self
+            .sun_offset_sigmas
+            .iter()
+            .position(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_offset_sigmas",
+                index,
+            });
+        }
+        if let Some(index) = self
+            .sun_photodiodes
+            .iter()
+            .position(|eqs| !eqs.iter().all(PhotodiodeSunEquation::is_valid))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_photodiodes",
+                index,
             });
         }
         let offsets = self.offsets_s();

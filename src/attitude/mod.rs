@@ -11,7 +11,12 @@
 //! eq. (6):  Phi(xi) = sum_k | b_pred^k - b_meas^k |^2 / sigma_dir,k^2      (direction residual)
 //! joint:    Phi      = sum_k | A(t_k) B_o^k - D^T C (B_meas^k - b) |^2 / sigma^2   (vector residual, nT)
 //!           + sum_j | s_meas^j - A(t_j) s_o^j |^2 / sigma_sun,j^2                    (Sun term)
+//!           + sum_p (S_p - n_p . A(t_p) s_o^p)^2 / sigma_p^2        (photodiode Sun term)
 //! ```
+//!
+//! The Sun term takes Sun directions from a Sun sensor that gives them (`AttitudeInput::sun_body`)
+//! or, as the photodiodes measure it, one scalar equation per lit photodiode and a one-sided bound
+//! per unlit one ([`sun_photodiodes`], `AttitudeInput::sun_photodiodes`).
 //!
 //! (the search weighs the vector residual so, the final estimate in the sensor's axes,
 //! `| (B_meas - b) - ((I + L) C0)^-1 D A(t_k) B_o^k |^2 / sigma^2`, the maximum likelihood) with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
@@ -55,6 +60,7 @@ mod problem;
 mod result;
 pub mod search;
 mod settings;
+pub mod sun_photodiodes;
 mod windows;
 
 #[cfg(test)]
@@ -70,6 +76,7 @@ pub use result::{
 };
 pub use search::{InitialState, fit_attitude, fit_attitude_from, refine_fit, residual_rms_deg_at};
 pub use settings::{FitOptions, FitSettings, SearchSettings, WindowSettings};
+pub use sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};
 
 /// Errors of this module (bad input; a fit that does not converge is a [`FitStatus`], not an error).
 #[derive(Debug, Error)]

@@ -43,6 +43,12 @@ pub struct Layout {
     pub time_offset: bool,
     /// Relative corrections of the x and y principal moments (J_zz held).
     pub inertia: bool,
+    /// Photodiodes with a fitted offset of their Sun projection (0: none; else one per photodiode
+    /// of `AttitudeInput::sun_offset_sigmas`, each with its Gaussian prior).
+    pub sun_offsets: usize,
+    /// The bias of the photodiodes' Sun in orbital axes (3, with a Gaussian prior of
+    /// `AttitudeInput::sun_bias_sigma`), after the offsets.
+    pub sun_bias: bool,
 }
 
 impl Layout {
@@ -52,6 +58,8 @@ impl Layout {
         calib: false,
         time_offset: false,
         inertia: false,
+        sun_offsets: 0,
+        sun_bias: false,
     };
     /// Parameters that drive the motion.
     pub fn n_dyn(&self) -> usize {
@@ -66,11 +74,26 @@ impl Layout {
         self.time_offset
             .then(|| self.n_dyn() + if self.calib { 9 } else { 0 })
     }
+    /// Index of the first photodiode offset, when fitted.
+    pub fn sun_offset_index(&self) -> Option<usize> {
+        (self.sun_offsets > 0)
+            .then(|| self.n_dyn() + if self.calib { 9 } else { 0 } + usize::from(self.time_offset))
+    }
+    /// Index of the Sun bias (three, orbital axes), when fitted.
+    pub fn sun_bias_index(&self) -> Option<usize> {
+        self.sun_bias.then(|| self.n() - 3)
+    }
     /// All parameters.
     pub fn n(&self) -> usize {
-        self.n_dyn() + if self.calib { 9 } else { 0 } + usize::from(self.time_offset)
+        self.n_dyn()
+            + if self.calib { 9 } else { 0 }
+            + usize::from(self.time_offset)
+            + self.sun_offsets
+            + if self.sun_bias { 3 } else { 0 }
     }
 }
+
+mod sun;
 
 /// Indices of the lower triangle, in parameter order.
 pub const LOWER: [(usize, usize); 6] = [(0, 0), (1, 0), (1, 1), (2, 0), (2, 1), (2, 2)];
@@ -98,10 +121,13 @@ pub struct FitProblem<'a> {
     pub rods0_t: Option<&'a [f64]>,
 }
 
-/// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian.
+/// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian: three
+/// components (a field or a Sun direction), or one (a photodiode's Sun equation, in `r[0]`).
 struct Block {
     k: usize,
     r: Vector3<f64>,
+    /// Components of the residual used: 3, or 1 for a photodiode.
+    rows: usize,
     kind: Kind,
     /// Derivative of the residual with respect to the time offset, sigmas per second, negated.
     p_dot: Vector3<f64>,
@@ -118,6 +144,16 @@ enum Kind {
     Direction { sigma_rad: f64 },
     /// Sun residual.
     Sun { sigma_rad: f64 },
+    /// A photodiode's Sun equation or bound (`sun_photodiodes`): predicted = A s_orb, projected
+    /// on the normal by the block's `white`; `offset` the photodiode's fitted offset column, for a
+    /// lit equation when offsets are fitted.
+    Photodiode {
+        sigma: f64,
+        offset: Option<usize>,
+        bias_orb: [f64; 3],
+    },
+    /// The Gaussian prior of a photodiode offset (parameter `column`): `r = b / sigma`.
+    OffsetPrior { sigma: f64, column: usize },
 }
 
 fn v3(v: &Vector3<f64>) -> [f64; 3] {
@@ -204,6 +240,10 @@ impl FitProblem<'_> {
             Kind::Vector { sigma_nt } => (self.input.b_orb_nt[k], sigma_nt),
             Kind::Direction { sigma_rad } => (self.input.b_orb_nt[k].normalize(), sigma_rad),
             Kind::Sun { sigma_rad } => (self.input.sun_orb_unit[k], sigma_rad),
+            Kind::Photodiode {
+                sigma, bias_orb, ..
+            } => (self.input.sun_orb_unit[k] + vec3(&bias_orb), sigma),
+            Kind::OffsetPrior { sigma, .. } => (self.input.sun_orb_unit[k], sigma),
         }
     }
 
@@ -212,7 +252,9 @@ impl FitProblem<'_> {
         match kind {
             Kind::Vector { .. } => self.rate_orb(&self.input.b_orb_nt, k, false),
             Kind::Direction { .. } => self.rate_orb(&self.input.b_orb_nt, k, true),
-            Kind::Sun { .. } => self.rate_orb(&self.input.sun_orb_unit, k, false),
+            Kind::Sun { .. } | Kind::Photodiode { .. } | Kind::OffsetPrior { .. } => {
+                self.rate_orb(&self.input.sun_orb_unit, k, false)
+            }
         }
     }
 
@@ -308,6 +350,7 @@ impl FitProblem<'_> {
                 out.push(Block {
                     k,
                     r: w * (meas - vec3(&p)) / sigma,
+                    rows: 3,
                     kind,
                     p_dot: w * vec3(&d) / sigma,
                     white: w,
@@ -329,8 +372,31 @@ impl FitProblem<'_> {
                     },
                 );
             }
+            self.photodiode_blocks(theta, traj, k, dt, &mut out);
         }
+        self.prior_blocks(theta, &mut out);
         out
+    }
+
+    /// First residual row of each block, and the total.
+    fn row_offsets(blocks: &[Block]) -> (Vec<usize>, usize) {
+        let mut offsets = Vec::with_capacity(blocks.len());
+        let mut n = 0;
+        for b in blocks {
+            offsets.push(n);
+            n += b.rows;
+        }
+        (offsets, n)
+    }
+
+    /// Measured residual components of the samples `start..end` (a photodiode bound is not one):
+    /// the count behind the degrees of freedom.
+    pub fn measured_components(&self) -> usize {
+        (self.start..self.end)
+            .map(|k| self.input.residual_components(k))
+            .sum::<usize>()
+            + self.layout.sun_offsets
+            + if self.layout.sun_bias { 3 } else { 0 }
     }
 
     /// Huber factor sqrt(rho(e)) / e of a residual of norm e (sigmas).
@@ -346,20 +412,24 @@ impl FitProblem<'_> {
     pub fn residuals_with_count(&self, theta: &DVector<f64>) -> Result<(DVector<f64>, usize)> {
         let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
         let blocks = self.blocks(theta, &traj);
-        let mut r = DVector::zeros(3 * blocks.len());
+        let (offsets, rows) = Self::row_offsets(&blocks);
+        let mut r = DVector::zeros(rows);
         let mut down = 0;
-        for (i, b) in blocks.iter().enumerate() {
+        for (b, &o) in blocks.iter().zip(&offsets) {
             let f = self.loss_factor(b.r.norm());
             down += usize::from(f < 1.0);
-            r.fixed_rows_mut::<3>(3 * i).copy_from(&(b.r * f));
+            r.rows_mut(o, b.rows).copy_from(&(b.r * f).rows(0, b.rows));
         }
         Ok((r, down))
     }
 
-    /// Raw residual angles of the magnetometer (deg) and of the Sun (deg) per used sample.
+    /// Raw residual angles of the magnetometer (deg) and of the Sun (deg) per used sample: a Sun
+    /// direction's angle, a lit photodiode's incidence-angle residual (signed).
     pub fn residual_angles_deg(&self, theta: &DVector<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
         let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
         let dt = self.time_offset_s(theta);
+        let offsets = self.sun_offsets(theta);
+        let bias = self.sun_bias_orb(theta);
         let (mut mag, mut sun) = (vec![], vec![]);
         for k in self.start..self.end {
             if let Some(b) = self.calibrated_body_nt(theta, k) {
@@ -371,6 +441,20 @@ impl FitProblem<'_> {
             if let Some(Some(s)) = self.input.sun_body.get(k) {
                 let pred = self.predicted(&traj, k, Kind::Sun { sigma_rad: 1.0 }, dt).0;
                 sun.push(s.sun_body_unit.angle(&vec3(&pred)).to_degrees());
+            }
+            let equations = self.input.photodiode_equations(k);
+            if !equations.is_empty() {
+                let kind = Kind::Photodiode {
+                    sigma: 1.0,
+                    offset: None,
+                    bias_orb: v3(&bias),
+                };
+                let pred = vec3(&self.predicted(&traj, k, kind, dt).0);
+                sun.extend(
+                    equations
+                        .iter()
+                        .filter_map(|e| e.incidence_residual_deg(&pred, &offsets)),
+                );
             }
         }
         Ok((mag, sun))
@@ -416,8 +500,9 @@ impl FitProblem<'_> {
     ) -> Result<DMatrix<f64>> {
         let traj = self.dual_trajectory_of::<P>(theta, first)?;
         let dt = self.time_offset_s(theta);
-        let mut jac = DMatrix::zeros(3 * blocks.len(), P);
-        for (i, b) in blocks.iter().enumerate() {
+        let (offsets, n_rows) = Self::row_offsets(blocks);
+        let mut jac = DMatrix::zeros(n_rows, P);
+        for (b, &o) in blocks.iter().zip(&offsets) {
             let f = self.loss_factor(b.r.norm());
             let sigma = self.target(b.k, b.kind).1;
             let pred = self.predicted(&traj, b.k, b.kind, dt).0;
@@ -425,7 +510,8 @@ impl FitProblem<'_> {
                 pred[row].eps.unwrap_generic(Const::<P>, Const::<1>)[col]
             });
             let rows = -(b.white * d) * (f / sigma);
-            jac.view_mut((3 * i, 0), (3, P)).copy_from(&rows);
+            jac.view_mut((o, 0), (b.rows, P))
+                .copy_from(&rows.rows(0, b.rows));
         }
         Ok(jac)
     }
@@ -447,7 +533,8 @@ impl FitProblem<'_> {
             },
         );
         let (left, right) = (left?, right?);
-        let mut jac = DMatrix::zeros(3 * blocks.len(), self.layout.n());
+        let (offsets, n_rows) = Self::row_offsets(&blocks);
+        let mut jac = DMatrix::zeros(n_rows, self.layout.n());
         jac.columns_mut(0, 3).copy_from(&left);
         jac.columns_mut(3, right.ncols()).copy_from(&right);
         let (bias, l) = self.calibration_of(theta);
@@ -456,11 +543,13 @@ impl FitProblem<'_> {
             .try_inverse()
             .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
         let d_t = self.calibration.dcm_body_to_mag.transpose();
-        for (i, b) in blocks.iter().enumerate() {
+        for (b, &i) in blocks.iter().zip(&offsets) {
             let f = self.loss_factor(b.r.norm());
             if let Some(c) = self.layout.time_offset_index() {
-                jac.view_mut((3 * i, c), (3, 1)).copy_from(&(-b.p_dot * f));
+                jac.view_mut((i, c), (b.rows, 1))
+                    .copy_from(&(-b.p_dot * f).rows(0, b.rows));
             }
+            self.sun_columns(b, i, f, &traj, &mut jac);
             let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
                 continue;
             };
@@ -475,10 +564,10 @@ impl FitProblem<'_> {
             } else {
                 (-(d_t * k), d_t, self.c0 * (meas - bias))
             };
-            jac.view_mut((3 * i, o), (3, 3)).copy_from(&(d_bias * g));
+            jac.view_mut((i, o), (3, 3)).copy_from(&(d_bias * g));
             for (m, &(r, c)) in LOWER.iter().enumerate() {
                 let col: Vector3<f64> = cols.column(r) * (u[c] * g);
-                jac.view_mut((3 * i, o + 3 + m), (3, 1)).copy_from(&col);
+                jac.view_mut((i, o + 3 + m), (3, 1)).copy_from(&col);
             }
         }
         Ok(jac)

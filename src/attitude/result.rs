@@ -66,6 +66,15 @@ pub struct Xi {
     pub time_offset_s: Option<f64>,
     /// Its 1-sigma, s.
     pub time_offset_sigma_s: Option<f64>,
+    /// Offsets of the photodiodes' Sun projections (fractions of I0 illum), one per photodiode,
+    /// when fitted (see [`super::sun_photodiodes`]).
+    pub sun_photodiode_offsets: Option<Vec<f64>>,
+    /// Their 1-sigma.
+    pub sun_photodiode_offsets_sigma: Option<Vec<f64>>,
+    /// The bias of the photodiodes' Sun, orbital axes (fractions of the unit vector), when fitted.
+    pub sun_bias_orb: Option<[f64; 3]>,
+    /// Its 1-sigma per axis.
+    pub sun_bias_orb_sigma: Option<[f64; 3]>,
 }
 
 /// The jointly refined magnetometer calibration.
@@ -86,8 +95,12 @@ pub struct CalibrationEstimate {
 pub struct FitStatistics {
     /// Magnetometer samples used.
     pub samples: usize,
-    /// Sun samples used.
+    /// Sun directions used (3 components each).
     pub sun_samples: usize,
+    /// Lit photodiodes' Sun equations used (1 component each).
+    pub sun_photodiode_equations: usize,
+    /// Unlit photodiodes' bounds violated at the estimate.
+    pub sun_photodiode_bounds_violated: usize,
     /// Samples down-weighted by the robust loss.
     pub downweighted: usize,
     /// Reduced chi-square (cost per degree of freedom, after the loss).
@@ -100,8 +113,13 @@ pub struct FitStatistics {
     pub residual_q99_deg: f64,
     /// Largest, deg.
     pub residual_max_deg: f64,
-    /// Sun residual rms, deg (None without Sun data).
+    /// Sun residual rms, deg, over the Sun directions' angles and the lit photodiodes'
+    /// incidence-angle residuals (None without Sun data).
     pub sun_residual_rms_deg: Option<f64>,
+    /// RMS of the photodiode Sun residuals in their sigmas (the lit equations, with the violated
+    /// bounds in the sum), about 1 when the error model of the projections is honest (None without
+    /// photodiode equations).
+    pub sun_photodiode_residual_rms_sigma: Option<f64>,
     /// Solver iterations on the final arc.
     pub iterations: u64,
     /// Condition number of the normal matrix.

@@ -111,8 +111,43 @@ fn synthetic_input(span_s: f64) -> (AttitudeInput, MagCalibration) {
         b_orb_nt,
         table: env,
         sun_body: vec![],
+        sun_photodiodes: vec![],
+        sun_offset_sigmas: vec![],
+        sun_bias_sigma: None,
     };
     (input, cal)
+}
+
+/// Photodiode Sun equations on every sample of a synthetic input (the Jacobian check needs no
+/// consistency with the motion): four lit photodiodes and two bounds, one of them violated on part
+/// of the motion, with the offsets' and the bias's priors.
+fn with_photodiode_equations(input: &mut AttitudeInput) {
+    use super::sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};
+    let normals = [
+        Vector3::x(),
+        -Vector3::x(),
+        Vector3::y(),
+        -Vector3::y(),
+        Vector3::z(),
+        -Vector3::z(),
+    ];
+    let equations: Vec<PhotodiodeSunEquation> = normals
+        .iter()
+        .enumerate()
+        .map(|(p, n)| PhotodiodeSunEquation {
+            photodiode: p,
+            normal_body_unit: *n,
+            kind: if p < 4 {
+                PhotodiodeSun::Lit { projection: 0.1 * p as f64 }
+            } else {
+                PhotodiodeSun::Unlit { cos_half_angle: if p == 4 { -0.3 } else { 0.2 } }
+            },
+            sigma: 0.01 + 0.002 * p as f64,
+        })
+        .collect();
+    input.sun_photodiodes = vec![equations; input.times.len()];
+    input.sun_offset_sigmas = vec![0.02; normals.len()];
+    input.sun_bias_sigma = Some(0.005);
 }
 
 proptest! {
@@ -121,15 +156,20 @@ proptest! {
     fn ad_jacobian_matches_central_differences(
         roll in -3.0f64..3.0, pitch in -1.5f64..1.5, yaw in -3.0f64..3.0,
         wx in -3.0f64..3.0, wy in -3.0f64..3.0, wz in -3.0f64..3.0, joint in any::<bool>(), dipole in any::<bool>(),
-        rods in any::<bool>(), time_offset in any::<bool>(), inertia in any::<bool>(), whiten in any::<bool>()
+        rods in any::<bool>(), time_offset in any::<bool>(), inertia in any::<bool>(), whiten in any::<bool>(),
+        photodiodes in any::<bool>()
     ) {
         let sc = spacecraft();
-        let (input, cal) = synthetic_input(120.0);
+        let (mut input, cal) = synthetic_input(120.0);
+        if photodiodes {
+            with_photodiode_equations(&mut input);
+        }
         let switches = TorqueSwitches { hysteresis: rods, ..TorqueSwitches::default() };
         let tol_rel = if rods { JACOBIAN_WITH_RODS_TOL_REL } else { JACOBIAN_TOL_REL };
         let dynamics = FitDynamics::new(&sc, switches).unwrap();
         let offsets = input.offsets_s();
-        let layout = Layout { dipole, calib: joint, time_offset, inertia };
+        let sun_offsets = if photodiodes { input.sun_offset_sigmas.len() } else { 0 };
+        let layout = Layout { dipole, calib: joint, time_offset, inertia, sun_offsets, sun_bias: photodiodes };
         let pb = FitProblem {
             input: &input, dynamics: &dynamics, calibration: &cal, c0: cal.correction().unwrap(),
             q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),

@@ -23,6 +23,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::problem::hamilton_of;
 use super::search::{Context, InitialState, fit_one_arc_from};
+use super::sun_photodiodes::PhotodiodeResiduals;
 use super::{
     AttitudeFit, AttitudeInput, CalibrationEstimate, FitSettings, FitStatistics, FitStatus,
     MagCalibration, Result, WindowReport,
@@ -262,10 +263,15 @@ pub(super) fn stitch(
     let inflation = overlap_inflation(windows, &fits);
     let mut history = Vec::with_capacity(n);
     let (mut mag_deg, mut sun_deg) = (vec![], vec![]);
+    let mut photodiodes = PhotodiodeResiduals::default();
     for (i, fit) in fits.iter().enumerate() {
         let first = windows[i].0;
         let (c, bias) = window_calibration(fit, cal);
         let d_t = cal.dcm_body_to_mag.transpose();
+        let sun_bias = fit
+            .xi
+            .sun_bias_orb
+            .map_or_else(Vector3::zeros, Vector3::from);
         for k in cuts[i]..cuts[i + 1] {
             let mut h = fit.history[k - first].clone();
             h.sigma_deg *= inflation;
@@ -284,18 +290,28 @@ pub(super) fn stitch(
                         .to_degrees(),
                 );
             }
+            photodiodes.add(
+                input.photodiode_equations(k),
+                &(a * (input.sun_orb_unit[k] + sun_bias)),
+                fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]),
+            );
             history.push(h);
         }
     }
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
     let mut sorted = mag_deg.clone();
     sorted.sort_by(f64::total_cmp);
-    let dof = |f: &AttitudeFit| 3.0 * (f.statistics.samples + f.statistics.sun_samples) as f64;
+    let dof = |f: &AttitudeFit| {
+        (3 * (f.statistics.samples + f.statistics.sun_samples)
+            + f.statistics.sun_photodiode_equations) as f64
+    };
     let dof_sum: f64 = fits.iter().map(dof).sum();
     let sigmas: Vec<f64> = history.iter().map(|h| h.sigma_deg).collect();
     let statistics = FitStatistics {
         samples: mag_deg.len(),
         sun_samples: sun_deg.len(),
+        sun_photodiode_equations: photodiodes.equations,
+        sun_photodiode_bounds_violated: photodiodes.bounds_violated,
         downweighted: fits.iter().map(|f| f.statistics.downweighted).sum(),
         chi2_reduced: fits
             .iter()
@@ -306,7 +322,12 @@ pub(super) fn stitch(
         residual_q50_deg: percentile(&sorted, 0.5),
         residual_q99_deg: percentile(&sorted, 0.99),
         residual_max_deg: percentile(&sorted, 1.0),
-        sun_residual_rms_deg: (!sun_deg.is_empty()).then(|| rms(&sun_deg)),
+        sun_residual_rms_deg: (!sun_deg.is_empty() || photodiodes.equations > 0).then(|| {
+            ((sun_deg.iter().map(|x| x * x).sum::<f64>() + photodiodes.sum_sq_deg2)
+                / (sun_deg.len() + photodiodes.equations) as f64)
+                .sqrt()
+        }),
+        sun_photodiode_residual_rms_sigma: photodiodes.rms_sigma(),
         iterations: fits.iter().map(|f| f.statistics.iterations).sum(),
         condition: fits
             .iter()
