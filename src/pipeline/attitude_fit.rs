@@ -107,19 +107,19 @@ pub(super) fn refine_with_sun(
     ctx: &PassContext,
     pass: &PassFit,
     optical: &OpticalCalibration,
+    final_round: bool,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
     let mut fits = Vec::with_capacity(pass.arcs.len());
     let mut reports = Vec::with_capacity(pass.arcs.len());
     for arc in &pass.arcs {
-        let (refined, report) = sun_term::refine(
-            ctx,
-            arc.first,
-            &arc.input,
-            &pass.calibration,
-            &pass.settings,
-            &arc.fit,
-            optical,
-        )?;
+        let start = sun_term::ArcStart {
+            first: arc.first,
+            input: &arc.input,
+            fit: &arc.fit,
+            calibration: &pass.calibration,
+            settings: &pass.settings,
+        };
+        let (refined, report) = sun_term::refine(ctx, &start, optical, final_round)?;
         // The refinement starts from the k-sigma rejection's result: its count carries over.
         fits.push(refined.map(|mut f| {
             f.statistics.rejected = arc.fit.statistics.rejected;

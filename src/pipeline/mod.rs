@@ -356,15 +356,26 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     progress.step("optical calibration");
     let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
     progress.step("attitude reconstruction with the Sun term");
-    let (refined, sun_term) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
-    let attitude = match refined {
-        Some(fit) => {
+    // Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
+    // on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
+    // every sample, which the fit cannot average out (issue 12). The first round (one refinement)
+    // gives the attitude the photodiodes are calibrated against again; the second, again from the
+    // magnetometer-only minimum, is the Sun term (correlation scaling and k-sigma rejection
+    // included). A second round that does not converge keeps the first's fit.
+    let (mut refined, mut sun_term) =
+        attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical, false)?;
+    if let Some(fit) = &refined {
+        progress.step("optical calibration with the refined attitude");
+        (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
+        progress.step("attitude reconstruction with the Sun term, second round");
+        let (again, report) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical, true)?;
+        if let Some(fit) = &again {
             progress.step("optical calibration with the refined attitude");
-            (optical, optical_residuals) = optical::calibrate(&ctx, &fit)?;
-            fit
+            (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
+            (refined, sun_term) = (again, report);
         }
-        None => pass_fit.fit,
-    };
+    }
+    let attitude = refined.unwrap_or(pass_fit.fit);
     progress.step("validation");
     let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
     let mut all_checks = vec![checks::attitude_check(&ctx, &attitude)];

@@ -60,17 +60,6 @@ fn residual_norms(
         .collect()
 }
 
-/// |s_measured - A(q) s_orb| / sigma of every Sun observation of `input` (2 degrees of freedom).
-pub fn sun_residual_norms(input: &AttitudeInput, fit: &AttitudeFit) -> Vec<Option<f64>> {
-    (0..input.sun_body.len())
-        .map(|k| {
-            let o = input.sun_body[k]?;
-            let q = from_paper_components(fit.history.get(k)?.q_orb_to_body);
-            Some((o.sun_body_unit - q * input.sun_orb_unit[k]).norm() / o.sigma_rad)
-        })
-        .collect()
-}
-
 /// Rejects and refines until no residual is beyond the limit; returns the last fit. `input` is the
 /// pass's samples `first..` (an arc of it).
 pub fn reject_and_refine(

@@ -1,34 +1,48 @@
 //! The Sun term of the attitude fit inside a pass: the photodiodes, calibrated against the
-//! magnetometer-only attitude, give Sun directions in body axes; the fit is refined with them
-//! (issue 5: over a short fast tumble the field hardly turns in the orbital frame and the rotation
-//! about it is weakly observable from the magnetometer alone) and the optical calibration is run
-//! again with the refined attitude.
+//! magnetometer-only attitude, give per sample one scalar equation per lit photodiode and one bound
+//! per unlit one ([`crate::calibrate::optical::sun_projection`], with their error model); the fit is
+//! refined with them (issue 5: over a short fast tumble the field hardly turns in the orbital frame
+//! and the rotation about it is weakly observable from the magnetometer alone) and the optical
+//! calibration is run again with the refined attitude.
+//!
+//! The Sun directions derived from the photodiodes (`optical.sun_direction`) do not enter the fit
+//! (issue 12: one from two lit photodiodes assumes its out-of-plane part, an error of up to 5 deg
+//! that is the same for every sample of a tumble phase, not noise): a Sun direction is one
+//! photodiode equation per lit photodiode, and a sample with one lit photodiode counts too.
 //!
 //! The magnetometer-only fit is kept in the result (`attitude_sun_term`) as the independent check:
 //! the refined attitude has seen the photodiodes, so their validation against it is no longer
 //! independent of them, while the UV sensor and the IR horizon sensor still are.
 
+use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::context::PassContext;
-use super::rejection::{REJECTION_ROUNDS, sun_residual_norms};
+use super::rejection::REJECTION_ROUNDS;
 use super::{PipelineError, Result};
+use crate::attitude::sun_photodiodes::integrated_autocorrelation;
 use crate::attitude::{
-    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, SunObservation, refine_fit,
+    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, PhotodiodeSun,
+    PhotodiodeSunEquation, refine_fit,
 };
-use crate::calibrate::optical::OpticalCalibration;
+use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MODEL_ERROR_REL};
+use crate::calibrate::optical::{OpticalCalibration, SunProjection};
 use crate::frames::from_paper_components;
 use crate::validate::screen;
 
-/// Fewest Sun directions worth a refinement (below, a handful of samples could not change the fit
-/// but could pull it with an outlier).
+/// Fewest samples with a lit photodiode worth a refinement (below, a handful of samples could not
+/// change the fit but could pull it with an outlier).
 pub const MIN_SUN_OBSERVATIONS: usize = 10;
 
 /// What the Sun term did, in `result.json` under `attitude_sun_term`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SunTermReport {
-    /// Sun directions from the calibrated photodiodes offered to the fit.
+    /// Samples with at least one lit photodiode's Sun equation offered to the fit.
     pub observations: usize,
+    /// Lit photodiodes' Sun equations offered to the fit (one scalar each).
+    pub photodiode_equations: usize,
+    /// Unlit photodiodes' one-sided bounds offered to the fit.
+    pub photodiode_bounds: usize,
     /// True when the refined fit (with the Sun term) is the pass's attitude (in at least one of its
     /// arcs, for a pass fitted as separate arcs: `reason` names each arc's outcome).
     pub used: bool,
@@ -42,31 +56,188 @@ pub struct SunTermReport {
     pub magnetometer_only_residual_rms_deg: f64,
     /// RMS over the pass of the angle between the magnetometer-only and the refined attitude, deg.
     pub change_rms_deg: Option<f64>,
-    /// Sun directions the k-sigma rejection left out of the refined fit.
+    /// Photodiode equations and bounds the k-sigma rejection left out of the refined fit.
     pub rejected: usize,
+    /// Per photodiode, the integrated autocorrelation time (in equations) of its Sun residuals
+    /// about the first refined fit; its equations' sigmas were multiplied by the root of it.
+    pub photodiode_correlation: Vec<f64>,
 }
 
-/// The refined fit when the Sun term helps, with the report; `None` for the fit when it is not used.
-/// `input` holds the pass's samples `first..` (an arc of it): the Sun directions of those samples
-/// are used.
+/// The photodiode equations of samples `first..first + n`, one list per sample.
+fn equations_of(
+    projections: &[SunProjection],
+    first: usize,
+    n: usize,
+) -> Vec<Vec<PhotodiodeSunEquation>> {
+    let mut out = vec![vec![]; n];
+    for p in projections
+        .iter()
+        .filter(|p| (first..first + n).contains(&p.index))
+    {
+        out[p.index - first].push(PhotodiodeSunEquation {
+            photodiode: p.photodiode,
+            normal_body_unit: p.normal_body,
+            kind: if p.lit {
+                PhotodiodeSun::Lit {
+                    projection: p.projection,
+                }
+            } else {
+                PhotodiodeSun::Unlit {
+                    cos_half_angle: p.cos_half_angle,
+                }
+            },
+            sigma: p.sigma,
+        });
+    }
+    out
+}
+
+/// The prior 1-sigma of each photodiode's projection offset (`AttitudeInput::sun_offset_sigmas`):
+/// the dark level's sigma over I0, and [`ALBEDO_MODEL_ERROR_REL`] of the photodiode's mean modelled
+/// albedo share over the arc's projections (the dark level and the albedo gain absorb the albedo
+/// model's error on the samples the photodiode calibration fits), at least the noise over I0.
+fn offset_sigmas(
+    ctx: &PassContext,
+    optical: &OpticalCalibration,
+    projections: &[SunProjection],
+    first: usize,
+    n: usize,
+) -> Vec<f64> {
+    let mut share = vec![(0.0, 0usize); optical.photodiodes.len()];
+    for p in projections
+        .iter()
+        .filter(|p| (first..first + n).contains(&p.index))
+    {
+        if let Some(s) = share.get_mut(p.photodiode) {
+            s.0 += p.albedo_share.abs();
+            s.1 += 1;
+        }
+    }
+    optical
+        .photodiodes
+        .iter()
+        .zip(&ctx.spacecraft.photodiodes)
+        .zip(share)
+        .map(|((cal, pd), (sum, count))| {
+            let i0 = if cal.i0 > 0.0 { cal.i0 } else { pd.i0_counts };
+            let albedo = ALBEDO_MODEL_ERROR_REL * sum / count.max(1) as f64;
+            let dark = if cal.dark_sigma.is_finite() {
+                cal.dark_sigma / i0
+            } else {
+                0.0
+            };
+            dark.hypot(albedo).max(pd.noise_counts / i0)
+        })
+        .collect()
+}
+
+/// The prior 1-sigma of each orbital-axes component of the bias of the photodiodes' Sun
+/// (`AttitudeInput::sun_bias_sigma`): `ALBEDO_MODEL_ERROR_REL / sqrt(2)` times
+/// [`ALBEDO_HALF_CAP_LEVER`] of the mean modelled albedo share of the arc's lit equations (two
+/// halves of the footprint, each off by an independent [`ALBEDO_MODEL_ERROR_REL`]). A part of the footprint brighter or
+/// darker than the model shifts every lit photodiode's projection the same way in orbital axes, a
+/// Sun direction off by a fixed vector that no number of samples averages out; None without lit
+/// equations.
+fn bias_sigma(projections: &[SunProjection], first: usize, n: usize) -> Option<f64> {
+    let (sum, count) = projections
+        .iter()
+        .filter(|p| p.lit && (first..first + n).contains(&p.index))
+        .fold((0.0, 0usize), |(s, c), p| (s + p.albedo_share.abs(), c + 1));
+    let sigma =
+        ALBEDO_MODEL_ERROR_REL * std::f64::consts::FRAC_1_SQRT_2 * ALBEDO_HALF_CAP_LEVER * sum
+            / count.max(1) as f64;
+    (count > 0 && sigma > 0.0).then_some(sigma)
+}
+
+/// Per photodiode (`count` of them), the integrated autocorrelation time of its lit equations'
+/// residuals at the fitted attitude, in equation order (the gaps between lit runs ignored).
+fn correlation_times(input: &AttitudeInput, fit: &AttitudeFit, count: usize) -> Vec<f64> {
+    let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
+    let bias = fit
+        .xi
+        .sun_bias_orb
+        .map_or_else(Vector3::zeros, Vector3::from);
+    let mut series = vec![vec![]; count];
+    for (k, equations) in input.sun_photodiodes.iter().enumerate() {
+        let Some(h) = fit.history.get(k) else { break };
+        let s_body = from_paper_components(h.q_orb_to_body) * (input.sun_orb_unit[k] + bias);
+        for e in equations.iter().filter(|e| e.is_lit()) {
+            if let Some(s) = series.get_mut(e.photodiode) {
+                s.push(e.residual(e.normal_body_unit.dot(&s_body), offsets));
+            }
+        }
+    }
+    series
+        .iter()
+        .map(|s| integrated_autocorrelation(s))
+        .collect()
+}
+
+/// The residual in sigmas of every active photodiode equation of `input` at the fitted attitude
+/// (one degree of freedom each; `None` for a bound that holds), flattened in sample order, with
+/// the (sample, equation) of each.
+fn photodiode_residuals(
+    input: &AttitudeInput,
+    fit: &AttitudeFit,
+) -> (Vec<Option<f64>>, Vec<(usize, usize)>) {
+    let (mut norms, mut at) = (vec![], vec![]);
+    let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
+    let bias = fit
+        .xi
+        .sun_bias_orb
+        .map_or_else(Vector3::zeros, Vector3::from);
+    for (k, equations) in input.sun_photodiodes.iter().enumerate() {
+        let Some(h) = fit.history.get(k) else { break };
+        let s_body = from_paper_components(h.q_orb_to_body) * (input.sun_orb_unit[k] + bias);
+        for (j, e) in equations.iter().enumerate() {
+            let n_dot_s = e.normal_body_unit.dot(&s_body);
+            norms.push(
+                e.is_active(n_dot_s)
+                    .then(|| e.residual(n_dot_s, offsets).abs()),
+            );
+            at.push((k, j));
+        }
+    }
+    (norms, at)
+}
+
+/// What a refinement starts from: one arc of the magnetometer-only fit.
+pub struct ArcStart<'a> {
+    /// The arc's first sample in the pass.
+    pub first: usize,
+    /// The arc's samples `first..`.
+    pub input: &'a AttitudeInput,
+    /// Its magnetometer-only fit.
+    pub fit: &'a AttitudeFit,
+    /// The magnetometer calibration that fit started from.
+    pub calibration: &'a MagCalibration,
+    /// The fit settings.
+    pub settings: &'a FitSettings,
+}
+
+/// The refined fit of an arc when the Sun term helps, with the report; `None` for the fit when it
+/// is not used. The photodiode equations of the arc's samples are used; `final_round` adds the
+/// correlation scaling and the k-sigma rejection (the first round is one refinement).
 pub fn refine(
     ctx: &PassContext,
-    first: usize,
-    input: &AttitudeInput,
-    start_calibration: &MagCalibration,
-    settings: &FitSettings,
-    fit: &AttitudeFit,
+    arc: &ArcStart<'_>,
     optical: &OpticalCalibration,
+    final_round: bool,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
-    let end = first + input.times.len();
-    let observations: Vec<_> = optical
-        .sun_direction
-        .observations
+    let (first, input, fit) = (arc.first, arc.input, arc.fit);
+    let (start_calibration, settings) = (arc.calibration, arc.settings);
+    let equations = equations_of(&optical.sun_projections, first, input.times.len());
+    let lit = |e: &PhotodiodeSunEquation| e.is_lit();
+    let observations = equations.iter().filter(|e| e.iter().any(lit)).count();
+    let lit_count: usize = equations
         .iter()
-        .filter(|o| (first..end).contains(&o.index))
-        .collect();
+        .map(|e| e.iter().filter(|e| lit(e)).count())
+        .sum();
+    let all_count: usize = equations.iter().map(Vec::len).sum();
     let mut report = SunTermReport {
-        observations: observations.len(),
+        observations,
+        photodiode_equations: lit_count,
+        photodiode_bounds: all_count - lit_count,
         used: false,
         reason: String::new(),
         magnetometer_only_status: fit.status,
@@ -74,11 +245,11 @@ pub fn refine(
         magnetometer_only_residual_rms_deg: fit.statistics.residual_rms_deg,
         change_rms_deg: None,
         rejected: 0,
+        photodiode_correlation: vec![],
     };
-    if observations.len() < MIN_SUN_OBSERVATIONS {
+    if observations < MIN_SUN_OBSERVATIONS {
         report.reason = format!(
-            "{} Sun directions from the photodiodes, fewer than {MIN_SUN_OBSERVATIONS}",
-            observations.len()
+            "{observations} samples with a lit photodiode, fewer than {MIN_SUN_OBSERVATIONS}"
         );
         return Ok((None, report));
     }
@@ -90,15 +261,16 @@ pub fn refine(
         return Ok((None, report));
     }
     let mut with_sun = input.clone();
-    with_sun.sun_body = vec![None; input.times.len()];
-    for o in &observations {
-        if let Some(slot) = with_sun.sun_body.get_mut(o.index - first) {
-            *slot = Some(SunObservation {
-                sun_body_unit: o.sun_body_unit,
-                sigma_rad: o.sigma_rad,
-            });
-        }
-    }
+    with_sun.sun_body = vec![];
+    with_sun.sun_photodiodes = equations;
+    with_sun.sun_offset_sigmas = offset_sigmas(
+        ctx,
+        optical,
+        &optical.sun_projections,
+        first,
+        input.times.len(),
+    );
+    with_sun.sun_bias_sigma = bias_sigma(&optical.sun_projections, first, input.times.len());
     // Start at the previous minimum: its joint calibration as the initial one.
     let calibration = super::rejection::joint_calibration(fit, start_calibration);
     let refine = |with_sun: &AttitudeInput| {
@@ -110,19 +282,59 @@ pub fn refine(
         })
     };
     let mut refined = refine(&with_sun)?;
-    // The k-sigma rejection of Sun directions (a shifted stamp, a burst of photodiode noise), each
-    // round refined again from the magnetometer-only minimum.
+    if final_round {
+        refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
+    }
+    finish(fit, refined, report)
+}
+
+/// The final round's refinements: the photodiode sigmas scaled by their correlation, then the
+/// k-sigma rejection of single equations, each refined again from the magnetometer-only minimum.
+fn scaled_and_screened(
+    with_sun: &mut AttitudeInput,
+    mut refined: AttitudeFit,
+    optical: &OpticalCalibration,
+    report: &mut SunTermReport,
+    refine: &dyn Fn(&AttitudeInput) -> Result<AttitudeFit>,
+) -> Result<AttitudeFit> {
+    // Residuals correlated over many samples (an albedo error that changes with the footprint, not
+    // from sample to sample) carry fewer independent errors than equations: each photodiode's
+    // sigmas are scaled by the root of its residuals' correlation time, then refined again.
+    report.photodiode_correlation =
+        correlation_times(&with_sun, &refined, optical.photodiodes.len());
+    for equations in &mut with_sun.sun_photodiodes {
+        for e in equations.iter_mut().filter(|e| e.is_lit()) {
+            if let Some(tau) = report.photodiode_correlation.get(e.photodiode) {
+                e.sigma *= tau.sqrt();
+            }
+        }
+    }
+    refined = refine(with_sun)?;
+    // The k-sigma rejection of photodiode equations (a shifted stamp, a burst of photodiode
+    // noise, a stuck photodiode), each round refined again from the magnetometer-only minimum.
     for _ in 0..REJECTION_ROUNDS {
-        let flagged = screen::fit_outliers(&sun_residual_norms(&with_sun, &refined), 2);
+        let (norms, at) = photodiode_residuals(with_sun, &refined);
+        let flagged = screen::fit_outliers(&norms, 1);
         if flagged.is_empty() {
             break;
         }
-        for k in &flagged {
-            with_sun.sun_body[*k] = None;
+        // Removed from the last of a sample's equations first, so that the indices hold.
+        for &i in flagged.iter().rev() {
+            let (k, j) = at[i];
+            with_sun.sun_photodiodes[k].remove(j);
         }
         report.rejected += flagged.len();
-        refined = refine(&with_sun)?;
+        refined = refine(with_sun)?;
     }
+    Ok(refined)
+}
+
+/// The report's change and reason, and the refined fit when it converged.
+fn finish(
+    fit: &AttitudeFit,
+    refined: AttitudeFit,
+    mut report: SunTermReport,
+) -> Result<(Option<AttitudeFit>, SunTermReport)> {
     let n = fit.history.len().min(refined.history.len()).max(1);
     let sum_sq: f64 = fit
         .history
@@ -139,10 +351,14 @@ pub fn refine(
     if refined.status == FitStatus::Converged {
         report.used = true;
         report.reason = format!(
-            "{} Sun directions added: reduced chi2 {:.2}, Sun residual rms {:.2} deg",
-            refined.statistics.sun_samples,
+            "{} photodiode Sun equations added: reduced chi2 {:.2}, Sun residual rms {:.2} deg ({:.2} sigma)",
+            refined.statistics.sun_photodiode_equations,
             refined.statistics.chi2_reduced,
-            refined.statistics.sun_residual_rms_deg.unwrap_or(f64::NAN)
+            refined.statistics.sun_residual_rms_deg.unwrap_or(f64::NAN),
+            refined
+                .statistics
+                .sun_photodiode_residual_rms_sigma
+                .unwrap_or(f64::NAN)
         );
         Ok((Some(refined), report))
     } else {
@@ -173,6 +389,8 @@ pub fn combine(fit: &AttitudeFit, reports: Vec<(SunTermReport, usize)>) -> SunTe
     });
     SunTermReport {
         observations: reports.iter().map(|r| r.0.observations).sum(),
+        photodiode_equations: reports.iter().map(|r| r.0.photodiode_equations).sum(),
+        photodiode_bounds: reports.iter().map(|r| r.0.photodiode_bounds).sum(),
         used: reports.iter().any(|r| r.0.used),
         reason: reports
             .iter()
@@ -185,5 +403,15 @@ pub fn combine(fit: &AttitudeFit, reports: Vec<(SunTermReport, usize)>) -> SunTe
         magnetometer_only_residual_rms_deg: fit.statistics.residual_rms_deg,
         change_rms_deg: change,
         rejected: reports.iter().map(|r| r.0.rejected).sum(),
+        // The largest of the arcs', photodiode by photodiode.
+        photodiode_correlation: reports.iter().fold(vec![], |acc: Vec<f64>, r| {
+            let c = &r.0.photodiode_correlation;
+            (0..acc.len().max(c.len()))
+                .map(|i| {
+                    let (a, b) = (acc.get(i).copied(), c.get(i).copied());
+                    a.unwrap_or(0.0).max(b.unwrap_or(0.0))
+                })
+                .collect()
+        }),
     }
 }
