@@ -107,7 +107,6 @@ pub(super) fn refine_with_sun(
     ctx: &PassContext,
     pass: &PassFit,
     optical: &OpticalCalibration,
-    final_round: bool,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
     let mut fits = Vec::with_capacity(pass.arcs.len());
     let mut reports = Vec::with_capacity(pass.arcs.len());
@@ -119,7 +118,7 @@ pub(super) fn refine_with_sun(
             calibration: &pass.calibration,
             settings: &pass.settings,
         };
-        let (refined, report) = sun_term::refine(ctx, &start, optical, final_round)?;
+        let (refined, report) = sun_term::refine(ctx, &start, optical)?;
         // The refinement starts from the k-sigma rejection's result: its count carries over.
         fits.push(refined.map(|mut f| {
             f.statistics.rejected = arc.fit.statistics.rejected;

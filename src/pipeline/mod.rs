@@ -358,17 +358,16 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     progress.step("attitude reconstruction with the Sun term");
     // Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
     // on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
-    // every sample, which the fit cannot average out (issue 12). The first round (one refinement)
-    // gives the attitude the photodiodes are calibrated against again; the second, again from the
-    // magnetometer-only minimum, is the Sun term (correlation scaling and k-sigma rejection
-    // included). A second round that does not converge keeps the first's fit.
-    let (mut refined, mut sun_term) =
-        attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical, false)?;
+    // every sample, which the fit cannot average out (issue 12). The first round gives the attitude
+    // the photodiodes are calibrated against again; the second, again from the magnetometer-only
+    // minimum, is the Sun term the pass keeps. A second round that does not converge keeps the
+    // first's fit.
+    let (mut refined, mut sun_term) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
     if let Some(fit) = &refined {
         progress.step("optical calibration with the refined attitude");
         (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
         progress.step("attitude reconstruction with the Sun term, second round");
-        let (again, report) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical, true)?;
+        let (again, report) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
         if let Some(fit) = &again {
             progress.step("optical calibration with the refined attitude");
             (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;

@@ -216,13 +216,11 @@ pub struct ArcStart<'a> {
 }
 
 /// The refined fit of an arc when the Sun term helps, with the report; `None` for the fit when it
-/// is not used. The photodiode equations of the arc's samples are used; `final_round` adds the
-/// correlation scaling and the k-sigma rejection (the first round is one refinement).
+/// is not used. The photodiode equations of the arc's samples are used.
 pub fn refine(
     ctx: &PassContext,
     arc: &ArcStart<'_>,
     optical: &OpticalCalibration,
-    final_round: bool,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
     let (first, input, fit) = (arc.first, arc.input, arc.fit);
     let (start_calibration, settings) = (arc.calibration, arc.settings);
@@ -281,14 +279,12 @@ pub fn refine(
             }
         })
     };
-    let mut refined = refine(&with_sun)?;
-    if final_round {
-        refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
-    }
+    let refined = refine(&with_sun)?;
+    let refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
     finish(fit, refined, report)
 }
 
-/// The final round's refinements: the photodiode sigmas scaled by their correlation, then the
+/// The refinements after the first: the photodiode sigmas scaled by their correlation, then the
 /// k-sigma rejection of single equations, each refined again from the magnetometer-only minimum.
 fn scaled_and_screened(
     with_sun: &mut AttitudeInput,
@@ -301,7 +297,7 @@ fn scaled_and_screened(
     // from sample to sample) carry fewer independent errors than equations: each photodiode's
     // sigmas are scaled by the root of its residuals' correlation time, then refined again.
     report.photodiode_correlation =
-        correlation_times(&with_sun, &refined, optical.photodiodes.len());
+        correlation_times(with_sun, &refined, optical.photodiodes.len());
     for equations in &mut with_sun.sun_photodiodes {
         for e in equations.iter_mut().filter(|e| e.is_lit()) {
             if let Some(tau) = report.photodiode_correlation.get(e.photodiode) {
