@@ -138,9 +138,13 @@ fn with_photodiode_equations(input: &mut AttitudeInput) {
             photodiode: p,
             normal_body_unit: *n,
             kind: if p < 4 {
-                PhotodiodeSun::Lit { projection: 0.1 * p as f64 }
+                PhotodiodeSun::Lit {
+                    projection: 0.1 * p as f64,
+                }
             } else {
-                PhotodiodeSun::Unlit { cos_half_angle: if p == 4 { -0.3 } else { 0.2 } }
+                PhotodiodeSun::Unlit {
+                    cos_half_angle: if p == 4 { -0.3 } else { 0.2 },
+                }
             },
             sigma: 0.01 + 0.002 * p as f64,
         })

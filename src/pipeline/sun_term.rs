@@ -10,6 +10,11 @@
 //! that is the same for every sample of a tumble phase, not noise): a Sun direction is one
 //! photodiode equation per lit photodiode, and a sample with one lit photodiode counts too.
 //!
+//! For an honest attitude sigma (issue 12 item 5) the errors the samples cannot average out are
+//! fitted under Gaussian priors, an offset per photodiode (`offset_sigmas`) and a bias of the
+//! photodiodes' Sun in orbital axes (`bias_sigma`), and each photodiode's sigmas are scaled by the
+//! root of its residuals' correlation time after a first refinement.
+//!
 //! The magnetometer-only fit is kept in the result (`attitude_sun_term`) as the independent check:
 //! the refined attitude has seen the photodiodes, so their validation against it is no longer
 //! independent of them, while the UV sensor and the IR horizon sensor still are.
