@@ -543,13 +543,15 @@ impl FitProblem<'_> {
             .try_inverse()
             .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
         let d_t = self.calibration.dcm_body_to_mag.transpose();
+        let sun_bias_dp = self.bias_sensitivities(theta, &traj);
         for (b, &i) in blocks.iter().zip(&offsets) {
             let f = self.loss_factor(b.r.norm());
             if let Some(c) = self.layout.time_offset_index() {
                 jac.view_mut((i, c), (b.rows, 1))
                     .copy_from(&(-b.p_dot * f).rows(0, b.rows));
             }
-            self.sun_columns(b, i, f, &traj, &mut jac);
+            let sensitivity = sun_bias_dp.get(b.k - self.start).and_then(Option::as_ref);
+            self.sun_columns(b, i, f, sensitivity, &mut jac);
             let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
                 continue;
             };

@@ -6,7 +6,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::{Block, FitProblem, Kind, v3, vec3};
 use crate::attitude::Result;
-use crate::attitude::model::{Trajectory, dcm};
+use crate::attitude::model::Trajectory;
 use crate::attitude::sun_photodiodes::PhotodiodeResiduals;
 
 impl FitProblem<'_> {
@@ -129,13 +129,51 @@ impl FitProblem<'_> {
         Ok(out)
     }
 
-    /// The Jacobian entries of block `b` (row `row`, Huber factor `f`) in the offset and bias columns.
+    /// Per sample `start..end` with photodiode equations, when the Sun bias is fitted: the
+    /// derivative of the predicted Sun (body axes, at the sample's true time) with respect to the
+    /// bias `c`. The prediction is linear in `c` (`A (s + c)` and its rates along the motion), so
+    /// the difference of two predictions a unit apart is exact.
+    pub(super) fn bias_sensitivities(
+        &self,
+        theta: &DVector<f64>,
+        traj: &Trajectory<f64>,
+    ) -> Vec<Option<Matrix3<f64>>> {
+        let Some(_) = self.layout.sun_bias_index() else {
+            return vec![];
+        };
+        let c = self.sun_bias_orb(theta);
+        let dt = self.time_offset_s(theta);
+        let kind = |bias: Vector3<f64>| Kind::Photodiode {
+            sigma: 1.0,
+            offset: None,
+            bias_orb: v3(&bias),
+        };
+        (self.start..self.end)
+            .map(|k| {
+                if self.input.photodiode_equations(k).is_empty() {
+                    return None;
+                }
+                let at = vec3(&self.predicted(traj, k, kind(c), dt).0);
+                Some(Matrix3::from_fn(|r, j| {
+                    let e = vec3(
+                        &self
+                            .predicted(traj, k, kind(c + Vector3::ith(j, 1.0)), dt)
+                            .0,
+                    );
+                    e[r] - at[r]
+                }))
+            })
+            .collect()
+    }
+
+    /// The Jacobian entries of block `b` (row `row`, Huber factor `f`) in the offset and bias
+    /// columns; `bias` the block's sample's [`Self::bias_sensitivities`].
     pub(super) fn sun_columns(
         &self,
         b: &Block,
         row: usize,
         f: f64,
-        traj: &Trajectory<f64>,
+        bias: Option<&Matrix3<f64>>,
         jac: &mut DMatrix<f64>,
     ) {
         match b.kind {
@@ -143,13 +181,11 @@ impl FitProblem<'_> {
                 if let Some(c) = offset {
                     jac[(row, c)] = -f / sigma;
                 }
-                // r = n . ((S - b) n - A (s + c)) / sigma: d/dc = -(A^T n)^T / sigma.
-                if let Some(o) = self.layout.sun_bias_index() {
-                    let a = dcm(&traj.q_orb_to_body[b.k - self.start]);
-                    let n = b.white.row(0);
+                // r = n . ((S - b) n - p(c)) / sigma: d/dc = -n^T dp/dc / sigma.
+                if let (Some(o), Some(m)) = (self.layout.sun_bias_index(), bias) {
+                    let d = b.white.row(0) * m;
                     for j in 0..3 {
-                        let n_orb_j: f64 = (0..3).map(|r| a[r][j] * n[r]).sum();
-                        jac[(row, o + j)] = -n_orb_j * f / sigma;
+                        jac[(row, o + j)] = -d[j] * f / sigma;
                     }
                 }
             }
