@@ -22,6 +22,8 @@
 //! `CALVAL_CAMPAIGN_SEEDS` sets the seeds per scenario (default 20), `CALVAL_CAMPAIGN_SCENARIO` runs
 //! one scenario only.
 
+mod common;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -30,6 +32,7 @@ use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::sensors::albedo::AlbedoSettings;
 use calval::simulate::{AlbedoMap, Scenario, simulate};
 use calval::spacecraft::Spacecraft;
+use common::parallel;
 
 /// Lower bound of the normalised error's rms over the seeds (below: sigmas too pessimistic).
 const NORMALISED_RMS_MIN: f64 = 0.7;
@@ -116,21 +119,29 @@ fn campaign(name: &str, seeds: impl Iterator<Item = u64>) -> (f64, Vec<String>) 
     println!(
         "scenario | seed | error rms deg | sigma mean deg | error / sigma rms | Sun used | equations | Sun rms deg | Sun rms sigma | chi2 | s"
     );
-    for seed in seeds {
-        let clock = std::time::Instant::now();
-        let f = run_pass(&sc_path, &sc, name, seed);
-        println!(
-            "{name} | {seed} | {:.4} | {:.4} | {:.2} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1}",
-            f.attitude_rms_deg,
-            f.sigma_mean_deg,
-            f.normalised_rms,
-            f.sun_used,
-            f.equations,
-            f.sun_rms_deg,
-            f.sun_rms_sigma,
-            f.chi2,
-            clock.elapsed().as_secs_f64()
-        );
+    let seeds: Vec<u64> = seeds.collect();
+    let figures = parallel::map(
+        &seeds,
+        |&seed| {
+            let clock = std::time::Instant::now();
+            (run_pass(&sc_path, &sc, name, seed), clock.elapsed())
+        },
+        |seed, (f, elapsed)| {
+            println!(
+                "{name} | {seed} | {:.4} | {:.4} | {:.2} | {} | {} | {:.2} | {:.2} | {:.2} | {:.1}",
+                f.attitude_rms_deg,
+                f.sigma_mean_deg,
+                f.normalised_rms,
+                f.sun_used,
+                f.equations,
+                f.sun_rms_deg,
+                f.sun_rms_sigma,
+                f.chi2,
+                elapsed.as_secs_f64()
+            )
+        },
+    );
+    for (seed, (f, _)) in seeds.iter().zip(&figures) {
         if !f.sun_used {
             failures.push(format!("{name} seed {seed}: the Sun term was not used"));
         }

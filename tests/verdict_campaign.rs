@@ -17,8 +17,12 @@
 //! cargo test --release --test verdict_campaign -- --ignored --nocapture
 //! ```
 
+mod common;
+
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+
+use common::parallel;
 
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, simulate};
@@ -54,7 +58,7 @@ fn seeds() -> Vec<u64> {
 }
 
 /// A declared-geometry fault and the sensor it must be pinned on.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 enum Fault {
     /// pd1's declared normal 15 deg off (turned about +Z).
     PhotodiodeNormal,
@@ -121,16 +125,16 @@ impl Fault {
         }
     }
 
-    /// The spacecraft the pass is simulated with, from the declared one.
-    fn actual(self, declared: &str) -> String {
+    /// The spacecraft the pass is simulated with, from the true one.
+    fn actual(self, truth: &str) -> String {
         match self {
             Fault::PhotodiodeI0 => replace_after(
-                declared,
+                truth,
                 "name = \"pd3\"",
                 "i0_counts = 1000.0",
                 "i0_counts = 400.0",
             ),
-            _ => declared.to_owned(),
+            _ => truth.to_owned(),
         }
     }
 }
@@ -221,27 +225,39 @@ fn spacecraft_text() -> String {
 #[ignore = "campaign: 5 scenarios x 20 seeds, about 80 min in release (CI runs 2 seeds)"]
 fn healthy_passes_raise_no_more_false_alarms_than_allowed() {
     let truth = spacecraft_text();
-    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
-    let (mut passes, mut validated) = (0, 0);
-    println!("false alarms (healthy sensors, fault model on)");
-    for scenario in SCENARIOS {
-        for seed in seeds() {
+    let runs: Vec<(&str, u64)> = SCENARIOS
+        .iter()
+        .flat_map(|&scenario| seeds().into_iter().map(move |seed| (scenario, seed)))
+        .collect();
+    println!(
+        "false alarms (healthy sensors, fault model on), {} passes on {} threads",
+        runs.len(),
+        parallel::threads()
+    );
+    let verdicts = parallel::map(
+        &runs,
+        |&(scenario, seed)| {
             let clock = std::time::Instant::now();
-            let v = run_pass(scenario, seed, &truth, &truth, 0.0);
-            passes += 1;
-            validated += usize::from(v.passed);
+            (run_pass(scenario, seed, &truth, &truth, 0.0), clock.elapsed())
+        },
+        |(scenario, seed), (v, elapsed)| {
             println!(
                 "{scenario} {seed} ({:.0} s): {}",
-                clock.elapsed().as_secs_f64(),
+                elapsed.as_secs_f64(),
                 if v.passed {
                     "pass".into()
                 } else {
                     v.failed.join("; ")
                 }
-            );
-            for f in v.failed {
-                *failures.entry(f).or_default() += 1;
-            }
+            )
+        },
+    );
+    let mut failures: BTreeMap<String, usize> = BTreeMap::new();
+    let passes = verdicts.len();
+    let validated = verdicts.iter().filter(|(v, _)| v.passed).count();
+    for (v, _) in verdicts {
+        for f in v.failed {
+            *failures.entry(f).or_default() += 1;
         }
     }
     let pass_rate = validated as f64 / passes as f64;
@@ -269,31 +285,57 @@ fn healthy_passes_raise_no_more_false_alarms_than_allowed() {
 #[ignore = "campaign: 6 faults x 20 seeds of the steady pass, about 40 min in release (CI runs 2 seeds)"]
 fn declared_geometry_faults_are_caught_and_named() {
     let truth = spacecraft_text();
-    println!("detection on {DETECTION_SCENARIO}");
-    let mut detection = Vec::new();
-    for fault in FAULTS {
-        let declared = fault.declared(&truth);
-        let actual = fault.actual(&truth);
-        let late = if matches!(fault, Fault::IrLate) {
-            2.0
-        } else {
-            0.0
-        };
-        let (mut caught, seeds) = (0, seeds());
-        for &seed in &seeds {
-            let v = run_pass(DETECTION_SCENARIO, seed, &actual, &declared, late);
+    let runs: Vec<(Fault, u64)> = FAULTS
+        .iter()
+        .flat_map(|&fault| seeds().into_iter().map(move |seed| (fault, seed)))
+        .collect();
+    println!(
+        "detection on {DETECTION_SCENARIO}, {} passes on {} threads",
+        runs.len(),
+        parallel::threads()
+    );
+    let named = parallel::map(
+        &runs,
+        |&(fault, seed)| {
+            let late = if matches!(fault, Fault::IrLate) {
+                2.0
+            } else {
+                0.0
+            };
+            let declared = fault.declared(&truth);
+            let clock = std::time::Instant::now();
+            let v = run_pass(
+                DETECTION_SCENARIO,
+                seed,
+                &fault.actual(&truth),
+                &declared,
+                late,
+            );
             let named = v.failed_sensors.iter().any(|s| s == fault.sensor())
                 && v.first_cause.as_deref() == Some(fault.sensor());
-            caught += usize::from(named);
+            (v, named, clock.elapsed())
+        },
+        |(fault, seed), (v, named, elapsed)| {
             println!(
-                "{fault:?} {seed}: {} (first cause {:?}; failed: {})",
-                if named { "caught" } else { "MISSED" },
+                "{fault:?} {seed} ({:.0} s): {} (first cause {:?}; failed: {})",
+                elapsed.as_secs_f64(),
+                if *named { "caught" } else { "MISSED" },
                 v.first_cause,
                 v.failed.join("; ")
-            );
-        }
-        println!("  {fault:?}: caught and named {caught} of {}", seeds.len());
-        detection.push((fault, caught as f64 / seeds.len() as f64));
+            )
+        },
+    );
+    let mut detection = Vec::new();
+    for fault in FAULTS {
+        let of_fault: Vec<bool> = runs
+            .iter()
+            .zip(&named)
+            .filter(|((f, _), _)| *f == fault)
+            .map(|(_, (_, named, _))| *named)
+            .collect();
+        let caught = of_fault.iter().filter(|&&n| n).count();
+        println!("  {fault:?}: caught and named {caught} of {}", of_fault.len());
+        detection.push((fault, caught as f64 / of_fault.len() as f64));
     }
     for (fault, rate) in detection {
         assert!(
