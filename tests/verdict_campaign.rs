@@ -238,7 +238,10 @@ fn healthy_passes_raise_no_more_false_alarms_than_allowed() {
         &runs,
         |&(scenario, seed)| {
             let clock = std::time::Instant::now();
-            (run_pass(scenario, seed, &truth, &truth, 0.0), clock.elapsed())
+            (
+                run_pass(scenario, seed, &truth, &truth, 0.0),
+                clock.elapsed(),
+            )
         },
         |(scenario, seed), (v, elapsed)| {
             println!(
@@ -334,7 +337,10 @@ fn declared_geometry_faults_are_caught_and_named() {
             .map(|(_, (_, named, _))| *named)
             .collect();
         let caught = of_fault.iter().filter(|&&n| n).count();
-        println!("  {fault:?}: caught and named {caught} of {}", of_fault.len());
+        println!(
+            "  {fault:?}: caught and named {caught} of {}",
+            of_fault.len()
+        );
         detection.push((fault, caught as f64 / of_fault.len() as f64));
     }
     for (fault, rate) in detection {

@@ -74,7 +74,10 @@ pub use result::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
     WindowReport, Xi,
 };
-pub use search::{InitialState, fit_attitude, fit_attitude_from, refine_fit, residual_rms_deg_at};
+pub use search::{
+    InitialState, fit_attitude, fit_attitude_from, refine_fit, refine_fit_same_shape,
+    residual_rms_deg_at,
+};
 pub use settings::{FitOptions, FitSettings, SearchSettings, WindowSettings};
 pub use sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};
 

@@ -409,14 +409,7 @@ pub fn refine_fit(
     settings: &FitSettings,
     previous: &AttitudeFit,
 ) -> Result<AttitudeFit> {
-    let x = &previous.xi;
-    let initial = InitialState {
-        q_orb_to_body: crate::frames::from_paper_components([
-            x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0,
-        ]),
-        w_rel_body_rad_s: Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians),
-        rods_t: None,
-    };
+    let initial = initial_state_of(previous);
     if !previous.arcs.is_empty() {
         return super::arcs::refine_arcs(input, spacecraft, calibration, settings, previous);
     }
@@ -424,6 +417,51 @@ pub fn refine_fit(
         let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
         return fit_attitude_from(input, spacecraft, calibration, settings, &initial, total_s);
     }
+    windowed_refinement(input, spacecraft, calibration, settings, previous, &initial)
+}
+
+/// A previous fit refined with more data in the same shape: one arc stays one arc, with no windows
+/// tried when it no longer fits within the noise (the Sun term, issue 12: a one-arc motion that the
+/// magnetometer fits and the added measurements do not is evidence against those measurements, not
+/// a reason to cut the pass into windows that fit each of them apart; on a steady pass with a wrong
+/// photodiode normal the windows took minutes per refinement and hid the fault). Windowed and
+/// multi-arc fits are refined as [`refine_fit`] does.
+pub fn refine_fit_same_shape(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    previous: &AttitudeFit,
+) -> Result<AttitudeFit> {
+    if previous.arcs.is_empty() && previous.windows.is_empty() {
+        let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
+        let initial = initial_state_of(previous);
+        return fit_one_arc_from(input, spacecraft, calibration, settings, &initial, total_s);
+    }
+    refine_fit(input, spacecraft, calibration, settings, previous)
+}
+
+/// The initial state a fit started from, as a start for refining it.
+fn initial_state_of(previous: &AttitudeFit) -> InitialState {
+    let x = &previous.xi;
+    InitialState {
+        q_orb_to_body: crate::frames::from_paper_components([
+            x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0,
+        ]),
+        w_rel_body_rad_s: Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians),
+        rods_t: None,
+    }
+}
+
+/// The windowed refinement of a windowed fit: the same windows from its refined start.
+fn windowed_refinement(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    previous: &AttitudeFit,
+    initial: &InitialState,
+) -> Result<AttitudeFit> {
     let why = previous.windowed_because.as_deref().unwrap_or("windowed");
     super::windows::windowed(
         input,
@@ -431,7 +469,7 @@ pub fn refine_fit(
         calibration,
         settings,
         &format!("{why}; refined from the previous windowed fit"),
-        Some(&initial),
+        Some(initial),
     )
 }
 

@@ -28,7 +28,7 @@ use super::{PipelineError, Result};
 use crate::attitude::sun_photodiodes::integrated_autocorrelation;
 use crate::attitude::{
     AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, PhotodiodeSun,
-    PhotodiodeSunEquation, refine_fit,
+    PhotodiodeSunEquation, refine_fit_same_shape,
 };
 use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MODEL_ERROR_REL};
 use crate::calibrate::optical::{OpticalCalibration, SunProjection};
@@ -277,7 +277,7 @@ pub fn refine(
     // Start at the previous minimum: its joint calibration as the initial one.
     let calibration = super::rejection::joint_calibration(fit, start_calibration);
     let refine = |with_sun: &AttitudeInput| {
-        refine_fit(with_sun, &ctx.spacecraft, &calibration, settings, fit).map_err(|e| {
+        refine_fit_same_shape(with_sun, &ctx.spacecraft, &calibration, settings, fit).map_err(|e| {
             PipelineError::Step {
                 step: "attitude reconstruction with the Sun term",
                 reason: format!("{}: {e}", ctx.telemetry_path.display()),
