@@ -25,6 +25,8 @@
 //! cargo test --release --test fault_campaign -- --ignored --nocapture
 //! ```
 
+mod common;
+
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
@@ -33,6 +35,7 @@ use calval::frames::from_paper_components;
 use calval::pipeline::{PipelineInputs, Quiet, run};
 use calval::simulate::{Scenario, SimulatedPass, Truth, simulate};
 use calval::spacecraft::Spacecraft;
+use common::parallel;
 
 /// Attitude error allowance beyond twice the clean twin's, deg (issue 11).
 const ATTITUDE_SLACK_DEG: f64 = 0.02;
@@ -197,9 +200,13 @@ fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
         "scenario | seed | clean err deg | faulty err deg | clean s | faulty s | faulty status | false excl"
     );
     let sc = Spacecraft::read_toml(&sc_path).unwrap();
-    for name in SCENARIOS {
-        let (mut false_total, mut samples_total) = (0, 0);
-        for seed in seeds() {
+    let runs: Vec<(&str, u64)> = SCENARIOS
+        .iter()
+        .flat_map(|&name| seeds().into_iter().map(move |seed| (name, seed)))
+        .collect();
+    let twins = parallel::map(
+        &runs,
+        |&(name, seed)| {
             let tag = format!("{name} seed {seed}");
             let (faulty_pass, tle) = simulate_pass(&sc, &format!("{name}-faulty"), seed);
             // The twin: the same seed without faults, on the samples the faulty pass kept.
@@ -208,6 +215,9 @@ fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
                 .on_grid_rows(&faulty_pass.grid_rows);
             let clean = calibrate(&sc_path, &sc, &twin_pass, &tle, &tag);
             let faulty = calibrate(&sc_path, &sc, &faulty_pass, &tle, &tag);
+            (clean, faulty)
+        },
+        |(name, seed), (clean, faulty)| {
             println!(
                 "{name} | {seed} | {:.4} | {:.4} | {:.1} | {:.1} | {:?} | {}",
                 clean.attitude_rms_deg,
@@ -216,7 +226,14 @@ fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
                 faulty.seconds,
                 faulty.status,
                 faulty.false_excluded
-            );
+            )
+        },
+    );
+    for name in SCENARIOS {
+        let (mut false_total, mut samples_total) = (0, 0);
+        for ((_, seed), (clean, faulty)) in runs.iter().zip(&twins).filter(|((n, _), _)| *n == name)
+        {
+            let tag = format!("{name} seed {seed}");
             if faulty.attitude_rms_deg > 2.0 * clean.attitude_rms_deg + ATTITUDE_SLACK_DEG {
                 failures.push(format!(
                     "{tag}: attitude {:.4} deg, clean {:.4}",
