@@ -78,11 +78,9 @@ impl FinalMagnetometer {
     }
 }
 
-/// A photodiode's calibration.
+/// A detector's fitted levels: the photodiodes' and the UV sensor's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FinalPhotodiode {
-    /// Its name.
-    pub name: String,
+pub struct DetectorLevels {
     /// Output for the full Sun at normal incidence, counts.
     #[serde(deserialize_with = "nullable::number")]
     pub i0_counts: f64,
@@ -95,29 +93,22 @@ pub struct FinalPhotodiode {
     /// Its 1-sigma, counts.
     #[serde(deserialize_with = "nullable::number")]
     pub dark_sigma_counts: f64,
+}
+
+/// A photodiode's calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinalPhotodiode {
+    /// Its name.
+    pub name: String,
+    /// I0 and dark level (flattened: the keys sit beside `name`).
+    #[serde(flatten)]
+    pub levels: DetectorLevels,
     /// Gain on the albedo model's irradiance.
     #[serde(deserialize_with = "nullable::number")]
     pub albedo_gain: f64,
     /// Its 1-sigma.
     #[serde(deserialize_with = "nullable::number")]
     pub albedo_gain_sigma: f64,
-}
-
-/// The UV sensor's calibration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FinalUv {
-    /// I0, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub i0_counts: f64,
-    /// Its 1-sigma, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub i0_sigma_counts: f64,
-    /// Dark level, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub dark_counts: f64,
-    /// Its 1-sigma, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub dark_sigma_counts: f64,
 }
 
 /// The IR horizon sensor's levels.
@@ -142,7 +133,7 @@ pub struct FinalCalibration {
     /// The photodiodes, in the spacecraft file's order.
     pub photodiodes: Vec<FinalPhotodiode>,
     /// The UV sensor.
-    pub uv: Option<FinalUv>,
+    pub uv: Option<DetectorLevels>,
     /// The IR horizon sensor.
     pub ir: Option<FinalIr>,
 }
@@ -167,15 +158,17 @@ impl FinalCalibration {
                 .iter()
                 .map(|p| FinalPhotodiode {
                     name: p.name.clone(),
-                    i0_counts: p.i0,
-                    i0_sigma_counts: p.i0_sigma,
-                    dark_counts: p.dark,
-                    dark_sigma_counts: p.dark_sigma,
+                    levels: DetectorLevels {
+                        i0_counts: p.i0,
+                        i0_sigma_counts: p.i0_sigma,
+                        dark_counts: p.dark,
+                        dark_sigma_counts: p.dark_sigma,
+                    },
                     albedo_gain: p.albedo_gain,
                     albedo_gain_sigma: p.albedo_gain_sigma,
                 })
                 .collect(),
-            uv: o.uv.as_ref().map(|u| FinalUv {
+            uv: o.uv.as_ref().map(|u| DetectorLevels {
                 i0_counts: u.i0,
                 i0_sigma_counts: u.i0_sigma,
                 dark_counts: u.dark,
@@ -238,10 +231,12 @@ mod tests {
             },
             photodiodes: vec![FinalPhotodiode {
                 name: "pd1".into(),
-                i0_counts: f64::NAN,
-                i0_sigma_counts: f64::NAN,
-                dark_counts: 20.0,
-                dark_sigma_counts: 0.1,
+                levels: DetectorLevels {
+                    i0_counts: f64::NAN,
+                    i0_sigma_counts: f64::NAN,
+                    dark_counts: 20.0,
+                    dark_sigma_counts: 0.1,
+                },
                 albedo_gain: f64::NAN,
                 albedo_gain_sigma: f64::NAN,
             }],
@@ -250,8 +245,28 @@ mod tests {
         };
         let json = serde_json::to_string(&c).unwrap();
         let back: FinalCalibration = serde_json::from_str(&json).unwrap();
-        assert!(back.photodiodes[0].i0_counts.is_nan() && back.magnetometer.bias_nt[1].is_nan());
-        assert!((back.photodiodes[0].dark_counts - 20.0).abs() < 1e-12);
+        assert!(
+            back.photodiodes[0].levels.i0_counts.is_nan() && back.magnetometer.bias_nt[1].is_nan()
+        );
+        assert!((back.photodiodes[0].levels.dark_counts - 20.0).abs() < 1e-12);
         assert_eq!(back.magnetometer.source, CalibrationSource::Joint);
+        let keys = serde_json::to_value(&c).unwrap()["photodiodes"][0]
+            .as_object()
+            .unwrap()
+            .keys()
+            .cloned()
+            .collect::<Vec<_>>();
+        assert_eq!(
+            keys,
+            [
+                "albedo_gain",
+                "albedo_gain_sigma",
+                "dark_counts",
+                "dark_sigma_counts",
+                "i0_counts",
+                "i0_sigma_counts",
+                "name"
+            ]
+        );
     }
 }

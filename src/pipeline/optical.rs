@@ -289,14 +289,12 @@ fn ir_timing_series(
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     if !entering.is_empty() && !leaving.is_empty() {
-        let independent = period_s * (2.0f64 / 12.0).sqrt();
-        let independent =
-            0.5 * independent * (1.0 / entering.len() as f64 + 1.0 / leaving.len() as f64).sqrt();
-        let common = crate::validate::Quantiles::of(attitude_s).map_or(f64::NAN, |q| q.q50);
+        let attitude_s = crate::validate::Quantiles::of(attitude_s).map_or(f64::NAN, |q| q.q50);
+        let s = spread::ir_offset_s(period_s, entering.len(), leaving.len(), attitude_s);
         out.offset_s.push(
             0.5 * (mean(&entering) + mean(&leaving)),
-            independent,
-            common,
+            s.independent,
+            s.common,
         );
     }
     out

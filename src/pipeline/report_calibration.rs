@@ -2,7 +2,7 @@
 //! (`calibration` in `result.json`), before the checks and the figures.
 
 use super::PassOutcome;
-use crate::calibrate::final_calibration::CalibrationSource;
+use crate::calibrate::final_calibration::{CalibrationSource, DetectorLevels};
 use crate::report::{Block, Section};
 
 use super::report::{fmt, plus_minus};
@@ -80,19 +80,14 @@ pub(super) fn calibration(o: &PassOutcome) -> Section {
         .map(|p| {
             vec![
                 p.name.clone(),
-                plus_minus(p.i0_counts, p.i0_sigma_counts, 1),
-                plus_minus(p.dark_counts, p.dark_sigma_counts, 2),
+                i0_cell(&p.levels),
+                dark_cell(&p.levels),
                 plus_minus(p.albedo_gain, p.albedo_gain_sigma, 3),
             ]
         })
         .collect();
     if let Some(u) = &c.uv {
-        rows.push(vec![
-            "uv".into(),
-            plus_minus(u.i0_counts, u.i0_sigma_counts, 1),
-            plus_minus(u.dark_counts, u.dark_sigma_counts, 2),
-            "-".into(),
-        ]);
+        rows.push(vec!["uv".into(), i0_cell(u), dark_cell(u), "-".into()]);
     }
     s.push(Block::Table {
         header: vec![
@@ -128,4 +123,14 @@ pub(super) fn calibration(o: &PassOutcome) -> Section {
 /// True for the plausibility checks the calibration section shows (the summary shows the rest).
 pub(super) fn is_plausibility(metric: &str) -> bool {
     metric.starts_with("calibration:")
+}
+
+/// A detector's I0 with its sigma, counts.
+fn i0_cell(l: &DetectorLevels) -> String {
+    plus_minus(l.i0_counts, l.i0_sigma_counts, 1)
+}
+
+/// A detector's dark level with its sigma, counts.
+fn dark_cell(l: &DetectorLevels) -> String {
+    plus_minus(l.dark_counts, l.dark_sigma_counts, 2)
 }

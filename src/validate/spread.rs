@@ -120,8 +120,25 @@ pub fn ir_timing_s(
     limb_height_rad: f64,
 ) -> Spread {
     Spread {
-        independent: period_s * (2.0f64 / 12.0).sqrt(),
+        independent: ir_sampling_s(period_s),
         common: attitude_rad.hypot(limb_height_rad) / limb_rate_rad_s,
+    }
+}
+
+/// The sampling part of one IR crossing time residual, s: a crossing falls anywhere within a
+/// period, `period / sqrt(12)`, for the predicted and the detected time both.
+fn ir_sampling_s(period_s: f64) -> f64 {
+    period_s * (2.0f64 / 12.0).sqrt()
+}
+
+/// The IR crossing time offset (the mean of `entries` entry residuals and the mean of `exits` exit
+/// residuals, averaged), s: the sampling averaged over the crossings, and the attitude error
+/// swept across the limb (`attitude_s`, one value for the pass); a limb height error cancels.
+pub fn ir_offset_s(period_s: f64, entries: usize, exits: usize, attitude_s: f64) -> Spread {
+    let per_crossing = ir_sampling_s(period_s);
+    Spread {
+        independent: 0.5 * per_crossing * (1.0 / entries as f64 + 1.0 / exits as f64).sqrt(),
+        common: attitude_s,
     }
 }
 
