@@ -89,7 +89,8 @@ pub fn fit_summary(fit: &AttitudeFit) -> FitSummary {
     FitSummary {
         status: fit.status,
         chi2_reduced: fit.statistics.chi2_reduced,
-        rows: 3 * (fit.statistics.samples + fit.statistics.sun_samples),
+        rows: 3 * (fit.statistics.samples + fit.statistics.sun_samples)
+            + fit.statistics.sun_photodiode_equations,
     }
 }
 

@@ -33,7 +33,7 @@ use crate::attitude::{
 use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MODEL_ERROR_REL};
 use crate::calibrate::optical::{OpticalCalibration, SunProjection};
 use crate::frames::from_paper_components;
-use crate::validate::screen;
+use crate::validate::{screen, sensor_checks};
 
 /// Fewest samples with a lit photodiode worth a refinement (below, a handful of samples could not
 /// change the fit but could pull it with an outlier).
@@ -286,7 +286,7 @@ pub fn refine(
     };
     let refined = refine(&with_sun)?;
     let refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
-    finish(fit, refined, report)
+    finish(ctx, fit, refined, report)
 }
 
 /// The refinements after the first: the photodiode sigmas scaled by their correlation, then the
@@ -330,8 +330,13 @@ fn scaled_and_screened(
     Ok(refined)
 }
 
-/// The report's change and reason, and the refined fit when it converged.
+/// The report's change and reason, and the refined fit when it converged and is consistent with
+/// the error model: the attitude check ([`sensor_checks::attitude_check`]) passes on it. A refined
+/// fit whose chi2 the photodiodes pull beyond that (a photodiode declared or calibrated wrong, seen
+/// with pd1's normal 15 deg off) is not the pass's attitude: the magnetometer-only fit is kept and
+/// the photodiode checks judge the photodiodes against it.
 fn finish(
+    ctx: &PassContext,
     fit: &AttitudeFit,
     refined: AttitudeFit,
     mut report: SunTermReport,
@@ -349,7 +354,10 @@ fn finish(
         })
         .sum();
     report.change_rms_deg = Some((sum_sq / n as f64).sqrt());
-    if refined.status == FitStatus::Converged {
+    let file = &ctx.spacecraft.validation;
+    let p = sensor_checks::false_alarm_probability(file);
+    let check = sensor_checks::attitude_check(&super::checks::fit_summary(&refined), file, p);
+    if refined.status == FitStatus::Converged && !check.failed() {
         report.used = true;
         report.reason = format!(
             "{} photodiode Sun equations added: reduced chi2 {:.2}, Sun residual rms {:.2} deg ({:.2} sigma)",
@@ -362,6 +370,15 @@ fn finish(
                 .unwrap_or(f64::NAN)
         );
         Ok((Some(refined), report))
+    } else if refined.status == FitStatus::Converged {
+        report.reason = format!(
+            "the fit with the Sun term does not fit within the noise (reduced chi2 {:.3}, over {}): the magnetometer-only fit is kept",
+            refined.statistics.chi2_reduced,
+            check
+                .threshold
+                .map_or_else(|| "its limit".into(), |t| format!("{t:.3}"))
+        );
+        Ok((None, report))
     } else {
         report.reason = format!(
             "the fit with the Sun term is {} (reduced chi2 {:.2}): the magnetometer-only fit is kept",

@@ -39,7 +39,7 @@ pub struct FitSummary {
     pub status: FitStatus,
     /// Its reduced chi-square (whitened by the spacecraft file's noise).
     pub chi2_reduced: f64,
-    /// Its residual rows (three per field or Sun vector).
+    /// Its residual rows (three per field or Sun vector, one per photodiode Sun equation).
     pub rows: usize,
 }
 
