@@ -74,6 +74,15 @@ pub const MAGNET_DIPOLE_NORM_A_M2: Bounds = Bounds {
     text: "[0, 1e3] A m^2 (magnitude)",
 };
 
+/// Scale of a magnetometer in raw counts (`[telemetry] mag_nt_per_count`), nT per count: from a
+/// 24-bit converter on a 100 uT range (about 0.01 nT) to an 8-bit one on 1 mT (about 1e4 nT).
+pub const MAG_NT_PER_COUNT: Bounds = Bounds {
+    min: 0.0,
+    min_open: true,
+    max: 1.0e4,
+    text: "(0, 1e4] nT per count",
+};
+
 /// 1-sigma noise of a magnetometer axis, nT: good fluxgates reach 0.1 nT, poor magnetoresistive
 /// sensors a few 1000 nT; 1e5 nT is larger than the field being measured.
 pub const MAG_NOISE_SIGMA_NT: Bounds = Bounds {

@@ -11,7 +11,9 @@
 //!   increasing time order: a time going backwards is an error, and so is a repeated time with other
 //!   values. A row that repeats the previous row exactly (two ground stations delivering one frame)
 //!   is dropped and reported ([`ReadReport::duplicate_rows`]).
-//! - `mag_*`: nT in magnetometer (sensing) axes; photodiodes, `uv`, `ir`: raw counts.
+//! - `mag_*`: magnetometer (sensing) axes, in nT unless the spacecraft file's `[telemetry]
+//!   mag_unit` says `uT`, `G` or `counts` (with `mag_nt_per_count`); read into nT, written back in
+//!   that unit; photodiodes, `uv`, `ir`: raw counts.
 //! - An empty cell is a missing value (`None`); any other cell must be a finite number.
 //! - The time, magnetometer and photodiode columns are required. The `uv` and `ir` columns are
 //!   optional: a spacecraft without that sensor may leave them out, and they then read as all missing.
@@ -22,7 +24,8 @@
 //!   counts 2 decimals. Non-finite values are written as empty cells.
 //!
 //! # Units
-//! nT for the magnetometer, counts for the optical sensors.
+//! nT for the magnetometer once read ([`TelemetryColumns::mag_unit`] in the file), counts for the
+//! optical sensors.
 //!
 //! # Frames
 //! Magnetometer components in the magnetometer's sensing axes (see [`crate::sensors::magnetometer`]).
@@ -71,7 +74,10 @@ pub enum TelemetryError {
         path: PathBuf,
     },
     /// A required column is missing from the header.
-    #[error("{}:{line}: missing column `{column}`", path.display())]
+    #[error(
+        "{}:{line}: missing column `{column}` (the header has {found}; the spacecraft file's [telemetry.columns] maps other names)",
+        path.display()
+    )]
     MissingColumn {
         /// The file.
         path: PathBuf,
@@ -79,6 +85,45 @@ pub enum TelemetryError {
         line: u64,
         /// The column name.
         column: String,
+        /// The header's columns, quoted and comma-separated.
+        found: String,
+    },
+    /// A required column has no value in any row.
+    #[error(
+        "{}: column `{column}` is empty in all {rows} rows: the export lost that channel, or the spacecraft file's [telemetry.columns] names the wrong column",
+        path.display()
+    )]
+    EmptyColumn {
+        /// The file.
+        path: PathBuf,
+        /// The column name.
+        column: String,
+        /// Data rows.
+        rows: usize,
+    },
+    /// The magnetometer readings are not in the unit the spacecraft file declares.
+    #[error(
+        "{}:{line}: columns `{columns}` read as {unit}: median field magnitude {median_nt:.1} nT, outside the {min_nt:.0}-{max_nt:.0} nT of a magnetometer in orbit{}; declare the telemetry's unit in the spacecraft file (`[telemetry] mag_unit`: nT, uT, G, or counts with mag_nt_per_count) or convert the columns",
+        path.display(),
+        if hint.is_empty() { String::new() } else { format!(": the values look like {hint}") }
+    )]
+    MagUnit {
+        /// The file.
+        path: PathBuf,
+        /// Line of the first complete reading.
+        line: u64,
+        /// The magnetometer columns, comma-separated.
+        columns: String,
+        /// Median magnitude of the complete, non-zero readings, in nT as read.
+        median_nt: f64,
+        /// The declared unit.
+        unit: &'static str,
+        /// Plausible range, nT.
+        min_nt: f64,
+        /// Plausible range, nT.
+        max_nt: f64,
+        /// The unit the values look like in (`nanotesla`, `microtesla`, `gauss`), or empty.
+        hint: &'static str,
     },
     /// A column named by the [`TelemetryColumns`] appears twice in the header.
     #[error("{}:{line}: column `{column}` appears twice", path.display())]
@@ -349,10 +394,11 @@ impl Telemetry {
             }
             telemetry.times.push(time);
             report.lines.push(line);
+            let nt = |v: Option<f64>| v.map(|x| x * columns.mag_unit.nt_per_unit());
             telemetry.mag_nt.push([
-                row.number(index.mag[0], &columns.mag[0])?,
-                row.number(index.mag[1], &columns.mag[1])?,
-                row.number(index.mag[2], &columns.mag[2])?,
+                nt(row.number(index.mag[0], &columns.mag[0])?),
+                nt(row.number(index.mag[1], &columns.mag[1])?),
+                nt(row.number(index.mag[2], &columns.mag[2])?),
             ]);
             let pds = index
                 .photodiodes
@@ -372,6 +418,78 @@ impl Telemetry {
         Ok((telemetry, report))
     }
 
+    /// Refuses telemetry that cannot be a pass of the spacecraft: a magnetometer or photodiode
+    /// column empty in every row, or magnetometer magnitudes outside `plausible_nt` in the declared
+    /// unit (microtesla read as nT; judged on the complete, non-zero readings, so that a dead
+    /// sensor's zeros are left to the screening). `report` gives the rows' lines.
+    pub fn check_usable(
+        &self,
+        report: &ReadReport,
+        path: &Path,
+        columns: &TelemetryColumns,
+        plausible_nt: (f64, f64),
+    ) -> Result<()> {
+        let rows = self.times.len();
+        let empty = |column: &str| TelemetryError::EmptyColumn {
+            path: path.to_owned(),
+            column: column.to_owned(),
+            rows,
+        };
+        if rows == 0 {
+            return Ok(());
+        }
+        for (axis, name) in columns.mag.iter().enumerate() {
+            if self.mag_nt.iter().all(|m| m[axis].is_none()) {
+                return Err(empty(name));
+            }
+        }
+        for (p, name) in columns.photodiodes.iter().enumerate() {
+            if self
+                .photodiodes
+                .iter()
+                .all(|r| r.get(p).is_none_or(Option::is_none))
+            {
+                return Err(empty(name));
+            }
+        }
+        let readings: Vec<(usize, f64)> = self
+            .mag_nt
+            .iter()
+            .enumerate()
+            .filter_map(|(k, m)| match m {
+                [Some(x), Some(y), Some(z)] => Some((k, (x * x + y * y + z * z).sqrt())),
+                _ => None,
+            })
+            .filter(|(_, b)| *b > 0.0)
+            .collect();
+        if readings.len() < MIN_UNIT_READINGS {
+            return Ok(());
+        }
+        let mut magnitudes: Vec<f64> = readings.iter().map(|r| r.1).collect();
+        magnitudes.sort_by(f64::total_cmp);
+        let median_nt = magnitudes[magnitudes.len() / 2];
+        if (plausible_nt.0..=plausible_nt.1).contains(&median_nt) {
+            return Ok(());
+        }
+        let as_read = median_nt / columns.mag_unit.nt_per_unit();
+        let hint = [(1.0, "nanotesla"), (1.0e3, "microtesla"), (1.0e5, "gauss")]
+            .into_iter()
+            .find(|(nt_per_unit, _)| {
+                (plausible_nt.0..=plausible_nt.1).contains(&(as_read * nt_per_unit))
+            })
+            .map_or("", |(_, name)| name);
+        Err(TelemetryError::MagUnit {
+            path: path.to_owned(),
+            line: report.lines.get(readings[0].0).copied().unwrap_or(0),
+            columns: columns.mag.join(", "),
+            median_nt,
+            unit: columns.mag_unit.words(),
+            min_nt: plausible_nt.0,
+            max_nt: plausible_nt.1,
+            hint,
+        })
+    }
+
     /// The CSV text: canonical header from `columns`, one row per time, fixed decimals (module doc).
     /// A value absent from a short row (e.g. fewer photodiodes than columns) is written as missing.
     pub fn to_csv_string(&self, columns: &TelemetryColumns) -> String {
@@ -388,8 +506,13 @@ impl Telemetry {
         for (k, time) in self.times.iter().enumerate() {
             out.push_str(&time.to_iso8601_ms());
             let mag = self.mag_nt.get(k).copied().unwrap_or([None; 3]);
+            let per_unit = columns.mag_unit.nt_per_unit();
             for value in mag {
-                push_cell(&mut out, value, 1);
+                push_cell(
+                    &mut out,
+                    value.map(|nt| nt / per_unit),
+                    mag_decimals(per_unit),
+                );
             }
             let pds = self.photodiodes.get(k);
             for p in 0..columns.photodiodes.len() {
@@ -439,6 +562,11 @@ impl ColumnIndex {
                 path: path.to_owned(),
                 line: 1,
                 column: name.to_owned(),
+                found: header
+                    .iter()
+                    .map(|h| format!("`{h}`"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
             })
         };
         Ok(Self {
@@ -457,6 +585,14 @@ impl ColumnIndex {
             ir: find(&columns.ir)?,
         })
     }
+}
+
+/// Fewest complete, non-zero magnetometer readings on which the unit is judged.
+const MIN_UNIT_READINGS: usize = 10;
+
+/// Decimals of a magnetometer cell in a unit of `nt_per_unit` nT: 0.1 nT or finer.
+fn mag_decimals(nt_per_unit: f64) -> usize {
+    (1.0 + nt_per_unit.log10()).ceil().clamp(1.0, 9.0) as usize
 }
 
 /// One data row being parsed, for error reporting.

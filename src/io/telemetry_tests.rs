@@ -198,3 +198,105 @@ fn close(a: Option<f64>, b: Option<f64>, tol: f64) -> bool {
         _ => false,
     }
 }
+
+/// A pass of `rows` rows at 1 Hz whose field is `b` (in the file's unit) along x, `pd` counts on
+/// both photodiodes.
+fn pass_text(rows: usize, b: f64, pd: &str) -> String {
+    let mut text = String::from("time,mag_x,mag_y,mag_z,pd1,pd2,uv,ir\n");
+    for k in 0..rows {
+        text.push_str(&format!(
+            "2017-10-02T12:{:02}:{:02}.000Z,{b},0,0,{pd},{pd},,\n",
+            k / 60,
+            k % 60
+        ));
+    }
+    text
+}
+
+fn usable(text: &str, columns: &TelemetryColumns) -> Result<()> {
+    let (t, report) =
+        Telemetry::from_reader_reporting(text.as_bytes(), Path::new("pass.csv"), columns)?;
+    t.check_usable(
+        &report,
+        Path::new("pass.csv"),
+        columns,
+        (5_000.0, 200_000.0),
+    )
+}
+
+#[test]
+fn microtesla_read_as_nanotesla_is_refused_naming_the_unit_key() {
+    let err = usable(&pass_text(20, 45.0, "20"), &cols()).unwrap_err();
+    let text = err.to_string();
+    assert!(
+        matches!(err, TelemetryError::MagUnit { line: 2, .. }),
+        "{text}"
+    );
+    assert!(
+        text.starts_with("pass.csv:2: columns `mag_x, mag_y, mag_z` read as nT"),
+        "{text}"
+    );
+    assert!(
+        text.contains("look like microtesla") && text.contains("[telemetry] mag_unit"),
+        "{text}"
+    );
+    let gauss = usable(&pass_text(20, 0.45, "20"), &cols())
+        .unwrap_err()
+        .to_string();
+    assert!(gauss.contains("look like gauss"), "{gauss}");
+}
+
+#[test]
+fn a_declared_unit_is_converted_to_nanotesla_and_written_back_in_it() {
+    let mut columns = cols();
+    columns.mag_unit = crate::spacecraft::MagUnit::Microtesla;
+    let text = pass_text(20, 45.5, "20");
+    usable(&text, &columns).unwrap();
+    let t = Telemetry::from_reader(text.as_bytes(), Path::new("pass.csv"), &columns).unwrap();
+    assert!((t.mag_nt[0][0].unwrap() - 45_500.0).abs() < 1e-6);
+    let back = Telemetry::from_reader(
+        t.to_csv_string(&columns).as_bytes(),
+        Path::new("back.csv"),
+        &columns,
+    )
+    .unwrap();
+    assert!((back.mag_nt[3][0].unwrap() - 45_500.0).abs() < 1e-6);
+    // nanotesla declared as microtesla: refused, the values named as nanotesla
+    let err = usable(&pass_text(20, 45_500.0, "20"), &columns)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("read as uT") && err.contains("look like nanotesla"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_dead_magnetometer_is_left_to_the_screening_and_an_empty_column_is_refused() {
+    // all zeros: no unit to judge (the screening calls them stuck)
+    usable(&pass_text(20, 0.0, "20"), &cols()).unwrap();
+    // fewer complete readings than the unit needs: not judged
+    usable(&pass_text(5, 45.0, "20"), &cols()).unwrap();
+    let err = usable(&pass_text(20, 45_000.0, ""), &cols()).unwrap_err();
+    assert!(
+        matches!(err, TelemetryError::EmptyColumn { rows: 20, .. }),
+        "{err}"
+    );
+    assert!(
+        err.to_string()
+            .contains("column `pd1` is empty in all 20 rows"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_missing_column_lists_the_header() {
+    let err = parse("time,magx,mag_y,mag_z,pd1,pd2\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("missing column `mag_x` (the header has `time`, `magx`")
+            && err.contains("[telemetry.columns]"),
+        "{err}"
+    );
+}

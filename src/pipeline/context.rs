@@ -159,6 +159,12 @@ impl PassContext {
             paths::check(&inputs, &options.outputs)?;
         }
         let (raw, read_report) = Telemetry::read_reporting(telemetry, &sc.columns)?;
+        raw.check_usable(
+            &read_report,
+            telemetry,
+            &sc.columns,
+            crate::validate::quality::MAG_PLAUSIBLE_NT,
+        )?;
         let source = Source {
             path: telemetry,
             lines: &read_report.lines,

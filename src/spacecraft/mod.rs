@@ -213,13 +213,55 @@ pub struct IrHorizonSensor {
     pub atmosphere_height_km: f64,
 }
 
-/// Names of the telemetry CSV columns (the canonical ones unless the spacecraft file says otherwise).
+/// The unit of the telemetry's magnetometer columns (`[telemetry] mag_unit`); readings are
+/// converted to nT on reading and back on writing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MagUnit {
+    /// Nanotesla (the default).
+    Nanotesla,
+    /// Microtesla.
+    Microtesla,
+    /// Gauss (1 G = 1e5 nT).
+    Gauss,
+    /// Raw converter counts, with the scale of `[telemetry] mag_nt_per_count`.
+    Counts {
+        /// nT per count.
+        nt_per_count: f64,
+    },
+}
+
+impl MagUnit {
+    /// nT per unit of the telemetry.
+    pub fn nt_per_unit(self) -> f64 {
+        match self {
+            MagUnit::Nanotesla => 1.0,
+            MagUnit::Microtesla => 1.0e3,
+            MagUnit::Gauss => 1.0e5,
+            MagUnit::Counts { nt_per_count } => nt_per_count,
+        }
+    }
+
+    /// The unit as the spacecraft file writes it.
+    pub fn words(self) -> &'static str {
+        match self {
+            MagUnit::Nanotesla => "nT",
+            MagUnit::Microtesla => "uT",
+            MagUnit::Gauss => "G",
+            MagUnit::Counts { .. } => "counts",
+        }
+    }
+}
+
+/// Names of the telemetry CSV columns (the canonical ones unless the spacecraft file says otherwise),
+/// and the unit of the magnetometer columns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TelemetryColumns {
     /// Time column (ISO 8601 UTC).
     pub time: String,
-    /// Magnetometer X, Y, Z columns (nT, magnetometer axes).
+    /// Magnetometer X, Y, Z columns (magnetometer axes, in `mag_unit`).
     pub mag: [String; 3],
+    /// The unit of the magnetometer columns (`[telemetry] mag_unit`, nT by default).
+    pub mag_unit: MagUnit,
     /// Photodiode columns, one per photodiode, in order.
     pub photodiodes: Vec<String>,
     /// UV sensor column.
@@ -245,6 +287,7 @@ impl TelemetryColumns {
         Self {
             time: "time".into(),
             mag: ["mag_x".into(), "mag_y".into(), "mag_z".into()],
+            mag_unit: MagUnit::Nanotesla,
             photodiodes: (1..=n_photodiodes).map(|k| format!("pd{k}")).collect(),
             uv: "uv".into(),
             ir: "ir".into(),

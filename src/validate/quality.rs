@@ -1,5 +1,6 @@
 //! Data quality of a telemetry pass, checked before anything is estimated from it: sampling and
-//! gaps, missing cells, magnetometer units, saturation and outliers.
+//! gaps, missing cells, saturation and outliers (magnetometer units are checked at reading,
+//! [`Telemetry::check_usable`]).
 
 use serde::Serialize;
 
@@ -7,7 +8,9 @@ use crate::io::telemetry::{ReadReport, Telemetry};
 use crate::time::Epoch;
 use crate::validate::mask::{ExcludedCell, ExclusionCount, ExclusionMask, ExclusionReason};
 
-/// Plausible range of the geomagnetic field magnitude in low Earth orbit plus a magnetometer bias, nT.
+/// Plausible range of the geomagnetic field magnitude in low Earth orbit plus a magnetometer bias,
+/// nT: telemetry whose median magnitude is outside is refused as being in the wrong unit
+/// ([`Telemetry::check_usable`]).
 pub const MAG_PLAUSIBLE_NT: (f64, f64) = (5_000.0, 200_000.0);
 /// A step longer than this many median steps is a gap.
 pub const GAP_FACTOR: f64 = 1.5;
@@ -142,16 +145,6 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
             .collect::<Vec<_>>(),
     );
     let mut warnings = Vec::new();
-    if let Some(m) = mag_median_nt.filter(|m| *m < MAG_PLAUSIBLE_NT.0 || *m > MAG_PLAUSIBLE_NT.1) {
-        let hint = if (5.0..200.0).contains(&m) {
-            " (the values look like microtesla: the telemetry must be in nT)"
-        } else {
-            ""
-        };
-        warnings.push(format!(
-            "median magnetometer magnitude {m:.1} is outside {MAG_PLAUSIBLE_NT:?} nT{hint}"
-        ));
-    }
     for gap in gaps
         .iter()
         .filter(|g: &&Gap| g.length_s > GAP_WARNING_STEPS * median_step_s)
@@ -246,16 +239,6 @@ mod tests {
         assert_eq!(q.warnings.len(), 1, "{:?}", q.warnings);
         assert!(
             q.warnings[0].starts_with("data gap of 32 s"),
-            "{:?}",
-            q.warnings
-        );
-    }
-
-    #[test]
-    fn flags_microtesla() {
-        let q = check(&pass(100, |k| 30.0 + 0.01 * k as f64), &names());
-        assert!(
-            q.warnings.iter().any(|w| w.contains("microtesla")),
             "{:?}",
             q.warnings
         );

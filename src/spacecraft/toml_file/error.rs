@@ -254,4 +254,16 @@ pub enum Problem {
     /// An empty path.
     #[error("path is empty")]
     EmptyPath,
+    /// A magnetometer unit the format does not know.
+    #[error("unknown magnetometer unit `{unit}` (nT, uT, G or counts)")]
+    UnknownMagUnit {
+        /// The unit given.
+        unit: String,
+    },
+    /// `mag_unit = "counts"` without its scale, or a scale with another unit.
+    #[error("{message}")]
+    MagScale {
+        /// What is wrong.
+        message: &'static str,
+    },
 }

@@ -22,6 +22,7 @@
 //! | `[[photodiodes]]` | table array | no | in telemetry order: `name` (unique), `normal_body`, `half_angle_deg` in (0, 90], `i0_counts` > 0, `dark_counts` >= 0, `noise_counts` > 0, `full_scale_counts` (ADC limit, default 4095 for 12 bits) |
 //! | `[uv]` | table | no | `axis_body`, `half_angle_deg`, `i0_counts`, `dark_counts`, `noise_counts`, `full_scale_counts` as for a photodiode |
 //! | `[ir]` | table | no | `axis_body`, `fov_half_width_deg` in (0, 90], `earth_level_counts` > `space_level_counts` >= 0, `sun_spike_counts` >= 0, `noise_counts` > 0, `full_scale_counts` (default 4095), `atmosphere_height_km` in [0, 200] (default 40) |
+//! | `[telemetry]` | table | no | `mag_unit`: the magnetometer columns' unit, `nT` (default), `uT`, `G` or `counts` (then `mag_nt_per_count` > 0, nT per count, required); readings are converted to nT on reading |
 //! | `[telemetry.columns]` | table | no | overrides of the CSV column names: `time`, `mag = [x, y, z]`, `photodiodes = [..]` (one per photodiode), `uv`, `ir` |
 //! | `object_name`, `object_id` | string | no | OBJECT_NAME (default: `name`) and OBJECT_ID (international designator, default `UNKNOWN`) of the AEM; not empty |
 //! | `[orbit]` | table | no | `tle`: the spacecraft's TLE file, relative to this file (used when `calibrate` gets no `--tle`); `launch`: ISO 8601 UTC launch or deployment time (the damping trend counts days from it) |

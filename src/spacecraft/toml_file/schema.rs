@@ -156,6 +156,8 @@ pub(super) struct RawIr {
 #[serde(deny_unknown_fields, expecting = "a [telemetry] table")]
 pub(super) struct RawTelemetry {
     pub columns: Option<RawColumns>,
+    pub mag_unit: Option<Spanned<String>>,
+    pub mag_nt_per_count: Option<Num>,
 }
 
 /// `[telemetry.columns]`: each key overrides one canonical name.

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{Matrix3, Vector3};
 
 use super::{Problem, SpacecraftError};
-use crate::spacecraft::Spacecraft;
+use crate::spacecraft::{MagUnit, Spacecraft};
 
 /// Inertia elements from the file are decimals parsed to f64: compared to the paper's to 1e-12 kg m^2.
 const INERTIA_TOL_KG_M2: f64 = 1e-12;
@@ -417,6 +417,38 @@ fn telemetry_columns_override_and_count_check() {
             columns: 1,
             photodiodes: 2
         }
+    );
+}
+
+#[test]
+fn telemetry_mag_unit_is_read_and_checked() {
+    assert_eq!(load(BASE).unwrap().columns.mag_unit, MagUnit::Nanotesla);
+    let sc = load(&format!("{BASE}\n[telemetry]\nmag_unit = \"uT\"\n")).unwrap();
+    assert_eq!(sc.columns.mag_unit, MagUnit::Microtesla);
+    assert_eq!(sc.columns.mag_unit.nt_per_unit(), 1.0e3);
+    let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = 2.5\n");
+    assert_eq!(
+        load(&text).unwrap().columns.mag_unit,
+        MagUnit::Counts { nt_per_count: 2.5 }
+    );
+    let text = format!("{BASE}\n[telemetry]\nmag_unit = \"mT\"\n");
+    let problem = bad_value(error_at(
+        &text,
+        line_with(&text, "\"mT\""),
+        "telemetry.mag_unit",
+    ));
+    assert_eq!(problem, Problem::UnknownMagUnit { unit: "mT".into() });
+    let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\n");
+    let err = error_at(&text, line_with(&text, "\"counts\""), "telemetry.mag_unit");
+    assert!(err.to_string().contains("needs mag_nt_per_count"), "{err}");
+    let text = format!("{BASE}\n[telemetry]\nmag_nt_per_count = 2.5\n");
+    let err = error_at(&text, line_with(&text, "2.5"), "telemetry.mag_nt_per_count");
+    assert!(err.to_string().contains("only with mag_unit"), "{err}");
+    let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = -1.0\n");
+    error_at(
+        &text,
+        line_with(&text, "-1.0"),
+        "telemetry.mag_nt_per_count",
     );
 }
 

@@ -13,7 +13,7 @@ use super::schema::{Mat3, Num, RawIr, RawMaterial, RawPhotodiode, RawSpacecraft,
 use crate::io::toml_doc::line_of;
 use crate::limits::{self, Bounds};
 use crate::spacecraft::{
-    DEFAULT_FULL_SCALE_COUNTS, HysteresisRod, IrHorizonSensor, Magnetometer, Photodiode,
+    DEFAULT_FULL_SCALE_COUNTS, HysteresisRod, IrHorizonSensor, MagUnit, Magnetometer, Photodiode,
     RodMaterial, Spacecraft, TelemetryColumns, UvSensor,
 };
 
@@ -354,10 +354,56 @@ fn ir(raw: &RawIr) -> Checked<IrHorizonSensor> {
     })
 }
 
+/// `[telemetry] mag_unit` with `mag_nt_per_count` (nT when absent).
+fn mag_unit(raw: &RawSpacecraft) -> Checked<MagUnit> {
+    let Some(t) = raw.telemetry.as_ref() else {
+        return Ok(MagUnit::Nanotesla);
+    };
+    let unit = match &t.mag_unit {
+        None => MagUnit::Nanotesla,
+        Some(u) => match u.get_ref().as_str() {
+            "nT" => MagUnit::Nanotesla,
+            "uT" => MagUnit::Microtesla,
+            "G" => MagUnit::Gauss,
+            "counts" => {
+                let Some(scale) = &t.mag_nt_per_count else {
+                    return Err(fault(
+                        u,
+                        Problem::MagScale {
+                            message: "mag_unit = \"counts\" needs mag_nt_per_count, the nT of one count",
+                        },
+                    ));
+                };
+                MagUnit::Counts {
+                    nt_per_count: bounded(scale, &limits::MAG_NT_PER_COUNT)?,
+                }
+            }
+            other => {
+                return Err(fault(
+                    u,
+                    Problem::UnknownMagUnit {
+                        unit: other.to_owned(),
+                    },
+                ));
+            }
+        },
+    };
+    match (&t.mag_nt_per_count, unit) {
+        (Some(scale), MagUnit::Nanotesla | MagUnit::Microtesla | MagUnit::Gauss) => Err(fault(
+            scale,
+            Problem::MagScale {
+                message: "mag_nt_per_count applies only with mag_unit = \"counts\"",
+            },
+        )),
+        _ => Ok(unit),
+    }
+}
+
 /// Canonical names (photodiode columns named after the photodiodes) with the file's overrides.
 fn columns(raw: &RawSpacecraft, photodiodes: &[Photodiode]) -> Checked<TelemetryColumns> {
     let mut columns = TelemetryColumns::canonical(photodiodes.len());
     columns.photodiodes = photodiodes.iter().map(|pd| pd.name.clone()).collect();
+    columns.mag_unit = mag_unit(raw)?;
     let Some(given) = raw.telemetry.as_ref().and_then(|t| t.columns.as_ref()) else {
         return Ok(columns);
     };
