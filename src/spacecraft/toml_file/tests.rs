@@ -441,13 +441,13 @@ fn telemetry_mag_unit_is_read_and_checked() {
     let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\n");
     let err = error_at(&text, line_with(&text, "\"counts\""), "telemetry.mag_unit");
     assert!(err.to_string().contains("needs mag_nt_per_count"), "{err}");
-    let text = format!("{BASE}\n[telemetry]\nmag_nt_per_count = 2.5\n");
-    let err = error_at(&text, line_with(&text, "2.5"), "telemetry.mag_nt_per_count");
+    let text = format!("{BASE}\n[telemetry]\nmag_nt_per_count = 2.75\n");
+    let err = error_at(&text, line_with(&text, "2.75"), "telemetry.mag_nt_per_count");
     assert!(err.to_string().contains("only with mag_unit"), "{err}");
-    let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = -1.0\n");
+    let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = -7.25\n");
     error_at(
         &text,
-        line_with(&text, "-1.0"),
+        line_with(&text, "-7.25"),
         "telemetry.mag_nt_per_count",
     );
 }
