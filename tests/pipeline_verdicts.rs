@@ -183,7 +183,7 @@ fn demo_writes_its_bundled_inputs_and_history_into_its_output_folder() {
 }
 
 /// Issue 14: a history document of a pass whose magnetometer checks failed is kept, marked, and
-/// never used as a prior; a validated one is.
+/// never used as a prior; a validated one is; one the pass contradicts is not used, with a warning.
 #[test]
 fn a_pass_whose_magnetometer_checks_failed_never_becomes_a_prior() {
     let dir = tempfile::tempdir().unwrap();
@@ -234,5 +234,53 @@ fn a_pass_whose_magnetometer_checks_failed_never_becomes_a_prior() {
         Some(good),
         "{}",
         result["settings"]
+    );
+    assert!(result["settings"]["prior_rejected"].is_null());
+
+    // A poisoned document marked validated (a microtesla pass of an older version: bias and matrix
+    // 1000 times too small): the pass contradicts it, so it is not used, with a warning.
+    let third = dir.path().join("third");
+    std::fs::create_dir_all(third.join("history")).unwrap();
+    let mut poisoned = doc.clone();
+    let start = poisoned["pass"]["start"].as_str().unwrap().to_owned();
+    let day: i64 = start[8..10].parse().unwrap();
+    poisoned["pass"]["start"] = format!("{}{:02}{}", &start[..8], day - 1, &start[10..]).into();
+    let m = &mut poisoned["magnetometer"];
+    for key in ["bias_nt", "bias_sigma_nt"] {
+        for v in m[key].as_array_mut().unwrap() {
+            *v = (v.as_f64().unwrap() * 1e-3).into();
+        }
+    }
+    for row in m["matrix"].as_array_mut().unwrap() {
+        for v in row.as_array_mut().unwrap() {
+            *v = (v.as_f64().unwrap() * 1e-3).into();
+        }
+    }
+    let poisoned_path = third.join("history/poisoned.json");
+    std::fs::write(
+        &poisoned_path,
+        serde_json::to_string_pretty(&poisoned).unwrap(),
+    )
+    .unwrap();
+    let out = calibrate(&third, &spacecraft_path(), &telemetry);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains(&format!(
+            "prior {} not used: the pass contradicts it",
+            poisoned_path.display()
+        )),
+        "{stderr}"
+    );
+    let result = read_result(&third.join("out"));
+    assert!(
+        result["settings"]["prior"].is_null(),
+        "{}",
+        result["settings"]
+    );
+    assert_eq!(result["settings"]["prior_source"], "none");
+    assert_eq!(
+        result["settings"]["prior_rejected"]["file"],
+        poisoned_path.display().to_string()
     );
 }

@@ -104,10 +104,14 @@ fn run_pass(inputs: &PipelineInputs) -> Result<Option<PassOutcome>, CliError> {
 
 /// The prior of a pass in words: its file and where it came from, or none.
 fn prior_words(o: &PassOutcome, inputs: &PipelineInputs) -> String {
-    match (&o.prior, &inputs.prior) {
-        (Some(p), Some(_)) => format!("{} (--prior)", p.display()),
-        (Some(p), None) => format!("{} (the latest earlier pass in the history)", p.display()),
-        (None, _) => "none (no earlier pass in the history folder)".into(),
+    match (&o.prior, &inputs.prior, &o.prior_rejected) {
+        (Some(p), Some(_), _) => format!("{} (--prior)", p.display()),
+        (Some(p), None, _) => format!("{} (the latest earlier pass in the history)", p.display()),
+        (None, _, Some((p, _))) => format!(
+            "none ({} not used: the pass contradicts it, see the warning)",
+            p.display()
+        ),
+        (None, _, None) => "none (no earlier pass in the history folder)".into(),
     }
 }
 

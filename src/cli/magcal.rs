@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use calval::calibrate::history;
 use calval::io::paths::{InputPath, OutputPath};
 use calval::io::staging::Staging;
-use calval::pipeline::{calibrate_pass, calibration_document, default_history_dir, read_prior};
+use calval::pipeline::{calibrate_with_prior, calibration_document, default_history_dir};
 use clap::Args;
 
 use super::pass_args::PassArgs;
@@ -49,10 +49,15 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         OutputPath::file("--out", &args.out),
         OutputPath::folder("--history-dir", &folder, &[]),
     ];
-    let prior = args.prior.as_deref().map(read_prior).transpose()?;
     let mut ctx = args.pass.load(extra_inputs, outputs)?;
-    let calibration = calibrate_pass(&mut ctx, prior.as_ref())?;
-    let document = calibration_document(&ctx, &calibration, args.prior.as_deref());
+    let (calibration, prior) = calibrate_with_prior(&mut ctx, args.prior.clone())?;
+    if let Some((path, reason)) = &prior.rejected {
+        eprintln!(
+            "calval: warning: prior {} not used: {reason}",
+            path.display()
+        );
+    }
+    let document = calibration_document(&ctx, &calibration, prior.path.as_deref());
     let bytes = document.to_json();
     // All or nothing: --out in place first, then the history document; if that fails, --out is
     // put back as it was (dropping `committed` undoes the move).

@@ -13,7 +13,7 @@ use crate::calibrate::magnetometer::{
 };
 use crate::time::Epoch;
 use crate::validate::mask::ExclusionReason;
-use crate::validate::screen;
+use crate::validate::{screen, sensor_checks};
 
 /// Most calibrations of one pass: the first, then one after each round of magnitude outliers.
 const MAGNITUDE_SCREENING_ROUNDS: usize = 3;
@@ -98,6 +98,62 @@ fn calibrate_once(
         })?;
     cal.outliers = cal.outliers.iter().map(|&k| rows[k]).collect();
     Ok(cal)
+}
+
+/// The prior a pass was calibrated with, and one it refused.
+#[derive(Debug, Clone, Default)]
+pub struct PriorChoice {
+    /// The prior's file, when one is used.
+    pub path: Option<PathBuf>,
+    /// The prior used.
+    pub prior: Option<MagnetometerPrior>,
+    /// A prior the pass contradicts (its file and why), not used.
+    pub rejected: Option<(PathBuf, String)>,
+}
+
+/// Calibrates the pass with the prior of `candidate` (a calibration document) unless the pass
+/// contradicts it: the pass is calibrated alone first, and a prior whose observables are further
+/// from that calibration than the chi2 quantile of 9 degrees of freedom at the spacecraft file's
+/// false-alarm probability (Mahalanobis distance under both covariances) is not used (issue 14: one
+/// bad pass written into the history must not poison the next). Without a candidate, the pass alone.
+pub fn calibrate_with_prior(
+    ctx: &mut PassContext,
+    candidate: Option<PathBuf>,
+) -> Result<(MagnetometerCalibration, PriorChoice)> {
+    let Some(path) = candidate else {
+        return Ok((calibrate_pass(ctx, None)?, PriorChoice::default()));
+    };
+    let prior = read_prior(&path)?;
+    let alone = calibrate_pass(ctx, None)?;
+    let p = sensor_checks::false_alarm_probability(&ctx.spacecraft.validation);
+    let dof = crate::calibrate::magnetometer::model::N_PARAMS;
+    let limit = dof as f64 * sensor_checks::chi2_reduced_quantile(dof, 1.0 - p);
+    match prior.distance_to(&alone) {
+        Some(d) if d.mahalanobis2 > limit => {
+            let reason = format!(
+                "the pass contradicts it: Mahalanobis distance^2 {:.1} over {dof} parameters, limit {limit:.1} at false-alarm probability {}; {} differs by {:.4} ({:.1} sigma)",
+                d.mahalanobis2,
+                crate::validate::check::percent(p),
+                d.largest,
+                d.largest_difference,
+                d.largest_sigmas
+            );
+            let choice = PriorChoice {
+                rejected: Some((path, reason)),
+                ..PriorChoice::default()
+            };
+            Ok((alone, choice))
+        }
+        _ => {
+            let cal = calibrate_pass(ctx, Some(&prior))?;
+            let choice = PriorChoice {
+                path: Some(path),
+                prior: Some(prior),
+                rejected: None,
+            };
+            Ok((cal, choice))
+        }
+    }
 }
 
 /// Reads a calibration document as a prior.

@@ -17,7 +17,8 @@
 //! `attitude_sun_term` (see [`SunTermReport`]: whether the photodiodes' Sun directions refined the
 //! fit, and the magnetometer-only fit's figures);
 //! `settings.prior` (the prior's file or `null`), `settings.prior_source` (`--prior`, `history` or
-//! `none`) and `settings.history_dir` (the history folder used);
+//! `none`), `settings.prior_rejected` (a prior the pass contradicts, {`file`, `reason`}, or `null`:
+//! [`calibrate_with_prior`]) and `settings.history_dir` (the history folder used);
 //! `validation` (`checks`: each `sensor`, `metric`, `unit`, `stats` {`n`, `q50`, `q95`, `max`,
 //! `rms`}, `threshold`, `threshold_source` (see [`ThresholdSource`]), `verdict`; `overall`: `pass` or
 //! `fail`; `failed`: the failing sensors); `history_file`.
@@ -50,7 +51,9 @@ use thiserror::Error;
 pub use checks::MagResiduals;
 pub use context::{InputFile, LoadOptions, PassContext, column_names, read_tle};
 pub use damping::DampingTrend;
-pub use magnetometer::{calibrate_pass, latest_before, read_prior};
+pub use magnetometer::{
+    PriorChoice, calibrate_pass, calibrate_with_prior, latest_before, read_prior,
+};
 pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
 pub use validation::Validation;
@@ -302,6 +305,8 @@ pub struct PassOutcome {
     pub damping: DampingTrend,
     /// The prior used, if any.
     pub prior: Option<PathBuf>,
+    /// A prior the pass contradicts and did not use: its file and why.
+    pub prior_rejected: Option<(PathBuf, String)>,
 }
 
 /// Runs a pass end to end and writes its outputs: all of them or none (see [`write_pass`]).
@@ -334,13 +339,18 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         return Err(no_magnetometer::judge(&ctx, quality, inputs, &history_dir)?);
     }
     let start = ctx.telemetry.times[0];
-    let prior_path = inputs
+    let candidate = inputs
         .prior
         .clone()
         .or_else(|| latest_before(&history_dir, &start));
-    let prior = prior_path.as_deref().map(read_prior).transpose()?;
     progress.step("magnetometer calibration");
-    let mut magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
+    let (mut magcal, prior_choice) = calibrate_with_prior(&mut ctx, candidate)?;
+    if let Some((path, reason)) = &prior_choice.rejected {
+        quality
+            .warnings
+            .push(format!("prior {} not used: {reason}", path.display()));
+    }
+    let (prior_path, prior) = (prior_choice.path.clone(), prior_choice.prior.clone());
     progress.step("attitude reconstruction");
     let excluded_before_fit = ctx.mask.count();
     let pass_fit = attitude_fit::fit_pass(&mut ctx, &magcal, &inputs.fit)?;
@@ -412,6 +422,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         history_file,
         damping,
         prior: prior_path,
+        prior_rejected: prior_choice.rejected,
     };
     progress.step("writing outputs and report");
     write_pass(&outcome, inputs, &doc)?;
@@ -549,6 +560,10 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "settings": {
             "prior": o.prior.as_ref().map(|p| p.display().to_string()),
             "prior_source": prior_source(o.prior.is_some(), inputs.prior.is_some()),
+            "prior_rejected": o.prior_rejected.as_ref().map(|(path, reason)| serde_json::json!({
+                "file": path.display().to_string(),
+                "reason": reason,
+            })),
             "history_dir": o.history_dir.display().to_string(),
             "joint_calibration": true,
             "fit_dipole_scale": inputs.fit.dipole_scale,

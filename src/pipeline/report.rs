@@ -588,9 +588,11 @@ fn provenance(o: &PassOutcome) -> Section {
     }
     rows.push(vec![
         "prior calibration".into(),
-        o.prior
-            .as_ref()
-            .map_or("none".into(), |p| p.display().to_string()),
+        match (&o.prior, &o.prior_rejected) {
+            (Some(p), _) => p.display().to_string(),
+            (None, Some((p, reason))) => format!("none: {} not used, {reason}", p.display()),
+            (None, None) => "none".into(),
+        },
     ]);
     rows.push(vec![
         "new calibration in the history".into(),

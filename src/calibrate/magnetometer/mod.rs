@@ -88,7 +88,7 @@ mod uncertainty;
 use nalgebra::{Matrix3, Vector3};
 use thiserror::Error;
 
-pub use prior::{MagnetometerPrior, PRIOR_SYMMETRY_REL};
+pub use prior::{MagnetometerPrior, PRIOR_SYMMETRY_REL, PriorDistance};
 pub use result::{CalibrationStatus, MagnetometerCalibration, Observability, ResidualRms};
 pub use settings::MagCalSettings;
 

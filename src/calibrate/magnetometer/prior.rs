@@ -2,11 +2,24 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::model::{Matrix9, N_PARAMS, NormalisedPrior, Observable, S_UPPER};
+use super::model::{Matrix9, N_PARAMS, NormalisedPrior, OBSERVABLE_NAMES, Observable, S_UPPER};
 use super::{MagCalError, MagnetometerCalibration, Result};
 
 /// Largest asymmetry accepted in a prior matrix, relative to its largest element.
 pub const PRIOR_SYMMETRY_REL: f64 = 1e-9;
+
+/// How far a calibration is from a prior ([`MagnetometerPrior::distance_to`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PriorDistance {
+    /// Squared Mahalanobis distance over the 9 observables.
+    pub mahalanobis2: f64,
+    /// The observable that differs most in its sigmas (a name of `covariance_order`).
+    pub largest: &'static str,
+    /// Its difference, calibration minus prior (nT for a bias, 1 for the matrix).
+    pub largest_difference: f64,
+    /// Its difference over the root of the summed variances.
+    pub largest_sigmas: f64,
+}
 
 /// A prior calibration: mean and covariance of `[bias (nT), upper triangle of S]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,6 +77,42 @@ impl MagnetometerPrior {
             });
         }
         Ok(())
+    }
+
+    /// How far a pass calibrated without the prior (`alone`) is from it: the squared Mahalanobis
+    /// distance of the difference of the observables under the sum of both covariances (chi2 with
+    /// 9 degrees of freedom when both estimate one sensor), and the observable that differs most in
+    /// its sigmas. `None` when the sum is singular or `alone` has no covariance.
+    pub fn distance_to(&self, alone: &MagnetometerCalibration) -> Option<PriorDistance> {
+        let other = Self {
+            bias_nt: alone.bias(),
+            matrix: alone.matrix(),
+            covariance: alone.covariance_matrix()?,
+        };
+        let delta = other.observables() - self.observables();
+        let sum = self.covariance + other.covariance;
+        let d2 = (delta.transpose() * sum.try_inverse()? * delta)[(0, 0)];
+        let (k, sigmas) = (0..N_PARAMS)
+            .map(|k| (k, delta[k].abs() / sum[(k, k)].max(0.0).sqrt()))
+            .max_by(|a, b| a.1.total_cmp(&b.1))?;
+        (d2.is_finite() && d2 >= 0.0).then(|| PriorDistance {
+            mahalanobis2: d2,
+            largest: OBSERVABLE_NAMES[k],
+            largest_difference: delta[k],
+            largest_sigmas: sigmas,
+        })
+    }
+
+    /// `[bias (nT), upper triangle of S]`.
+    fn observables(&self) -> Observable {
+        Observable::from_fn(|i, _| {
+            if i < 3 {
+                self.bias_nt[i]
+            } else {
+                let (r, c) = S_UPPER[i - 3];
+                self.matrix[(r, c)]
+            }
+        })
     }
 
     /// The prior in the units of data normalised by `rho_nt`.

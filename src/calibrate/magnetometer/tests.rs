@@ -199,3 +199,34 @@ proptest! {
         prop_assert!((c_k.bias_sigma_nt[0] / c.bias_sigma_nt[0] - k).abs() < 1e-6 * k);
     }
 }
+
+/// The prior check of issue 14: two passes of one sensor are within the chi2 quantile of 9
+/// degrees of freedom of each other (0.999: 27.88, a chi2 table), a sensor whose bias moved by
+/// 1000 nT (tens of sigmas) or a calibration 1000 times too small (microtesla) is far outside.
+#[test]
+fn a_prior_from_the_same_sensor_agrees_and_a_moved_bias_contradicts_it() {
+    const CHI2_9_0999: f64 = 27.88;
+    let sensor = paper_sensor(NOISE_NT);
+    let calibrate_seed = |errors: &MagnetometerErrors, seed: u64| {
+        let (meas, refs) = data(errors, 2000, seed);
+        calibrate(&meas, &refs, &settings(), None).unwrap()
+    };
+    let first = calibrate_seed(&sensor, 1);
+    let prior = MagnetometerPrior::from_calibration(&first).unwrap();
+    let same = prior.distance_to(&calibrate_seed(&sensor, 2)).unwrap();
+    assert!(same.mahalanobis2 < CHI2_9_0999, "{same:?}");
+    let moved = MagnetometerErrors {
+        bias_nt: sensor.bias_nt + Vector3::new(1000.0, 0.0, 0.0),
+        ..sensor.clone()
+    };
+    let far = prior.distance_to(&calibrate_seed(&moved, 2)).unwrap();
+    assert!(far.mahalanobis2 > 10.0 * CHI2_9_0999, "{far:?}");
+    assert_eq!(far.largest, "bias_x_nt");
+    assert!((far.largest_difference - 1000.0).abs() < 100.0, "{far:?}");
+    let mut microtesla = first.clone();
+    microtesla.bias_nt = microtesla.bias_nt.map(|b| b * 1e-3);
+    microtesla.matrix = microtesla.matrix.map(|r| r.map(|m| m * 1e-3));
+    let poisoned = MagnetometerPrior::from_calibration(&microtesla).unwrap();
+    let d = poisoned.distance_to(&first).unwrap();
+    assert!(d.mahalanobis2 > 1e3 * CHI2_9_0999, "{d:?}");
+}

@@ -442,7 +442,11 @@ fn telemetry_mag_unit_is_read_and_checked() {
     let err = error_at(&text, line_with(&text, "\"counts\""), "telemetry.mag_unit");
     assert!(err.to_string().contains("needs mag_nt_per_count"), "{err}");
     let text = format!("{BASE}\n[telemetry]\nmag_nt_per_count = 2.75\n");
-    let err = error_at(&text, line_with(&text, "2.75"), "telemetry.mag_nt_per_count");
+    let err = error_at(
+        &text,
+        line_with(&text, "2.75"),
+        "telemetry.mag_nt_per_count",
+    );
     assert!(err.to_string().contains("only with mag_unit"), "{err}");
     let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = -7.25\n");
     error_at(
