@@ -1,14 +1,28 @@
 //! Multi-pass damping trend: the body rate against days since launch, fitted by a straight line
 //! (the paper finds hysteresis damping close to linear: about 36 days from 79 deg/s to magnetic
-//! orientation), with its uncertainty and the predicted date of magnetic orientation.
+//! orientation) and by an exponential decay, the better of the two chosen by Akaike's information
+//! criterion, with its uncertainty, its goodness of fit and the predicted date of magnetic
+//! orientation.
 //!
-//! # Model
-//! |w|(t) = w_launch + slope t, t in days since launch, by weighted least squares (weights 1/sigma^2
-//! when every pass gives a sigma, else equal weights with sigma estimated from the residuals). With
-//! weights, the covariance is scaled by the reduced chi2 when that exceeds 1 (the per-pass sigmas,
-//! from each fit's covariance, know nothing of how far the damping is from a line). The
-//! predicted date is where the line reaches the threshold rate; its sigma comes from the fit's
-//! covariance by first-order propagation.
+//! # Models
+//! - linear: |w|(t) = w_launch + slope t;
+//! - exponential: |w|(t) = w_launch exp(-t / tau) (a damping torque proportional to the rate),
+//!   started from the straight line through ln |w| and refined by Gauss-Newton on |w| itself;
+//!
+//! t in days since launch, both by weighted least squares on |w| (weights 1/sigma^2 when every pass
+//! gives a sigma, else equal weights with sigma estimated from the residuals). With weights, the
+//! covariance is scaled by the reduced chi2 when that exceeds 1 (the per-pass sigmas, from each
+//! fit's covariance, know nothing of how far the damping is from the model). The predicted date is
+//! where the chosen model reaches the threshold rate; its sigma comes from the fit's covariance by
+//! first-order propagation.
+//!
+//! # Choice and goodness of fit
+//! Both models have two parameters, so the corrected AIC (`n ln(RSS_w / n) + 2k + 2k(k+1)/(n-k-1)`,
+//! RSS_w the weighted residual sum) picks the one with the smaller weighted residuals; the AIC of
+//! each is reported. The chosen model's R^2 (the share of the variance of |w| it explains) is its
+//! goodness of fit. No date is predicted from two passes (any two-parameter model fits them
+//! exactly: nothing says which holds) or from a fit with R^2 below [`MIN_R_SQUARED`]; the result
+//! says why.
 
 use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
@@ -19,6 +33,14 @@ use crate::time::Epoch;
 
 /// The body rate taken as magnetic orientation by default, deg/s.
 pub const DEFAULT_THRESHOLD_DEG_S: f64 = 1.0;
+
+/// Smallest R^2 of the chosen model for a predicted date: below, the model explains less than 90 %
+/// of the variance of the rates, and an extrapolation from it is not backed.
+pub const MIN_R_SQUARED: f64 = 0.9;
+
+/// Gauss-Newton iterations of the exponential fit (it converges in a handful from the log-linear
+/// start).
+const EXPONENTIAL_ITERATIONS: usize = 50;
 
 /// One pass: when, and how fast the body turned.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -31,6 +53,34 @@ pub struct RatePoint {
     pub rate_deg_s: f64,
     /// 1-sigma of that mean, deg/s (when known).
     pub rate_sigma_deg_s: Option<f64>,
+}
+
+/// The damping model a trend is judged by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum DampingModel {
+    /// |w| = w_launch + slope t.
+    #[serde(rename = "linear")]
+    Linear,
+    /// |w| = w_launch exp(-t / tau).
+    #[serde(rename = "exponential")]
+    Exponential,
+}
+
+/// The exponential model's fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExponentialFit {
+    /// |w| at launch, deg/s.
+    pub rate_at_launch_deg_s: f64,
+    /// Its 1-sigma, deg/s.
+    pub rate_at_launch_sigma_deg_s: f64,
+    /// Decay time tau, days.
+    pub decay_time_days: f64,
+    /// Its 1-sigma, days.
+    pub decay_time_sigma_days: f64,
+    /// Residual RMS, deg/s.
+    pub residual_rms_deg_s: f64,
+    /// Corrected AIC.
+    pub aic: f64,
 }
 
 /// The fitted trend.
@@ -46,14 +96,25 @@ pub struct DampingFit {
     pub slope_deg_s_per_day: f64,
     /// Its 1-sigma.
     pub slope_sigma_deg_s_per_day: f64,
-    /// Residual RMS, deg/s.
+    /// Residual RMS of the line, deg/s.
     pub residual_rms_deg_s: f64,
+    /// Corrected AIC of the line.
+    pub linear_aic: f64,
+    /// The exponential model (none when a rate is not positive).
+    pub exponential: Option<ExponentialFit>,
+    /// The model chosen (the smaller AIC).
+    pub model: DampingModel,
+    /// R^2 of the chosen model on |w|.
+    pub r_squared: f64,
     /// Rate taken as magnetic orientation, deg/s.
     pub threshold_deg_s: f64,
-    /// Days since launch when the line reaches the threshold (none when it does not decrease).
+    /// Days since launch when the chosen model reaches the threshold (none when it does not
+    /// decrease, or when the prediction is withheld).
     pub orientation_day: Option<f64>,
     /// Its 1-sigma, days.
     pub orientation_day_sigma: Option<f64>,
+    /// Why no date is predicted from a decreasing model: two passes only, or a poor fit.
+    pub prediction_withheld: Option<String>,
     /// The launch time the days count from (ISO 8601 UTC).
     pub launch: String,
     /// The predicted date of magnetic orientation (ISO 8601 UTC).
@@ -154,23 +215,65 @@ pub fn fit(
     } else {
         n_inv * (rss / dof)
     };
-    let (orientation_day, orientation_day_sigma) = if beta[1] < 0.0 {
+    let line_crossing = (beta[1] < 0.0).then(|| {
         let t = (threshold_deg_s - beta[0]) / beta[1];
         // dt/d(b0) = -1/b1, dt/d(b1) = -(thr - b0)/b1^2
         let g = Vector2::new(
             -1.0 / beta[1],
             -(threshold_deg_s - beta[0]) / (beta[1] * beta[1]),
         );
-        (Some(t), Some((g.transpose() * cov * g)[0].max(0.0).sqrt()))
-    } else {
-        (None, None)
+        (t, (g.transpose() * cov * g)[0].max(0.0).sqrt())
+    });
+    let n_passes = passes.len();
+    let weighted_rss =
+        |r: &[f64]| -> f64 { passes.iter().zip(r).map(|(p, r)| weight(p) * r * r).sum() };
+    let linear_aic = aicc(weighted_rss(&residuals), n_passes);
+    let exponential = exponential_fit(&passes, &weight, all_sigma);
+    let exp_aic = exponential
+        .as_ref()
+        .map(|(_, residuals, _)| aicc(weighted_rss(residuals), n_passes));
+    let model = match exp_aic {
+        Some(a) if a < linear_aic => DampingModel::Exponential,
+        _ => DampingModel::Linear,
     };
+    let (chosen_residuals, crossing) = match (&exponential, model) {
+        (Some((e, r, cov_e)), DampingModel::Exponential) => {
+            (r.clone(), exponential_crossing(e, cov_e, threshold_deg_s))
+        }
+        _ => (residuals.clone(), line_crossing),
+    };
+    let r_squared = r_squared(&passes, &chosen_residuals);
+    let prediction_withheld = crossing.and_then(|_| {
+        if days.len() < 3 {
+            Some(format!(
+                "passes on {} days only: any two-parameter model fits them exactly, so nothing backs an extrapolation",
+                days.len()
+            ))
+        } else if r_squared < MIN_R_SQUARED {
+            Some(format!(
+                "the {} model explains {:.0} % of the variance of the rates (R^2 {r_squared:.3}, at least {MIN_R_SQUARED} needed): a poor fit, so nothing backs an extrapolation",
+                model.words(),
+                100.0 * r_squared.max(0.0)
+            ))
+        } else {
+            None
+        }
+    });
+    let crossing = crossing.filter(|_| prediction_withheld.is_none());
+    let (orientation_day, orientation_day_sigma) =
+        crossing.map_or((None, None), |(t, s)| (Some(t), Some(s)));
     Ok(DampingFit {
         rate_at_launch_deg_s: beta[0],
         rate_at_launch_sigma_deg_s: cov[(0, 0)].sqrt(),
         slope_deg_s_per_day: beta[1],
         slope_sigma_deg_s_per_day: cov[(1, 1)].sqrt(),
         residual_rms_deg_s: (rss / passes.len() as f64).sqrt(),
+        linear_aic,
+        exponential: exponential
+            .zip(exp_aic)
+            .map(|((e, _, _), aic)| ExponentialFit { aic, ..e }),
+        model,
+        r_squared,
         threshold_deg_s,
         orientation_date: orientation_day
             .and_then(|d| launch.add_seconds(d * 86_400.0).ok())
@@ -178,11 +281,145 @@ pub fn fit(
         launch: launch.to_iso8601_ms(),
         orientation_day,
         orientation_day_sigma,
+        prediction_withheld,
         passes,
     })
 }
 
-/// |w| against days since launch with the fitted line.
+impl DampingModel {
+    /// The model's name.
+    pub fn words(self) -> &'static str {
+        match self {
+            DampingModel::Linear => "linear",
+            DampingModel::Exponential => "exponential",
+        }
+    }
+}
+
+/// The corrected AIC of a two-parameter model with weighted residual sum `rss_w` over `n` passes
+/// (the small-sample term is left out where `n <= 3` makes it infinite).
+fn aicc(rss_w: f64, n: usize) -> f64 {
+    const K: f64 = 2.0;
+    let n_f = n as f64;
+    let small_sample = if n > 3 {
+        2.0 * K * (K + 1.0) / (n_f - K - 1.0)
+    } else {
+        0.0
+    };
+    n_f * (rss_w.max(f64::MIN_POSITIVE) / n_f).ln() + 2.0 * K + small_sample
+}
+
+/// The share of the variance of |w| the model explains: 1 - RSS / TSS (unweighted).
+fn r_squared(passes: &[RatePoint], residuals: &[f64]) -> f64 {
+    let n = passes.len().max(1) as f64;
+    let mean = passes.iter().map(|p| p.rate_deg_s).sum::<f64>() / n;
+    let tss: f64 = passes.iter().map(|p| (p.rate_deg_s - mean).powi(2)).sum();
+    let rss: f64 = residuals.iter().map(|r| r * r).sum();
+    if tss > 0.0 { 1.0 - rss / tss } else { 1.0 }
+}
+
+/// The exponential model by weighted Gauss-Newton on |w| from the line through ln |w|, with its
+/// residuals and the covariance of (w_launch, 1/tau); `None` when a rate is not positive or the
+/// normal matrix is singular.
+fn exponential_fit(
+    passes: &[RatePoint],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    all_sigma: bool,
+) -> Option<(ExponentialFit, Vec<f64>, Matrix2<f64>)> {
+    if passes.iter().any(|p| !(p.rate_deg_s > 0.0)) {
+        return None;
+    }
+    // Start: ln |w| = ln w0 - k t, unweighted.
+    let (mut n, mut rhs) = (Matrix2::zeros(), Vector2::zeros());
+    for p in passes {
+        let x = Vector2::new(1.0, -p.days_since_launch);
+        n += x * x.transpose();
+        rhs += x * p.rate_deg_s.ln();
+    }
+    let start = n.try_inverse()? * rhs;
+    let (mut w0, mut k) = (start[0].exp(), start[1]);
+    let model = |w0: f64, k: f64, t: f64| w0 * (-k * t).exp();
+    let cost = |w0: f64, k: f64| -> f64 {
+        passes
+            .iter()
+            .map(|p| weight(p) * (p.rate_deg_s - model(w0, k, p.days_since_launch)).powi(2))
+            .sum()
+    };
+    let mut normal = Matrix2::zeros();
+    for _ in 0..EXPONENTIAL_ITERATIONS {
+        let (mut jtj, mut jtr) = (Matrix2::zeros(), Vector2::zeros());
+        for p in passes {
+            let e = (-k * p.days_since_launch).exp();
+            let j = Vector2::new(e, -w0 * p.days_since_launch * e);
+            let r = p.rate_deg_s - w0 * e;
+            jtj += j * j.transpose() * weight(p);
+            jtr += j * (weight(p) * r);
+        }
+        normal = jtj;
+        let step = jtj.try_inverse()? * jtr;
+        // Halve the step until the cost does not grow.
+        let (before, mut scale) = (cost(w0, k), 1.0);
+        while scale > 1e-6 && cost(w0 + scale * step[0], k + scale * step[1]) > before {
+            scale *= 0.5;
+        }
+        let (dw, dk) = (scale * step[0], scale * step[1]);
+        w0 += dw;
+        k += dk;
+        if dw.abs() <= 1e-12 * w0.abs() && dk.abs() <= 1e-12 * k.abs().max(1e-9) {
+            break;
+        }
+    }
+    let residuals: Vec<f64> = passes
+        .iter()
+        .map(|p| p.rate_deg_s - model(w0, k, p.days_since_launch))
+        .collect();
+    let dof = (passes.len() as f64 - 2.0).max(1.0);
+    let n_inv = normal.try_inverse()?;
+    let cov = if all_sigma {
+        let chi2: f64 = passes
+            .iter()
+            .zip(&residuals)
+            .map(|(p, r)| weight(p) * r * r)
+            .sum();
+        if passes.len() > 2 {
+            n_inv * (chi2 / dof).max(1.0)
+        } else {
+            n_inv
+        }
+    } else {
+        n_inv * (residuals.iter().map(|r| r * r).sum::<f64>() / dof)
+    };
+    let rms = (residuals.iter().map(|r| r * r).sum::<f64>() / passes.len() as f64).sqrt();
+    // tau = 1/k: sigma_tau = sigma_k / k^2
+    let fit = ExponentialFit {
+        rate_at_launch_deg_s: w0,
+        rate_at_launch_sigma_deg_s: cov[(0, 0)].max(0.0).sqrt(),
+        decay_time_days: 1.0 / k,
+        decay_time_sigma_days: cov[(1, 1)].max(0.0).sqrt() / (k * k),
+        residual_rms_deg_s: rms,
+        aic: f64::NAN,
+    };
+    (w0.is_finite() && k.is_finite()).then_some((fit, residuals, cov))
+}
+
+/// Days since launch when the exponential reaches `threshold`, with its sigma from the covariance
+/// of (w0, k): t = ln(w0 / thr) / k; none when it does not decay or starts below the threshold.
+fn exponential_crossing(
+    e: &ExponentialFit,
+    cov: &Matrix2<f64>,
+    threshold: f64,
+) -> Option<(f64, f64)> {
+    let (w0, k) = (e.rate_at_launch_deg_s, 1.0 / e.decay_time_days);
+    if !(k > 0.0 && w0 > threshold) {
+        return None;
+    }
+    let t = (w0 / threshold).ln() / k;
+    // dt/dw0 = 1 / (w0 k), dt/dk = -t / k
+    let g = Vector2::new(1.0 / (w0 * k), -t / k);
+    Some((t, (g.transpose() * cov * g)[0].max(0.0).sqrt()))
+}
+
+/// |w| against days since launch with the fitted line and exponential.
 pub fn figure(fit: &DampingFit) -> Figure {
     let last = fit
         .passes
@@ -190,13 +427,13 @@ pub fn figure(fit: &DampingFit) -> Figure {
         .map(|p| p.days_since_launch)
         .fold(0.0, f64::max)
         .max(fit.orientation_day.unwrap_or(0.0));
-    let line = (0..=50).map(|k| {
-        let t = last * f64::from(k) / 50.0;
-        (t, fit.rate_at_launch_deg_s + fit.slope_deg_s_per_day * t)
-    });
-    Figure::new(
+    let days = || (0..=50).map(move |k| last * f64::from(k) / 50.0);
+    let chosen = |m: DampingModel| {
+        if fit.model == m { " (chosen)" } else { "" }
+    };
+    let mut figure = Figure::new(
         "fig-damping",
-        "Body rate against days since launch, with the linear damping fit",
+        "Body rate against days since launch, with the linear and the exponential damping fits",
         "days since launch",
         "|w|, deg/s",
     )
@@ -207,8 +444,21 @@ pub fn figure(fit: &DampingFit) -> Figure {
             .map(|p| (p.days_since_launch, p.rate_deg_s))
             .collect(),
     ))
-    .with(Series::line("fit", line.collect()))
     .with(Series::line(
+        &format!("linear fit{}", chosen(DampingModel::Linear)),
+        days()
+            .map(|t| (t, fit.rate_at_launch_deg_s + fit.slope_deg_s_per_day * t))
+            .collect(),
+    ));
+    if let Some(e) = &fit.exponential {
+        figure = figure.with(Series::line(
+            &format!("exponential fit{}", chosen(DampingModel::Exponential)),
+            days()
+                .map(|t| (t, e.rate_at_launch_deg_s * (-t / e.decay_time_days).exp()))
+                .collect(),
+        ));
+    }
+    figure.with(Series::line(
         "magnetic orientation threshold",
         vec![(0.0, fit.threshold_deg_s), (last, fit.threshold_deg_s)],
     ))
@@ -281,5 +531,70 @@ mod tests {
             fit(vec![point(3.0, 50.0), point(3.0, 40.0)], 1.0, &launch()),
             Err(DampingError::TooFewPasses { found: 1 })
         ));
+    }
+
+    #[test]
+    fn an_exact_exponential_is_chosen_and_recovered() {
+        // 79 deg/s at launch decaying with tau = 10 days: 1 deg/s at day 10 ln 79 = 43.69.
+        let passes: Vec<RatePoint> = [2.0, 6.0, 11.0, 20.0, 30.0]
+            .iter()
+            .map(|&d| point(d, 79.0 * (-d / 10.0f64).exp()))
+            .collect();
+        let f = fit(passes, 1.0, &launch()).unwrap();
+        assert_eq!(f.model, DampingModel::Exponential);
+        let e = f.exponential.as_ref().unwrap();
+        assert!((e.decay_time_days - 10.0).abs() < 1e-6, "{e:?}");
+        assert!((e.rate_at_launch_deg_s - 79.0).abs() < 1e-6, "{e:?}");
+        assert!(e.aic < f.linear_aic);
+        assert!((f.orientation_day.unwrap() - 10.0 * 79.0f64.ln()).abs() < 1e-5);
+        assert!(f.r_squared > 1.0 - 1e-9 && f.prediction_withheld.is_none());
+    }
+
+    #[test]
+    fn a_line_stays_linear_and_a_poor_fit_or_two_passes_predict_no_date() {
+        let slope = -78.0 / 36.0;
+        let line: Vec<RatePoint> = [2.0, 6.0, 11.0, 20.0, 30.0]
+            .iter()
+            .map(|&d| point(d, 79.0 + slope * d))
+            .collect();
+        assert_eq!(
+            fit(line, 1.0, &launch()).unwrap().model,
+            DampingModel::Linear
+        );
+        // The four passes: 80, 12.3, 1.37 and 0.45 deg/s decay far from a line.
+        let decay: Vec<RatePoint> = [(2.0, 80.0), (9.0, 12.3), (20.0, 1.37), (30.0, 0.45)]
+            .iter()
+            .map(|&(d, r)| RatePoint {
+                rate_sigma_deg_s: Some(1e-4),
+                ..point(d, r)
+            })
+            .collect();
+        let f = fit(decay, 1.0, &launch()).unwrap();
+        assert_eq!(f.model, DampingModel::Exponential, "{f:?}");
+        assert!(f.r_squared > MIN_R_SQUARED, "{f:?}");
+        assert!(
+            f.orientation_day.is_some_and(|d| d > 9.0 && d < 30.0),
+            "{f:?}"
+        );
+        // Rates that scatter about a weak decrease: neither model explains them.
+        let scatter: Vec<RatePoint> = [(2.0, 50.0), (9.0, 20.0), (20.0, 55.0), (30.0, 15.0)]
+            .iter()
+            .map(|&(d, r)| point(d, r))
+            .collect();
+        let f = fit(scatter, 1.0, &launch()).unwrap();
+        assert!(
+            f.slope_deg_s_per_day < 0.0 && f.r_squared < MIN_R_SQUARED,
+            "{f:?}"
+        );
+        assert!(f.orientation_date.is_none(), "{f:?}");
+        assert!(
+            f.prediction_withheld
+                .as_deref()
+                .is_some_and(|w| w.contains("poor fit")),
+            "{f:?}"
+        );
+        let two = fit(vec![point(2.0, 60.0), point(9.0, 40.0)], 1.0, &launch()).unwrap();
+        assert!(two.orientation_date.is_none());
+        assert!(two.prediction_withheld.unwrap().contains("2 days only"));
     }
 }

@@ -81,28 +81,11 @@ pub fn section(t: &DampingTrend) -> Section {
         )
     };
     s.push(Block::Figure(figure(f)));
-    let orientation = match (
-        f.orientation_day,
-        f.orientation_day_sigma,
-        &f.orientation_date,
-    ) {
-        (Some(d), Some(sd), Some(date)) => format!(
-            "magnetic orientation (|w| at {} deg/s) predicted on day {} +- {}, {date}",
-            fmt(f.threshold_deg_s, 2),
-            fmt(d, 1),
-            fmt(sd, 1)
-        ),
-        _ => "the rate does not decrease: no date of magnetic orientation".into(),
-    };
     s.push(Block::Text(format!(
-        "Mean |w| of {} passes in the history {} against days since {from}, fitted by a straight line: slope {} +- {} deg/s per day, |w| {} +- {} deg/s at day 0, residual rms {} deg/s; {orientation}.",
+        "Mean |w| of {} passes in the history {} against days since {from}. {}",
         f.passes.len(),
         t.folder.display(),
-        fmt(f.slope_deg_s_per_day, 4),
-        fmt(f.slope_sigma_deg_s_per_day, 4),
-        fmt(f.rate_at_launch_deg_s, 3),
-        fmt(f.rate_at_launch_sigma_deg_s, 3),
-        fmt(f.residual_rms_deg_s, 4),
+        fit_words(f)
     )));
     s.push(Block::Table {
         header: ["pass start", "days", "|w|, deg/s", "1-sigma, deg/s"]
@@ -132,4 +115,55 @@ pub fn section(t: &DampingTrend) -> Section {
         )));
     }
     s
+}
+
+/// The two models, the choice and the prediction, in words.
+fn fit_words(f: &DampingFit) -> String {
+    let line = format!(
+        "Straight line: slope {} +- {} deg/s per day, |w| {} +- {} deg/s at day 0, residual rms {} deg/s, AIC {}.",
+        fmt(f.slope_deg_s_per_day, 4),
+        fmt(f.slope_sigma_deg_s_per_day, 4),
+        fmt(f.rate_at_launch_deg_s, 3),
+        fmt(f.rate_at_launch_sigma_deg_s, 3),
+        fmt(f.residual_rms_deg_s, 4),
+        fmt(f.linear_aic, 1),
+    );
+    let exponential = f.exponential.as_ref().map_or_else(
+        || " Exponential: not fitted (a rate is not positive).".to_owned(),
+        |e| {
+            format!(
+                " Exponential: decay time {} +- {} days, |w| {} +- {} deg/s at day 0, residual rms {} deg/s, AIC {}.",
+                fmt(e.decay_time_days, 2),
+                fmt(e.decay_time_sigma_days, 2),
+                fmt(e.rate_at_launch_deg_s, 3),
+                fmt(e.rate_at_launch_sigma_deg_s, 3),
+                fmt(e.residual_rms_deg_s, 4),
+                fmt(e.aic, 1),
+            )
+        },
+    );
+    let orientation = match (
+        f.orientation_day,
+        f.orientation_day_sigma,
+        &f.orientation_date,
+        &f.prediction_withheld,
+    ) {
+        (Some(d), Some(sd), Some(date), _) => format!(
+            "magnetic orientation (|w| at {} deg/s) predicted on day {} +- {}, {date}",
+            fmt(f.threshold_deg_s, 2),
+            fmt(d, 1),
+            fmt(sd, 1)
+        ),
+        (_, _, _, Some(why)) => format!("no date of magnetic orientation predicted: {why}"),
+        _ => format!(
+            "the {} model does not reach {} deg/s: no date of magnetic orientation",
+            f.model.words(),
+            fmt(f.threshold_deg_s, 2)
+        ),
+    };
+    format!(
+        "{line}{exponential} The {} model is chosen (the smaller AIC), R^2 {}; {orientation}.",
+        f.model.words(),
+        fmt(f.r_squared, 3),
+    )
 }
