@@ -45,7 +45,7 @@
 //! [`crate::frames`]: `q_orb_to_body`, paper components scalar last.
 //!
 //! # References
-//! Paper eqs. (1), (2), (6) (`docs/reference-mission.md`); Madsen, Nielsen and Tingleff, "Methods for
+//! Paper eqs. (1), (2), (6) (Ivanov, Ovchinnikov et al., Cosmic Research 57, 2019); Madsen, Nielsen and Tingleff, "Methods for
 //! non-linear least squares problems" (2004), section 3.2 (damping update); Shoemake (1992) and
 //! Halton (1960) for the low-discrepancy sets.
 

@@ -47,8 +47,8 @@
 //! Rod axes and moments are in body axes.
 //!
 //! # References
-//! - Paper eq. (1) (parallelogram model of the rods of TNS-0 No. 2), see
-//!   `docs/reference-mission.md`.
+//! - Paper eq. (1) (parallelogram model of the rods of TNS-0 No. 2): Ivanov, Ovchinnikov et
+//!   al., Cosmic Research 57 (2019).
 //! - Osborn, "Demagnetizing factors of the general ellipsoid", Phys. Rev. 67, 351 (1945): the
 //!   prolate-spheroid factor, whose long-axis limit is (ln(2p) - 1)/p^2.
 //! - Levesque, "Hysteresis rods for passive magnetic attitude control" and Ovchinnikov & Penkov,

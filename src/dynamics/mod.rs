@@ -38,7 +38,7 @@
 //! Body axes for rates, torques and dipoles; orbital axes for the environment; A = dcm_orb_to_body.
 //!
 //! # References
-//! Paper eqs. (1) and (2) (`docs/reference-mission.md`); Wertz, "Spacecraft Attitude Determination
+//! Paper eqs. (1) and (2) (Ivanov, Ovchinnikov et al., Cosmic Research 57, 2019); Wertz, "Spacecraft Attitude Determination
 //! and Control" (1978), sections 16.1 and 17.2; Shuster (1993) for the quaternion conventions.
 
 pub mod env_table;

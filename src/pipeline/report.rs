@@ -309,10 +309,19 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
             fmt(x.w_rel_body_sigma_deg_s[a], 4),
         ]
     }));
+    let search = &o.attitude.search;
+    let starts = if search.refined == 0 {
+        "no global search (the fit started from a known state)".to_owned()
+    } else {
+        format!(
+            "{} of {} refined starts reached the best minimum",
+            search.same_minimum, search.refined
+        )
+    };
     s.push(Block::Text(format!(
-        "Status {}; reduced chi2 {}; residual rms {} deg (q50 {}, q99 {}, max {}); {} of {} refined starts reached the best minimum; attitude 1-sigma mean {} deg.",
+        "Status {}; reduced chi2 {}; residual rms {} deg (q50 {}, q99 {}, max {}); {starts}; attitude 1-sigma mean {} deg.",
         o.attitude.status.words(), fmt(st.chi2_reduced, 3), fmt(st.residual_rms_deg, 3), fmt(st.residual_q50_deg, 3), fmt(st.residual_q99_deg, 3), fmt(st.residual_max_deg, 3),
-        o.attitude.search.same_minimum, o.attitude.search.refined, fmt(st.attitude_sigma_mean_deg, 3)
+        fmt(st.attitude_sigma_mean_deg, 3)
     )));
     s.push(Block::Table {
         header: ["unknown", "value", "1-sigma"].map(String::from).to_vec(),

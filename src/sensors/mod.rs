@@ -19,8 +19,7 @@
 //!
 //! # References
 //! Ivanov, Ovchinnikov et al., "Angular motion of the nanosatellite TNS-0 No. 2 after launch from the
-//! ISS", Cosmic Research 57 (2019), eqs. (3) and (5); the project digest
-//! `shared/docs/reference-mission.md`.
+//! ISS", Cosmic Research 57 (2019), eqs. (3) and (5).
 
 pub mod albedo;
 pub mod albedo_bands;

@@ -332,7 +332,8 @@ mod tests {
         );
         assert_eq!(none.verdict, Verdict::NotAvailable);
         assert!(
-            none.words(false).contains("no data (no threshold)"),
+            none.words(false)
+                .contains("no samples to judge (no threshold)"),
             "{}",
             none.words(false)
         );

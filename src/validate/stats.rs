@@ -93,10 +93,11 @@ pub fn with_unit(value: f64, decimals: usize, unit: &str) -> String {
 }
 
 /// The statistics of a check in words: `q95 0.970 deg` (with `q50` and `max` when `full`), the
-/// value alone for a single number, `no data` without any.
+/// value alone for a single number, `no samples to judge` without any (a sensor with data that never
+/// saw the Sun has none).
 pub fn stats_words(stats: Option<&Quantiles>, unit: &str, full: bool) -> String {
     match stats {
-        None => "no data".into(),
+        None => "no samples to judge".into(),
         Some(q) if q.n == 1 => with_unit(q.q50, 3, unit),
         Some(q) if full => format!(
             "q50 {} q95 {} max {}",
@@ -145,7 +146,7 @@ mod tests {
         assert_eq!(stats_words(one.as_ref(), "1", true), "0.970");
         let many = Quantiles::of((1..=101).map(f64::from));
         assert_eq!(stats_words(many.as_ref(), "deg", false), "q95 96.000 deg");
-        assert_eq!(stats_words(None, "deg", false), "no data");
+        assert_eq!(stats_words(None, "deg", false), "no samples to judge");
     }
 
     proptest! {

@@ -25,7 +25,7 @@
 //! Body axes for sensor directions; TEME (uniform albedo) or ECEF (a map) for the albedo.
 //!
 //! # References
-//! Paper eq. (5) and section 2.2; the project digest `shared/docs/reference-mission.md`.
+//! Paper eq. (5) and section 2.2 (Ivanov, Ovchinnikov et al., Cosmic Research 57, 2019).
 
 pub mod albedo_map;
 pub mod geometry;
