@@ -1,4 +1,5 @@
-//! The report's opening: the pass's verdict with its likely cause, and the calibration it hands on
+//! The report's opening: the pass's verdict with its likely cause and the data-quality warnings, and
+//! the calibration it hands on
 //! (`calibration` in `result.json`), before the checks and the figures.
 
 use super::PassOutcome;
@@ -24,6 +25,13 @@ pub(super) fn verdict(o: &PassOutcome) -> Section {
         s.push(Block::Text(format!(
             "Likely cause: {}: {}.",
             c.sensor, c.reason
+        )));
+    }
+    if !o.quality.warnings.is_empty() {
+        s.push(Block::Text(format!(
+            "Data-quality warnings ({}): {}.",
+            o.quality.warnings.len(),
+            o.quality.warnings.join("; ")
         )));
     }
     s.push(Block::Text(format!(
