@@ -326,7 +326,10 @@ fn exponential_fit(
     weight: &dyn Fn(&RatePoint) -> f64,
     all_sigma: bool,
 ) -> Option<(ExponentialFit, Vec<f64>, Matrix2<f64>)> {
-    if passes.iter().any(|p| !(p.rate_deg_s > 0.0)) {
+    if passes
+        .iter()
+        .any(|p| p.rate_deg_s.is_nan() || p.rate_deg_s <= 0.0)
+    {
         return None;
     }
     // Start: ln |w| = ln w0 - k t, unweighted.

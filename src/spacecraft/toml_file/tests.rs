@@ -425,7 +425,7 @@ fn telemetry_mag_unit_is_read_and_checked() {
     assert_eq!(load(BASE).unwrap().columns.mag_unit, MagUnit::Nanotesla);
     let sc = load(&format!("{BASE}\n[telemetry]\nmag_unit = \"uT\"\n")).unwrap();
     assert_eq!(sc.columns.mag_unit, MagUnit::Microtesla);
-    assert_eq!(sc.columns.mag_unit.nt_per_unit(), 1.0e3);
+    assert!((sc.columns.mag_unit.nt_per_unit() - 1.0e3).abs() < 1e-12);
     let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = 2.5\n");
     assert_eq!(
         load(&text).unwrap().columns.mag_unit,
