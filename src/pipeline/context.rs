@@ -221,6 +221,14 @@ impl PassContext {
         })
     }
 
+    /// Days from the element set's epoch to the pass start (negative: the set is newer than the
+    /// pass).
+    pub fn tle_age_days(&self) -> f64 {
+        self.telemetry.times.first().map_or(f64::NAN, |t| {
+            t.seconds_since(&self.orbit.epoch()) / 86_400.0
+        })
+    }
+
     /// Leaves the given magnetometer samples out (an estimator's rejections) and updates the
     /// telemetry the estimators read; returns how many were newly excluded.
     pub fn exclude_mag_samples(&mut self, samples: &[usize], reason: ExclusionReason) -> usize {

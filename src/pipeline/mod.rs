@@ -545,7 +545,12 @@ fn result_document(ctx: &PassContext, rest: serde_json::Value) -> String {
         "calval_version": env!("CARGO_PKG_VERSION"),
         "pass": PassInfoOut::of(ctx),
         "inputs": ctx.inputs,
-        "tle": { "line": ctx.tle_line, "warning": ctx.tle_warning },
+        "tle": {
+            "line": ctx.tle_line,
+            "epoch": ctx.orbit.epoch().to_iso8601_ms(),
+            "age_days": ctx.tle_age_days(),
+            "warning": ctx.tle_warning,
+        },
     });
     if let (Some(all), serde_json::Value::Object(more)) = (value.as_object_mut(), rest) {
         all.extend(more);

@@ -589,8 +589,13 @@ fn provenance(o: &PassOutcome) -> Section {
         env!("CARGO_PKG_VERSION").into(),
     ]);
     rows.push(vec![
-        "element set (line in the TLE file)".into(),
-        o.ctx.tle_line.to_string(),
+        "element set".into(),
+        format!(
+            "epoch {}, {} days before the pass (line {} of the TLE file)",
+            o.ctx.orbit.epoch().to_iso8601_ms(),
+            fmt(o.ctx.tle_age_days(), 2),
+            o.ctx.tle_line
+        ),
     ]);
     if let Some(w) = &o.ctx.tle_warning {
         rows.push(vec!["element set warning".into(), w.clone()]);
