@@ -418,10 +418,12 @@ impl Telemetry {
         Ok((telemetry, report))
     }
 
-    /// Refuses telemetry that cannot be a pass of the spacecraft: a magnetometer or photodiode
-    /// column empty in every row, or magnetometer magnitudes outside `plausible_nt` in the declared
-    /// unit (microtesla read as nT; judged on the complete, non-zero readings, so that a dead
-    /// sensor's zeros are left to the screening). `report` gives the rows' lines.
+    /// Refuses telemetry that cannot be a pass of the spacecraft: a magnetometer column empty in
+    /// every row (every pass command needs the magnetometer; an empty photodiode column is a sensor
+    /// without data, which `calibrate` judges `insufficient_data`), or magnetometer magnitudes
+    /// outside `plausible_nt` in the declared unit (microtesla read as nT; judged on the complete,
+    /// non-zero readings, so that a dead sensor's zeros are left to the screening). `report` gives
+    /// the rows' lines.
     pub fn check_usable(
         &self,
         report: &ReadReport,
@@ -440,15 +442,6 @@ impl Telemetry {
         }
         for (axis, name) in columns.mag.iter().enumerate() {
             if self.mag_nt.iter().all(|m| m[axis].is_none()) {
-                return Err(empty(name));
-            }
-        }
-        for (p, name) in columns.photodiodes.iter().enumerate() {
-            if self
-                .photodiodes
-                .iter()
-                .all(|r| r.get(p).is_none_or(Option::is_none))
-            {
                 return Err(empty(name));
             }
         }

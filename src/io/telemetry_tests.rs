@@ -272,19 +272,22 @@ fn a_declared_unit_is_converted_to_nanotesla_and_written_back_in_it() {
 }
 
 #[test]
-fn a_dead_magnetometer_is_left_to_the_screening_and_an_empty_column_is_refused() {
+fn a_dead_magnetometer_is_left_to_the_screening_and_an_empty_mag_column_is_refused() {
     // all zeros: no unit to judge (the screening calls them stuck)
     usable(&pass_text(20, 0.0, "20"), &cols()).unwrap();
     // fewer complete readings than the unit needs: not judged
     usable(&pass_text(5, 45.0, "20"), &cols()).unwrap();
-    let err = usable(&pass_text(20, 45_000.0, ""), &cols()).unwrap_err();
+    // photodiodes without data: a sensor to judge, not a file to refuse
+    usable(&pass_text(20, 45_000.0, ""), &cols()).unwrap();
+    let no_x = pass_text(20, 45_000.0, "20").replace(",45000,", ",,");
+    let err = usable(&no_x, &cols()).unwrap_err();
     assert!(
         matches!(err, TelemetryError::EmptyColumn { rows: 20, .. }),
         "{err}"
     );
     assert!(
         err.to_string()
-            .contains("column `pd1` is empty in all 20 rows"),
+            .contains("column `mag_x` is empty in all 20 rows"),
         "{err}"
     );
 }
