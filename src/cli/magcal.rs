@@ -14,7 +14,9 @@ use std::path::PathBuf;
 use calval::calibrate::history;
 use calval::io::paths::{InputPath, OutputPath};
 use calval::io::staging::Staging;
-use calval::pipeline::{calibrate_with_prior, calibration_document, default_history_dir};
+use calval::pipeline::{
+    calibrate_with_prior, calibration_document, default_history_dir, read_prior,
+};
 use clap::Args;
 
 use super::pass_args::PassArgs;
@@ -49,8 +51,14 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         OutputPath::file("--out", &args.out),
         OutputPath::folder("--history-dir", &folder, &[]),
     ];
+    // The prior is read before the pass: a bad prior is refused before any work.
+    let candidate = args
+        .prior
+        .as_ref()
+        .map(|path| read_prior(path).map(|prior| (path.clone(), prior)))
+        .transpose()?;
     let mut ctx = args.pass.load(extra_inputs, outputs)?;
-    let (calibration, prior) = calibrate_with_prior(&mut ctx, args.prior.clone())?;
+    let (calibration, prior) = calibrate_with_prior(&mut ctx, candidate)?;
     if let Some((path, reason)) = &prior.rejected {
         eprintln!(
             "calval: warning: prior {} not used: {reason}",

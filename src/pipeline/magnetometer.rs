@@ -111,19 +111,18 @@ pub struct PriorChoice {
     pub rejected: Option<(PathBuf, String)>,
 }
 
-/// Calibrates the pass with the prior of `candidate` (a calibration document) unless the pass
+/// Calibrates the pass with the prior `candidate` (read from its file by [`read_prior`]) unless the pass
 /// contradicts it: the pass is calibrated alone first, and a prior whose observables are further
 /// from that calibration than the chi2 quantile of 9 degrees of freedom at the spacecraft file's
 /// false-alarm probability (Mahalanobis distance under both covariances) is not used (issue 14: one
 /// bad pass written into the history must not poison the next). Without a candidate, the pass alone.
 pub fn calibrate_with_prior(
     ctx: &mut PassContext,
-    candidate: Option<PathBuf>,
+    candidate: Option<(PathBuf, MagnetometerPrior)>,
 ) -> Result<(MagnetometerCalibration, PriorChoice)> {
-    let Some(path) = candidate else {
+    let Some((path, prior)) = candidate else {
         return Ok((calibrate_pass(ctx, None)?, PriorChoice::default()));
     };
-    let prior = read_prior(&path)?;
     let alone = calibrate_pass(ctx, None)?;
     let p = sensor_checks::false_alarm_probability(&ctx.spacecraft.validation);
     let dof = crate::calibrate::magnetometer::model::N_PARAMS;

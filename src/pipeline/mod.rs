@@ -344,6 +344,9 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .clone()
         .or_else(|| latest_before(&history_dir, &start));
     progress.step("magnetometer calibration");
+    let candidate = candidate
+        .map(|path| read_prior(&path).map(|prior| (path, prior)))
+        .transpose()?;
     let (mut magcal, prior_choice) = calibrate_with_prior(&mut ctx, candidate)?;
     if let Some((path, reason)) = &prior_choice.rejected {
         quality
