@@ -200,21 +200,7 @@ pub fn fit(
         .map(|p| p.rate_deg_s - beta[0] - beta[1] * p.days_since_launch)
         .collect();
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
-    let dof = (passes.len() as f64 - 2.0).max(1.0);
-    let cov = if all_sigma {
-        let chi2: f64 = passes
-            .iter()
-            .zip(&residuals)
-            .map(|(p, r)| weight(p) * r * r)
-            .sum();
-        if passes.len() > 2 {
-            n_inv * (chi2 / dof).max(1.0)
-        } else {
-            n_inv
-        }
-    } else {
-        n_inv * (rss / dof)
-    };
+    let cov = scaled_covariance(&n_inv, &passes, &residuals, &weight, all_sigma);
     let line_crossing = (beta[1] < 0.0).then(|| {
         let t = (threshold_deg_s - beta[0]) / beta[1];
         // dt/d(b0) = -1/b1, dt/d(b1) = -(thr - b0)/b1^2
@@ -293,6 +279,33 @@ impl DampingModel {
             DampingModel::Linear => "linear",
             DampingModel::Exponential => "exponential",
         }
+    }
+}
+
+/// The covariance of a two-parameter fit from its inverse normal matrix `n_inv` and `residuals`:
+/// with per-pass sigmas as weights, scaled by the reduced chi2 when that exceeds 1 (and more than
+/// two passes); with equal weights, by the residual variance.
+fn scaled_covariance(
+    n_inv: &Matrix2<f64>,
+    passes: &[RatePoint],
+    residuals: &[f64],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    all_sigma: bool,
+) -> Matrix2<f64> {
+    let dof = (passes.len() as f64 - 2.0).max(1.0);
+    if all_sigma {
+        let chi2: f64 = passes
+            .iter()
+            .zip(residuals)
+            .map(|(p, r)| weight(p) * r * r)
+            .sum();
+        if passes.len() > 2 {
+            n_inv * (chi2 / dof).max(1.0)
+        } else {
+            *n_inv
+        }
+    } else {
+        n_inv * (residuals.iter().map(|r| r * r).sum::<f64>() / dof)
     }
 }
 
@@ -376,22 +389,13 @@ fn exponential_fit(
         .iter()
         .map(|p| p.rate_deg_s - model(w0, k, p.days_since_launch))
         .collect();
-    let dof = (passes.len() as f64 - 2.0).max(1.0);
-    let n_inv = normal.try_inverse()?;
-    let cov = if all_sigma {
-        let chi2: f64 = passes
-            .iter()
-            .zip(&residuals)
-            .map(|(p, r)| weight(p) * r * r)
-            .sum();
-        if passes.len() > 2 {
-            n_inv * (chi2 / dof).max(1.0)
-        } else {
-            n_inv
-        }
-    } else {
-        n_inv * (residuals.iter().map(|r| r * r).sum::<f64>() / dof)
-    };
+    let cov = scaled_covariance(
+        &normal.try_inverse()?,
+        passes,
+        &residuals,
+        weight,
+        all_sigma,
+    );
     let rms = (residuals.iter().map(|r| r * r).sum::<f64>() / passes.len() as f64).sqrt();
     // tau = 1/k: sigma_tau = sigma_k / k^2
     let fit = ExponentialFit {
