@@ -10,6 +10,7 @@ mod magcal;
 mod optical;
 mod pass_args;
 mod simulate;
+mod spacecraft;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -75,6 +76,8 @@ enum Command {
     Damping(damping::DampingArgs),
     /// The paper's design checks: magnet dipole, magnetic parameter, resonance curves, rod losses.
     Design(design::DesignArgs),
+    /// Check a spacecraft file and summarise it, or write a commented template to start one.
+    Spacecraft(spacecraft::SpacecraftArgs),
     /// Magnetometer calibration of one pass against IGRF (bias, matrix, 1-sigma, history).
     Magcal(magcal::MagcalArgs),
     /// Attitude reconstruction of a pass: DIR/attitude.csv, attitude.json, attitude.aem.
@@ -107,6 +110,7 @@ pub fn run() -> Result<Outcome, CliError> {
     match cli.command {
         Command::Env(args) => env::run(&args),
         Command::Design(args) => design::run(&args),
+        Command::Spacecraft(args) => spacecraft::run(&args),
         Command::Damping(args) => damping::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Magcal(args) => magcal::run(&args),

@@ -14,6 +14,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::time::Epoch;
 
+pub mod summary;
 pub mod toml_file;
 
 pub use toml_file::{

@@ -1,0 +1,120 @@
+//! A spacecraft description in words, for `calval spacecraft check`: one line per part, in the
+//! units of the file (degrees, mm, counts), so that a user sees what calval read.
+
+use nalgebra::SymmetricEigen;
+
+use super::{MagUnit, Spacecraft};
+
+/// The lines of the summary.
+pub fn lines(sc: &Spacecraft) -> Vec<String> {
+    let deg = |rad: f64| rad.to_degrees();
+    let v = |x: &nalgebra::Vector3<f64>| format!("[{:+.3}, {:+.3}, {:+.3}]", x[0], x[1], x[2]);
+    let mut moments: Vec<f64> = SymmetricEigen::new(sc.inertia_body_kg_m2)
+        .eigenvalues
+        .iter()
+        .copied()
+        .collect();
+    moments.sort_by(f64::total_cmp);
+    let mut out = vec![
+        format!(
+            "spacecraft `{}`{}",
+            sc.name,
+            sc.object_name
+                .as_ref()
+                .map_or(String::new(), |n| format!(" ({n})"))
+        ),
+        format!(
+            "inertia: principal moments {:.5}, {:.5}, {:.5} kg m^2",
+            moments[0], moments[1], moments[2]
+        ),
+        format!(
+            "magnet: {:.3} A m^2 along {}",
+            sc.magnet_dipole_body_a_m2.norm(),
+            v(&sc.magnet_dipole_body_a_m2.normalize())
+        ),
+    ];
+    if let Some(rod) = sc.rods.first() {
+        out.push(format!(
+            "hysteresis rods: {} of {} ({} mm long, {:.2} mm^2 cross-section)",
+            sc.rods.len(),
+            rod.material.name,
+            rod.length_m * 1e3,
+            rod.cross_section_m2 * 1e6
+        ));
+    } else {
+        out.push("hysteresis rods: none".into());
+    }
+    let mounting = if (sc.magnetometer.dcm_body_to_mag - nalgebra::Matrix3::identity())
+        .abs()
+        .max()
+        < 1e-12
+    {
+        "sensing axes along the body axes".to_owned()
+    } else {
+        let angle = nalgebra::Rotation3::from_matrix(&sc.magnetometer.dcm_body_to_mag).angle();
+        format!(
+            "sensing axes turned {:.2} deg from the body axes",
+            deg(angle)
+        )
+    };
+    out.push(format!(
+        "magnetometer: noise {} nT per axis, {mounting}",
+        sc.magnetometer.noise_sigma_nt
+    ));
+    for pd in &sc.photodiodes {
+        out.push(format!(
+            "photodiode `{}`: normal {}, half angle {:.1} deg, I0 {} counts, dark {} counts, noise {} counts",
+            pd.name,
+            v(&pd.normal_body),
+            deg(pd.half_angle_rad),
+            pd.i0_counts,
+            pd.dark_counts,
+            pd.noise_counts
+        ));
+    }
+    out.push(sc.uv.as_ref().map_or("UV sensor: none".into(), |u| {
+        format!(
+            "UV sensor: axis {}, half angle {:.1} deg, I0 {} counts, dark {} counts, noise {} counts",
+            v(&u.axis_body),
+            deg(u.half_angle_rad),
+            u.i0_counts,
+            u.dark_counts,
+            u.noise_counts
+        )
+    }));
+    out.push(sc.ir.as_ref().map_or("IR horizon sensor: none".into(), |i| {
+        format!(
+            "IR horizon sensor: axis {}, field half width {:.1} deg, space {} counts, Earth {} counts, noise {} counts",
+            v(&i.axis_body),
+            deg(i.fov_half_width_rad),
+            i.space_level_counts,
+            i.earth_level_counts,
+            i.noise_counts
+        )
+    }));
+    let c = &sc.columns;
+    let unit = match c.mag_unit {
+        MagUnit::Counts { nt_per_count } => format!("counts of {nt_per_count} nT"),
+        u => u.words().to_owned(),
+    };
+    out.push(format!(
+        "telemetry columns: {}, {} ({unit}), {}, {}, {}",
+        c.time,
+        c.mag.join(", "),
+        c.photodiodes.join(", "),
+        c.uv,
+        c.ir
+    ));
+    out.push(format!(
+        "orbit: element sets {}; launch {}",
+        sc.orbit
+            .tle
+            .as_ref()
+            .map_or("given with --tle".into(), |p| p.display().to_string()),
+        sc.orbit.launch.map_or(
+            "not given (the damping trend counts from the first pass)".into(),
+            |t| { t.to_iso8601_ms() }
+        )
+    ));
+    out
+}
