@@ -91,3 +91,31 @@ fn cli_writes_json_and_plot_and_rejects_unknown_design_keys() {
         "{stderr}"
     );
 }
+
+/// Issue 14: `calval design` prints a text summary; `--json` prints the JSON of `--out`.
+#[test]
+fn cli_prints_a_text_summary_or_the_json() {
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .args(["design", "--spacecraft"])
+        .arg(file())
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains("magnetic parameter: eta = 712 at 420 km"),
+        "{out}"
+    );
+    assert!(
+        out.contains("k = 15 (+), eta = 695 and k = 16 (-), eta = 724"),
+        "{out}"
+    );
+    assert!(out.contains("off resonance") && !out.contains('{'), "{out}");
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .args(["design", "--json", "--spacecraft"])
+        .arg(file())
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["design"]["eta"].as_f64().unwrap() - 712.0).abs() < 1.0);
+}
