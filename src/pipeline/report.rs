@@ -261,14 +261,24 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
     let h = &o.attitude.history;
     let mut quat = Figure::new(
         "fig-quaternion",
-        "Quaternion orbital to body (q1, q2, q3, q0; scalar last)",
+        "Quaternion orbital to body (q1, q2, q3, q0; scalar last; sign kept continuous)",
         "time since start, s",
         "component",
     );
+    let continuous = continuous_sign(h.iter().map(|s| s.q_orb_to_body));
     for (k, name) in ["q1", "q2", "q3", "q0"].iter().enumerate() {
-        quat = quat.with(series(name, t, h.iter().map(|s| s.q_orb_to_body[k])));
+        quat = quat.with(series(name, t, continuous.iter().map(|q| q[k])));
     }
     s.push(Block::Figure(quat));
+    s.push(Block::Figure(
+        Figure::new(
+            "fig-attitude-sigma",
+            "Attitude 1-sigma of the fit (root of the covariance's trace)",
+            "time since start, s",
+            "1-sigma, deg",
+        )
+        .with(series("attitude 1-sigma", t, h.iter().map(|s| s.sigma_deg))),
+    ));
     let mut rates = Figure::new(
         "fig-rates",
         "Body rate relative to the orbital frame, body axes",
@@ -617,4 +627,32 @@ fn provenance(o: &PassOutcome) -> Section {
         rows,
     });
     s
+}
+
+/// Quaternions (scalar last) with the sign of each chosen so that it is within 90 deg of the one
+/// before in 4-space (q and -q are one attitude; a plot of either jumps where the fit's sign
+/// flips), the first with a non-negative scalar part.
+fn continuous_sign(qs: impl Iterator<Item = [f64; 4]>) -> Vec<[f64; 4]> {
+    let mut out: Vec<[f64; 4]> = Vec::new();
+    for q in qs {
+        let reference = out.last().copied().unwrap_or([0.0, 0.0, 0.0, 1.0]);
+        let dot: f64 = q.iter().zip(&reference).map(|(a, b)| a * b).sum();
+        out.push(if dot < 0.0 { q.map(|x| -x) } else { q });
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::continuous_sign;
+
+    #[test]
+    fn a_sign_flip_of_the_quaternion_is_undone() {
+        let (a, b) = ([0.1, 0.0, 0.0, 0.995], [0.12, 0.0, 0.0, 0.993]);
+        let flipped = [a, b.map(|x| -x), a.map(|x| -x)];
+        let out = continuous_sign(flipped.into_iter());
+        assert_eq!(out, vec![a, b, a]);
+        // a first quaternion with a negative scalar part starts positive
+        assert_eq!(continuous_sign([a.map(|x| -x)].into_iter()), vec![a]);
+    }
 }
