@@ -80,12 +80,13 @@ pub fn check_html_valid(html: &Path) {
 }
 
 /// The figures every pass report has (the damping trend only with two passes or more).
-pub const PASS_FIGURES: [&str; 14] = [
+pub const PASS_FIGURES: [&str; 15] = [
     "fig-mag-raw",
     "fig-mag-magnitude",
     "fig-field-direction",
     "fig-direction-residual",
     "fig-quaternion",
+    "fig-attitude-sigma",
     "fig-rates",
     "fig-z-field",
     "fig-photodiodes-raw",
