@@ -62,7 +62,11 @@ pub struct Figure {
     pub series: Vec<Series>,
 }
 
-const WIDTH_PX: u32 = 900;
+const WIDTH_PX: u32 = 1000;
+/// Width of the legend column right of the plotting area, px (legends never cover data).
+const LEGEND_PX: u32 = 210;
+/// Font size of tick labels and legend entries, px.
+const LABEL_FONT_PX: u32 = 14;
 const HEIGHT_PX: u32 = 340;
 const PALETTE: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
@@ -119,15 +123,26 @@ impl Figure {
         y_range: std::ops::Range<f64>,
     ) -> std::result::Result<(), Box<dyn std::error::Error + '_>> {
         root.fill(&WHITE)?;
-        let mut chart = ChartBuilder::on(root)
+        let with_legend = self.series.len() > 1;
+        let (plot_area, legend_area) = if with_legend {
+            let (p, l) = root.split_horizontally(WIDTH_PX - LEGEND_PX);
+            (p, Some(l))
+        } else {
+            (root.clone(), None)
+        };
+        let mut chart = ChartBuilder::on(&plot_area)
             .margin(10)
-            .x_label_area_size(36)
-            .y_label_area_size(70)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
             .build_cartesian_2d(x_range.clone(), y_range)?;
         chart
             .configure_mesh()
             .x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
+            .x_label_formatter(&|v| tick(*v))
+            .y_label_formatter(&|v| tick(*v))
+            .label_style(("sans-serif", LABEL_FONT_PX))
+            .axis_desc_style(("sans-serif", LABEL_FONT_PX + 1))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
         for (k, series) in self.series.iter().enumerate() {
@@ -156,18 +171,22 @@ impl Figure {
                     )?,
                 ),
             };
-            if let Some(anno) = drawn {
-                anno.label(series.name.as_str()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
-                });
+            if let (Some(_), Some(legend)) = (drawn, &legend_area) {
+                // One entry per series in the legend column, beside the plotting area.
+                let y = 24 + 20 * k as i32;
+                match series.mark {
+                    Mark::Line => legend.draw(&PathElement::new(
+                        vec![(6, y), (26, y)],
+                        color.stroke_width(2),
+                    ))?,
+                    Mark::Points => legend.draw(&Circle::new((16, y), 3, color.filled()))?,
+                }
+                legend.draw(&Text::new(
+                    series.name.clone(),
+                    (32, y - LABEL_FONT_PX as i32 / 2),
+                    ("sans-serif", LABEL_FONT_PX).into_font().color(&BLACK),
+                ))?;
             }
-        }
-        if self.series.len() > 1 {
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()?;
         }
         Ok(())
     }
@@ -247,6 +266,18 @@ fn thin(points: &[(f64, f64)], x_range: &std::ops::Range<f64>, columns: usize) -
     out
 }
 
+/// A tick label: at most 4 significant decimals, no trailing zeros, no `-0` (ticks like `2000.0`
+/// and `-0.0` read as noise).
+fn tick(v: f64) -> String {
+    let text = if v.abs() >= 1e5 || (v != 0.0 && v.abs() < 1e-3) {
+        format!("{v:.2e}")
+    } else {
+        let s = format!("{v:.4}");
+        s.trim_end_matches('0').trim_end_matches('.').to_owned()
+    };
+    if text == "-0" { "0".to_owned() } else { text }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -263,6 +294,21 @@ mod tests {
         assert!(svg.starts_with("<svg"), "{}", &svg[..40]);
         assert!(svg.contains("time, s") && svg.contains("value, nT") && svg.contains("sin"));
         assert!(svg.contains("<polyline") || svg.contains("<path"));
+        // The legend entries sit right of the plotting area, never over the data.
+        for name in ["sin", "dots"] {
+            let x = svg
+                .split("<text")
+                .skip(1)
+                .find(|t| {
+                    let content = t.split('>').nth(1).and_then(|c| c.split('<').next());
+                    content.map(str::trim) == Some(name)
+                })
+                .and_then(|t| t.split("x=\"").nth(1))
+                .and_then(|r| r.split('"').next())
+                .and_then(|v| v.parse::<f64>().ok())
+                .unwrap_or_else(|| panic!("no legend entry {name}: {svg}"));
+            assert!(x >= f64::from(WIDTH_PX - LEGEND_PX), "{name} at x = {x}");
+        }
     }
 
     #[test]
@@ -292,6 +338,16 @@ mod tests {
             .filter(|y| *y < 5.0)
             .fold(f64::MIN, f64::max);
         assert!((max - 1.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn ticks_read_as_numbers() {
+        assert_eq!(tick(2000.0), "2000");
+        assert_eq!(tick(-0.0), "0");
+        assert_eq!(tick(-0.00001), "-1.00e-5");
+        assert_eq!(tick(0.25), "0.25");
+        assert_eq!(tick(-1.5), "-1.5");
+        assert_eq!(tick(123_456.0), "1.23e5");
     }
 
     #[test]
