@@ -92,7 +92,7 @@ pub struct Report {
 const CSS: &str = "body{font-family:sans-serif;margin:2em auto;max-width:960px;color:#222}\
 h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
 table{border-collapse:collapse;margin:.8em 0;font-size:.9em}td,th{border:1px solid #bbb;padding:.25em .6em;text-align:right}\
-th{background:#eee}td:first-child,th:first-child{text-align:left}figure{margin:1em 0}figcaption{font-size:.9em;color:#555}\
+th{background:#eee}td:first-child,th:first-child{text-align:left}figure{margin:1em 0}figcaption{font-weight:bold;margin-bottom:.3em}\
 .pass{color:#1a7f37;font-weight:bold}.fail{color:#c62828;font-weight:bold}\
 .not-judged{color:#6e6e6e;font-weight:bold}.insufficient-data{color:#b35c00;font-weight:bold}nav a{margin-right:1em}";
 
@@ -184,7 +184,7 @@ fn render_block(h: &mut String, block: &Block) -> Result<()> {
             let svg = f.to_svg()?;
             let _ = writeln!(
                 h,
-                "<figure id=\"{}\">\n{svg}\n<figcaption>{}</figcaption>\n</figure>",
+                "<figure id=\"{}\">\n<figcaption>{}</figcaption>\n{svg}\n</figure>",
                 escape(&f.id),
                 escape(&f.title)
             );
@@ -231,6 +231,8 @@ mod tests {
         assert!(html.starts_with("<!DOCTYPE html>"));
         assert!(html.contains("Magnetometer &lt;raw&gt;") && html.contains("a &amp; b"));
         assert!(html.contains("<figure id=\"fig-mag\">") && html.contains("<svg"));
+        // the caption above its figure, not below it where it reads as the next one's title
+        assert!(html.find("<figcaption>").unwrap() < html.find("<svg").unwrap());
         // Nothing that a browser would fetch: no scripts, no external sources, links or imports
         // (the SVG namespace URI is a name, not a fetch).
         for fetch in ["<script", "src=", "href=\"http", "@import", "url("] {
