@@ -27,11 +27,14 @@ pub fn lines(sc: &Spacecraft) -> Vec<String> {
             "inertia: principal moments {:.5}, {:.5}, {:.5} kg m^2",
             moments[0], moments[1], moments[2]
         ),
-        format!(
-            "magnet: {:.3} A m^2 along {}",
-            sc.magnet_dipole_body_a_m2.norm(),
-            v(&sc.magnet_dipole_body_a_m2.normalize())
-        ),
+        match sc.magnet_dipole_body_a_m2.try_normalize(0.0) {
+            Some(axis) => format!(
+                "magnet: {:.3} A m^2 along {}",
+                sc.magnet_dipole_body_a_m2.norm(),
+                v(&axis)
+            ),
+            None => "magnet: none (dipole 0 A m^2)".to_owned(),
+        },
     ];
     if let Some(rod) = sc.rods.first() {
         out.push(format!(
@@ -117,4 +120,21 @@ pub fn lines(sc: &Spacecraft) -> Vec<String> {
         )
     ));
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::lines;
+    use crate::spacecraft::Spacecraft;
+
+    #[test]
+    fn a_spacecraft_without_a_magnet_reads_without_nan() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/tns0-2/spacecraft.toml");
+        let mut sc = Spacecraft::read_toml(&path).unwrap();
+        sc.magnet_dipole_body_a_m2 = nalgebra::Vector3::zeros();
+        let text = lines(&sc).join("\n");
+        assert!(text.contains("magnet: none (dipole 0 A m^2)"), "{text}");
+        assert!(!text.contains("NaN"), "{text}");
+    }
 }
