@@ -221,7 +221,7 @@ fn steady_report_renders_in_a_browser() {
     );
     let report = dir.path().join("out/report.html");
     common::browser::check_html_valid(&report);
-    common::browser::check_in_browser(&report, &common::browser::PASS_FIGURES);
+    common::browser::check_pass_report_in_browser(&report, &common::browser::PASS_FIGURES);
 }
 
 /// Runs `calibrate` on a broken input and expects exit code 2, `needle` in the message, and nothing in

@@ -42,6 +42,17 @@ fn report_renders_in_chromium_and_validates() {
     std::fs::write(&path, html).unwrap();
     common::browser::check_html_valid(&path);
     common::browser::check_in_browser(&path, &["fig-0", "fig-1", "fig-2"]);
+    // The layout check can fail: a legend moved over the data is found.
+    let moved = std::fs::read_to_string(&path).unwrap().replace(
+        "<g class=\"legend\"",
+        "<g class=\"legend\" transform=\"translate(-500 40)\"",
+    );
+    std::fs::write(&path, moved).unwrap();
+    let findings = common::browser::layout_findings(&path);
+    assert!(
+        findings.contains("fig-1: legend entry over the plotting area: x"),
+        "{findings}"
+    );
 }
 
 #[test]
@@ -97,5 +108,5 @@ fn pass_report_with_the_damping_trend_renders_in_chromium_and_validates() {
     common::browser::check_html_valid(&report);
     let mut figures = common::browser::PASS_FIGURES.to_vec();
     figures.push("fig-damping");
-    common::browser::check_in_browser(&report, &figures);
+    common::browser::check_pass_report_in_browser(&report, &figures);
 }

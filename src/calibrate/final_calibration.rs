@@ -37,6 +37,7 @@ mod nullable {
 
 use super::magnetometer::MagnetometerCalibration;
 use super::optical::OpticalCalibration;
+use crate::sensors::magnetometer::SensingAxes;
 
 /// Which estimate the magnetometer calibration is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -75,6 +76,40 @@ impl FinalMagnetometer {
     /// C as a matrix.
     pub fn correction(&self) -> Matrix3<f64> {
         Matrix3::from_fn(|r, k| self.correction[r][k])
+    }
+
+    /// The sensing axes of `C^-1` (scale factors and non-orthogonality), each with its 1-sigma
+    /// propagated to first order from C's element sigmas, the elements taken as independent (their
+    /// covariance is not kept); `None` for a singular C.
+    pub fn sensing_axes(&self) -> Option<(SensingAxes, SensingAxes)> {
+        let c = self.correction();
+        let of = |c: &Matrix3<f64>| c.try_inverse().map(|m| SensingAxes::of(&m));
+        let value = of(&c)?;
+        let (mut scale_var, mut angle_var) = ([0.0; 3], [0.0; 3]);
+        for (r, k) in (0..3).flat_map(|r| (0..3).map(move |k| (r, k))) {
+            let sigma = self.correction_sigma[r][k];
+            if !(sigma.is_finite() && sigma > 0.0) {
+                continue;
+            }
+            let step = |sign: f64| {
+                let mut d = c;
+                d[(r, k)] += sign * sigma;
+                of(&d)
+            };
+            let (Some(up), Some(down)) = (step(1.0), step(-1.0)) else {
+                return None;
+            };
+            for i in 0..3 {
+                scale_var[i] += (0.5 * (up.scale[i] - down.scale[i])).powi(2);
+                angle_var[i] +=
+                    (0.5 * (up.nonorthogonality_rad[i] - down.nonorthogonality_rad[i])).powi(2);
+            }
+        }
+        let sigma = SensingAxes {
+            scale: scale_var.map(f64::sqrt),
+            nonorthogonality_rad: angle_var.map(f64::sqrt),
+        };
+        Some((value, sigma))
     }
 }
 
@@ -217,6 +252,40 @@ impl FinalMagnetometer {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_sensing_axes_and_their_sigma_follow_from_c() {
+        let mut m = FinalMagnetometer {
+            source: CalibrationSource::Joint,
+            bias_nt: [0.0; 3],
+            bias_sigma_nt: [0.0; 3],
+            correction: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            correction_sigma: [[0.0; 3]; 3],
+            matrix: [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        let (axes, sigma) = m.sensing_axes().unwrap();
+        let near = |a: [f64; 3], b: f64| a.iter().all(|x| (x - b).abs() < 1e-15);
+        assert!(near(axes.scale, 1.0) && near(axes.nonorthogonality_rad, 0.0));
+        assert!(near(sigma.scale, 0.0) && near(sigma.nonorthogonality_rad, 0.0));
+        // C = I with sigma 1e-4 on C_00: the x scale 1 / C_00 has sigma 1e-4; C_01 tilts the x
+        // axis towards y by -C_01 rad (M = C^-1 to first order is I - dC).
+        m.correction_sigma[0][0] = 1e-4;
+        m.correction_sigma[0][1] = 2e-4;
+        let (_, sigma) = m.sensing_axes().unwrap();
+        assert!((sigma.scale[0] - 1e-4).abs() < 1e-10, "{:?}", sigma.scale);
+        assert!(sigma.scale[1].abs() < 1e-10 && sigma.scale[2].abs() < 1e-10);
+        assert!(
+            (sigma.nonorthogonality_rad[0] - 2e-4).abs() < 1e-9,
+            "{:?}",
+            sigma
+        );
+        assert!(
+            sigma.nonorthogonality_rad[1].abs() < 1e-9
+                && sigma.nonorthogonality_rad[2].abs() < 1e-9
+        );
+        m.correction = [[0.0; 3]; 3];
+        assert!(m.sensing_axes().is_none(), "a singular C");
+    }
 
     #[test]
     fn a_calibration_with_figures_that_are_not_finite_reads_back() {

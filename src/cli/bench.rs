@@ -1,6 +1,7 @@
 //! `calval bench`: `calibrate` end to end on simulated steady passes of growing length, each in a
 //! child process so that its time and peak memory are its own; shows how the cost grows with the
-//! pass length (the figures in docs/benchmarks.md come from here).
+//! pass length, and where the time of each pass goes, stage by stage (the figures in
+//! docs/benchmarks.md come from here).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -60,6 +61,7 @@ fn child(telemetry: &Path) -> Result<Outcome, CliError> {
         peak_rss_kb().unwrap_or(0),
         o.attitude.status.name()
     );
+    println!("{}", o.timings.words());
     Ok(Outcome::Success)
 }
 
@@ -104,7 +106,9 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
             .arg(dir.join("telemetry.csv"))
             .output()?;
         let text = String::from_utf8_lossy(&out.stdout);
-        let f: Vec<&str> = text.split_whitespace().collect();
+        let mut lines = text.lines();
+        let f: Vec<&str> = lines.next().unwrap_or("").split_whitespace().collect();
+        let stages = lines.next().unwrap_or("");
         if !out.status.success() || f.len() < 4 {
             return Err(CliError(format!(
                 "bench pass of {duration_s} s failed: {}",
@@ -123,6 +127,7 @@ pub fn run_bench(args: &BenchArgs) -> Result<Outcome, CliError> {
             kb / 1024.0,
             f[3]
         );
+        println!("  stages, {stages}");
         let _ = std::fs::remove_dir_all(&dir);
     }
     let _ = std::fs::remove_dir_all(&tmp);

@@ -99,6 +99,7 @@ fn run_pass(inputs: &PipelineInputs) -> Result<Option<PassOutcome>, CliError> {
         outcome.history_file.display()
     );
     eprintln!("calval: prior: {}", prior_words(&outcome, inputs));
+    eprintln!("calval: time, {}", outcome.timings.words());
     Ok(Some(outcome))
 }
 

@@ -101,17 +101,23 @@ pub fn mag_series(ctx: &PassContext, r: &MagResiduals) -> MagnetometerSeries {
         direction_deg: ResidualSeries::new(),
         magnitude_nt: ResidualSeries::new(),
     };
-    for k in 0..r.direction_deg.len() {
+    for (k, t) in ctx
+        .offsets_s()
+        .into_iter()
+        .enumerate()
+        .take(r.direction_deg.len())
+    {
         let b_norm = r.b_pred_body_nt[k].norm();
         let d = spread::mag_direction_rad(noise, b_norm);
-        out.direction_deg.push(
+        out.direction_deg.push_at(
+            t,
             r.direction_deg[k],
             d.independent.to_degrees(),
             d.common.to_degrees(),
         );
         let m = spread::mag_magnitude_nt(noise);
         out.magnitude_nt
-            .push(r.magnitude_nt[k], m.independent, m.common);
+            .push_at(t, r.magnitude_nt[k], m.independent, m.common);
     }
     out
 }

@@ -2,9 +2,11 @@
 //! every telemetry time, loaded once.
 
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 use sha2::{Digest, Sha256};
 
+use super::timing::{Stage, StageTimes};
 use super::{PipelineError, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
 use crate::geomag::IgrfModel;
@@ -71,6 +73,8 @@ pub struct PassContext {
     pub tle_warning: Option<String>,
     /// The input files with their hashes.
     pub inputs: Vec<InputFile>,
+    /// How long reading, screening and sampling the environment took.
+    pub load_times: StageTimes,
 }
 
 /// The TLE file of a pass: `given` (a `--tle` argument) when present, else the spacecraft file's
@@ -147,6 +151,8 @@ impl PassContext {
         inputs.extend(tle.map(|t| InputPath::new("--tle", t)));
         inputs.extend(options.extra_inputs.iter().cloned());
         paths::check(&inputs, &options.outputs)?;
+        let mut load_times = StageTimes::default();
+        let clock = Instant::now();
         let sc = Spacecraft::read_toml(spacecraft)?;
         let (tle_path, file) = read_tle(tle, &sc, spacecraft)?;
         if tle.is_none() {
@@ -169,7 +175,11 @@ impl PassContext {
             path: telemetry,
             lines: &read_report.lines,
         };
+        load_times.add(Stage::Read, clock.elapsed().as_secs_f64());
+        let clock = Instant::now();
         let mask = screen::screen(&raw, &sc, &column_names(&sc), &source)?;
+        load_times.add(Stage::Screening, clock.elapsed().as_secs_f64());
+        let clock = Instant::now();
         let t = mask.apply(&raw);
         let first = *t.times.first().ok_or_else(|| PipelineError::Input {
             path: telemetry.to_owned(),
@@ -198,11 +208,14 @@ impl PassContext {
                     source: Box::new(source),
                 })?
         };
+        load_times.add(Stage::Environment, clock.elapsed().as_secs_f64());
+        let clock = Instant::now();
         let inputs = vec![
             InputFile::hash(spacecraft)?,
             InputFile::hash(telemetry)?,
             InputFile::hash(&tle)?,
         ];
+        load_times.add(Stage::Read, clock.elapsed().as_secs_f64());
         Ok(Self {
             spacecraft: sc,
             spacecraft_path: spacecraft.to_owned(),
@@ -218,6 +231,7 @@ impl PassContext {
             tle_line,
             tle_warning,
             inputs,
+            load_times,
         })
     }
 

@@ -40,7 +40,9 @@ mod optical;
 mod rejection;
 mod report;
 mod report_calibration;
+mod report_residuals;
 mod sun_term;
+pub mod timing;
 mod validation;
 
 use std::path::{Path, PathBuf};
@@ -56,6 +58,7 @@ pub use magnetometer::{
 };
 pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
+pub use timing::{Stage, StageTimes};
 pub use validation::Validation;
 
 use crate::attitude::AttitudeFit;
@@ -297,6 +300,8 @@ pub struct PassOutcome {
     pub optical_residuals: optical::OpticalResiduals,
     /// Validation.
     pub validation: Validation,
+    /// The residual series the validation judged, with their expected spread.
+    pub series: crate::validate::sensor_checks::PassSeries,
     /// The history folder: `--history-dir`, else `history/` beside the spacecraft file.
     pub history_dir: PathBuf,
     /// Where the calibration went in the history.
@@ -307,11 +312,14 @@ pub struct PassOutcome {
     pub prior: Option<PathBuf>,
     /// A prior the pass contradicts and did not use: its file and why.
     pub prior_rejected: Option<(PathBuf, String)>,
+    /// How long each stage took (in `result.json`: up to the report; here: the writing too).
+    pub timings: StageTimes,
 }
 
 /// Runs a pass end to end and writes its outputs: all of them or none (see [`write_pass`]).
 pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassOutcome> {
     progress.step("checking paths, reading inputs and sampling orbit, field and Sun");
+    let mut clock = timing::Clock::new(progress);
     let history_dir = inputs
         .history_dir
         .clone()
@@ -334,7 +342,10 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         inputs.tle.as_deref(),
         &options,
     )?;
+    clock.add(&ctx.load_times);
+    clock.start(Stage::Screening);
     let mut quality = quality::check(&ctx.raw_telemetry, &column_names(&ctx.spacecraft));
+    clock.stop();
     if no_magnetometer::too_few(&ctx) {
         return Err(no_magnetometer::judge(&ctx, quality, inputs, &history_dir)?);
     }
@@ -343,7 +354,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .prior
         .clone()
         .or_else(|| latest_before(&history_dir, &start));
-    progress.step("magnetometer calibration");
+    clock.start(Stage::MagnetometerCalibration);
     let candidate = candidate
         .map(|path| read_prior(&path).map(|prior| (path, prior)))
         .transpose()?;
@@ -354,16 +365,17 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
             .push(format!("prior {} not used: {reason}", path.display()));
     }
     let (prior_path, prior) = (prior_choice.path.clone(), prior_choice.prior.clone());
-    progress.step("attitude reconstruction");
+    clock.start(Stage::AttitudeFit);
     let excluded_before_fit = ctx.mask.count();
     let pass_fit = attitude_fit::fit_pass(&mut ctx, &magcal, &inputs.fit)?;
     if ctx.mask.count() > excluded_before_fit {
+        clock.start(Stage::MagnetometerCalibration);
         // The fit's rejections are left out of the magnitude-only calibration too.
         magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     }
-    progress.step("optical calibration");
+    clock.start(Stage::Optical);
     let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
-    progress.step("attitude reconstruction with the Sun term");
+    clock.start(Stage::SunTerm);
     // Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
     // on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
     // every sample, which the fit cannot average out (issue 12). The first round gives the attitude
@@ -372,20 +384,17 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     // first's fit.
     let (mut refined, mut sun_term) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
     if let Some(fit) = &refined {
-        progress.step("optical calibration with the refined attitude");
         (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
-        progress.step("attitude reconstruction with the Sun term, second round");
         let (again, report) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
         if let Some(fit) = &again {
-            progress.step("optical calibration with the refined attitude");
             (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
             (refined, sun_term) = (again, report);
         }
     }
     let attitude = refined.unwrap_or(pass_fit.fit);
-    progress.step("validation");
+    clock.start(Stage::Validation);
     let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
-    let (validation, calibration) = validation::validate_pass(
+    let (validation, calibration, series) = validation::validate_pass(
         &ctx,
         &attitude,
         &magcal,
@@ -408,9 +417,10 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
             .filter(|c| c.sensor == "magnetometer")
             .all(|c| c.verdict == Verdict::Pass),
     );
+    clock.start(Stage::Damping);
     let history_file = history::next_name(&history_dir, &start);
     let damping = damping::trend(&ctx.spacecraft, &history_dir, Some((&history_file, &doc)));
-    let outcome = PassOutcome {
+    let mut outcome = PassOutcome {
         ctx,
         quality,
         magnetometer: magcal,
@@ -421,28 +431,45 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         optical,
         optical_residuals,
         validation,
+        series,
         history_dir,
         history_file,
         damping,
         prior: prior_path,
         prior_rejected: prior_choice.rejected,
+        timings: StageTimes::default(),
     };
-    progress.step("writing outputs and report");
-    write_pass(&outcome, inputs, &doc)?;
+    write_pass(&mut outcome, inputs, &doc, &mut clock)?;
+    clock.stop();
+    outcome.timings = clock.times();
     Ok(outcome)
 }
 
 /// Writes the outputs of a pass, all or nothing: every file is written into a staging folder, then
 /// moved into the output folder; the history document comes last, and when it cannot be written
 /// the move is undone, so a failed run leaves no new file in the output folder or the history.
-fn write_pass(o: &PassOutcome, inputs: &PipelineInputs, doc: &CalibrationDocument) -> Result<()> {
-    let json = result_json(o, inputs);
+///
+/// The stage times in `result.json` (and the report's) are those up to the drawing of the report,
+/// which is the last stage timed in them: writing comes after.
+fn write_pass(
+    o: &mut PassOutcome,
+    inputs: &PipelineInputs,
+    doc: &CalibrationDocument,
+    clock: &mut timing::Clock<'_>,
+) -> Result<()> {
+    clock.start(Stage::Report);
+    // The report shows the times up to its own start; result.json, its own too.
+    o.timings = clock.times();
     let html = report::build(o)
         .to_html()
         .map_err(|e| PipelineError::Step {
             step: "report",
             reason: e.to_string(),
         })?;
+    clock.stop();
+    o.timings = clock.times();
+    clock.start(Stage::Write);
+    let json = result_json(o, inputs);
     let start = o.ctx.telemetry.times[0].to_iso8601_ms();
     let aem = attitude_output::aem(
         &o.attitude,
@@ -592,6 +619,10 @@ fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
         "sun_direction": { "observations": o.optical.sun_direction.observations.len() },
         "validation": o.validation,
         "history_file": o.history_file.display().to_string(),
+        "timings": {
+            "total_s": o.timings.total_s(),
+            "stages": o.timings.stages,
+        },
     });
     result_document(&o.ctx, rest)
 }

@@ -12,7 +12,7 @@ use crate::io::staging::Staging;
 use crate::report::{Block, Report, Section};
 use crate::validate::Check;
 use crate::validate::quality::DataQuality;
-use crate::validate::sensor_checks::{MIN_VALID_SAMPLES, false_alarm_probability};
+use crate::validate::sensor_checks::{MIN_VALID_SAMPLES, false_alarm_probability, metric};
 
 /// Valid magnetometer readings (all three axes present after the screening) of the pass.
 pub(super) fn valid_readings(ctx: &PassContext) -> usize {
@@ -32,22 +32,18 @@ pub(super) fn too_few(ctx: &PassContext) -> bool {
 fn checks(ctx: &PassContext) -> Vec<Check> {
     let sc = &ctx.spacecraft;
     let mut out = vec![
-        Check::insufficient("magnetometer", "direction residual", "deg"),
-        Check::insufficient("magnetometer", "magnitude residual", "nT"),
+        Check::insufficient("magnetometer", metric::MAG_DIRECTION, "deg"),
+        Check::insufficient("magnetometer", metric::MAG_MAGNITUDE, "nT"),
         Check::not_judged("attitude", "fit status, reduced chi2", ""),
     ];
     for pd in &sc.photodiodes {
-        out.push(Check::not_judged(
-            &pd.name,
-            "output residual with albedo model",
-            "counts",
-        ));
+        out.push(Check::not_judged(&pd.name, metric::PHOTODIODE, "counts"));
     }
     if sc.uv.is_some() {
-        out.push(Check::not_judged("uv", "Sun angle residual", "deg"));
+        out.push(Check::not_judged("uv", metric::UV_ANGLE, "deg"));
     }
     if sc.ir.is_some() {
-        out.push(Check::not_judged("ir", "crossing timing residual", "s"));
+        out.push(Check::not_judged("ir", metric::IR_TIMING, "s"));
     }
     out
 }

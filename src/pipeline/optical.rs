@@ -170,6 +170,7 @@ pub fn series(
         .map(|s| spread::attitude_axis_sigma_rad(s.sigma_deg))
         .collect();
     let valid = |values: &mut dyn Iterator<Item = Option<f64>>| values.flatten().count();
+    let t = ctx.offsets_s();
     let photodiodes = sc
         .photodiodes
         .iter()
@@ -200,8 +201,9 @@ pub fn series(
                     ..terms
                 });
                 out.counts
-                    .push(m - r.pd_predicted[p][k], s.independent, s.common);
-                out.counts_no_albedo.push(
+                    .push_at(t[k], m - r.pd_predicted[p][k], s.independent, s.common);
+                out.counts_no_albedo.push_at(
+                    t[k],
                     m - r.pd_predicted_no_albedo[p][k],
                     s.independent,
                     s.common,
@@ -223,7 +225,12 @@ pub fn series(
                         q.to_radians(),
                         attitude_rad[k],
                     );
-                    angle_deg.push(m - q, s.independent.to_degrees(), s.common.to_degrees());
+                    angle_deg.push_at(
+                        t[k],
+                        m - q,
+                        s.independent.to_degrees(),
+                        s.common.to_degrees(),
+                    );
                 }
             }
             Some(UvSeries {
@@ -278,7 +285,12 @@ fn ir_timing_series(
         let height = spread::limb_height_rad(ctx.env[k].orbit.r_teme_km.norm(), horizon_km);
         let rate_rad_s = rates[k].to_radians();
         let s = spread::ir_timing_s(period_s, rate_rad_s, attitude_rad[k], height);
-        out.residual_s.push(residual, s.independent, s.common);
+        out.residual_s.push_at(
+            t.seconds_since(&ctx.telemetry.times[0]),
+            residual,
+            s.independent,
+            s.common,
+        );
         if s.common.is_finite() {
             attitude_s.push(attitude_rad[k] / rate_rad_s);
             match c.kind {

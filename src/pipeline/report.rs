@@ -1,7 +1,7 @@
 //! The pass report: the paper's figures and more, with every estimate, verdict and provenance.
 
 use super::PassOutcome;
-use crate::report::{Block, Figure, Report, Section, Series};
+use crate::report::{Block, Figure, Report, Section, Series, TimeAxis};
 
 pub(super) fn fmt(x: f64, decimals: usize) -> String {
     if x.is_finite() {
@@ -27,6 +27,7 @@ fn opt_series(name: &str, t: &[f64], y: impl Iterator<Item = Option<f64>>) -> Se
 /// Builds the report of a pass.
 pub fn build(o: &PassOutcome) -> Report {
     let t = o.ctx.offsets_s();
+    let axis = time_axis(o, &t);
     let mut report = Report::new(&format!(
         "calval: {} pass of {}",
         o.ctx.spacecraft.name, o.ctx.telemetry.times[0]
@@ -36,12 +37,52 @@ pub fn build(o: &PassOutcome) -> Report {
         .sections
         .push(super::report_calibration::calibration(o));
     report.sections.push(summary(o));
-    report.sections.push(magnetometer(o, &t));
-    report.sections.push(attitude(o, &t));
-    report.sections.push(optical(o, &t));
+    report.sections.push(magnetometer(o, &t, &axis));
+    report.sections.push(attitude(o, &t, &axis));
+    report.sections.push(optical(o, &t, &axis));
+    report
+        .sections
+        .push(super::report_residuals::section(o, &axis));
     report.sections.push(super::damping::section(&o.damping));
     report.sections.push(provenance(o));
     report
+}
+
+/// The pass's time axis: UTC over the whole pass, eclipses shaded.
+fn time_axis(o: &PassOutcome, t: &[f64]) -> TimeAxis {
+    let illum: Vec<f64> = o.ctx.env.iter().map(|e| e.illum).collect();
+    TimeAxis {
+        start: o.ctx.telemetry.times[0],
+        span_s: t.last().copied().unwrap_or(0.0),
+        shaded_s: eclipses(t, &illum, o.quality.median_step_s),
+        shade_name: "eclipse (umbra, penumbra)".into(),
+    }
+}
+
+/// The stretches where the Sun is not fully visible (`illum < 1`), s: runs of such samples, each
+/// widened by half a step, broken where the telemetry has a gap (a step over 3 median steps).
+fn eclipses(t: &[f64], illum: &[f64], step_s: f64) -> Vec<(f64, f64)> {
+    const FULL_SUN: f64 = 1.0 - 1e-9;
+    let half = if step_s.is_finite() {
+        0.5 * step_s
+    } else {
+        0.0
+    };
+    let mut out: Vec<(f64, f64)> = vec![];
+    let mut open: Option<(f64, f64)> = None;
+    for (k, (&tk, &f)) in t.iter().zip(illum).enumerate() {
+        let joined = k > 0 && tk - t[k - 1] <= 3.0 * step_s;
+        match (f < FULL_SUN, open) {
+            (true, Some((a, _))) if joined => open = Some((a, tk + half)),
+            (true, _) => {
+                out.extend(open.take());
+                open = Some((tk - half, tk + half));
+            }
+            (false, _) => out.extend(open.take()),
+        }
+    }
+    out.extend(open);
+    out
 }
 
 fn summary(o: &PassOutcome) -> Section {
@@ -131,14 +172,14 @@ fn excluded_points(o: &PassOutcome, t: &[f64], columns: std::ops::Range<usize>) 
     Series::points("excluded", points)
 }
 
-fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
+fn magnetometer(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
     let mut s = Section::new("magnetometer", "Magnetometer");
     let tm = &o.ctx.raw_telemetry.mag_nt;
-    let raw = Figure::new(
+    let raw = Figure::over_time(
         "fig-mag-raw",
         "Raw magnetometer readings (sensing axes)",
-        "time since start, s",
         "B, nT",
+        axis,
     )
     .with(opt_series("x", t, tm.iter().map(|m| m[0])))
     .with(opt_series("y", t, tm.iter().map(|m| m[1])))
@@ -146,11 +187,11 @@ fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
     .with(excluded_points(o, t, 0..3));
     s.push(Block::Figure(raw));
     let r = &o.mag_residuals;
-    let magnitude = Figure::new(
+    let magnitude = Figure::over_time(
         "fig-mag-magnitude",
         "Calibrated field magnitude against IGRF-14 at the SGP4 position",
-        "time since start, s",
         "|B|, nT",
+        axis,
     )
     .with(series(
         "calibrated",
@@ -226,14 +267,14 @@ fn magnetometer(o: &PassOutcome, t: &[f64]) -> Section {
     s
 }
 
-fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
+fn attitude(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
     let mut s = Section::new("attitude", "Attitude");
     let r = &o.mag_residuals;
-    let mut dir = Figure::new(
+    let mut dir = Figure::over_time(
         "fig-field-direction",
         "Measured (calibrated) against predicted field direction, body axes",
-        "time since start, s",
         "unit vector component",
+        axis,
     );
     for (a, axis) in ["x", "y", "z"].iter().enumerate() {
         dir = dir
@@ -250,20 +291,20 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
     }
     s.push(Block::Figure(dir));
     s.push(Block::Figure(
-        Figure::new(
+        Figure::over_time(
             "fig-direction-residual",
             "Field direction residual",
-            "time since start, s",
             "angle, deg",
+            axis,
         )
         .with(series("residual", t, r.direction_deg.iter().copied())),
     ));
     let h = &o.attitude.history;
-    let mut quat = Figure::new(
+    let mut quat = Figure::over_time(
         "fig-quaternion",
         "Quaternion orbital to body (q1, q2, q3, q0; scalar last; sign kept continuous)",
-        "time since start, s",
         "component",
+        axis,
     );
     let continuous = continuous_sign(h.iter().map(|s| s.q_orb_to_body));
     for (k, name) in ["q1", "q2", "q3", "q0"].iter().enumerate() {
@@ -271,19 +312,19 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
     }
     s.push(Block::Figure(quat));
     s.push(Block::Figure(
-        Figure::new(
+        Figure::over_time(
             "fig-attitude-sigma",
             "Attitude 1-sigma of the fit (root of the covariance's trace)",
-            "time since start, s",
             "1-sigma, deg",
+            axis,
         )
         .with(series("attitude 1-sigma", t, h.iter().map(|s| s.sigma_deg))),
     ));
-    let mut rates = Figure::new(
+    let mut rates = Figure::over_time(
         "fig-rates",
         "Body rate relative to the orbital frame, body axes",
-        "time since start, s",
         "rate, deg/s",
+        axis,
     );
     for (k, name) in ["x", "y", "z"].iter().enumerate() {
         rates = rates.with(series(name, t, h.iter().map(|s| s.w_rel_body_deg_s[k])));
@@ -294,11 +335,11 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
         .iter()
         .map(|b| b.angle(&nalgebra::Vector3::z()).to_degrees());
     s.push(Block::Figure(
-        Figure::new(
+        Figure::over_time(
             "fig-z-field",
             "Angle between body Z (the magnet) and the local field",
-            "time since start, s",
             "angle, deg",
+            axis,
         )
         .with(series("Z to B", t, z_field)),
     ));
@@ -416,16 +457,16 @@ fn attitude(o: &PassOutcome, t: &[f64]) -> Section {
     s
 }
 
-fn optical(o: &PassOutcome, t: &[f64]) -> Section {
+fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
     let mut s = Section::new("optical", "Sun and horizon sensors");
     let tel = &o.ctx.raw_telemetry;
     let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
     let r = &o.optical_residuals;
-    let mut pd = Figure::new(
+    let mut pd = Figure::over_time(
         "fig-photodiodes-raw",
         "Raw photodiode outputs",
-        "time since start, s",
         "counts",
+        axis,
     );
     for (k, name) in o.ctx.spacecraft.columns.photodiodes.iter().enumerate() {
         pd = pd.with(opt_series(
@@ -439,14 +480,14 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
     let pd = pd.with(excluded_points(o, t, 3..3 + n_pd));
     s.push(Block::Figure(pd));
     for (k, c) in o.optical.photodiodes.iter().enumerate() {
-        let fig = Figure::new(
+        let fig = Figure::over_time(
             &format!("fig-pd-{}", c.name),
             &format!(
                 "Photodiode {}: measured against predicted, with and without the albedo model",
                 c.name
             ),
-            "time since start, s",
             "counts",
+            axis,
         )
         .with(opt_series(
             "measured",
@@ -507,28 +548,23 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
         rows,
     });
     s.push(Block::Figure(
-        Figure::new(
-            "fig-uv-raw",
-            "Raw UV sensor output",
-            "time since start, s",
-            "counts",
-        )
-        .with(opt_series("uv", t, tel.uv.iter().copied()))
-        .with(excluded_points(o, t, 3 + n_pd..4 + n_pd)),
+        Figure::over_time("fig-uv-raw", "Raw UV sensor output", "counts", axis)
+            .with(opt_series("uv", t, tel.uv.iter().copied()))
+            .with(excluded_points(o, t, 3 + n_pd..4 + n_pd)),
     ));
     if let Some(u) = &o.optical.uv {
-        let fig = Figure::new(
+        let fig = Figure::over_time(
             "fig-uv-angle",
             "UV Sun incidence angle: measured against predicted by the attitude",
-            "time since start, s",
             "angle, deg",
+            axis,
         )
         .with(series("measured", t, r.uv_angle_deg.iter().map(|a| a.0)))
         .with(series("predicted", t, r.uv_angle_deg.iter().map(|a| a.1)));
         s.push(Block::Figure(fig));
         s.push(Block::Text(format!("UV: I0 {} +- {} counts, dark {} +- {} counts, angle residual rms {} deg (max {}) over {} samples.", fmt(u.i0, 1), fmt(u.i0_sigma, 1), fmt(u.dark, 2), fmt(u.dark_sigma, 2), fmt(u.angle_residual_rms_deg, 3), fmt(u.angle_residual_max_deg, 3), u.angle_samples)));
     }
-    s.push(Block::Figure(ir_figure(o, t)));
+    s.push(Block::Figure(ir_figure(o, t, axis)));
     if let Some(ir) = &o.optical.ir {
         s.push(Block::Text(format!(
             "IR: {} crossings detected, {} predicted ({} in data gaps), {} matched, {} missed, {} false; timing residual rms {} s, max {} s; {} matched in eclipse.",
@@ -536,11 +572,11 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
         )));
     }
     s.push(Block::Figure(
-        Figure::new(
+        Figure::over_time(
             "fig-illumination",
             "Illuminated fraction of the Sun (conical shadow)",
-            "time since start, s",
             "fraction",
+            axis,
         )
         .with(series("illum", t, o.ctx.env.iter().map(|e| e.illum))),
     ));
@@ -548,14 +584,14 @@ fn optical(o: &PassOutcome, t: &[f64]) -> Section {
 }
 
 /// The raw IR output with the detected and the predicted limb crossings marked at the two levels.
-fn ir_figure(o: &PassOutcome, t: &[f64]) -> Figure {
+fn ir_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
     let tel = &o.ctx.raw_telemetry;
     let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
-    let mut fig = Figure::new(
+    let mut fig = Figure::over_time(
         "fig-ir-raw",
         "IR horizon sensor output with detected and predicted limb crossings",
-        "time since start, s",
         "counts",
+        axis,
     )
     .with(opt_series("ir", t, tel.ir.iter().copied()))
     .with(excluded_points(o, t, 4 + n_pd..5 + n_pd));
@@ -622,6 +658,10 @@ fn provenance(o: &PassOutcome) -> Section {
         "new calibration in the history".into(),
         o.history_file.display().to_string(),
     ]);
+    rows.push(vec![
+        "time per stage up to the report, s".into(),
+        o.timings.words(),
+    ]);
     s.push(Block::Table {
         header: vec!["input".into(), "SHA-256 / value".into()],
         rows,
@@ -644,7 +684,19 @@ fn continuous_sign(qs: impl Iterator<Item = [f64; 4]>) -> Vec<[f64; 4]> {
 
 #[cfg(test)]
 mod tests {
-    use super::continuous_sign;
+    use super::{continuous_sign, eclipses};
+
+    #[test]
+    fn eclipses_are_the_runs_without_full_sun_broken_at_gaps() {
+        let t: Vec<f64> = [0, 1, 2, 3, 4, 5, 6, 20, 21, 22].map(f64::from).to_vec();
+        let illum = [1.0, 0.5, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0];
+        assert_eq!(
+            eclipses(&t, &illum, 1.0),
+            vec![(0.5, 3.5), (5.5, 6.5), (19.5, 21.5)],
+            "a penumbra counts; the 14-s gap splits the second eclipse"
+        );
+        assert!(eclipses(&t, &[1.0; 10], 1.0).is_empty());
+    }
 
     #[test]
     fn a_sign_flip_of_the_quaternion_is_undone() {

@@ -5,6 +5,7 @@
 use super::PassOutcome;
 use crate::calibrate::final_calibration::{CalibrationSource, DetectorLevels};
 use crate::report::{Block, Section};
+use crate::sensors::magnetometer::SensingAxes;
 
 use super::report::{fmt, plus_minus};
 
@@ -82,6 +83,35 @@ pub(super) fn calibration(o: &PassOutcome) -> Section {
             })
             .collect(),
     });
+    if let Some((value, sigma)) = m.sensing_axes() {
+        let mut rows: Vec<Vec<String>> = (0..3)
+            .map(|i| {
+                vec![
+                    format!("scale factor {}", axes[i]),
+                    plus_minus(value.scale[i], sigma.scale[i], 5),
+                ]
+            })
+            .collect();
+        rows.extend(SensingAxes::PAIRS.iter().enumerate().map(|(k, &(i, j))| {
+            vec![
+                format!("non-orthogonality {}-{}, deg", axes[i], axes[j]),
+                plus_minus(
+                    value.nonorthogonality_rad[k].to_degrees(),
+                    sigma.nonorthogonality_rad[k].to_degrees(),
+                    3,
+                ),
+            ]
+        }));
+        s.push(Block::Text(
+            "Sensing axes (the rows of C^-1): scale factors, and each pair's departure from 90 deg; \
+             1-sigma to first order from the sigmas of C's elements, taken as independent."
+                .into(),
+        ));
+        s.push(Block::Table {
+            header: vec!["estimate".into(), "value +- 1-sigma".into()],
+            rows,
+        });
+    }
     let mut rows: Vec<Vec<String>> = c
         .photodiodes
         .iter()

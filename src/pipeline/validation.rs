@@ -76,7 +76,8 @@ pub(super) fn final_magnetometer(
     }
 }
 
-/// Validates a pass: its checks, the final calibration and its plausibility.
+/// Validates a pass: its checks, the final calibration and its plausibility, and the residual
+/// series judged.
 pub(super) fn validate_pass(
     ctx: &PassContext,
     fit: &AttitudeFit,
@@ -84,7 +85,7 @@ pub(super) fn validate_pass(
     optical_cal: &OpticalCalibration,
     optical_residuals: &OpticalResiduals,
     mag_residuals: &MagResiduals,
-) -> (Validation, FinalCalibration) {
+) -> (Validation, FinalCalibration, PassSeries) {
     let sc = &ctx.spacecraft;
     let (photodiodes, uv, ir) = optical::series(ctx, fit, optical_cal, optical_residuals);
     let series = PassSeries {
@@ -113,5 +114,5 @@ pub(super) fn validate_pass(
         }
     }
     let p = sensor_checks::false_alarm_probability(&sc.validation);
-    (verdicts(all, p), calibration)
+    (verdicts(all, p), calibration, series)
 }

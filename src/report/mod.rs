@@ -9,7 +9,7 @@ use thiserror::Error;
 
 use crate::validate::Verdict;
 
-pub use plot::{Figure, Mark, Series};
+pub use plot::{Figure, Mark, Series, TimeAxis};
 
 /// Errors of building a report.
 #[derive(Debug, Error)]
@@ -89,7 +89,7 @@ pub struct Report {
     pub sections: Vec<Section>,
 }
 
-const CSS: &str = "body{font-family:sans-serif;margin:2em auto;max-width:960px;color:#222}\
+const CSS: &str = "body{font-family:sans-serif;margin:2em auto;max-width:1060px;color:#222}\
 h1{font-size:1.6em}h2{font-size:1.25em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}\
 table{border-collapse:collapse;margin:.8em 0;font-size:.9em}td,th{border:1px solid #bbb;padding:.25em .6em;text-align:right}\
 th{background:#eee}td:first-child,th:first-child{text-align:left}figure{margin:1em 0}figcaption{font-weight:bold;margin-bottom:.3em}\

@@ -2,10 +2,20 @@
 //!
 //! Long series are thinned to the minimum and maximum of each horizontal pixel column, so a figure
 //! keeps the envelope of a 24-hour pass while its SVG stays small. Non-finite values break a line.
+//!
+//! Every figure has the same size and the same plotting-area width, with its legend in a column to
+//! the right (an SVG group of class `legend`, beside an invisible `rect` of class `plot-area` that
+//! marks the plotting area, so a browser test can check that no legend covers data). The figures of
+//! a pass share one [`TimeAxis`]: UTC tick labels at round times over the same span, aligned from
+//! one figure to the next, with the eclipses shaded.
 
+use std::fmt::Write as _;
+
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint, Ranged};
 use plotters::prelude::*;
 
-use super::{ReportError, Result};
+use super::{ReportError, Result, escape};
+use crate::time::Epoch;
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,6 +24,8 @@ pub enum Mark {
     Line,
     /// Small dots.
     Points,
+    /// A dashed polyline (bands and thresholds).
+    Dashed,
 }
 
 /// One named series of (x, y) points.
@@ -25,24 +37,102 @@ pub struct Series {
     pub points: Vec<(f64, f64)>,
     /// Line or points.
     pub mark: Mark,
+    /// Palette index of its colour (`None`: the series' position); two series with one index are
+    /// one legend entry (the upper and the lower line of a band).
+    pub color: Option<usize>,
 }
 
 impl Series {
     /// A line series.
     pub fn line(name: &str, points: Vec<(f64, f64)>) -> Self {
-        Self {
-            name: name.to_owned(),
-            points,
-            mark: Mark::Line,
-        }
+        Self::of(name, points, Mark::Line)
     }
 
     /// A point series.
     pub fn points(name: &str, points: Vec<(f64, f64)>) -> Self {
+        Self::of(name, points, Mark::Points)
+    }
+
+    /// A dashed line series.
+    pub fn dashed(name: &str, points: Vec<(f64, f64)>) -> Self {
+        Self::of(name, points, Mark::Dashed)
+    }
+
+    fn of(name: &str, points: Vec<(f64, f64)>, mark: Mark) -> Self {
         Self {
             name: name.to_owned(),
             points,
-            mark: Mark::Points,
+            mark,
+            color: None,
+        }
+    }
+
+    /// The series in palette colour `index`: a second series with the same index and name shares
+    /// its legend entry.
+    pub fn colored(mut self, index: usize) -> Self {
+        self.color = Some(index);
+        self
+    }
+}
+
+/// The time axis of a pass's figures: x is seconds since `start`, drawn over `0..span_s` with UTC
+/// labels at round times; the stretches of `shaded_s` are shaded.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimeAxis {
+    /// The pass's first sample.
+    pub start: Epoch,
+    /// Its span, s.
+    pub span_s: f64,
+    /// Stretches to shade, s since `start` (eclipses).
+    pub shaded_s: Vec<(f64, f64)>,
+    /// What the shading means, for the legend.
+    pub shade_name: String,
+}
+
+impl TimeAxis {
+    /// Tick positions (s since the start) at round UTC times, 4 to 10 of them, and their labels.
+    fn ticks(&self) -> Vec<(f64, String)> {
+        const STEPS_S: [f64; 19] = [
+            1.0, 2.0, 5.0, 10.0, 15.0, 30.0, 60.0, 120.0, 300.0, 600.0, 900.0, 1800.0, 3600.0,
+            7200.0, 10800.0, 21600.0, 43200.0, 86400.0, 172800.0,
+        ];
+        let span = self.span_s.max(1.0);
+        let step = STEPS_S
+            .iter()
+            .copied()
+            .find(|s| span / s <= 8.0)
+            .unwrap_or(span / 8.0);
+        let utc = self.start.as_naive_utc().and_utc();
+        let start_s = utc.timestamp() as f64 + f64::from(utc.timestamp_subsec_nanos()) * 1e-9;
+        let first = (start_s / step).ceil() * step - start_s;
+        let mut out = vec![];
+        let mut x = first;
+        while x <= span + 1e-9 {
+            let label = self
+                .start
+                .add_seconds(x)
+                .map(|e| e.to_iso8601_ms())
+                .unwrap_or_default();
+            let text = match () {
+                _ if label.len() < 19 => String::new(),
+                _ if self.span_s > 86400.0 => format!("{} {}", &label[5..10], &label[11..16]),
+                _ if step < 60.0 => label[11..19].to_owned(),
+                _ => label[11..16].to_owned(),
+            };
+            out.push((x, text));
+            x += step;
+        }
+        out
+    }
+
+    /// The x axis label: UTC and the day of the start.
+    fn label(&self) -> String {
+        let iso = self.start.to_iso8601_ms();
+        let day = iso.get(..10).unwrap_or("");
+        if self.span_s > 86400.0 {
+            format!("UTC (month-day hour:minute), from {day}")
+        } else {
+            format!("UTC on {day}")
         }
     }
 }
@@ -54,17 +144,20 @@ pub struct Figure {
     pub id: String,
     /// Caption.
     pub title: String,
-    /// X axis label with unit.
+    /// X axis label with unit (replaced by the time axis's, when there is one).
     pub x_label: String,
     /// Y axis label with unit.
     pub y_label: String,
     /// The series.
     pub series: Vec<Series>,
+    /// The pass's time axis, when x is time.
+    pub time_axis: Option<TimeAxis>,
 }
 
-const WIDTH_PX: u32 = 1000;
+/// Width of every figure, px.
+pub const WIDTH_PX: u32 = 1040;
 /// Width of the legend column right of the plotting area, px (legends never cover data).
-const LEGEND_PX: u32 = 210;
+pub const LEGEND_PX: u32 = 250;
 /// Font size of tick labels and legend entries, px.
 const LABEL_FONT_PX: u32 = 14;
 const HEIGHT_PX: u32 = 340;
@@ -78,6 +171,8 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
 ];
+/// Opacity of the shading of [`TimeAxis::shaded_s`].
+const SHADE_OPACITY: f64 = 0.12;
 
 impl Figure {
     /// A figure without series yet.
@@ -88,6 +183,15 @@ impl Figure {
             x_label: x_label.to_owned(),
             y_label: y_label.to_owned(),
             series: vec![],
+            time_axis: None,
+        }
+    }
+
+    /// A figure of a pass over `axis`.
+    pub fn over_time(id: &str, title: &str, y_label: &str, axis: &TimeAxis) -> Self {
+        Self {
+            time_axis: Some(axis.clone()),
+            ..Self::new(id, title, &axis.label(), y_label)
         }
     }
 
@@ -101,9 +205,10 @@ impl Figure {
     pub fn to_svg(&self) -> Result<String> {
         let (x_range, y_range) = self.ranges();
         let mut svg = String::new();
-        {
+        let (plot_px, dots) = {
             let root = SVGBackend::with_string(&mut svg, (WIDTH_PX, HEIGHT_PX)).into_drawing_area();
-            self.draw(&root, x_range, y_range)
+            let drawn = self
+                .draw(&root, x_range, y_range)
                 .map_err(|e| ReportError::Plot {
                     figure: self.id.clone(),
                     reason: e.to_string(),
@@ -112,112 +217,275 @@ impl Figure {
                 figure: self.id.clone(),
                 reason: e.to_string(),
             })?;
+            drawn
+        };
+        let extra = dots + &self.legend_svg(plot_px);
+        match svg.rfind("</svg>") {
+            Some(end) => svg.insert_str(end, &extra),
+            None => svg.push_str(&extra),
         }
         Ok(svg)
     }
 
+    /// Draws the figure; returns the plotting area in pixels (x range, y range) and the point
+    /// series as SVG paths.
     fn draw(
         &self,
         root: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
         x_range: std::ops::Range<f64>,
         y_range: std::ops::Range<f64>,
-    ) -> std::result::Result<(), Box<dyn std::error::Error + '_>> {
+    ) -> std::result::Result<(PixelRect, String), Box<dyn std::error::Error + '_>> {
         root.fill(&WHITE)?;
-        let with_legend = self.series.len() > 1;
-        let (plot_area, legend_area) = if with_legend {
-            let (p, l) = root.split_horizontally(WIDTH_PX - LEGEND_PX);
-            (p, Some(l))
-        } else {
-            (root.clone(), None)
+        let mut dots = String::new();
+        let (plot_area, _legend_area) = root.split_horizontally(WIDTH_PX - LEGEND_PX);
+        let ticks: Vec<(f64, String)> = match &self.time_axis {
+            Some(axis) => axis.ticks(),
+            None => nice_ticks(&x_range, 8)
+                .into_iter()
+                .map(|x| (x, tick(x)))
+                .collect(),
         };
+        let positions: Vec<f64> = ticks.iter().map(|t| t.0).collect();
+        let label_of = |x: &f64| {
+            ticks
+                .iter()
+                .find(|t| (t.0 - x).abs() <= 1e-9 * (1.0 + x.abs()))
+                .map_or_else(|| tick(*x), |t| t.1.clone())
+        };
+        let (y0, y1) = (y_range.start, y_range.end);
         let mut chart = ChartBuilder::on(&plot_area)
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(80)
-            .build_cartesian_2d(x_range.clone(), y_range)?;
+            .build_cartesian_2d(
+                TickedAxis {
+                    range: x_range.clone(),
+                    ticks: positions,
+                },
+                y_range,
+            )?;
         chart
             .configure_mesh()
             .x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
-            .x_label_formatter(&|v| tick(*v))
+            .x_label_formatter(&label_of)
             .y_label_formatter(&|v| tick(*v))
             .label_style(("sans-serif", LABEL_FONT_PX))
             .axis_desc_style(("sans-serif", LABEL_FONT_PX + 1))
             .light_line_style(WHITE.mix(0.0))
             .draw()?;
+        if let Some(axis) = &self.time_axis {
+            chart.draw_series(axis.shaded_s.iter().map(|&(a, b)| {
+                let (a, b) = (a.max(x_range.start), b.min(x_range.end));
+                Rectangle::new([(a, y0), (b, y1)], BLACK.mix(SHADE_OPACITY).filled())
+            }))?;
+        }
         for (k, series) in self.series.iter().enumerate() {
-            let color = PALETTE[k % PALETTE.len()];
+            let color = PALETTE[series.color.unwrap_or(k) % PALETTE.len()];
             let thinned = thin(&series.points, &x_range, WIDTH_PX as usize);
-            let drawn = match series.mark {
+            let runs = || {
+                thinned
+                    .split(|p| !(p.0.is_finite() && p.1.is_finite()))
+                    .filter(|r| !r.is_empty())
+            };
+            match series.mark {
                 Mark::Line => {
-                    let mut anno = None;
-                    for run in thinned
-                        .split(|p| !(p.0.is_finite() && p.1.is_finite()))
-                        .filter(|r| !r.is_empty())
-                    {
-                        anno = Some(chart.draw_series(LineSeries::new(
+                    for run in runs() {
+                        chart.draw_series(LineSeries::new(
                             run.iter().copied(),
                             color.stroke_width(1),
-                        ))?);
+                        ))?;
                     }
-                    anno
                 }
-                Mark::Points => Some(
-                    chart.draw_series(
-                        thinned
-                            .iter()
-                            .filter(|p| p.0.is_finite() && p.1.is_finite())
-                            .map(|p| Circle::new(*p, 2, color.filled())),
-                    )?,
-                ),
-            };
-            if let (Some(_), Some(legend)) = (drawn, &legend_area) {
-                // One entry per series in the legend column, beside the plotting area.
-                let y = 24 + 20 * k as i32;
-                match series.mark {
-                    Mark::Line => legend.draw(&PathElement::new(
-                        vec![(6, y), (26, y)],
-                        color.stroke_width(2),
-                    ))?,
-                    Mark::Points => legend.draw(&Circle::new((16, y), 3, color.filled()))?,
+                Mark::Dashed => {
+                    for run in runs() {
+                        chart.draw_series(DashedLineSeries::new(
+                            run.iter().copied(),
+                            6,
+                            4,
+                            color.stroke_width(2),
+                        ))?;
+                    }
                 }
-                legend.draw(&Text::new(
-                    series.name.clone(),
-                    (32, y - LABEL_FONT_PX as i32 / 2),
-                    ("sans-serif", LABEL_FONT_PX).into_font().color(&BLACK),
-                ))?;
+                Mark::Points => {
+                    // One path of zero-length round-capped segments, one per pixel hit: a tenth
+                    // of the markup of a circle per point (a 24-hour pass's scatter stays small).
+                    let mut hit = std::collections::HashSet::new();
+                    let mut d = String::new();
+                    for p in thinned
+                        .iter()
+                        .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    {
+                        let (x, y) = chart.backend_coord(p);
+                        if hit.insert((x, y)) {
+                            let _ = write!(d, "M{x} {y}h0");
+                        }
+                    }
+                    let RGBColor(r, g, b) = color;
+                    let _ = write!(
+                        dots,
+                        "<path d=\"{d}\" stroke=\"#{r:02x}{g:02x}{b:02x}\" stroke-width=\"4\" stroke-opacity=\"0.6\" stroke-linecap=\"round\" fill=\"none\"/>"
+                    );
+                }
             }
         }
-        Ok(())
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        Ok((PixelRect { xs, ys }, dots))
     }
 
-    /// Data ranges over all finite points, padded by 5 %; a unit range around a constant.
+    /// The legend column (one entry per series name and colour, and the shading's) and the
+    /// marker of the plotting area, as SVG elements.
+    fn legend_svg(&self, plot: PixelRect) -> String {
+        let mut out = format!(
+            "<rect class=\"plot-area\" x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"none\"/>",
+            plot.xs.start,
+            plot.ys.start,
+            plot.xs.end - plot.xs.start,
+            plot.ys.end - plot.ys.start
+        );
+        out.push_str("<g class=\"legend\" font-family=\"sans-serif\" font-size=\"14\">");
+        let x0 = i64::from(WIDTH_PX - LEGEND_PX) + 6;
+        let mut seen: Vec<(String, usize)> = vec![];
+        let mut row = 0;
+        let mut entry = |out: &mut String, symbol: String, name: &str| {
+            let y = 24 + 20 * row;
+            row += 1;
+            let _ = write!(
+                out,
+                "{}<text x=\"{}\" y=\"{}\" dominant-baseline=\"middle\">{}</text>",
+                symbol.replace("{y}", &y.to_string()),
+                x0 + 28,
+                y,
+                escape(name)
+            );
+        };
+        for (k, series) in self.series.iter().enumerate() {
+            let index = series.color.unwrap_or(k) % PALETTE.len();
+            if seen.iter().any(|(n, i)| *n == series.name && *i == index) {
+                continue;
+            }
+            seen.push((series.name.clone(), index));
+            let RGBColor(r, g, b) = PALETTE[index];
+            let color = format!("#{r:02x}{g:02x}{b:02x}");
+            let symbol = match series.mark {
+                Mark::Line => format!(
+                    "<line x1=\"{x0}\" y1=\"{{y}}\" x2=\"{}\" y2=\"{{y}}\" stroke=\"{color}\" stroke-width=\"2\"/>",
+                    x0 + 20
+                ),
+                Mark::Dashed => format!(
+                    "<line x1=\"{x0}\" y1=\"{{y}}\" x2=\"{}\" y2=\"{{y}}\" stroke=\"{color}\" stroke-width=\"2\" stroke-dasharray=\"6 4\"/>",
+                    x0 + 20
+                ),
+                Mark::Points => format!(
+                    "<circle cx=\"{}\" cy=\"{{y}}\" r=\"3\" fill=\"{color}\"/>",
+                    x0 + 10
+                ),
+            };
+            entry(&mut out, symbol, &series.name);
+        }
+        if let Some(axis) = self.time_axis.as_ref().filter(|a| !a.shaded_s.is_empty()) {
+            let symbol = format!(
+                "<rect x=\"{x0}\" y=\"{{y}}\" transform=\"translate(0 -6)\" width=\"20\" height=\"12\" fill=\"#000000\" fill-opacity=\"{SHADE_OPACITY}\"/>"
+            );
+            entry(&mut out, symbol, &axis.shade_name);
+        }
+        out.push_str("</g>");
+        out
+    }
+
+    /// Data ranges over all finite points, padded by 5 %; a unit range around a constant. A
+    /// figure over a time axis spans the whole pass, so that the figures of a pass align.
     fn ranges(&self) -> (std::ops::Range<f64>, std::ops::Range<f64>) {
-        let finite = self
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter())
-            .filter(|p| p.0.is_finite() && p.1.is_finite());
+        let finite = || {
+            self.series
+                .iter()
+                .flat_map(|s| s.points.iter())
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+        };
         let (mut x0, mut x1, mut y0, mut y1) = (
             f64::INFINITY,
             f64::NEG_INFINITY,
             f64::INFINITY,
             f64::NEG_INFINITY,
         );
-        for p in finite {
-            (x0, x1, y0, y1) = (x0.min(p.0), x1.max(p.0), y0.min(p.1), y1.max(p.1));
+        for p in finite() {
+            (x0, x1) = (x0.min(p.0), x1.max(p.0));
         }
-        let pad = |a: f64, b: f64| {
+        if let Some(axis) = &self.time_axis {
+            (x0, x1) = (0.0, axis.span_s.max(1.0));
+        }
+        for p in finite().filter(|p| p.0 >= x0 && p.0 <= x1) {
+            (y0, y1) = (y0.min(p.1), y1.max(p.1));
+        }
+        let pad = |a: f64, b: f64, share: f64| {
             if !(a.is_finite() && b.is_finite()) {
                 0.0..1.0
             } else if b - a < 1e-12 * a.abs().max(1.0) {
                 a - 0.5 * a.abs().max(1.0)..b + 0.5 * b.abs().max(1.0)
             } else {
-                a - 0.05 * (b - a)..b + 0.05 * (b - a)
+                a - share * (b - a)..b + share * (b - a)
             }
         };
-        (pad(x0, x1), pad(y0, y1))
+        let x_share = if self.time_axis.is_some() { 0.01 } else { 0.05 };
+        (pad(x0, x1, x_share), pad(y0, y1, 0.05))
     }
+}
+
+/// An f64 axis with its ticks where the figure puts them (round UTC times, round numbers).
+struct TickedAxis {
+    range: std::ops::Range<f64>,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for TickedAxis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        let share = (value - self.range.start) / (self.range.end - self.range.start);
+        let pixels = f64::from(limit.1 - limit.0) * share;
+        limit.0 + pixels.clamp(-1e6, 1e6).round() as i32
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, hint: Hint) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            vec![]
+        } else {
+            self.ticks.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.range.clone()
+    }
+}
+
+/// A rectangle in SVG pixels.
+#[derive(Debug, Clone, PartialEq)]
+struct PixelRect {
+    xs: std::ops::Range<i32>,
+    ys: std::ops::Range<i32>,
+}
+
+/// At most `max` ticks at round numbers (1, 2 or 5 times a power of ten) within `range`.
+fn nice_ticks(range: &std::ops::Range<f64>, max: usize) -> Vec<f64> {
+    let span = range.end - range.start;
+    if !(span.is_finite() && span > 0.0) {
+        return vec![];
+    }
+    let raw = span / max as f64;
+    let power = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * power)
+        .find(|s| span / s <= max as f64)
+        .unwrap_or(10.0 * power);
+    let first = (range.start / step).ceil();
+    (0..=max + 1)
+        .map(|k| (first + k as f64) * step)
+        .filter(|x| *x <= range.end)
+        .map(|x| if x.abs() < 1e-12 * step { 0.0 } else { x })
+        .collect()
 }
 
 /// At most the first, minimum, maximum and last point of each of `columns` bins in x, in x order;
@@ -338,6 +606,59 @@ mod tests {
             .filter(|y| *y < 5.0)
             .fold(f64::MIN, f64::max);
         assert!((max - 1.0).abs() < 1e-3);
+    }
+
+    fn axis(start: &str, span_s: f64) -> TimeAxis {
+        TimeAxis {
+            start: Epoch::parse_iso8601(start).unwrap(),
+            span_s,
+            shaded_s: vec![(100.0, 200.0)],
+            shade_name: "eclipse".into(),
+        }
+    }
+
+    #[test]
+    fn time_ticks_fall_on_round_utc_times() {
+        let hour = axis("2017-08-19T12:34:56Z", 3600.0).ticks();
+        let labels: Vec<&str> = hour.iter().map(|t| t.1.as_str()).collect();
+        assert_eq!(
+            labels,
+            ["12:40", "12:50", "13:00", "13:10", "13:20", "13:30"]
+        );
+        assert!((hour[0].0 - 304.0).abs() < 1e-9);
+        let minute = axis("2017-08-19T12:34:56.5Z", 60.0).ticks();
+        assert_eq!(minute[0].1, "12:35:00");
+        assert!((minute[0].0 - 3.5).abs() < 1e-9);
+        let days = axis("2017-08-19T23:00:00Z", 3.0 * 86400.0).ticks();
+        assert!(days.len() >= 3 && days.len() <= 9, "{days:?}");
+        assert_eq!(days[0].1, "08-20 00:00");
+    }
+
+    #[test]
+    fn figures_over_one_time_axis_align_and_shade_it() {
+        let a = axis("2017-08-19T12:00:00Z", 1000.0);
+        let short = Figure::over_time("a", "a", "y", &a)
+            .with(Series::line("y", vec![(400.0, 1.0), (500.0, 2.0)]));
+        let long = Figure::over_time("b", "b", "y", &a)
+            .with(Series::line("y", vec![(0.0, 1.0), (1000.0, 2.0)]));
+        assert_eq!(
+            short.ranges().0,
+            long.ranges().0,
+            "one x range over the pass"
+        );
+        let svg = short.to_svg().unwrap();
+        let area = |svg: &str| {
+            svg.split("class=\"plot-area\"")
+                .nth(1)
+                .map(|r| r[..60].to_owned())
+        };
+        assert_eq!(
+            area(&svg),
+            area(&long.to_svg().unwrap()),
+            "one plotting area"
+        );
+        assert!(svg.contains(">eclipse</text>") && svg.contains("UTC on 2017-08-19"));
+        assert!(svg.contains("12:05"), "a UTC tick: {svg}");
     }
 
     #[test]

@@ -119,6 +119,35 @@ impl NonOrthogonality {
     }
 }
 
+/// The geometry of the sensing axes of a matrix `M` (rows: the sensing axes in orthogonal axes,
+/// scaled): each axis's scale factor and each pair's departure from orthogonal. Both are unchanged
+/// when `M` is multiplied on the right by a rotation, so they are defined for a calibration known
+/// only up to its rotation (the magnitude-only one).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensingAxes {
+    /// `|row k of M|`: `1 + s_k` of the error model.
+    pub scale: [f64; 3],
+    /// Departure from 90 deg of the angle between the sensing axes x-y, x-z and y-z, rad
+    /// (positive when the axes lean towards each other): `a_xy`, `a_zx` and, to first order,
+    /// `a_zy` of [`NonOrthogonality`].
+    pub nonorthogonality_rad: [f64; 3],
+}
+
+impl SensingAxes {
+    /// The pairs of [`SensingAxes::nonorthogonality_rad`], in order.
+    pub const PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+
+    /// The geometry of `m`'s rows.
+    pub fn of(m: &Matrix3<f64>) -> Self {
+        let rows: [Vector3<f64>; 3] = [0, 1, 2].map(|i| m.row(i).transpose());
+        Self {
+            scale: rows.map(|r| r.norm()),
+            nonorthogonality_rad: Self::PAIRS
+                .map(|(i, j)| std::f64::consts::FRAC_PI_2 - rows[i].angle(&rows[j])),
+        }
+    }
+}
+
 /// The error model `B_meas = M B_true + b + noise` of one magnetometer (see the module doc).
 #[derive(Debug, Clone, PartialEq)]
 pub struct MagnetometerErrors {
@@ -221,6 +250,28 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn sensing_axes_recover_the_scales_and_angles_whatever_the_rotation(
+                sx in -0.3f64..0.3, sy in -0.3f64..0.3, sz in -0.3f64..0.3,
+                axy in -8.0f64..8.0, azx in -8.0f64..8.0, azy in -8.0f64..8.0,
+                rx in -3.0f64..3.0, ry in -3.0f64..3.0, rz in -3.0f64..3.0) {
+            let a = angles(axy * DEG, azx * DEG, azy * DEG);
+            let s = Vector3::new(sx, sy, sz);
+            let m = MagnetometerErrors::from_scale_and_angles(&s, &a, &Vector3::zeros(), 0.0).unwrap().matrix;
+            let rotation = nalgebra::Rotation3::new(Vector3::new(rx, ry, rz));
+            let axes = SensingAxes::of(&(m * rotation.matrix()));
+            for (scale, s) in axes.scale.iter().zip(s.iter()) {
+                prop_assert!((scale - (1.0 + s)).abs() < 1e-12);
+            }
+            // x-y and x-z by construction; y-z from the unit axes' dot product
+            let yz = (a.a_xy_rad.sin() * a.a_zx_rad.sin()
+                + a.a_xy_rad.cos() * a.a_zx_rad.cos() * a.a_zy_rad.sin()).asin();
+            let expected = [a.a_xy_rad, a.a_zx_rad, yz];
+            for (found, expected) in axes.nonorthogonality_rad.iter().zip(expected) {
+                prop_assert!((found - expected).abs() < 1e-9, "{found} vs {expected}");
+            }
+        }
+
         #[test]
         fn ideal_sensor_returns_the_input(bx in -6e4f64..6e4, by in -6e4f64..6e4, bz in -6e4f64..6e4, seed in 0u64..1000) {
             let b = Vector3::new(bx, by, bz);

@@ -50,6 +50,21 @@ pub enum Dof {
     Two,
 }
 
+impl Dof {
+    /// The probability density of `|z|` at `x >= 0` for a healthy sensor without common error:
+    /// half-normal `2 phi(x)` for [`Dof::One`], Rayleigh `x exp(-x^2 / 2)` for [`Dof::Two`]
+    /// (0 for a negative `x`).
+    pub fn abs_density(self, x: f64) -> f64 {
+        if x < 0.0 {
+            return 0.0;
+        }
+        match self {
+            Dof::One => (2.0 / std::f64::consts::PI).sqrt() * (-0.5 * x * x).exp(),
+            Dof::Two => x * (-0.5 * x * x).exp(),
+        }
+    }
+}
+
 /// A residual series with the expected spread of each sample, in one unit.
 #[derive(Debug, Clone, Default)]
 pub struct ResidualSeries {
@@ -60,6 +75,9 @@ pub struct ResidualSeries {
     pub sigma_independent: Vec<f64>,
     /// Common part of each sample's sigma.
     pub sigma_common: Vec<f64>,
+    /// When each sample was taken, s since the pass's first sample (NaN for a value that stands
+    /// for the whole pass, or for a series without times): where the report draws it.
+    pub time_s: Vec<f64>,
 }
 
 impl ResidualSeries {
@@ -68,8 +86,20 @@ impl ResidualSeries {
         Self::default()
     }
 
-    /// Adds a sample; a non-finite residual or sigma is skipped (not compared).
+    /// Adds a sample without a time; a non-finite residual or sigma is skipped (not compared).
     pub fn push(&mut self, residual: f64, sigma_independent: f64, sigma_common: f64) {
+        self.push_at(f64::NAN, residual, sigma_independent, sigma_common);
+    }
+
+    /// Adds a sample taken `time_s` after the pass's first sample; a non-finite residual or sigma
+    /// is skipped (not compared).
+    pub fn push_at(
+        &mut self,
+        time_s: f64,
+        residual: f64,
+        sigma_independent: f64,
+        sigma_common: f64,
+    ) {
         let finite = residual.is_finite()
             && sigma_independent.is_finite()
             && sigma_common.is_finite()
@@ -78,6 +108,7 @@ impl ResidualSeries {
             self.residual.push(residual);
             self.sigma_independent.push(sigma_independent);
             self.sigma_common.push(sigma_common);
+            self.time_s.push(time_s);
         }
     }
 
@@ -159,7 +190,8 @@ impl ResidualSeries {
         }
         let mut kept = ResidualSeries::new();
         for k in (0..n).filter(|&k| !noisy[k]) {
-            kept.push(
+            kept.push_at(
+                self.time_s[k],
                 self.residual[k],
                 self.sigma_independent[k],
                 self.sigma_common[k],
@@ -327,6 +359,37 @@ mod tests {
 
     /// Agreement with published values of the special functions (Abramowitz and Stegun tables).
     const TABLE_TOL: f64 = 1e-9;
+
+    #[test]
+    fn the_densities_of_abs_z_integrate_to_the_distribution_functions() {
+        // Simpson's rule on the density against the closed-form distribution of |z|.
+        for dof in [Dof::One, Dof::Two] {
+            for x in [0.5, 1.0, 2.0, 3.0, 8.0] {
+                let n = 2000;
+                let h = x / n as f64;
+                let integral: f64 = (0..=n)
+                    .map(|k| {
+                        let w = if k == 0 || k == n {
+                            1.0
+                        } else if k % 2 == 1 {
+                            4.0
+                        } else {
+                            2.0
+                        };
+                        w * dof.abs_density(k as f64 * h)
+                    })
+                    .sum::<f64>()
+                    * h
+                    / 3.0;
+                let cdf = shifted_cdf(dof, 0.0, 1.0, x);
+                assert!(
+                    (integral - cdf).abs() < 1e-9,
+                    "{dof:?} at {x}: {integral} vs {cdf}"
+                );
+            }
+            assert!(dof.abs_density(-1.0).abs() < f64::MIN_POSITIVE);
+        }
+    }
 
     #[test]
     fn special_functions_match_published_values() {

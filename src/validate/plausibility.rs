@@ -11,10 +11,10 @@
 //!   mounting, within `[validation] magnetometer_axis_rotation_deg` (default
 //!   [`AXIS_ROTATION_MAX_DEG`]); the magnitude-only calibration cannot see it (its `C` is
 //!   symmetric), so only a joint one is judged;
-//! - the singular values are the axis scales, each within `magnetometer_scale_rel` of 1 (default
-//!   [`SCALE_REL_MAX`]);
-//! - the sensing axes (rows of `C^-1`) are orthogonal within `magnetometer_nonorthogonality_deg`
-//!   (default [`NONORTHOGONALITY_MAX_DEG`]).
+//! - the sensing axes (rows of `C^-1`, [`SensingAxes`]: `1 + s` of the error model
+//!   `B_meas = diag(1 + s) T B + b`) have scales within `magnetometer_scale_rel` of 1 (default
+//!   [`SCALE_REL_MAX`]) and are orthogonal within `magnetometer_nonorthogonality_deg` (default
+//!   [`NONORTHOGONALITY_MAX_DEG`]).
 //!
 //! # The photodiodes
 //! Each calibrated photodiode's I0 within `photodiode_i0_rel` of the declared one (default
@@ -22,6 +22,8 @@
 //! [`DARK_NOISE_MULTIPLE`] noise sigmas of the declared one.
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
+
+use crate::sensors::magnetometer::SensingAxes;
 
 use super::check::{Check, Threshold, ThresholdSource};
 use crate::spacecraft::{Photodiode, ValidationThresholds};
@@ -45,7 +47,7 @@ pub struct CorrectionGeometry {
     pub rotation_rad: f64,
     /// Its axis in body axes (unit; +Z when the angle is zero).
     pub rotation_axis_body: Vector3<f64>,
-    /// The axis scales (singular values), largest first.
+    /// The scale of each sensing axis, x, y, z (see [`SensingAxes`]).
     pub scales: [f64; 3],
     /// Largest departure of two sensing axes from orthogonal, rad.
     pub nonorthogonality_rad: f64,
@@ -69,22 +71,15 @@ impl CorrectionGeometry {
         let (axis, angle) = rotation
             .axis_angle()
             .map_or((Vector3::z(), 0.0), |(a, t)| (a.into_inner(), t));
-        let inverse = correction.try_inverse()?;
-        let rows: Vec<Vector3<f64>> = (0..3).map(|i| inverse.row(i).transpose()).collect();
-        let nonorthogonality_rad = [(0, 1), (0, 2), (1, 2)]
+        let axes = SensingAxes::of(&correction.try_inverse()?);
+        let nonorthogonality_rad = axes
+            .nonorthogonality_rad
             .iter()
-            .map(|&(i, j)| (rows[i].angle(&rows[j]) - std::f64::consts::FRAC_PI_2).abs())
-            .fold(0.0, f64::max);
-        let mut scales = [
-            svd.singular_values[0],
-            svd.singular_values[1],
-            svd.singular_values[2],
-        ];
-        scales.sort_by(|a, b| b.total_cmp(a));
+            .fold(0.0, |worst: f64, a| worst.max(a.abs()));
         Some(Self {
             rotation_rad: angle,
             rotation_axis_body: (dcm_mag_to_body * axis).normalize(),
-            scales,
+            scales: axes.scale,
             nonorthogonality_rad,
         })
     }
@@ -129,7 +124,7 @@ pub fn magnetometer(
     out.push(Check::q95(
         "magnetometer",
         &format!(
-            "calibration: largest departure of an axis scale from one (scales {:.3}/{:.3}/{:.3})",
+            "calibration: largest departure of a sensing axis scale from one (x/y/z {:.4}/{:.4}/{:.4})",
             g.scales[0], g.scales[1], g.scales[2]
         ),
         "",

@@ -103,6 +103,21 @@ pub struct PassSeries {
     pub ir: Option<IrSeries>,
 }
 
+/// The metrics of the residual checks (`metric` of a check in `result.json`), shared by the checks
+/// and the report's residual figures.
+pub mod metric {
+    /// The magnetometer's field direction.
+    pub const MAG_DIRECTION: &str = "direction residual";
+    /// The magnetometer's field magnitude.
+    pub const MAG_MAGNITUDE: &str = "magnitude residual";
+    /// A photodiode's output, with the albedo model.
+    pub const PHOTODIODE: &str = "output residual with albedo model";
+    /// The UV sensor's Sun incidence angle.
+    pub const UV_ANGLE: &str = "Sun angle residual";
+    /// The IR horizon sensor's crossing times.
+    pub const IR_TIMING: &str = "crossing timing residual";
+}
+
 /// The false-alarm probability of each error-model threshold.
 pub fn false_alarm_probability(file: &ValidationThresholds) -> f64 {
     file.false_alarm_probability
@@ -116,7 +131,7 @@ pub fn judge(series: &PassSeries, file: &ValidationThresholds) -> Vec<Check> {
     let m = &series.magnetometer;
     out.push(Check::of_series(
         "magnetometer",
-        "direction residual",
+        metric::MAG_DIRECTION,
         "deg",
         &m.direction_deg,
         Dof::Two,
@@ -125,7 +140,7 @@ pub fn judge(series: &PassSeries, file: &ValidationThresholds) -> Vec<Check> {
     ));
     out.push(Check::of_series(
         "magnetometer",
-        "magnitude residual",
+        metric::MAG_MAGNITUDE,
         "nT",
         &m.magnitude_nt,
         Dof::One,
@@ -133,7 +148,7 @@ pub fn judge(series: &PassSeries, file: &ValidationThresholds) -> Vec<Check> {
         p,
     ));
     for pd in &series.photodiodes {
-        let metric = "output residual with albedo model";
+        let metric = metric::PHOTODIODE;
         if pd.valid_samples < MIN_VALID_SAMPLES {
             out.push(Check::insufficient(&pd.name, metric, "counts"));
             continue;
@@ -161,7 +176,7 @@ pub fn judge(series: &PassSeries, file: &ValidationThresholds) -> Vec<Check> {
         out.push(no_albedo);
     }
     if let Some(uv) = &series.uv {
-        let metric = "Sun angle residual";
+        let metric = metric::UV_ANGLE;
         out.push(if uv.valid_samples < MIN_VALID_SAMPLES {
             Check::insufficient("uv", metric, "deg")
         } else {
@@ -183,10 +198,7 @@ pub fn judge(series: &PassSeries, file: &ValidationThresholds) -> Vec<Check> {
 }
 
 fn ir_checks(ir: &IrSeries, file: &ValidationThresholds, p: f64) -> Vec<Check> {
-    let (timing, misses) = (
-        "crossing timing residual",
-        "crossing miss rate (grazes excluded)",
-    );
+    let (timing, misses) = (metric::IR_TIMING, "crossing miss rate (grazes excluded)");
     if ir.valid_samples < MIN_VALID_SAMPLES {
         return vec![
             Check::insufficient("ir", timing, "s"),
