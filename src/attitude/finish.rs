@@ -1,8 +1,8 @@
 //! From the candidates to the result: screening, parallel refinement, clustering of minima,
 //! continuation over growing arcs, covariance, statistics.
 
+use super::jet::Jet;
 use nalgebra::{DMatrix, DVector, Matrix3};
-use num_dual::DualSVec64;
 
 use super::continuation::{Track, step};
 use super::problem::{FitProblem, Layout, paper_of, vec3};
@@ -160,17 +160,10 @@ fn xi_of(
     layout: Layout,
 ) -> Xi {
     // d(q1, q2, q3)/d(delta) by forward AD of the chart.
-    let delta: Vec<DualSVec64<3>> = (0..3)
-        .map(|i| DualSVec64::from_re(theta[i]).derivative(i))
-        .collect();
+    let delta: Vec<Jet<3>> = (0..3).map(|i| Jet::variable(theta[i], i)).collect();
     let q = pb.q0(&delta);
     let sign = if q[0].re < 0.0 { -1.0 } else { 1.0 };
-    let g = DMatrix::from_fn(3, 3, |r, c| {
-        -sign
-            * q[r + 1]
-                .eps
-                .unwrap_generic(nalgebra::Const::<3>, nalgebra::Const::<1>)[c]
-    });
+    let g = DMatrix::from_fn(3, 3, |r, c| -sign * q[r + 1].eps[c]);
     let cq = &g * cov.view((0, 0), (3, 3)) * g.transpose();
     let l = paper_of(&q.map(|c| c.re));
     let sig = |i: usize| cov[(i, i)].max(0.0).sqrt();

@@ -21,7 +21,7 @@
 //! (the search weighs the vector residual so, the final estimate in the sensor's axes,
 //! `| (B_meas - b) - ((I + L) C0)^-1 D A(t_k) B_o^k |^2 / sigma^2`, the maximum likelihood) with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
 //! solver written against argmin's `Solver` trait ([`crate::calibrate::lm`], shared with the magnetometer calibration), Jacobians by forward-mode automatic
-//! differentiation through the integration (`num_dual`), checked against central differences.
+//! differentiation through the integration ([`jet`]), checked against central differences.
 //!
 //! # Global start
 //! [`search`] and `continuation`: a low-discrepancy (Halton) set over the rotation about the first
@@ -54,6 +54,7 @@ pub mod arcs;
 mod continuation;
 mod finish;
 mod input;
+pub mod jet;
 pub mod model;
 pub mod output;
 mod problem;

@@ -1,6 +1,6 @@
 //! The motion model of the fit: paper eqs. (1) and (2) with gravity-gradient, magnet and hysteresis
 //! torques, integrated by a fixed-step classical Runge-Kutta scheme that is generic over the scalar,
-//! so that the same code gives the predicted motion in `f64` and, with `num_dual` dual numbers, its
+//! so that the same code gives the predicted motion in `f64` and, with [`Jet`](super::jet::Jet)s, its
 //! exact derivatives with respect to the initial state (forward-mode automatic differentiation
 //! through the integration, equivalent to integrating the variational equations with the same steps).
 //!
@@ -15,16 +15,12 @@
 //! rate W and relative rate w in body axes, environment in orbital axes, time in seconds since the
 //! first telemetry sample.
 
-use num_dual::DualNum;
-
 use super::{AttitudeError, Result};
 use crate::dynamics::hysteresis::{MU0_T_M_PER_A, RodLoop};
 use crate::dynamics::{EnvSample, Environment, TabulatedEnvironment, TorqueSwitches};
 use crate::spacecraft::Spacecraft;
 
-/// A scalar the model can be evaluated in: `f64`, or a dual number over `f64`.
-pub trait Scalar: DualNum<f64> + Copy {}
-impl<T: DualNum<f64> + Copy> Scalar for T {}
+pub use super::jet::Scalar;
 
 /// Three components.
 pub type V3<T> = [T; 3];
@@ -38,7 +34,36 @@ pub struct FitDynamics {
     inertia_inv: [[f64; 3]; 3],
     dipole_body_a_m2: [f64; 3],
     rods: Vec<RodLoop>,
+    /// The rods in runs along one axis (a spacecraft file's rod groups): the field along the axis
+    /// is computed once per run, and the run's moments summed before they turn into a dipole.
+    rod_runs: Vec<RodRun>,
     torques: TorqueSwitches,
+}
+
+/// Consecutive rods along one axis.
+#[derive(Debug, Clone)]
+struct RodRun {
+    axis_body: [f64; 3],
+    rods: std::ops::Range<usize>,
+}
+
+/// The runs of consecutive rods with the same axis.
+fn rod_runs(rods: &[RodLoop]) -> Vec<RodRun> {
+    let mut runs: Vec<RodRun> = vec![];
+    for (k, rod) in rods.iter().enumerate() {
+        let a = [rod.axis_body.x, rod.axis_body.y, rod.axis_body.z];
+        match runs.last_mut() {
+            // the same axis, to the bit (one group of the spacecraft file)
+            Some(run) if run.axis_body.map(f64::to_bits) == a.map(f64::to_bits) => {
+                run.rods.end = k + 1
+            }
+            _ => runs.push(RodRun {
+                axis_body: a,
+                rods: k..k + 1,
+            }),
+        }
+    }
+    runs
 }
 
 /// Predicted motion at the output times.
@@ -223,6 +248,7 @@ impl FitDynamics {
             inertia_kg_m2: mat3(&j),
             inertia_inv: mat3(&inv),
             dipole_body_a_m2: [m.x, m.y, m.z],
+            rod_runs: rod_runs(&rods),
             rods,
             torques,
         })
@@ -272,15 +298,17 @@ impl FitDynamics {
         }
         if self.torques.hysteresis && !self.rods.is_empty() {
             let h = Self::h_body(&b_body);
-            for (rod, b_old) in self.rods.iter().zip(rods) {
-                let a = &rod.axis_body;
-                let h_rod = h[0] * a.x + h[1] * a.y + h[2] * a.z;
-                let m = (play(rod, *b_old, h_rod) * (1.0 / MU0_T_M_PER_A) - h_rod) * rod.volume_m3;
-                dipole = [
-                    dipole[0] + m * a.x,
-                    dipole[1] + m * a.y,
-                    dipole[2] + m * a.z,
-                ];
+            for run in &self.rod_runs {
+                let a = &run.axis_body;
+                let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
+                let mut m = T::from(0.0);
+                for (rod, b_old) in self.rods[run.rods.clone()]
+                    .iter()
+                    .zip(&rods[run.rods.clone()])
+                {
+                    m += (play(rod, *b_old, h_rod) * (1.0 / MU0_T_M_PER_A) - h_rod) * rod.volume_m3;
+                }
+                dipole = [0, 1, 2].map(|i| dipole[i] + m * a[i]);
             }
         }
         let mt = cross(&dipole, &b_body);
@@ -310,9 +338,15 @@ impl FitDynamics {
         }
         let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
         let h = Self::h_body(&mul_tf(&dcm(q), &b_orb));
-        for (rod, b) in self.rods.iter().zip(rods.iter_mut()) {
-            let a = &rod.axis_body;
-            *b = play(rod, *b, h[0] * a.x + h[1] * a.y + h[2] * a.z);
+        for run in &self.rod_runs {
+            let a = &run.axis_body;
+            let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
+            for (rod, b) in self.rods[run.rods.clone()]
+                .iter()
+                .zip(&mut rods[run.rods.clone()])
+            {
+                *b = play(rod, *b, h_rod);
+            }
         }
     }
 

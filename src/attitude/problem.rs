@@ -25,9 +25,9 @@
 //! the motion (the first order alone biased a 3 s offset on the steady pass by 11 %: its
 //! oscillation's curvature).
 
+use super::jet::Jet;
 use argmin::core::{Error, Jacobian, Operator};
-use nalgebra::{Const, DMatrix, DVector, Matrix3, Vector3};
-use num_dual::{DualNum, DualSVec64};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, cross, dcm, mul_tf};
 use super::{AttitudeInput, MagCalibration, Result};
@@ -464,10 +464,8 @@ impl FitProblem<'_> {
     pub fn dual_trajectory<const P: usize>(
         &self,
         theta: &DVector<f64>,
-    ) -> Result<Trajectory<DualSVec64<P>>> {
-        let p: Vec<DualSVec64<P>> = (0..P)
-            .map(|i| DualSVec64::from_re(theta[i]).derivative(i))
-            .collect();
+    ) -> Result<Trajectory<Jet<P>>> {
+        let p: Vec<Jet<P>> = (0..P).map(|i| Jet::variable(theta[i], i)).collect();
         self.trajectory(&p)
     }
 
@@ -477,14 +475,13 @@ impl FitProblem<'_> {
         &self,
         theta: &DVector<f64>,
         first: usize,
-    ) -> Result<Trajectory<DualSVec64<P>>> {
-        let p: Vec<DualSVec64<P>> = (0..self.layout.n_dyn())
+    ) -> Result<Trajectory<Jet<P>>> {
+        let p: Vec<Jet<P>> = (0..self.layout.n_dyn())
             .map(|i| {
-                let x = DualSVec64::from_re(theta[i]);
                 if (first..first + P).contains(&i) {
-                    x.derivative(i - first)
+                    Jet::variable(theta[i], i - first)
                 } else {
-                    x
+                    Jet::constant(theta[i])
                 }
             })
             .collect();
@@ -506,9 +503,7 @@ impl FitProblem<'_> {
             let f = self.loss_factor(b.r.norm());
             let sigma = self.target(b.k, b.kind).1;
             let pred = self.predicted(&traj, b.k, b.kind, dt).0;
-            let d = DMatrix::from_fn(3, P, |row, col| {
-                pred[row].eps.unwrap_generic(Const::<P>, Const::<1>)[col]
-            });
+            let d = DMatrix::from_fn(3, P, |row, col| pred[row].eps[col]);
             let rows = -(b.white * d) * (f / sigma);
             jac.view_mut((o, 0), (b.rows, P))
                 .copy_from(&rows.rows(0, b.rows));
@@ -593,10 +588,7 @@ impl FitProblem<'_> {
                 .map(|q| {
                     let re = q.map(|c| c.re);
                     let conj = [re[0], -re[1], -re[2], -re[3]];
-                    let d: Vec<_> = q
-                        .iter()
-                        .map(|c| c.eps.unwrap_generic(Const::<P>, Const::<1>))
-                        .collect();
+                    let d: Vec<_> = q.iter().map(|c| c.eps).collect();
                     DMatrix::from_fn(3, P, |r, j| {
                         let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];
                         2.0 * qmul(&dq, &conj)[r + 1]
@@ -608,7 +600,7 @@ impl FitProblem<'_> {
             for w in &traj.w_rel_body_rad_s {
                 let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
                 if norm.re > 0.0 {
-                    let d = norm.eps.unwrap_generic(Const::<P>, Const::<1>);
+                    let d = norm.eps;
                     for j in 0..P {
                         rate[(0, j)] += d[j] / n;
                     }

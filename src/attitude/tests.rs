@@ -243,6 +243,73 @@ fn a_split_propagation_continues_the_motion_exactly() {
     assert!(d > 1e-9, "the rod state made no difference: {d:e}");
 }
 
+/// The motion in jets is the motion in f64, to the bit, whatever the derivatives carried (issue 13:
+/// the fit's derivative type changes nothing of the trajectory it differentiates).
+#[test]
+fn the_value_part_of_a_jet_propagation_is_the_f64_propagation() {
+    use super::jet::Jet;
+    let sc = spacecraft();
+    let env = table(600.0);
+    let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+    let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
+    let w0 = [5.0f64, -4.0, 7.0].map(f64::to_radians);
+    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * k as f64).collect();
+    let plain = fit
+        .propagate(
+            &env,
+            q0,
+            w0,
+            1.05,
+            Some([0.01, -0.02]),
+            None,
+            0.0,
+            &t_out,
+            0.2,
+        )
+        .unwrap();
+    let seeded: [Jet<6>; 6] = std::array::from_fn(|i| {
+        let x = if i < 4 { q0[i] } else { 1.05 };
+        Jet::variable(x, i)
+    });
+    let jets = fit
+        .propagate(
+            &env,
+            [seeded[0], seeded[1], seeded[2], seeded[3]],
+            w0.map(Jet::constant),
+            seeded[4],
+            Some([Jet::constant(0.01), Jet::variable(-0.02, 5)]),
+            None,
+            0.0,
+            &t_out,
+            0.2,
+        )
+        .unwrap();
+    assert!(
+        jets.rods_end_t
+            .iter()
+            .zip(&plain.rods_end_t)
+            .all(|(j, p)| j.re.to_bits() == p.to_bits())
+    );
+    for (k, (q, p)) in jets
+        .q_orb_to_body
+        .iter()
+        .zip(&plain.q_orb_to_body)
+        .enumerate()
+    {
+        for i in 0..4 {
+            assert_eq!(q[i].re.to_bits(), p[i].to_bits(), "sample {k}, q[{i}]");
+        }
+        let (w, v) = (jets.w_rel_body_rad_s[k], plain.w_rel_body_rad_s[k]);
+        for i in 0..3 {
+            assert_eq!(w[i].re.to_bits(), v[i].to_bits(), "sample {k}, w[{i}]");
+        }
+    }
+    assert!(
+        jets.q_orb_to_body[60][1].eps.iter().any(|d| d.abs() > 1e-6),
+        "derivatives carried"
+    );
+}
+
 #[test]
 fn periodogram_finds_a_sine_period() {
     let t: Vec<f64> = (0..3000).map(|k| k as f64).collect();
