@@ -48,7 +48,7 @@ fn albedo(c: &mut Criterion) {
         .sample_size(10)
         .measurement_time(std::time::Duration::from_secs(8));
     group.bench_function("six_photodiodes_11000_samples_default_grid", |b| {
-        b.iter(|| two_orbits(black_box(&model)))
+        b.iter(|| two_orbits(black_box(&model)));
     });
     group.finish();
 }

@@ -42,7 +42,7 @@ fn two_orbits(c: &mut Criterion) {
                     .unwrap()
                     .statistics
                     .samples
-            })
+            });
         },
     );
     group.finish();

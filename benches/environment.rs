@@ -44,7 +44,7 @@ fn igrf(c: &mut Criterion) {
                 .iter()
                 .map(|r| coefficients.field_ecef_nt(black_box(r)).unwrap().x)
                 .sum::<f64>()
-        })
+        });
     });
     group.finish();
 }
@@ -65,7 +65,7 @@ fn env_one_day(c: &mut Criterion) {
                 .series(&start, 86_400.0, 1.0)
                 .unwrap()
                 .len()
-        })
+        });
     });
     group.finish();
 }

@@ -39,7 +39,7 @@ fn magcal(c: &mut Criterion) {
             )
             .unwrap()
             .bias_nt[0]
-        })
+        });
     });
     group.finish();
 }

@@ -61,7 +61,7 @@ fn optical(c: &mut Criterion) {
     group.bench_function("albedo_table_six_photodiodes_11201_samples", |b| {
         b.iter(|| {
             PassGeometry::new(black_box(&samples), &q, &sc.photodiodes, &albedo).map(|g| g.len())
-        })
+        });
     });
     let inputs = OpticalInputs {
         telemetry: &pass.telemetry,
@@ -70,7 +70,7 @@ fn optical(c: &mut Criterion) {
         spacecraft: &sc,
     };
     group.bench_function("calibrate_all_11201_samples", |b| {
-        b.iter(|| calibrate(black_box(&inputs), &albedo, &settings).map(|r| r.photodiodes.len()))
+        b.iter(|| calibrate(black_box(&inputs), &albedo, &settings).map(|r| r.photodiodes.len()));
     });
     group.finish();
 }

@@ -28,7 +28,7 @@ fn two_orbits(c: &mut Criterion) {
     let mut group = c.benchmark_group("calibrate");
     group.sample_size(10);
     group.bench_function("steady pass, two orbits at 1 Hz, report included", |b| {
-        b.iter(|| run(&inputs, &mut Quiet).unwrap().attitude.history.len())
+        b.iter(|| run(&inputs, &mut Quiet).unwrap().attitude.history.len());
     });
     group.finish();
 }

@@ -26,7 +26,7 @@ fn steady(c: &mut Criterion) {
             lines: &lines,
         };
         group.bench_function(format!("{name}, {} samples", t.times.len()), |b| {
-            b.iter(|| screen(&t, &sc, &names, &source).unwrap().count())
+            b.iter(|| screen(&t, &sc, &names, &source).unwrap().count());
         });
     }
     group.finish();

@@ -15,7 +15,7 @@ fn two_orbits(c: &mut Criterion) {
     let mut group = c.benchmark_group("simulate");
     group.sample_size(10);
     group.bench_function("steady pass, two orbits at 1 Hz, all sensors", |b| {
-        b.iter(|| simulate(&sc, &scenario).unwrap().telemetry.times.len())
+        b.iter(|| simulate(&sc, &scenario).unwrap().telemetry.times.len());
     });
     group.finish();
 }

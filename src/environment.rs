@@ -32,6 +32,12 @@ pub enum EnvironmentError {
     /// The field could not be evaluated.
     #[error(transparent)]
     Geomag(#[from] GeomagError),
+    /// An orbit state without an orbit plane (position and velocity parallel).
+    #[error("the orbit state at {epoch} has parallel position and velocity: no orbital frame")]
+    NoOrbitPlane {
+        /// When.
+        epoch: Epoch,
+    },
     /// A time grid that cannot be sampled.
     #[error("cannot sample {what}")]
     Grid {
@@ -102,7 +108,9 @@ impl<'a> EnvironmentModel<'a> {
         let dcm_ecef_to_ned = crate::frames::dcm_ecef_to_ned(geodetic.lat_gd_rad, geodetic.lon_rad);
         let b_teme_nt =
             orbit.dcm_teme_to_ecef().transpose() * (dcm_ecef_to_ned.transpose() * b_ned_nt);
-        let dcm_teme_to_orb = orbit.dcm_teme_to_orb();
+        let dcm_teme_to_orb = orbit
+            .dcm_teme_to_orb()
+            .ok_or(EnvironmentError::NoOrbitPlane { epoch: *epoch })?;
         let r_sun_teme_km = sun::sun_position_teme_km(epoch);
         Ok(EnvironmentSample {
             geodetic,
@@ -220,9 +228,9 @@ pub fn shadow_events(
                     umbra,
                 )?;
                 if (v > 0.0) == entering {
-                    lo = mid
+                    lo = mid;
                 } else {
-                    hi = mid
+                    hi = mid;
                 }
             }
             let kind = match (umbra, entering) {

@@ -39,8 +39,8 @@
 
 use nalgebra::{Matrix3, Quaternion, Rotation3, UnitQuaternion, Vector3};
 
-/// WGS84 equatorial radius, km.
-pub const WGS84_A_KM: f64 = 6378.137;
+/// WGS-84 semi-major axis, km (see [`crate::constants`]).
+pub use crate::constants::WGS84_A_KM;
 /// WGS84 flattening.
 pub const WGS84_F: f64 = 1.0 / 298.257_223_563;
 /// Earth rotation rate used with GMST (IERS value), rad/s.

@@ -1,10 +1,9 @@
 #![doc = include_str!("../README.md")]
-#![warn(missing_docs)]
-#![deny(clippy::float_cmp)]
 
 pub mod attitude;
 pub mod bundled;
 pub mod calibrate;
+pub mod constants;
 pub mod damping;
 pub mod design;
 pub mod dynamics;

@@ -224,6 +224,26 @@ impl Epoch {
     }
 }
 
+/// Serialises an epoch as [`Epoch::to_iso8601_ms`] (for `#[serde(serialize_with)]` on typed
+/// results written to documents).
+pub fn serialize_iso_ms<S: serde::Serializer>(
+    e: &Epoch,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    s.serialize_str(&e.to_iso8601_ms())
+}
+
+/// [`serialize_iso_ms`] of an optional epoch (`null` when absent).
+pub fn serialize_iso_ms_option<S: serde::Serializer>(
+    e: &Option<Epoch>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    match e {
+        Some(e) => s.serialize_str(&e.to_iso8601_ms()),
+        None => s.serialize_none(),
+    }
+}
+
 impl fmt::Display for Epoch {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.to_iso8601_ms())

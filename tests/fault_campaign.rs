@@ -226,7 +226,7 @@ fn faulty_passes_keep_the_accuracy_of_their_clean_twins() {
                 faulty.seconds,
                 faulty.status,
                 faulty.false_excluded
-            )
+            );
         },
     );
     for name in SCENARIOS {

@@ -493,7 +493,7 @@ fn ir_at_2_hz_and_the_atmosphere_height_of_the_prediction() {
     settings.ir.atmosphere_height_km = Some(0.0);
     let ir = calibrate(&inputs, &albedo, &settings).unwrap().ir.unwrap();
     assert!((ir.atmosphere_height_km).abs() < 1e-12);
-    let mean = |kind: &str| {
+    let mean = |kind: calval::sensors::ir::CrossingKind| {
         let r: Vec<f64> = ir
             .crossings
             .iter()
@@ -502,7 +502,10 @@ fn ir_at_2_hz_and_the_atmosphere_height_of_the_prediction() {
             .collect();
         r.iter().sum::<f64>() / r.len() as f64
     };
-    let (entering_s, leaving_s) = (mean("entering"), mean("leaving"));
+    let (entering_s, leaving_s) = (
+        mean(calval::sensors::ir::CrossingKind::Entering),
+        mean(calval::sensors::ir::CrossingKind::Leaving),
+    );
     assert!(
         entering_s < -0.05 && leaving_s > 0.05,
         "{entering_s} {leaving_s}"

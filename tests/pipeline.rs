@@ -258,7 +258,7 @@ fn bad_inputs_exit_2_naming_file_and_line_and_write_nothing() {
         &missing_column,
         "missing.csv:1",
     );
-    let mut cells: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    let mut cells: Vec<String> = lines.iter().map(std::string::ToString::to_string).collect();
     cells[5] = cells[5].replacen(',', ",abc", 1);
     let non_numeric = write("cell.csv", cells.join("\n"));
     fails(dir.path(), &spacecraft_path(), &non_numeric, "cell.csv:6");

@@ -121,7 +121,7 @@ fn igrf_geocentric_matches_ppigrf() {
 #[test]
 fn sgp4_matches_python_sgp4() {
     let file = tles();
-    let orbits: Vec<Orbit> = file.sets.iter().map(|s| Orbit::new(s).unwrap()).collect();
+    let orbits: Vec<Orbit> = file.sets().iter().map(|s| Orbit::new(s).unwrap()).collect();
     for row in rows("orbit/sgp4_reference.csv") {
         let orbit = &orbits[num(&row, "tle_index") as usize];
         let (r, v) = orbit.propagate_minutes(num(&row, "tsince_min")).unwrap();
@@ -204,7 +204,7 @@ fn sun_direction_matches_astropy() {
 fn eclipse_times_match_an_independent_computation() {
     let file = tles();
     let reference = rows("sun/eclipse_reference.csv");
-    let set = &file.sets[num(&reference[0], "tle_index") as usize];
+    let set = &file.sets()[num(&reference[0], "tle_index") as usize];
     let orbit = Orbit::new(set).unwrap();
     let start = Epoch::parse_iso8601("2017-10-02T00:00:00Z").unwrap();
     let events = shadow_events(&orbit, &start, 86_400.0, 30.0).unwrap();

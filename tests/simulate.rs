@@ -74,7 +74,7 @@ fn magnetometer_readings_follow_the_error_model() {
             n += 1;
         }
     }
-    let rms = (sum_sq / n as f64).sqrt();
+    let rms = (sum_sq / f64::from(n)).sqrt();
     // 3603 draws of a 100 nT Gaussian: the sample rms is within 5 % of sigma (about 4 standard errors).
     assert!(
         (rms / t.magnetometer.noise_sigma_nt - 1.0).abs() < 0.05,
@@ -230,7 +230,7 @@ fn fault_free_twin_on_the_rows_a_faulty_pass_kept() {
         for a in 0..3 {
             if let (Some(x), Some(y)) = (t.mag_nt[k][a], f.mag_nt[k][a]) {
                 present += 1;
-                same += usize::from(x == y);
+                same += usize::from(x.to_bits() == y.to_bits());
             }
         }
     }

@@ -138,7 +138,7 @@ fn campaign(name: &str, seeds: impl Iterator<Item = u64>) -> (f64, Vec<String>) 
                 f.sun_rms_sigma,
                 f.chi2,
                 elapsed.as_secs_f64()
-            )
+            );
         },
     );
     for (seed, (f, _)) in seeds.iter().zip(&figures) {

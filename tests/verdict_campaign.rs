@@ -252,7 +252,7 @@ fn healthy_passes_raise_no_more_false_alarms_than_allowed() {
                 } else {
                     v.failed.join("; ")
                 }
-            )
+            );
         },
     );
     let mut failures: BTreeMap<String, usize> = BTreeMap::new();
@@ -325,7 +325,7 @@ fn declared_geometry_faults_are_caught_and_named() {
                 if *named { "caught" } else { "MISSED" },
                 v.first_cause,
                 v.failed.join("; ")
-            )
+            );
         },
     );
     let mut detection = Vec::new();

@@ -136,7 +136,7 @@ pub fn analyse(
         .max_by(|&a, &b| axis_p[a].abs().total_cmp(&axis_p[b].abs()))
         .unwrap_or(0);
     let sign = axis_p[big].signum();
-    let rate_norm_mean_deg_s = mean(&mut w.iter().map(|v| v.norm()));
+    let rate_norm_mean_deg_s = mean(&mut w.iter().map(nalgebra::Matrix::norm));
     MotionAnalysis {
         z_field_angle_max_deg: angles.iter().copied().fold(0.0, f64::max),
         z_field_angle_mean_deg: mean(&mut angles.iter().copied()),
@@ -144,7 +144,7 @@ pub fn analyse(
         rate_mean_deg_s: rate_norm_mean_deg_s,
         rate_norm_mean_deg_s,
         rate_norm_sigma_deg_s: None,
-        rate_max_deg_s: w.iter().map(|v| v.norm()).fold(0.0, f64::max),
+        rate_max_deg_s: w.iter().map(nalgebra::Matrix::norm).fold(0.0, f64::max),
         oscillation_period_s: dominant_period_s(&t[..n], &angles),
         principal_moments_kg_m2: order.map(|i| eig.eigenvalues[i]),
         rotation_axis_principal: axis_p.map(|c| c * sign),

@@ -5,9 +5,9 @@ use nalgebra::{Matrix3, Vector3};
 use super::sun_photodiodes::PhotodiodeSunEquation;
 use super::{AttitudeError, Result};
 use crate::dynamics::TabulatedEnvironment;
+use crate::dynamics::{ENV_TABLE_STEP_S, dynamics_sample};
 use crate::environment::{EnvironmentModel, EnvironmentSample, time_grid};
 use crate::io::telemetry::Telemetry;
-use crate::simulate::{ENV_TABLE_STEP_S, dynamics_sample};
 use crate::time::Epoch;
 
 /// Initial magnetometer calibration: `B_meas = matrix B_mag + bias_nt + noise`, with

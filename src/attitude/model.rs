@@ -55,7 +55,7 @@ fn rod_runs(rods: &[RodLoop]) -> Vec<RodRun> {
         match runs.last_mut() {
             // the same axis, to the bit (one group of the spacecraft file)
             Some(run) if run.axis_body.map(f64::to_bits) == a.map(f64::to_bits) => {
-                run.rods.end = k + 1
+                run.rods.end = k + 1;
             }
             _ => runs.push(RodRun {
                 axis_body: a,

@@ -52,7 +52,7 @@ fn model_matches_the_reference_dynamics() {
     let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
     let q0 = UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1);
     let w0 = Vector3::new(2.0, -3.0, 3.0).map(f64::to_radians);
-    let t_out: Vec<f64> = (0..=30).map(|k| 10.0 * k as f64).collect();
+    let t_out: Vec<f64> = (0..=30).map(|k| 10.0 * f64::from(k)).collect();
     let traj = fit
         .propagate(
             &env,
@@ -204,7 +204,7 @@ fn a_split_propagation_continues_the_motion_exactly() {
     let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
     let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
     let w0 = Vector3::new(5.0, -4.0, 7.0).map(f64::to_radians);
-    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * k as f64).collect();
+    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * f64::from(k)).collect();
     // From state (q, w, rods) at t_out[from] to the outputs from there on (up to `to`).
     let run = |q: Q4<f64>, w: [f64; 3], rods: Option<&[f64]>, from: usize, to: usize| {
         fit.propagate(
@@ -253,7 +253,7 @@ fn the_value_part_of_a_jet_propagation_is_the_f64_propagation() {
     let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
     let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
     let w0 = [5.0f64, -4.0, 7.0].map(f64::to_radians);
-    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * k as f64).collect();
+    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * f64::from(k)).collect();
     let plain = fit
         .propagate(
             &env,
@@ -312,7 +312,7 @@ fn the_value_part_of_a_jet_propagation_is_the_f64_propagation() {
 
 #[test]
 fn periodogram_finds_a_sine_period() {
-    let t: Vec<f64> = (0..3000).map(|k| k as f64).collect();
+    let t: Vec<f64> = (0..3000).map(f64::from).collect();
     let x: Vec<f64> = t
         .iter()
         .map(|t| 3.0 + 2.0 * (std::f64::consts::TAU * t / 540.0).sin())

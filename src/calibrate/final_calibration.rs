@@ -276,8 +276,7 @@ mod tests {
         assert!(sigma.scale[1].abs() < 1e-10 && sigma.scale[2].abs() < 1e-10);
         assert!(
             (sigma.nonorthogonality_rad[0] - 2e-4).abs() < 1e-9,
-            "{:?}",
-            sigma
+            "{sigma:?}"
         );
         assert!(
             sigma.nonorthogonality_rad[1].abs() < 1e-9

@@ -34,9 +34,9 @@ use resonance::CurvePoint;
 /// Earth's dipole constant mu0 m_E / (4 pi), T m^3, used by default.
 pub const DEFAULT_EARTH_DIPOLE_T_M3: f64 = 8.0e15;
 /// Earth's gravitational parameter, m^3/s^2.
-pub const MU_EARTH_M3_S2: f64 = 3.986_004_418e14;
+pub const MU_EARTH_M3_S2: f64 = crate::constants::MU_EARTH_M3_S2;
 /// Earth radius for the orbit's radius from its height, km.
-pub const EARTH_RADIUS_KM: f64 = 6378.137;
+pub const EARTH_RADIUS_KM: f64 = crate::constants::WGS84_A_KM;
 const MU0: f64 = 1.256_637_062_12e-6;
 
 /// Errors of the design inputs.

@@ -21,6 +21,27 @@
 use nalgebra::Vector3;
 use thiserror::Error;
 
+/// Step of the environment table the dynamics interpolate, s: the field turns in orbital axes at
+/// about twice the orbital rate, so cubic interpolation over 1 s is good to far below 1 nT.
+pub const ENV_TABLE_STEP_S: f64 = 1.0;
+
+/// The dynamics' view of an environment sample; with `circular_w0_rad_s` the paper's circular orbit
+/// (constant orbital rate, mu/r^3 = w0^2) replaces the SGP4 one for the orbital frame's motion.
+pub fn dynamics_sample(
+    s: &crate::environment::EnvironmentSample,
+    circular_w0_rad_s: Option<f64>,
+) -> EnvSample {
+    let b_orb_t = s.b_orb_nt * 1e-9;
+    match circular_w0_rad_s {
+        Some(w0) => EnvSample::circular(w0, b_orb_t),
+        None => EnvSample {
+            b_orb_t,
+            w_orb_rad_s: Vector3::new(0.0, s.w_orb_rad_s, 0.0),
+            mu_over_r3_s2: crate::constants::MU_EARTH_KM3_S2 / s.orbit.r_teme_km.norm().powi(3),
+        },
+    }
+}
+
 /// Errors of this module.
 #[derive(Debug, Error, Clone, PartialEq)]
 #[non_exhaustive]
@@ -243,7 +264,7 @@ mod tests {
         let f = |t: f64| (std::f64::consts::TAU * t / period_s).sin();
         let env = table(f, 200, 10.0);
         for k in 0..1000 {
-            let t = 30.0 + 1.7 * k as f64;
+            let t = 30.0 + 1.7 * f64::from(k);
             assert!(
                 (env.sample(t + 10.0).b_orb_t.x - f(t)).abs() < SMOOTH_TOL_REL,
                 "{t}"

@@ -392,7 +392,7 @@ mod tests {
     fn oscillator_matches_the_exact_solution() {
         // Global error of a 1e-10 tolerance over ~40 periods stays within 100x the tolerance.
         const GLOBAL_TOL: f64 = 1e-8;
-        let times: Vec<f64> = (0..=200).map(|k| k as f64).collect();
+        let times: Vec<f64> = (0..=200).map(f64::from).collect();
         let out = run(1e-10, &times);
         for (t, x) in times.iter().zip(&out) {
             assert!(

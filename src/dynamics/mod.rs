@@ -53,7 +53,10 @@ mod tests;
 use nalgebra::{UnitQuaternion, Vector3};
 use thiserror::Error;
 
-pub use env_table::{ConstantEnvironment, EnvSample, Environment, TabulatedEnvironment};
+pub use env_table::{
+    ConstantEnvironment, ENV_TABLE_STEP_S, EnvSample, Environment, TabulatedEnvironment,
+    dynamics_sample,
+};
 pub use hysteresis::{RodLoop, RodSet};
 pub use model::AttitudeModel;
 pub use torques::TorqueSwitches;

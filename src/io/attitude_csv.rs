@@ -244,7 +244,9 @@ mod tests {
 
     fn times() -> Vec<Epoch> {
         let t0 = Epoch::parse_iso8601("2017-08-23T22:05:13Z").unwrap();
-        (0..2).map(|k| t0.add_seconds(k as f64).unwrap()).collect()
+        (0..2)
+            .map(|k| t0.add_seconds(f64::from(k)).unwrap())
+            .collect()
     }
 
     fn write(text: &str) -> (tempfile::TempDir, PathBuf) {

@@ -161,7 +161,7 @@ fn covers(outer: &Range<usize>, inner: &Range<usize>) -> bool {
 }
 
 fn search_table(table: &DeTable<'_>, span: &Range<usize>, target: Target) -> Option<String> {
-    for (key, value) in table.iter() {
+    for (key, value) in table {
         let name = display_key(key.get_ref());
         if let Some(inner) = search_value(value, span, target) {
             return Some(join(&name, &inner));

@@ -189,10 +189,11 @@ impl OrbitState {
         frames::ecef_to_geodetic(&self.r_ecef_km())
     }
 
-    /// TEME to the paper's orbital frame: `v_orb = dcm * v_teme`.
-    pub fn dcm_teme_to_orb(&self) -> Matrix3<f64> {
+    /// TEME to the paper's orbital frame: `v_orb = dcm * v_teme`; `None` when the position and the
+    /// velocity are parallel (no orbit plane: never for an SGP4 state, possible for a state built
+    /// by hand).
+    pub fn dcm_teme_to_orb(&self) -> Option<Matrix3<f64>> {
         frames::dcm_inertial_to_orbital(&self.r_teme_km, &self.v_teme_km_s)
-            .expect("an SGP4 state has non-parallel position and velocity")
     }
 
     /// Rate of the orbital frame about Yo, |r x v| / r^2, rad/s.
@@ -205,6 +206,22 @@ impl OrbitState {
 mod tests {
     use super::*;
     use std::path::Path;
+
+    #[test]
+    fn a_state_without_an_orbit_plane_has_no_orbital_frame() {
+        let state = OrbitState {
+            epoch: Epoch::parse_iso8601("2017-08-19T00:00:00Z").unwrap(),
+            r_teme_km: Vector3::new(7000.0, 0.0, 0.0),
+            v_teme_km_s: Vector3::new(-7.5, 0.0, 0.0),
+            gmst_rad: 0.0,
+        };
+        assert!(state.dcm_teme_to_orb().is_none());
+        let circular = OrbitState {
+            v_teme_km_s: Vector3::new(0.0, 7.5, 0.0),
+            ..state
+        };
+        assert!(circular.dcm_teme_to_orb().is_some());
+    }
 
     #[test]
     fn iss_state_is_plausible() {

@@ -50,8 +50,9 @@ pub struct TleSet {
 pub struct TleFile {
     /// The file the sets were read from (or a label for text parsed from memory).
     pub path: PathBuf,
-    /// The sets, in file order.
-    pub sets: Vec<TleSet>,
+    /// The sets, in file order: at least one (private, so that only the readers, which refuse a
+    /// file without a set, build a `TleFile`, and [`TleFile::choose_for`] always has one to choose).
+    sets: Vec<TleSet>,
 }
 
 /// The set chosen for a pass, with its age relative to the pass start.
@@ -80,6 +81,11 @@ pub fn checksum(line: &str) -> u32 {
 }
 
 impl TleFile {
+    /// The sets, in file order (never empty).
+    pub fn sets(&self) -> &[TleSet] {
+        &self.sets
+    }
+
     /// Reads and checks every set of a TLE file.
     pub fn read(path: &Path) -> Result<Self> {
         let text = read_text(path).map_err(|e| match e {

@@ -40,6 +40,7 @@ mod optical;
 mod rejection;
 mod report;
 mod report_calibration;
+mod report_optical;
 mod report_residuals;
 mod sun_term;
 pub mod timing;

@@ -12,12 +12,13 @@ use crate::calibrate::optical::{
 };
 use crate::frames::from_paper_components;
 use crate::sensors::cosine_in_cone;
+use crate::sensors::ir::CrossingKind;
 use crate::validate::error_model::ResidualSeries;
 use crate::validate::sensor_checks::{IrSeries, PhotodiodeSeries, UvSeries};
 use crate::validate::spread::{self, PhotodiodeTerms};
 
 /// The albedo of the model Earth the photodiode fit regresses on.
-pub const MODEL_ALBEDO: f64 = 0.3;
+pub const MODEL_ALBEDO: f64 = crate::sensors::albedo::DEFAULT_ALBEDO;
 /// Margin inside the UV cone edge for the angle comparison, deg.
 const UV_EDGE_MARGIN_DEG: f64 = 2.0;
 /// Least margin from a photodiode's cone edge for its residual to be judged, deg: at the edge the
@@ -273,8 +274,7 @@ fn ir_timing_series(
     let (mut entering, mut leaving) = (vec![], vec![]);
     let mut attitude_s = vec![];
     for c in &cal.crossings {
-        let (Some(residual), Ok(t)) = (c.residual_s, crate::time::Epoch::parse_iso8601(&c.time))
-        else {
+        let (Some(residual), t) = (c.residual_s, c.time) else {
             continue;
         };
         let k = ctx
@@ -294,8 +294,8 @@ fn ir_timing_series(
         if s.common.is_finite() {
             attitude_s.push(attitude_rad[k] / rate_rad_s);
             match c.kind {
-                "entering" => entering.push(residual),
-                _ => leaving.push(residual),
+                CrossingKind::Entering => entering.push(residual),
+                CrossingKind::Leaving => leaving.push(residual),
             }
         }
     }
@@ -340,14 +340,10 @@ fn grazing_misses(
     ir: &crate::calibrate::optical::ir_report::IrCalibration,
     window_s: f64,
 ) -> usize {
-    let mut missed: Vec<(crate::time::Epoch, &str)> = ir
+    let mut missed: Vec<(crate::time::Epoch, CrossingKind)> = ir
         .missed_predictions
         .iter()
-        .filter_map(|m| {
-            crate::time::Epoch::parse_iso8601(&m.time)
-                .ok()
-                .map(|t| (t, m.kind))
-        })
+        .map(|m| (m.time, m.kind))
         .collect();
     missed.sort_by_key(|m| m.0);
     let (mut k, mut grazes) = (0, 0);

@@ -205,7 +205,7 @@ fn histogram(j: &Judged<'_>) -> Figure {
     }
     let expected: Vec<(f64, f64)> = (0..=200)
         .map(|k| {
-            let x = x_max * k as f64 / 200.0;
+            let x = x_max * f64::from(k) / 200.0;
             (x, j.dof.abs_density(x))
         })
         .collect();

@@ -1,6 +1,7 @@
 //! Self-contained HTML reports: inline CSS and inline SVG figures, no scripts, no fonts or files from
 //! the network, so that a report opens offline in any browser and can be archived as one file.
 
+mod axes;
 pub mod plot;
 
 use std::fmt::Write as _;

@@ -48,6 +48,9 @@ use thiserror::Error;
 pub const EARTH_RADIUS_KM: f64 = crate::frames::WGS84_A_KM;
 /// Default uniform Earth albedo (global mean Bond albedo, about 0.3).
 pub const DEFAULT_ALBEDO: f64 = 0.3;
+/// The uniform model's own error, a fraction of the albedo it predicts (1 sigma): the real Earth's
+/// reflectivity under the footprint runs from about 0.1 (open ocean) to 0.7 (ice, thick cloud).
+pub const MODEL_ERROR_REL: f64 = 0.3;
 /// Largest grid accepted by [`AlbedoSettings::validate`], cells.
 pub const MAX_CELLS: usize = 4_000_000;
 

@@ -99,11 +99,11 @@ mod tests {
         let n = 200_000;
         let mean: f64 = (0..n)
             .map(|i| {
-                let z = -1.0 + 2.0 * (i as f64 + 0.5) / n as f64;
+                let z = -1.0 + 2.0 * (f64::from(i) + 0.5) / f64::from(n);
                 b.albedo_at(&Vector3::new((1.0 - z * z).sqrt(), 0.0, z))
             })
             .sum::<f64>()
-            / n as f64;
+            / f64::from(n);
         assert!((mean - 0.3).abs() < 1e-4, "{mean}");
     }
 

@@ -184,7 +184,8 @@ pub fn output<R: rand::Rng + ?Sized>(
 }
 
 /// Direction of a limb crossing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum CrossingKind {
     /// The axis moves onto the Earth disk (alpha - rho goes from >= 0 to < 0).
     Entering,

@@ -5,32 +5,13 @@ use nalgebra::{UnitQuaternion, Vector3};
 
 use super::scenario::{InitialAttitude, Scenario};
 use super::{Result, SimulateError};
-use crate::dynamics::{
-    AttitudeModel, AttitudeState, DynamicsSettings, EnvSample, TabulatedEnvironment,
-};
+use crate::dynamics::{AttitudeModel, AttitudeState, DynamicsSettings, TabulatedEnvironment};
 use crate::environment::{EnvironmentModel, EnvironmentSample, time_grid};
 use crate::spacecraft::Spacecraft;
 use crate::time::Epoch;
 
-/// Earth's gravitational parameter, km^3/s^2 (WGS84 / EGM96).
-pub const MU_EARTH_KM3_S2: f64 = 398_600.441_8;
-/// Step of the environment table the dynamics interpolate, s: the field turns in orbital axes at
-/// about twice the orbital rate, so cubic interpolation over 1 s is good to far below 1 nT.
-pub const ENV_TABLE_STEP_S: f64 = 1.0;
-
-/// The dynamics' view of an environment sample; with `circular_w0_rad_s` the paper's circular orbit
-/// (constant orbital rate, mu/r^3 = w0^2) replaces the SGP4 one for the orbital frame's motion.
-pub fn dynamics_sample(s: &EnvironmentSample, circular_w0_rad_s: Option<f64>) -> EnvSample {
-    let b_orb_t = s.b_orb_nt * 1e-9;
-    match circular_w0_rad_s {
-        Some(w0) => EnvSample::circular(w0, b_orb_t),
-        None => EnvSample {
-            b_orb_t,
-            w_orb_rad_s: Vector3::new(0.0, s.w_orb_rad_s, 0.0),
-            mu_over_r3_s2: MU_EARTH_KM3_S2 / s.orbit.r_teme_km.norm().powi(3),
-        },
-    }
-}
+pub use crate::constants::MU_EARTH_KM3_S2;
+pub use crate::dynamics::{ENV_TABLE_STEP_S, dynamics_sample};
 
 /// The environment at every telemetry time, and tabulated for the dynamics.
 pub struct PassEnvironment {

@@ -149,7 +149,11 @@ impl Truth {
     ) -> Result<Self> {
         let w0 = scenario.circular_orbit.then(|| env.samples[0].w_orb_rad_s);
         let samples = TruthSamples {
-            time: env.times.iter().map(|t| t.to_iso8601_ms()).collect(),
+            time: env
+                .times
+                .iter()
+                .map(super::super::time::Epoch::to_iso8601_ms)
+                .collect(),
             q_orb_to_body: states
                 .iter()
                 .map(|s| paper_components(&s.q_orb_to_body))

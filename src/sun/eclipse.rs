@@ -14,7 +14,7 @@ use nalgebra::Vector3;
 /// Radius of the Sun, km (IAU 2015 nominal).
 pub const SUN_RADIUS_KM: f64 = 695_700.0;
 /// Radius of the Earth's shadow-casting sphere, km.
-pub const EARTH_SHADOW_RADIUS_KM: f64 = 6378.137;
+pub const EARTH_SHADOW_RADIUS_KM: f64 = crate::constants::WGS84_A_KM;
 
 /// Apparent radii of the Sun and the Earth and their separation, rad, seen from `r_sat_km`.
 pub fn shadow_geometry(r_sat_km: &Vector3<f64>, r_sun_km: &Vector3<f64>) -> (f64, f64, f64) {

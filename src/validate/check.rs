@@ -268,7 +268,7 @@ mod tests {
 
     #[test]
     fn an_error_model_check_judges_normalised_residuals_and_says_so() {
-        let healthy: Vec<f64> = (0..200).map(|k| ((k as f64) * 0.7).sin()).collect();
+        let healthy: Vec<f64> = (0..200).map(|k| (f64::from(k) * 0.7).sin()).collect();
         let c = Check::of_series(
             "uv",
             "Sun angle residual",

@@ -217,7 +217,7 @@ impl ResidualSeries {
         let (lo, hi) = (at(0.05), at(0.95));
         let steps = 8;
         (0..=steps)
-            .map(|i| lo + (hi - lo) * i as f64 / steps as f64)
+            .map(|i| lo + (hi - lo) * f64::from(i) / f64::from(steps))
             .map(|r| q95_threshold(dof, r, self.len(), probability))
             .reduce(f64::max)
     }
@@ -294,11 +294,11 @@ fn rice_cdf(nu: f64, x: f64) -> f64 {
     for j in 0..2000 {
         total += weight * (1.0 - below).max(0.0);
         weights += weight;
-        if weights > 1.0 - 1e-15 && j as f64 > a {
+        if weights > 1.0 - 1e-15 && f64::from(j) > a {
             break;
         }
-        weight *= a / (j + 1) as f64;
-        term_b *= b / (j + 1) as f64;
+        weight *= a / f64::from(j + 1);
+        term_b *= b / f64::from(j + 1);
         below += term_b;
     }
     total.clamp(0.0, 1.0)
@@ -333,8 +333,8 @@ pub fn erfc(x: f64) -> f64 {
         // erf x = 2/sqrt(pi) sum_n (-1)^n x^(2n+1) / (n! (2n+1))
         let (mut term, mut sum) = (x, x);
         for n in 1..200 {
-            term *= -x * x / n as f64;
-            let add = term / (2 * n + 1) as f64;
+            term *= -x * x / f64::from(n);
+            let add = term / f64::from(2 * n + 1);
             sum += add;
             if add.abs() < 1e-17 * sum.abs() {
                 break;
@@ -346,7 +346,7 @@ pub fn erfc(x: f64) -> f64 {
     // from the tail
     let mut f = x;
     for k in (1..60).rev() {
-        f = x + (k as f64 / 2.0) / f;
+        f = x + (f64::from(k) / 2.0) / f;
     }
     (-x * x).exp() / std::f64::consts::PI.sqrt() / f
 }
@@ -366,7 +366,7 @@ mod tests {
         for dof in [Dof::One, Dof::Two] {
             for x in [0.5, 1.0, 2.0, 3.0, 8.0] {
                 let n = 2000;
-                let h = x / n as f64;
+                let h = x / f64::from(n);
                 let integral: f64 = (0..=n)
                     .map(|k| {
                         let w = if k == 0 || k == n {
@@ -376,7 +376,7 @@ mod tests {
                         } else {
                             2.0
                         };
-                        w * dof.abs_density(k as f64 * h)
+                        w * dof.abs_density(f64::from(k) * h)
                     })
                     .sum::<f64>()
                     * h
@@ -416,7 +416,7 @@ mod tests {
                 (nu + a).hypot(b) <= x
             })
             .count();
-        let mc = inside as f64 / n as f64;
+        let mc = inside as f64 / f64::from(n);
         // binomial sigma of the estimate is 0.0011
         assert!(
             (rice_cdf(nu, x) - mc).abs() < 0.005,
@@ -455,7 +455,7 @@ mod tests {
                         alarms += 1;
                     }
                 }
-                let rate = alarms as f64 / trials as f64;
+                let rate = f64::from(alarms) / f64::from(trials);
                 eprintln!("{dof:?} rho {rho} n {n}: false-alarm rate {rate}");
                 // The split of P between the common draw and the sampling makes the threshold
                 // conservative by a factor 2 to 6 (measured: 0.35 % to 0.95 % at P = 2 %), not
@@ -465,7 +465,7 @@ mod tests {
                     "{dof:?} rho {rho} n {n}: {rate} far below {p}"
                 );
                 // 3 binomial sigmas above p
-                let limit = p + 3.0 * (p * (1.0 - p) / trials as f64).sqrt();
+                let limit = p + 3.0 * (p * (1.0 - p) / f64::from(trials)).sqrt();
                 assert!(rate <= limit, "{dof:?} rho {rho} n {n}: {rate} > {limit}");
             }
         }
@@ -496,7 +496,7 @@ mod tests {
             burst.push(draw() * if in_burst { 10.0 } else { 1.0 }, 1.0, 0.0);
             // a wrong declaration: a slow departure of many sigmas, and one jump (a cone edge)
             let jump = if k == 200 { 30.0 } else { 0.0 };
-            smooth.push(draw() + 8.0 * (k as f64 / 50.0).sin() + jump, 1.0, 0.0);
+            smooth.push(draw() + 8.0 * (f64::from(k) / 50.0).sin() + jump, 1.0, 0.0);
             noisy_sensor.push(draw() * 10.0, 1.0, 0.0);
         }
         let (kept, left_out) = burst.without_noise_bursts();

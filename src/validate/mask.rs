@@ -197,7 +197,9 @@ mod tests {
     fn apply_leaves_excluded_cells_out_and_readings_whole() {
         let t0 = Epoch::parse_iso8601("2017-10-02T12:00:00Z").unwrap();
         let t = Telemetry {
-            times: (0..3).map(|k| t0.add_seconds(k as f64).unwrap()).collect(),
+            times: (0..3)
+                .map(|k| t0.add_seconds(f64::from(k)).unwrap())
+                .collect(),
             mag_nt: vec![[Some(1.0), Some(2.0), Some(3.0)]; 3],
             photodiodes: vec![vec![Some(10.0)]; 3],
             uv: vec![Some(5.0); 3],

@@ -599,7 +599,11 @@ mod tests {
         let mut offsets = vec![];
         let mut values = vec![];
         for k in 0..900 {
-            let t = if k < 300 { k as f64 } else { k as f64 + 300.0 };
+            let t = if k < 300 {
+                f64::from(k)
+            } else {
+                f64::from(k) + 300.0
+            };
             offsets.push(t);
             let v = 45_000.0 * (rate_deg_s.to_radians() * t + phase).sin() + noise.sample(&mut rng);
             values.push((uniform.sample(&mut rng) > 0.01).then_some(v));

@@ -14,7 +14,7 @@ pub const FIELD_MODEL_SIGMA_NT: f64 = 50.0;
 
 /// The albedo model's own error, a fraction of the albedo share it predicts (a uniform Lambertian
 /// Earth against clouds, oceans and ice).
-pub const ALBEDO_MODEL_REL: f64 = 0.3;
+pub const ALBEDO_MODEL_REL: f64 = crate::sensors::albedo::MODEL_ERROR_REL;
 
 /// The error of the IR limb height (the atmosphere the sensor sees as Earth), km.
 pub const LIMB_HEIGHT_SIGMA_KM: f64 = 5.0;

@@ -193,7 +193,7 @@ pub fn pass_with_errors(
         .collect();
     Pass {
         b_meas_nt,
-        b_ref_norm_nt: field_orb_nt.iter().map(|b| b.norm()).collect(),
+        b_ref_norm_nt: field_orb_nt.iter().map(nalgebra::Matrix::norm).collect(),
         truth,
         outliers,
     }

@@ -103,8 +103,8 @@ mod tests {
     fn synthetic(s: &Matrix3<f64>, b: &Vector3<f64>) -> (Vec<Vector3<f64>>, Vec<f64>) {
         (0..200)
             .map(|k| {
-                let t = k as f64 * 0.37;
-                let r = 1.0 + 0.5 * (0.05 * k as f64).sin();
+                let t = f64::from(k) * 0.37;
+                let r = 1.0 + 0.5 * (0.05 * f64::from(k)).sin();
                 let u = Vector3::new(
                     t.cos() * (0.3 * t).sin(),
                     t.sin() * (0.3 * t).sin(),

@@ -263,7 +263,7 @@ fn choose_start(
                 .unwrap_or(0);
             p.mean[3 + k]
         });
-        let q = (s * s).try_inverse().and_then(|q| q.cholesky());
+        let q = (s * s).try_inverse().and_then(nalgebra::Matrix::cholesky);
         if let Some(chol) = q {
             let b = p.mean.fixed_rows::<3>(0).into_owned();
             candidates.push(("prior", model::theta_from(&b, &chol.l())));

@@ -249,11 +249,11 @@ mod tests {
     fn analytic_jacobian_matches_central_differences() {
         let y: Vec<Vector3<f64>> = (0..20)
             .map(|k| {
-                let a = k as f64 * 0.7;
+                let a = f64::from(k) * 0.7;
                 Vector3::new(a.cos() + 0.3, (1.3 * a).sin() - 0.2, (0.4 * a).cos() * 0.8)
             })
             .collect();
-        let r: Vec<f64> = (0..20).map(|k| 0.9 + 0.01 * k as f64).collect();
+        let r: Vec<f64> = (0..20).map(|k| 0.9 + 0.01 * f64::from(k)).collect();
         let scale = vec![1.5; 20];
         let prior = NormalisedPrior {
             mean: Observable::from_element(0.1),

@@ -15,12 +15,14 @@ use crate::time::Epoch;
 /// One detected crossing (JSON `ir.crossings[k]`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IrCrossingReport {
-    /// Detected time, ISO 8601 UTC (ms).
-    pub time: String,
+    /// Detected time (JSON: ISO 8601 UTC, ms).
+    #[serde(serialize_with = "crate::time::serialize_iso_ms")]
+    pub time: Epoch,
     /// `entering` or `leaving` the Earth disk.
-    pub kind: &'static str,
-    /// Matched predicted time, ISO 8601 UTC (null when unmatched: a false detection).
-    pub predicted_time: Option<String>,
+    pub kind: CrossingKind,
+    /// Matched predicted time (JSON: ISO 8601 UTC, ms; null when unmatched: a false detection).
+    #[serde(serialize_with = "crate::time::serialize_iso_ms_option")]
+    pub predicted_time: Option<Epoch>,
     /// Detected minus predicted time, s (null when unmatched).
     pub residual_s: Option<f64>,
     /// The satellite was in the Earth's shadow (lit fraction 0).
@@ -30,10 +32,11 @@ pub struct IrCrossingReport {
 /// A predicted crossing without a detection (JSON `ir.missed_predictions[k]`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IrPredictionReport {
-    /// Predicted time, ISO 8601 UTC (ms).
-    pub time: String,
+    /// Predicted time (JSON: ISO 8601 UTC, ms).
+    #[serde(serialize_with = "crate::time::serialize_iso_ms")]
+    pub time: Epoch,
     /// `entering` or `leaving`.
-    pub kind: &'static str,
+    pub kind: CrossingKind,
 }
 
 /// The IR result (JSON `ir`).
@@ -72,13 +75,6 @@ pub struct IrCalibration {
     pub residual_max_abs_s: f64,
     /// Matched crossings in eclipse.
     pub matched_in_eclipse: usize,
-}
-
-fn kind_name(kind: CrossingKind) -> &'static str {
-    match kind {
-        CrossingKind::Entering => "entering",
-        CrossingKind::Leaving => "leaving",
-    }
 }
 
 /// Detects, predicts and matches the crossings of a pass.
@@ -156,8 +152,8 @@ fn unmatched(predicted: &[DetectedCrossing], matches: &[Option<usize>]) -> Vec<I
         .zip(&matched)
         .filter(|(_, m)| !**m)
         .map(|(p, _)| IrPredictionReport {
-            time: p.time.to_iso8601_ms(),
-            kind: kind_name(p.kind),
+            time: p.time,
+            kind: p.kind,
         })
         .collect()
 }
@@ -168,9 +164,9 @@ fn crossing_report(
     in_eclipse: bool,
 ) -> IrCrossingReport {
     IrCrossingReport {
-        time: d.time.to_iso8601_ms(),
-        kind: kind_name(d.kind),
-        predicted_time: predicted.map(|p| p.time.to_iso8601_ms()),
+        time: d.time,
+        kind: d.kind,
+        predicted_time: predicted.map(|p| p.time),
         residual_s: predicted.map(|p| d.time.seconds_since(&p.time)),
         in_eclipse,
     }

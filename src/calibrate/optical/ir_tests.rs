@@ -107,7 +107,7 @@ fn one_level_is_not_a_crossing() {
     let start = Epoch::parse_iso8601("2017-08-23T22:05:13Z").unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
     let times: Vec<Epoch> = (0..300)
-        .map(|k| start.add_seconds(k as f64).unwrap())
+        .map(|k| start.add_seconds(f64::from(k)).unwrap())
         .collect();
     let raw: Vec<Option<f64>> = (0..300)
         .map(|_| Some(100.0 + 5.0 * gaussian(&mut rng)))

@@ -252,7 +252,7 @@ mod tests {
 
     fn line_data() -> (DMatrix<f64>, DVector<f64>) {
         // y = 3 + 2 t exactly.
-        let t: Vec<f64> = (0..20).map(|k| k as f64 * 0.1).collect();
+        let t: Vec<f64> = (0..20).map(|k| f64::from(k) * 0.1).collect();
         let x = DMatrix::from_fn(20, 2, |i, j| if j == 0 { 1.0 } else { t[i] });
         let y = DVector::from_fn(20, |i, _| 3.0 + 2.0 * t[i]);
         (x, y)

@@ -48,7 +48,7 @@ use crate::spacecraft::Photodiode;
 /// photodiode; the real Earth's reflectivity varies from about 0.1 (open ocean) to 0.7 (ice,
 /// thick cloud) under the footprint, which moves the albedo share about its pass-mean fit by tens
 /// of percent; the grid and the attitude the share was computed with add a few percent.
-pub const ALBEDO_MODEL_ERROR_REL: f64 = 0.3;
+pub const ALBEDO_MODEL_ERROR_REL: f64 = crate::sensors::albedo::MODEL_ERROR_REL;
 
 /// Ratio of the horizontal to the vertical component of the albedo irradiance from one half of the
 /// visible cap on a nadir-facing plate (cells weighted by cos(nadir angle) dOmega, the Earth's

@@ -1,0 +1,163 @@
+//! The report's section on the Sun and horizon sensors: raw outputs, each photodiode against its
+//! prediction with and without the albedo model, the UV angle, the IR crossings and the lit fraction.
+
+use super::PassOutcome;
+use super::report::{excluded_points, fmt, opt_series, plus_minus, series};
+use crate::report::{Block, Figure, Section, Series, TimeAxis};
+
+pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
+    let mut s = Section::new("optical", "Sun and horizon sensors");
+    let tel = &o.ctx.raw_telemetry;
+    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
+    let r = &o.optical_residuals;
+    let mut pd = Figure::over_time(
+        "fig-photodiodes-raw",
+        "Raw photodiode outputs",
+        "counts",
+        axis,
+    );
+    for (k, name) in o.ctx.spacecraft.columns.photodiodes.iter().enumerate() {
+        pd = pd.with(opt_series(
+            name,
+            t,
+            tel.photodiodes
+                .iter()
+                .map(|row| row.get(k).copied().flatten()),
+        ));
+    }
+    let pd = pd.with(excluded_points(o, t, 3..3 + n_pd));
+    s.push(Block::Figure(pd));
+    for (k, c) in o.optical.photodiodes.iter().enumerate() {
+        let fig = Figure::over_time(
+            &format!("fig-pd-{}", c.name),
+            &format!(
+                "Photodiode {}: measured against predicted, with and without the albedo model",
+                c.name
+            ),
+            "counts",
+            axis,
+        )
+        .with(opt_series(
+            "measured",
+            t,
+            tel.photodiodes
+                .iter()
+                .map(|row| row.get(k).copied().flatten()),
+        ))
+        .with(series(
+            "predicted with albedo",
+            t,
+            r.pd_predicted[k].iter().copied(),
+        ))
+        .with(series(
+            "predicted without albedo",
+            t,
+            r.pd_predicted_no_albedo[k].iter().copied(),
+        ));
+        s.push(Block::Figure(fig));
+    }
+    let rows = o
+        .optical
+        .photodiodes
+        .iter()
+        .map(|c| {
+            vec![
+                c.name.clone(),
+                plus_minus(c.i0, c.i0_sigma, 1),
+                plus_minus(c.dark, c.dark_sigma, 2),
+                plus_minus(c.albedo_gain, c.albedo_gain_sigma, 3),
+                format!(
+                    "{} / {}",
+                    fmt(c.residual_rms_counts, 2),
+                    fmt(c.residual_rms_no_albedo_counts, 2)
+                ),
+                format!("{} %", fmt(100.0 * c.albedo_rms_reduction, 0)),
+                format!(
+                    "{} / {}",
+                    c.paper_i0.map_or("-".into(), |v| fmt(v, 1)),
+                    c.paper_dark.map_or("-".into(), |v| fmt(v, 2))
+                ),
+            ]
+        })
+        .collect();
+    s.push(Block::Text("Photodiode calibration with the fitted attitude (constrained least squares), the paper's attitude-free normalisation beside it.".into()));
+    s.push(Block::Table {
+        header: [
+            "photodiode",
+            "I0, counts",
+            "dark, counts",
+            "albedo gain",
+            "rms with / without albedo",
+            "albedo removes",
+            "paper I0 / dark",
+        ]
+        .map(String::from)
+        .to_vec(),
+        rows,
+    });
+    s.push(Block::Figure(
+        Figure::over_time("fig-uv-raw", "Raw UV sensor output", "counts", axis)
+            .with(opt_series("uv", t, tel.uv.iter().copied()))
+            .with(excluded_points(o, t, 3 + n_pd..4 + n_pd)),
+    ));
+    if let Some(u) = &o.optical.uv {
+        let fig = Figure::over_time(
+            "fig-uv-angle",
+            "UV Sun incidence angle: measured against predicted by the attitude",
+            "angle, deg",
+            axis,
+        )
+        .with(series("measured", t, r.uv_angle_deg.iter().map(|a| a.0)))
+        .with(series("predicted", t, r.uv_angle_deg.iter().map(|a| a.1)));
+        s.push(Block::Figure(fig));
+        s.push(Block::Text(format!("UV: I0 {} +- {} counts, dark {} +- {} counts, angle residual rms {} deg (max {}) over {} samples.", fmt(u.i0, 1), fmt(u.i0_sigma, 1), fmt(u.dark, 2), fmt(u.dark_sigma, 2), fmt(u.angle_residual_rms_deg, 3), fmt(u.angle_residual_max_deg, 3), u.angle_samples)));
+    }
+    s.push(Block::Figure(ir_figure(o, t, axis)));
+    if let Some(ir) = &o.optical.ir {
+        s.push(Block::Text(format!(
+            "IR: {} crossings detected, {} predicted ({} in data gaps), {} matched, {} missed, {} false; timing residual rms {} s, max {} s; {} matched in eclipse.",
+            ir.detected, ir.predicted, ir.predicted_in_gaps, ir.matched, ir.missed, ir.false_detections, fmt(ir.residual_rms_s, 3), fmt(ir.residual_max_abs_s, 3), ir.matched_in_eclipse
+        )));
+    }
+    s.push(Block::Figure(
+        Figure::over_time(
+            "fig-illumination",
+            "Illuminated fraction of the Sun (conical shadow)",
+            "fraction",
+            axis,
+        )
+        .with(series("illum", t, o.ctx.env.iter().map(|e| e.illum))),
+    ));
+    s
+}
+
+/// The raw IR output with the detected and the predicted limb crossings marked at the two levels.
+fn ir_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
+    let tel = &o.ctx.raw_telemetry;
+    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
+    let mut fig = Figure::over_time(
+        "fig-ir-raw",
+        "IR horizon sensor output with detected and predicted limb crossings",
+        "counts",
+        axis,
+    )
+    .with(opt_series("ir", t, tel.ir.iter().copied()))
+    .with(excluded_points(o, t, 4 + n_pd..5 + n_pd));
+    if let Some(ir) = &o.optical.ir {
+        let t0 = tel.times[0];
+        let at = |e: &crate::time::Epoch| e.seconds_since(&t0);
+        let mid = 0.5 * (ir.space_level + ir.earth_level);
+        let detected = ir.crossings.iter().map(|c| (at(&c.time), mid)).collect();
+        let predicted = ir
+            .crossings
+            .iter()
+            .filter_map(|c| c.predicted_time.as_ref().map(at))
+            .chain(ir.missed_predictions.iter().map(|m| at(&m.time)))
+            .map(|x| (x, mid + 0.1 * (ir.earth_level - ir.space_level)))
+            .collect();
+        fig = fig
+            .with(Series::points("detected crossing", detected))
+            .with(Series::points("predicted crossing", predicted));
+    }
+    fig
+}
