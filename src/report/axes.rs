@@ -130,10 +130,11 @@ pub(super) fn tick(v: f64) -> String {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
-    fn axis(start: &str, span_s: f64) -> TimeAxis {
+    /// A time axis from `start` over `span_s`, with one shaded stretch (100-200 s).
+    pub(in crate::report) fn axis(start: &str, span_s: f64) -> TimeAxis {
         TimeAxis {
             start: Epoch::parse_iso8601(start).unwrap(),
             span_s,

@@ -424,8 +424,8 @@ fn thin(points: &[(f64, f64)], x_range: &std::ops::Range<f64>, columns: usize) -
 
 #[cfg(test)]
 mod tests {
+    use super::super::axes::tests::axis;
     use super::*;
-    use crate::time::Epoch;
 
     #[test]
     fn draws_an_svg_with_its_labels() {
@@ -483,15 +483,6 @@ mod tests {
             .filter(|y| *y < 5.0)
             .fold(f64::MIN, f64::max);
         assert!((max - 1.0).abs() < 1e-3);
-    }
-
-    fn axis(start: &str, span_s: f64) -> TimeAxis {
-        TimeAxis {
-            start: Epoch::parse_iso8601(start).unwrap(),
-            span_s,
-            shaded_s: vec![(100.0, 200.0)],
-            shade_name: "eclipse".into(),
-        }
     }
 
     #[test]
