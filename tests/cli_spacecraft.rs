@@ -12,6 +12,16 @@ fn calval(args: &[&str], dir: &Path) -> Output {
         .unwrap()
 }
 
+/// Asserts exit code 0, showing the command's stderr otherwise.
+fn succeeded(o: &Output) {
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
 fn bundled() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("calib/tns0-2/spacecraft.toml")
 }
@@ -24,12 +34,7 @@ fn check_summarises_the_bundled_file_in_its_units() {
         dir.path(),
     );
     let out = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
     assert!(out.contains("a valid spacecraft file"), "{out}");
     assert!(out.contains("spacecraft `tns0-2` (TNS-0 No. 2)"), "{out}");
     assert!(
@@ -51,23 +56,13 @@ fn a_template_checks_and_is_never_written_over_a_file() {
         &["spacecraft", "template", "--out", "mine.toml"],
         dir.path(),
     );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
     let text = std::fs::read_to_string(dir.path().join("mine.toml")).unwrap();
     assert!(text.starts_with("# calval spacecraft file template"));
     assert!(text.contains("# tle = \"elements.tle\""));
     let o = calval(&["spacecraft", "check", "mine.toml"], dir.path());
     let out = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    succeeded(&o);
     assert!(
         out.contains("orbit: element sets given with --tle"),
         "{out}"

@@ -113,14 +113,17 @@ fn judged_series(o: &PassOutcome) -> Vec<Judged<'_>> {
 enum Limit {
     Sigma(f64),
     Absolute(f64),
-    None,
+    Unset,
 }
 
 fn limit(check: Option<&Check>) -> Limit {
-    match check.and_then(|c| c.threshold.map(|t| (t, c.threshold_unit == "sigma"))) {
+    match check.and_then(|c| {
+        c.threshold
+            .map(|t| (t, c.threshold_unit == crate::validate::check::SIGMA_UNIT))
+    }) {
         Some((t, true)) => Limit::Sigma(t),
         Some((t, false)) => Limit::Absolute(t),
-        None => Limit::None,
+        None => Limit::Unset,
     }
 }
 
@@ -157,7 +160,7 @@ fn over_time(j: &Judged<'_>, axis: &TimeAxis) -> Figure {
             format!("threshold {} {}", super::report::fmt(t, 3), j.unit),
             vec![t; r.len()],
         )),
-        Limit::None => None,
+        Limit::Unset => None,
     };
     let signs: &[f64] = if signed { &[1.0, -1.0] } else { &[1.0] };
     for &sign in signs {
