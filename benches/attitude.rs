@@ -1,9 +1,13 @@
 //! Benchmark of the attitude reconstruction: the steady two-orbit pass at 1 Hz (11 201 samples),
-//! global search included, joint calibration from the true bias + 300 nT and an identity matrix.
-//! Run with `cargo bench --bench attitude`.
+//! global search included, joint calibration from the true bias + 300 nT and an identity matrix;
+//! and one propagation of the fit's motion model over that pass, in `f64` (a residual) and with
+//! jets of 3 directions (half a Jacobian, the two halves run in parallel). Run with `cargo bench
+//! --bench attitude`.
 
 use std::path::Path;
 
+use calval::attitude::jet::Jet;
+use calval::attitude::model::FitDynamics;
 use calval::attitude::{AttitudeInput, FitSettings, MagCalibration, fit_attitude};
 use calval::environment::EnvironmentModel;
 use calval::geomag::IgrfModel;
@@ -45,6 +49,29 @@ fn two_orbits(c: &mut Criterion) {
             });
         },
     );
+    let dynamics = FitDynamics::new(&sc, settings.torques).unwrap();
+    let t_s = input.offsets_s();
+    let (q0, w0) = ([1.0, 0.0, 0.0, 0.0], [0.001, -0.002, 0.0015]);
+    group.bench_function("one propagation over the pass, f64", |bch| {
+        bch.iter(|| {
+            dynamics
+                .propagate(&input.table, q0, w0, 1.0, None, None, 0.0, &t_s, 1.0)
+                .unwrap()
+                .q_orb_to_body
+                .len()
+        });
+    });
+    let jq0 = q0.map(Jet::<3>::constant);
+    let jw0 = [0, 1, 2].map(|i| Jet::<3>::variable(w0[i], i));
+    group.bench_function("one propagation over the pass, jets of 3 directions", |bch| {
+        bch.iter(|| {
+            dynamics
+                .propagate(&input.table, jq0, jw0, Jet::constant(1.0), None, None, 0.0, &t_s, 1.0)
+                .unwrap()
+                .q_orb_to_body
+                .len()
+        });
+    });
     group.finish();
 }
 

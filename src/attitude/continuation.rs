@@ -5,10 +5,10 @@
 use nalgebra::DVector;
 use rayon::prelude::*;
 
-use super::finish::assemble;
+use super::finish::{assemble, assemble_polished};
 use super::problem::{FitProblem, Layout};
-use super::search::{Context, DataHints, Start, candidate, refine};
-use super::{AttitudeFit, Result, SearchReport};
+use super::search::{Context, DataHints, Guess, Start, candidate, refine};
+use super::{AttitudeFit, FitStatus, Result, SearchReport};
 
 /// Once an arc would cover this share of the pass, the next arc is the whole pass.
 const CONTINUATION_JUMP_SHARE: f64 = 0.6;
@@ -470,14 +470,34 @@ pub(super) fn step(
     iters: u64,
     l_sigma: f64,
 ) -> Result<Track> {
-    let (r, x, it) = refine(ctx, start, layout, end, iters, calib, l_sigma)?;
+    let x0 = Context::theta0(start, layout, calib);
+    let guess = Guess {
+        x0,
+        near_minimum: false,
+    };
+    let mut track = step_from(ctx, start, guess, layout, end, iters, l_sigma)?;
+    if !layout.calib {
+        track.calib = calib.cloned();
+    }
+    Ok(track)
+}
+
+/// Solves one arc `0..end` from a start and a guess of the parameters of a problem centred on it.
+pub(super) fn step_from(
+    ctx: &Context<'_>,
+    start: &Start,
+    guess: Guess,
+    layout: Layout,
+    end: usize,
+    iters: u64,
+    l_sigma: f64,
+) -> Result<Track> {
+    let (r, x, it) = refine(ctx, start, layout, end, iters, guess, l_sigma)?;
     let mut theta = x;
     theta.fixed_rows_mut::<3>(0).fill(0.0); // re-centred: delta = 0 at the minimum
-    let calib = if layout.calib {
-        Some(theta.rows(layout.n_dyn(), 9).into_owned())
-    } else {
-        calib.cloned()
-    };
+    let calib = layout
+        .calib
+        .then(|| theta.rows(layout.n_dyn(), 9).into_owned());
     Ok(Track {
         start: r.start,
         calib,
@@ -487,6 +507,104 @@ pub(super) fn step(
         iterations: it,
         converged: r.converged,
     })
+}
+
+/// The unknowns of the whole pass: every one the settings and the input allow.
+fn whole_pass_layout(ctx: &Context<'_>) -> Layout {
+    let photodiodes = ctx.input.sun_photodiodes.iter().any(|e| !e.is_empty());
+    Layout {
+        dipole: ctx.settings.fit_dipole_scale,
+        calib: ctx.settings.joint_calibration,
+        time_offset: ctx.settings.fit_time_offset,
+        inertia: ctx.settings.fit_inertia_ratios,
+        sun_offsets: if photodiodes {
+            ctx.input.sun_offset_sigmas.len()
+        } else {
+            0
+        },
+        sun_bias: photodiodes && ctx.input.sun_bias_sigma.is_some(),
+    }
+}
+
+/// The whole-pass parameters of a previous one-arc fit in a problem centred on its initial state
+/// `start`: its rate, dipole scale, inertia corrections, time offset, photodiode offsets and Sun
+/// bias where `layout` fits them (0 where the previous fit had none), and its joint calibration
+/// relative to the context's (bias correction and lower-triangular refinement of the context's
+/// correction matrix; 0 when they are the same).
+fn theta_of(
+    ctx: &Context<'_>,
+    start: &Start,
+    layout: Layout,
+    previous: &AttitudeFit,
+) -> DVector<f64> {
+    let xi = &previous.xi;
+    let mut x = Context::theta0(start, layout, None);
+    if layout.dipole {
+        x[6] = xi.dipole_scale.map_or(0.0, |s| s - 1.0);
+    }
+    if let (Some(i), Some(s)) = (layout.inertia_index(), xi.inertia_scale) {
+        x[i] = s[0] - 1.0;
+        x[i + 1] = s[1] - 1.0;
+    }
+    if let (Some(i), Some(dt)) = (layout.time_offset_index(), xi.time_offset_s) {
+        x[i] = dt;
+    }
+    if let (Some(o), Some(b)) = (layout.sun_offset_index(), &xi.sun_photodiode_offsets)
+        && b.len() == layout.sun_offsets
+    {
+        x.rows_mut(o, b.len()).copy_from_slice(b);
+    }
+    if let (Some(o), Some(b)) = (layout.sun_bias_index(), xi.sun_bias_orb) {
+        x.rows_mut(o, 3).copy_from_slice(&b);
+    }
+    let c0_inv = ctx.calibration.matrix;
+    if let (true, Some(c)) = (layout.calib, &previous.calibration) {
+        let o = layout.n_dyn();
+        let db = nalgebra::Vector3::from(c.bias_nt) - ctx.calibration.bias_nt;
+        // (I + L) C0 = C: L = C C0^-1 - I, lower triangular when C was refined from C0.
+        let l = nalgebra::Matrix3::from_fn(|r, k| c.correction[r][k]) * c0_inv
+            - nalgebra::Matrix3::identity();
+        x.fixed_rows_mut::<3>(o).copy_from(&db);
+        for (m, &(r, k)) in super::problem::LOWER.iter().enumerate() {
+            x[o + 3 + m] = l[(r, k)];
+        }
+    }
+    x
+}
+
+/// A previous one-arc fit refined from its own minimum with the same or changed data (Sun
+/// equations added, samples rejected, sigmas rescaled): one maximum-likelihood (whitened) solve
+/// over the whole pass from the previous fit's parameters ([`theta_of`]), without the search's
+/// surrogate step and the polish that follows it there, and with the damping of a solve near its
+/// minimum. The minimum moves little, so the solve takes a few iterations where a refinement from
+/// the bare initial state took two solves of many. A solve that stops before the iteration limit
+/// without converging from a converged previous fit is at a minimum to the model's resolution (a
+/// kink of the rods' play operator), as in the polish.
+pub(super) fn fit_from_minimum(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    start: Start,
+    previous: &AttitudeFit,
+) -> Result<AttitudeFit> {
+    let ctx = &ctx.whitened();
+    let n = ctx.offsets_s.len();
+    let layout = whole_pass_layout(ctx);
+    let guess = Guess {
+        x0: theta_of(ctx, &start, layout, previous),
+        near_minimum: true,
+    };
+    let iters = ctx.settings.max_iterations;
+    let sigma = ctx.settings.refinement_sigma;
+    let mut track = step_from(ctx, &start, guess, layout, n, iters, sigma)?;
+    track.converged |= previous.status == FitStatus::Converged && track.iterations < iters;
+    let mut report = SearchReport {
+        known_start: true,
+        ..SearchReport::none(hints.rate_bound_rad_s.to_degrees())
+    };
+    report.continuation_arcs_s.push(ctx.offsets_s[n - 1]);
+    report.carried_minima.push(1);
+    report.continuation_chi2.push(chi2_of(ctx, &track, n));
+    assemble_polished(ctx, &track, false, report)
 }
 
 /// Carries the minima over arcs growing by `growth` until the whole pass, all in parallel,
@@ -509,19 +627,13 @@ fn continuation(
         }
         let end = end_of_arc(ctx, arc);
         let last = end == n;
-        let photodiodes = ctx.input.sun_photodiodes.iter().any(|e| !e.is_empty());
-        let layout = Layout {
-            dipole: last && ctx.settings.fit_dipole_scale,
-            calib: ctx.settings.joint_calibration
-                && (last || arc >= at.calibration_share * total_s),
-            time_offset: last && ctx.settings.fit_time_offset,
-            inertia: last && ctx.settings.fit_inertia_ratios,
-            sun_offsets: if last && photodiodes {
-                ctx.input.sun_offset_sigmas.len()
-            } else {
-                0
-            },
-            sun_bias: last && photodiodes && ctx.input.sun_bias_sigma.is_some(),
+        let layout = if last {
+            whole_pass_layout(ctx)
+        } else {
+            Layout {
+                calib: ctx.settings.joint_calibration && arc >= at.calibration_share * total_s,
+                ..Layout::MOTION
+            }
         };
         let iters = if last {
             ctx.settings.max_iterations

@@ -4,9 +4,9 @@
 use super::jet::Jet;
 use nalgebra::{DMatrix, DVector, Matrix3};
 
-use super::continuation::{Track, step};
+use super::continuation::{Track, step_from};
 use super::problem::{FitProblem, Layout, paper_of, vec3};
-use super::search::Context;
+use super::search::{Context, Guess};
 use super::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Result,
     SearchReport, Xi,
@@ -44,10 +44,16 @@ fn polished(ctx: &Context<'_>, track: &Track) -> Result<Track> {
     if !track.layout.calib {
         return Ok(track.clone());
     }
-    let mut t = step(
+    // From the surrogate's minimum, every parameter as it left it: near the maximum-likelihood
+    // minimum, so with the damping of a solve near its minimum.
+    let guess = Guess {
+        x0: track.theta.clone(),
+        near_minimum: true,
+    };
+    let mut t = step_from(
         ctx,
         &track.start,
-        track.calib.as_ref(),
+        guess,
         track.layout,
         ctx.offsets_s.len(),
         ctx.settings.max_iterations,
@@ -60,6 +66,8 @@ fn polished(ctx: &Context<'_>, track: &Track) -> Result<Track> {
     Ok(t)
 }
 
+/// The fit of a track of the search's surrogate cost: polished in the maximum-likelihood cost,
+/// then as [`assemble_polished`].
 pub(super) fn assemble(
     ctx: &Context<'_>,
     track: &Track,
@@ -67,7 +75,17 @@ pub(super) fn assemble(
     report: SearchReport,
 ) -> Result<AttitudeFit> {
     let ctx = &ctx.whitened();
-    let track = &polished(ctx, track)?;
+    assemble_polished(ctx, &polished(ctx, track)?, ambiguous, report)
+}
+
+/// The fit of a track at a minimum of the maximum-likelihood cost (`ctx` whitened): covariance,
+/// attitude sigmas, history, statistics, status.
+pub(super) fn assemble_polished(
+    ctx: &Context<'_>,
+    track: &Track,
+    ambiguous: bool,
+    report: SearchReport,
+) -> Result<AttitudeFit> {
     let (start, theta, layout) = (&track.start, &track.theta, track.layout);
     let (iterations, converged) = (track.iterations, track.converged);
     let n = ctx.offsets_s.len();
@@ -76,10 +94,10 @@ pub(super) fn assemble(
     // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
     let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);
     let chi2 = r.norm_squared() / dof;
-    let jac = pb.jacobian_matrix(theta)?;
+    let (jac, sensitivities) = pb.jacobian_and_sensitivities(theta)?;
     let (cov, condition) = covariance(&jac, chi2);
     let cov = cov.unwrap_or_else(|| DMatrix::from_element(layout.n(), layout.n(), f64::NAN));
-    let (sens, rate_gradient) = pb.attitude_sensitivities(theta)?;
+    let (sens, rate_gradient) = (sensitivities.attitude, sensitivities.rate);
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
     let sigma_deg: Vec<f64> = sens
@@ -92,7 +110,7 @@ pub(super) fn assemble(
                 .to_degrees()
         })
         .collect();
-    let traj = pb.trajectory(&theta.as_slice()[..nd])?;
+    let traj = pb.motion(theta)?;
     let history: Vec<AttitudeSample> = (0..n)
         .map(|k| AttitudeSample {
             time: ctx.input.times[k],

@@ -28,6 +28,7 @@
 use super::jet::Jet;
 use argmin::core::{Error, Jacobian, Operator};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use std::sync::{Arc, Mutex};
 
 use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, cross, dcm, mul_tf};
 use super::{AttitudeInput, MagCalibration, Result};
@@ -119,6 +120,30 @@ pub struct FitProblem<'a> {
     pub whiten: bool,
     /// Rod inductions at `start`, T (None: demagnetised and brought onto their loops there).
     pub rods0_t: Option<&'a [f64]>,
+    /// The last motion propagated in `f64` ([`Self::motion`]); a clone starts empty.
+    pub cache: MotionCache,
+}
+
+/// What determines a propagated motion besides the problem's fixed parts: the motion parameters,
+/// the chart's reference attitude and the samples (compared to the bit).
+#[derive(Debug, Clone, PartialEq)]
+struct MotionKey {
+    theta_dyn: Vec<u64>,
+    q_ref: [u64; 4],
+    samples: (usize, usize),
+}
+
+/// The last motion a problem propagated in `f64`, so that the residual, the Jacobian and the
+/// statistics at one point share one propagation (the least squares evaluates the residual at a
+/// trial point, then, once it is accepted, the Jacobian there). Cloning gives an empty cache: a
+/// clone may change the chart (`q_ref`).
+#[derive(Debug, Default)]
+pub struct MotionCache(Mutex<Option<(MotionKey, Arc<Trajectory<f64>>)>>);
+
+impl Clone for MotionCache {
+    fn clone(&self) -> Self {
+        Self::default()
+    }
 }
 
 /// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian: three
@@ -199,6 +224,29 @@ impl FitProblem<'_> {
             &self.offsets_s[self.start..self.end],
             self.h_max_s,
         )
+    }
+
+    /// The predicted motion in `f64` at the parameters, from the cache when it holds this point.
+    pub fn motion(&self, theta: &DVector<f64>) -> Result<Arc<Trajectory<f64>>> {
+        let p = &theta.as_slice()[..self.layout.n_dyn()];
+        let key = MotionKey {
+            theta_dyn: p.iter().map(|v| v.to_bits()).collect(),
+            q_ref: self.q_ref.map(f64::to_bits),
+            samples: (self.start, self.end),
+        };
+        let mut cache = self
+            .cache
+            .0
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if let Some((k, traj)) = cache.as_ref()
+            && *k == key
+        {
+            return Ok(Arc::clone(traj));
+        }
+        let traj = Arc::new(self.trajectory(p)?);
+        *cache = Some((key, Arc::clone(&traj)));
+        Ok(traj)
     }
 
     /// Calibrated body field of sample k, nT.
@@ -410,7 +458,7 @@ impl FitProblem<'_> {
 
     /// Residuals after the loss, and the number of down-weighted samples.
     pub fn residuals_with_count(&self, theta: &DVector<f64>) -> Result<(DVector<f64>, usize)> {
-        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let traj = self.motion(theta)?;
         let blocks = self.blocks(theta, &traj);
         let (offsets, rows) = Self::row_offsets(&blocks);
         let mut r = DVector::zeros(rows);
@@ -426,7 +474,7 @@ impl FitProblem<'_> {
     /// Raw residual angles of the magnetometer (deg) and of the Sun (deg) per used sample: a Sun
     /// direction's angle, a lit photodiode's incidence-angle residual (signed).
     pub fn residual_angles_deg(&self, theta: &DVector<f64>) -> Result<(Vec<f64>, Vec<f64>)> {
-        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let traj = self.motion(theta)?;
         let dt = self.time_offset_s(theta);
         let offsets = self.sun_offsets(theta);
         let bias = self.sun_bias_orb(theta);
@@ -460,15 +508,6 @@ impl FitProblem<'_> {
         Ok((mag, sun))
     }
 
-    /// The motion with its derivatives with respect to the motion parameters.
-    pub fn dual_trajectory<const P: usize>(
-        &self,
-        theta: &DVector<f64>,
-    ) -> Result<Trajectory<Jet<P>>> {
-        let p: Vec<Jet<P>> = (0..P).map(|i| Jet::variable(theta[i], i)).collect();
-        self.trajectory(&p)
-    }
-
     /// The motion with its derivatives with respect to the motion parameters `first..first + P`
     /// (the others held fixed).
     fn dual_trajectory_of<const P: usize>(
@@ -488,13 +527,15 @@ impl FitProblem<'_> {
         self.trajectory(&p)
     }
 
-    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks.
+    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks, and
+    /// the same columns of the attitude sensitivities when asked ([`Sensitivities`]).
     fn motion_columns<const P: usize>(
         &self,
         theta: &DVector<f64>,
         first: usize,
         blocks: &[Block],
-    ) -> Result<DMatrix<f64>> {
+        sensitivities: bool,
+    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
         let traj = self.dual_trajectory_of::<P>(theta, first)?;
         let dt = self.time_offset_s(theta);
         let (offsets, n_rows) = Self::row_offsets(blocks);
@@ -508,30 +549,65 @@ impl FitProblem<'_> {
             jac.view_mut((o, 0), (b.rows, P))
                 .copy_from(&rows.rows(0, b.rows));
         }
-        Ok(jac)
+        Ok((jac, sensitivities.then(|| Sensitivities::of(&traj))))
+    }
+
+    /// The motion columns of the Jacobian (forward AD through the integration, split in two
+    /// halves integrated in parallel: the integration is sequential in time, the derivative
+    /// directions are not), and the attitude sensitivities from the same propagations when asked.
+    fn motion_jacobian(
+        &self,
+        theta: &DVector<f64>,
+        blocks: &[Block],
+        sensitivities: bool,
+    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
+        let (left, right) = rayon::join(
+            || self.motion_columns::<3>(theta, 0, blocks, sensitivities),
+            || match self.layout.n_dyn() - 3 {
+                3 => self.motion_columns::<3>(theta, 3, blocks, sensitivities),
+                4 => self.motion_columns::<4>(theta, 3, blocks, sensitivities),
+                5 => self.motion_columns::<5>(theta, 3, blocks, sensitivities),
+                _ => self.motion_columns::<6>(theta, 3, blocks, sensitivities),
+            },
+        );
+        let ((left, sl), (right, sr)) = (left?, right?);
+        let mut jac = DMatrix::zeros(left.nrows(), left.ncols() + right.ncols());
+        jac.columns_mut(0, left.ncols()).copy_from(&left);
+        jac.columns_mut(left.ncols(), right.ncols())
+            .copy_from(&right);
+        Ok((jac, sl.zip(sr).map(|(l, r)| l.beside(&r))))
     }
 
     /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed): the motion
-    /// columns by forward AD through the integration, split in two halves integrated in parallel
-    /// (the integration is sequential in time, the derivative directions are not), the calibration
-    /// columns in closed form.
+    /// columns by forward AD ([`Self::motion_jacobian`]), the calibration columns in closed form.
     pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
-        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        Ok(self.jacobian_with(theta, false)?.0)
+    }
+
+    /// The Jacobian and the attitude sensitivities at the parameters, from one propagation of
+    /// the motion's derivatives (the fit's covariance and its attitude sigmas).
+    pub fn jacobian_and_sensitivities(
+        &self,
+        theta: &DVector<f64>,
+    ) -> Result<(DMatrix<f64>, Sensitivities)> {
+        let (jac, sens) = self.jacobian_with(theta, true)?;
+        Ok((
+            jac,
+            sens.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?,
+        ))
+    }
+
+    fn jacobian_with(
+        &self,
+        theta: &DVector<f64>,
+        sensitivities: bool,
+    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
+        let traj = self.motion(theta)?;
         let blocks = self.blocks(theta, &traj);
-        let (left, right) = rayon::join(
-            || self.motion_columns::<3>(theta, 0, &blocks),
-            || match self.layout.n_dyn() - 3 {
-                3 => self.motion_columns::<3>(theta, 3, &blocks),
-                4 => self.motion_columns::<4>(theta, 3, &blocks),
-                5 => self.motion_columns::<5>(theta, 3, &blocks),
-                _ => self.motion_columns::<6>(theta, 3, &blocks),
-            },
-        );
-        let (left, right) = (left?, right?);
+        let (motion, sens) = self.motion_jacobian(theta, &blocks, sensitivities)?;
         let (offsets, n_rows) = Self::row_offsets(&blocks);
         let mut jac = DMatrix::zeros(n_rows, self.layout.n());
-        jac.columns_mut(0, 3).copy_from(&left);
-        jac.columns_mut(3, right.ncols()).copy_from(&right);
+        jac.columns_mut(0, motion.ncols()).copy_from(&motion);
         let (bias, l) = self.calibration_of(theta);
         let k = (Matrix3::identity() + l) * self.c0;
         let k_inv = k
@@ -567,52 +643,66 @@ impl FitProblem<'_> {
                 jac.view_mut((i, o + 3 + m), (3, 1)).copy_from(&col);
             }
         }
-        Ok(jac)
+        Ok((jac, sens))
     }
+}
 
-    /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation vector,
-    /// body axes) with respect to the motion parameters; and the gradient (1 x n_dyn, rad/s) of the
-    /// mean relative rate norm over the arc.
-    pub fn attitude_sensitivities(
-        &self,
-        theta: &DVector<f64>,
-    ) -> Result<(Vec<DMatrix<f64>>, DMatrix<f64>)> {
-        fn go<const P: usize>(
-            pb: &FitProblem<'_>,
-            theta: &DVector<f64>,
-        ) -> Result<(Vec<DMatrix<f64>>, DMatrix<f64>)> {
-            let traj = pb.dual_trajectory::<P>(theta)?;
-            let attitude = traj
-                .q_orb_to_body
-                .iter()
-                .map(|q| {
-                    let re = q.map(|c| c.re);
-                    let conj = [re[0], -re[1], -re[2], -re[3]];
-                    let d: Vec<_> = q.iter().map(|c| c.eps).collect();
-                    DMatrix::from_fn(3, P, |r, j| {
-                        let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];
-                        2.0 * qmul(&dq, &conj)[r + 1]
-                    })
+/// The sensitivities of the fitted attitude to the motion parameters.
+#[derive(Debug, Clone)]
+pub struct Sensitivities {
+    /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation
+    /// vector, body axes).
+    pub attitude: Vec<DMatrix<f64>>,
+    /// The gradient (1 x n_dyn, rad/s) of the mean relative rate norm over the arc.
+    pub rate: DMatrix<f64>,
+}
+
+impl Sensitivities {
+    /// The sensitivities to the directions a propagation of jets carries.
+    fn of<const P: usize>(traj: &Trajectory<Jet<P>>) -> Self {
+        let attitude = traj
+            .q_orb_to_body
+            .iter()
+            .map(|q| {
+                let re = q.map(|c| c.re);
+                let conj = [re[0], -re[1], -re[2], -re[3]];
+                let d: Vec<_> = q.iter().map(|c| c.eps).collect();
+                DMatrix::from_fn(3, P, |r, j| {
+                    let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];
+                    2.0 * qmul(&dq, &conj)[r + 1]
                 })
-                .collect();
-            let n = traj.w_rel_body_rad_s.len().max(1) as f64;
-            let mut rate = DMatrix::zeros(1, P);
-            for w in &traj.w_rel_body_rad_s {
-                let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-                if norm.re > 0.0 {
-                    let d = norm.eps;
-                    for j in 0..P {
-                        rate[(0, j)] += d[j] / n;
-                    }
+            })
+            .collect();
+        let n = traj.w_rel_body_rad_s.len().max(1) as f64;
+        let mut rate = DMatrix::zeros(1, P);
+        for w in &traj.w_rel_body_rad_s {
+            let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            if norm.re > 0.0 {
+                let d = norm.eps;
+                for j in 0..P {
+                    rate[(0, j)] += d[j] / n;
                 }
             }
-            Ok((attitude, rate))
         }
-        match self.layout.n_dyn() {
-            6 => go::<6>(self, theta),
-            7 => go::<7>(self, theta),
-            8 => go::<8>(self, theta),
-            _ => go::<9>(self, theta),
+        Self { attitude, rate }
+    }
+
+    /// These sensitivities (to the first directions) beside `other` (to the next ones).
+    fn beside(&self, other: &Self) -> Self {
+        let join = |a: &DMatrix<f64>, b: &DMatrix<f64>| {
+            let mut m = DMatrix::zeros(a.nrows(), a.ncols() + b.ncols());
+            m.columns_mut(0, a.ncols()).copy_from(a);
+            m.columns_mut(a.ncols(), b.ncols()).copy_from(b);
+            m
+        };
+        Self {
+            attitude: self
+                .attitude
+                .iter()
+                .zip(&other.attitude)
+                .map(|(a, b)| join(a, b))
+                .collect(),
+            rate: join(&self.rate, &other.rate),
         }
     }
 }

@@ -213,6 +213,7 @@ impl<'a> Context<'a> {
             } else {
                 None
             },
+            cache: super::problem::MotionCache::default(),
         })
     }
 
@@ -250,6 +251,20 @@ pub(super) struct Refined {
     pub cost: f64,
     pub converged: bool,
 }
+
+/// Where a solve starts: the parameters `x0` of a problem centred on the start (as
+/// [`Context::theta0`]), and whether they are a previous minimum's, near this problem's.
+pub(super) struct Guess {
+    pub x0: DVector<f64>,
+    pub near_minimum: bool,
+}
+
+/// The initial LM damping (relative to the scaling diagonal) of a solve from a previous minimum:
+/// nearly the Gauss-Newton step, which a quadratic model that good takes to the minimum at once
+/// (the default 1e-3, shrinking by at most a third per accepted step, took six iterations of
+/// gain ratio 1 on the steady pass, each lowering the cost excess by about five times). A step
+/// that does not lower the cost doubles it, as any.
+const NEAR_MINIMUM_DAMPING: f64 = 1e-8;
 
 /// Damping increases tried per LM iteration before the fit gives up on a start.
 const ATTITUDE_DAMPING_TRIES: u32 = 12;
@@ -313,7 +328,8 @@ impl Jacobian for Regularised<'_> {
     }
 }
 
-/// Solves one problem from a start; returns the start at the minimum. `l_sigma` is the prior's
+/// Solves one problem from a start and a guess of its parameters; returns the start at the
+/// minimum. `l_sigma` is the prior's
 /// 1-sigma on each entry of the refinement L (see [`Regularised`]); the cost includes the prior.
 pub(super) fn refine(
     ctx: &Context<'_>,
@@ -321,12 +337,15 @@ pub(super) fn refine(
     layout: Layout,
     end: usize,
     iters: u64,
-    calib: Option<&DVector<f64>>,
+    guess: Guess,
     l_sigma: f64,
 ) -> Result<(Refined, DVector<f64>, u64)> {
     let problem = ctx.problem(start, layout, 0, end)?;
-    let x0 = Context::theta0(start, layout, calib);
+    let Guess { x0, near_minimum } = guess;
     let mut solver = LevenbergMarquardt::with_cost_tol_rel(ctx.settings.cost_tol_rel);
+    if near_minimum {
+        solver.mu_init = NEAR_MINIMUM_DAMPING;
+    }
     solver.max_damping_tries = ATTITUDE_DAMPING_TRIES;
     let regularised = Regularised {
         problem: problem.clone(),
@@ -414,8 +433,15 @@ pub fn refine_fit(
         return super::arcs::refine_arcs(input, spacecraft, calibration, settings, previous);
     }
     if previous.windows.is_empty() {
-        let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
-        return fit_attitude_from(input, spacecraft, calibration, settings, &initial, total_s);
+        let fit = refine_one_arc(input, spacecraft, calibration, settings, previous)?;
+        return super::windows::or_windows(
+            input,
+            spacecraft,
+            calibration,
+            settings,
+            fit,
+            Some(&initial),
+        );
     }
     windowed_refinement(input, spacecraft, calibration, settings, previous, &initial)
 }
@@ -434,11 +460,26 @@ pub fn refine_fit_same_shape(
     previous: &AttitudeFit,
 ) -> Result<AttitudeFit> {
     if previous.arcs.is_empty() && previous.windows.is_empty() {
-        let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
-        let initial = initial_state_of(previous);
-        return fit_one_arc_from(input, spacecraft, calibration, settings, &initial, total_s);
+        return refine_one_arc(input, spacecraft, calibration, settings, previous);
     }
     refine_fit(input, spacecraft, calibration, settings, previous)
+}
+
+/// A one-arc fit refined from its own minimum, no windows (see `continuation::fit_from_minimum`).
+fn refine_one_arc(
+    input: &AttitudeInput,
+    spacecraft: &Spacecraft,
+    calibration: &MagCalibration,
+    settings: &FitSettings,
+    previous: &AttitudeFit,
+) -> Result<AttitudeFit> {
+    let (ctx, hints) = Context::new(input, spacecraft, calibration, settings)?;
+    let initial = initial_state_of(previous);
+    let start = Start {
+        q: initial.q_orb_to_body,
+        w_rad_s: initial.w_rel_body_rad_s,
+    };
+    super::continuation::fit_from_minimum(&ctx, &hints, start, previous)
 }
 
 /// The initial state a fit started from, as a start for refining it.

@@ -177,7 +177,7 @@ proptest! {
         let pb = FitProblem {
             input: &input, dynamics: &dynamics, calibration: &cal, c0: cal.correction().unwrap(),
             q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(roll, pitch, yaw)),
-            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0, whiten, rods0_t: None,
+            layout, start: 0, end: input.times.len(), offsets_s: &offsets, h_max_s: 0.5, huber: 0.0, whiten, rods0_t: None, cache: Default::default(),
         };
         let mut theta = DVector::from_fn(layout.n(), |i, _| 0.01 * (i as f64 + 1.0).sin());
         theta[3] = wx.to_radians(); theta[4] = wy.to_radians(); theta[5] = wz.to_radians();

@@ -274,29 +274,31 @@ pub fn refine(
         input.times.len(),
     );
     with_sun.sun_bias_sigma = bias_sigma(&optical.sun_projections, first, input.times.len());
-    // Start at the previous minimum: its joint calibration as the initial one.
+    // The magnetometer-only minimum's joint calibration is the one every refinement's is
+    // relative to (the centre of the refinement's prior); each refinement starts at the minimum
+    // of the one before.
     let calibration = super::rejection::joint_calibration(fit, start_calibration);
-    let refine = |with_sun: &AttitudeInput| {
-        refine_fit_same_shape(with_sun, &ctx.spacecraft, &calibration, settings, fit).map_err(|e| {
-            PipelineError::Step {
+    let refine = |with_sun: &AttitudeInput, previous: &AttitudeFit| {
+        refine_fit_same_shape(with_sun, &ctx.spacecraft, &calibration, settings, previous).map_err(
+            |e| PipelineError::Step {
                 step: "attitude reconstruction with the Sun term",
                 reason: format!("{}: {e}", ctx.telemetry_path.display()),
-            }
-        })
+            },
+        )
     };
-    let refined = refine(&with_sun)?;
+    let refined = refine(&with_sun, fit)?;
     let refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
     finish(ctx, fit, refined, report)
 }
 
 /// The refinements after the first: the photodiode sigmas scaled by their correlation, then the
-/// k-sigma rejection of single equations, each refined again from the magnetometer-only minimum.
+/// k-sigma rejection of single equations, each refined from the minimum before it.
 fn scaled_and_screened(
     with_sun: &mut AttitudeInput,
     mut refined: AttitudeFit,
     optical: &OpticalCalibration,
     report: &mut SunTermReport,
-    refine: &dyn Fn(&AttitudeInput) -> Result<AttitudeFit>,
+    refine: &dyn Fn(&AttitudeInput, &AttitudeFit) -> Result<AttitudeFit>,
 ) -> Result<AttitudeFit> {
     // Residuals correlated over many samples (an albedo error that changes with the footprint, not
     // from sample to sample) carry fewer independent errors than equations: each photodiode's
@@ -310,9 +312,9 @@ fn scaled_and_screened(
             }
         }
     }
-    refined = refine(with_sun)?;
+    refined = refine(with_sun, &refined)?;
     // The k-sigma rejection of photodiode equations (a shifted stamp, a burst of photodiode
-    // noise, a stuck photodiode), each round refined again from the magnetometer-only minimum.
+    // noise, a stuck photodiode), each round refined from the minimum before it.
     for _ in 0..REJECTION_ROUNDS {
         let (norms, at) = photodiode_residuals(with_sun, &refined);
         let flagged = screen::fit_outliers(&norms, 1);
@@ -325,7 +327,7 @@ fn scaled_and_screened(
             with_sun.sun_photodiodes[k].remove(j);
         }
         report.rejected += flagged.len();
-        refined = refine(with_sun)?;
+        refined = refine(with_sun, &refined)?;
     }
     Ok(refined)
 }

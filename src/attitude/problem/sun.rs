@@ -106,7 +106,7 @@ impl FitProblem<'_> {
 
     /// The photodiode Sun term's residuals at the parameters.
     pub fn photodiode_residuals(&self, theta: &DVector<f64>) -> Result<PhotodiodeResiduals> {
-        let traj = self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?;
+        let traj = self.motion(theta)?;
         let dt = self.time_offset_s(theta);
         let offsets = self.sun_offsets(theta);
         let bias_orb = v3(&self.sun_bias_orb(theta));
