@@ -310,6 +310,164 @@ fn the_value_part_of_a_jet_propagation_is_the_f64_propagation() {
     );
 }
 
+/// Rods of `fit` at a fraction of their saturation, T.
+fn rods_at(fit: &FitDynamics, fraction: f64) -> Vec<f64> {
+    let rods = fit.equations().rods();
+    rods.iter()
+        .enumerate()
+        .map(|(k, r)| fraction * r.saturation_t * (0.7 * k as f64 + 0.3).sin())
+        .collect()
+}
+
+/// Largest difference over largest magnitude of two vectors.
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let d = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    d / a.iter().map(|x| x.abs()).fold(0.0, f64::max)
+}
+
+/// Issue 13: one implementation of the dynamics. The simulator's derivative (what Dormand-Prince
+/// evaluates, `f64`) and the fit's (an RK4 stage, in `f64` and in jets) at the same state and
+/// environment are one function: they agree to 1e-12 relative, with every torque on, rods
+/// magnetised, the magnet scaled and the inertia corrected as the fit does it (the simulator given
+/// the corrected tensor).
+const SHARED_DYNAMICS_TOL_REL: f64 = 1e-12;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn the_simulators_and_the_fits_derivatives_agree(
+        roll in -3.2f64..3.2, pitch in -1.6f64..1.6, yaw in -3.2f64..3.2,
+        wx in -0.2f64..0.2, wy in -0.2f64..0.2, wz in -0.2f64..0.2,
+        bx in -5e-5f64..5e-5, by in -5e-5f64..5e-5, bz in -5e-5f64..5e-5,
+        rods in -1.0f64..1.0, dipole_scale in 0.8f64..1.2, cx in -0.05f64..0.05, cy in -0.05f64..0.05,
+        corrected in any::<bool>(),
+    ) {
+        use super::jet::Jet;
+        use crate::dynamics::MotionState;
+        let mut sc = spacecraft();
+        let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+        let corrections = corrected.then_some([cx, cy]);
+        if let Some([cx, cy]) = corrections {
+            sc.inertia_body_kg_m2[(0, 0)] *= 1.0 + cx;
+            sc.inertia_body_kg_m2[(1, 1)] *= 1.0 + cy;
+        }
+        sc.magnet_dipole_body_a_m2 *= dipole_scale;
+        let model = AttitudeModel::new(&sc, DynamicsSettings::default()).unwrap();
+        let env = EnvSample::circular(1.13e-3, Vector3::new(bx, by, bz));
+        let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        let w = [wx, wy, wz];
+        let rods_t = rods_at(&fit, rods);
+        let state = AttitudeState { q_orb_to_body: q, w_body_rad_s: Vector3::from(w), rods_b_t: rods_t.clone() };
+        let (dq_sim, dw_sim) = model.derivative(&env, &state);
+
+        let x = MotionState { q_orb_to_body: hamilton_of(&q), w_body_rad_s: w };
+        let d = fit.derivative_at(&env, &x, &rods_t, dipole_scale, corrections);
+        let xj: MotionState<Jet<7>> = MotionState {
+            q_orb_to_body: std::array::from_fn(|i| Jet::variable(x.q_orb_to_body[i], i)),
+            w_body_rad_s: std::array::from_fn(|i| Jet::variable(w[i], 4 + i)),
+        };
+        let rods_j: Vec<Jet<7>> = rods_t.iter().map(|&b| Jet::constant(b)).collect();
+        let dj = fit.derivative_at(&env, &xj, &rods_j, Jet::constant(dipole_scale),
+            corrections.map(|c| c.map(Jet::constant)));
+        let (dq_jet, dw_jet) = (dj.q_orb_to_body.map(|v| v.re), dj.w_body_rad_s.map(|v| v.re));
+        for (what, a, b) in [
+            ("dq/dt fit", &dq_sim[..], &d.q_orb_to_body[..]),
+            ("dq/dt jets", &dq_sim[..], &dq_jet[..]),
+            ("dW/dt fit", &dw_sim[..], &d.w_body_rad_s[..]),
+            ("dW/dt jets", &dw_sim[..], &dw_jet[..]),
+        ] {
+            let r = rel_diff(a, b);
+            prop_assert!(r <= SHARED_DYNAMICS_TOL_REL, "{what}: {r:e} ({a:?} vs {b:?})");
+        }
+        prop_assert!(dj.w_body_rad_s[0].eps.iter().any(|e| e.abs() > 0.0), "derivatives carried");
+    }
+}
+
+/// Issue 13's acceptance: the shared dynamics integrated in `f64` and in the fit's derivative type
+/// give the same trajectory (value part) to 1e-12, for each torque alone, all and none, on the
+/// fixed-inertia path (the bitwise test above takes the fitted-inertia one), from magnetised rods.
+#[test]
+fn the_shared_dynamics_in_f64_and_in_jets_give_one_trajectory() {
+    use super::jet::Jet;
+    let sc = spacecraft();
+    let env = table(600.0);
+    let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(-0.7, 0.5, 2.0));
+    let w0 = [-3.0f64, 6.0, 2.0].map(f64::to_radians);
+    let t_out: Vec<f64> = (0..=60).map(|k| 10.0 * f64::from(k)).collect();
+    let none = TorqueSwitches::none();
+    let switches = [
+        TorqueSwitches::default(),
+        none,
+        TorqueSwitches {
+            gravity_gradient: true,
+            ..none
+        },
+        TorqueSwitches {
+            magnet: true,
+            ..none
+        },
+        TorqueSwitches {
+            hysteresis: true,
+            ..none
+        },
+    ];
+    for torques in switches {
+        let fit = FitDynamics::new(&sc, torques).unwrap();
+        let rods0 = rods_at(&fit, 0.5);
+        let plain = fit
+            .propagate(&env, q0, w0, 0.9, None, Some(&rods0), 0.0, &t_out, 0.25)
+            .unwrap();
+        let q_j: [Jet<8>; 4] = std::array::from_fn(|i| Jet::variable(q0[i], i));
+        let w_j: [Jet<8>; 3] = std::array::from_fn(|i| Jet::variable(w0[i], 4 + i));
+        let jets = fit
+            .propagate(
+                &env,
+                q_j,
+                w_j,
+                Jet::variable(0.9, 7),
+                None,
+                Some(&rods0),
+                0.0,
+                &t_out,
+                0.25,
+            )
+            .unwrap();
+        for (k, t_s) in t_out.iter().enumerate() {
+            let q = jets.q_orb_to_body[k].map(|v| v.re);
+            let w = jets.w_rel_body_rad_s[k].map(|v| v.re);
+            let (dq, dw) = (
+                rel_diff(&plain.q_orb_to_body[k], &q),
+                rel_diff(&plain.w_rel_body_rad_s[k], &w),
+            );
+            assert!(
+                dq <= SHARED_DYNAMICS_TOL_REL && dw <= SHARED_DYNAMICS_TOL_REL,
+                "{torques:?}, t = {t_s} s: q {dq:e}, w {dw:e}"
+            );
+        }
+        let rods: Vec<f64> = jets.rods_end_t.iter().map(|b| b.re).collect();
+        if torques.hysteresis {
+            assert!(
+                rel_diff(&plain.rods_end_t, &rods) <= SHARED_DYNAMICS_TOL_REL,
+                "{torques:?}: rods"
+            );
+        } else {
+            assert_eq!(
+                rods.iter().map(|b| b.to_bits()).collect::<Vec<_>>(),
+                rods0.iter().map(|b| b.to_bits()).collect::<Vec<_>>(),
+                "rods held without hysteresis"
+            );
+        }
+        assert!(
+            jets.q_orb_to_body[60][1].eps.iter().any(|d| d.abs() > 1e-6),
+            "derivatives carried"
+        );
+    }
+}
+
 #[test]
 fn periodogram_finds_a_sine_period() {
     let t: Vec<f64> = (0..3000).map(f64::from).collect();
