@@ -63,15 +63,28 @@ fn two_orbits(c: &mut Criterion) {
     });
     let jq0 = q0.map(Jet::<3>::constant);
     let jw0 = [0, 1, 2].map(|i| Jet::<3>::variable(w0[i], i));
-    group.bench_function("one propagation over the pass, jets of 3 directions", |bch| {
-        bch.iter(|| {
-            dynamics
-                .propagate(&input.table, jq0, jw0, Jet::constant(1.0), None, None, 0.0, &t_s, 1.0)
-                .unwrap()
-                .q_orb_to_body
-                .len()
-        });
-    });
+    group.bench_function(
+        "one propagation over the pass, jets of 3 directions",
+        |bch| {
+            bch.iter(|| {
+                dynamics
+                    .propagate(
+                        &input.table,
+                        jq0,
+                        jw0,
+                        Jet::constant(1.0),
+                        None,
+                        None,
+                        0.0,
+                        &t_s,
+                        1.0,
+                    )
+                    .unwrap()
+                    .q_orb_to_body
+                    .len()
+            });
+        },
+    );
     group.finish();
 }
 

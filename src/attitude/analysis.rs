@@ -50,21 +50,39 @@ pub struct MotionAnalysis {
 
 /// Periodogram powers of `x` (mean removed) at the frequencies `f_min_hz + j df_hz`, j < `count`:
 /// per sample the phasor exp(i 2 pi f t) steps in frequency by the exact rotation exp(i 2 pi df t)
-/// (two `sin_cos` per sample instead of one per sample and frequency; the recurrence's rounding
-/// grows as j epsilon, below 1e-12 here).
+/// (a few `sin_cos` per sample instead of one per sample and frequency). The frequencies are cut
+/// into [`LANES`] runs, each started from its exact phasor and stepped in lockstep with the others
+/// (independent recurrences the processor overlaps, and vector registers hold); a run's rounding
+/// grows as j epsilon over its `count / LANES` steps, below 1e-13 here.
 fn powers(t_s: &[f64], x: &[f64], f_min_hz: f64, df_hz: f64, count: usize) -> Vec<f64> {
-    let (mut c, mut s) = (vec![0.0; count], vec![0.0; count]);
+    let run = count.div_ceil(LANES);
+    let (mut c, mut s) = (vec![[0.0; LANES]; run], vec![[0.0; LANES]; run]);
     for (t, v) in t_s.iter().zip(x) {
-        let (mut sn, mut cs) = (std::f64::consts::TAU * f_min_hz * t).sin_cos();
+        let mut sn = [0.0; LANES];
+        let mut cs = [0.0; LANES];
+        for l in 0..LANES {
+            let f = f_min_hz + (l * run) as f64 * df_hz;
+            (sn[l], cs[l]) = (std::f64::consts::TAU * f * t).sin_cos();
+        }
         let (ds, dc) = (std::f64::consts::TAU * df_hz * t).sin_cos();
-        for j in 0..count {
-            c[j] += v * cs;
-            s[j] += v * sn;
-            (cs, sn) = (cs * dc - sn * ds, sn * dc + cs * ds);
+        for (cj, sj) in c.iter_mut().zip(s.iter_mut()) {
+            for l in 0..LANES {
+                cj[l] += v * cs[l];
+                sj[l] += v * sn[l];
+                (cs[l], sn[l]) = (cs[l] * dc - sn[l] * ds, sn[l] * dc + cs[l] * ds);
+            }
         }
     }
-    c.iter().zip(&s).map(|(c, s)| c * c + s * s).collect()
+    (0..count)
+        .map(|j| {
+            let (i, l) = (j % run, j / run);
+            c[i][l] * c[i][l] + s[i][l] * s[i][l]
+        })
+        .collect()
 }
+
+/// Runs of frequencies stepped together by [`powers`].
+const LANES: usize = 4;
 
 /// Dominant period (s) of a series, or None when it is too short.
 pub fn dominant_period_s(t_s: &[f64], x: &[f64]) -> Option<f64> {
@@ -149,5 +167,35 @@ pub fn analyse(
         principal_moments_kg_m2: order.map(|i| eig.eigenvalues[i]),
         rotation_axis_principal: axis_p.map(|c| c * sign),
         rotation_axis_angles_deg: axis_p.map(|c| c.abs().min(1.0).acos().to_degrees()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::powers;
+
+    /// The stepped phasors against the powers summed from one `sin_cos` per sample and frequency,
+    /// on uneven times (a gap) and a count that does not divide into the lanes.
+    #[test]
+    fn stepped_powers_match_the_direct_sums() {
+        let t: Vec<f64> = (0..4000)
+            .map(|k| f64::from(k) + if k > 2500 { 700.0 } else { 0.0 })
+            .collect();
+        let x: Vec<f64> = t
+            .iter()
+            .map(|t| (t / 97.0).sin() + 0.3 * (t / 13.0).cos() + 1e-3 * (t * 1.7).sin())
+            .collect();
+        let (f_min, df, count) = (1e-4, 2.3e-5, 2999);
+        let p = powers(&t, &x, f_min, df, count);
+        let max = p.iter().copied().fold(0.0, f64::max);
+        for (j, pj) in p.iter().enumerate() {
+            let f = f_min + j as f64 * df;
+            let (c, s) = t.iter().zip(&x).fold((0.0, 0.0), |(c, s), (t, v)| {
+                let (sn, cs) = (std::f64::consts::TAU * f * t).sin_cos();
+                (c + v * cs, s + v * sn)
+            });
+            let direct = c * c + s * s;
+            assert!((pj - direct).abs() < 1e-11 * max, "{j}: {pj} vs {direct}");
+        }
     }
 }

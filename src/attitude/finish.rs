@@ -20,9 +20,9 @@ fn percentile(v: &[f64], p: f64) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Covariance of the parameters (scaled by the reduced chi-square when above 1), condition number.
-fn covariance(jac: &DMatrix<f64>, chi2: f64) -> (Option<DMatrix<f64>>, f64) {
-    let a = jac.tr_mul(jac);
+/// Covariance of the parameters from `J^T J` (scaled by the reduced chi-square when above 1),
+/// condition number.
+fn covariance(a: &DMatrix<f64>, chi2: f64) -> (Option<DMatrix<f64>>, f64) {
     let d = DVector::from_fn(a.nrows(), |i, _| a[(i, i)].max(1e-300).sqrt().recip());
     let scaled = DMatrix::from_fn(a.nrows(), a.ncols(), |r, c| a[(r, c)] * d[r] * d[c]);
     let eig = scaled.clone().symmetric_eigen().eigenvalues;
@@ -94,8 +94,9 @@ pub(super) fn assemble_polished(
     // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
     let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);
     let chi2 = r.norm_squared() / dof;
-    let (jac, sensitivities) = pb.jacobian_and_sensitivities(theta)?;
-    let (cov, condition) = covariance(&jac, chi2);
+    let (normal, sensitivities) = pb.normal_equations_with(theta, &r, true)?;
+    let sensitivities = sensitivities.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?;
+    let (cov, condition) = covariance(&normal.jtj, chi2);
     let cov = cov.unwrap_or_else(|| DMatrix::from_element(layout.n(), layout.n(), f64::NAN));
     let (sens, rate_gradient) = (sensitivities.attitude, sensitivities.rate);
     let nd = layout.n_dyn();

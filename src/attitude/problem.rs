@@ -32,6 +32,7 @@ use std::sync::{Arc, Mutex};
 
 use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3, cross, dcm, mul_tf};
 use super::{AttitudeInput, MagCalibration, Result};
+use crate::calibrate::lm::{Normal, NormalEquations};
 
 /// Which unknowns are fitted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -579,72 +580,133 @@ impl FitProblem<'_> {
     }
 
     /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed): the motion
-    /// columns by forward AD ([`Self::motion_jacobian`]), the calibration columns in closed form.
+    /// columns by forward AD ([`Self::motion_jacobian`]), the others in closed form
+    /// ([`Self::block_jacobian`]).
     pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
-        Ok(self.jacobian_with(theta, false)?.0)
+        let traj = self.motion(theta)?;
+        let blocks = self.blocks(theta, &traj);
+        let (motion, _) = self.motion_jacobian(theta, &blocks, false)?;
+        let closed = self.closed_form(theta, &traj);
+        let (offsets, n_rows) = Self::row_offsets(&blocks);
+        let mut jac = DMatrix::zeros(n_rows, self.layout.n());
+        let mut rows = DMatrix::zeros(3, self.layout.n());
+        for (b, &i) in blocks.iter().zip(&offsets) {
+            self.block_jacobian(b, &motion, i, &closed, &mut rows);
+            jac.rows_mut(i, b.rows).copy_from(&rows.rows(0, b.rows));
+        }
+        Ok(jac)
     }
 
-    /// The Jacobian and the attitude sensitivities at the parameters, from one propagation of
-    /// the motion's derivatives (the fit's covariance and its attitude sigmas).
-    pub fn jacobian_and_sensitivities(
+    /// The normal equations at the parameters, where the residuals are `r` (the rows of
+    /// [`Self::residuals_with_count`] first), accumulated block by block without forming the
+    /// Jacobian; with the attitude sensitivities from the same propagation when asked.
+    pub fn normal_equations_with(
         &self,
         theta: &DVector<f64>,
-    ) -> Result<(DMatrix<f64>, Sensitivities)> {
-        let (jac, sens) = self.jacobian_with(theta, true)?;
-        Ok((
-            jac,
-            sens.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?,
-        ))
-    }
-
-    fn jacobian_with(
-        &self,
-        theta: &DVector<f64>,
+        r: &DVector<f64>,
         sensitivities: bool,
-    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
+    ) -> Result<(Normal, Option<Sensitivities>)> {
         let traj = self.motion(theta)?;
         let blocks = self.blocks(theta, &traj);
         let (motion, sens) = self.motion_jacobian(theta, &blocks, sensitivities)?;
-        let (offsets, n_rows) = Self::row_offsets(&blocks);
-        let mut jac = DMatrix::zeros(n_rows, self.layout.n());
-        jac.columns_mut(0, motion.ncols()).copy_from(&motion);
+        let closed = self.closed_form(theta, &traj);
+        let (offsets, _) = Self::row_offsets(&blocks);
+        let n = self.layout.n();
+        let (mut jtj, mut jtr, mut j_sq) = (DMatrix::zeros(n, n), DVector::zeros(n), 0.0);
+        let mut rows = DMatrix::zeros(3, n);
+        for (b, &i) in blocks.iter().zip(&offsets) {
+            self.block_jacobian(b, &motion, i, &closed, &mut rows);
+            let block = rows.rows(0, b.rows);
+            jtj.gemm_tr(1.0, &block, &block, 1.0);
+            jtr.gemv_tr(1.0, &block, &r.rows(i, b.rows), 1.0);
+            j_sq += block.norm_squared();
+        }
+        let normal = Normal {
+            jtj,
+            jtr,
+            j_norm: j_sq.sqrt(),
+        };
+        Ok((normal, sens))
+    }
+
+    /// What the closed-form columns of every block need at the parameters.
+    fn closed_form(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> ClosedForm {
         let (bias, l) = self.calibration_of(theta);
         let k = (Matrix3::identity() + l) * self.c0;
         let k_inv = k
             .try_inverse()
             .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
-        let d_t = self.calibration.dcm_body_to_mag.transpose();
-        let sun_bias_dp = self.bias_sensitivities(theta, &traj);
-        for (b, &i) in blocks.iter().zip(&offsets) {
-            let f = self.loss_factor(b.r.norm());
-            if let Some(c) = self.layout.time_offset_index() {
-                jac.view_mut((i, c), (b.rows, 1))
-                    .copy_from(&(-b.p_dot * f).rows(0, b.rows));
-            }
-            let sensitivity = sun_bias_dp.get(b.k - self.start).and_then(Option::as_ref);
-            self.sun_columns(b, i, f, sensitivity, &mut jac);
-            let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
-                continue;
-            };
-            let o = self.layout.n_dyn();
-            let g = f / sigma_nt;
-            // Whitened: r = (B_meas - b - K^-1 D p) / sigma, so d/db = -I / sigma and, with
-            // v = K^-1 D p, d/dl_rc = K^-1 e_r (C0 v)_c / sigma (dK^-1 = -K^-1 dK K^-1).
-            // Surrogate: r = (D^T K (B_meas - b) - p) / sigma.
-            let (d_bias, cols, u) = if self.whiten {
-                let v = meas - bias - b.r * sigma_nt;
-                (-Matrix3::identity(), k_inv, self.c0 * v)
-            } else {
-                (-(d_t * k), d_t, self.c0 * (meas - bias))
-            };
-            jac.view_mut((i, o), (3, 3)).copy_from(&(d_bias * g));
-            for (m, &(r, c)) in LOWER.iter().enumerate() {
-                let col: Vector3<f64> = cols.column(r) * (u[c] * g);
-                jac.view_mut((i, o + 3 + m), (3, 1)).copy_from(&col);
-            }
+        ClosedForm {
+            bias,
+            k,
+            k_inv,
+            d_t: self.calibration.dcm_body_to_mag.transpose(),
+            sun_bias_dp: self.bias_sensitivities(theta, traj),
         }
-        Ok((jac, sens))
     }
+
+    /// The Jacobian rows of block `b` (its first row `i` of the residuals) into the first
+    /// `b.rows` rows of `out` (3 x n): the motion columns from `motion` (the motion Jacobian of
+    /// every row), the time offset, Sun and calibration columns in closed form.
+    fn block_jacobian(
+        &self,
+        b: &Block,
+        motion: &DMatrix<f64>,
+        i: usize,
+        closed: &ClosedForm,
+        out: &mut DMatrix<f64>,
+    ) {
+        out.fill(0.0);
+        let nd = motion.ncols();
+        out.view_mut((0, 0), (b.rows, nd))
+            .copy_from(&motion.view((i, 0), (b.rows, nd)));
+        let f = self.loss_factor(b.r.norm());
+        if let Some(c) = self.layout.time_offset_index() {
+            out.view_mut((0, c), (b.rows, 1))
+                .copy_from(&(-b.p_dot * f).rows(0, b.rows));
+        }
+        let sensitivity = closed
+            .sun_bias_dp
+            .get(b.k - self.start)
+            .and_then(Option::as_ref);
+        self.sun_columns(b, 0, f, sensitivity, out);
+        let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
+            return;
+        };
+        let o = self.layout.n_dyn();
+        let g = f / sigma_nt;
+        // Whitened: r = (B_meas - b - K^-1 D p) / sigma, so d/db = -I / sigma and, with
+        // v = K^-1 D p, d/dl_rc = K^-1 e_r (C0 v)_c / sigma (dK^-1 = -K^-1 dK K^-1).
+        // Surrogate: r = (D^T K (B_meas - b) - p) / sigma.
+        let (d_bias, cols, u) = if self.whiten {
+            let v = meas - closed.bias - b.r * sigma_nt;
+            (-Matrix3::identity(), closed.k_inv, self.c0 * v)
+        } else {
+            (
+                -(closed.d_t * closed.k),
+                closed.d_t,
+                self.c0 * (meas - closed.bias),
+            )
+        };
+        out.view_mut((0, o), (3, 3)).copy_from(&(d_bias * g));
+        for (m, &(r, c)) in LOWER.iter().enumerate() {
+            let col: Vector3<f64> = cols.column(r) * (u[c] * g);
+            out.view_mut((0, o + 3 + m), (3, 1)).copy_from(&col);
+        }
+    }
+}
+
+/// The parts of the closed-form Jacobian columns shared by the blocks at one point.
+struct ClosedForm {
+    /// Calibration bias, nT.
+    bias: Vector3<f64>,
+    /// The correction `K = (I + L) C0` and its inverse.
+    k: Matrix3<f64>,
+    k_inv: Matrix3<f64>,
+    /// `D^T`, sensor to body axes.
+    d_t: Matrix3<f64>,
+    /// Per sample, [`FitProblem::bias_sensitivities`].
+    sun_bias_dp: Vec<Option<Matrix3<f64>>>,
 }
 
 /// The sensitivities of the fitted attitude to the motion parameters.
@@ -720,6 +782,16 @@ impl Jacobian for FitProblem<'_> {
     type Jacobian = DMatrix<f64>;
     fn jacobian(&self, theta: &DVector<f64>) -> std::result::Result<DMatrix<f64>, Error> {
         Ok(self.jacobian_matrix(theta)?)
+    }
+}
+
+impl NormalEquations for FitProblem<'_> {
+    fn normal_equations(
+        &self,
+        theta: &DVector<f64>,
+        r: &DVector<f64>,
+    ) -> std::result::Result<Normal, Error> {
+        Ok(self.normal_equations_with(theta, r, false)?.0)
     }
 }
 

@@ -1,7 +1,7 @@
 //! The global start and the fit over the whole pass: candidates from a low-discrepancy set, screened
 //! on a short arc, the best refined in parallel, the minimum carried over growing arcs.
 
-use crate::calibrate::lm::{self, LevenbergMarquardt};
+use crate::calibrate::lm::{self, LevenbergMarquardt, Normal, NormalEquations};
 use argmin::core::{Jacobian, Operator};
 use nalgebra::{DMatrix, DVector, Unit, UnitQuaternion, Vector3};
 
@@ -325,6 +325,30 @@ impl Jacobian for Regularised<'_> {
             out[(n + i, o + i)] = self.sigma.recip();
         }
         Ok(out)
+    }
+}
+
+impl NormalEquations for Regularised<'_> {
+    fn normal_equations(
+        &self,
+        theta: &DVector<f64>,
+        r: &DVector<f64>,
+    ) -> std::result::Result<Normal, argmin::core::Error> {
+        let Some(o) = self.l_offset() else {
+            return self.problem.normal_equations(theta, r);
+        };
+        // The prior's rows l_i / sigma: d/dl_i = 1 / sigma.
+        let n = r.len() - 6;
+        let mut normal = self
+            .problem
+            .normal_equations(theta, &r.rows(0, n).into_owned())?;
+        let w = self.sigma.recip();
+        for i in 0..6 {
+            normal.jtj[(o + i, o + i)] += w * w;
+            normal.jtr[o + i] += w * r[n + i];
+        }
+        normal.j_norm = normal.j_norm.hypot(w * 6f64.sqrt());
+        Ok(normal)
     }
 }
 

@@ -184,6 +184,13 @@ proptest! {
         if let Some(i) = layout.time_offset_index() { theta[i] = 0.3; }
         let jac = pb.jacobian_matrix(&theta).unwrap();
         let scale = jac.abs().max();
+        // The normal equations accumulated block by block are those of the formed Jacobian.
+        let r = pb.residuals_with_count(&theta).unwrap().0;
+        let normal = pb.normal_equations_with(&theta, &r, false).unwrap().0;
+        let (jtj, jtr) = (jac.tr_mul(&jac), jac.tr_mul(&r));
+        prop_assert!((&normal.jtj - &jtj).abs().max() <= 1e-12 * jtj.abs().max());
+        prop_assert!((&normal.jtr - &jtr).abs().max() <= 1e-12 * jtr.abs().max().max(1e-300));
+        prop_assert!((normal.j_norm - jac.norm()).abs() <= 1e-12 * jac.norm());
         for col in 0..layout.n() {
             let step = 1e-6;
             let (mut plus, mut minus) = (theta.clone(), theta.clone());

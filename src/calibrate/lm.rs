@@ -2,7 +2,9 @@
 //! has none).
 //!
 //! Minimises `F(x) = |r(x)|^2` for a problem that implements argmin's [`Operator`] (the residual
-//! vector `r`) and [`Jacobian`] (`J = dr/dx`). Each iteration solves the damped normal equations
+//! vector `r`) and [`NormalEquations`] (`J^T J` and `J^T r`, `J = dr/dx`: from argmin's
+//! [`Jacobian`](argmin::core::Jacobian) through [`Normal::of_jacobian`], or accumulated without forming `J`, which for a
+//! long pass is the largest allocation). Each iteration solves the damped normal equations
 //!
 //! ```text
 //! (J^T J + mu D) dx = -J^T r,      D = diag(J^T J)  (Marquardt's scaling, floored)
@@ -22,10 +24,40 @@
 //! section 3.2 (damping update eq. 3.16).
 
 use argmin::core::{
-    Error, IterState, Jacobian, KV, Operator, Problem, Solver, State, TerminationReason,
-    TerminationStatus,
+    Error, IterState, KV, Operator, Problem, Solver, State, TerminationReason, TerminationStatus,
 };
 use nalgebra::{DMatrix, DVector};
+
+/// The normal equations of the linearised problem at a point.
+#[derive(Debug, Clone)]
+pub struct Normal {
+    /// `J^T J`.
+    pub jtj: DMatrix<f64>,
+    /// `J^T r`.
+    pub jtr: DVector<f64>,
+    /// The Frobenius norm of `J`, `sqrt(trace(J^T J))`.
+    pub j_norm: f64,
+}
+
+impl Normal {
+    /// The normal equations of a Jacobian `j` and residuals `r`.
+    pub fn of_jacobian(j: &DMatrix<f64>, r: &DVector<f64>) -> Self {
+        Self {
+            jtj: j.tr_mul(j),
+            jtr: j.tr_mul(r),
+            j_norm: j.norm(),
+        }
+    }
+}
+
+/// A least-squares problem that gives its normal equations at `x`, where its residuals are `r`.
+pub trait NormalEquations {
+    /// `J^T J`, `J^T r` and `|J|` at `x`.
+    ///
+    /// # Errors
+    /// When the problem cannot be evaluated at `x`.
+    fn normal_equations(&self, x: &DVector<f64>, r: &DVector<f64>) -> Result<Normal, Error>;
+}
 
 /// The argmin state used by [`LevenbergMarquardt`].
 pub type LmState = IterState<DVector<f64>, (), DMatrix<f64>, (), DVector<f64>, f64>;
@@ -100,8 +132,7 @@ fn cost_of(r: &DVector<f64>) -> f64 {
 
 impl<O> Solver<O, LmState> for LevenbergMarquardt
 where
-    O: Operator<Param = DVector<f64>, Output = DVector<f64>>
-        + Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>,
+    O: Operator<Param = DVector<f64>, Output = DVector<f64>> + NormalEquations,
 {
     fn name(&self) -> &str {
         "Levenberg-Marquardt"
@@ -140,9 +171,11 @@ where
             .take_residuals()
             .ok_or_else(|| Error::msg("LM: no residuals"))?;
         let cost = cost_of(&r);
-        let j = problem.jacobian(&x)?;
-        let jtj = j.tr_mul(&j);
-        let g = j.tr_mul(&r);
+        let Normal {
+            jtj,
+            jtr: g,
+            j_norm,
+        } = problem.problem("normal_equations_count", |p| p.normal_equations(&x, &r))?;
         let d_max = jtj.diagonal().max().max(f64::MIN_POSITIVE);
         let diag = jtj.diagonal().map(|d| d.max(DIAG_FLOOR_REL * d_max));
         if self.at_minimum(&jtj, &diag, &g, cost) {
@@ -180,7 +213,7 @@ where
             self.nu *= 2.0;
         }
         // No damping lowers the cost: at a minimum to round-off, or the problem is degenerate.
-        let gradient_small = g.norm() <= 1e-9 * (cost.sqrt() * j.norm() + f64::MIN_POSITIVE);
+        let gradient_small = g.norm() <= 1e-9 * (cost.sqrt() * j_norm + f64::MIN_POSITIVE);
         self.done = Some(if gradient_small {
             TerminationReason::SolverConverged
         } else {
@@ -218,8 +251,7 @@ pub fn solve<O>(
     max_iterations: u64,
 ) -> Result<LmOutcome, Error>
 where
-    O: Operator<Param = DVector<f64>, Output = DVector<f64>>
-        + Jacobian<Param = DVector<f64>, Jacobian = DMatrix<f64>>,
+    O: Operator<Param = DVector<f64>, Output = DVector<f64>> + NormalEquations,
 {
     let result = argmin::core::Executor::new(problem, solver)
         .configure(|s| s.param(x0).max_iters(max_iterations))
@@ -245,6 +277,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+    use argmin::core::Jacobian;
 
     /// Rosenbrock as residuals: r = (10 (y - x^2), 1 - x), minimum (1, 1).
     struct Rosenbrock;
@@ -269,6 +302,12 @@ mod tests {
                 2,
                 &[-20.0 * p[0], 10.0, -1.0, 0.0],
             ))
+        }
+    }
+
+    impl NormalEquations for Rosenbrock {
+        fn normal_equations(&self, p: &DVector<f64>, r: &DVector<f64>) -> Result<Normal, Error> {
+            Ok(Normal::of_jacobian(&self.jacobian(p)?, r))
         }
     }
 

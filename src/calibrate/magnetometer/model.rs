@@ -239,6 +239,19 @@ impl Jacobian for MagnitudeProblem<'_> {
     }
 }
 
+impl crate::calibrate::lm::NormalEquations for MagnitudeProblem<'_> {
+    fn normal_equations(
+        &self,
+        p: &DVector<f64>,
+        r: &DVector<f64>,
+    ) -> Result<crate::calibrate::lm::Normal, Error> {
+        Ok(crate::calibrate::lm::Normal::of_jacobian(
+            &self.jacobian(p)?,
+            r,
+        ))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
