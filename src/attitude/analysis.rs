@@ -8,45 +8,15 @@
 //! deviation angle, at periods from 8 samples to half the pass, oversampled 4 times; the period of
 //! the highest peak, refined by a parabola through it and its neighbours.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
-use serde::Serialize;
-
+pub use super::result::MotionAnalysis;
 use super::{AttitudeInput, AttitudeSample};
 use crate::frames::{dcm_of, from_paper_components};
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// Frequencies of the periodogram at most (the grid is coarsened beyond it).
 const MAX_FREQUENCIES: usize = 3000;
 /// Oversampling of the frequency grid relative to 1 / (pass length).
 const OVERSAMPLING: f64 = 4.0;
-
-/// The paper's per-pass numbers.
-#[derive(Debug, Clone, Serialize)]
-pub struct MotionAnalysis {
-    /// Largest angle between body Z and the local field, deg.
-    pub z_field_angle_max_deg: f64,
-    /// Mean angle, deg.
-    pub z_field_angle_mean_deg: f64,
-    /// Mean spin about body Z (relative rate), deg/s.
-    pub spin_z_mean_deg_s: f64,
-    /// Mean |w| (relative rate), deg/s.
-    pub rate_mean_deg_s: f64,
-    /// Largest |w|, deg/s.
-    pub rate_max_deg_s: f64,
-    /// Mean |w| over the pass (relative rate), deg/s: the number `calval damping` reads (equal to
-    /// `rate_mean_deg_s`).
-    pub rate_norm_mean_deg_s: f64,
-    /// 1-sigma of `rate_norm_mean_deg_s` propagated from the fit's covariance of xi, deg/s (None for
-    /// a history without a fit, e.g. the truth).
-    pub rate_norm_sigma_deg_s: Option<f64>,
-    /// Dominant period of the Z-field angle, s (None when the pass is too short).
-    pub oscillation_period_s: Option<f64>,
-    /// Principal moments, ascending, kg m^2.
-    pub principal_moments_kg_m2: [f64; 3],
-    /// Dominant rotation axis (principal direction of w w^T) in principal axes, unit.
-    pub rotation_axis_principal: [f64; 3],
-    /// Angles of that axis from the principal axes (ascending moments), deg.
-    pub rotation_axis_angles_deg: [f64; 3],
-}
 
 /// Periodogram powers of `x` (mean removed) at the frequencies `f_min_hz + j df_hz`, j < `count`:
 /// per sample the phasor exp(i 2 pi f t) steps in frequency by the exact rotation exp(i 2 pi df t)

@@ -1,12 +1,12 @@
-//! From the candidates to the result: screening, parallel refinement, clustering of minima,
-//! continuation over growing arcs, covariance, statistics.
+//! From a minimum of an arc over the whole pass to the result: the polish in the
+//! maximum-likelihood cost, covariance, attitude sigmas, statistics, status; and the refinement of
+//! a previous one-arc fit from its own minimum.
 
 use super::jet::Jet;
 use nalgebra::{DMatrix, DVector, Matrix3};
 
-use super::continuation::{Track, step_from};
+use super::arc::{Context, DataHints, Guess, Start, Track, chi2_of, step_from, whole_pass_layout};
 use super::problem::{FitProblem, Layout, paper_of, vec3};
-use super::search::{Context, Guess};
 use super::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Result,
     SearchReport, Xi,
@@ -246,4 +246,85 @@ fn calibration_of(
         correction: rows(&c),
         matrix: rows(&m),
     }
+}
+
+/// The whole-pass parameters of a previous one-arc fit in a problem centred on its initial state
+/// `start`: its rate, dipole scale, inertia corrections, time offset, photodiode offsets and Sun
+/// bias where `layout` fits them (0 where the previous fit had none), and its joint calibration
+/// relative to the context's (bias correction and lower-triangular refinement of the context's
+/// correction matrix; 0 when they are the same).
+fn theta_of(
+    ctx: &Context<'_>,
+    start: &Start,
+    layout: Layout,
+    previous: &AttitudeFit,
+) -> DVector<f64> {
+    let xi = &previous.xi;
+    let mut x = Context::theta0(start, layout, None);
+    if layout.dipole {
+        x[6] = xi.dipole_scale.map_or(0.0, |s| s - 1.0);
+    }
+    if let (Some(i), Some(s)) = (layout.inertia_index(), xi.inertia_scale) {
+        x[i] = s[0] - 1.0;
+        x[i + 1] = s[1] - 1.0;
+    }
+    if let (Some(i), Some(dt)) = (layout.time_offset_index(), xi.time_offset_s) {
+        x[i] = dt;
+    }
+    if let (Some(o), Some(b)) = (layout.sun_offset_index(), &xi.sun_photodiode_offsets)
+        && b.len() == layout.sun_offsets
+    {
+        x.rows_mut(o, b.len()).copy_from_slice(b);
+    }
+    if let (Some(o), Some(b)) = (layout.sun_bias_index(), xi.sun_bias_orb) {
+        x.rows_mut(o, 3).copy_from_slice(&b);
+    }
+    let c0_inv = ctx.calibration.matrix;
+    if let (true, Some(c)) = (layout.calib, &previous.calibration) {
+        let o = layout.n_dyn();
+        let db = nalgebra::Vector3::from(c.bias_nt) - ctx.calibration.bias_nt;
+        // (I + L) C0 = C: L = C C0^-1 - I, lower triangular when C was refined from C0.
+        let l = nalgebra::Matrix3::from_fn(|r, k| c.correction[r][k]) * c0_inv
+            - nalgebra::Matrix3::identity();
+        x.fixed_rows_mut::<3>(o).copy_from(&db);
+        for (m, &(r, k)) in super::problem::LOWER.iter().enumerate() {
+            x[o + 3 + m] = l[(r, k)];
+        }
+    }
+    x
+}
+
+/// A previous one-arc fit refined from its own minimum with the same or changed data (Sun
+/// equations added, samples rejected, sigmas rescaled): one maximum-likelihood (whitened) solve
+/// over the whole pass from the previous fit's parameters ([`theta_of`]), without the search's
+/// surrogate step and the polish that follows it there, and with the damping of a solve near its
+/// minimum. The minimum moves little, so the solve takes a few iterations where a refinement from
+/// the bare initial state took two solves of many. A solve that stops before the iteration limit
+/// without converging from a converged previous fit is at a minimum to the model's resolution (a
+/// kink of the rods' play operator), as in the polish.
+pub(super) fn fit_from_minimum(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    start: Start,
+    previous: &AttitudeFit,
+) -> Result<AttitudeFit> {
+    let ctx = &ctx.whitened();
+    let n = ctx.offsets_s.len();
+    let layout = whole_pass_layout(ctx);
+    let guess = Guess {
+        x0: theta_of(ctx, &start, layout, previous),
+        near_minimum: true,
+    };
+    let iters = ctx.settings.max_iterations;
+    let sigma = ctx.settings.refinement_sigma;
+    let mut track = step_from(ctx, &start, guess, layout, n, iters, sigma)?;
+    track.converged |= previous.status == FitStatus::Converged && track.iterations < iters;
+    let mut report = SearchReport {
+        known_start: true,
+        ..SearchReport::none(hints.rate_bound_rad_s.to_degrees())
+    };
+    report.continuation_arcs_s.push(ctx.offsets_s[n - 1]);
+    report.carried_minima.push(1);
+    report.continuation_chi2.push(chi2_of(ctx, &track, n));
+    assemble_polished(ctx, &track, false, report)
 }

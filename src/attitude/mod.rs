@@ -41,6 +41,23 @@
 //! When even that does not fit the whole pass within the noise, `windows` fits overlapping
 //! windows, each started from the motion of the one before, and stitches them.
 //!
+//! # Layers
+//! Lowest first; each module imports only modules before it in this list (checked by the test in
+//! `layering.rs`), and nothing here imports `crate::simulate`:
+//!
+//! 1. the leaves: [`jet`], [`sun_photodiodes`], `input`, `settings`, `request` (the `FitRequest`
+//!    of input, spacecraft, calibration and settings that the fit carries down, and
+//!    [`InitialState`]), [`model`], `problem`, `result`, [`analysis`], [`output`];
+//! 2. the arc fit: `arc` (the context of a pass, the solve of one arc from a start), then `finish`
+//!    (the fit of a minimum: polish, covariance, statistics; the refinement from a previous one);
+//! 3. the global search: `continuation` (minima carried over growing arcs, the fit from a known
+//!    start), then [`search`] (candidates, the search arc, the back-off);
+//! 4. windows and gap arcs: `windows` (overlapping windows, stitching), then `gaps` (arcs cut at
+//!    the gaps, each fitted by the entry point, which passes itself down);
+//! 5. the entry points: `fit` ([`fit_attitude`], [`fit_attitude_from`], [`refine_fit`],
+//!    [`refine_fit_same_shape`], [`residual_rms_deg_at`]), which decides windows and arcs;
+//! 6. [`arcs`]: the separate arcs of a pass and their whole fit, above the entry point.
+//!
 //! # Conventions
 //! [`crate::frames`]: `q_orb_to_body`, paper components scalar last.
 //!
@@ -50,14 +67,18 @@
 //! Halton (1960) for the low-discrepancy sets.
 
 pub mod analysis;
+mod arc;
 pub mod arcs;
 mod continuation;
 mod finish;
+mod fit;
+mod gaps;
 mod input;
 pub mod jet;
 pub mod model;
 pub mod output;
 mod problem;
+mod request;
 mod result;
 pub mod search;
 mod settings;
@@ -65,19 +86,21 @@ pub mod sun_photodiodes;
 mod windows;
 
 #[cfg(test)]
+mod layering;
+#[cfg(test)]
 mod tests;
 
 use thiserror::Error;
 
 pub use analysis::MotionAnalysis;
+pub use fit::{
+    fit_attitude, fit_attitude_from, refine_fit, refine_fit_same_shape, residual_rms_deg_at,
+};
 pub use input::{AttitudeInput, MagCalibration, SunObservation};
+pub use request::InitialState;
 pub use result::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
     WindowReport, Xi,
-};
-pub use search::{
-    InitialState, fit_attitude, fit_attitude_from, refine_fit, refine_fit_same_shape,
-    residual_rms_deg_at,
 };
 pub use settings::{FitOptions, FitSettings, SearchSettings, WindowSettings};
 pub use sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};

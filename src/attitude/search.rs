@@ -1,85 +1,19 @@
-//! The global start and the fit over the whole pass: candidates from a low-discrepancy set, screened
-//! on a short arc, the best refined in parallel, the minimum carried over growing arcs.
+//! The global start: candidates from a low-discrepancy set, screened on a short arc, the best
+//! refined in parallel, the distinct minima carried over growing arcs to the whole pass
+//! (`continuation`), and a back-off attempt when none of them fits the whole pass within the
+//! noise with a plausible calibration.
 
-use crate::calibrate::lm::{self, LevenbergMarquardt};
-use argmin::core::{Jacobian, Operator};
-use nalgebra::{DMatrix, DVector, Unit, UnitQuaternion, Vector3};
+use nalgebra::{DVector, Unit, UnitQuaternion, Vector3};
+use rayon::prelude::*;
 
-use super::model::FitDynamics;
-use super::problem::{FitProblem, Layout, hamilton_of};
-use super::{AttitudeError, AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
-use crate::spacecraft::Spacecraft;
-
-/// Fewest valid magnetometer samples of a fit.
-const MIN_SAMPLES: usize = 10;
-/// Largest field turn between two samples used for the rate bound, rad (beyond it aliasing).
-const RATE_BOUND_MAX_TURN_RAD: f64 = 1.0;
-/// Share of the pass from which the joint calibration is switched on in the continuation.
-pub(super) const CALIBRATION_ARC_SHARE: f64 = 0.4;
-
-/// What the data say before any fit.
-pub(super) struct DataHints {
-    /// Index of the first valid magnetometer sample.
-    pub k0: usize,
-    /// Measured field direction per sample (initial calibration), body axes.
-    pub b_body_unit: Vec<Option<Vector3<f64>>>,
-    /// Upper bound of the body rate relative to the orbital frame, rad/s.
-    pub rate_bound_rad_s: f64,
-}
-
-fn nth_percentile(mut v: Vec<f64>, p: f64) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
-}
-
-pub(super) fn data_hints(
-    input: &AttitudeInput,
-    cal: &MagCalibration,
-    rate_floor_rad_s: f64,
-) -> Result<DataHints> {
-    let c0 = cal.correction().ok_or(AttitudeError::BadInput {
-        what: "calibration matrix",
-        index: 0,
-    })?;
-    let d_t = cal.dcm_body_to_mag.transpose();
-    let b_body_unit: Vec<_> = (0..input.times.len())
-        .map(|k| {
-            input
-                .reading(k)
-                .and_then(|m| (d_t * c0 * (m - cal.bias_nt)).try_normalize(1e-9))
-        })
-        .collect();
-    let valid: Vec<usize> = (0..b_body_unit.len())
-        .filter(|&k| b_body_unit[k].is_some())
-        .collect();
-    if valid.len() < MIN_SAMPLES {
-        return Err(AttitudeError::TooFewSamples {
-            valid: valid.len(),
-            needed: MIN_SAMPLES,
-        });
-    }
-    let t = input.offsets_s();
-    let mut bound = 0.0f64;
-    for m in [1usize, 2, 4, 8, 16] {
-        let rates: Vec<f64> = valid
-            .windows(m + 1)
-            .filter_map(|w| {
-                let (a, b) = (w[0], w[m]);
-                let turn = b_body_unit[a]?.angle(&b_body_unit[b]?);
-                (turn < RATE_BOUND_MAX_TURN_RAD).then(|| turn / (t[b] - t[a]))
-            })
-            .collect();
-        bound = bound.max(nth_percentile(rates, 0.95));
-    }
-    Ok(DataHints {
-        k0: valid[0],
-        b_body_unit,
-        rate_bound_rad_s: 1.2 * bound + rate_floor_rad_s,
-    })
-}
+use super::arc::{Context, DataHints, Start, Track, chi2_of, data_hints, step};
+use super::continuation::{
+    Attempt, CALIBRATION_ARC_SHARE, CONTINUATION_JUMP_SHARE, PINNED_REFINEMENT_SIGMA, continuation,
+    distinct, end_of_arc, prune,
+};
+use super::finish::assemble;
+use super::problem::{FitProblem, Layout};
+use super::{AttitudeFit, AttitudeInput, Result, SearchReport};
 
 /// The j-th element (j >= 1) of the van der Corput sequence in `base`.
 pub fn halton(mut j: usize, base: usize) -> f64 {
@@ -90,13 +24,6 @@ pub fn halton(mut j: usize, base: usize) -> f64 {
         j /= base;
     }
     r
-}
-
-/// A start: attitude at t0 and relative rate (rad/s).
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Start {
-    pub q: UnitQuaternion<f64>,
-    pub w_rad_s: Vector3<f64>,
 }
 
 /// Candidate `j` of the low-discrepancy set: the rotation psi about the first measured field
@@ -128,427 +55,306 @@ pub(super) fn candidate(input: &AttitudeInput, hints: &DataHints, j: usize) -> S
     }
 }
 
-/// Shared context of the fits of one pass.
-pub(super) struct Context<'a> {
-    pub input: &'a AttitudeInput,
-    pub dynamics: FitDynamics,
-    pub calibration: &'a MagCalibration,
-    pub settings: &'a FitSettings,
-    pub offsets_s: Vec<f64>,
-    pub h_max_s: f64,
-    pub inertia_body_kg_m2: nalgebra::Matrix3<f64>,
-    /// Rod inductions at the first sample, T (None: demagnetised there).
-    pub rods0_t: Option<Vec<f64>>,
-    /// The problems' [`FitProblem::whiten`]: false for the search, true for the final estimate.
-    pub whiten: bool,
+/// Largest entry of a plausible joint refinement L of the correction matrix: real sensors' scale
+/// errors and non-orthogonality are a few percent and degrees; far larger entries are the
+/// degenerate minimum of a magnetically stabilised pass, where the field stays near body Z and a
+/// refinement that shrinks the transverse axes fits any turn about it.
+const MAX_REFINEMENT: f64 = 0.1;
+
+/// The back-off carries every minimum within this fraction of the best cost (twice the best).
+const RETRY_COST_REL: f64 = 1.0;
+
+/// The back-off refines the bias jointly from arcs of this share of the pass (the matrix from
+/// `CALIBRATION_ARC_SHARE`): the bias's error is what lets a wrong minimum fit the shorter arcs as
+/// well as the true one, while a short arc cannot tell the matrix refinement from the attitude.
+const RETRY_CALIBRATION_SHARE: f64 = 0.1;
+
+/// A minimum of the whole pass that fits within the noise with a plausible calibration.
+fn acceptable(ctx: &Context<'_>, t: &Track) -> bool {
+    let plausible = t
+        .calib
+        .as_ref()
+        .is_none_or(|c| c.rows(3, 6).amax() < MAX_REFINEMENT);
+    plausible && chi2_of(ctx, t, ctx.offsets_s.len()) < ctx.settings.chi2_converged
 }
 
-impl<'a> Context<'a> {
-    /// The context of a pass and what its data say; the rods start demagnetised.
-    pub fn new(
-        input: &'a AttitudeInput,
-        spacecraft: &Spacecraft,
-        calibration: &'a MagCalibration,
-        settings: &'a FitSettings,
-    ) -> Result<(Self, DataHints)> {
-        input.validate()?;
-        settings.validate()?;
-        if !(calibration.noise_sigma_nt.is_finite() && calibration.noise_sigma_nt > 0.0) {
-            return Err(AttitudeError::BadSetting {
-                name: "noise_sigma_nt",
-                value: calibration.noise_sigma_nt,
-            });
-        }
-        let hints = data_hints(
-            input,
-            calibration,
-            settings.search.rate_floor_deg_s.to_radians(),
-        )?;
-        let h_max_s = settings
-            .max_step_s
-            .min(settings.max_angle_per_step_rad / (2.0 * hints.rate_bound_rad_s));
-        let ctx = Context {
-            input,
-            dynamics: FitDynamics::new(spacecraft, settings.torques)?,
-            calibration,
-            settings,
-            offsets_s: input.offsets_s(),
-            h_max_s,
-            inertia_body_kg_m2: spacecraft.inertia_body_kg_m2,
-            rods0_t: None,
-            whiten: false,
-        };
-        Ok((ctx, hints))
-    }
-
-    pub fn problem(
-        &'a self,
-        start: &Start,
-        layout: Layout,
-        first: usize,
-        end: usize,
-    ) -> Result<FitProblem<'a>> {
-        let c0 = self
-            .calibration
-            .correction()
-            .ok_or(AttitudeError::BadInput {
-                what: "calibration matrix",
-                index: 0,
-            })?;
-        Ok(FitProblem {
-            input: self.input,
-            dynamics: &self.dynamics,
-            calibration: self.calibration,
-            c0,
-            q_ref: hamilton_of(&start.q),
-            layout,
-            start: first,
-            end,
-            offsets_s: &self.offsets_s,
-            h_max_s: self.h_max_s,
-            huber: self.settings.huber_threshold,
-            whiten: self.whiten,
-            rods0_t: if first == 0 {
-                self.rods0_t.as_deref()
-            } else {
-                None
-            },
-            cache: super::problem::MotionCache::default(),
-        })
-    }
-
-    /// The same context with the maximum-likelihood weighting of the joint residual.
-    pub fn whitened(&self) -> Context<'a> {
-        Context {
-            input: self.input,
-            dynamics: self.dynamics.clone(),
-            calibration: self.calibration,
-            settings: self.settings,
-            offsets_s: self.offsets_s.clone(),
-            h_max_s: self.h_max_s,
-            inertia_body_kg_m2: self.inertia_body_kg_m2,
-            rods0_t: self.rods0_t.clone(),
-            whiten: true,
-        }
-    }
-
-    /// The parameter vector of a start in a problem centred on it.
-    pub fn theta0(start: &Start, layout: Layout, calib: Option<&DVector<f64>>) -> DVector<f64> {
-        let mut x = DVector::zeros(layout.n());
-        x.fixed_rows_mut::<3>(3).copy_from(&start.w_rad_s);
-        if let (true, Some(c)) = (layout.calib, calib) {
-            let o = layout.n_dyn();
-            x.rows_mut(o, 9).copy_from(c);
-        }
-        x
-    }
+/// The other minima a short arc of a slow motion hardly tells apart: the same body motion (same
+/// relative body rate) seen from an orbital frame turned half a turn, `q o rot(axis_orb, pi)`,
+/// about the field at t0 (both predict nearly the same body field while the field barely turns in
+/// orbital axes) and about each orbital axis (the gravity-gradient torque, even in the radius
+/// vector, is the same for all of them).
+fn mirrors(hints: &DataHints, input: &super::AttitudeInput, t: &Track) -> Vec<Start> {
+    let b_orb = input.b_orb_nt[hints.k0];
+    [
+        b_orb,
+        nalgebra::Vector3::x(),
+        nalgebra::Vector3::y(),
+        nalgebra::Vector3::z(),
+    ]
+    .iter()
+    .map(|axis| Start {
+        q: t.start.q
+            * nalgebra::UnitQuaternion::from_axis_angle(
+                &nalgebra::Unit::new_normalize(*axis),
+                std::f64::consts::PI,
+            ),
+        w_rad_s: t.start.w_rad_s,
+    })
+    .collect()
 }
 
-/// One refined start.
-#[derive(Debug, Clone)]
-pub(super) struct Refined {
-    pub start: Start,
-    pub cost: f64,
-    pub converged: bool,
-}
-
-/// Where a solve starts: the parameters `x0` of a problem centred on the start (as
-/// [`Context::theta0`]), and whether they are a previous minimum's, near this problem's.
-pub(super) struct Guess {
-    pub x0: DVector<f64>,
-    pub near_minimum: bool,
-}
-
-/// The initial LM damping (relative to the scaling diagonal) of a solve from a previous minimum:
-/// nearly the Gauss-Newton step, which a quadratic model that good takes to the minimum at once
-/// (the default 1e-3, shrinking by at most a third per accepted step, took six iterations of
-/// gain ratio 1 on the steady pass, each lowering the cost excess by about five times). A step
-/// that does not lower the cost doubles it, as any.
-const NEAR_MINIMUM_DAMPING: f64 = 1e-8;
-
-/// Damping increases tried per LM iteration before the fit gives up on a start.
-const ATTITUDE_DAMPING_TRIES: u32 = 12;
-
-/// An arc's problem with a zero-mean Gaussian prior of 1-sigma `sigma` on each entry of the
-/// refinement L of the correction matrix (six rows `l_i / sigma` appended to the residuals): the
-/// data of a magnetically stabilised arc hardly tell L from the attitude about the field, and the
-/// prior keeps L within what a real sensor's scale and axis errors allow (`FitSettings::refinement_sigma`).
-#[derive(Clone)]
-struct Regularised<'a> {
-    problem: FitProblem<'a>,
-    sigma: f64,
-}
-
-impl Regularised<'_> {
-    /// First parameter of L, when the calibration is fitted.
-    fn l_offset(&self) -> Option<usize> {
-        self.problem
-            .layout
-            .calib
-            .then(|| self.problem.layout.n_dyn() + 3)
-    }
-}
-
-impl Operator for Regularised<'_> {
-    type Param = DVector<f64>;
-    type Output = DVector<f64>;
-    fn apply(
-        &self,
-        theta: &DVector<f64>,
-    ) -> std::result::Result<DVector<f64>, argmin::core::Error> {
-        let r = self.problem.apply(theta)?;
-        let Some(o) = self.l_offset() else {
-            return Ok(r);
-        };
-        let n = r.len();
-        let mut out = r.resize_vertically(n + 6, 0.0);
-        out.rows_mut(n, 6)
-            .copy_from(&(theta.rows(o, 6) / self.sigma));
-        Ok(out)
-    }
-}
-
-impl Jacobian for Regularised<'_> {
-    type Param = DVector<f64>;
-    type Jacobian = DMatrix<f64>;
-    fn jacobian(
-        &self,
-        theta: &DVector<f64>,
-    ) -> std::result::Result<DMatrix<f64>, argmin::core::Error> {
-        let j = self.problem.jacobian(theta)?;
-        let Some(o) = self.l_offset() else {
-            return Ok(j);
-        };
-        let n = j.nrows();
-        let mut out = j.resize_vertically(n + 6, 0.0);
-        for i in 0..6 {
-            out[(n + i, o + i)] = self.sigma.recip();
-        }
-        Ok(out)
-    }
-}
-
-/// Solves one problem from a start and a guess of its parameters; returns the start at the
-/// minimum. `l_sigma` is the prior's
-/// 1-sigma on each entry of the refinement L (see [`Regularised`]); the cost includes the prior.
-pub(super) fn refine(
+/// Screens and refines the candidates of an attempt on its search arc; the report of the search
+/// and the distinct minima.
+fn search_arc(
     ctx: &Context<'_>,
-    start: &Start,
-    layout: Layout,
-    end: usize,
-    iters: u64,
-    guess: Guess,
-    l_sigma: f64,
-) -> Result<(Refined, DVector<f64>, u64)> {
-    let problem = ctx.problem(start, layout, 0, end)?;
-    let Guess { x0, near_minimum } = guess;
-    let mut solver = LevenbergMarquardt::with_cost_tol_rel(ctx.settings.cost_tol_rel);
-    if near_minimum {
-        solver.mu_init = NEAR_MINIMUM_DAMPING;
-    }
-    solver.max_damping_tries = ATTITUDE_DAMPING_TRIES;
-    let regularised = Regularised {
-        problem: problem.clone(),
-        sigma: l_sigma,
+    hints: &DataHints,
+    at: &Attempt,
+) -> Result<(SearchReport, Vec<(Track, usize)>)> {
+    let s = &ctx.settings.search;
+    let arc_end = end_of_arc(ctx, at.arc_s);
+    let direction = Layout::MOTION;
+    let screen = ctx.problem(&candidate(ctx.input, hints, 1), direction, 0, arc_end)?;
+    let mut scored: Vec<(f64, Start)> = (1..=at.candidates)
+        .into_par_iter()
+        .map(|j| {
+            let st = candidate(ctx.input, hints, j);
+            let pb = FitProblem {
+                q_ref: super::problem::hamilton_of(&st.q),
+                ..screen.clone()
+            };
+            let cost = pb
+                .residuals_with_count(&Context::theta0(&st, direction, None))
+                .map_or(f64::INFINITY, |(r, _)| r.norm_squared());
+            (cost, st)
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let refine_arc = |starts: Vec<Start>| -> Vec<Track> {
+        starts
+            .par_iter()
+            .filter_map(|st| {
+                step(
+                    ctx,
+                    st,
+                    None,
+                    direction,
+                    arc_end,
+                    s.iterations,
+                    f64::INFINITY,
+                )
+                .ok()
+            })
+            .collect()
     };
-    let out = lm::solve(regularised, solver, x0, iters)
-        .map_err(|_| AttitudeError::Diverged { t_s: 0.0 })?;
-    let q = problem.q0(&out.param.as_slice()[0..3]);
-    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]));
-    let refined = Start {
-        q,
-        w_rad_s: Vector3::new(out.param[3], out.param[4], out.param[5]),
+    let mut refined = refine_arc(scored.iter().take(at.refined).map(|c| c.1).collect());
+    if refined.is_empty() {
+        return Err(super::AttitudeError::Diverged { t_s: 0.0 });
+    }
+    let heads = distinct(refined.clone(), s.same_minimum_deg);
+    let report = SearchReport {
+        candidates: at.candidates,
+        refined: refined.len(),
+        same_minimum: heads[0].1,
+        distinct_minima: heads.len(),
+        arc_s: ctx.offsets_s[arc_end - 1],
+        ..SearchReport::none(hints.rate_bound_rad_s.to_degrees())
     };
-    Ok((
-        Refined {
-            start: refined,
-            // The shared solver's cost is |r|^2; the fit works with 1/2 |r|^2.
-            cost: 0.5 * out.cost,
-            converged: out.converged,
-        },
-        out.param,
-        out.iterations,
-    ))
-}
-
-/// The whole fit without a guess: global search, continuation, covariance, analysis; when the
-/// pass does not fit in one arc within the noise, overlapping windows (`windows`).
-pub fn fit_attitude(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-) -> Result<AttitudeFit> {
-    let (ctx, hints) = Context::new(input, spacecraft, calibration, settings)?;
-    let fit = super::continuation::global_fit(&ctx, &hints)?;
-    super::windows::or_windows(input, spacecraft, calibration, settings, fit, None)
-}
-
-/// A known initial state at the first sample (a previous fit's, or a window's start).
-#[derive(Debug, Clone, PartialEq)]
-pub struct InitialState {
-    /// `q_orb_to_body` at the first sample.
-    pub q_orb_to_body: UnitQuaternion<f64>,
-    /// Body rate relative to the orbital frame, body axes, rad/s.
-    pub w_rel_body_rad_s: Vector3<f64>,
-    /// Rod inductions, T, one per rod of the spacecraft (None: demagnetised).
-    pub rods_t: Option<Vec<f64>>,
-}
-
-/// The fit from a known initial state (no global search): the state refined over arcs growing from
-/// `first_arc_s` to the whole pass, then as [`fit_attitude`] (windows when one arc does not fit).
-/// Used to refine a fit with more data (the Sun term) and to start each window of a windowed fit.
-pub fn fit_attitude_from(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    initial: &InitialState,
-    first_arc_s: f64,
-) -> Result<AttitudeFit> {
-    let fit = fit_one_arc_from(
-        input,
-        spacecraft,
-        calibration,
-        settings,
-        initial,
-        first_arc_s,
-    )?;
-    super::windows::or_windows(input, spacecraft, calibration, settings, fit, Some(initial))
-}
-
-/// A previous fit refined with the same or more data (e.g. Sun directions added to the input), from
-/// its own initial state: one arc when it was one arc, the same windows (each started from the
-/// refined motion of the one before) when it was windowed. `calibration` is best the previous
-/// fit's joint calibration, so that the refinement starts at the previous minimum.
-pub fn refine_fit(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    previous: &AttitudeFit,
-) -> Result<AttitudeFit> {
-    let initial = initial_state_of(previous);
-    if !previous.arcs.is_empty() {
-        return super::arcs::refine_arcs(input, spacecraft, calibration, settings, previous);
+    if at.mirrors {
+        refined.extend(refine_arc(
+            heads
+                .iter()
+                .flat_map(|(t, _)| mirrors(hints, ctx.input, t))
+                .collect(),
+        ));
+        return Ok((report, distinct(refined, s.same_minimum_deg)));
     }
-    if previous.windows.is_empty() {
-        let fit = refine_one_arc(input, spacecraft, calibration, settings, previous)?;
-        return super::windows::or_windows(
-            input,
-            spacecraft,
-            calibration,
-            settings,
-            fit,
-            Some(&initial),
-        );
-    }
-    windowed_refinement(input, spacecraft, calibration, settings, previous, &initial)
+    Ok((report, heads))
 }
 
-/// A previous fit refined with more data in the same shape: one arc stays one arc, with no windows
-/// tried when it no longer fits within the noise (the Sun term, issue 12: a one-arc motion that the
-/// magnetometer fits and the added measurements do not is evidence against those measurements, not
-/// a reason to cut the pass into windows that fit each of them apart; on a steady pass with a wrong
-/// photodiode normal the windows took minutes per refinement and hid the fault). Windowed and
-/// multi-arc fits are refined as [`refine_fit`] does.
-pub fn refine_fit_same_shape(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    previous: &AttitudeFit,
-) -> Result<AttitudeFit> {
-    if previous.arcs.is_empty() && previous.windows.is_empty() {
-        return refine_one_arc(input, spacecraft, calibration, settings, previous);
-    }
-    refine_fit(input, spacecraft, calibration, settings, previous)
+/// The search arc of an attempt, then the continuation of its minima to the whole pass.
+fn attempt(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    at: &Attempt,
+) -> Result<(SearchReport, Vec<Track>)> {
+    let (mut report, heads) = search_arc(ctx, hints, at)?;
+    let arc_end = end_of_arc(ctx, at.arc_s);
+
+    let tracks = prune(heads, ctx, arc_end, at.carried, at.cost_rel);
+    let finals = continuation(ctx, tracks, at, &mut report)?;
+    Ok((report, finals))
 }
 
-/// A one-arc fit refined from its own minimum, no windows (see `continuation::fit_from_minimum`).
-fn refine_one_arc(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    previous: &AttitudeFit,
-) -> Result<AttitudeFit> {
-    let (ctx, hints) = Context::new(input, spacecraft, calibration, settings)?;
-    let initial = initial_state_of(previous);
-    let start = Start {
-        q: initial.q_orb_to_body,
-        w_rad_s: initial.w_rel_body_rad_s,
+pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<AttitudeFit> {
+    let s = &ctx.settings.search;
+    let rate_deg_s = hints.rate_bound_rad_s.to_degrees();
+    let arc_s = (s.arc_turns * 360.0 / rate_deg_s).clamp(s.arc_min_s, s.arc_max_s);
+    let first = Attempt {
+        arc_s,
+        candidates: s.candidates,
+        refined: s.refined,
+        carried: s.carried,
+        growth: s.arc_growth,
+        cost_rel: s.carry_cost_rel,
+        prune_uncalibrated: true,
+        calibration_share: CALIBRATION_ARC_SHARE,
+        refinement_share: CALIBRATION_ARC_SHARE,
+        mirrors: false,
     };
-    super::continuation::fit_from_minimum(&ctx, &hints, start, previous)
+    let (mut report, mut finals) = attempt(ctx, hints, &first)?;
+    report.long_pass = long_pass(ctx, &report);
+    if !report.long_pass && !finals.iter().any(|t| acceptable(ctx, t)) {
+        // Back off: from the first attempt's whole-pass bias, a longer search arc, twice the
+        // candidates, every distinct minimum and its half-turn mirror carried, over arcs growing
+        // more slowly, the bias alone refined from a tenth of the pass, the matrix too from 0.4.
+        let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+        let second = Attempt {
+            arc_s: (arc_s * s.arc_growth).min(CONTINUATION_JUMP_SHARE * total_s / s.arc_growth),
+            candidates: 2 * s.candidates,
+            refined: 2 * s.refined,
+            carried: 2 * s.refined,
+            growth: s.arc_growth.sqrt(),
+            cost_rel: RETRY_COST_REL,
+            prune_uncalibrated: !ctx.settings.joint_calibration,
+            calibration_share: RETRY_CALIBRATION_SHARE,
+            refinement_share: CALIBRATION_ARC_SHARE,
+            mirrors: true,
+        };
+        let (retry, again) = back_off(ctx, hints, second, &finals)?;
+        report = SearchReport {
+            retried: true,
+            ..retry
+        };
+        finals.extend(again);
+    }
+    // The best acceptable minimum, else the best.
+    if finals.iter().any(|t| acceptable(ctx, t)) {
+        finals.retain(|t| acceptable(ctx, t));
+    }
+    let heads = distinct(finals, s.same_minimum_deg);
+    let best = heads[0].0.clone();
+    let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
+    report.second_cost_ratio = ratio;
+    let ambiguous = ratio.is_some_and(|r| r - 1.0 < s.ambiguous_cost_rel);
+    assemble(ctx, &best, ambiguous, report)
 }
 
-/// The initial state a fit started from, as a start for refining it.
-fn initial_state_of(previous: &AttitudeFit) -> InitialState {
-    let x = &previous.xi;
-    InitialState {
-        q_orb_to_body: crate::frames::from_paper_components([
-            x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0,
-        ]),
-        w_rel_body_rad_s: Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians),
-        rods_t: None,
+/// The back-off attempt, from the bias the first attempt estimated on the whole pass when it has
+/// one ([`retry_bias_nt`]): its tracks are returned re-expressed with the context's initial bias.
+fn back_off(
+    ctx: &Context<'_>,
+    hints: &DataHints,
+    second: Attempt,
+    finals: &[Track],
+) -> Result<(SearchReport, Vec<Track>)> {
+    let s = &ctx.settings.search;
+    match retry_bias_nt(ctx, finals) {
+        Some(bias_nt) => {
+            let cal = super::MagCalibration {
+                bias_nt,
+                ..ctx.calibration.clone()
+            };
+            let rate_floor_rad_s = s.rate_floor_deg_s.to_radians();
+            let hints = data_hints(ctx.input, &cal, rate_floor_rad_s)?;
+            let rebiased = Context {
+                input: ctx.input,
+                dynamics: ctx.dynamics.clone(),
+                calibration: &cal,
+                settings: ctx.settings,
+                offsets_s: ctx.offsets_s.clone(),
+                h_max_s: ctx.h_max_s,
+                inertia_body_kg_m2: ctx.inertia_body_kg_m2,
+                rods0_t: ctx.rods0_t.clone(),
+                whiten: ctx.whiten,
+            };
+            // The short arcs' costs now measure the attitude, not the initial bias error.
+            let second = Attempt {
+                prune_uncalibrated: true,
+                ..second
+            };
+            let (retry, again) = attempt(&rebiased, &hints, &second)?;
+            let shift = bias_nt - ctx.calibration.bias_nt;
+            Ok((
+                retry,
+                again.into_iter().map(|t| shifted(t, &shift)).collect(),
+            ))
+        }
+        None => attempt(ctx, hints, &second),
     }
 }
 
-/// The windowed refinement of a windowed fit: the same windows from its refined start.
-fn windowed_refinement(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    previous: &AttitudeFit,
-    initial: &InitialState,
-) -> Result<AttitudeFit> {
-    let why = previous.windowed_because.as_deref().unwrap_or("windowed");
-    super::windows::windowed(
-        input,
-        spacecraft,
-        calibration,
-        settings,
-        &format!("{why}; refined from the previous windowed fit"),
-        Some(initial),
-    )
+/// The bias the back-off starts from: the joint estimate on the whole pass of the best minimum of
+/// the first attempt with a plausible refinement (the field's turn over the pass fixes the bias
+/// nearly as well at a wrong minimum, a half turn about the field, as at the true one; the initial
+/// bias's error is what made the short arcs ambiguous); when the best has an implausible
+/// refinement, the bias re-estimated from the initial one at its attitude with the refinement held
+/// at zero. `None` without a joint
+/// calibration.
+fn retry_bias_nt(ctx: &Context<'_>, finals: &[Track]) -> Option<nalgebra::Vector3<f64>> {
+    let n = ctx.offsets_s.len();
+    let best = finals
+        .iter()
+        .filter(|t| t.calib.is_some())
+        .min_by(|a, b| a.cost.total_cmp(&b.cost))?;
+    let plausible = |t: &Track| {
+        t.calib
+            .as_ref()
+            .is_some_and(|c| c.rows(3, 6).amax() < MAX_REFINEMENT)
+    };
+    let c = if plausible(best) {
+        best.calib.clone()?
+    } else {
+        // An implausible refinement leaves the bias across the shrunk axes undetermined: start
+        // from the initial bias.
+        let c = DVector::zeros(9);
+        let pinned = step(
+            ctx,
+            &best.start,
+            Some(&c),
+            best.layout,
+            n,
+            ctx.settings.max_iterations,
+            PINNED_REFINEMENT_SIGMA,
+        )
+        .ok()?;
+        pinned.calib?
+    };
+    Some(ctx.calibration.bias_nt + nalgebra::Vector3::new(c[0], c[1], c[2]))
 }
 
-/// One arc from a known initial state, no windows.
-pub(super) fn fit_one_arc_from(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    initial: &InitialState,
-    first_arc_s: f64,
-) -> Result<AttitudeFit> {
-    let (mut ctx, hints) = Context::new(input, spacecraft, calibration, settings)?;
-    ctx.rods0_t = initial.rods_t.clone();
-    let start = Start {
-        q: initial.q_orb_to_body,
-        w_rad_s: initial.w_rel_body_rad_s,
-    };
-    super::continuation::fit_from(&ctx, &hints, start, first_arc_s)
+/// A track of a problem with the initial bias `b0 + shift` re-expressed with the initial bias `b0`.
+fn shifted(mut t: Track, shift: &nalgebra::Vector3<f64>) -> Track {
+    if t.layout.calib {
+        let o = t.layout.n_dyn();
+        for i in 0..3 {
+            t.theta[o + i] += shift[i];
+        }
+    }
+    if let Some(c) = t.calib.as_mut() {
+        for i in 0..3 {
+            c[i] += shift[i];
+        }
+    }
+    t
 }
 
-/// Residual angles (rms, deg) of the field direction predicted from a given initial state with the
-/// initial calibration (a check of a start or of a known solution; no fit).
-pub fn residual_rms_deg_at(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    q0_orb_to_body: &UnitQuaternion<f64>,
-    w_rel0_body_rad_s: &Vector3<f64>,
-) -> Result<f64> {
-    let (ctx, _) = Context::new(input, spacecraft, calibration, settings)?;
-    let start = Start {
-        q: *q0_orb_to_body,
-        w_rad_s: *w_rel0_body_rad_s,
-    };
-    let layout = Layout::MOTION;
-    let pb = ctx.problem(&start, layout, 0, input.times.len())?;
-    let (mag, _) = pb.residual_angles_deg(&Context::theta0(&start, layout, None))?;
-    Ok((mag.iter().map(|x| x * x).sum::<f64>() / mag.len().max(1) as f64).sqrt())
+/// A whole-pass misfit this many times the convergence threshold, right after an arc that fitted,
+/// is a motion the model cannot carry over the pass (the one-orbit tumble: reduced chi2 155 after
+/// 1.0 on the arc before), not a wrong minimum (those misfit by a few times the noise: 2.2 on the
+/// steady seeds that needed the back-off).
+const GROSS_MISFIT: f64 = 10.0;
+
+/// The first attempt failed on the whole pass only because the pass is long: windows will follow
+/// (enabled, the pass longer than a window), the whole pass misfits grossly, the arc before it
+/// fitted within the noise.
+fn long_pass(ctx: &Context<'_>, report: &SearchReport) -> bool {
+    let w = &ctx.settings.windows;
+    let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+    let chi2 = &report.continuation_chi2;
+    let limit = ctx.settings.chi2_converged;
+    w.enabled
+        && total_s > w.length_s
+        && chi2.len() >= 2
+        && chi2[chi2.len() - 1] > GROSS_MISFIT * limit
+        && chi2[chi2.len() - 2] < limit
 }

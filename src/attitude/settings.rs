@@ -48,7 +48,7 @@ pub struct FitSettings {
     /// Overlapping windows.
     pub windows: WindowSettings,
     /// Arcs at data gaps.
-    pub arcs: super::arcs::ArcSettings,
+    pub arcs: ArcSettings,
 }
 
 impl Default for FitSettings {
@@ -69,7 +69,7 @@ impl Default for FitSettings {
             refinement_sigma: 0.05,
             search: SearchSettings::default(),
             windows: WindowSettings::default(),
-            arcs: super::arcs::ArcSettings::default(),
+            arcs: ArcSettings::default(),
         }
     }
 }
@@ -231,5 +231,29 @@ impl FitSettings {
             }
         }
         Ok(())
+    }
+}
+
+/// When a pass is fitted as arcs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArcSettings {
+    /// A gap this long or longer always separates arcs, s (default 1800: 30 min, beyond which the
+    /// motion of a tumbling nanosatellite is not predictable from the state before it).
+    pub separate_gap_s: f64,
+    /// Gaps this long or longer cut the pass into arcs when neither one arc through them nor windows
+    /// fit, s
+    /// (default 30).
+    pub split_gap_s: f64,
+    /// Shortest arc fitted on its own, s (default 120).
+    pub min_arc_s: f64,
+}
+
+impl Default for ArcSettings {
+    fn default() -> Self {
+        Self {
+            separate_gap_s: 1800.0,
+            split_gap_s: 30.0,
+            min_arc_s: 120.0,
+        }
     }
 }

@@ -18,15 +18,20 @@
 //! is the inverse-variance mean of the windows' biases with its sigma inflated by the square root
 //! of the samples the windows used over the distinct samples (data used twice is not twice the
 //! information).
+//!
+//! Whether a pass is windowed is decided above this layer (`fit::or_windows`).
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::arc::Context;
+use super::continuation::fit_one_arc_from;
 use super::problem::hamilton_of;
-use super::search::{Context, InitialState, fit_one_arc_from};
+use super::request::{FitRequest, InitialState};
+use super::search::global_fit;
 use super::sun_photodiodes::PhotodiodeResiduals;
 use super::{
-    AttitudeFit, AttitudeInput, CalibrationEstimate, FitSettings, FitStatistics, FitStatus,
-    MagCalibration, Result, WindowReport,
+    AttitudeFit, AttitudeInput, CalibrationEstimate, FitStatistics, FitStatus, MagCalibration,
+    Result, WindowReport,
 };
 use crate::frames::from_paper_components;
 use crate::spacecraft::Spacecraft;
@@ -66,57 +71,22 @@ fn rank(s: FitStatus) -> u8 {
     }
 }
 
-/// The fit of one pass as it is when it fits in one arc (or windows are off or cannot help); else
-/// the windowed fit. `initial`: the known initial state the single-arc fit started from, if any.
-pub(super) fn or_windows(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
-    single: AttitudeFit,
-    initial: Option<&InitialState>,
-) -> Result<AttitudeFit> {
-    let w = &settings.windows;
-    let offsets_s = input.offsets_s();
-    let total_s = offsets_s[offsets_s.len() - 1];
-    if single.statistics.chi2_reduced < settings.chi2_converged {
-        return Ok(single);
-    }
-    let best = if w.enabled && total_s > w.length_s {
-        let why = format!(
-            "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2})",
-            total_s, single.statistics.chi2_reduced, settings.chi2_converged,
-        );
-        // A window whose motion diverges is an outcome of the data, not bad input: the single
-        // arc's fit (not converged) is then the result.
-        match windowed(input, spacecraft, calibration, settings, &why, initial) {
-            Ok(fit) if fit.status == FitStatus::Converged => return Ok(fit),
-            Ok(fit) if fit.statistics.chi2_reduced < single.statistics.chi2_reduced => fit,
-            _ => single,
-        }
-    } else {
-        single
-    };
-    // Neither one arc nor windows through the gaps: arcs cut at them.
-    match super::arcs::or_arcs(input, spacecraft, calibration, settings, &best)? {
-        Some(arcs) if arcs.statistics.chi2_reduced < best.statistics.chi2_reduced => Ok(arcs),
-        _ => Ok(best),
-    }
-}
-
 /// The windowed fit of a pass, `why` it is windowed; window 1 by the global search, or from
 /// `initial` when given. Each further window is refined over arcs growing from half the overlap
 /// even when refining a previous windowed fit: its start moves with the refined motion before it,
 /// and one step over a whole window of a chaotic motion does not converge (seen on the tumbling
 /// orbit: reduced chi2 17 instead of 0.95).
 pub(super) fn windowed(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
+    request: &FitRequest<'_>,
     why: &str,
     initial: Option<&InitialState>,
 ) -> Result<AttitudeFit> {
+    let FitRequest {
+        input,
+        spacecraft,
+        calibration,
+        settings,
+    } = *request;
     let w = &settings.windows;
     let offsets_s = input.offsets_s();
     let windows = plan(&offsets_s, w.length_s, w.overlap_s);
@@ -132,11 +102,12 @@ pub(super) fn windowed(
     let mut next: Option<InitialState> = initial.cloned();
     for (i, &(first, end)) in windows.iter().enumerate() {
         let sub = input.window(first, end)?;
+        let sub_request = request.with_input(&sub);
         let fit = match &next {
             None => {
                 reasons.push(format!("{why}; window {} by the global search", i + 1));
-                let (ctx, hints) = Context::new(&sub, spacecraft, calibration, settings)?;
-                super::continuation::global_fit(&ctx, &hints)?
+                let (ctx, hints) = Context::new(&sub_request)?;
+                global_fit(&ctx, &hints)?
             }
             Some(state) => {
                 reasons.push(if i == 0 {
@@ -148,14 +119,7 @@ pub(super) fn windowed(
                         sub.times[0].to_iso8601_ms()
                     )
                 });
-                fit_one_arc_from(
-                    &sub,
-                    spacecraft,
-                    calibration,
-                    settings,
-                    state,
-                    0.5 * w.overlap_s,
-                )?
+                fit_one_arc_from(&sub_request, state, 0.5 * w.overlap_s)?
             }
         };
         // A window after a gap that it does not overlap starts by the global search.
@@ -165,15 +129,7 @@ pub(super) fn windowed(
             } else {
                 next.as_ref().and_then(|s| s.rods_t.clone())
             };
-            next = Some(state_at(
-                &sub,
-                spacecraft,
-                calibration,
-                settings,
-                &fit,
-                rods0,
-                next_first - first,
-            )?);
+            next = Some(state_at(&sub_request, &fit, rods0, next_first - first)?);
         } else {
             next = None;
         }
@@ -186,20 +142,17 @@ pub(super) fn windowed(
 
 /// The state a window's fitted motion reaches at its sample `k` (attitude, relative rate, rods).
 fn state_at(
-    sub: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
-    settings: &FitSettings,
+    sub: &FitRequest<'_>,
     fit: &AttitudeFit,
     rods0_t: Option<Vec<f64>>,
     k: usize,
 ) -> Result<InitialState> {
-    let (ctx, _) = Context::new(sub, spacecraft, calibration, settings)?;
+    let (ctx, _) = Context::new(sub)?;
     let x = &fit.xi;
     let q0 = from_paper_components([x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0]);
     let w0 = Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians);
     let traj = ctx.dynamics.propagate(
-        &sub.table,
+        &sub.input.table,
         hamilton_of(&q0),
         [w0.x, w0.y, w0.z],
         x.dipole_scale.unwrap_or(1.0),
