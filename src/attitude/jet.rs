@@ -1,6 +1,5 @@
-//! The fit's derivative type: [`Jet`], a value with its gradient with respect to `P` parameters
-//! (forward-mode automatic differentiation), a [`Scalar`] of the shared equations of motion
-//! ([`crate::dynamics::rigid_body`]) as `f64` is.
+//! The scalars the motion model is evaluated in: `f64`, and [`Jet`], a value with its gradient with
+//! respect to `P` parameters (forward-mode automatic differentiation).
 //!
 //! A jet is `a + sum_i a_i e_i` with `e_i e_j = 0`: each arithmetic operation carries the
 //! derivatives by the chain rule, so that a propagation in jets gives the motion and its exact
@@ -10,9 +9,42 @@
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// The scalar trait of the equations of motion ([`crate::dynamics::scalar`]), implemented here for
-/// [`Jet`].
-pub use crate::dynamics::scalar::Scalar;
+/// A scalar the model can be evaluated in: `f64`, or a [`Jet`].
+pub trait Scalar:
+    Copy
+    + From<f64>
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + Add<f64, Output = Self>
+    + Sub<f64, Output = Self>
+    + Mul<f64, Output = Self>
+    + Div<f64, Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign<f64>
+{
+    /// The value (real part).
+    fn re(&self) -> f64;
+    /// The square root.
+    fn sqrt(self) -> Self;
+    /// `1 / self`.
+    fn recip(self) -> Self;
+}
+
+impl Scalar for f64 {
+    fn re(&self) -> f64 {
+        *self
+    }
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    fn recip(self) -> Self {
+        f64::recip(self)
+    }
+}
 
 /// A value and its derivatives with respect to `P` parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -4,10 +4,9 @@
 //! exact derivatives with respect to the initial state (forward-mode automatic differentiation
 //! through the integration, equivalent to integrating the variational equations with the same steps).
 //!
-//! The equations are the simulator's, the same code: [`crate::dynamics::rigid_body`] (the torques, the
-//! rods' play operator and the kinematics written once over the scalar), with the same operator
-//! splitting of the hysteresis: every stage plays the rods from their state at the step start, and
-//! the rods advance at each step end. Only the integrator is the fit's own. The fixed step sequence depends only on the output times and the step
+//! The physics are those of [`crate::dynamics`] (same torques, same rod loops, same operator splitting
+//! of the hysteresis: every stage plays the rods from their state at the step start, and the rods
+//! advance at each step end). The fixed step sequence depends only on the output times and the step
 //! bound, never on the state, so the fitted model is a smooth function of the unknowns between
 //! kinks of the rods' play operator.
 //!
@@ -17,17 +16,54 @@
 //! first telemetry sample.
 
 use super::{AttitudeError, Result};
-use crate::dynamics::rigid_body::{InertiaOps, MotionState, RigidBodyEquations};
-use crate::dynamics::scalar::mul_tt;
-use crate::dynamics::{Environment, TabulatedEnvironment, TorqueSwitches};
+use crate::dynamics::hysteresis::{MU0_T_M_PER_A, RodLoop};
+use crate::dynamics::{EnvSample, Environment, TabulatedEnvironment, TorqueSwitches};
 use crate::spacecraft::Spacecraft;
 
-pub use crate::dynamics::scalar::{Q4, Scalar, V3, cross, dcm, mul_tf};
+pub use super::jet::Scalar;
 
-/// The rigid-body model of the fit: the shared equations of motion, integrated in RK4 steps.
+/// Three components.
+pub type V3<T> = [T; 3];
+/// Hamilton quaternion components (w, i, j, k).
+pub type Q4<T> = [T; 4];
+
+/// The rigid-body model of the fit.
 #[derive(Debug, Clone)]
 pub struct FitDynamics {
-    equations: RigidBodyEquations,
+    inertia_kg_m2: [[f64; 3]; 3],
+    inertia_inv: [[f64; 3]; 3],
+    dipole_body_a_m2: [f64; 3],
+    rods: Vec<RodLoop>,
+    /// The rods in runs along one axis (a spacecraft file's rod groups): the field along the axis
+    /// is computed once per run, and the run's moments summed before they turn into a dipole.
+    rod_runs: Vec<RodRun>,
+    torques: TorqueSwitches,
+}
+
+/// Consecutive rods along one axis.
+#[derive(Debug, Clone)]
+struct RodRun {
+    axis_body: [f64; 3],
+    rods: std::ops::Range<usize>,
+}
+
+/// The runs of consecutive rods with the same axis.
+fn rod_runs(rods: &[RodLoop]) -> Vec<RodRun> {
+    let mut runs: Vec<RodRun> = vec![];
+    for (k, rod) in rods.iter().enumerate() {
+        let a = [rod.axis_body.x, rod.axis_body.y, rod.axis_body.z];
+        match runs.last_mut() {
+            // the same axis, to the bit (one group of the spacecraft file)
+            Some(run) if run.axis_body.map(f64::to_bits) == a.map(f64::to_bits) => {
+                run.rods.end = k + 1;
+            }
+            _ => runs.push(RodRun {
+                axis_body: a,
+                rods: k..k + 1,
+            }),
+        }
+    }
+    runs
 }
 
 /// Predicted motion at the output times.
@@ -41,10 +77,102 @@ pub struct Trajectory<T> {
     pub rods_end_t: Vec<T>,
 }
 
+fn mat3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
+}
+
+fn mul_mf<T: Scalar>(m: &[[f64; 3]; 3], v: &V3<T>) -> V3<T> {
+    [0, 1, 2].map(|r| v[0] * m[r][0] + v[1] * m[r][1] + v[2] * m[r][2])
+}
+
+/// `m v` for a matrix of `T` and a vector of `f64`.
+pub fn mul_tf<T: Scalar>(m: &[[T; 3]; 3], v: &[f64; 3]) -> V3<T> {
+    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+/// `a x b`.
+pub fn cross<T: Scalar>(a: &V3<T>, b: &V3<T>) -> V3<T> {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+/// The rotation matrix of a (not necessarily normalised) Hamilton quaternion: `v_body = m v_orb`.
+pub fn dcm<T: Scalar>(q: &Q4<T>) -> [[T; 3]; 3] {
+    let n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    let s = n2.recip() * 2.0;
+    let [w, x, y, z] = *q;
+    let one = T::from(1.0);
+    [
+        [
+            one - (y * y + z * z) * s,
+            (x * y - w * z) * s,
+            (x * z + w * y) * s,
+        ],
+        [
+            (x * y + w * z) * s,
+            one - (x * x + z * z) * s,
+            (y * z - w * x) * s,
+        ],
+        [
+            (x * z - w * y) * s,
+            (y * z + w * x) * s,
+            one - (x * x + y * y) * s,
+        ],
+    ]
+}
+
+fn max_t<T: Scalar>(a: T, b: T) -> T {
+    if a.re() < b.re() { b } else { a }
+}
+
+fn min_t<T: Scalar>(a: T, b: T) -> T {
+    if a.re() > b.re() { b } else { a }
+}
+
+/// The play operator of one rod, generic (see [`RodLoop::play_t`]).
+fn play<T: Scalar>(rod: &RodLoop, b_old_t: T, h_a_m: T) -> T {
+    let bs = T::from(rod.saturation_t);
+    let clamp = |b: T| min_t(max_t(b, -bs), bs);
+    let asc = clamp((h_a_m - rod.coercive_force_a_m) * rod.slope_app_t_per_a_m);
+    let desc = clamp((h_a_m + rod.coercive_force_a_m) * rod.slope_app_t_per_a_m);
+    min_t(max_t(b_old_t, asc), desc)
+}
+
+/// An inertia tensor and its inverse applied to vectors of the fit's scalar: fixed (`f64`), or
+/// with fitted corrections (in the scalar itself, so that AD differentiates through them).
+trait InertiaOps<T: Scalar> {
+    /// `J v`.
+    fn j(&self, v: &V3<T>) -> V3<T>;
+    /// `J^-1 v`.
+    fn j_inv(&self, v: &V3<T>) -> V3<T>;
+}
+
+/// A fixed tensor, kg m^2, and its inverse.
+struct FixedInertia<'a> {
+    j: &'a [[f64; 3]; 3],
+    inv: &'a [[f64; 3]; 3],
+}
+
+impl<T: Scalar> InertiaOps<T> for FixedInertia<'_> {
+    fn j(&self, v: &V3<T>) -> V3<T> {
+        mul_mf(self.j, v)
+    }
+    fn j_inv(&self, v: &V3<T>) -> V3<T> {
+        mul_mf(self.inv, v)
+    }
+}
+
 /// A tensor of the fit's scalar and its inverse.
 struct FittedInertia<T> {
     j: [[T; 3]; 3],
     inv: [[T; 3]; 3],
+}
+
+fn mul_tt<T: Scalar>(m: &[[T; 3]; 3], v: &V3<T>) -> V3<T> {
+    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
 }
 
 impl<T: Scalar> FittedInertia<T> {
@@ -77,6 +205,22 @@ impl<T: Scalar> InertiaOps<T> for FittedInertia<T> {
     }
 }
 
+/// One integrator state: quaternion (w, i, j, k) and absolute rate W.
+#[derive(Clone, Copy)]
+struct X<T> {
+    q: Q4<T>,
+    w_abs: V3<T>,
+}
+
+impl<T: Scalar> X<T> {
+    fn axpy(&self, h: f64, d: &X<T>) -> X<T> {
+        X {
+            q: [0, 1, 2, 3].map(|i| self.q[i] + d.q[i] * h),
+            w_abs: [0, 1, 2].map(|i| self.w_abs[i] + d.w_abs[i] * h),
+        }
+    }
+}
+
 /// The initial state of one integration.
 struct Start<'a, T> {
     q0: Q4<T>,
@@ -93,14 +237,20 @@ impl FitDynamics {
         let inv = j.try_inverse().ok_or(AttitudeError::Spacecraft {
             reason: "inertia tensor is singular",
         })?;
-        let rods = crate::dynamics::RodSet::from_spacecraft(spacecraft).map_err(|_| {
-            AttitudeError::Spacecraft {
+        let rods = crate::dynamics::RodSet::from_spacecraft(spacecraft)
+            .map_err(|_| AttitudeError::Spacecraft {
                 reason: "a hysteresis rod is invalid",
-            }
-        })?;
+            })?
+            .rods()
+            .to_vec();
         let m = spacecraft.magnet_dipole_body_a_m2;
         Ok(Self {
-            equations: RigidBodyEquations::new(&j, &inv, &m, rods.rods(), torques),
+            inertia_kg_m2: mat3(&j),
+            inertia_inv: mat3(&inv),
+            dipole_body_a_m2: [m.x, m.y, m.z],
+            rod_runs: rod_runs(&rods),
+            rods,
+            torques,
         })
     }
 
@@ -108,46 +258,95 @@ impl FitDynamics {
     pub fn with_inertia(&self, inertia_kg_m2: &nalgebra::Matrix3<f64>) -> Option<Self> {
         let inv = inertia_kg_m2.try_inverse()?;
         Some(Self {
-            equations: self.equations.with_inertia(inertia_kg_m2, &inv),
+            inertia_kg_m2: mat3(inertia_kg_m2),
+            inertia_inv: mat3(&inv),
+            ..self.clone()
         })
-    }
-
-    /// The equations of motion (shared with the simulator, [`crate::dynamics::AttitudeModel`]).
-    pub fn equations(&self) -> &RigidBodyEquations {
-        &self.equations
     }
 
     /// Largest over smallest principal moment (bounds the body-frame nutation rate).
     pub fn inertia_spread(&self) -> f64 {
-        let j0 = self.equations.inertia_body_kg_m2();
-        let j = nalgebra::Matrix3::from_fn(|r, c| j0[r][c]);
+        let j = nalgebra::Matrix3::from_fn(|r, c| self.inertia_kg_m2[r][c]);
         let p = nalgebra::SymmetricEigen::new(j).eigenvalues;
         p.max() / p.min().max(f64::MIN_POSITIVE)
     }
 
-    /// The state's time derivative as a stage of the fit's RK4 evaluates it (test support): (dq/dt
-    /// of the Hamilton components of `q_orb_to_body`, 1/s; dW/dt of the ABSOLUTE rate `w_body_rad_s`,
-    /// body axes, rad/s^2), the rods played from `rods_t` (T), the inertia corrected by
-    /// `inertia_corrections` as in [`Self::propagate`].
-    #[cfg(test)]
-    pub(crate) fn derivative_at<T: Scalar>(
+    fn h_body<T: Scalar>(b_body_t: &V3<T>) -> V3<T> {
+        b_body_t.map(|b| b * (1.0 / MU0_T_M_PER_A))
+    }
+
+    fn derivative<T: Scalar, I: InertiaOps<T>>(
         &self,
-        env: &crate::dynamics::EnvSample,
-        x: &MotionState<T>,
-        rods_t: &[T],
+        env: &EnvSample,
+        x: &X<T>,
+        rods: &[T],
         dipole_scale: T,
-        inertia_corrections: Option<[T; 2]>,
-    ) -> MotionState<T> {
-        let e = &self.equations;
-        match inertia_corrections {
-            Some(c) => e.derivative(
-                env,
-                x,
-                rods_t,
-                dipole_scale,
-                &FittedInertia::corrected(e.inertia_body_kg_m2(), c),
-            ),
-            None => e.derivative(env, x, rods_t, dipole_scale, &e.fixed_inertia()),
+        inertia: &I,
+    ) -> X<T> {
+        let r = dcm(&x.q);
+        let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
+        let b_body = mul_tf(&r, &b_orb);
+        let mut torque = [T::from(0.0); 3];
+        if self.torques.gravity_gradient {
+            let radial = [r[0][2], r[1][2], r[2][2]];
+            let gg = cross(&radial, &inertia.j(&radial));
+            torque = [0, 1, 2].map(|i| torque[i] + gg[i] * (3.0 * env.mu_over_r3_s2));
+        }
+        let mut dipole = [T::from(0.0); 3];
+        if self.torques.magnet {
+            dipole = self.dipole_body_a_m2.map(|m| dipole_scale * m);
+        }
+        if self.torques.hysteresis && !self.rods.is_empty() {
+            let h = Self::h_body(&b_body);
+            for run in &self.rod_runs {
+                let a = &run.axis_body;
+                let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
+                let mut m = T::from(0.0);
+                for (rod, b_old) in self.rods[run.rods.clone()]
+                    .iter()
+                    .zip(&rods[run.rods.clone()])
+                {
+                    m += (play(rod, *b_old, h_rod) * (1.0 / MU0_T_M_PER_A) - h_rod) * rod.volume_m3;
+                }
+                dipole = [0, 1, 2].map(|i| dipole[i] + m * a[i]);
+            }
+        }
+        let mt = cross(&dipole, &b_body);
+        let jw = inertia.j(&x.w_abs);
+        let gyro = cross(&x.w_abs, &jw);
+        let net = [0, 1, 2].map(|i| torque[i] + mt[i] - gyro[i]);
+        let dw = inertia.j_inv(&net); // eq. (1)
+        let w_orb = [env.w_orb_rad_s.x, env.w_orb_rad_s.y, env.w_orb_rad_s.z];
+        let rw = mul_tf(&r, &w_orb);
+        let w = [0, 1, 2].map(|i| x.w_abs[i] - rw[i]);
+        // eq. (2), Hamilton form: dq/dt = -1/2 (0, w) q
+        let [qw, qx, qy, qz] = x.q;
+        let dot = w[0] * qx + w[1] * qy + w[2] * qz;
+        let c = cross(&w, &[qx, qy, qz]);
+        let dq = [
+            dot * 0.5,
+            -(w[0] * qw + c[0]) * 0.5,
+            -(w[1] * qw + c[1]) * 0.5,
+            -(w[2] * qw + c[2]) * 0.5,
+        ];
+        X { q: dq, w_abs: dw }
+    }
+
+    fn advance_rods<T: Scalar>(&self, env: &EnvSample, q: &Q4<T>, rods: &mut [T]) {
+        if !self.torques.hysteresis {
+            return;
+        }
+        let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
+        let h = Self::h_body(&mul_tf(&dcm(q), &b_orb));
+        for run in &self.rod_runs {
+            let a = &run.axis_body;
+            let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
+            for (rod, b) in self.rods[run.rods.clone()]
+                .iter()
+                .zip(&mut rods[run.rods.clone()])
+            {
+                *b = play(rod, *b, h_rod);
+            }
         }
     }
 
@@ -183,14 +382,17 @@ impl FitDynamics {
                 start,
                 t_out_s,
                 h_max_s,
-                &FittedInertia::corrected(self.equations.inertia_body_kg_m2(), c),
+                &FittedInertia::corrected(&self.inertia_kg_m2, c),
             ),
             None => self.run(
                 env,
                 start,
                 t_out_s,
                 h_max_s,
-                &self.equations.fixed_inertia(),
+                &FixedInertia {
+                    j: &self.inertia_kg_m2,
+                    inv: &self.inertia_inv,
+                },
             ),
         }
     }
@@ -213,23 +415,22 @@ impl FitDynamics {
         let e0 = env.sample(t0_s);
         let w_orb0 = [e0.w_orb_rad_s.x, e0.w_orb_rad_s.y, e0.w_orb_rad_s.z];
         let rw = mul_tf(&dcm(&q0), &w_orb0);
-        let mut x = MotionState {
-            q_orb_to_body: q0,
-            w_body_rad_s: [0, 1, 2].map(|i| w_rel0_body_rad_s[i] + rw[i]),
+        let mut x = X {
+            q: q0,
+            w_abs: [0, 1, 2].map(|i| w_rel0_body_rad_s[i] + rw[i]),
         };
-        let n_rods = self.equations.rods().len();
         let mut rods = match rods0_t {
-            Some(b) if b.len() == n_rods => b.iter().map(|&v| T::from(v)).collect(),
+            Some(b) if b.len() == self.rods.len() => b.iter().map(|&v| T::from(v)).collect(),
             Some(b) => {
                 return Err(AttitudeError::LengthMismatch {
                     what: "initial rod state",
-                    expected: n_rods,
+                    expected: self.rods.len(),
                     got: b.len(),
                 });
             }
             None => {
-                let mut r = vec![T::from(0.0); n_rods];
-                self.equations.advance_rods(&e0, &x.q_orb_to_body, &mut r);
+                let mut r = vec![T::from(0.0); self.rods.len()];
+                self.advance_rods(&e0, &x.q, &mut r);
                 r
             }
         };
@@ -248,26 +449,20 @@ impl FitDynamics {
             for _ in 0..n {
                 x = self.rk4_step(env, t, h, &x, &rods, dipole_scale, inertia);
                 t += h;
-                self.equations
-                    .advance_rods(&env.sample(t), &x.q_orb_to_body, &mut rods);
+                self.advance_rods(&env.sample(t), &x.q, &mut rods);
             }
             t = t_next;
-            if !x
-                .q_orb_to_body
-                .iter()
-                .chain(&x.w_body_rad_s)
-                .all(|v| v.re().is_finite())
-            {
+            if !x.q.iter().chain(&x.w_abs).all(|v| v.re().is_finite()) {
                 return Err(AttitudeError::Diverged { t_s: t });
             }
             let e = env.sample(t);
             let rw = mul_tf(
-                &dcm(&x.q_orb_to_body),
+                &dcm(&x.q),
                 &[e.w_orb_rad_s.x, e.w_orb_rad_s.y, e.w_orb_rad_s.z],
             );
-            out.q_orb_to_body.push(x.q_orb_to_body);
+            out.q_orb_to_body.push(x.q);
             out.w_rel_body_rad_s
-                .push([0, 1, 2].map(|i| x.w_body_rad_s[i] - rw[i]));
+                .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
         }
         out.rods_end_t = rods;
         Ok(out)
@@ -279,39 +474,30 @@ impl FitDynamics {
         env: &TabulatedEnvironment,
         t: f64,
         h: f64,
-        x: &MotionState<T>,
+        x: &X<T>,
         rods: &[T],
         scale: T,
         inertia: &I,
-    ) -> MotionState<T> {
-        let e = &self.equations;
+    ) -> X<T> {
         let (e0, em, e1) = (env.sample(t), env.sample(t + 0.5 * h), env.sample(t + h));
-        let k1 = e.derivative(&e0, x, rods, scale, inertia);
-        let k2 = e.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
-        let k3 = e.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
-        let k4 = e.derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
+        let k1 = self.derivative(&e0, x, rods, scale, inertia);
+        let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
+        let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
+        let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
         let mut next = *x;
-        let (k1q, k2q, k3q, k4q) = (
-            &k1.q_orb_to_body,
-            &k2.q_orb_to_body,
-            &k3.q_orb_to_body,
-            &k4.q_orb_to_body,
-        );
         for i in 0..4 {
-            next.q_orb_to_body[i] += (k1q[i] + (k2q[i] + k3q[i]) * 2.0 + k4q[i]) * (h / 6.0);
+            next.q[i] += (k1.q[i] + (k2.q[i] + k3.q[i]) * 2.0 + k4.q[i]) * (h / 6.0);
         }
-        let (k1w, k2w, k3w, k4w) = (
-            &k1.w_body_rad_s,
-            &k2.w_body_rad_s,
-            &k3.w_body_rad_s,
-            &k4.w_body_rad_s,
-        );
         for i in 0..3 {
-            next.w_body_rad_s[i] += (k1w[i] + (k2w[i] + k3w[i]) * 2.0 + k4w[i]) * (h / 6.0);
+            next.w_abs[i] +=
+                (k1.w_abs[i] + (k2.w_abs[i] + k3.w_abs[i]) * 2.0 + k4.w_abs[i]) * (h / 6.0);
         }
-        let q = next.q_orb_to_body;
-        let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
-        next.q_orb_to_body = q.map(|c| c / n);
+        let n = (next.q[0] * next.q[0]
+            + next.q[1] * next.q[1]
+            + next.q[2] * next.q[2]
+            + next.q[3] * next.q[3])
+            .sqrt();
+        next.q = next.q.map(|c| c / n);
         next
     }
 }

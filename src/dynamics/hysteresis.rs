@@ -58,7 +58,6 @@
 use nalgebra::Vector3;
 use thiserror::Error;
 
-use super::scalar::{Scalar, max_t, min_t};
 use crate::spacecraft::{HysteresisRod, RodMaterial, Spacecraft};
 
 /// Vacuum permeability (CODATA 2018), T m / A.
@@ -187,51 +186,34 @@ impl RodLoop {
         })
     }
 
-    /// Ascending branch B_asc(H) = clamp(k_app (H - H_c), -B_s, B_s), T, generic over the scalar
-    /// (the field `h_a_m` along the rod in A/m).
+    /// Ascending branch B_asc(H) = clamp(k_app (H - H_c), -B_s, B_s), T.
     #[inline]
-    pub fn ascending_t<T: Scalar>(&self, h_a_m: T) -> T {
-        self.branches_t(h_a_m).0
+    pub fn ascending_t(&self, h_a_m: f64) -> f64 {
+        (self.slope_app_t_per_a_m * (h_a_m - self.coercive_force_a_m))
+            .clamp(-self.saturation_t, self.saturation_t)
     }
 
-    /// Descending branch B_desc(H) = clamp(k_app (H + H_c), -B_s, B_s), T, generic over the scalar.
+    /// Descending branch B_desc(H) = clamp(k_app (H + H_c), -B_s, B_s), T.
     #[inline]
-    pub fn descending_t<T: Scalar>(&self, h_a_m: T) -> T {
-        self.branches_t(h_a_m).1
+    pub fn descending_t(&self, h_a_m: f64) -> f64 {
+        (self.slope_app_t_per_a_m * (h_a_m + self.coercive_force_a_m))
+            .clamp(-self.saturation_t, self.saturation_t)
     }
 
-    /// Both branches (B_asc(H), B_desc(H)), T.
-    #[inline]
-    fn branches_t<T: Scalar>(&self, h_a_m: T) -> (T, T) {
-        let bs = T::from(self.saturation_t);
-        let clamp = |b: T| min_t(max_t(b, -bs), bs);
-        let asc = clamp((h_a_m - self.coercive_force_a_m) * self.slope_app_t_per_a_m);
-        let desc = clamp((h_a_m + self.coercive_force_a_m) * self.slope_app_t_per_a_m);
-        (asc, desc)
-    }
-
-    /// The play operator, generic over the scalar: the induction after the field along the rod
-    /// moves to `h_a_m` (A/m) from a state of induction `b_old_t`,
-    /// B_new = clamp(B_old, B_asc(H), B_desc(H)), T. The one implementation of the rods' law, used
-    /// in `f64` by the simulator and in jets by the fit ([`super::rigid_body`]).
-    #[inline]
-    pub fn play<T: Scalar>(&self, b_old_t: T, h_a_m: T) -> T {
-        // B_asc <= B_desc always (H - H_c < H + H_c), so min/max is a valid clamp.
-        let (asc, desc) = self.branches_t(h_a_m);
-        min_t(max_t(b_old_t, asc), desc)
-    }
-
-    /// [`Self::play`] in `f64`, T.
+    /// The play operator: the induction after the field along the rod moves to `h_a_m` from a state
+    /// of induction `b_old_t`, B_new = clamp(B_old, B_asc(H), B_desc(H)), T.
     #[inline]
     pub fn play_t(&self, b_old_t: f64, h_a_m: f64) -> f64 {
-        self.play(b_old_t, h_a_m)
+        // B_asc <= B_desc always (H - H_c < H + H_c), so min/max is a valid clamp.
+        b_old_t
+            .max(self.ascending_t(h_a_m))
+            .min(self.descending_t(h_a_m))
     }
 
-    /// Magnetic moment along the axis, m = (B / mu0 - H) V, A m^2, generic over the scalar
-    /// (induction `b_t` in T, field `h_a_m` along the rod in A/m).
+    /// Magnetic moment along the axis, m = (B / mu0 - H) V, A m^2.
     #[inline]
-    pub fn moment_a_m2<T: Scalar>(&self, b_t: T, h_a_m: T) -> T {
-        (b_t * (1.0 / MU0_T_M_PER_A) - h_a_m) * self.volume_m3
+    pub fn moment_a_m2(&self, b_t: f64, h_a_m: f64) -> f64 {
+        (b_t / MU0_T_M_PER_A - h_a_m) * self.volume_m3
     }
 
     /// Energy lost per symmetric cycle of amplitude `h_amplitude_a_m` along the rod, J:
@@ -289,6 +271,22 @@ impl RodSet {
         for (rod, b) in self.rods.iter().zip(b_t.iter_mut()) {
             *b = rod.play_t(*b, rod.axis_body.dot(h_body_a_m));
         }
+    }
+
+    /// Total moment of the rods (body axes, A m^2) after the field moves to `h_body_a_m` from the
+    /// inductions `b_start_t`, without changing the stored state.
+    #[inline]
+    pub fn moment_after_play_body_a_m2(
+        &self,
+        b_start_t: &[f64],
+        h_body_a_m: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let mut m_body = Vector3::zeros();
+        for (rod, b_old) in self.rods.iter().zip(b_start_t) {
+            let h = rod.axis_body.dot(h_body_a_m);
+            m_body += rod.axis_body * rod.moment_a_m2(rod.play_t(*b_old, h), h);
+        }
+        m_body
     }
 
     /// Inductions of demagnetised rods (B = 0) brought onto the loop at the field `h_body_a_m`, T.

@@ -2,10 +2,6 @@
 //! permanent-magnet and hysteresis torques, the kinematics of the orbital-to-body quaternion, and
 //! an adaptive integrator to propagate them.
 //!
-//! The equations are written once, generic over the scalar ([`rigid_body`], [`scalar`]): the
-//! simulator ([`AttitudeModel`]) evaluates them in `f64` with Dormand-Prince, the attitude fit
-//! (`crate::attitude::model`) in its jets with fixed-step RK4.
-//!
 //! # Equations
 //! Paper eq. (1): J dW/dt + W x J W = M_grav + M_mag + M_hyst, with W the ABSOLUTE (inertial)
 //! angular velocity in body axes and the full inertia tensor J.
@@ -49,8 +45,6 @@ pub mod env_table;
 pub mod hysteresis;
 pub mod integrator;
 mod model;
-pub mod rigid_body;
-pub mod scalar;
 pub mod torques;
 
 #[cfg(test)]
@@ -65,7 +59,6 @@ pub use env_table::{
 };
 pub use hysteresis::{RodLoop, RodSet};
 pub use model::AttitudeModel;
-pub use rigid_body::{MotionState, RigidBodyEquations};
 pub use torques::TorqueSwitches;
 
 use crate::frames::dcm_of;

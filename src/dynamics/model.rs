@@ -2,10 +2,10 @@
 
 use nalgebra::{Matrix3, Quaternion, SVector, SymmetricEigen, UnitQuaternion, Vector3};
 
-use super::env_table::{EnvSample, Environment};
-use super::hysteresis::RodSet;
+use super::env_table::Environment;
+use super::hysteresis::{MU0_T_M_PER_A, RodSet};
 use super::integrator::{self, IntegrationStats, StepSystem};
-use super::rigid_body::{MotionState, RigidBodyEquations};
+use super::torques::{dipole_body_n_m, gravity_gradient_body_n_m};
 use super::{AttitudeState, DynamicsError, DynamicsSettings, Result};
 use crate::frames::dcm_of;
 use crate::spacecraft::Spacecraft;
@@ -16,13 +16,13 @@ const INERTIA_SYMMETRY_TOL_REL: f64 = 1e-9;
 /// Integrated state: (q_w, q_i, q_j, q_k, W_x, W_y, W_z).
 type State = SVector<f64, 7>;
 
-/// Rigid-body attitude model: inertia, magnet, rods and settings. Its equations of motion are the
-/// shared [`RigidBodyEquations`] (the attitude fit's), evaluated in `f64`.
+/// Rigid-body attitude model: inertia, magnet, rods and settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AttitudeModel {
     inertia_body_kg_m2: Matrix3<f64>,
+    inertia_inv_body: Matrix3<f64>,
+    magnet_dipole_body_a_m2: Vector3<f64>,
     rods: RodSet,
-    equations: RigidBodyEquations,
     settings: DynamicsSettings,
 }
 
@@ -60,13 +60,11 @@ impl AttitudeModel {
                 dipole_a_m2: [m.x, m.y, m.z],
             });
         }
-        let rods = RodSet::from_spacecraft(spacecraft)?;
-        let equations =
-            RigidBodyEquations::new(&j, &inertia_inv_body, &m, rods.rods(), settings.torques);
         Ok(Self {
             inertia_body_kg_m2: j,
-            rods,
-            equations,
+            inertia_inv_body,
+            magnet_dipole_body_a_m2: m,
+            rods: RodSet::from_spacecraft(spacecraft)?,
             settings,
         })
     }
@@ -84,29 +82,6 @@ impl AttitudeModel {
     /// Inertia tensor, body axes, kg m^2.
     pub fn inertia_body_kg_m2(&self) -> &Matrix3<f64> {
         &self.inertia_body_kg_m2
-    }
-
-    /// The equations of motion (shared with the attitude fit).
-    pub fn equations(&self) -> &RigidBodyEquations {
-        &self.equations
-    }
-
-    /// The state's time derivative as the integrator evaluates it, in the environment `env`, with
-    /// the rods played from the state's inductions: (dq/dt of the Hamilton components (w, i, j, k)
-    /// of `q_orb_to_body`, 1/s; dW/dt, body axes, rad/s^2).
-    pub fn derivative(&self, env: &EnvSample, state: &AttitudeState) -> ([f64; 4], [f64; 3]) {
-        let q = state.q_orb_to_body.quaternion();
-        let w = &state.w_body_rad_s;
-        let system = RigidBody {
-            model: self,
-            env: &super::ConstantEnvironment(*env),
-            rods_b_start_t: state.rods_b_t.clone(),
-        };
-        let d = system.derivative(
-            0.0,
-            &State::from_column_slice(&[q.w, q.i, q.j, q.k, w.x, w.y, w.z]),
-        );
-        ([d[0], d[1], d[2], d[3]], [d[4], d[5], d[6]])
     }
 
     /// Rotational kinetic energy 1/2 W . J W, J (absolute rate).
@@ -199,25 +174,33 @@ struct RigidBody<'a> {
     rods_b_start_t: Vec<f64>,
 }
 
+/// Paper eq. (2) in Hamilton form for a `q_orb_to_body`: dq/dt = -1/2 (0, w_rel) q, with w_rel the
+/// body rate relative to the orbital frame (body axes, rad/s).
+pub(super) fn quaternion_rate(
+    q: &Quaternion<f64>,
+    w_rel_body_rad_s: &Vector3<f64>,
+) -> Quaternion<f64> {
+    Quaternion::from_imag(*w_rel_body_rad_s) * q * -0.5
+}
+
 fn attitude_of(x: &State) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(x[0], x[1], x[2], x[3]))
 }
 
-/// Hamilton components (w, i, j, k) of a quaternion.
-fn components(q: &UnitQuaternion<f64>) -> [f64; 4] {
-    let q = q.quaternion();
-    [q.w, q.i, q.j, q.k]
-}
-
 impl RigidBody<'_> {
+    /// Field in body axes (T), and field strength in body axes (A/m), at (t, x).
+    fn field_body(&self, t_s: f64, dcm_orb_to_body: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+        let b_body_t = dcm_orb_to_body * self.env.sample(t_s).b_orb_t;
+        (b_body_t, b_body_t / MU0_T_M_PER_A)
+    }
+
     fn output_state(&self, t_s: f64, x: &State) -> AttitudeState {
         let q_orb_to_body = attitude_of(x);
+        let (_, h_body_a_m) = self.field_body(t_s, &dcm_of(&q_orb_to_body));
         let mut rods_b_t = self.rods_b_start_t.clone();
-        self.model.equations.advance_rods(
-            &self.env.sample(t_s),
-            &components(&q_orb_to_body),
-            &mut rods_b_t,
-        );
+        if self.model.settings.torques.hysteresis {
+            self.model.rods.play_in_place(&mut rods_b_t, &h_body_a_m);
+        }
         AttitudeState {
             q_orb_to_body,
             w_body_rad_s: Vector3::new(x[4], x[5], x[6]),
@@ -228,27 +211,45 @@ impl RigidBody<'_> {
 
 impl StepSystem<7> for RigidBody<'_> {
     fn derivative(&self, t_s: f64, x: &State) -> State {
-        let equations = &self.model.equations;
-        let state = MotionState {
-            q_orb_to_body: [x[0], x[1], x[2], x[3]],
-            w_body_rad_s: [x[4], x[5], x[6]],
-        };
-        let d = equations.derivative(
-            &self.env.sample(t_s),
-            &state,
-            &self.rods_b_start_t,
-            1.0,
-            &equations.fixed_inertia(),
-        );
-        let (dq, dw) = (d.q_orb_to_body, d.w_body_rad_s);
-        State::from_column_slice(&[dq[0], dq[1], dq[2], dq[3], dw[0], dw[1], dw[2]])
+        let model = self.model;
+        let switches = &model.settings.torques;
+        let q = Quaternion::new(x[0], x[1], x[2], x[3]);
+        let w_body = Vector3::new(x[4], x[5], x[6]);
+        let dcm = dcm_of(&UnitQuaternion::new_unchecked(q / q.norm()));
+        let env = self.env.sample(t_s);
+        let b_body_t = dcm * env.b_orb_t;
+        let j = &model.inertia_body_kg_m2;
+        let mut torque_body_n_m = Vector3::zeros();
+        if switches.gravity_gradient {
+            torque_body_n_m += gravity_gradient_body_n_m(env.mu_over_r3_s2, &dcm, j);
+        }
+        let mut dipole_body_a_m2 = Vector3::zeros();
+        if switches.magnet {
+            dipole_body_a_m2 += model.magnet_dipole_body_a_m2;
+        }
+        if switches.hysteresis && !model.rods.is_empty() {
+            let h_body_a_m = b_body_t / MU0_T_M_PER_A;
+            dipole_body_a_m2 += model
+                .rods
+                .moment_after_play_body_a_m2(&self.rods_b_start_t, &h_body_a_m);
+        }
+        torque_body_n_m += dipole_body_n_m(&dipole_body_a_m2, &b_body_t);
+        // eq. (1): J dW/dt = M - W x J W
+        let dw = model.inertia_inv_body * (torque_body_n_m - w_body.cross(&(j * w_body)));
+        // eq. (2) in Hamilton form: dq/dt = -1/2 (0, w_rel) q, w_rel = W - A w_orb
+        let dq = quaternion_rate(&q, &(w_body - dcm * env.w_orb_rad_s));
+        State::from_column_slice(&[dq.w, dq.i, dq.j, dq.k, dw.x, dw.y, dw.z])
     }
 
     fn accept_step(&mut self, t_s: f64, x: &mut State) {
-        let q = components(&attitude_of(x));
-        (x[0], x[1], x[2], x[3]) = (q[0], q[1], q[2], q[3]);
-        self.model
-            .equations
-            .advance_rods(&self.env.sample(t_s), &q, &mut self.rods_b_start_t);
+        let q = attitude_of(x);
+        let qq = q.quaternion();
+        (x[0], x[1], x[2], x[3]) = (qq.w, qq.i, qq.j, qq.k);
+        if self.model.settings.torques.hysteresis {
+            let (_, h_body_a_m) = self.field_body(t_s, &dcm_of(&q));
+            self.model
+                .rods
+                .play_in_place(&mut self.rods_b_start_t, &h_body_a_m);
+        }
     }
 }

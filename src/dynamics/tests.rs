@@ -6,7 +6,7 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{Matrix3, Matrix4, UnitQuaternion, Vector3, Vector4};
 
 use super::hysteresis::{MU0_T_M_PER_A, tns0_2_rods};
-use super::rigid_body::quaternion_rate;
+use super::model::quaternion_rate;
 use super::*;
 use crate::frames::paper_components;
 use crate::spacecraft::{HysteresisRod, Magnetometer, Spacecraft, TelemetryColumns};
@@ -245,11 +245,10 @@ fn quaternion_rate_is_the_papers_equation_2() {
     const RATE_TOL: f64 = 1e-15;
     let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
     let w = Vector3::new(0.7, -0.2, 1.3);
-    let c = q.quaternion();
-    let dq = quaternion_rate(&[c.w, c.i, c.j, c.k], &[w.x, w.y, w.z]);
+    let dq = quaternion_rate(q.quaternion(), &w);
     let l = paper_components(&q);
     let sign = if q.w < 0.0 { -1.0 } else { 1.0 }; // paper_components picks q0 >= 0
-    let dl = Vector4::new(-dq[1], -dq[2], -dq[3], dq[0]) * sign;
+    let dl = Vector4::new(-dq.i, -dq.j, -dq.k, dq.w) * sign;
     let (w1, w2, w3) = (w.x, w.y, w.z);
     #[rustfmt::skip]
     let c = Matrix4::new(
@@ -434,69 +433,5 @@ fn propagate_speed_two_orbits_at_1_hz() {
             let ns_per_eval = ms * 1e6 / st.evaluations as f64;
             println!("{name}, {spin_deg_s} deg/s: {ms:.1} ms, {ns_per_eval:.0} ns/eval, {st:?}");
         }
-    }
-}
-
-/// A state of the TNS-0 No. 2 model from Euler angles (rad), a body rate (rad/s) and rods at a
-/// fraction of their saturation.
-fn any_state(model: &AttitudeModel, angles: [f64; 3], w: [f64; 3], rods: f64) -> AttitudeState {
-    let rods_b_t = model
-        .rods()
-        .rods()
-        .iter()
-        .enumerate()
-        .map(|(k, r)| rods * r.saturation_t * (0.7 * k as f64 + 0.3).sin())
-        .collect();
-    AttitudeState {
-        q_orb_to_body: UnitQuaternion::from_euler_angles(angles[0], angles[1], angles[2]),
-        w_body_rad_s: Vector3::from(w),
-        rods_b_t,
-    }
-}
-
-proptest::proptest! {
-    /// The kinematics keep |q|: q . dq/dt = 0 at any state, in any field, with every torque on
-    /// (dq/dt = -1/2 (0, w) q is q times a pure quaternion). Round-off: a sum of eight products of
-    /// size |w_rel|, so a few 1e-16 of it.
-    #[test]
-    fn the_derivative_keeps_the_quaternion_norm(
-        roll in -3.2f64..3.2, pitch in -1.6f64..1.6, yaw in -3.2f64..3.2,
-        wx in -2.0f64..2.0, wy in -2.0f64..2.0, wz in -2.0f64..2.0,
-        bx in -5e-5f64..5e-5, by in -5e-5f64..5e-5, bz in -5e-5f64..5e-5, rods in -1.0f64..1.0,
-    ) {
-        const NORM_RATE_TOL_REL: f64 = 1e-14;
-        let sc = spacecraft(tns0_inertia(), 2.2, tns0_2_rods());
-        let model = AttitudeModel::new(&sc, DynamicsSettings::default()).unwrap();
-        let env = EnvSample::circular(1.13e-3, Vector3::new(bx, by, bz));
-        let s = any_state(&model, [roll, pitch, yaw], [wx, wy, wz], rods);
-        let (dq, _) = model.derivative(&env, &s);
-        let q = s.q_orb_to_body.quaternion();
-        let q_dot_dq = q.w * dq[0] + q.i * dq[1] + q.j * dq[2] + q.k * dq[3];
-        let w_rel = s.w_rel_body_rad_s(&env).norm();
-        proptest::prop_assert!(q_dot_dq.abs() <= NORM_RATE_TOL_REL * w_rel, "{q_dot_dq:e} vs |w| {w_rel:e}");
-    }
-
-    /// Torque free, the kinetic energy is constant: W . J dW/dt = -W . (W x J W) = 0 for any rate
-    /// and inertia tensor (the gyroscopic term does no work). Round-off: J^-1 then J applied to a
-    /// vector of size |W| |J W|, amplified by the tensor's condition number (about 5).
-    #[test]
-    fn torque_free_the_kinetic_energy_rate_is_zero(
-        roll in -3.2f64..3.2, pitch in -1.6f64..1.6, yaw in -3.2f64..3.2,
-        wx in -2.0f64..2.0, wy in -2.0f64..2.0, wz in -2.0f64..2.0,
-        jxy in -0.003f64..0.003, jxz in -0.003f64..0.003, jyz in -0.003f64..0.003, rods in -1.0f64..1.0,
-    ) {
-        const ENERGY_RATE_TOL_REL: f64 = 1e-14;
-        let j = Matrix3::new(0.06153, jxy, jxz, jxy, 0.06669, jyz, jxz, jyz, 0.01287);
-        let sc = spacecraft(j, 2.2, tns0_2_rods());
-        let torque_free = settings(TorqueSwitches::none(), 1e-9, 1e-11, 10.0);
-        let model = AttitudeModel::new(&sc, torque_free).unwrap();
-        let env = EnvSample::circular(1.13e-3, Vector3::new(2e-5, -1e-5, 3e-5));
-        let s = any_state(&model, [roll, pitch, yaw], [wx, wy, wz], rods);
-        let (_, dw) = model.derivative(&env, &s);
-        let w = s.w_body_rad_s;
-        let jw = j * w;
-        let rate = w.dot(&(j * Vector3::from(dw)));
-        proptest::prop_assert!(rate.abs() <= ENERGY_RATE_TOL_REL * w.norm() * w.norm() * jw.norm(),
-            "{rate:e} vs {:e}", w.norm() * w.norm() * jw.norm());
     }
 }
