@@ -23,12 +23,7 @@ pub fn fit_attitude(
     calibration: &MagCalibration,
     settings: &FitSettings,
 ) -> Result<AttitudeFit> {
-    fit_pass(&FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    })
+    fit_pass(&FitRequest::new(input, spacecraft, calibration, settings))
 }
 
 /// [`fit_attitude`] of a request.
@@ -49,12 +44,7 @@ pub fn fit_attitude_from(
     initial: &InitialState,
     first_arc_s: f64,
 ) -> Result<AttitudeFit> {
-    let request = FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    };
+    let request = FitRequest::new(input, spacecraft, calibration, settings);
     fit_pass_from(&request, initial, first_arc_s)
 }
 
@@ -93,12 +83,7 @@ pub fn refine_fit(
     settings: &FitSettings,
     previous: &AttitudeFit,
 ) -> Result<AttitudeFit> {
-    let request = FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    };
+    let request = FitRequest::new(input, spacecraft, calibration, settings);
     refine_pass(&request, previous)
 }
 
@@ -128,12 +113,7 @@ pub fn refine_fit_same_shape(
     settings: &FitSettings,
     previous: &AttitudeFit,
 ) -> Result<AttitudeFit> {
-    let request = FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    };
+    let request = FitRequest::new(input, spacecraft, calibration, settings);
     if previous.arcs.is_empty() && previous.windows.is_empty() {
         return refine_one_arc(&request, previous);
     }
@@ -187,12 +167,7 @@ pub fn residual_rms_deg_at(
     q0_orb_to_body: &UnitQuaternion<f64>,
     w_rel0_body_rad_s: &Vector3<f64>,
 ) -> Result<f64> {
-    let request = FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    };
+    let request = FitRequest::new(input, spacecraft, calibration, settings);
     let (ctx, _) = Context::new(&request)?;
     let start = Start {
         q: *q0_orb_to_body,

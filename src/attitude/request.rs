@@ -21,6 +21,21 @@ pub(super) struct FitRequest<'a> {
 }
 
 impl<'a> FitRequest<'a> {
+    /// The request of the public entry points' four arguments.
+    pub fn new(
+        input: &'a AttitudeInput,
+        spacecraft: &'a Spacecraft,
+        calibration: &'a MagCalibration,
+        settings: &'a FitSettings,
+    ) -> Self {
+        Self {
+            input,
+            spacecraft,
+            calibration,
+            settings,
+        }
+    }
+
     /// The same request for another input (a window or an arc of the pass).
     pub fn with_input<'b>(&self, input: &'b AttitudeInput) -> FitRequest<'b>
     where
