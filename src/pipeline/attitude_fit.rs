@@ -34,9 +34,10 @@ fn step_error(
     step: &'static str,
 ) -> impl Fn(crate::attitude::AttitudeError) -> PipelineError {
     let path = ctx.telemetry_path.clone();
-    move |e| PipelineError::Step {
+    move |source| PipelineError::Attitude {
         step,
-        reason: format!("{}: {e}", path.display()),
+        telemetry: path.clone(),
+        source,
     }
 }
 

@@ -89,13 +89,12 @@ fn calibrate_once(
         noise_sigma_nt: Some(ctx.spacecraft.magnetometer.noise_sigma_nt),
         ..MagCalSettings::default()
     };
-    let mut cal =
-        magnetometer::calibrate(&b_meas_nt, &b_ref_norm_nt, &settings, prior).map_err(|e| {
-            PipelineError::Step {
-                step: "magnetometer calibration",
-                reason: format!("{}: {e}", ctx.telemetry_path.display()),
-            }
-        })?;
+    let mut cal = magnetometer::calibrate(&b_meas_nt, &b_ref_norm_nt, &settings, prior).map_err(
+        |source| PipelineError::Magnetometer {
+            telemetry: ctx.telemetry_path.clone(),
+            source,
+        },
+    )?;
     cal.outliers = cal.outliers.iter().map(|&k| rows[k]).collect();
     Ok(cal)
 }
@@ -157,13 +156,10 @@ pub fn calibrate_with_prior(
 
 /// Reads a calibration document as a prior.
 pub fn read_prior(path: &Path) -> Result<MagnetometerPrior> {
-    let doc = CalibrationDocument::read(path).map_err(|e| PipelineError::Step {
-        step: "prior",
-        reason: e.to_string(),
-    })?;
-    MagnetometerPrior::from_calibration(&doc.magnetometer).map_err(|e| PipelineError::Step {
-        step: "prior",
-        reason: format!("{}: {e}", path.display()),
+    let doc = CalibrationDocument::read(path).map_err(PipelineError::PriorDocument)?;
+    MagnetometerPrior::from_calibration(&doc.magnetometer).map_err(|source| PipelineError::Prior {
+        path: path.to_owned(),
+        source,
     })
 }
 

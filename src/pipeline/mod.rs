@@ -157,14 +157,44 @@ pub enum PipelineError {
         /// What failed (boxed: it is large and rare).
         source: Box<crate::environment::EnvironmentError>,
     },
-    /// A step failed.
-    #[error("{step}: {reason}")]
-    Step {
-        /// The step.
+    /// The attitude fit failed (a stage of it, `step`).
+    #[error("{step}: {}: {source}", telemetry.display())]
+    Attitude {
+        /// The stage: the fit, its k-sigma rejection, the Sun term.
         step: &'static str,
-        /// Why.
-        reason: String,
+        /// The telemetry file.
+        telemetry: PathBuf,
+        /// What the fit said.
+        source: crate::attitude::AttitudeError,
     },
+    /// The magnetometer calibration failed.
+    #[error("magnetometer calibration: {}: {source}", telemetry.display())]
+    Magnetometer {
+        /// The telemetry file.
+        telemetry: PathBuf,
+        /// What the calibration said.
+        source: crate::calibrate::magnetometer::MagCalError,
+    },
+    /// The optical calibration failed.
+    #[error("optical calibration: {0}")]
+    Optical(#[from] crate::calibrate::optical::OpticalError),
+    /// A calibration document given or found as the prior is unreadable.
+    #[error("prior: {0}")]
+    PriorDocument(#[source] crate::calibrate::history::HistoryError),
+    /// A calibration document is readable but unusable as a prior.
+    #[error("prior: {}: {source}", path.display())]
+    Prior {
+        /// The document.
+        path: PathBuf,
+        /// Why it cannot serve.
+        source: crate::calibrate::magnetometer::MagCalError,
+    },
+    /// The calibration history could not be written.
+    #[error("history: {0}")]
+    History(#[source] crate::calibrate::history::HistoryError),
+    /// The report could not be built.
+    #[error("report: {0}")]
+    Report(#[from] crate::report::ReportError),
     /// An output could not be written.
     #[error(transparent)]
     Write(#[from] crate::io::WriteError),
@@ -461,12 +491,7 @@ fn write_pass(
     clock.start(Stage::Report);
     // The report shows the times up to its own start; result.json, its own too.
     o.timings = clock.times();
-    let html = report::build(o)
-        .to_html()
-        .map_err(|e| PipelineError::Step {
-            step: "report",
-            reason: e.to_string(),
-        })?;
+    let html = report::build(o).to_html().map_err(PipelineError::Report)?;
     clock.stop();
     o.timings = clock.times();
     clock.start(Stage::Write);
@@ -492,12 +517,8 @@ fn write_pass(
     }
     let committed = staging.commit()?;
     // On error `committed` is dropped, which undoes the move.
-    history::append_as(&o.history_file, doc.to_json().as_bytes()).map_err(|e| {
-        PipelineError::Step {
-            step: "history",
-            reason: e.to_string(),
-        }
-    })?;
+    history::append_as(&o.history_file, doc.to_json().as_bytes())
+        .map_err(PipelineError::History)?;
     committed.finish();
     Ok(())
 }
@@ -551,12 +572,8 @@ pub fn append_to_history(
     ctx: &PassContext,
     doc: &CalibrationDocument,
 ) -> Result<PathBuf> {
-    history::append(folder, &ctx.telemetry.times[0], doc.to_json().as_bytes()).map_err(|e| {
-        PipelineError::Step {
-            step: "history",
-            reason: e.to_string(),
-        }
-    })
+    history::append(folder, &ctx.telemetry.times[0], doc.to_json().as_bytes())
+        .map_err(PipelineError::History)
 }
 
 /// Where the prior came from (`settings.prior_source` in `result.json`): `--prior`, `history` (the

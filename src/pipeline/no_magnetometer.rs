@@ -102,10 +102,7 @@ pub(super) fn judge(
     let json = result_document(ctx, rest);
     let html = report(ctx, &quality, &validation, &reason)
         .to_html()
-        .map_err(|e| PipelineError::Step {
-            step: "report",
-            reason: e.to_string(),
-        })?;
+        .map_err(PipelineError::Report)?;
     let mut staging = Staging::new();
     staging.stage(&inputs.out_dir.join("result.json"), json.as_bytes())?;
     staging.stage(&inputs.out_dir.join("report.html"), html.as_bytes())?;

@@ -54,10 +54,7 @@ pub fn calibrate(
         .map(|s| from_paper_components(s.q_orb_to_body))
         .collect();
     let settings = OpticalSettings::default();
-    let step = |e: optical::OpticalError| PipelineError::Step {
-        step: "optical calibration",
-        reason: e.to_string(),
-    };
+    let step = PipelineError::Optical;
     let albedo = EarthAlbedo::uniform(MODEL_ALBEDO, settings.albedo_grid).map_err(step)?;
     let inputs = OpticalInputs {
         telemetry: &ctx.telemetry,

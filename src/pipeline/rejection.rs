@@ -89,12 +89,14 @@ pub fn reject_and_refine(
         rejected += new;
         input.mag_nt = ctx.telemetry.mag_nt[first..first + input.times.len()].to_vec();
         let calibration = joint_calibration(&fit, start);
-        fit = refine_fit(input, &ctx.spacecraft, &calibration, settings, &fit).map_err(|e| {
-            PipelineError::Step {
-                step: "attitude reconstruction after the k-sigma rejection",
-                reason: format!("{}: {e}", ctx.telemetry_path.display()),
-            }
-        })?;
+        fit =
+            refine_fit(input, &ctx.spacecraft, &calibration, settings, &fit).map_err(|source| {
+                PipelineError::Attitude {
+                    step: "attitude reconstruction after the k-sigma rejection",
+                    telemetry: ctx.telemetry_path.clone(),
+                    source,
+                }
+            })?;
     }
     fit.statistics.rejected = rejected;
     Ok(fit)

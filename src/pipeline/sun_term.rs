@@ -280,9 +280,10 @@ pub fn refine(
     let calibration = super::rejection::joint_calibration(fit, start_calibration);
     let refine = |with_sun: &AttitudeInput, previous: &AttitudeFit| {
         refine_fit_same_shape(with_sun, &ctx.spacecraft, &calibration, settings, previous).map_err(
-            |e| PipelineError::Step {
+            |source| PipelineError::Attitude {
                 step: "attitude reconstruction with the Sun term",
-                reason: format!("{}: {e}", ctx.telemetry_path.display()),
+                telemetry: ctx.telemetry_path.clone(),
+                source,
             },
         )
     };
