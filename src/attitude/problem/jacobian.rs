@@ -1,0 +1,300 @@
+//! The Jacobian of [`super::FitProblem`]: the motion columns by forward-mode AD through the
+//! integration (two halves of the directions propagated in parallel), the time offset, Sun and
+//! calibration columns in closed form; the least squares' normal equations accumulated block by
+//! block without forming it; and the attitude sensitivities from the same propagation of jets.
+
+use argmin::core::{Error, Jacobian, Operator};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+use super::{Block, FitProblem, Kind, LOWER, qmul};
+use crate::attitude::Result;
+use crate::attitude::jet::Jet;
+use crate::attitude::model::{Scalar, Trajectory};
+use crate::calibrate::lm::{Normal, NormalEquations};
+
+impl FitProblem<'_> {
+    /// The motion with its derivatives with respect to the motion parameters `first..first + P`
+    /// (the others held fixed).
+    fn dual_trajectory_of<const P: usize>(
+        &self,
+        theta: &DVector<f64>,
+        first: usize,
+    ) -> Result<Trajectory<Jet<P>>> {
+        let p: Vec<Jet<P>> = (0..self.layout.n_dyn())
+            .map(|i| {
+                if (first..first + P).contains(&i) {
+                    Jet::variable(theta[i], i - first)
+                } else {
+                    Jet::constant(theta[i])
+                }
+            })
+            .collect();
+        self.trajectory(&p)
+    }
+
+    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks, and
+    /// the same columns of the attitude sensitivities when asked ([`Sensitivities`]).
+    fn motion_columns<const P: usize>(
+        &self,
+        theta: &DVector<f64>,
+        first: usize,
+        blocks: &[Block],
+        sensitivities: bool,
+    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
+        let traj = self.dual_trajectory_of::<P>(theta, first)?;
+        let dt = self.time_offset_s(theta);
+        let (offsets, n_rows) = Self::row_offsets(blocks);
+        let mut jac = DMatrix::zeros(n_rows, P);
+        for (b, &o) in blocks.iter().zip(&offsets) {
+            let f = self.loss_factor(b.r.norm());
+            let sigma = self.target(b.k, b.kind).1;
+            let pred = self.predicted(&traj, b.k, b.kind, dt).0;
+            let d = DMatrix::from_fn(3, P, |row, col| pred[row].eps[col]);
+            let rows = -(b.white * d) * (f / sigma);
+            jac.view_mut((o, 0), (b.rows, P))
+                .copy_from(&rows.rows(0, b.rows));
+        }
+        Ok((jac, sensitivities.then(|| Sensitivities::of(&traj))))
+    }
+
+    /// The motion columns of the Jacobian (forward AD through the integration, split in two
+    /// halves integrated in parallel: the integration is sequential in time, the derivative
+    /// directions are not), and the attitude sensitivities from the same propagations when asked.
+    fn motion_jacobian(
+        &self,
+        theta: &DVector<f64>,
+        blocks: &[Block],
+        sensitivities: bool,
+    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
+        let (left, right) = rayon::join(
+            || self.motion_columns::<3>(theta, 0, blocks, sensitivities),
+            || match self.layout.n_dyn() - 3 {
+                3 => self.motion_columns::<3>(theta, 3, blocks, sensitivities),
+                4 => self.motion_columns::<4>(theta, 3, blocks, sensitivities),
+                5 => self.motion_columns::<5>(theta, 3, blocks, sensitivities),
+                _ => self.motion_columns::<6>(theta, 3, blocks, sensitivities),
+            },
+        );
+        let ((left, sl), (right, sr)) = (left?, right?);
+        let mut jac = DMatrix::zeros(left.nrows(), left.ncols() + right.ncols());
+        jac.columns_mut(0, left.ncols()).copy_from(&left);
+        jac.columns_mut(left.ncols(), right.ncols())
+            .copy_from(&right);
+        Ok((jac, sl.zip(sr).map(|(l, r)| l.beside(&r))))
+    }
+
+    /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed): the motion
+    /// columns by forward AD ([`Self::motion_jacobian`]), the others in closed form
+    /// ([`Self::block_jacobian`]).
+    pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
+        let traj = self.motion(theta)?;
+        let blocks = self.blocks(theta, &traj);
+        let (motion, _) = self.motion_jacobian(theta, &blocks, false)?;
+        let closed = self.closed_form(theta, &traj);
+        let (offsets, n_rows) = Self::row_offsets(&blocks);
+        let mut jac = DMatrix::zeros(n_rows, self.layout.n());
+        let mut rows = DMatrix::zeros(3, self.layout.n());
+        for (b, &i) in blocks.iter().zip(&offsets) {
+            self.block_jacobian(b, &motion, i, &closed, &mut rows);
+            jac.rows_mut(i, b.rows).copy_from(&rows.rows(0, b.rows));
+        }
+        Ok(jac)
+    }
+
+    /// The normal equations at the parameters, where the residuals are `r` (the rows of
+    /// [`Self::residuals_with_count`] first), accumulated block by block without forming the
+    /// Jacobian; with the attitude sensitivities from the same propagation when asked.
+    pub fn normal_equations_with(
+        &self,
+        theta: &DVector<f64>,
+        r: &DVector<f64>,
+        sensitivities: bool,
+    ) -> Result<(Normal, Option<Sensitivities>)> {
+        let traj = self.motion(theta)?;
+        let blocks = self.blocks(theta, &traj);
+        let (motion, sens) = self.motion_jacobian(theta, &blocks, sensitivities)?;
+        let closed = self.closed_form(theta, &traj);
+        let (offsets, _) = Self::row_offsets(&blocks);
+        let n = self.layout.n();
+        let (mut jtj, mut jtr, mut j_sq) = (DMatrix::zeros(n, n), DVector::zeros(n), 0.0);
+        let mut rows = DMatrix::zeros(3, n);
+        for (b, &i) in blocks.iter().zip(&offsets) {
+            self.block_jacobian(b, &motion, i, &closed, &mut rows);
+            let block = rows.rows(0, b.rows);
+            jtj.gemm_tr(1.0, &block, &block, 1.0);
+            jtr.gemv_tr(1.0, &block, &r.rows(i, b.rows), 1.0);
+            j_sq += block.norm_squared();
+        }
+        let normal = Normal {
+            jtj,
+            jtr,
+            j_norm: j_sq.sqrt(),
+        };
+        Ok((normal, sens))
+    }
+
+    /// What the closed-form columns of every block need at the parameters.
+    fn closed_form(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> ClosedForm {
+        let (bias, l) = self.calibration_of(theta);
+        let k = (Matrix3::identity() + l) * self.c0;
+        let k_inv = k
+            .try_inverse()
+            .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
+        ClosedForm {
+            bias,
+            k,
+            k_inv,
+            d_t: self.calibration.dcm_body_to_mag.transpose(),
+            sun_bias_dp: self.bias_sensitivities(theta, traj),
+        }
+    }
+
+    /// The Jacobian rows of block `b` (its first row `i` of the residuals) into the first
+    /// `b.rows` rows of `out` (3 x n): the motion columns from `motion` (the motion Jacobian of
+    /// every row), the time offset, Sun and calibration columns in closed form.
+    fn block_jacobian(
+        &self,
+        b: &Block,
+        motion: &DMatrix<f64>,
+        i: usize,
+        closed: &ClosedForm,
+        out: &mut DMatrix<f64>,
+    ) {
+        out.fill(0.0);
+        let nd = motion.ncols();
+        out.view_mut((0, 0), (b.rows, nd))
+            .copy_from(&motion.view((i, 0), (b.rows, nd)));
+        let f = self.loss_factor(b.r.norm());
+        if let Some(c) = self.layout.time_offset_index() {
+            out.view_mut((0, c), (b.rows, 1))
+                .copy_from(&(-b.p_dot * f).rows(0, b.rows));
+        }
+        let sensitivity = closed
+            .sun_bias_dp
+            .get(b.k - self.start)
+            .and_then(Option::as_ref);
+        self.sun_columns(b, 0, f, sensitivity, out);
+        let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
+            return;
+        };
+        let o = self.layout.n_dyn();
+        let g = f / sigma_nt;
+        // Whitened: r = (B_meas - b - K^-1 D p) / sigma, so d/db = -I / sigma and, with
+        // v = K^-1 D p, d/dl_rc = K^-1 e_r (C0 v)_c / sigma (dK^-1 = -K^-1 dK K^-1).
+        // Surrogate: r = (D^T K (B_meas - b) - p) / sigma.
+        let (d_bias, cols, u) = if self.whiten {
+            let v = meas - closed.bias - b.r * sigma_nt;
+            (-Matrix3::identity(), closed.k_inv, self.c0 * v)
+        } else {
+            (
+                -(closed.d_t * closed.k),
+                closed.d_t,
+                self.c0 * (meas - closed.bias),
+            )
+        };
+        out.view_mut((0, o), (3, 3)).copy_from(&(d_bias * g));
+        for (m, &(r, c)) in LOWER.iter().enumerate() {
+            let col: Vector3<f64> = cols.column(r) * (u[c] * g);
+            out.view_mut((0, o + 3 + m), (3, 1)).copy_from(&col);
+        }
+    }
+}
+
+/// The parts of the closed-form Jacobian columns shared by the blocks at one point.
+struct ClosedForm {
+    /// Calibration bias, nT.
+    bias: Vector3<f64>,
+    /// The correction `K = (I + L) C0` and its inverse.
+    k: Matrix3<f64>,
+    k_inv: Matrix3<f64>,
+    /// `D^T`, sensor to body axes.
+    d_t: Matrix3<f64>,
+    /// Per sample, [`FitProblem::bias_sensitivities`].
+    sun_bias_dp: Vec<Option<Matrix3<f64>>>,
+}
+
+/// The sensitivities of the fitted attitude to the motion parameters.
+#[derive(Debug, Clone)]
+pub struct Sensitivities {
+    /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation
+    /// vector, body axes).
+    pub attitude: Vec<DMatrix<f64>>,
+    /// The gradient (1 x n_dyn, rad/s) of the mean relative rate norm over the arc.
+    pub rate: DMatrix<f64>,
+}
+
+impl Sensitivities {
+    /// The sensitivities to the directions a propagation of jets carries.
+    fn of<const P: usize>(traj: &Trajectory<Jet<P>>) -> Self {
+        let attitude = traj
+            .q_orb_to_body
+            .iter()
+            .map(|q| {
+                let re = q.map(|c| c.re);
+                let conj = [re[0], -re[1], -re[2], -re[3]];
+                let d: Vec<_> = q.iter().map(|c| c.eps).collect();
+                DMatrix::from_fn(3, P, |r, j| {
+                    let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];
+                    2.0 * qmul(&dq, &conj)[r + 1]
+                })
+            })
+            .collect();
+        let n = traj.w_rel_body_rad_s.len().max(1) as f64;
+        let mut rate = DMatrix::zeros(1, P);
+        for w in &traj.w_rel_body_rad_s {
+            let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+            if norm.re > 0.0 {
+                let d = norm.eps;
+                for j in 0..P {
+                    rate[(0, j)] += d[j] / n;
+                }
+            }
+        }
+        Self { attitude, rate }
+    }
+
+    /// These sensitivities (to the first directions) beside `other` (to the next ones).
+    fn beside(&self, other: &Self) -> Self {
+        let join = |a: &DMatrix<f64>, b: &DMatrix<f64>| {
+            let mut m = DMatrix::zeros(a.nrows(), a.ncols() + b.ncols());
+            m.columns_mut(0, a.ncols()).copy_from(a);
+            m.columns_mut(a.ncols(), b.ncols()).copy_from(b);
+            m
+        };
+        Self {
+            attitude: self
+                .attitude
+                .iter()
+                .zip(&other.attitude)
+                .map(|(a, b)| join(a, b))
+                .collect(),
+            rate: join(&self.rate, &other.rate),
+        }
+    }
+}
+
+impl Operator for FitProblem<'_> {
+    type Param = DVector<f64>;
+    type Output = DVector<f64>;
+    fn apply(&self, theta: &DVector<f64>) -> std::result::Result<DVector<f64>, Error> {
+        Ok(self.residuals_with_count(theta)?.0)
+    }
+}
+
+impl Jacobian for FitProblem<'_> {
+    type Param = DVector<f64>;
+    type Jacobian = DMatrix<f64>;
+    fn jacobian(&self, theta: &DVector<f64>) -> std::result::Result<DMatrix<f64>, Error> {
+        Ok(self.jacobian_matrix(theta)?)
+    }
+}
+
+impl NormalEquations for FitProblem<'_> {
+    fn normal_equations(
+        &self,
+        theta: &DVector<f64>,
+        r: &DVector<f64>,
+    ) -> std::result::Result<Normal, Error> {
+        Ok(self.normal_equations_with(theta, r, false)?.0)
+    }
+}
