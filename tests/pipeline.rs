@@ -176,6 +176,16 @@ fn steady_pass_end_to_end_agrees_with_the_truth() {
     let out = dir.path().join("out");
     assert_eq!(result["validation"]["overall"], "pass");
     assert_eq!(result["attitude"]["status"], "converged");
+    // The photodiodes' Sun term refines the steady pass, and says so in the enum and in words.
+    let sun = &result["attitude_sun_term"];
+    assert_eq!(sun["outcome"], "used", "{sun}");
+    assert_eq!(sun["used"], true);
+    assert!(
+        sun["reason"]
+            .as_str()
+            .unwrap()
+            .contains("photodiode Sun equations added")
+    );
     let rms = attitude_rms_error_deg(&out, &truth);
     assert!(
         rms < STEADY_ATTITUDE_RMS_DEG,

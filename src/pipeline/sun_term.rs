@@ -39,6 +39,26 @@ use crate::validate::{screen, sensor_checks};
 /// change the fit but could pull it with an outlier).
 pub const MIN_SUN_OBSERVATIONS: usize = 10;
 
+/// What became of the Sun term, in `result.json` as `attitude_sun_term.outcome` (snake case), beside
+/// the words of `reason`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SunTermOutcome {
+    /// The refined fit is the pass's attitude (in at least one arc of a pass fitted as arcs).
+    Used,
+    /// Fewer than [`MIN_SUN_OBSERVATIONS`] samples with a lit photodiode.
+    TooFewObservations,
+    /// The magnetometer-only fit did not converge: no refinement from it.
+    MagnetometerOnlyNotConverged,
+    /// The refined fit converged but not within the error model (the attitude check fails on it):
+    /// the photodiodes pull the fit beyond their errors.
+    BeyondTheNoise,
+    /// The refined fit did not converge.
+    NotConverged,
+    /// A pass fitted as arcs whose arcs came out differently, none used (`reason` names each).
+    Mixed,
+}
+
 /// What the Sun term did, in `result.json` under `attitude_sun_term`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SunTermReport {
@@ -51,7 +71,9 @@ pub struct SunTermReport {
     /// True when the refined fit (with the Sun term) is the pass's attitude (in at least one of its
     /// arcs, for a pass fitted as separate arcs: `reason` names each arc's outcome).
     pub used: bool,
-    /// Why it is used or not.
+    /// Whether it is used, and why not.
+    pub outcome: SunTermOutcome,
+    /// Why it is used or not, in words.
     pub reason: String,
     /// The magnetometer-only fit: status.
     pub magnetometer_only_status: FitStatus,
@@ -242,6 +264,7 @@ pub fn refine(
         photodiode_equations: lit_count,
         photodiode_bounds: all_count - lit_count,
         used: false,
+        outcome: SunTermOutcome::TooFewObservations,
         reason: String::new(),
         magnetometer_only_status: fit.status,
         magnetometer_only_chi2_reduced: fit.statistics.chi2_reduced,
@@ -257,6 +280,7 @@ pub fn refine(
         return Ok((None, report));
     }
     if fit.status != FitStatus::Converged {
+        report.outcome = SunTermOutcome::MagnetometerOnlyNotConverged;
         report.reason = format!(
             "the magnetometer-only fit is {}: no refinement from it",
             fit.status.words()
@@ -362,6 +386,7 @@ fn finish(
     let check = sensor_checks::attitude_check(&super::checks::fit_summary(&refined), file, p);
     if refined.status == FitStatus::Converged && !check.failed() {
         report.used = true;
+        report.outcome = SunTermOutcome::Used;
         report.reason = format!(
             "{} photodiode Sun equations added: reduced chi2 {:.2}, Sun residual rms {:.2} deg ({:.2} sigma)",
             refined.statistics.sun_photodiode_equations,
@@ -374,6 +399,7 @@ fn finish(
         );
         Ok((Some(refined), report))
     } else if refined.status == FitStatus::Converged {
+        report.outcome = SunTermOutcome::BeyondTheNoise;
         report.reason = format!(
             "the fit with the Sun term does not fit within the noise (reduced chi2 {:.3}, over {}): the magnetometer-only fit is kept",
             refined.statistics.chi2_reduced,
@@ -383,6 +409,7 @@ fn finish(
         );
         Ok((None, report))
     } else {
+        report.outcome = SunTermOutcome::NotConverged;
         report.reason = format!(
             "the fit with the Sun term is {} (reduced chi2 {:.2}): the magnetometer-only fit is kept",
             refined.status.words(),
@@ -413,6 +440,7 @@ pub fn combine(fit: &AttitudeFit, reports: Vec<(SunTermReport, usize)>) -> SunTe
         photodiode_equations: reports.iter().map(|r| r.0.photodiode_equations).sum(),
         photodiode_bounds: reports.iter().map(|r| r.0.photodiode_bounds).sum(),
         used: reports.iter().any(|r| r.0.used),
+        outcome: combined_outcome(reports.iter().map(|r| r.0.outcome)),
         reason: reports
             .iter()
             .enumerate()
@@ -434,5 +462,40 @@ pub fn combine(fit: &AttitudeFit, reports: Vec<(SunTermReport, usize)>) -> SunTe
                 })
                 .collect()
         }),
+    }
+}
+
+/// The outcome of arcs' Sun terms together: used when used in any arc, the arcs' outcome when they
+/// share one, else [`SunTermOutcome::Mixed`].
+fn combined_outcome(outcomes: impl Iterator<Item = SunTermOutcome>) -> SunTermOutcome {
+    let all: Vec<SunTermOutcome> = outcomes.collect();
+    if all.contains(&SunTermOutcome::Used) {
+        SunTermOutcome::Used
+    } else if all.windows(2).all(|w| w[0] == w[1]) {
+        all.first()
+            .copied()
+            .unwrap_or(SunTermOutcome::TooFewObservations)
+    } else {
+        SunTermOutcome::Mixed
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{SunTermOutcome as O, combined_outcome};
+
+    #[test]
+    fn arcs_outcomes_combine() {
+        let c = |v: &[O]| combined_outcome(v.iter().copied());
+        assert_eq!(c(&[O::NotConverged, O::Used]), O::Used);
+        assert_eq!(
+            c(&[O::TooFewObservations, O::TooFewObservations]),
+            O::TooFewObservations
+        );
+        assert_eq!(c(&[O::TooFewObservations, O::BeyondTheNoise]), O::Mixed);
+        assert_eq!(
+            serde_json::to_string(&O::MagnetometerOnlyNotConverged).unwrap(),
+            "\"magnetometer_only_not_converged\""
+        );
     }
 }
