@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use crate::validate::pass::PassData;
+
 use sha2::{Digest, Sha256};
 
 use super::timing::{Stage, StageTimes};
@@ -273,24 +275,23 @@ impl PassContext {
         EnvironmentModel::new(&self.orbit, &self.igrf)
     }
 
-    /// The median sampling rate, Hz.
-    pub fn sample_rate_hz(&self) -> f64 {
-        let steps: Vec<f64> = self
-            .telemetry
-            .times
-            .windows(2)
-            .map(|w| w[1].seconds_since(&w[0]))
-            .collect();
-        crate::validate::Quantiles::of(steps).map_or(1.0, |q| 1.0 / q.q50)
+    /// The pass's data as the residual checks read them.
+    pub fn pass_data(&self) -> PassData<'_> {
+        PassData {
+            spacecraft: &self.spacecraft,
+            telemetry: &self.telemetry,
+            env: &self.env,
+        }
     }
 
-    /// Seconds since the first sample of each telemetry time.
+    /// The median sample rate, Hz ([`PassData::sample_rate_hz`]).
+    pub fn sample_rate_hz(&self) -> f64 {
+        self.pass_data().sample_rate_hz()
+    }
+
+    /// Seconds of each sample since the first ([`PassData::offsets_s`]).
     pub fn offsets_s(&self) -> Vec<f64> {
-        self.telemetry
-            .times
-            .iter()
-            .map(|t| t.seconds_since(&self.telemetry.times[0]))
-            .collect()
+        self.pass_data().offsets_s()
     }
 }
 

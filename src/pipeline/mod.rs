@@ -31,7 +31,6 @@
 //! `calval damping` (see [`DampingTrend`]).
 
 mod attitude_fit;
-mod checks;
 mod context;
 mod damping;
 mod magnetometer;
@@ -51,13 +50,13 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use thiserror::Error;
 
-pub use checks::MagResiduals;
+pub use crate::validate::magnetometer_residuals::MagResiduals;
+pub use crate::validate::optical_residuals::OpticalResiduals;
 pub use context::{InputFile, LoadOptions, PassContext, column_names, read_tle};
 pub use damping::DampingTrend;
 pub use magnetometer::{
     PriorChoice, calibrate_pass, calibrate_with_prior, latest_before, read_prior,
 };
-pub use optical::OpticalResiduals;
 pub use sun_term::SunTermReport;
 pub use timing::{Stage, StageTimes};
 pub use validation::Validation;
@@ -328,7 +327,7 @@ pub struct PassOutcome {
     /// Photodiode, UV and IR calibration.
     pub optical: crate::calibrate::optical::OpticalCalibration,
     /// Their measured and predicted outputs.
-    pub optical_residuals: optical::OpticalResiduals,
+    pub optical_residuals: crate::validate::optical_residuals::OpticalResiduals,
     /// Validation.
     pub validation: Validation,
     /// The residual series the validation judged, with their expected spread.
@@ -424,7 +423,11 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     }
     let attitude = refined.unwrap_or(pass_fit.fit);
     clock.start(Stage::Validation);
-    let mag_residuals = checks::mag_residuals(&ctx, &attitude, &magcal);
+    let mag_residuals = crate::validate::magnetometer_residuals::mag_residuals(
+        &ctx.pass_data(),
+        &attitude,
+        &magcal,
+    );
     let (validation, calibration, series) = validation::validate_pass(
         &ctx,
         &attitude,

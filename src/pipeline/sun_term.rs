@@ -383,7 +383,11 @@ fn finish(
     report.change_rms_deg = Some((sum_sq / n as f64).sqrt());
     let file = &ctx.spacecraft.validation;
     let p = sensor_checks::false_alarm_probability(file);
-    let check = sensor_checks::attitude_check(&super::checks::fit_summary(&refined), file, p);
+    let check = sensor_checks::attitude_check(
+        &crate::validate::magnetometer_residuals::fit_summary(&refined),
+        file,
+        p,
+    );
     if refined.status == FitStatus::Converged && !check.failed() {
         report.used = true;
         report.outcome = SunTermOutcome::Used;

@@ -6,14 +6,14 @@
 use nalgebra::Matrix3;
 use serde::Serialize;
 
-use super::checks::{self, MagResiduals};
 use super::context::PassContext;
-use super::optical::{self, OpticalResiduals};
 use crate::attitude::{AttitudeFit, FitStatus};
 use crate::calibrate::final_calibration::{CalibrationSource, FinalCalibration, FinalMagnetometer};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::calibrate::optical::OpticalCalibration;
 use crate::validate::isolation::{LikelyCause, isolate};
+use crate::validate::magnetometer_residuals::{self as mag, MagResiduals};
+use crate::validate::optical_residuals::{self as optical, OpticalResiduals};
 use crate::validate::plausibility::{self, PhotodiodeLevels};
 use crate::validate::sensor_checks::{self, PassSeries};
 use crate::validate::{Check, Verdict};
@@ -87,10 +87,11 @@ pub(super) fn validate_pass(
     mag_residuals: &MagResiduals,
 ) -> (Validation, FinalCalibration, PassSeries) {
     let sc = &ctx.spacecraft;
-    let (photodiodes, uv, ir) = optical::series(ctx, fit, optical_cal, optical_residuals);
+    let pass = ctx.pass_data();
+    let (photodiodes, uv, ir) = optical::series(&pass, fit, optical_cal, optical_residuals);
     let series = PassSeries {
-        fit: checks::fit_summary(fit),
-        magnetometer: checks::mag_series(ctx, mag_residuals),
+        fit: mag::fit_summary(fit),
+        magnetometer: mag::mag_series(&pass, mag_residuals),
         photodiodes,
         uv,
         ir,

@@ -5,7 +5,10 @@
 pub mod check;
 pub mod error_model;
 pub mod isolation;
+pub mod magnetometer_residuals;
 pub mod mask;
+pub mod optical_residuals;
+pub mod pass;
 pub mod plausibility;
 pub mod quality;
 pub mod screen;

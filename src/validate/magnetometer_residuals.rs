@@ -1,16 +1,16 @@
 //! The residuals of a pass's magnetometer and attitude fit as the validation judges them: series
-//! with their expected spread ([`crate::validate::spread`]); the checks themselves are
-//! [`crate::validate::sensor_checks`].
+//! with their expected spread ([`super::spread`]); the checks themselves are
+//! [`super::sensor_checks`].
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::context::PassContext;
+use super::error_model::ResidualSeries;
+use super::pass::PassData;
+use super::sensor_checks::{FitSummary, MagnetometerSeries};
+use super::spread;
 use crate::attitude::AttitudeFit;
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::frames::from_paper_components;
-use crate::validate::error_model::ResidualSeries;
-use crate::validate::sensor_checks::{FitSummary, MagnetometerSeries};
-use crate::validate::spread;
 
 /// Per-sample magnetometer residuals of the fitted attitude, for the checks and the report.
 pub struct MagResiduals {
@@ -47,7 +47,7 @@ pub fn correction(
 
 /// Residuals of every sample.
 pub fn mag_residuals(
-    ctx: &PassContext,
+    pass: &PassData<'_>,
     fit: &AttitudeFit,
     magcal: &MagnetometerCalibration,
 ) -> MagResiduals {
@@ -55,7 +55,7 @@ pub fn mag_residuals(
     let s_inv = Matrix3::from_fn(|r, k| magcal.matrix[r][k])
         .try_inverse()
         .unwrap_or_else(Matrix3::identity);
-    let mag_to_body = ctx.spacecraft.magnetometer.dcm_body_to_mag.transpose();
+    let mag_to_body = pass.spacecraft.magnetometer.dcm_body_to_mag.transpose();
     let mut r = MagResiduals {
         direction_deg: vec![],
         magnitude_nt: vec![],
@@ -63,15 +63,15 @@ pub fn mag_residuals(
         b_pred_body_nt: vec![],
     };
     for (k, s) in fit.history.iter().enumerate() {
-        let predicted = from_paper_components(s.q_orb_to_body) * ctx.env[k].b_orb_nt;
-        let reading = ctx.telemetry.mag_nt[k];
+        let predicted = from_paper_components(s.q_orb_to_body) * pass.env[k].b_orb_nt;
+        let reading = pass.telemetry.mag_nt[k];
         let (cal, magnitude) = match reading {
             [Some(x), Some(y), Some(z)] => {
                 let m = Vector3::new(x, y, z);
                 (
                     mag_to_body * (c * (m - b)),
                     (s_inv * (m - Vector3::from(magcal.bias_nt))).norm()
-                        - ctx.env[k].b_teme_nt.norm(),
+                        - pass.env[k].b_teme_nt.norm(),
                 )
             }
             _ => (Vector3::repeat(f64::NAN), f64::NAN),
@@ -95,13 +95,13 @@ pub fn fit_summary(fit: &AttitudeFit) -> FitSummary {
 }
 
 /// The magnetometer's residual series with their spread.
-pub fn mag_series(ctx: &PassContext, r: &MagResiduals) -> MagnetometerSeries {
-    let noise = ctx.spacecraft.magnetometer.noise_sigma_nt;
+pub fn mag_series(pass: &PassData<'_>, r: &MagResiduals) -> MagnetometerSeries {
+    let noise = pass.spacecraft.magnetometer.noise_sigma_nt;
     let mut out = MagnetometerSeries {
         direction_deg: ResidualSeries::new(),
         magnitude_nt: ResidualSeries::new(),
     };
-    for (k, t) in ctx
+    for (k, t) in pass
         .offsets_s()
         .into_iter()
         .enumerate()

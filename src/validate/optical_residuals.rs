@@ -1,0 +1,364 @@
+//! The optical sensors' residuals as the validation judges them: per sample, the photodiode outputs
+//! and the UV Sun angle predicted from the fitted attitude and the optical calibration, and the IR
+//! crossing timing and miss rate, each as a series with its expected spread ([`super::spread`]);
+//! the checks themselves are [`super::sensor_checks`].
+//!
+//! # Units
+//! Photodiode outputs in counts, angles in deg, times in s.
+
+use super::error_model::ResidualSeries;
+use super::pass::PassData;
+use super::sensor_checks::{IrSeries, PhotodiodeSeries, UvSeries};
+use super::spread::{self, PhotodiodeTerms};
+use crate::attitude::AttitudeFit;
+use crate::calibrate::optical::{OpticalCalibration, PassGeometry};
+use crate::frames::from_paper_components;
+use crate::sensors::cosine_in_cone;
+use crate::sensors::ir::CrossingKind;
+
+/// Margin inside the UV cone edge for the angle comparison, deg.
+const UV_EDGE_MARGIN_DEG: f64 = 2.0;
+/// Least margin from a photodiode's cone edge for its residual to be judged, deg: at the edge the
+/// predicted output jumps from `I0 cos(half angle)` to nothing, and any attitude error can put a
+/// sample on the other side.
+pub const PD_EDGE_MARGIN_DEG: f64 = 1.0;
+/// The edge margin in attitude sigmas (per axis), when that is larger.
+pub const PD_EDGE_MARGIN_SIGMAS: f64 = 4.0;
+
+/// Measured and predicted optical outputs per sample.
+pub struct OpticalResiduals {
+    /// Predicted photodiode outputs with the albedo term, `[photodiode][sample]`, counts.
+    pub pd_predicted: Vec<Vec<f64>>,
+    /// Predicted photodiode outputs without the albedo term, `[photodiode][sample]`, counts.
+    pub pd_predicted_no_albedo: Vec<Vec<f64>>,
+    /// UV incidence angle measured and predicted, deg (NaN where not comparable).
+    pub uv_angle_deg: Vec<(f64, f64)>,
+    /// The geometry of each photodiode prediction, `[photodiode][sample]` (`None` where it is not
+    /// judged: in the penumbra, or within the edge margin of the cone); the calibration and noise
+    /// terms are filled in by [`series`].
+    pub pd_terms: Vec<Vec<Option<PhotodiodeTerms>>>,
+}
+
+/// The optical residuals of a pass at the fitted attitude, with the calibration and the pass's
+/// Sun and albedo geometry.
+pub fn residuals(
+    pass: &PassData<'_>,
+    fit: &AttitudeFit,
+    cal: &OpticalCalibration,
+    g: &PassGeometry,
+) -> OpticalResiduals {
+    let sc = &pass.spacecraft;
+    let mut r = OpticalResiduals {
+        pd_predicted: vec![],
+        pd_predicted_no_albedo: vec![],
+        uv_angle_deg: vec![],
+        pd_terms: vec![],
+    };
+    let margin_rad: Vec<f64> = fit
+        .history
+        .iter()
+        .map(|s| {
+            (PD_EDGE_MARGIN_SIGMAS * spread::attitude_axis_sigma_rad(s.sigma_deg))
+                .max(PD_EDGE_MARGIN_DEG.to_radians())
+        })
+        .collect();
+    for (p, (pd, c)) in sc.photodiodes.iter().zip(&cal.photodiodes).enumerate() {
+        let direct = |k: usize| {
+            g.illum[k] * cosine_in_cone(&pd.normal_body, &g.sun_body_unit[k], pd.half_angle_rad)
+        };
+        r.pd_predicted.push(
+            (0..g.len())
+                .map(|k| c.dark + c.i0 * (direct(k) + c.albedo_gain * g.albedo_rel[k][p]))
+                .collect(),
+        );
+        r.pd_predicted_no_albedo.push(
+            (0..g.len())
+                .map(|k| c.dark_no_albedo + c.i0_no_albedo * direct(k))
+                .collect(),
+        );
+        r.pd_terms.push(
+            (0..g.len())
+                .map(|k| {
+                    let incidence = pd.normal_body.angle(&g.sun_body_unit[k]);
+                    let lit = g.illum[k] > 0.0;
+                    let near_edge = (incidence - pd.half_angle_rad).abs() < margin_rad[k];
+                    if lit && (g.illum[k] < 1.0 || near_edge) {
+                        return None;
+                    }
+                    let inside = lit && incidence < pd.half_angle_rad;
+                    Some(PhotodiodeTerms {
+                        noise_counts: 0.0,
+                        i0_counts: c.i0,
+                        i0_sigma_counts: 0.0,
+                        dark_sigma_counts: 0.0,
+                        direct: direct(k),
+                        sin_incidence: if inside { incidence.sin() } else { 0.0 },
+                        albedo: c.albedo_gain * g.albedo_rel[k][p],
+                        attitude_rad: 0.0,
+                    })
+                })
+                .collect(),
+        );
+    }
+    if let (Some(uv), Some(u)) = (&sc.uv, &cal.uv) {
+        let limit = (uv.half_angle_rad.to_degrees() - UV_EDGE_MARGIN_DEG).max(0.0);
+        r.uv_angle_deg = (0..g.len())
+            .map(|k| {
+                let predicted = uv.axis_body.angle(&g.sun_body_unit[k]).to_degrees();
+                let measured = pass.telemetry.uv[k]
+                    .and_then(|v| {
+                        crate::sensors::uv::angle_from_output(v, u.i0, u.dark)
+                            .ok()
+                            .flatten()
+                    })
+                    .map_or(f64::NAN, f64::to_degrees);
+                if g.illum[k] >= 1.0 && predicted < limit {
+                    (measured, predicted)
+                } else {
+                    (f64::NAN, f64::NAN)
+                }
+            })
+            .collect();
+    }
+    r
+}
+
+/// The optical residual series with their spread: every photodiode with and without the albedo
+/// model, the UV Sun angle, the IR crossing timing and miss rate.
+pub fn series(
+    pass: &PassData<'_>,
+    fit: &AttitudeFit,
+    cal: &OpticalCalibration,
+    r: &OpticalResiduals,
+) -> (Vec<PhotodiodeSeries>, Option<UvSeries>, Option<IrSeries>) {
+    let sc = &pass.spacecraft;
+    let tm = &pass.telemetry;
+    let attitude_rad: Vec<f64> = fit
+        .history
+        .iter()
+        .map(|s| spread::attitude_axis_sigma_rad(s.sigma_deg))
+        .collect();
+    let valid = |values: &mut dyn Iterator<Item = Option<f64>>| values.flatten().count();
+    let t = pass.offsets_s();
+    let photodiodes = sc
+        .photodiodes
+        .iter()
+        .enumerate()
+        .map(|(p, pd)| {
+            let measured: Vec<Option<f64>> = tm
+                .photodiodes
+                .iter()
+                .map(|row| row.get(p).copied().flatten())
+                .collect();
+            let mut out = PhotodiodeSeries {
+                name: pd.name.clone(),
+                valid_samples: valid(&mut measured.iter().copied()),
+                counts: ResidualSeries::new(),
+                counts_no_albedo: ResidualSeries::new(),
+            };
+            let c = &cal.photodiodes[p];
+            for (k, m) in measured.iter().enumerate() {
+                let (Some(m), Some(terms)) = (m, r.pd_terms[p][k]) else {
+                    continue;
+                };
+                let s = spread::photodiode_counts(&PhotodiodeTerms {
+                    noise_counts: pd.noise_counts,
+                    i0_counts: c.i0,
+                    i0_sigma_counts: c.i0_sigma,
+                    dark_sigma_counts: c.dark_sigma,
+                    attitude_rad: attitude_rad[k],
+                    ..terms
+                });
+                out.counts
+                    .push_at(t[k], m - r.pd_predicted[p][k], s.independent, s.common);
+                out.counts_no_albedo.push_at(
+                    t[k],
+                    m - r.pd_predicted_no_albedo[p][k],
+                    s.independent,
+                    s.common,
+                );
+            }
+            out
+        })
+        .collect();
+    let uv = match (&sc.uv, &cal.uv) {
+        (Some(uv), u) => {
+            let mut angle_deg = ResidualSeries::new();
+            if let Some(u) = u {
+                for (k, (m, q)) in r.uv_angle_deg.iter().enumerate() {
+                    let s = spread::uv_angle_rad(
+                        uv.noise_counts,
+                        u.i0,
+                        u.i0_sigma,
+                        u.dark_sigma,
+                        q.to_radians(),
+                        attitude_rad[k],
+                    );
+                    angle_deg.push_at(
+                        t[k],
+                        m - q,
+                        s.independent.to_degrees(),
+                        s.common.to_degrees(),
+                    );
+                }
+            }
+            Some(UvSeries {
+                valid_samples: valid(&mut tm.uv.iter().copied()),
+                angle_deg,
+            })
+        }
+        (None, _) => None,
+    };
+    let ir = sc.ir.as_ref().map(|ir| {
+        let timing = cal
+            .ir
+            .as_ref()
+            .map(|c| ir_timing_series(pass, fit, ir, c, &attitude_rad));
+        IrSeries {
+            valid_samples: valid(&mut tm.ir.iter().copied()),
+            offset_s: timing.as_ref().map(|t| t.offset_s.clone()),
+            timing_s: timing.map(|t| t.residual_s),
+            miss_rate: cal.ir.as_ref().map_or(f64::NAN, |c| miss_rate(pass, c)),
+        }
+    });
+    (photodiodes, uv, ir)
+}
+
+/// The IR crossing time residuals with their spread (the attitude and limb-height errors swept at
+/// the boresight's rate across the limb at each crossing), and their offset: the mean residual of
+/// the entries and that of the exits averaged, in which a limb height error cancels (it moves
+/// entries and exits opposite ways) while late stamps or a turn along the sweep do not.
+fn ir_timing_series(
+    pass: &PassData<'_>,
+    fit: &AttitudeFit,
+    ir: &crate::spacecraft::IrHorizonSensor,
+    cal: &crate::calibrate::optical::ir_report::IrCalibration,
+    attitude_rad: &[f64],
+) -> IrTiming {
+    let period_s = 1.0 / pass.sample_rate_hz();
+    let rates = limb_rate_deg_s(pass, fit, ir);
+    let horizon_km = crate::sensors::albedo::EARTH_RADIUS_KM + ir.atmosphere_height_km;
+    let mut out = IrTiming::default();
+    let (mut entering, mut leaving) = (vec![], vec![]);
+    let mut attitude_s = vec![];
+    for c in &cal.crossings {
+        let (Some(residual), t) = (c.residual_s, c.time) else {
+            continue;
+        };
+        let k = pass
+            .telemetry
+            .times
+            .partition_point(|x| *x < t)
+            .min(rates.len().saturating_sub(1));
+        let height = spread::limb_height_rad(pass.env[k].orbit.r_teme_km.norm(), horizon_km);
+        let rate_rad_s = rates[k].to_radians();
+        let s = spread::ir_timing_s(period_s, rate_rad_s, attitude_rad[k], height);
+        out.residual_s.push_at(
+            t.seconds_since(&pass.telemetry.times[0]),
+            residual,
+            s.independent,
+            s.common,
+        );
+        if s.common.is_finite() {
+            attitude_s.push(attitude_rad[k] / rate_rad_s);
+            match c.kind {
+                CrossingKind::Entering => entering.push(residual),
+                CrossingKind::Leaving => leaving.push(residual),
+            }
+        }
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    if !entering.is_empty() && !leaving.is_empty() {
+        let attitude_s = crate::validate::Quantiles::of(attitude_s).map_or(f64::NAN, |q| q.q50);
+        let s = spread::ir_offset_s(period_s, entering.len(), leaving.len(), attitude_s);
+        out.offset_s.push(
+            0.5 * (mean(&entering) + mean(&leaving)),
+            s.independent,
+            s.common,
+        );
+    }
+    out
+}
+
+/// The IR timing residuals and their offset.
+#[derive(Debug, Default)]
+struct IrTiming {
+    residual_s: ResidualSeries,
+    offset_s: ResidualSeries,
+}
+
+/// Missed predicted crossings over those expected, grazes excluded (NaN without any expected).
+fn miss_rate(pass: &PassData<'_>, ir: &crate::calibrate::optical::ir_report::IrCalibration) -> f64 {
+    let expected = ir.predicted.saturating_sub(ir.predicted_in_gaps);
+    let grazes = grazing_misses(ir, GRAZE_SAMPLES / pass.sample_rate_hz());
+    let misses = ir.missed.saturating_sub(grazes);
+    if expected == 0 {
+        f64::NAN
+    } else {
+        misses as f64 / expected as f64
+    }
+}
+
+/// A predicted entry and exit closer than this many sample periods is a graze of the limb, below
+/// the sensor's resolution: missing both is no fault.
+pub const GRAZE_SAMPLES: f64 = 5.0;
+
+/// Missed predictions that come as entry-exit pairs closer than `window_s` (grazes).
+fn grazing_misses(
+    ir: &crate::calibrate::optical::ir_report::IrCalibration,
+    window_s: f64,
+) -> usize {
+    let mut missed: Vec<(crate::time::Epoch, CrossingKind)> = ir
+        .missed_predictions
+        .iter()
+        .map(|m| (m.time, m.kind))
+        .collect();
+    missed.sort_by_key(|m| m.0);
+    let (mut k, mut grazes) = (0, 0);
+    while k + 1 < missed.len() {
+        if missed[k].1 != missed[k + 1].1 && missed[k + 1].0.seconds_since(&missed[k].0) < window_s
+        {
+            grazes += 2;
+            k += 2;
+        } else {
+            k += 1;
+        }
+    }
+    grazes
+}
+
+/// Rate of the IR boresight's angle from the limb at each sample, deg/s (central differences of the
+/// predicted alpha - rho along the fitted attitude).
+fn limb_rate_deg_s(
+    pass: &PassData<'_>,
+    fit: &AttitudeFit,
+    ir: &crate::spacecraft::IrHorizonSensor,
+) -> Vec<f64> {
+    let offsets: Vec<f64> = pass
+        .env
+        .iter()
+        .zip(&fit.history)
+        .map(|(e, s)| {
+            let dcm_body_to_teme = (crate::frames::dcm_of(&from_paper_components(s.q_orb_to_body))
+                * e.dcm_teme_to_orb)
+                .transpose();
+            crate::sensors::ir::limb_offset_rad(
+                ir,
+                &(dcm_body_to_teme * ir.axis_body),
+                &e.orbit.r_teme_km,
+            )
+            .map_or(f64::NAN, f64::to_degrees)
+        })
+        .collect();
+    let t = pass.offsets_s();
+    (0..offsets.len())
+        .map(|k| {
+            let (a, b) = (k.saturating_sub(1), (k + 1).min(offsets.len() - 1));
+            if b > a {
+                ((offsets[b] - offsets[a]) / (t[b] - t[a])).abs()
+            } else {
+                f64::NAN
+            }
+        })
+        .collect()
+}
