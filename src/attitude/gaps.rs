@@ -8,7 +8,7 @@
 
 use super::request::{FitRequest, InitialState};
 use super::windows::{stitch, windowed};
-use super::{AttitudeFit, AttitudeInput, FitStatus, MagCalibration, Result};
+use super::{AttitudeFit, AttitudeInput, FitStatus, MagCalibration, Result, WindowStart};
 use crate::spacecraft::Spacecraft;
 
 /// The whole fit of a pass (one arc, else windows, else arcs): from a known initial state refined
@@ -143,7 +143,7 @@ pub fn merge(
         return parts.into_iter().next().expect("one part").2;
     }
     let ranges: Vec<(usize, usize)> = parts.iter().map(|p| (p.0, p.1)).collect();
-    let reasons: Vec<String> = parts
+    let reasons: Vec<(WindowStart, String)> = parts
         .iter()
         .enumerate()
         .map(|(i, p)| {
@@ -152,7 +152,8 @@ pub fn merge(
             } else {
                 "windowed"
             };
-            format!("{why}; arc {} ({kind}, {})", i + 1, p.2.status.words())
+            let words = format!("{why}; arc {} ({kind}, {})", i + 1, p.2.status.words());
+            (WindowStart::SeparateArc, words)
         })
         .collect();
     let fits: Vec<AttitudeFit> = parts.into_iter().map(|p| p.2).collect();

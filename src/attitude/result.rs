@@ -200,6 +200,21 @@ impl SearchReport {
     }
 }
 
+/// How a window of a windowed fit (or an arc of a pass cut at its gaps) started, in `result.json`
+/// as `started_by` (snake case), beside the words of `reason`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WindowStart {
+    /// Found by the global search (no start given, or after a gap it does not overlap).
+    GlobalSearch,
+    /// From the known initial state the fit was given (window 1 of a refinement).
+    KnownState,
+    /// From the motion of the window before it at the window's first sample.
+    PreviousWindow,
+    /// A separate arc of a pass cut at its gaps, fitted on its own.
+    SeparateArc,
+}
+
 /// One window of a windowed fit.
 #[derive(Debug, Clone, Serialize)]
 pub struct WindowReport {
@@ -222,7 +237,9 @@ pub struct WindowReport {
     pub residual_rms_deg: f64,
     /// The jointly refined bias of this window, nT, sensing axes (None without joint calibration).
     pub bias_nt: Option<[f64; 3]>,
-    /// Why the window was used and how it started.
+    /// How the window started.
+    pub started_by: WindowStart,
+    /// Why the window was used and how it started, in words.
     pub reason: String,
 }
 

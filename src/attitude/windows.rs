@@ -31,7 +31,7 @@ use super::search::global_fit;
 use super::sun_photodiodes::PhotodiodeResiduals;
 use super::{
     AttitudeFit, AttitudeInput, CalibrationEstimate, FitStatistics, FitStatus, MagCalibration,
-    Result, WindowReport,
+    Result, WindowReport, WindowStart,
 };
 use crate::frames::from_paper_components;
 use crate::spacecraft::Spacecraft;
@@ -105,18 +105,27 @@ pub(super) fn windowed(
         let sub_request = request.with_input(&sub);
         let fit = match &next {
             None => {
-                reasons.push(format!("{why}; window {} by the global search", i + 1));
+                reasons.push((
+                    WindowStart::GlobalSearch,
+                    format!("{why}; window {} by the global search", i + 1),
+                ));
                 let (ctx, hints) = Context::new(&sub_request)?;
                 global_fit(&ctx, &hints)?
             }
             Some(state) => {
                 reasons.push(if i == 0 {
-                    format!("{why}; window 1 from the known initial state")
+                    (
+                        WindowStart::KnownState,
+                        format!("{why}; window 1 from the known initial state"),
+                    )
                 } else {
-                    format!(
-                        "window {} from the motion of window {i} at {}",
-                        i + 1,
-                        sub.times[0].to_iso8601_ms()
+                    (
+                        WindowStart::PreviousWindow,
+                        format!(
+                            "window {} from the motion of window {i} at {}",
+                            i + 1,
+                            sub.times[0].to_iso8601_ms()
+                        ),
                     )
                 });
                 fit_one_arc_from(&sub_request, state, 0.5 * w.overlap_s)?
@@ -201,7 +210,7 @@ pub(super) fn stitch(
     cal: &MagCalibration,
     windows: &[(usize, usize)],
     fits: Vec<AttitudeFit>,
-    reasons: Vec<String>,
+    reasons: Vec<(WindowStart, String)>,
 ) -> AttitudeFit {
     let n = input.times.len();
     // Core of window i: from the middle of its overlap with the previous one to the middle of the
@@ -295,7 +304,7 @@ pub(super) fn stitch(
         .iter()
         .zip(reasons)
         .enumerate()
-        .map(|(i, (f, reason))| WindowReport {
+        .map(|(i, (f, (started_by, reason)))| WindowReport {
             start: input.times[windows[i].0].to_iso8601_ms(),
             stop: input.times[windows[i].1 - 1].to_iso8601_ms(),
             used_from: input.times[cuts[i]].to_iso8601_ms(),
@@ -305,6 +314,7 @@ pub(super) fn stitch(
             chi2_reduced: f.statistics.chi2_reduced,
             residual_rms_deg: f.statistics.residual_rms_deg,
             bias_nt: f.calibration.as_ref().map(|c| c.bias_nt),
+            started_by,
             reason,
         })
         .collect();
