@@ -3,8 +3,8 @@
 //! on the calibration refinement), and the minimum it reaches ([`Track`]).
 
 use crate::calibrate::lm::{self, LevenbergMarquardt, Normal, NormalEquations};
-use argmin::core::{Jacobian, Operator};
-use nalgebra::{DMatrix, DVector, UnitQuaternion, Vector3};
+use argmin::core::Operator;
+use nalgebra::{DVector, UnitQuaternion, Vector3};
 
 use super::model::FitDynamics;
 use super::problem::{FitProblem, Layout, hamilton_of};
@@ -265,26 +265,6 @@ impl Operator for Regularised<'_> {
         let mut out = r.resize_vertically(n + 6, 0.0);
         out.rows_mut(n, 6)
             .copy_from(&(theta.rows(o, 6) / self.sigma));
-        Ok(out)
-    }
-}
-
-impl Jacobian for Regularised<'_> {
-    type Param = DVector<f64>;
-    type Jacobian = DMatrix<f64>;
-    fn jacobian(
-        &self,
-        theta: &DVector<f64>,
-    ) -> std::result::Result<DMatrix<f64>, argmin::core::Error> {
-        let j = self.problem.jacobian(theta)?;
-        let Some(o) = self.l_offset() else {
-            return Ok(j);
-        };
-        let n = j.nrows();
-        let mut out = j.resize_vertically(n + 6, 0.0);
-        for i in 0..6 {
-            out[(n + i, o + i)] = self.sigma.recip();
-        }
         Ok(out)
     }
 }

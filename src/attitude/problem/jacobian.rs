@@ -3,7 +3,7 @@
 //! calibration columns in closed form; the least squares' normal equations accumulated block by
 //! block without forming it; and the attitude sensitivities from the same propagation of jets.
 
-use argmin::core::{Error, Jacobian, Operator};
+use argmin::core::{Error, Operator};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::{Block, FitProblem, Kind, LOWER, qmul};
@@ -85,7 +85,9 @@ impl FitProblem<'_> {
 
     /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed): the motion
     /// columns by forward AD ([`Self::motion_jacobian`]), the others in closed form
-    /// ([`Self::block_jacobian`]).
+    /// ([`Self::block_jacobian`]). The solver works on the normal equations; this formed Jacobian
+    /// is what the tests check them and the AD against.
+    #[cfg(test)]
     pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
         let traj = self.motion(theta)?;
         let blocks = self.blocks(theta, &traj);
@@ -278,14 +280,6 @@ impl Operator for FitProblem<'_> {
     type Output = DVector<f64>;
     fn apply(&self, theta: &DVector<f64>) -> std::result::Result<DVector<f64>, Error> {
         Ok(self.residuals_with_count(theta)?.0)
-    }
-}
-
-impl Jacobian for FitProblem<'_> {
-    type Param = DVector<f64>;
-    type Jacobian = DMatrix<f64>;
-    fn jacobian(&self, theta: &DVector<f64>) -> std::result::Result<DMatrix<f64>, Error> {
-        Ok(self.jacobian_matrix(theta)?)
     }
 }
 
