@@ -262,6 +262,15 @@ impl Telemetry {
         self.times.is_empty()
     }
 
+    /// Photodiode `p`'s output at every sample, counts (`None` where missing or beyond the
+    /// row's photodiodes).
+    pub fn photodiode_series(&self, p: usize) -> Vec<Option<f64>> {
+        self.photodiodes
+            .iter()
+            .map(|row| row.get(p).copied().flatten())
+            .collect()
+    }
+
     /// The value of sample `row` in `column`, columns in the exclusion mask's order (mag x, y, z, the
     /// photodiodes, uv, ir: [`TelemetryColumns::in_mask_order`]); `None` when missing.
     pub fn cell(&self, column: usize, row: usize) -> Option<f64> {

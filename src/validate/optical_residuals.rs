@@ -145,11 +145,7 @@ pub fn series(
         .iter()
         .enumerate()
         .map(|(p, pd)| {
-            let measured: Vec<Option<f64>> = tm
-                .photodiodes
-                .iter()
-                .map(|row| row.get(p).copied().flatten())
-                .collect();
+            let measured = tm.photodiode_series(p);
             let mut out = PhotodiodeSeries {
                 name: pd.name.clone(),
                 valid_samples: valid(&mut measured.iter().copied()),

@@ -278,11 +278,7 @@ pub fn calibrate_with_geometry(
         .iter()
         .enumerate()
         .map(|(p, pd)| {
-            let values: Vec<Option<f64>> = tm
-                .photodiodes
-                .iter()
-                .map(|row| row.get(p).copied().flatten())
-                .collect();
+            let values = tm.photodiode_series(p);
             photodiode::calibrate(p, pd, &values, geometry, &settings.photodiode)
         })
         .collect();
