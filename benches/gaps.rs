@@ -49,7 +49,7 @@ fn calibrate(
         .history
         .iter()
         .map(|h| {
-            from_paper_components(h.q_orb_to_body)
+            h.q_orb_to_body
                 .angle_to(&from_paper_components(
                     truth[h.time.to_iso8601_ms().as_str()],
                 ))

@@ -144,16 +144,14 @@ pub fn points_from_history(
     let mut by_start: std::collections::BTreeMap<Epoch, RatePoint> = Default::default();
     for (_, doc) in docs {
         let Some(a) = &doc.attitude else { continue };
-        let Ok(start) = Epoch::parse_iso8601(&doc.pass.start) else {
-            continue;
-        };
+        let start = doc.pass.start;
         if doc.pass.spacecraft != spacecraft || a.status != "converged" {
             continue;
         }
         by_start.insert(
             start,
             RatePoint {
-                pass: doc.pass.start.clone(),
+                pass: doc.pass.start.to_iso8601_ms(),
                 days_since_launch: start.seconds_since(launch) / 86_400.0,
                 rate_deg_s: a.rate_norm_mean_deg_s,
                 rate_sigma_deg_s: a.rate_norm_sigma_deg_s,

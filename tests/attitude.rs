@@ -68,7 +68,7 @@ fn varied_scenario(name: &str, seed: u64) -> Scenario {
             rng.random_range(-1.0..1.0),
             rng.random_range(-1.0..1.0),
         ));
-        s.initial = InitialAttitude::Quaternion(calval::frames::paper_components(&q));
+        s.initial = InitialAttitude::Quaternion(q);
         let (across, azimuth) = (
             rng.random_range(25.0f64..40.0),
             rng.random_range(0.0..std::f64::consts::TAU),
@@ -140,12 +140,12 @@ fn errors(fit: &AttitudeFit, pass: &SimulatedPass) -> Errors {
     let n = fit.history.len() as f64;
     let (mut a2, mut w2, mut z2) = (0.0, 0.0, 0.0);
     for (k, h) in fit.history.iter().enumerate() {
-        let q_fit = from_paper_components(h.q_orb_to_body);
+        let q_fit = h.q_orb_to_body;
         let q_true = from_paper_components(s.q_orb_to_body[k]);
         let e_deg = q_fit.angle_to(&q_true).to_degrees();
         a2 += e_deg * e_deg;
         z2 += (e_deg / h.sigma_deg).powi(2);
-        w2 += (Vector3::from(h.w_rel_body_deg_s) - Vector3::from(s.w_rel_body_deg_s[k]))
+        w2 += (h.w_rel_body_rad_s.map(f64::to_degrees) - Vector3::from(s.w_rel_body_deg_s[k]))
             .norm_squared();
     }
     Errors {
@@ -210,8 +210,8 @@ fn truth_motion(sc: &Spacecraft, scen: &Scenario, pass: &SimulatedPass) -> Motio
     let history: Vec<AttitudeSample> = (0..s.time.len())
         .map(|k| AttitudeSample {
             time: input.times[k],
-            q_orb_to_body: s.q_orb_to_body[k],
-            w_rel_body_deg_s: s.w_rel_body_deg_s[k],
+            q_orb_to_body: from_paper_components(s.q_orb_to_body[k]),
+            w_rel_body_rad_s: Vector3::from(s.w_rel_body_deg_s[k]).map(f64::to_radians),
             sigma_deg: 0.0,
         })
         .collect();

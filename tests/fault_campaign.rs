@@ -120,7 +120,8 @@ fn compare(truth: &Truth, o: &calval::pipeline::PassOutcome, seconds: f64) -> Ru
     let mut sum_sq = 0.0;
     for h in &o.attitude.history {
         let qt = q_true[h.time.to_iso8601_ms().as_str()];
-        let e = from_paper_components(h.q_orb_to_body)
+        let e = h
+            .q_orb_to_body
             .angle_to(&from_paper_components(qt))
             .to_degrees();
         sum_sq += e * e;
@@ -132,7 +133,7 @@ fn compare(truth: &Truth, o: &calval::pipeline::PassOutcome, seconds: f64) -> Ru
         .sum::<f64>()
         .sqrt();
     let matrix_err = (0..9)
-        .map(|i| (cal.matrix[i / 3][i % 3] - tm.matrix[i / 3][i % 3]).abs())
+        .map(|i| (cal.matrix[(i / 3, i % 3)] - tm.matrix[i / 3][i % 3]).abs())
         .fold(0.0, f64::max);
     let faults = &truth.faults;
     let excluded: HashSet<(&str, &str)> = o

@@ -88,7 +88,8 @@ fn run_pass(sc_path: &Path, sc: &Spacecraft, name: &str, seed: u64) -> Figures {
     let (mut a2, mut z2, mut s) = (0.0, 0.0, 0.0);
     for h in &o.attitude.history {
         let qt = q_true[h.time.to_iso8601_ms().as_str()];
-        let e_deg = from_paper_components(h.q_orb_to_body)
+        let e_deg = h
+            .q_orb_to_body
             .angle_to(&from_paper_components(qt))
             .to_degrees();
         a2 += e_deg * e_deg;

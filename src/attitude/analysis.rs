@@ -10,7 +10,7 @@
 
 pub use super::result::MotionAnalysis;
 use super::{AttitudeInput, AttitudeSample};
-use crate::frames::{dcm_of, from_paper_components};
+use crate::frames::dcm_of;
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 /// Frequencies of the periodogram at most (the grid is coarsened beyond it).
@@ -100,13 +100,13 @@ pub fn analyse(
     let t = input.offsets_s();
     let angles: Vec<f64> = (0..n)
         .map(|k| {
-            let a = dcm_of(&from_paper_components(history[k].q_orb_to_body));
+            let a = dcm_of(&history[k].q_orb_to_body);
             (a * input.b_orb_nt[k]).angle(&Vector3::z()).to_degrees()
         })
         .collect();
     let w: Vec<Vector3<f64>> = history[..n]
         .iter()
-        .map(|s| Vector3::from(s.w_rel_body_deg_s))
+        .map(|s| s.w_rel_body_rad_s.map(f64::to_degrees))
         .collect();
     let mean = |v: &mut dyn Iterator<Item = f64>| {
         let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));

@@ -3,10 +3,10 @@
 //! a previous one-arc fit from its own minimum.
 
 use super::jet::Jet;
-use nalgebra::{DMatrix, DVector, Matrix3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::arc::{Context, DataHints, Guess, Start, Track, chi2_of, step_from, whole_pass_layout};
-use super::problem::{FitProblem, Layout, paper_of, vec3};
+use super::problem::{FitProblem, Layout, unit_of, vec3};
 use super::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Result,
     SearchReport, Xi,
@@ -115,8 +115,8 @@ pub(super) fn assemble_polished(
     let history: Vec<AttitudeSample> = (0..n)
         .map(|k| AttitudeSample {
             time: ctx.input.times[k],
-            q_orb_to_body: paper_of(&traj.q_orb_to_body[k]),
-            w_rel_body_deg_s: traj.w_rel_body_rad_s[k].map(f64::to_degrees),
+            q_orb_to_body: unit_of(&traj.q_orb_to_body[k]),
+            w_rel_body_rad_s: vec3(&traj.w_rel_body_rad_s[k]),
             sigma_deg: sigma_deg[k],
         })
         .collect();
@@ -184,16 +184,13 @@ fn xi_of(
     let sign = if q[0].re < 0.0 { -1.0 } else { 1.0 };
     let g = DMatrix::from_fn(3, 3, |r, c| -sign * q[r + 1].eps[c]);
     let cq = &g * cov.view((0, 0), (3, 3)) * g.transpose();
-    let l = paper_of(&q.map(|c| c.re));
     let sig = |i: usize| cov[(i, i)].max(0.0).sqrt();
-    let w = vec3(&[theta[3], theta[4], theta[5]]);
     Xi {
-        epoch: ctx.input.times[0].to_iso8601_ms(),
-        q_vec: [l[0], l[1], l[2]],
+        epoch: ctx.input.times[0],
+        q_orb_to_body: unit_of(&q.map(|c| c.re)),
         q_vec_sigma: [0, 1, 2].map(|i| cq[(i, i)].max(0.0).sqrt()),
-        q0: l[3],
-        w_rel_body_deg_s: [w.x, w.y, w.z].map(f64::to_degrees),
-        w_rel_body_sigma_deg_s: [3, 4, 5].map(|i| sig(i).to_degrees()),
+        w_rel_body_rad_s: vec3(&[theta[3], theta[4], theta[5]]),
+        w_rel_body_sigma_rad_s: vec3(&[sig(3), sig(4), sig(5)]),
         dipole_scale: layout.dipole.then(|| 1.0 + theta[6]),
         dipole_scale_sigma: layout.dipole.then(|| sig(6)),
         inertia_scale: layout
@@ -210,10 +207,10 @@ fn xi_of(
             .map(|o| (o..o + layout.sun_offsets).map(sig).collect()),
         sun_bias_orb: layout
             .sun_bias_index()
-            .map(|o| [theta[o], theta[o + 1], theta[o + 2]]),
+            .map(|o| vec3(&[theta[o], theta[o + 1], theta[o + 2]])),
         sun_bias_orb_sigma: layout
             .sun_bias_index()
-            .map(|o| [sig(o), sig(o + 1), sig(o + 2)]),
+            .map(|o| vec3(&[sig(o), sig(o + 1), sig(o + 2)])),
     }
 }
 
@@ -228,7 +225,6 @@ fn calibration_of(
         .try_inverse()
         .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
     let o = pb.layout.n_dyn();
-    let rows = |a: &Matrix3<f64>| [0, 1, 2].map(|r| [a[(r, 0)], a[(r, 1)], a[(r, 2)]]);
     // dC = dL C0: var(C_rk) = sum_j var(L_rj) C0_jk^2 over the lower-triangular L
     let mut var_l = Matrix3::zeros();
     for (i, &(r, c)) in super::problem::LOWER.iter().enumerate() {
@@ -241,11 +237,11 @@ fn calibration_of(
             .sqrt()
     });
     CalibrationEstimate {
-        correction_sigma: rows(&sigma_c),
-        bias_nt: [bias.x, bias.y, bias.z],
-        bias_sigma_nt: [0, 1, 2].map(|i| cov[(o + i, o + i)].max(0.0).sqrt()),
-        correction: rows(&c),
-        matrix: rows(&m),
+        correction_sigma: sigma_c,
+        bias_nt: bias,
+        bias_sigma_nt: Vector3::from_fn(|i, _| cov[(o + i, o + i)].max(0.0).sqrt()),
+        correction: c,
+        matrix: m,
     }
 }
 
@@ -278,15 +274,14 @@ fn theta_of(
         x.rows_mut(o, b.len()).copy_from_slice(b);
     }
     if let (Some(o), Some(b)) = (layout.sun_bias_index(), xi.sun_bias_orb) {
-        x.rows_mut(o, 3).copy_from_slice(&b);
+        x.fixed_rows_mut::<3>(o).copy_from(&b);
     }
     let c0_inv = ctx.calibration.matrix;
     if let (true, Some(c)) = (layout.calib, &previous.calibration) {
         let o = layout.n_dyn();
-        let db = nalgebra::Vector3::from(c.bias_nt) - ctx.calibration.bias_nt;
+        let db = c.bias_nt - ctx.calibration.bias_nt;
         // (I + L) C0 = C: L = C C0^-1 - I, lower triangular when C was refined from C0.
-        let l = nalgebra::Matrix3::from_fn(|r, k| c.correction[r][k]) * c0_inv
-            - nalgebra::Matrix3::identity();
+        let l = c.correction * c0_inv - nalgebra::Matrix3::identity();
         x.fixed_rows_mut::<3>(o).copy_from(&db);
         for (m, &(r, k)) in super::problem::LOWER.iter().enumerate() {
             x[o + 3 + m] = l[(r, k)];

@@ -135,10 +135,8 @@ fn refine_one_arc(request: &FitRequest<'_>, previous: &AttitudeFit) -> Result<At
 fn initial_state_of(previous: &AttitudeFit) -> InitialState {
     let x = &previous.xi;
     InitialState {
-        q_orb_to_body: crate::frames::from_paper_components([
-            x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0,
-        ]),
-        w_rel_body_rad_s: Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians),
+        q_orb_to_body: x.q_orb_to_body,
+        w_rel_body_rad_s: x.w_rel_body_rad_s,
         rods_t: None,
     }
 }

@@ -186,8 +186,8 @@ pub(super) fn refine_arcs(
             let sub = input.window(first, end)?;
             let h = &previous.history[first];
             let initial = InitialState {
-                q_orb_to_body: crate::frames::from_paper_components(h.q_orb_to_body),
-                w_rel_body_rad_s: h.w_rel_body_deg_s.map(f64::to_radians).into(),
+                q_orb_to_body: h.q_orb_to_body,
+                w_rel_body_rad_s: h.w_rel_body_rad_s,
                 rods_t: None,
             };
             let fit = fit_arc(&request.with_input(&sub), &why, Some(&initial), whole)?;

@@ -17,6 +17,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::{AttitudeFit, Result};
+use crate::frames::paper_components;
 use crate::io::attitude_csv::AttitudeRow;
 
 /// The columns of `attitude.csv`, in order.
@@ -26,8 +27,8 @@ pub use crate::io::attitude_csv::ATTITUDE_COLUMNS;
 pub fn attitude_csv(fit: &AttitudeFit) -> String {
     crate::io::attitude_csv::to_text(fit.history.iter().map(|s| AttitudeRow {
         time: s.time,
-        q_orb_to_body: s.q_orb_to_body,
-        w_rel_body_deg_s: s.w_rel_body_deg_s,
+        q_orb_to_body: paper_components(&s.q_orb_to_body),
+        w_rel_body_deg_s: s.w_rel_body_rad_s.map(f64::to_degrees).into(),
         sigma_deg: s.sigma_deg,
     }))
 }
@@ -65,7 +66,7 @@ pub fn aem(fit: &AttitudeFit, header: &AemHeader, creation_date: &str) -> String
     let _ = writeln!(o, "STOP_TIME = {}", iso(&last.time));
     o.push_str("ATTITUDE_TYPE = QUATERNION\nQUATERNION_TYPE = LAST\nMETA_STOP\n\nDATA_START\n");
     for s in &fit.history {
-        let q = s.q_orb_to_body;
+        let q = paper_components(&s.q_orb_to_body);
         let _ = writeln!(
             o,
             "{} {:.9} {:.9} {:.9} {:.9}",

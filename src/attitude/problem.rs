@@ -508,12 +508,9 @@ impl FitProblem<'_> {
     }
 }
 
-/// The paper's (q1, q2, q3, q0) of Hamilton components, q0 >= 0.
-pub fn paper_of(q: &Q4<f64>) -> [f64; 4] {
-    let uq = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        q[0], q[1], q[2], q[3],
-    ));
-    crate::frames::paper_components(&uq)
+/// The `q_orb_to_body` of a propagated state's Hamilton components, normalised.
+pub fn unit_of(q: &Q4<f64>) -> nalgebra::UnitQuaternion<f64> {
+    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]))
 }
 
 /// Hamilton components of a unit quaternion.

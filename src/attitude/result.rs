@@ -1,5 +1,6 @@
 //! The result of a fit, serialised under `attitude.*` in the JSON result.
 
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use crate::time::Epoch;
@@ -38,21 +39,22 @@ impl FitStatus {
     }
 }
 
-/// The fitted initial state with 1-sigma uncertainties.
+/// The fitted initial state with 1-sigma uncertainties (written as `attitude.xi` by
+/// [`crate::io::attitude_json::XiDocument`]).
 #[derive(Debug, Clone, Serialize)]
+#[serde(into = "crate::io::attitude_json::XiDocument")]
 pub struct Xi {
-    /// Epoch of xi (the first telemetry sample), ISO 8601 UTC.
-    pub epoch: String,
-    /// Vector part (q1, q2, q3) of the paper's quaternion of `q_orb_to_body` (q0 >= 0).
-    pub q_vec: [f64; 3],
-    /// Its 1-sigma.
+    /// Epoch of xi (the first telemetry sample).
+    pub epoch: Epoch,
+    /// Attitude at the epoch, orbital to body ([`crate::frames`] conventions).
+    pub q_orb_to_body: UnitQuaternion<f64>,
+    /// 1-sigma of the vector part (q1, q2, q3) of the paper's quaternion of `q_orb_to_body`
+    /// (q0 >= 0).
     pub q_vec_sigma: [f64; 3],
-    /// Scalar part q0.
-    pub q0: f64,
-    /// Body rate relative to the orbital frame, body axes, deg/s.
-    pub w_rel_body_deg_s: [f64; 3],
-    /// Its 1-sigma, deg/s.
-    pub w_rel_body_sigma_deg_s: [f64; 3],
+    /// Body rate relative to the orbital frame, body axes, rad/s.
+    pub w_rel_body_rad_s: Vector3<f64>,
+    /// Its 1-sigma per axis, rad/s.
+    pub w_rel_body_sigma_rad_s: Vector3<f64>,
     /// Magnet dipole scale (1 = the spacecraft file), when fitted.
     pub dipole_scale: Option<f64>,
     /// Its 1-sigma.
@@ -71,25 +73,27 @@ pub struct Xi {
     /// Their 1-sigma.
     pub sun_photodiode_offsets_sigma: Option<Vec<f64>>,
     /// The bias of the photodiodes' Sun, orbital axes (fractions of the unit vector), when fitted.
-    pub sun_bias_orb: Option<[f64; 3]>,
+    pub sun_bias_orb: Option<Vector3<f64>>,
     /// Its 1-sigma per axis.
-    pub sun_bias_orb_sigma: Option<[f64; 3]>,
+    pub sun_bias_orb_sigma: Option<Vector3<f64>>,
 }
 
-/// The jointly refined magnetometer calibration.
+/// The jointly refined magnetometer calibration (written as `attitude.calibration` by
+/// [`crate::io::attitude_json::CalibrationDocument`], matrices by rows).
 #[derive(Debug, Clone, Serialize)]
+#[serde(into = "crate::io::attitude_json::CalibrationDocument")]
 pub struct CalibrationEstimate {
     /// Bias, nT, sensing axes.
-    pub bias_nt: [f64; 3],
+    pub bias_nt: Vector3<f64>,
     /// Its 1-sigma, nT.
-    pub bias_sigma_nt: [f64; 3],
-    /// The correction C (rows) with B_mag = C (B_meas - bias).
-    pub correction: [[f64; 3]; 3],
+    pub bias_sigma_nt: Vector3<f64>,
+    /// The correction C with B_mag = C (B_meas - bias).
+    pub correction: Matrix3<f64>,
     /// Its 1-sigma, element by element (from the covariance of the refinement L of
     /// C = (I + L) C0; correlations left out).
-    pub correction_sigma: [[f64; 3]; 3],
-    /// The matrix M = C^-1 (rows) of B_meas = M B_mag + bias.
-    pub matrix: [[f64; 3]; 3],
+    pub correction_sigma: Matrix3<f64>,
+    /// The matrix M = C^-1 of B_meas = M B_mag + bias.
+    pub matrix: Matrix3<f64>,
 }
 
 /// Fit statistics.
@@ -215,18 +219,20 @@ pub enum WindowStart {
     SeparateArc,
 }
 
-/// One window of a windowed fit.
+/// One window of a windowed fit (written as an entry of `attitude.windows` by
+/// [`crate::io::attitude_json::WindowDocument`]).
 #[derive(Debug, Clone, Serialize)]
+#[serde(into = "crate::io::attitude_json::WindowDocument")]
 pub struct WindowReport {
-    /// First sample time, ISO 8601 UTC.
-    pub start: String,
+    /// First sample time.
+    pub start: Epoch,
     /// Last sample time.
-    pub stop: String,
+    pub stop: Epoch,
     /// First sample of the stitched history taken from this window (the middle of the overlap
     /// with the previous window).
-    pub used_from: String,
+    pub used_from: Epoch,
     /// Last sample of the stitched history taken from this window.
-    pub used_to: String,
+    pub used_to: Epoch,
     /// Outcome of the window's fit.
     pub status: FitStatus,
     /// Magnetometer samples of the window.
@@ -236,23 +242,22 @@ pub struct WindowReport {
     /// Residual rms, deg.
     pub residual_rms_deg: f64,
     /// The jointly refined bias of this window, nT, sensing axes (None without joint calibration).
-    pub bias_nt: Option<[f64; 3]>,
+    pub bias_nt: Option<Vector3<f64>>,
     /// How the window started.
     pub started_by: WindowStart,
     /// Why the window was used and how it started, in words.
     pub reason: String,
 }
 
-/// One reconstructed sample.
-#[derive(Debug, Clone, Serialize)]
+/// One reconstructed sample (written as a row of `attitude.csv` by [`super::output`]).
+#[derive(Debug, Clone)]
 pub struct AttitudeSample {
     /// Time.
-    #[serde(skip)]
     pub time: Epoch,
-    /// Paper's (q1, q2, q3, q0) of `q_orb_to_body`.
-    pub q_orb_to_body: [f64; 4],
-    /// Body rate relative to the orbital frame, body axes, deg/s.
-    pub w_rel_body_deg_s: [f64; 3],
+    /// Attitude, orbital to body ([`crate::frames`] conventions: `b_body = q_orb_to_body * b_orb`).
+    pub q_orb_to_body: UnitQuaternion<f64>,
+    /// Body rate relative to the orbital frame, body axes, rad/s.
+    pub w_rel_body_rad_s: Vector3<f64>,
     /// 1-sigma attitude uncertainty, deg.
     pub sigma_deg: f64,
 }

@@ -33,7 +33,6 @@ use super::{
     AttitudeFit, AttitudeInput, CalibrationEstimate, FitStatistics, FitStatus, MagCalibration,
     Result, WindowReport, WindowStart,
 };
-use crate::frames::from_paper_components;
 use crate::spacecraft::Spacecraft;
 
 /// The windows of a pass: sample ranges `first..end` of at most `length_s`, overlapping by at
@@ -158,8 +157,7 @@ fn state_at(
 ) -> Result<InitialState> {
     let (ctx, _) = Context::new(sub)?;
     let x = &fit.xi;
-    let q0 = from_paper_components([x.q_vec[0], x.q_vec[1], x.q_vec[2], x.q0]);
-    let w0 = Vector3::from(x.w_rel_body_deg_s).map(f64::to_radians);
+    let (q0, w0) = (x.q_orb_to_body, x.w_rel_body_rad_s);
     let traj = ctx.dynamics.propagate(
         &sub.input.table,
         hamilton_of(&q0),
@@ -185,10 +183,7 @@ fn state_at(
 /// The correction matrix and bias a window's samples are calibrated with.
 fn window_calibration(fit: &AttitudeFit, cal: &MagCalibration) -> (Matrix3<f64>, Vector3<f64>) {
     match &fit.calibration {
-        Some(c) => (
-            Matrix3::from_fn(|r, k| c.correction[r][k]),
-            Vector3::from(c.bias_nt),
-        ),
+        Some(c) => (c.correction, c.bias_nt),
         None => (
             cal.correction().unwrap_or_else(Matrix3::identity),
             cal.bias_nt,
@@ -237,7 +232,7 @@ pub(super) fn stitch(
         for k in cuts[i]..cuts[i + 1] {
             let mut h = fit.history[k - first].clone();
             h.sigma_deg *= inflation;
-            let a = from_paper_components(h.q_orb_to_body);
+            let a = h.q_orb_to_body;
             if let Some(m) = input.reading(k) {
                 mag_deg.push(
                     (d_t * c * (m - bias))
@@ -305,10 +300,10 @@ pub(super) fn stitch(
         .zip(reasons)
         .enumerate()
         .map(|(i, (f, (started_by, reason)))| WindowReport {
-            start: input.times[windows[i].0].to_iso8601_ms(),
-            stop: input.times[windows[i].1 - 1].to_iso8601_ms(),
-            used_from: input.times[cuts[i]].to_iso8601_ms(),
-            used_to: input.times[cuts[i + 1] - 1].to_iso8601_ms(),
+            start: input.times[windows[i].0],
+            stop: input.times[windows[i].1 - 1],
+            used_from: input.times[cuts[i]],
+            used_to: input.times[cuts[i + 1] - 1],
             status: f.status,
             samples: f.statistics.samples,
             chi2_reduced: f.statistics.chi2_reduced,
@@ -365,8 +360,9 @@ fn overlap_inflation(windows: &[(usize, usize)], fits: &[AttitudeFit]) -> f64 {
                 &a.history[k - windows[i - 1].0],
                 &b.history[k - windows[i].0],
             );
-            d2 += from_paper_components(ha.q_orb_to_body)
-                .angle_to(&from_paper_components(hb.q_orb_to_body))
+            d2 += ha
+                .q_orb_to_body
+                .angle_to(&hb.q_orb_to_body)
                 .to_degrees()
                 .powi(2);
             s2 += ha.sigma_deg.powi(2) + hb.sigma_deg.powi(2);
@@ -388,8 +384,8 @@ fn combined_calibration(fits: &[AttitudeFit], reuse: f64) -> Option<CalibrationE
         .map(|f| Some((f.calibration.as_ref()?, f.statistics.samples as f64)))
         .collect::<Option<_>>()?;
     let total: f64 = cals.iter().map(|c| c.1).sum();
-    let mut bias_nt = [0.0; 3];
-    let mut bias_sigma_nt = [0.0; 3];
+    let mut bias_nt = Vector3::zeros();
+    let mut bias_sigma_nt = Vector3::zeros();
     for i in 0..3 {
         let w: Vec<f64> = cals
             .iter()
@@ -404,29 +400,21 @@ fn combined_calibration(fits: &[AttitudeFit], reuse: f64) -> Option<CalibrationE
             / wsum;
         bias_sigma_nt[i] = (reuse.max(1.0) / wsum).sqrt();
     }
-    let mean = |pick: fn(&CalibrationEstimate) -> [[f64; 3]; 3]| {
-        let mut m = [[0.0; 3]; 3];
+    let mean = |pick: fn(&CalibrationEstimate) -> Matrix3<f64>| {
+        let mut m = Matrix3::zeros();
         for (c, s) in &cals {
-            let v = pick(c);
-            for r in 0..3 {
-                for k in 0..3 {
-                    m[r][k] += v[r][k] * s / total;
-                }
-            }
+            m += pick(c).map(|v| v * s / total);
         }
         m
     };
     // element by element by inverse variance, as the bias
-    let mut correction_sigma = [[0.0; 3]; 3];
-    for (r, row) in correction_sigma.iter_mut().enumerate() {
-        for (k, sigma) in row.iter_mut().enumerate() {
-            let wsum: f64 = cals
-                .iter()
-                .map(|(c, _)| c.correction_sigma[r][k].max(1e-12).powi(-2))
-                .sum();
-            *sigma = (reuse.max(1.0) / wsum).sqrt();
-        }
-    }
+    let correction_sigma = Matrix3::from_fn(|r, k| {
+        let wsum: f64 = cals
+            .iter()
+            .map(|(c, _)| c.correction_sigma[(r, k)].max(1e-12).powi(-2))
+            .sum();
+        (reuse.max(1.0) / wsum).sqrt()
+    });
     Some(CalibrationEstimate {
         bias_nt,
         bias_sigma_nt,

@@ -63,10 +63,12 @@ pub type Result<T> = std::result::Result<T, HistoryError>;
 pub struct PassInfo {
     /// Spacecraft name.
     pub spacecraft: String,
-    /// First sample time, ISO 8601 UTC.
-    pub start: String,
-    /// Last sample time, ISO 8601 UTC.
-    pub end: String,
+    /// First sample time (ISO 8601 UTC in the document).
+    #[serde(with = "crate::io::iso_time")]
+    pub start: Epoch,
+    /// Last sample time (ISO 8601 UTC in the document).
+    #[serde(with = "crate::io::iso_time")]
+    pub end: Epoch,
     /// Telemetry file as given.
     pub telemetry: String,
     /// TLE file as given.

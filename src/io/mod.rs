@@ -1,9 +1,12 @@
 //! Files calval reads and writes, and the one way it writes them: atomically.
 
 pub mod attitude_csv;
+pub mod attitude_json;
+pub mod iso_time;
 pub mod paths;
 pub mod staging;
 pub mod telemetry;
+pub mod telemetry_line;
 pub mod toml_doc;
 
 use std::io::Write;

@@ -17,7 +17,6 @@ use crate::io::telemetry::{ReadReport, Telemetry};
 use crate::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use crate::orbit::{Orbit, TleFile};
 use crate::spacecraft::Spacecraft;
-use crate::time::Epoch;
 use crate::validate::mask::{ExclusionMask, ExclusionReason};
 use crate::validate::screen::{self, Source};
 
@@ -203,7 +202,11 @@ impl PassContext {
                 .collect::<std::result::Result<Vec<_>, _>>()
                 .map_err(|(time, source)| PipelineError::Sample {
                     telemetry: telemetry.to_owned(),
-                    line: telemetry_line_of(telemetry, &sc.columns.time, time),
+                    line: crate::io::telemetry_line::line_of_time(
+                        telemetry,
+                        &sc.columns.time,
+                        time,
+                    ),
                     time: *time,
                     tle: tle.clone(),
                     tle_line,
@@ -293,33 +296,4 @@ impl PassContext {
     pub fn offsets_s(&self) -> Vec<f64> {
         self.pass_data().offsets_s()
     }
-}
-
-/// The 1-based line of the first telemetry row stamped `time` (0 when it cannot be found): read
-/// again, only to name the line of an error.
-fn telemetry_line_of(path: &Path, time_column: &str, time: &Epoch) -> u64 {
-    let Ok(mut reader) = csv::ReaderBuilder::new()
-        .flexible(true)
-        .trim(csv::Trim::All)
-        .from_path(path)
-    else {
-        return 0;
-    };
-    let Some(index) = reader
-        .headers()
-        .ok()
-        .and_then(|h| h.iter().position(|c| c == time_column))
-    else {
-        return 0;
-    };
-    reader
-        .records()
-        .map_while(std::result::Result::ok)
-        .find(|r| {
-            r.get(index)
-                .and_then(|cell| Epoch::parse_iso8601(cell).ok())
-                .is_some_and(|t| t == *time)
-        })
-        .and_then(|r| r.position().map(csv::Position::line))
-        .unwrap_or(0)
 }

@@ -8,7 +8,6 @@ use crate::calibrate::history::{CalibrationDocument, read_folder};
 use crate::damping::{DEFAULT_THRESHOLD_DEG_S, DampingFit, figure, fit, points_from_history};
 use crate::report::{Block, Section};
 use crate::spacecraft::Spacecraft;
-use crate::time::Epoch;
 
 /// The trend over the history, or why there is none.
 #[derive(Debug, Clone)]
@@ -38,7 +37,7 @@ pub fn trend(
     let first_start = docs
         .iter()
         .filter(|(_, d)| d.attitude.is_some())
-        .filter_map(|(_, d)| Epoch::parse_iso8601(&d.pass.start).ok())
+        .map(|(_, d)| d.pass.start)
         .min();
     let launch = sc.orbit.launch.or(first_start);
     let points = launch.map_or_else(Vec::new, |l| points_from_history(&docs, &sc.name, &l));

@@ -173,7 +173,7 @@ pub fn latest_before(folder: &Path, start: &Epoch) -> Option<PathBuf> {
         .filter(|p| p.extension().is_some_and(|x| x == "json"))
         .filter_map(|p| {
             let doc = CalibrationDocument::read(&p).ok()?;
-            let t = Epoch::parse_iso8601(&doc.pass.start).ok()?;
+            let t = doc.pass.start;
             (t < *start && doc.usable_as_prior()).then_some((t, p))
         })
         .collect();

@@ -556,8 +556,8 @@ pub fn calibration_document(
         magnetometer: magcal.clone(),
         pass: PassInfo {
             spacecraft: ctx.spacecraft.name.clone(),
-            start: times[0].to_iso8601_ms(),
-            end: times[times.len() - 1].to_iso8601_ms(),
+            start: times[0],
+            end: times[times.len() - 1],
             telemetry: ctx.telemetry_path.display().to_string(),
             tle: ctx.tle_path.display().to_string(),
             prior: prior.map(|p| p.display().to_string()),

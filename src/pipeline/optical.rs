@@ -11,7 +11,6 @@ use crate::calibrate::optical::{
     self, EarthAlbedo, OpticalCalibration, OpticalInputs, OpticalSample, OpticalSettings,
     PassGeometry,
 };
-use crate::frames::from_paper_components;
 use crate::validate::optical_residuals::OpticalResiduals;
 
 /// The albedo of the model Earth the photodiode fit regresses on.
@@ -23,11 +22,7 @@ pub fn calibrate(
     fit: &AttitudeFit,
 ) -> Result<(OpticalCalibration, OpticalResiduals)> {
     let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();
-    let q: Vec<UnitQuaternion<f64>> = fit
-        .history
-        .iter()
-        .map(|s| from_paper_components(s.q_orb_to_body))
-        .collect();
+    let q: Vec<UnitQuaternion<f64>> = fit.history.iter().map(|s| s.q_orb_to_body).collect();
     let settings = OpticalSettings::default();
     let step = PipelineError::Optical;
     let albedo = EarthAlbedo::uniform(MODEL_ALBEDO, settings.albedo_grid).map_err(step)?;

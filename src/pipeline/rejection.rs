@@ -11,7 +11,6 @@ use super::{PipelineError, Result};
 use crate::attitude::{
     AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, refine_fit,
 };
-use crate::frames::from_paper_components;
 use crate::validate::mask::ExclusionReason;
 use crate::validate::screen;
 
@@ -22,8 +21,8 @@ pub const REJECTION_ROUNDS: usize = 3;
 pub fn joint_calibration(fit: &AttitudeFit, start: &MagCalibration) -> MagCalibration {
     match &fit.calibration {
         Some(c) => MagCalibration {
-            matrix: Matrix3::from_fn(|r, k| c.matrix[r][k]),
-            bias_nt: nalgebra::Vector3::from(c.bias_nt),
+            matrix: c.matrix,
+            bias_nt: c.bias_nt,
             ..start.clone()
         },
         None => start.clone(),
@@ -38,10 +37,7 @@ fn residual_norms(
     cal: &MagCalibration,
 ) -> Vec<Option<f64>> {
     let (c, b) = match &fit.calibration {
-        Some(e) => (
-            Matrix3::from_fn(|r, k| e.correction[r][k]),
-            nalgebra::Vector3::from(e.bias_nt),
-        ),
+        Some(e) => (e.correction, e.bias_nt),
         None => (
             cal.correction().unwrap_or_else(Matrix3::identity),
             cal.bias_nt,
@@ -54,7 +50,7 @@ fn residual_norms(
         .enumerate()
         .map(|(k, s)| {
             let m = input.reading(k)?;
-            let predicted = from_paper_components(s.q_orb_to_body) * input.b_orb_nt[k];
+            let predicted = s.q_orb_to_body * input.b_orb_nt[k];
             Some((mag_to_body * (c * (m - b)) - predicted).norm() / sigma)
         })
         .collect()

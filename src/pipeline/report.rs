@@ -1,6 +1,7 @@
 //! The pass report: the paper's figures and more, with every estimate, verdict and provenance.
 
 use super::PassOutcome;
+use crate::frames::paper_components;
 use crate::report::{Block, Figure, Report, Section, Series, TimeAxis};
 
 pub(super) fn fmt(x: f64, decimals: usize) -> String {
@@ -312,7 +313,7 @@ fn attitude(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
         "component",
         axis,
     );
-    let continuous = continuous_sign(h.iter().map(|s| s.q_orb_to_body));
+    let continuous = continuous_sign(h.iter().map(|s| paper_components(&s.q_orb_to_body)));
     for (k, name) in ["q1", "q2", "q3", "q0"].iter().enumerate() {
         quat = quat.with(series(name, t, continuous.iter().map(|q| q[k])));
     }
@@ -333,7 +334,11 @@ fn attitude(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
         axis,
     );
     for (k, name) in ["x", "y", "z"].iter().enumerate() {
-        rates = rates.with(series(name, t, h.iter().map(|s| s.w_rel_body_deg_s[k])));
+        rates = rates.with(series(
+            name,
+            t,
+            h.iter().map(|s| s.w_rel_body_rad_s[k].to_degrees()),
+        ));
     }
     s.push(Block::Figure(rates));
     let z_field = r
@@ -350,11 +355,12 @@ fn attitude(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
         .with(series("Z to B", t, z_field)),
     ));
     let (x, st, m) = (&o.attitude.xi, &o.attitude.statistics, &o.attitude.motion);
+    let l = paper_components(&x.q_orb_to_body);
     let mut rows: Vec<Vec<String>> = (0..3)
         .map(|a| {
             vec![
                 format!("q{} at t0", a + 1),
-                fmt(x.q_vec[a], 5),
+                fmt(l[a], 5),
                 fmt(x.q_vec_sigma[a], 5),
             ]
         })
@@ -362,8 +368,8 @@ fn attitude(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
     rows.extend((0..3).map(|a| {
         vec![
             format!("w{} at t0, deg/s", a + 1),
-            fmt(x.w_rel_body_deg_s[a], 4),
-            fmt(x.w_rel_body_sigma_deg_s[a], 4),
+            fmt(x.w_rel_body_rad_s[a].to_degrees(), 4),
+            fmt(x.w_rel_body_sigma_rad_s[a].to_degrees(), 4),
         ]
     }));
     let search = &o.attitude.search;
@@ -422,8 +428,8 @@ fn attitude(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
                 .map(|(i, w)| {
                     vec![
                         (i + 1).to_string(),
-                        w.used_from.clone(),
-                        w.used_to.clone(),
+                        w.used_from.to_iso8601_ms(),
+                        w.used_to.to_iso8601_ms(),
                         w.status.words().into(),
                         w.samples.to_string(),
                         fmt(w.chi2_reduced, 3),

@@ -32,7 +32,6 @@ use crate::attitude::{
 };
 use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MODEL_ERROR_REL};
 use crate::calibrate::optical::{OpticalCalibration, SunProjection};
-use crate::frames::from_paper_components;
 use crate::validate::{screen, sensor_checks};
 
 /// Fewest samples with a lit photodiode worth a refinement (below, a handful of samples could not
@@ -187,7 +186,7 @@ fn correlation_times(input: &AttitudeInput, fit: &AttitudeFit, count: usize) -> 
     let mut series = vec![vec![]; count];
     for (k, equations) in input.sun_photodiodes.iter().enumerate() {
         let Some(h) = fit.history.get(k) else { break };
-        let s_body = from_paper_components(h.q_orb_to_body) * (input.sun_orb_unit[k] + bias);
+        let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
         for e in equations.iter().filter(|e| e.is_lit()) {
             if let Some(s) = series.get_mut(e.photodiode) {
                 s.push(e.residual(e.normal_body_unit.dot(&s_body), offsets));
@@ -215,7 +214,7 @@ fn photodiode_residuals(
         .map_or_else(Vector3::zeros, Vector3::from);
     for (k, equations) in input.sun_photodiodes.iter().enumerate() {
         let Some(h) = fit.history.get(k) else { break };
-        let s_body = from_paper_components(h.q_orb_to_body) * (input.sun_orb_unit[k] + bias);
+        let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
         for (j, e) in equations.iter().enumerate() {
             let n_dot_s = e.normal_body_unit.dot(&s_body);
             norms.push(
@@ -374,8 +373,8 @@ fn finish(
         .iter()
         .zip(&refined.history)
         .map(|(a, b)| {
-            from_paper_components(a.q_orb_to_body)
-                .angle_to(&from_paper_components(b.q_orb_to_body))
+            a.q_orb_to_body
+                .angle_to(&b.q_orb_to_body)
                 .to_degrees()
                 .powi(2)
         })

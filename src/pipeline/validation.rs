@@ -11,6 +11,7 @@ use crate::attitude::{AttitudeFit, FitStatus};
 use crate::calibrate::final_calibration::{CalibrationSource, FinalCalibration, FinalMagnetometer};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::calibrate::optical::OpticalCalibration;
+use crate::io::attitude_json::rows;
 use crate::validate::isolation::{LikelyCause, isolate};
 use crate::validate::magnetometer_residuals::{self as mag, MagResiduals};
 use crate::validate::optical_residuals::{self as optical, OpticalResiduals};
@@ -66,11 +67,11 @@ pub(super) fn final_magnetometer(
     match (&fit.calibration, fit.status) {
         (Some(c), FitStatus::Converged) => FinalMagnetometer {
             source: CalibrationSource::Joint,
-            bias_nt: c.bias_nt,
-            bias_sigma_nt: c.bias_sigma_nt,
-            correction: c.correction,
-            correction_sigma: c.correction_sigma,
-            matrix: c.matrix,
+            bias_nt: c.bias_nt.into(),
+            bias_sigma_nt: c.bias_sigma_nt.into(),
+            correction: rows(&c.correction),
+            correction_sigma: rows(&c.correction_sigma),
+            matrix: rows(&c.matrix),
         },
         _ => FinalMagnetometer::magnitude_only(magcal),
     }

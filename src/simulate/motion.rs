@@ -65,7 +65,7 @@ pub fn initial_attitude(
     first: &EnvironmentSample,
 ) -> UnitQuaternion<f64> {
     match initial {
-        InitialAttitude::Quaternion(l) => crate::frames::from_paper_components(*l),
+        InitialAttitude::Quaternion(q) => *q,
         InitialAttitude::ZFromField {
             offset_rad,
             spin_rad,

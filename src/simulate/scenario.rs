@@ -64,8 +64,8 @@ use crate::time::Epoch;
 /// The initial attitude of a scenario.
 #[derive(Debug, Clone, PartialEq)]
 pub enum InitialAttitude {
-    /// The paper's (q1, q2, q3, q0) of `q_orb_to_body`.
-    Quaternion([f64; 4]),
+    /// `q_orb_to_body` (the paper's (q1, q2, q3, q0) in the scenario file).
+    Quaternion(nalgebra::UnitQuaternion<f64>),
     /// Body Z at an angle from the local field, then turned about Z.
     ZFromField {
         /// Angle between body Z and the field, rad.
@@ -333,7 +333,9 @@ impl Scenario {
                         check.bad(l, "must be a non-zero quaternion (q1, q2, q3, q0)".into())
                     );
                 }
-                InitialAttitude::Quaternion(l.get_ref().map(|x| x / norm))
+                InitialAttitude::Quaternion(crate::frames::from_paper_components(
+                    l.get_ref().map(|x| x / norm),
+                ))
             }
             (None, Some(offset_deg)) => InitialAttitude::ZFromField {
                 offset_rad: offset_deg.to_radians(),

@@ -10,7 +10,6 @@ use super::sensor_checks::{FitSummary, MagnetometerSeries};
 use super::spread;
 use crate::attitude::AttitudeFit;
 use crate::calibrate::magnetometer::MagnetometerCalibration;
-use crate::frames::from_paper_components;
 
 /// Per-sample magnetometer residuals of the fitted attitude, for the checks and the report.
 pub struct MagResiduals {
@@ -31,10 +30,7 @@ pub fn correction(
     magcal: &MagnetometerCalibration,
 ) -> (Matrix3<f64>, Vector3<f64>) {
     match &fit.calibration {
-        Some(c) => (
-            Matrix3::from_fn(|r, k| c.correction[r][k]),
-            Vector3::from(c.bias_nt),
-        ),
+        Some(c) => (c.correction, c.bias_nt),
         None => {
             let s = Matrix3::from_fn(|r, k| magcal.matrix[r][k]);
             (
@@ -63,7 +59,7 @@ pub fn mag_residuals(
         b_pred_body_nt: vec![],
     };
     for (k, s) in fit.history.iter().enumerate() {
-        let predicted = from_paper_components(s.q_orb_to_body) * pass.env[k].b_orb_nt;
+        let predicted = s.q_orb_to_body * pass.env[k].b_orb_nt;
         let reading = pass.telemetry.mag_nt[k];
         let (cal, magnitude) = match reading {
             [Some(x), Some(y), Some(z)] => {

@@ -12,7 +12,6 @@ use super::sensor_checks::{IrSeries, PhotodiodeSeries, UvSeries};
 use super::spread::{self, PhotodiodeTerms};
 use crate::attitude::AttitudeFit;
 use crate::calibrate::optical::{OpticalCalibration, PassGeometry};
-use crate::frames::from_paper_components;
 use crate::sensors::cosine_in_cone;
 use crate::sensors::ir::CrossingKind;
 
@@ -335,9 +334,8 @@ fn limb_rate_deg_s(
         .iter()
         .zip(&fit.history)
         .map(|(e, s)| {
-            let dcm_body_to_teme = (crate::frames::dcm_of(&from_paper_components(s.q_orb_to_body))
-                * e.dcm_teme_to_orb)
-                .transpose();
+            let dcm_body_to_teme =
+                (crate::frames::dcm_of(&s.q_orb_to_body) * e.dcm_teme_to_orb).transpose();
             crate::sensors::ir::limb_offset_rad(
                 ir,
                 &(dcm_body_to_teme * ir.axis_body),
