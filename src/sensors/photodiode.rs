@@ -47,6 +47,44 @@ pub struct PhotodiodeReading {
     pub noise_counts: f64,
 }
 
+/// The response of eq. (5): dark level, I0 and the gain on the albedo model's irradiance (1 for
+/// the model itself). The one writing of eq. (5): the simulator ([`output_noiseless`]) and the
+/// validation's predictions from a calibration both evaluate it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhotodiodeResponse {
+    /// Dark level, counts.
+    pub dark_counts: f64,
+    /// Output for the full Sun at normal incidence, counts.
+    pub i0_counts: f64,
+    /// Factor on the albedo irradiance (1: the model's albedo as it is).
+    pub albedo_gain: f64,
+}
+
+impl PhotodiodeResponse {
+    /// `dark + I0 illum cos(phi) + I0 gain E_albedo`, counts, from the illuminated fraction, the
+    /// cone-limited cosine ([`super::cosine_in_cone`]) and the relative albedo irradiance.
+    pub fn counts(&self, illum_fraction: f64, cos_phi: f64, albedo_irradiance_rel: f64) -> f64 {
+        self.dark_counts
+            + self.i0_counts * illum_fraction * cos_phi
+            + self.i0_counts * self.albedo_gain * albedo_irradiance_rel
+    }
+
+    /// The inverse of [`Self::counts`]: the cone-limited cosine `cos(phi)` (the Sun's projection
+    /// on the normal) that gives `output_counts`, `(I - dark - I0 gain E_albedo) / (I0 illum)`
+    /// (infinite or NaN when `I0 illum` is 0).
+    pub fn projection(
+        &self,
+        output_counts: f64,
+        illum_fraction: f64,
+        albedo_irradiance_rel: f64,
+    ) -> f64 {
+        (output_counts
+            - self.dark_counts
+            - self.i0_counts * self.albedo_gain * albedo_irradiance_rel)
+            / (self.i0_counts * illum_fraction)
+    }
+}
+
 /// The noiseless output of eq. (5); never below the dark level for a non-negative `I0`.
 pub fn output_noiseless(pd: &Photodiode, input: &PhotodiodeInput) -> PhotodiodeReading {
     let illum = super::unit_fraction(input.illum_fraction);
@@ -60,10 +98,16 @@ pub fn output_noiseless(pd: &Photodiode, input: &PhotodiodeInput) -> PhotodiodeR
         .unwrap_or_else(Vector3::zeros);
     let cos_phi = super::cosine_in_cone(&normal, &sun, pd.half_angle_rad);
     let i0 = pd.i0_counts.max(0.0);
+    let albedo_rel = input.albedo_irradiance_rel.max(0.0);
+    let response = PhotodiodeResponse {
+        dark_counts: pd.dark_counts,
+        i0_counts: i0,
+        albedo_gain: 1.0,
+    };
     let direct_counts = i0 * illum * cos_phi;
-    let albedo_counts = i0 * input.albedo_irradiance_rel.max(0.0);
+    let albedo_counts = i0 * albedo_rel;
     PhotodiodeReading {
-        output_counts: pd.dark_counts + direct_counts + albedo_counts,
+        output_counts: response.counts(illum, cos_phi, albedo_rel),
         direct_counts,
         albedo_counts,
         noise_counts: 0.0,
@@ -126,6 +170,29 @@ mod tests {
             let r = output_noiseless(&pd(), &input);
             prop_assert!(r.direct_counts.abs() < COUNTS_TOL);
             prop_assert!((r.output_counts - 20.0 - 100.0).abs() < COUNTS_TOL);
+        }
+
+        /// The projection a calibration reads from an output is the cosine that made it.
+        #[test]
+        fn projection_inverts_the_response(dark in -50.0f64..200.0, i0 in 10.0f64..5000.0,
+                gain in 0.0f64..2.0, illum in 0.01f64..1.0, cos_phi in 0.0f64..1.0,
+                albedo in 0.0f64..0.4) {
+            let r = PhotodiodeResponse { dark_counts: dark, i0_counts: i0, albedo_gain: gain };
+            let back = r.projection(r.counts(illum, cos_phi, albedo), illum, albedo);
+            // round-off of outputs of a few thousand counts over I0 illum >= 0.1 count
+            prop_assert!((back - cos_phi).abs() < 1e-9, "{back} vs {cos_phi}");
+        }
+
+        /// The simulator's output is the response of the photodiode's own dark level and I0 with
+        /// the model's albedo (gain 1), to the last bit.
+        #[test]
+        fn simulator_output_is_the_response(theta in 0.0f64..3.1, phi in -3.1f64..3.1,
+                illum in 0.0f64..1.0, albedo in 0.0f64..0.5) {
+            let p = pd();
+            let r = output_noiseless(&p, &PhotodiodeInput { sun_body_unit: sun_at(theta, phi), illum_fraction: illum, albedo_irradiance_rel: albedo });
+            let cos_phi = crate::sensors::cosine_in_cone(&p.normal_body, &sun_at(theta, phi).normalize(), p.half_angle_rad);
+            let response = PhotodiodeResponse { dark_counts: p.dark_counts, i0_counts: p.i0_counts, albedo_gain: 1.0 };
+            prop_assert_eq!(r.output_counts.to_bits(), response.counts(illum, cos_phi, albedo).to_bits());
         }
     }
 

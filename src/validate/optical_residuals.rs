@@ -62,17 +62,18 @@ pub fn residuals(
         })
         .collect();
     for (p, (pd, c)) in sc.photodiodes.iter().zip(&cal.photodiodes).enumerate() {
-        let direct = |k: usize| {
-            g.illum[k] * cosine_in_cone(&pd.normal_body, &g.sun_body_unit[k], pd.half_angle_rad)
-        };
+        let cos_phi =
+            |k: usize| cosine_in_cone(&pd.normal_body, &g.sun_body_unit[k], pd.half_angle_rad);
+        let direct = |k: usize| g.illum[k] * cos_phi(k);
+        let (with_albedo, without_albedo) = (c.response(), c.response_no_albedo());
         r.pd_predicted.push(
             (0..g.len())
-                .map(|k| c.dark + c.i0 * (direct(k) + c.albedo_gain * g.albedo_rel[k][p]))
+                .map(|k| with_albedo.counts(g.illum[k], cos_phi(k), g.albedo_rel[k][p]))
                 .collect(),
         );
         r.pd_predicted_no_albedo.push(
             (0..g.len())
-                .map(|k| c.dark_no_albedo + c.i0_no_albedo * direct(k))
+                .map(|k| without_albedo.counts(g.illum[k], cos_phi(k), 0.0))
                 .collect(),
         );
         r.pd_terms.push(

@@ -28,6 +28,7 @@ use serde::Serialize;
 use super::geometry::PassGeometry;
 use super::lsq::{self, Constraint, FitStatus};
 use crate::sensors::cosine_in_cone;
+use crate::sensors::photodiode::PhotodiodeResponse;
 use crate::spacecraft::Photodiode;
 
 /// Fewest fitted samples with the Sun in the cone for I0 and the albedo gain to be fitted; below it
@@ -153,6 +154,26 @@ pub struct PhotodiodeCalibration {
     pub paper_i0: Option<f64>,
     /// The paper's dark level: median output in the Earth's shadow, counts (null without shadow).
     pub paper_dark: Option<f64>,
+}
+
+impl PhotodiodeCalibration {
+    /// The response of eq. (5) this calibration found (with the albedo term).
+    pub fn response(&self) -> PhotodiodeResponse {
+        PhotodiodeResponse {
+            dark_counts: self.dark,
+            i0_counts: self.i0,
+            albedo_gain: self.albedo_gain,
+        }
+    }
+
+    /// The response of the fit without the albedo term.
+    pub fn response_no_albedo(&self) -> PhotodiodeResponse {
+        PhotodiodeResponse {
+            dark_counts: self.dark_no_albedo,
+            i0_counts: self.i0_no_albedo,
+            albedo_gain: 0.0,
+        }
+    }
 }
 
 /// The paper's attitude-free normalisation: (I0, dark).

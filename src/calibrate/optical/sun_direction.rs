@@ -171,7 +171,7 @@ fn project(
         return None;
     }
     let scale = cal.i0 * illum;
-    let value = (output - cal.dark - cal.albedo_gain * cal.i0 * albedo_rel) / scale;
+    let value = cal.response().projection(output, illum, albedo_rel);
     let cos_half = pd.half_angle_rad.cos();
     Some(Projection {
         normal: pd.normal_body.normalize(),

@@ -177,7 +177,7 @@ fn project(
     }
     let scale = cal.i0 * illum;
     let albedo_share = cal.albedo_gain * albedo_rel / illum;
-    let value = (output - cal.dark) / scale - albedo_share;
+    let value = cal.response().projection(output, illum, albedo_rel);
     let cos_half_angle = pd.half_angle_rad.cos();
     let lit = value > settings.seen_fraction * cos_half_angle;
     let noise = pd.noise_counts / scale;
