@@ -22,6 +22,7 @@ pub use super::gaps::{merge, split_at_gaps};
 pub use super::settings::ArcSettings;
 
 use super::fit::fit_attitude;
+use super::result::{Windowing, WindowingKind};
 use super::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
 use crate::io::telemetry::Telemetry;
@@ -74,7 +75,11 @@ pub fn merge_separate(
         .into_iter()
         .map(|(first, input, fit)| (first, first + input.times.len(), fit))
         .collect();
-    Ok(merge(&whole, spacecraft, calibration, ranges, &why))
+    let windowing = Windowing {
+        kind: WindowingKind::SeparateArcs,
+        because: why,
+    };
+    Ok(merge(&whole, spacecraft, calibration, ranges, windowing))
 }
 
 /// The whole fit of a pass from its [`separate`] arcs: [`fit_attitude`] on each, merged.

@@ -164,7 +164,7 @@ pub(super) fn assemble_polished(
         statistics,
         search: report,
         windows: vec![],
-        windowed_because: None,
+        windowing: None,
         arcs: vec![],
         motion,
         history,

@@ -147,7 +147,10 @@ fn windowed_refinement(
     previous: &AttitudeFit,
     initial: &InitialState,
 ) -> Result<AttitudeFit> {
-    let why = previous.windowed_because.as_deref().unwrap_or("windowed");
+    let why = previous
+        .windowing
+        .as_ref()
+        .map_or("windowed", |w| w.because.as_str());
     windowed(
         request,
         &format!("{why}; refined from the previous windowed fit"),

@@ -7,6 +7,7 @@
 //! layer does not import it.
 
 use super::request::{FitRequest, InitialState};
+use super::result::{Windowing, WindowingKind};
 use super::windows::{stitch, windowed};
 use super::{AttitudeFit, AttitudeInput, FitStatus, MagCalibration, Result, WindowStart};
 use crate::spacecraft::Spacecraft;
@@ -90,7 +91,17 @@ pub(super) fn or_arcs(
             Ok((first, end, fit))
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(Some(merge(input, spacecraft, calibration, parts, &why)))
+    let windowing = Windowing {
+        kind: WindowingKind::ArcsAtGaps,
+        because: why,
+    };
+    Ok(Some(merge(
+        input,
+        spacecraft,
+        calibration,
+        parts,
+        windowing,
+    )))
 }
 
 /// One arc of a pass that one arc (or windows) through its gaps did not fit. An arc longer than a
@@ -137,8 +148,9 @@ pub fn merge(
     spacecraft: &Spacecraft,
     calibration: &MagCalibration,
     parts: Vec<(usize, usize, AttitudeFit)>,
-    why: &str,
+    windowing: Windowing,
 ) -> AttitudeFit {
+    let why = &windowing.because;
     if parts.len() == 1 {
         return parts.into_iter().next().expect("one part").2;
     }
@@ -160,7 +172,7 @@ pub fn merge(
     let rejected = fits.iter().map(|f| f.statistics.rejected).sum();
     let mut fit = stitch(input, spacecraft, calibration, &ranges, fits, reasons);
     fit.statistics.rejected = rejected;
-    fit.windowed_because = Some(why.to_owned());
+    fit.windowing = Some(windowing);
     fit.arcs = ranges;
     fit
 }
@@ -178,7 +190,11 @@ pub(super) fn refine_arcs(
         calibration,
         ..
     } = *request;
-    let why = previous.windowed_because.clone().unwrap_or_default();
+    let windowing = previous.windowing.clone().unwrap_or(Windowing {
+        kind: WindowingKind::ArcsAtGaps,
+        because: String::new(),
+    });
+    let why = windowing.because.clone();
     let parts = previous
         .arcs
         .iter()
@@ -194,7 +210,7 @@ pub(super) fn refine_arcs(
             Ok((first, end, fit))
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(merge(input, spacecraft, calibration, parts, &why))
+    Ok(merge(input, spacecraft, calibration, parts, windowing))
 }
 
 #[cfg(test)]

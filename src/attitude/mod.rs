@@ -100,7 +100,7 @@ pub use input::{AttitudeInput, MagCalibration, SunObservation};
 pub use request::InitialState;
 pub use result::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
-    WindowReport, WindowStart, Xi,
+    WindowReport, WindowStart, Windowing, WindowingKind, Xi,
 };
 pub use settings::{FitOptions, FitSettings, SearchSettings, WindowSettings};
 pub use sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};

@@ -219,6 +219,29 @@ pub enum WindowStart {
     SeparateArc,
 }
 
+/// How a pass that one arc did not fit was cut.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WindowingKind {
+    /// Overlapping windows, each started from the motion of the one before.
+    Windows,
+    /// Arcs cut at the data gaps of the pass, each fitted on its own (and windowed when longer
+    /// than a window), after one arc through the gaps did not fit.
+    ArcsAtGaps,
+    /// Arcs separated by data gaps too long to carry a motion over, each fitted on its own.
+    SeparateArcs,
+}
+
+/// Why a pass was not fitted as one arc: how it was cut, with the words that start each window's
+/// or arc's `reason`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Windowing {
+    /// How the pass was cut.
+    pub kind: WindowingKind,
+    /// Why, in words (for example "one arc over the whole pass (5400 s) does not fit within the
+    /// noise (reduced chi2 47.00 >= 2.00)").
+    pub because: String,
+}
+
 /// One window of a windowed fit (written as an entry of `attitude.windows` by
 /// [`crate::io::attitude_json::WindowDocument`]).
 #[derive(Debug, Clone, Serialize)]
@@ -306,10 +329,10 @@ pub struct AttitudeFit {
     pub search: SearchReport,
     /// Windows (empty: one arc).
     pub windows: Vec<WindowReport>,
-    /// Why the pass was windowed (the start of each window 1 reason; None for one arc), kept so a
-    /// refinement over the same windows can say it again.
+    /// How and why the pass was not fitted as one arc (None for one arc), kept so that a
+    /// refinement cuts it the same way and says why again.
     #[serde(skip)]
-    pub windowed_because: Option<String>,
+    pub windowing: Option<Windowing>,
     /// The sample ranges `first..end` of the arcs the pass was cut into at its data gaps and fitted
     /// separately (empty: not cut), so that a refinement refines each arc again.
     #[serde(skip)]

@@ -27,6 +27,7 @@ use super::arc::Context;
 use super::continuation::fit_one_arc_from;
 use super::problem::hamilton_of;
 use super::request::{FitRequest, InitialState};
+use super::result::{Windowing, WindowingKind};
 use super::search::global_fit;
 use super::sun_photodiodes::PhotodiodeResiduals;
 use super::{
@@ -144,7 +145,10 @@ pub(super) fn windowed(
         fits.push(fit);
     }
     let mut fit = stitch(input, spacecraft, calibration, &windows, fits, reasons);
-    fit.windowed_because = Some(because);
+    fit.windowing = Some(Windowing {
+        kind: WindowingKind::Windows,
+        because,
+    });
     Ok(fit)
 }
 
@@ -340,7 +344,7 @@ pub(super) fn stitch(
         statistics,
         search: first.search,
         windows: reports,
-        windowed_because: None,
+        windowing: None,
         arcs: vec![],
         motion,
         history,
