@@ -101,16 +101,7 @@ pub(super) fn assemble_polished(
     let (sens, rate_gradient) = (sensitivities.attitude, sensitivities.rate);
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
-    let sigma_deg: Vec<f64> = sens
-        .iter()
-        .map(|g| {
-            (g * &cov_dyn * g.transpose())
-                .trace()
-                .max(0.0)
-                .sqrt()
-                .to_degrees()
-        })
-        .collect();
+    let sigma_deg = attitude_sigmas_deg(&sens, &cov_dyn);
     let traj = pb.motion(theta)?;
     let history: Vec<AttitudeSample> = (0..n)
         .map(|k| AttitudeSample {
@@ -145,12 +136,8 @@ pub(super) fn assemble_polished(
     };
     let status = if condition > ctx.settings.max_condition || !cov[(0, 0)].is_finite() {
         FitStatus::Unobservable
-    } else if ambiguous {
-        FitStatus::Ambiguous
-    } else if converged && chi2 < ctx.settings.chi2_converged {
-        FitStatus::Converged
     } else {
-        FitStatus::NotConverged
+        status_of(ctx, ambiguous, converged, chi2)
     };
     let xi = xi_of(ctx, &pb, theta, &cov, layout);
     let calibration = layout.calib.then(|| calibration_of(&pb, theta, &cov));
@@ -169,6 +156,31 @@ pub(super) fn assemble_polished(
         motion,
         history,
     })
+}
+
+/// The 1-sigma attitude uncertainty of each sample, deg: the root of the trace of `G P G^T`, `G`
+/// the sample's attitude sensitivity to the dynamic unknowns and `P` their covariance.
+fn attitude_sigmas_deg(sens: &[DMatrix<f64>], cov_dyn: &DMatrix<f64>) -> Vec<f64> {
+    sens.iter()
+        .map(|g| {
+            (g * cov_dyn * g.transpose())
+                .trace()
+                .max(0.0)
+                .sqrt()
+                .to_degrees()
+        })
+        .collect()
+}
+
+/// The status of an observable fit: ambiguous, converged within the noise, or not converged.
+fn status_of(ctx: &Context<'_>, ambiguous: bool, converged: bool, chi2: f64) -> FitStatus {
+    if ambiguous {
+        FitStatus::Ambiguous
+    } else if converged && chi2 < ctx.settings.chi2_converged {
+        FitStatus::Converged
+    } else {
+        FitStatus::NotConverged
+    }
 }
 
 fn xi_of(

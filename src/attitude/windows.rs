@@ -31,8 +31,8 @@ use super::result::{Windowing, WindowingKind};
 use super::search::global_fit;
 use super::sun_photodiodes::PhotodiodeResiduals;
 use super::{
-    AttitudeFit, AttitudeInput, CalibrationEstimate, FitStatistics, FitStatus, MagCalibration,
-    Result, WindowReport, WindowStart,
+    AttitudeFit, AttitudeInput, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus,
+    MagCalibration, Result, WindowReport, WindowStart,
 };
 use crate::spacecraft::Spacecraft;
 
@@ -212,65 +212,135 @@ pub(super) fn stitch(
     reasons: Vec<(WindowStart, String)>,
 ) -> AttitudeFit {
     let n = input.times.len();
-    // Core of window i: from the middle of its overlap with the previous one to the middle of the
-    // next overlap.
-    let cuts: Vec<usize> = (0..=windows.len())
+    let cuts = core_cuts(windows, n);
+    let inflation = overlap_inflation(windows, &fits);
+    let stitched = stitched_history(input, cal, windows, &cuts, &fits, inflation);
+    let statistics = stitched_statistics(&fits, &stitched, inflation);
+    let reports = window_reports(input, windows, &cuts, &fits, reasons);
+    let status = fits
+        .iter()
+        .map(|f| f.status)
+        .max_by_key(|s| rank(*s))
+        .unwrap_or(FitStatus::NotConverged);
+    let history = stitched.history;
+    let mut motion = super::analysis::analyse(input, &history, &spacecraft.inertia_body_kg_m2);
+    // The mean rate over the pass is the core-weighted mean of the windows' means; its sigma
+    // combines the windows' (independent) sigmas with the same weights.
+    motion.rate_norm_sigma_deg_s = fits
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let share = (cuts[i + 1] - cuts[i]) as f64 / n as f64;
+            f.motion.rate_norm_sigma_deg_s.map(|s| (share * s).powi(2))
+        })
+        .sum::<Option<f64>>()
+        .map(f64::sqrt);
+    let used: usize = fits.iter().map(|f| f.statistics.samples).sum();
+    let reuse = used as f64 / stitched.mag_deg.len().max(1) as f64;
+    let calibration = combined_calibration(&fits, reuse);
+    let first = fits.into_iter().next().expect("at least one window");
+    AttitudeFit {
+        status,
+        xi: first.xi,
+        calibration,
+        statistics,
+        search: first.search,
+        windows: reports,
+        windowing: None,
+        arcs: vec![],
+        motion,
+        history,
+    }
+}
+
+/// The first sample of each window's core, then `n`: the core of window i runs from the middle of
+/// its overlap with the previous window to the middle of its overlap with the next.
+fn core_cuts(windows: &[(usize, usize)], n: usize) -> Vec<usize> {
+    (0..=windows.len())
         .map(|i| match i {
             0 => 0,
             i if i == windows.len() => n,
             i => (windows[i].0 + windows[i - 1].1).div_ceil(2),
         })
-        .collect();
-    let inflation = overlap_inflation(windows, &fits);
-    let mut history = Vec::with_capacity(n);
-    let (mut mag_deg, mut sun_deg) = (vec![], vec![]);
-    let mut photodiodes = PhotodiodeResiduals::default();
+        .collect()
+}
+
+/// The history stitched from the windows' cores (sigmas multiplied by `inflation`) with the
+/// residuals of the samples there.
+struct Stitched {
+    history: Vec<AttitudeSample>,
+    /// Field direction residuals, deg.
+    mag_deg: Vec<f64>,
+    /// Sun direction residuals, deg.
+    sun_deg: Vec<f64>,
+    photodiodes: PhotodiodeResiduals,
+}
+
+fn stitched_history(
+    input: &AttitudeInput,
+    cal: &MagCalibration,
+    windows: &[(usize, usize)],
+    cuts: &[usize],
+    fits: &[AttitudeFit],
+    inflation: f64,
+) -> Stitched {
+    let n = input.times.len();
+    let mut out = Stitched {
+        history: Vec::with_capacity(n),
+        mag_deg: vec![],
+        sun_deg: vec![],
+        photodiodes: PhotodiodeResiduals::default(),
+    };
     for (i, fit) in fits.iter().enumerate() {
         let first = windows[i].0;
         let (c, bias) = window_calibration(fit, cal);
         let d_t = cal.dcm_body_to_mag.transpose();
-        let sun_bias = fit
-            .xi
-            .sun_bias_orb
-            .map_or_else(Vector3::zeros, Vector3::from);
+        let sun_bias = fit.xi.sun_bias_orb.unwrap_or_else(Vector3::zeros);
         for k in cuts[i]..cuts[i + 1] {
             let mut h = fit.history[k - first].clone();
             h.sigma_deg *= inflation;
             let a = h.q_orb_to_body;
             if let Some(m) = input.reading(k) {
-                mag_deg.push(
+                out.mag_deg.push(
                     (d_t * c * (m - bias))
                         .angle(&(a * input.b_orb_nt[k]))
                         .to_degrees(),
                 );
             }
             if let Some(Some(s)) = input.sun_body.get(k) {
-                sun_deg.push(
+                out.sun_deg.push(
                     s.sun_body_unit
                         .angle(&(a * input.sun_orb_unit[k]))
                         .to_degrees(),
                 );
             }
-            photodiodes.add(
+            out.photodiodes.add(
                 input.photodiode_equations(k),
                 &(a * (input.sun_orb_unit[k] + sun_bias)),
                 fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]),
             );
-            history.push(h);
+            out.history.push(h);
         }
     }
+    out
+}
+
+/// The statistics of the stitched fit: counts and residuals over the cores, the reduced chi-square
+/// of the windows weighted by their degrees of freedom.
+fn stitched_statistics(fits: &[AttitudeFit], s: &Stitched, inflation: f64) -> FitStatistics {
     let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
-    let mut sorted = mag_deg.clone();
+    let mut sorted = s.mag_deg.clone();
     sorted.sort_by(f64::total_cmp);
     let dof = |f: &AttitudeFit| {
         (3 * (f.statistics.samples + f.statistics.sun_samples)
             + f.statistics.sun_photodiode_equations) as f64
     };
     let dof_sum: f64 = fits.iter().map(dof).sum();
-    let sigmas: Vec<f64> = history.iter().map(|h| h.sigma_deg).collect();
-    let statistics = FitStatistics {
-        samples: mag_deg.len(),
-        sun_samples: sun_deg.len(),
+    let sigmas: Vec<f64> = s.history.iter().map(|h| h.sigma_deg).collect();
+    let photodiodes = &s.photodiodes;
+    FitStatistics {
+        samples: s.mag_deg.len(),
+        sun_samples: s.sun_deg.len(),
         sun_photodiode_equations: photodiodes.equations,
         sun_photodiode_bounds_violated: photodiodes.bounds_violated,
         downweighted: fits.iter().map(|f| f.statistics.downweighted).sum(),
@@ -279,13 +349,13 @@ pub(super) fn stitch(
             .map(|f| f.statistics.chi2_reduced * dof(f))
             .sum::<f64>()
             / dof_sum.max(1.0),
-        residual_rms_deg: rms(&mag_deg),
+        residual_rms_deg: rms(&s.mag_deg),
         residual_q50_deg: percentile(&sorted, 0.5),
         residual_q99_deg: percentile(&sorted, 0.99),
         residual_max_deg: percentile(&sorted, 1.0),
-        sun_residual_rms_deg: (!sun_deg.is_empty() || photodiodes.equations > 0).then(|| {
-            ((sun_deg.iter().map(|x| x * x).sum::<f64>() + photodiodes.sum_sq_deg2)
-                / (sun_deg.len() + photodiodes.equations) as f64)
+        sun_residual_rms_deg: (!s.sun_deg.is_empty() || photodiodes.equations > 0).then(|| {
+            ((s.sun_deg.iter().map(|x| x * x).sum::<f64>() + photodiodes.sum_sq_deg2)
+                / (s.sun_deg.len() + photodiodes.equations) as f64)
                 .sqrt()
         }),
         sun_photodiode_residual_rms_sigma: photodiodes.rms_sigma(),
@@ -298,9 +368,18 @@ pub(super) fn stitch(
         attitude_sigma_max_deg: sigmas.iter().copied().fold(0.0, f64::max),
         sigma_inflation: inflation,
         rejected: 0,
-    };
-    let reports: Vec<WindowReport> = fits
-        .iter()
+    }
+}
+
+/// One report per window: its span, the core it gave the history, its fit, how it started.
+fn window_reports(
+    input: &AttitudeInput,
+    windows: &[(usize, usize)],
+    cuts: &[usize],
+    fits: &[AttitudeFit],
+    reasons: Vec<(WindowStart, String)>,
+) -> Vec<WindowReport> {
+    fits.iter()
         .zip(reasons)
         .enumerate()
         .map(|(i, (f, (started_by, reason)))| WindowReport {
@@ -316,39 +395,7 @@ pub(super) fn stitch(
             started_by,
             reason,
         })
-        .collect();
-    let status = fits
-        .iter()
-        .map(|f| f.status)
-        .max_by_key(|s| rank(*s))
-        .unwrap_or(FitStatus::NotConverged);
-    let mut motion = super::analysis::analyse(input, &history, &spacecraft.inertia_body_kg_m2);
-    // The mean rate over the pass is the core-weighted mean of the windows' means; its sigma
-    // combines the windows' (independent) sigmas with the same weights.
-    motion.rate_norm_sigma_deg_s = fits
-        .iter()
-        .enumerate()
-        .map(|(i, f)| {
-            let share = (cuts[i + 1] - cuts[i]) as f64 / n as f64;
-            f.motion.rate_norm_sigma_deg_s.map(|s| (share * s).powi(2))
-        })
-        .sum::<Option<f64>>()
-        .map(f64::sqrt);
-    let used: usize = fits.iter().map(|f| f.statistics.samples).sum();
-    let calibration = combined_calibration(&fits, used as f64 / mag_deg.len().max(1) as f64);
-    let first = fits.into_iter().next().expect("at least one window");
-    AttitudeFit {
-        status,
-        xi: first.xi,
-        calibration,
-        statistics,
-        search: first.search,
-        windows: reports,
-        windowing: None,
-        arcs: vec![],
-        motion,
-        history,
-    }
+        .collect()
 }
 
 /// The factor on the attitude sigmas from the overlaps: sqrt(mean d^2 / mean (s_a^2 + s_b^2)) over

@@ -101,26 +101,37 @@ pub fn residuals(
         );
     }
     if let (Some(uv), Some(u)) = (&sc.uv, &cal.uv) {
-        let limit = (uv.half_angle_rad.to_degrees() - UV_EDGE_MARGIN_DEG).max(0.0);
-        r.uv_angle_deg = (0..g.len())
-            .map(|k| {
-                let predicted = uv.axis_body.angle(&g.sun_body_unit[k]).to_degrees();
-                let measured = pass.telemetry.uv[k]
-                    .and_then(|v| {
-                        crate::sensors::uv::angle_from_output(v, u.i0, u.dark)
-                            .ok()
-                            .flatten()
-                    })
-                    .map_or(f64::NAN, f64::to_degrees);
-                if g.illum[k] >= 1.0 && predicted < limit {
-                    (measured, predicted)
-                } else {
-                    (f64::NAN, f64::NAN)
-                }
-            })
-            .collect();
+        r.uv_angle_deg = uv_angles(pass, uv, u, g);
     }
     r
+}
+
+/// The measured and predicted UV Sun angles of each sample, deg (NaN where not compared: no
+/// reading, the Sun partly eclipsed, or near the edge of the cone).
+fn uv_angles(
+    pass: &PassData<'_>,
+    uv: &crate::spacecraft::UvSensor,
+    u: &crate::calibrate::optical::UvCalibration,
+    g: &PassGeometry,
+) -> Vec<(f64, f64)> {
+    let limit = (uv.half_angle_rad.to_degrees() - UV_EDGE_MARGIN_DEG).max(0.0);
+    (0..g.len())
+        .map(|k| {
+            let predicted = uv.axis_body.angle(&g.sun_body_unit[k]).to_degrees();
+            let measured = pass.telemetry.uv[k]
+                .and_then(|v| {
+                    crate::sensors::uv::angle_from_output(v, u.i0, u.dark)
+                        .ok()
+                        .flatten()
+                })
+                .map_or(f64::NAN, f64::to_degrees);
+            if g.illum[k] >= 1.0 && predicted < limit {
+                (measured, predicted)
+            } else {
+                (f64::NAN, f64::NAN)
+            }
+        })
+        .collect()
 }
 
 /// The optical residual series with their spread: every photodiode with and without the albedo
@@ -138,86 +149,106 @@ pub fn series(
         .iter()
         .map(|s| spread::attitude_axis_sigma_rad(s.sigma_deg))
         .collect();
-    let valid = |values: &mut dyn Iterator<Item = Option<f64>>| values.flatten().count();
     let t = pass.offsets_s();
     let photodiodes = sc
         .photodiodes
         .iter()
         .enumerate()
-        .map(|(p, pd)| {
-            let measured = tm.photodiode_series(p);
-            let mut out = PhotodiodeSeries {
-                name: pd.name.clone(),
-                valid_samples: valid(&mut measured.iter().copied()),
-                counts: ResidualSeries::new(),
-                counts_no_albedo: ResidualSeries::new(),
-            };
-            let c = &cal.photodiodes[p];
-            for (k, m) in measured.iter().enumerate() {
-                let (Some(m), Some(terms)) = (m, r.pd_terms[p][k]) else {
-                    continue;
-                };
-                let s = spread::photodiode_counts(&PhotodiodeTerms {
-                    noise_counts: pd.noise_counts,
-                    i0_counts: c.i0,
-                    i0_sigma_counts: c.i0_sigma,
-                    dark_sigma_counts: c.dark_sigma,
-                    attitude_rad: attitude_rad[k],
-                    ..terms
-                });
-                out.counts
-                    .push_at(t[k], m - r.pd_predicted[p][k], s.independent, s.common);
-                out.counts_no_albedo.push_at(
-                    t[k],
-                    m - r.pd_predicted_no_albedo[p][k],
-                    s.independent,
-                    s.common,
-                );
-            }
-            out
-        })
+        .map(|(p, pd)| photodiode_series(pass, p, pd, &cal.photodiodes[p], r, &t, &attitude_rad))
         .collect();
-    let uv = match (&sc.uv, &cal.uv) {
-        (Some(uv), u) => {
-            let mut angle_deg = ResidualSeries::new();
-            if let Some(u) = u {
-                for (k, (m, q)) in r.uv_angle_deg.iter().enumerate() {
-                    let s = spread::uv_angle_rad(
-                        uv.noise_counts,
-                        u.i0,
-                        u.i0_sigma,
-                        u.dark_sigma,
-                        q.to_radians(),
-                        attitude_rad[k],
-                    );
-                    angle_deg.push_at(
-                        t[k],
-                        m - q,
-                        s.independent.to_degrees(),
-                        s.common.to_degrees(),
-                    );
-                }
-            }
-            Some(UvSeries {
-                valid_samples: valid(&mut tm.uv.iter().copied()),
-                angle_deg,
-            })
-        }
-        (None, _) => None,
-    };
+    let uv = sc.uv.as_ref().map(|uv| UvSeries {
+        valid_samples: valid_samples(&tm.uv),
+        angle_deg: cal.uv.as_ref().map_or_else(ResidualSeries::new, |u| {
+            uv_angle_series(uv, u, r, &t, &attitude_rad)
+        }),
+    });
     let ir = sc.ir.as_ref().map(|ir| {
         let timing = cal
             .ir
             .as_ref()
             .map(|c| ir_timing_series(pass, fit, ir, c, &attitude_rad));
         IrSeries {
-            valid_samples: valid(&mut tm.ir.iter().copied()),
+            valid_samples: valid_samples(&tm.ir),
             offset_s: timing.as_ref().map(|t| t.offset_s.clone()),
             timing_s: timing.map(|t| t.residual_s),
             miss_rate: cal.ir.as_ref().map_or(f64::NAN, |c| miss_rate(pass, c)),
         }
     });
     (photodiodes, uv, ir)
+}
+
+/// The samples with a value.
+fn valid_samples(values: &[Option<f64>]) -> usize {
+    values.iter().flatten().count()
+}
+
+/// Photodiode `p`'s count residuals (with and without the albedo model) with their spread.
+fn photodiode_series(
+    pass: &PassData<'_>,
+    p: usize,
+    pd: &crate::spacecraft::Photodiode,
+    c: &crate::calibrate::optical::PhotodiodeCalibration,
+    r: &OpticalResiduals,
+    t: &[f64],
+    attitude_rad: &[f64],
+) -> PhotodiodeSeries {
+    let measured = pass.telemetry.photodiode_series(p);
+    let mut out = PhotodiodeSeries {
+        name: pd.name.clone(),
+        valid_samples: valid_samples(&measured),
+        counts: ResidualSeries::new(),
+        counts_no_albedo: ResidualSeries::new(),
+    };
+    for (k, m) in measured.iter().enumerate() {
+        let (Some(m), Some(terms)) = (m, r.pd_terms[p][k]) else {
+            continue;
+        };
+        let s = spread::photodiode_counts(&PhotodiodeTerms {
+            noise_counts: pd.noise_counts,
+            i0_counts: c.i0,
+            i0_sigma_counts: c.i0_sigma,
+            dark_sigma_counts: c.dark_sigma,
+            attitude_rad: attitude_rad[k],
+            ..terms
+        });
+        out.counts
+            .push_at(t[k], m - r.pd_predicted[p][k], s.independent, s.common);
+        out.counts_no_albedo.push_at(
+            t[k],
+            m - r.pd_predicted_no_albedo[p][k],
+            s.independent,
+            s.common,
+        );
+    }
+    out
+}
+
+/// The UV Sun angle residuals, deg, with their spread.
+fn uv_angle_series(
+    uv: &crate::spacecraft::UvSensor,
+    u: &crate::calibrate::optical::UvCalibration,
+    r: &OpticalResiduals,
+    t: &[f64],
+    attitude_rad: &[f64],
+) -> ResidualSeries {
+    let mut angle_deg = ResidualSeries::new();
+    for (k, (m, q)) in r.uv_angle_deg.iter().enumerate() {
+        let s = spread::uv_angle_rad(
+            uv.noise_counts,
+            u.i0,
+            u.i0_sigma,
+            u.dark_sigma,
+            q.to_radians(),
+            attitude_rad[k],
+        );
+        angle_deg.push_at(
+            t[k],
+            m - q,
+            s.independent.to_degrees(),
+            s.common.to_degrees(),
+        );
+    }
+    angle_deg
 }
 
 /// The IR crossing time residuals with their spread (the attitude and limb-height errors swept at
