@@ -39,6 +39,8 @@ use super::{WriteError, write_atomic};
 use crate::spacecraft::TelemetryColumns;
 use crate::time::{Epoch, TimeError};
 
+mod read;
+
 /// Errors of reading or writing a telemetry file. Lines are 1-based (the header is line 1).
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -242,15 +244,6 @@ pub struct ReadReport {
     pub lines: Vec<u64>,
 }
 
-/// Where each wanted column is in the file.
-struct ColumnIndex {
-    time: usize,
-    mag: [usize; 3],
-    photodiodes: Vec<usize>,
-    uv: Option<usize>,
-    ir: Option<usize>,
-}
-
 impl Telemetry {
     /// Number of samples.
     pub fn len(&self) -> usize {
@@ -314,117 +307,6 @@ impl Telemetry {
             uv: rows.iter().map(|&k| self.uv[k]).collect(),
             ir: rows.iter().map(|&k| self.ir[k]).collect(),
         }
-    }
-
-    /// Reads a telemetry CSV file (see the module doc for the format).
-    pub fn read(path: &Path, columns: &TelemetryColumns) -> Result<Self> {
-        Self::read_reporting(path, columns).map(|(t, _)| t)
-    }
-
-    /// As [`Self::read`], with what the reading found beside the data (rows dropped as repeats).
-    pub fn read_reporting(path: &Path, columns: &TelemetryColumns) -> Result<(Self, ReadReport)> {
-        if path.is_dir() {
-            return Err(TelemetryError::IsFolder {
-                path: path.to_owned(),
-            });
-        }
-        let file = std::fs::File::open(path).map_err(|source| TelemetryError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
-        Self::from_reader_reporting(std::io::BufReader::new(file), path, columns)
-    }
-
-    /// Reads telemetry CSV from any reader; `path` only names the source in errors.
-    pub fn from_reader<R: std::io::Read>(
-        reader: R,
-        path: &Path,
-        columns: &TelemetryColumns,
-    ) -> Result<Self> {
-        Self::from_reader_reporting(reader, path, columns).map(|(t, _)| t)
-    }
-
-    /// As [`Self::from_reader`], with the [`ReadReport`].
-    pub fn from_reader_reporting<R: std::io::Read>(
-        reader: R,
-        path: &Path,
-        columns: &TelemetryColumns,
-    ) -> Result<(Self, ReadReport)> {
-        let mut csv_reader = csv::ReaderBuilder::new()
-            .has_headers(false)
-            .flexible(true)
-            .trim(csv::Trim::All)
-            .from_reader(reader);
-        let mut records = csv_reader.records();
-        let header = match records.next() {
-            None => {
-                return Err(TelemetryError::Empty {
-                    path: path.to_owned(),
-                });
-            }
-            Some(record) => record.map_err(|e| csv_error(path, e))?,
-        };
-        let index = ColumnIndex::from_header(&header, path, columns)?;
-        let mut telemetry = Telemetry::default();
-        let mut report = ReadReport::default();
-        let mut previous_line = 1;
-        let mut previous_record: Option<csv::StringRecord> = None;
-        for record in records {
-            let record = record.map_err(|e| csv_error(path, e))?;
-            let line = record.position().map_or(0, csv::Position::line);
-            if record.len() != header.len() {
-                return Err(TelemetryError::FieldCount {
-                    path: path.to_owned(),
-                    line,
-                    expected: header.len(),
-                    found: record.len(),
-                });
-            }
-            let row = RowContext {
-                record: &record,
-                path,
-                line,
-                columns,
-            };
-            let time = row.time(index.time)?;
-            if let Some(&previous) = telemetry.times.last() {
-                if time == previous
-                    && previous_record
-                        .as_ref()
-                        .is_some_and(|p| p.iter().eq(record.iter()))
-                {
-                    report.duplicate_rows.push(DuplicateRow {
-                        line,
-                        first_line: previous_line,
-                    });
-                    continue;
-                }
-                check_order(&row, time, previous, previous_line)?;
-            }
-            telemetry.times.push(time);
-            report.lines.push(line);
-            let nt = |v: Option<f64>| v.map(|x| x * columns.mag_unit.nt_per_unit());
-            telemetry.mag_nt.push([
-                nt(row.number(index.mag[0], &columns.mag[0])?),
-                nt(row.number(index.mag[1], &columns.mag[1])?),
-                nt(row.number(index.mag[2], &columns.mag[2])?),
-            ]);
-            let pds = index
-                .photodiodes
-                .iter()
-                .zip(&columns.photodiodes)
-                .map(|(&i, name)| row.number(i, name));
-            telemetry.photodiodes.push(pds.collect::<Result<Vec<_>>>()?);
-            telemetry
-                .uv
-                .push(index.uv.map_or(Ok(None), |i| row.number(i, &columns.uv))?);
-            telemetry
-                .ir
-                .push(index.ir.map_or(Ok(None), |i| row.number(i, &columns.ir))?);
-            previous_line = line;
-            previous_record = Some(record);
-        }
-        Ok((telemetry, report))
     }
 
     /// Refuses telemetry that cannot be a pass of the spacecraft: a magnetometer column empty in
@@ -538,137 +420,12 @@ impl Telemetry {
     }
 }
 
-impl ColumnIndex {
-    fn from_header(
-        header: &csv::StringRecord,
-        path: &Path,
-        columns: &TelemetryColumns,
-    ) -> Result<Self> {
-        let find = |name: &str| -> Result<Option<usize>> {
-            let mut hits = header
-                .iter()
-                .enumerate()
-                .filter(|(_, h)| *h == name)
-                .map(|(i, _)| i);
-            match (hits.next(), hits.next()) {
-                (_, Some(_)) => Err(TelemetryError::DuplicateColumn {
-                    path: path.to_owned(),
-                    line: 1,
-                    column: name.to_owned(),
-                }),
-                (first, None) => Ok(first),
-            }
-        };
-        let require = |name: &str| -> Result<usize> {
-            find(name)?.ok_or_else(|| TelemetryError::MissingColumn {
-                path: path.to_owned(),
-                line: 1,
-                column: name.to_owned(),
-                found: header
-                    .iter()
-                    .map(|h| format!("`{h}`"))
-                    .collect::<Vec<_>>()
-                    .join(", "),
-            })
-        };
-        Ok(Self {
-            time: require(&columns.time)?,
-            mag: [
-                require(&columns.mag[0])?,
-                require(&columns.mag[1])?,
-                require(&columns.mag[2])?,
-            ],
-            photodiodes: columns
-                .photodiodes
-                .iter()
-                .map(|n| require(n))
-                .collect::<Result<_>>()?,
-            uv: find(&columns.uv)?,
-            ir: find(&columns.ir)?,
-        })
-    }
-}
-
 /// Fewest complete, non-zero magnetometer readings on which the unit is judged.
 const MIN_UNIT_READINGS: usize = 10;
 
 /// Decimals of a magnetometer cell in a unit of `nt_per_unit` nT: 0.1 nT or finer.
 fn mag_decimals(nt_per_unit: f64) -> usize {
     (1.0 + nt_per_unit.log10()).ceil().clamp(1.0, 9.0) as usize
-}
-
-/// One data row being parsed, for error reporting.
-struct RowContext<'a> {
-    record: &'a csv::StringRecord,
-    path: &'a Path,
-    line: u64,
-    columns: &'a TelemetryColumns,
-}
-
-impl RowContext<'_> {
-    fn time(&self, index: usize) -> Result<Epoch> {
-        let text = self.record.get(index).unwrap_or("");
-        Epoch::parse_iso8601(text).map_err(|source| TelemetryError::BadTime {
-            path: self.path.to_owned(),
-            line: self.line,
-            column: self.columns.time.clone(),
-            source,
-        })
-    }
-
-    fn number(&self, index: usize, column: &str) -> Result<Option<f64>> {
-        let text = self.record.get(index).unwrap_or("");
-        if text.is_empty() {
-            return Ok(None);
-        }
-        match text.parse::<f64>() {
-            Ok(v) if v.is_finite() => Ok(Some(v)),
-            _ => Err(TelemetryError::NonNumeric {
-                path: self.path.to_owned(),
-                line: self.line,
-                column: column.to_owned(),
-                text: text.to_owned(),
-            }),
-        }
-    }
-}
-
-fn check_order(
-    row: &RowContext<'_>,
-    time: Epoch,
-    previous: Epoch,
-    previous_line: u64,
-) -> Result<()> {
-    let (path, line, column) = (row.path.to_owned(), row.line, row.columns.time.clone());
-    if time == previous {
-        Err(TelemetryError::DuplicateTime {
-            path,
-            line,
-            column,
-            time,
-            previous_line,
-        })
-    } else if time < previous {
-        Err(TelemetryError::TimeBackwards {
-            path,
-            line,
-            column,
-            time,
-            previous,
-            previous_line,
-        })
-    } else {
-        Ok(())
-    }
-}
-
-fn csv_error(path: &Path, source: csv::Error) -> TelemetryError {
-    let line = source.position().map_or(0, csv::Position::line);
-    TelemetryError::Csv {
-        path: path.to_owned(),
-        line,
-        source,
-    }
 }
 
 fn push_cell(out: &mut String, value: Option<f64>, decimals: usize) {

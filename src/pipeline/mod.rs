@@ -33,6 +33,7 @@
 mod attitude_fit;
 mod context;
 mod damping;
+mod error;
 mod magnetometer;
 mod no_magnetometer;
 mod optical;
@@ -44,16 +45,17 @@ mod report_residuals;
 mod sun_term;
 pub mod timing;
 mod validation;
+mod write;
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use thiserror::Error;
 
 pub use crate::validate::magnetometer_residuals::MagResiduals;
 pub use crate::validate::optical_residuals::OpticalResiduals;
 pub use context::{InputFile, LoadOptions, PassContext, column_names, read_tle};
 pub use damping::DampingTrend;
+pub use error::{PipelineError, Result};
 pub use magnetometer::{
     PriorChoice, calibrate_pass, calibrate_with_prior, latest_before, read_prior,
 };
@@ -62,160 +64,15 @@ pub use timing::{Stage, StageTimes};
 pub use validation::Validation;
 
 use crate::attitude::AttitudeFit;
-use crate::attitude::output::{self as attitude_output, AemHeader};
+use crate::attitude::output::AemHeader;
 use crate::calibrate::final_calibration::FinalCalibration;
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
+use crate::calibrate::optical::OpticalCalibration;
 use crate::io::paths::{InputPath, OutputPath};
-use crate::io::staging::Staging;
 use crate::validate::Verdict;
 use crate::validate::quality::{self, DataQuality};
-
-/// Errors of a pass: bad input, or a step that could not run.
-#[derive(Debug, Error)]
-#[non_exhaustive]
-pub enum PipelineError {
-    /// A file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
-    },
-    /// An input is unusable as a whole.
-    #[error("{}: {reason}", path.display())]
-    Input {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong.
-        reason: String,
-    },
-    /// The spacecraft file.
-    #[error(transparent)]
-    Spacecraft(#[from] crate::spacecraft::SpacecraftError),
-    /// The telemetry file.
-    #[error(transparent)]
-    Telemetry(#[from] crate::io::telemetry::TelemetryError),
-    /// The TLE file or the orbit.
-    #[error(transparent)]
-    Orbit(#[from] crate::orbit::OrbitError),
-    /// The field model.
-    #[error(transparent)]
-    Geomag(#[from] crate::geomag::GeomagError),
-    /// The environment.
-    #[error(transparent)]
-    Environment(#[from] crate::environment::EnvironmentError),
-    /// No TLE file was given and the spacecraft file names none.
-    #[error(
-        "{}: no TLE file: the spacecraft file has no `[orbit] tle` key and none was given (--tle)",
-        spacecraft.display()
-    )]
-    NoTle {
-        /// The spacecraft file.
-        spacecraft: PathBuf,
-    },
-    /// The TLE file named by the spacecraft file's `[orbit] tle` is unusable.
-    #[error("{}:{line}: key `orbit.tle`: {source}", spacecraft.display())]
-    SpacecraftTle {
-        /// The spacecraft file.
-        spacecraft: PathBuf,
-        /// 1-based line of the key.
-        line: usize,
-        /// What is wrong with the TLE file (it names the file).
-        source: crate::orbit::OrbitError,
-    },
-    /// The paths of the command (checked before any work).
-    #[error(transparent)]
-    Paths(#[from] crate::io::paths::PathError),
-    /// SGP4 cannot start from the chosen element set.
-    #[error("{}: {source}", path.display())]
-    TleSet {
-        /// The TLE file.
-        path: PathBuf,
-        /// What SGP4 said (it names the set's line).
-        source: crate::orbit::OrbitError,
-    },
-    /// The orbit, field or Sun cannot be sampled at a telemetry time.
-    #[error(
-        "{}:{line}: time {time}: {source} (orbit from the element set at {}:{tle_line})",
-        telemetry.display(),
-        tle.display()
-    )]
-    Sample {
-        /// The telemetry file.
-        telemetry: PathBuf,
-        /// 1-based line of the row (0 when unknown).
-        line: u64,
-        /// The row's time.
-        time: crate::time::Epoch,
-        /// The TLE file.
-        tle: PathBuf,
-        /// Line 1 of the element set.
-        tle_line: usize,
-        /// What failed (boxed: it is large and rare).
-        source: Box<crate::environment::EnvironmentError>,
-    },
-    /// The attitude fit failed (a stage of it, `step`).
-    #[error("{step}: {}: {source}", telemetry.display())]
-    Attitude {
-        /// The stage: the fit, its k-sigma rejection, the Sun term.
-        step: &'static str,
-        /// The telemetry file.
-        telemetry: PathBuf,
-        /// What the fit said.
-        source: crate::attitude::AttitudeError,
-    },
-    /// The magnetometer calibration failed.
-    #[error("magnetometer calibration: {}: {source}", telemetry.display())]
-    Magnetometer {
-        /// The telemetry file.
-        telemetry: PathBuf,
-        /// What the calibration said.
-        source: crate::calibrate::magnetometer::MagCalError,
-    },
-    /// The optical calibration failed.
-    #[error("optical calibration: {0}")]
-    Optical(#[from] crate::calibrate::optical::OpticalError),
-    /// A calibration document given or found as the prior is unreadable.
-    #[error("prior: {0}")]
-    PriorDocument(#[source] crate::calibrate::history::HistoryError),
-    /// A calibration document is readable but unusable as a prior.
-    #[error("prior: {}: {source}", path.display())]
-    Prior {
-        /// The document.
-        path: PathBuf,
-        /// Why it cannot serve.
-        source: crate::calibrate::magnetometer::MagCalError,
-    },
-    /// The calibration history could not be written.
-    #[error("history: {0}")]
-    History(#[source] crate::calibrate::history::HistoryError),
-    /// The report could not be built.
-    #[error("report: {0}")]
-    Report(#[from] crate::report::ReportError),
-    /// An output could not be written.
-    #[error(transparent)]
-    Write(#[from] crate::io::WriteError),
-    /// The telemetry cannot be screened sample by sample (a column out of range as a whole).
-    #[error(transparent)]
-    Screen(#[from] crate::validate::screen::ScreenError),
-    /// The magnetometer has too few valid samples: the pass is judged (`result.json` and
-    /// `report.html` written, the magnetometer `insufficient_data`, nothing else judged), but it has
-    /// no calibration and no attitude. `calibrate` exits 1.
-    #[error("{}: {reason} (result.json and report.html in {})", telemetry.display(), out_dir.display())]
-    NoMagnetometer {
-        /// The telemetry file.
-        telemetry: PathBuf,
-        /// What the screening found.
-        reason: String,
-        /// Where the verdicts went.
-        out_dir: PathBuf,
-    },
-}
-
-/// Result alias of this module.
-pub type Result<T> = std::result::Result<T, PipelineError>;
+use write::result_document;
 
 /// What to run on.
 #[derive(Debug, Clone)]
@@ -354,18 +211,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .history_dir
         .clone()
         .unwrap_or_else(|| default_history_dir(&inputs.spacecraft));
-    let options = LoadOptions {
-        extra_inputs: inputs
-            .prior
-            .iter()
-            .map(|p| InputPath::new("--prior", p))
-            .collect(),
-        outputs: vec![
-            OutputPath::folder("--out", &inputs.out_dir, &OUTPUT_FILES),
-            OutputPath::folder("--history-dir", &history_dir, &[]),
-        ],
-        max_tle_age_days: inputs.max_tle_age_days,
-    };
+    let options = load_options(inputs, &history_dir);
     let mut ctx = PassContext::load_with(
         &inputs.spacecraft,
         &inputs.telemetry,
@@ -385,15 +231,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         .clone()
         .or_else(|| latest_before(&history_dir, &start));
     clock.start(Stage::MagnetometerCalibration);
-    let candidate = candidate
-        .map(|path| read_prior(&path).map(|prior| (path, prior)))
-        .transpose()?;
-    let (mut magcal, prior_choice) = calibrate_with_prior(&mut ctx, candidate)?;
-    if let Some((path, reason)) = &prior_choice.rejected {
-        quality
-            .warnings
-            .push(format!("prior {} not used: {reason}", path.display()));
-    }
+    let (mut magcal, prior_choice) = calibrate_with_candidate(&mut ctx, candidate, &mut quality)?;
     let (prior_path, prior) = (prior_choice.path.clone(), prior_choice.prior.clone());
     clock.start(Stage::AttitudeFit);
     let excluded_before_fit = ctx.mask.count();
@@ -404,24 +242,10 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     }
     clock.start(Stage::Optical);
-    let (mut optical, mut optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
+    let (optical, optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
     clock.start(Stage::SunTerm);
-    // Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
-    // on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
-    // every sample, which the fit cannot average out (issue 12). The first round gives the attitude
-    // the photodiodes are calibrated against again; the second, again from the magnetometer-only
-    // minimum, is the Sun term the pass keeps. A second round that does not converge keeps the
-    // first's fit.
-    let (mut refined, mut sun_term) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
-    if let Some(fit) = &refined {
-        (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
-        let (again, report) = attitude_fit::refine_with_sun(&ctx, &pass_fit, &optical)?;
-        if let Some(fit) = &again {
-            (optical, optical_residuals) = optical::calibrate(&ctx, fit)?;
-            (refined, sun_term) = (again, report);
-        }
-    }
-    let attitude = refined.unwrap_or(pass_fit.fit);
+    let (attitude, sun_term, optical, optical_residuals) =
+        refine_with_sun_twice(&ctx, pass_fit, optical, optical_residuals)?;
     clock.start(Stage::Validation);
     let mag_residuals = crate::validate::magnetometer_residuals::mag_residuals(
         &ctx.pass_data(),
@@ -438,19 +262,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     );
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
-    doc.calibration = Some(calibration.clone());
-    doc.attitude = Some(PassAttitude {
-        status: attitude.status.name().to_owned(),
-        rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
-        rate_norm_sigma_deg_s: attitude.motion.rate_norm_sigma_deg_s,
-    });
-    doc.magnetometer_validated = Some(
-        validation
-            .checks
-            .iter()
-            .filter(|c| c.sensor == "magnetometer")
-            .all(|c| c.verdict == Verdict::Pass),
-    );
+    complete_history_document(&mut doc, &calibration, &attitude, &validation);
     clock.start(Stage::Damping);
     let history_file = history::next_name(&history_dir, &start);
     let damping = damping::trend(&ctx.spacecraft, &history_dir, Some((&history_file, &doc)));
@@ -473,57 +285,104 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         prior_rejected: prior_choice.rejected,
         timings: StageTimes::default(),
     };
-    write_pass(&mut outcome, inputs, &doc, &mut clock)?;
+    write::write_pass(&mut outcome, inputs, &doc, &mut clock)?;
     clock.stop();
     outcome.timings = clock.times();
     Ok(outcome)
 }
 
-/// Writes the outputs of a pass, all or nothing: every file is written into a staging folder, then
-/// moved into the output folder; the history document comes last, and when it cannot be written
-/// the move is undone, so a failed run leaves no new file in the output folder or the history.
-///
-/// The stage times in `result.json` (and the report's) are those up to the drawing of the report,
-/// which is the last stage timed in them: writing comes after.
-fn write_pass(
-    o: &mut PassOutcome,
-    inputs: &PipelineInputs,
-    doc: &CalibrationDocument,
-    clock: &mut timing::Clock<'_>,
-) -> Result<()> {
-    clock.start(Stage::Report);
-    // The report shows the times up to its own start; result.json, its own too.
-    o.timings = clock.times();
-    let html = report::build(o).to_html().map_err(PipelineError::Report)?;
-    clock.stop();
-    o.timings = clock.times();
-    clock.start(Stage::Write);
-    let json = result_json(o, inputs);
-    let start = o.ctx.telemetry.times[0].to_iso8601_ms();
-    let aem = attitude_output::aem(
-        &o.attitude,
-        &aem_header(&o.ctx.spacecraft),
-        start.trim_end_matches('Z'),
-    );
-    let csv = attitude_output::attitude_csv(&o.attitude);
-    let attitude_json = attitude_output::result_json(&o.attitude);
-    let files: [(&str, &[u8]); 5] = [
-        ("result.json", json.as_bytes()),
-        ("attitude.csv", csv.as_bytes()),
-        ("attitude.json", attitude_json.as_bytes()),
-        ("attitude.aem", aem.as_bytes()),
-        ("report.html", html.as_bytes()),
-    ];
-    let mut staging = Staging::new();
-    for (name, bytes) in files {
-        staging.stage(&inputs.out_dir.join(name), bytes)?;
+/// What the loading of a pass checks besides its inputs: the prior (`--prior`) as an extra input,
+/// the output and history folders as outputs, and the oldest element set accepted.
+fn load_options(inputs: &PipelineInputs, history_dir: &Path) -> LoadOptions {
+    LoadOptions {
+        extra_inputs: inputs
+            .prior
+            .iter()
+            .map(|p| InputPath::new("--prior", p))
+            .collect(),
+        outputs: vec![
+            OutputPath::folder("--out", &inputs.out_dir, &OUTPUT_FILES),
+            OutputPath::folder("--history-dir", history_dir, &[]),
+        ],
+        max_tle_age_days: inputs.max_tle_age_days,
     }
-    let committed = staging.commit()?;
-    // On error `committed` is dropped, which undoes the move.
-    history::append_as(&o.history_file, doc.to_json().as_bytes())
-        .map_err(PipelineError::History)?;
-    committed.finish();
-    Ok(())
+}
+
+/// The magnetometer calibration with the candidate prior (`--prior`, else the latest earlier pass
+/// in the history), read here; a prior the pass contradicts is not used, and a data-quality
+/// warning says so.
+fn calibrate_with_candidate(
+    ctx: &mut PassContext,
+    candidate: Option<PathBuf>,
+    quality: &mut DataQuality,
+) -> Result<(MagnetometerCalibration, PriorChoice)> {
+    let candidate = candidate
+        .map(|path| read_prior(&path).map(|prior| (path, prior)))
+        .transpose()?;
+    let (magcal, prior_choice) = calibrate_with_prior(ctx, candidate)?;
+    if let Some((path, reason)) = &prior_choice.rejected {
+        quality
+            .warnings
+            .push(format!("prior {} not used: {reason}", path.display()));
+    }
+    Ok((magcal, prior_choice))
+}
+
+/// The attitude with the Sun term, and the optical calibration against it: the magnetometer-only
+/// `pass_fit` and the `optical` calibration against it in, the attitude the pass keeps, the Sun
+/// term's report and the optical calibration and residuals out.
+///
+/// Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
+/// on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
+/// every sample, which the fit cannot average out (issue 12). The first round gives the attitude
+/// the photodiodes are calibrated against again; the second, again from the magnetometer-only
+/// minimum, is the Sun term the pass keeps. A second round that does not converge keeps the
+/// first's fit.
+fn refine_with_sun_twice(
+    ctx: &PassContext,
+    pass_fit: attitude_fit::PassFit,
+    mut optical: OpticalCalibration,
+    mut optical_residuals: OpticalResiduals,
+) -> Result<(
+    AttitudeFit,
+    SunTermReport,
+    OpticalCalibration,
+    OpticalResiduals,
+)> {
+    let (mut refined, mut sun_term) = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical)?;
+    if let Some(fit) = &refined {
+        (optical, optical_residuals) = optical::calibrate(ctx, fit)?;
+        let (again, report) = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical)?;
+        if let Some(fit) = &again {
+            (optical, optical_residuals) = optical::calibrate(ctx, fit)?;
+            (refined, sun_term) = (again, report);
+        }
+    }
+    let attitude = refined.unwrap_or(pass_fit.fit);
+    Ok((attitude, sun_term, optical, optical_residuals))
+}
+
+/// Completes the history document of a pass that ran through: its final calibration, the
+/// attitude's status and mean rate (deg/s), and whether every magnetometer check passed.
+fn complete_history_document(
+    doc: &mut CalibrationDocument,
+    calibration: &FinalCalibration,
+    attitude: &AttitudeFit,
+    validation: &Validation,
+) {
+    doc.calibration = Some(calibration.clone());
+    doc.attitude = Some(PassAttitude {
+        status: attitude.status.name().to_owned(),
+        rate_norm_mean_deg_s: attitude.motion.rate_norm_mean_deg_s,
+        rate_norm_sigma_deg_s: attitude.motion.rate_norm_sigma_deg_s,
+    });
+    doc.magnetometer_validated = Some(
+        validation
+            .checks
+            .iter()
+            .filter(|c| c.sensor == "magnetometer")
+            .all(|c| c.verdict == Verdict::Pass),
+    );
 }
 
 /// The AEM identification of a spacecraft: its file's `object_name` (else `name`) and `object_id`
@@ -577,73 +436,4 @@ pub fn append_to_history(
 ) -> Result<PathBuf> {
     history::append(folder, &ctx.telemetry.times[0], doc.to_json().as_bytes())
         .map_err(PipelineError::History)
-}
-
-/// Where the prior came from (`settings.prior_source` in `result.json`): `--prior`, `history` (the
-/// latest earlier pass in the history folder) or `none`.
-fn prior_source(used: bool, given: bool) -> &'static str {
-    match (used, given) {
-        (true, true) => "--prior",
-        (true, false) => "history",
-        (false, _) => "none",
-    }
-}
-
-/// `result.json` of a pass: the keys every pass has (`calval_version`, `pass`, `inputs`, `tle`)
-/// and the object `rest`, pretty, with a final newline.
-fn result_document(ctx: &PassContext, rest: serde_json::Value) -> String {
-    let mut value = serde_json::json!({
-        "calval_version": env!("CARGO_PKG_VERSION"),
-        "pass": PassInfoOut::of(ctx),
-        "inputs": ctx.inputs,
-        "tle": {
-            "line": ctx.tle_line,
-            "epoch": ctx.orbit.epoch().to_iso8601_ms(),
-            "age_days": ctx.tle_age_days(),
-            "warning": ctx.tle_warning,
-        },
-    });
-    if let (Some(all), serde_json::Value::Object(more)) = (value.as_object_mut(), rest) {
-        all.extend(more);
-    }
-    let mut s = serde_json::to_string_pretty(&value).unwrap_or_default();
-    s.push('\n');
-    s
-}
-
-fn result_json(o: &PassOutcome, inputs: &PipelineInputs) -> String {
-    let rest = serde_json::json!({
-        "settings": {
-            "prior": o.prior.as_ref().map(|p| p.display().to_string()),
-            "prior_source": prior_source(o.prior.is_some(), inputs.prior.is_some()),
-            "prior_rejected": o.prior_rejected.as_ref().map(|(path, reason)| serde_json::json!({
-                "file": path.display().to_string(),
-                "reason": reason,
-            })),
-            "history_dir": o.history_dir.display().to_string(),
-            "joint_calibration": true,
-            "fit_dipole_scale": inputs.fit.dipole_scale,
-            "fit_time_offset": inputs.fit.time_offset,
-            "fit_inertia_ratios": inputs.fit.inertia_ratios,
-            "windows": !inputs.fit.no_windows,
-            "out_dir": inputs.out_dir.display().to_string(),
-            "false_alarm_probability": o.validation.false_alarm_probability,
-        },
-        "data_quality": o.quality,
-        "calibration": o.calibration,
-        "magnetometer": o.magnetometer,
-        "attitude": o.attitude,
-        "attitude_sun_term": o.sun_term,
-        "photodiodes": o.optical.photodiodes,
-        "uv": o.optical.uv,
-        "ir": o.optical.ir,
-        "sun_direction": { "observations": o.optical.sun_direction.observations.len() },
-        "validation": o.validation,
-        "history_file": o.history_file.display().to_string(),
-        "timings": {
-            "total_s": o.timings.total_s(),
-            "stages": o.timings.stages,
-        },
-    });
-    result_document(&o.ctx, rest)
 }
