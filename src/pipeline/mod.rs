@@ -247,19 +247,8 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     let (attitude, sun_term, optical, optical_residuals) =
         refine_with_sun_twice(&ctx, pass_fit, optical, optical_residuals)?;
     clock.start(Stage::Validation);
-    let mag_residuals = crate::validate::magnetometer_residuals::mag_residuals(
-        &ctx.pass_data(),
-        &attitude,
-        &magcal,
-    );
-    let (validation, calibration, series) = validation::validate_pass(
-        &ctx,
-        &attitude,
-        &magcal,
-        &optical,
-        &optical_residuals,
-        &mag_residuals,
-    );
+    let (mag_residuals, validation, calibration, series) =
+        validate(&ctx, &attitude, &magcal, &optical, &optical_residuals);
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     complete_history_document(&mut doc, &calibration, &attitude, &validation);
@@ -360,6 +349,33 @@ fn refine_with_sun_twice(
     }
     let attitude = refined.unwrap_or(pass_fit.fit);
     Ok((attitude, sun_term, optical, optical_residuals))
+}
+
+/// The magnetometer residuals of the fitted attitude, then the pass's validation: its verdicts,
+/// the final calibration and the residual series judged.
+fn validate(
+    ctx: &PassContext,
+    attitude: &AttitudeFit,
+    magcal: &MagnetometerCalibration,
+    optical: &OpticalCalibration,
+    optical_residuals: &OpticalResiduals,
+) -> (
+    MagResiduals,
+    Validation,
+    FinalCalibration,
+    crate::validate::sensor_checks::PassSeries,
+) {
+    let mag_residuals =
+        crate::validate::magnetometer_residuals::mag_residuals(&ctx.pass_data(), attitude, magcal);
+    let (validation, calibration, series) = validation::validate_pass(
+        ctx,
+        attitude,
+        magcal,
+        optical,
+        optical_residuals,
+        &mag_residuals,
+    );
+    (mag_residuals, validation, calibration, series)
 }
 
 /// Completes the history document of a pass that ran through: its final calibration, the

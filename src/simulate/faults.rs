@@ -21,6 +21,10 @@ use crate::io::telemetry::Telemetry;
 use crate::spacecraft::Spacecraft;
 use crate::time::Epoch;
 
+mod rows;
+
+use rows::RowPlan;
+
 /// Stream offset of the cell-level faults of earlier releases (empty cells, outliers).
 pub const FAULT_STREAM: u64 = 0x5EED_FA17;
 /// Stream offset of the fault events (spikes, stuck cells and sensors, bursts, rows, gap, stamps).
@@ -233,19 +237,92 @@ pub fn inject(
     let mut t = telemetry.clone();
     let names = sc.columns.in_mask_order();
     let step_s = t.times[1].seconds_since(&t.times[0]);
+    let mut spikes = inject_spikes(&mut t, settings.mag_spikes, &mut rng);
+    let mut saturated = inject_saturated(&mut t, sc, settings.optical_saturated_cells, &mut rng);
+    let all_sensors = sensors(sc);
+    let stuck = inject_stuck(&mut t, &all_sensors, settings, &mut rng);
+    let bursts = inject_bursts(&mut t, &all_sensors, settings, step_s, &mut rng);
+    // A run written over a single-cell fault replaces it: the run is what the cell records.
+    let in_run = |&((row, col), _): &(Cell, f64)| {
+        stuck
+            .iter()
+            .chain(&bursts)
+            .any(|(cols, a, b)| cols.contains(&col) && (*a..=*b).contains(&row))
+    };
+    spikes.retain(|c| !in_run(c));
+    saturated.retain(|c| !in_run(c));
+    let injected = Injected {
+        spikes,
+        saturated,
+        stuck,
+        bursts,
+    };
+    let rows = RowPlan::draw(settings, &t.times, step_s, &mut rng);
+    let kept: Vec<usize> = (0..n).filter(|&k| rows.keep[k]).collect();
+    let mut telemetry_out = t.select_rows(&kept);
+    telemetry_out.times = kept.iter().map(|&k| rows.stamp[k]).collect();
+    let mut duplicate_rows: Vec<usize> = (0..settings.duplicate_rows.min(kept.len()))
+        .map(|_| rng.random_range(0..kept.len()))
+        .collect();
+    duplicate_rows.sort_unstable();
+    duplicate_rows.dedup();
+    let log = fault_log(
+        &names,
+        &rows,
+        &t.times,
+        &injected,
+        &telemetry_out,
+        &duplicate_rows,
+    );
+    FaultyPass {
+        telemetry: telemetry_out,
+        duplicate_rows,
+        log,
+        grid_rows: kept,
+    }
+}
+
+/// A run of grid rows on some columns: (columns, first row, last row), columns in the mask order.
+type RowSpan = (Vec<usize>, usize, usize);
+
+/// The events written into the grid, before the rows are planned: cells with the value they
+/// hold, and runs of rows.
+struct Injected {
+    spikes: Vec<(Cell, f64)>,
+    saturated: Vec<(Cell, f64)>,
+    stuck: Vec<RowSpan>,
+    bursts: Vec<RowSpan>,
+}
+
+/// `count` one-axis magnetometer spikes of [`SPIKE_RANGE_NT`] (nT, either sign) added to random
+/// cells; the present ones, with the value they hold.
+fn inject_spikes(t: &mut Telemetry, count: usize, rng: &mut ChaCha8Rng) -> Vec<(Cell, f64)> {
+    let n = t.times.len();
     let mut spikes: Vec<(Cell, f64)> = vec![];
-    for _ in 0..settings.mag_spikes {
+    for _ in 0..count {
         let c = (rng.random_range(0..n), rng.random_range(0..3));
         let size = rng.random_range(SPIKE_RANGE_NT.0..SPIKE_RANGE_NT.1);
         let sign = if rng.random::<bool>() { 1.0 } else { -1.0 };
-        if let Some(v) = cell(&mut t, c).as_mut() {
+        if let Some(v) = cell(t, c).as_mut() {
             *v += sign * size;
             spikes.push((c, *v));
         }
     }
+    spikes
+}
+
+/// Up to `count` random optical cells set to 0 or to their sensor's full scale, counts; each with
+/// its value.
+fn inject_saturated(
+    t: &mut Telemetry,
+    sc: &Spacecraft,
+    count: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<(Cell, f64)> {
+    let n = t.times.len();
     let optical = optical_columns(sc);
     let mut saturated: Vec<(Cell, f64)> = vec![];
-    for _ in 0..settings.optical_saturated_cells.min(n) {
+    for _ in 0..count.min(n) {
         if optical.is_empty() {
             break;
         }
@@ -256,24 +333,47 @@ pub fn inject(
         } else {
             full_scale
         };
-        *cell(&mut t, c) = Some(value);
+        *cell(t, c) = Some(value);
         saturated.push((c, value));
     }
-    let all_sensors = sensors(sc);
-    let mut stuck: Vec<(Vec<usize>, usize, usize)> = vec![];
+    saturated
+}
+
+/// Random sensors (all their columns) holding their first value for `stuck_samples` rows.
+fn inject_stuck(
+    t: &mut Telemetry,
+    all_sensors: &[(Vec<usize>, f64)],
+    settings: &FaultSettings,
+    rng: &mut ChaCha8Rng,
+) -> Vec<RowSpan> {
+    let n = t.times.len();
+    let mut stuck: Vec<RowSpan> = vec![];
     for _ in 0..settings.stuck_sensors {
         let (cols, _) = &all_sensors[rng.random_range(0..all_sensors.len())];
         let len = settings.stuck_samples.clamp(2, n / 2);
         let first = rng.random_range(0..n - len);
         for &col in cols {
-            let held = *cell(&mut t, (first, col));
+            let held = *cell(t, (first, col));
             for row in first..first + len {
-                *cell(&mut t, (row, col)) = held;
+                *cell(t, (row, col)) = held;
             }
         }
         stuck.push((cols.clone(), first, first + len - 1));
     }
-    let mut bursts: Vec<(Vec<usize>, usize, usize)> = vec![];
+    stuck
+}
+
+/// Bursts of [`BURST_NOISE_FACTOR`] times a random sensor's noise, `burst_s` long (rows of
+/// `step_s` seconds): Gaussian noise added to the present cells of all its columns.
+fn inject_bursts(
+    t: &mut Telemetry,
+    all_sensors: &[(Vec<usize>, f64)],
+    settings: &FaultSettings,
+    step_s: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<RowSpan> {
+    let n = t.times.len();
+    let mut bursts: Vec<RowSpan> = vec![];
     let burst_rows = ((settings.burst_s / step_s).round() as usize).clamp(1, n / 2);
     for _ in 0..settings.noise_bursts {
         let (cols, noise) = &all_sensors[rng.random_range(0..all_sensors.len())];
@@ -281,32 +381,28 @@ pub fn inject(
         let extra = noise * (BURST_NOISE_FACTOR * BURST_NOISE_FACTOR - 1.0).sqrt();
         for row in first..first + burst_rows {
             for &col in cols {
-                let z: f64 = StandardNormal.sample(&mut rng);
-                if let Some(v) = cell(&mut t, (row, col)).as_mut() {
+                let z: f64 = StandardNormal.sample(rng);
+                if let Some(v) = cell(t, (row, col)).as_mut() {
                     *v += extra * z;
                 }
             }
         }
         bursts.push((cols.clone(), first, first + burst_rows - 1));
     }
-    // A run written over a single-cell fault replaces it: the run is what the cell records.
-    let in_run = |&((row, col), _): &(Cell, f64)| {
-        stuck
-            .iter()
-            .chain(&bursts)
-            .any(|(cols, a, b)| cols.contains(&col) && (*a..=*b).contains(&row))
-    };
-    spikes.retain(|c| !in_run(c));
-    saturated.retain(|c| !in_run(c));
-    let rows = RowPlan::draw(settings, &t.times, step_s, &mut rng);
-    let kept: Vec<usize> = (0..n).filter(|&k| rows.keep[k]).collect();
-    let mut telemetry_out = t.select_rows(&kept);
-    telemetry_out.times = kept.iter().map(|&k| rows.stamp[k]).collect();
-    let mut duplicate_rows: Vec<usize> = (0..settings.duplicate_rows.min(kept.len()))
-        .map(|_| rng.random_range(0..kept.len()))
-        .collect();
-    duplicate_rows.sort_unstable();
-    duplicate_rows.dedup();
+    bursts
+}
+
+/// The record of the faults by the stamps the file gives them: `names` the columns in the mask
+/// order, `grid_times` the simulated grid's times, `telemetry_out` the rows kept and
+/// `duplicate_rows` those the file writes twice (indices into `telemetry_out`).
+fn fault_log(
+    names: &[String],
+    rows: &RowPlan,
+    grid_times: &[Epoch],
+    injected: &Injected,
+    telemetry_out: &Telemetry,
+    duplicate_rows: &[usize],
+) -> FaultLog {
     let stamp = |k: usize| rows.stamp[k].to_iso8601_ms();
     let cells = |list: &[(Cell, f64)]| -> Vec<FaultCell> {
         list.iter()
@@ -319,7 +415,7 @@ pub fn inject(
             .collect()
     };
     // Spans by the stamps of their first and last kept rows; a span wholly left out is dropped.
-    let spans = |list: &[(Vec<usize>, usize, usize)]| -> Vec<FaultSpan> {
+    let spans = |list: &[RowSpan]| -> Vec<FaultSpan> {
         list.iter()
             .filter_map(|(cols, first, last)| {
                 let a = (*first..=*last).find(|&k| rows.keep[k])?;
@@ -332,18 +428,18 @@ pub fn inject(
             })
             .collect()
     };
-    let log = FaultLog {
-        mag_spikes: cells(&spikes),
-        saturated: cells(&saturated),
-        stuck: spans(&stuck),
-        noise_bursts: spans(&bursts),
+    FaultLog {
+        mag_spikes: cells(&injected.spikes),
+        saturated: cells(&injected.saturated),
+        stuck: spans(&injected.stuck),
+        noise_bursts: spans(&injected.bursts),
         missing_rows: rows.missing.iter().map(|&k| stamp(k)).collect(),
-        gaps: rows.gaps(&t.times),
+        gaps: rows.gaps(grid_times),
         stamp_offsets: rows
             .offsets
             .iter()
             .map(|&(k, offset_s)| StampOffset {
-                true_time: t.times[k].to_iso8601_ms(),
+                true_time: grid_times[k].to_iso8601_ms(),
                 stamp: stamp(k),
                 offset_s,
             })
@@ -352,98 +448,6 @@ pub fn inject(
             .iter()
             .map(|&r| telemetry_out.times[r].to_iso8601_ms())
             .collect(),
-    };
-    FaultyPass {
-        telemetry: telemetry_out,
-        duplicate_rows,
-        log,
-        grid_rows: kept,
-    }
-}
-
-/// Which grid rows the file keeps and with which stamps.
-struct RowPlan {
-    keep: Vec<bool>,
-    stamp: Vec<Epoch>,
-    /// Rows left out at random (not the gap's, not those under a shifted stamp).
-    missing: Vec<usize>,
-    /// The gap: first and last grid row left out.
-    gap: Option<(usize, usize)>,
-    /// Rows carrying a shifted stamp, with the shift, s.
-    offsets: Vec<(usize, f64)>,
-}
-
-impl RowPlan {
-    fn draw(settings: &FaultSettings, times: &[Epoch], step_s: f64, rng: &mut ChaCha8Rng) -> Self {
-        let n = times.len();
-        let mut plan = Self {
-            keep: vec![true; n],
-            stamp: times.to_vec(),
-            missing: vec![],
-            gap: None,
-            offsets: vec![],
-        };
-        let gap_rows = (settings.gap_s / step_s).round() as usize;
-        if gap_rows > 0 && gap_rows.saturating_add(20) < n {
-            // Inside the middle of the pass, so that both sides have data.
-            let first =
-                rng.random_range(n / 5..(4 * n / 5).saturating_sub(gap_rows).max(n / 5 + 1));
-            let last = (first + gap_rows - 1).min(n - 2);
-            plan.keep[first..=last].fill(false);
-            plan.gap = Some((first, last));
-        }
-        let per_second = (1.0 / step_s).round().max(1.0) as usize;
-        for _ in 0..settings.stamp_offsets {
-            let seconds = rng.random_range(1..=MAX_STAMP_OFFSET_S) as usize;
-            let jump = seconds * per_second;
-            if n <= 2 * jump + 3 {
-                continue;
-            }
-            let k = rng.random_range(jump + 1..n - jump - 1);
-            let forward = rng.random::<bool>();
-            let over = if forward {
-                k + 1..=k + jump
-            } else {
-                k - jump..=k - 1
-            };
-            if !plan.keep[k] || over.clone().any(|r| !plan.keep[r]) {
-                continue;
-            }
-            for r in over {
-                plan.keep[r] = false;
-            }
-            let target = if forward { k + jump } else { k - jump };
-            plan.stamp[k] = times[target];
-            let offset_s = times[target].seconds_since(&times[k]);
-            plan.offsets.push((k, offset_s));
-        }
-        for k in 1..n - 1 {
-            if plan.keep[k]
-                && !plan.offsets.iter().any(|&(r, _)| r == k)
-                && rng.random::<f64>() < settings.missing_row_rate
-            {
-                plan.keep[k] = false;
-                plan.missing.push(k);
-            }
-        }
-        plan
-    }
-
-    fn gaps(&self, times: &[Epoch]) -> Vec<FaultGap> {
-        self.gap
-            .map(|(first, last)| {
-                let before = (0..first).rev().find(|&k| self.keep[k]).unwrap_or(0);
-                let after = (last + 1..times.len())
-                    .find(|&k| self.keep[k])
-                    .unwrap_or(last);
-                FaultGap {
-                    after: self.stamp[before].to_iso8601_ms(),
-                    rows: last - first + 1,
-                    length_s: self.stamp[after].seconds_since(&self.stamp[before]),
-                }
-            })
-            .into_iter()
-            .collect()
     }
 }
 

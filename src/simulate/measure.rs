@@ -10,9 +10,10 @@ use super::motion::PassEnvironment;
 use super::scenario::{AlbedoMap, Scenario};
 use super::{Result, SimulateError};
 use crate::dynamics::AttitudeState;
+use crate::environment::EnvironmentSample;
 use crate::frames::dcm_of;
 use crate::io::telemetry::Telemetry;
-use crate::sensors::albedo::{AlbedoModel, Reflectivity, UniformAlbedo};
+use crate::sensors::albedo::{AlbedoModel, AlbedoSources, Reflectivity, UniformAlbedo};
 use crate::sensors::albedo_bands::LatitudeBands;
 use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
 use crate::sensors::{ir, photodiode, uv};
@@ -44,19 +45,7 @@ pub(super) fn measure(
     env: &PassEnvironment,
     states: &[AttitudeState],
 ) -> Result<Measured> {
-    let angles = NonOrthogonality {
-        a_xy_rad: scenario.magnetometer.nonorthogonality_rad.x,
-        a_zx_rad: scenario.magnetometer.nonorthogonality_rad.y,
-        a_zy_rad: scenario.magnetometer.nonorthogonality_rad.z,
-    };
-    let noise_nt = sc.magnetometer.noise_sigma_nt;
-    let mag = MagnetometerErrors::from_scale_and_angles(
-        &scenario.magnetometer.scale,
-        &angles,
-        &scenario.magnetometer.bias_nt,
-        noise_nt,
-    )
-    .map_err(|e| SimulateError::Sensor(e.to_string()))?;
+    let mag = magnetometer_errors(sc, scenario)?;
     let uniform = UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?;
     let bands = LatitudeBands::with_mean(scenario.albedo);
     let map = scenario.albedo_map;
@@ -97,21 +86,8 @@ pub(super) fn measure(
         let sources = albedo
             .sources(&s.orbit.r_teme_km, &s.r_sun_teme_km.normalize())
             .map_err(|e| SimulateError::Sensor(e.to_string()))?;
-        let (mut pd_row, mut pd_albedo) = (
-            Vec::with_capacity(sc.photodiodes.len()),
-            Vec::with_capacity(sc.photodiodes.len()),
-        );
-        for pd in &sc.photodiodes {
-            let normal_teme = dcm_teme_to_body.transpose() * pd.normal_body;
-            let input = photodiode::PhotodiodeInput {
-                sun_body_unit,
-                illum_fraction: s.illum,
-                albedo_irradiance_rel: sources.irradiance_on(&normal_teme, pd.half_angle_rad),
-            };
-            let reading = photodiode::output(pd, &input, &mut rng);
-            pd_row.push(Some(reading.output_counts));
-            pd_albedo.push(reading.albedo_counts);
-        }
+        let (pd_row, pd_albedo) =
+            photodiode_readings(sc, s, &sources, &dcm_teme_to_body, &sun_body_unit, &mut rng);
         m.telemetry.photodiodes.push(pd_row);
         m.pd_albedo_counts.push(pd_albedo);
         m.telemetry.uv.push(
@@ -119,21 +95,7 @@ pub(super) fn measure(
                 .as_ref()
                 .map(|u| uv::output(u, &sun_body_unit, s.illum, &mut rng)),
         );
-        let ir_reading = match &sc.ir {
-            Some(sensor) => {
-                let input = ir::IrInput {
-                    boresight_unit: dcm_teme_to_body.transpose() * sensor.axis_body,
-                    r_sat_km: s.orbit.r_teme_km,
-                    sun_unit: s.sun_teme_unit,
-                    illum_fraction: s.illum,
-                };
-                Some(
-                    ir::output(sensor, &input, &mut rng)
-                        .map_err(|e| SimulateError::Sensor(e.to_string()))?,
-                )
-            }
-            None => None,
-        };
+        let ir_reading = ir_reading(sc, s, &dcm_teme_to_body, &mut rng)?;
         m.telemetry.ir.push(ir_reading.map(|r| r.output_counts));
         m.ir_alpha_minus_rho_rad
             .push(ir_reading.map_or(f64::NAN, |r| r.alpha_minus_rho_rad));
@@ -142,6 +104,78 @@ pub(super) fn measure(
     }
     inject_faults(sc, scenario, &mut m);
     Ok(m)
+}
+
+/// The magnetometer's error model of the scenario: scale, non-orthogonality (rad) and bias (nT)
+/// of the scenario's `[magnetometer]`, noise (nT) of the spacecraft file.
+fn magnetometer_errors(sc: &Spacecraft, scenario: &Scenario) -> Result<MagnetometerErrors> {
+    let angles = NonOrthogonality {
+        a_xy_rad: scenario.magnetometer.nonorthogonality_rad.x,
+        a_zx_rad: scenario.magnetometer.nonorthogonality_rad.y,
+        a_zy_rad: scenario.magnetometer.nonorthogonality_rad.z,
+    };
+    let noise_nt = sc.magnetometer.noise_sigma_nt;
+    MagnetometerErrors::from_scale_and_angles(
+        &scenario.magnetometer.scale,
+        &angles,
+        &scenario.magnetometer.bias_nt,
+        noise_nt,
+    )
+    .map_err(|e| SimulateError::Sensor(e.to_string()))
+}
+
+/// Every photodiode's output at one sample and its albedo share, counts: the Sun direction in body
+/// axes, the albedo `sources` over the visible cap in TEME (each normal turned to TEME by
+/// `dcm_teme_to_body`).
+fn photodiode_readings(
+    sc: &Spacecraft,
+    s: &EnvironmentSample,
+    sources: &AlbedoSources,
+    dcm_teme_to_body: &Matrix3<f64>,
+    sun_body_unit: &Vector3<f64>,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<Option<f64>>, Vec<f64>) {
+    let (mut pd_row, mut pd_albedo) = (
+        Vec::with_capacity(sc.photodiodes.len()),
+        Vec::with_capacity(sc.photodiodes.len()),
+    );
+    for pd in &sc.photodiodes {
+        let normal_teme = dcm_teme_to_body.transpose() * pd.normal_body;
+        let input = photodiode::PhotodiodeInput {
+            sun_body_unit: *sun_body_unit,
+            illum_fraction: s.illum,
+            albedo_irradiance_rel: sources.irradiance_on(&normal_teme, pd.half_angle_rad),
+        };
+        let reading = photodiode::output(pd, &input, rng);
+        pd_row.push(Some(reading.output_counts));
+        pd_albedo.push(reading.albedo_counts);
+    }
+    (pd_row, pd_albedo)
+}
+
+/// The IR sensor's reading at one sample (`None` without an IR sensor): its boresight turned to
+/// TEME by `dcm_teme_to_body`, the satellite's position (km, TEME) and the Sun's direction.
+fn ir_reading(
+    sc: &Spacecraft,
+    s: &EnvironmentSample,
+    dcm_teme_to_body: &Matrix3<f64>,
+    rng: &mut ChaCha8Rng,
+) -> Result<Option<ir::IrReading>> {
+    Ok(match &sc.ir {
+        Some(sensor) => {
+            let input = ir::IrInput {
+                boresight_unit: dcm_teme_to_body.transpose() * sensor.axis_body,
+                r_sat_km: s.orbit.r_teme_km,
+                sun_unit: s.sun_teme_unit,
+                illum_fraction: s.illum,
+            };
+            Some(
+                ir::output(sensor, &input, rng)
+                    .map_err(|e| SimulateError::Sensor(e.to_string()))?,
+            )
+        }
+        None => None,
+    })
 }
 
 /// Outliers on the magnetometer and empty cells everywhere, from their own random stream.

@@ -138,17 +138,20 @@ fn arr3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-impl Truth {
-    pub(super) fn new(
-        _sc: &Spacecraft,
+impl TruthSamples {
+    /// The per-row columns of the truth: the motion (the paper's quaternion, the rate relative to
+    /// the orbital frame in deg/s, body axes, the frame turning at the circular orbit's constant
+    /// rate when the scenario asks for it), the true field (nT) and Sun in body axes, the field in
+    /// orbital axes, illumination, photodiode albedo shares (counts) and the IR angle from the
+    /// limb (deg).
+    fn of(
         scenario: &Scenario,
-        set: &TleSet,
         env: &PassEnvironment,
         states: &[AttitudeState],
         m: &Measured,
-    ) -> Result<Self> {
+    ) -> Self {
         let w0 = scenario.circular_orbit.then(|| env.samples[0].w_orb_rad_s);
-        let samples = TruthSamples {
+        Self {
             time: env
                 .times
                 .iter()
@@ -178,7 +181,20 @@ impl Truth {
                 .iter()
                 .map(|a| a.is_finite().then(|| a.to_degrees()))
                 .collect(),
-        };
+        }
+    }
+}
+
+impl Truth {
+    pub(super) fn new(
+        _sc: &Spacecraft,
+        scenario: &Scenario,
+        set: &TleSet,
+        env: &PassEnvironment,
+        states: &[AttitudeState],
+        m: &Measured,
+    ) -> Result<Self> {
+        let samples = TruthSamples::of(scenario, env, states, m);
         let crossings = horizon_crossings(&env.times, &m.ir_alpha_minus_rho_rad)
             .map_err(|e| SimulateError::Sensor(e.to_string()))?;
         let mm = &m.magnetometer.matrix;
