@@ -185,12 +185,7 @@ pub fn fit(
             1.0
         }
     };
-    let (mut n, mut rhs) = (Matrix2::zeros(), Vector2::zeros());
-    for p in &passes {
-        let (x, w) = (Vector2::new(1.0, p.days_since_launch), weight(p));
-        n += x * x.transpose() * w;
-        rhs += x * (w * p.rate_deg_s);
-    }
+    let (n, rhs) = line_normal_equations(&passes, &weight);
     let n_inv = n
         .try_inverse()
         .ok_or(DampingError::TooFewPasses { found: days.len() })?;
@@ -201,15 +196,7 @@ pub fn fit(
         .collect();
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
     let cov = scaled_covariance(&n_inv, &passes, &residuals, &weight, all_sigma);
-    let line_crossing = (beta[1] < 0.0).then(|| {
-        let t = (threshold_deg_s - beta[0]) / beta[1];
-        // dt/d(b0) = -1/b1, dt/d(b1) = -(thr - b0)/b1^2
-        let g = Vector2::new(
-            -1.0 / beta[1],
-            -(threshold_deg_s - beta[0]) / (beta[1] * beta[1]),
-        );
-        (t, (g.transpose() * cov * g)[0].max(0.0).sqrt())
-    });
+    let line_crossing = line_crossing(&beta, &cov, threshold_deg_s);
     let n_passes = passes.len();
     let weighted_rss =
         |r: &[f64]| -> f64 { passes.iter().zip(r).map(|(p, r)| weight(p) * r * r).sum() };
@@ -229,22 +216,7 @@ pub fn fit(
         _ => (residuals.clone(), line_crossing),
     };
     let r_squared = r_squared(&passes, &chosen_residuals);
-    let prediction_withheld = crossing.and_then(|_| {
-        if days.len() < 3 {
-            Some(format!(
-                "passes on {} days only: any two-parameter model fits them exactly, so nothing backs an extrapolation",
-                days.len()
-            ))
-        } else if r_squared < MIN_R_SQUARED {
-            Some(format!(
-                "the {} model explains {:.0} % of the variance of the rates (R^2 {r_squared:.3}, at least {MIN_R_SQUARED} needed): a poor fit, so nothing backs an extrapolation",
-                model.words(),
-                100.0 * r_squared.max(0.0)
-            ))
-        } else {
-            None
-        }
-    });
+    let prediction_withheld = crossing.and_then(|_| withheld_reason(days.len(), r_squared, model));
     let crossing = crossing.filter(|_| prediction_withheld.is_none());
     let (orientation_day, orientation_day_sigma) =
         crossing.map_or((None, None), |(t, s)| (Some(t), Some(s)));
@@ -270,6 +242,57 @@ pub fn fit(
         prediction_withheld,
         passes,
     })
+}
+
+/// The normal equations of the weighted straight line `rate = b0 + b1 day` (deg/s, days since
+/// launch): the normal matrix and the right-hand side.
+fn line_normal_equations(
+    passes: &[RatePoint],
+    weight: &dyn Fn(&RatePoint) -> f64,
+) -> (Matrix2<f64>, Vector2<f64>) {
+    let (mut n, mut rhs) = (Matrix2::zeros(), Vector2::zeros());
+    for p in passes {
+        let (x, w) = (Vector2::new(1.0, p.days_since_launch), weight(p));
+        n += x * x.transpose() * w;
+        rhs += x * (w * p.rate_deg_s);
+    }
+    (n, rhs)
+}
+
+/// The day (since launch) the fitted line `beta` (deg/s, deg/s per day) falls to the threshold
+/// (deg/s) and its sigma from the covariance `cov`, days; None when the rate does not fall.
+fn line_crossing(
+    beta: &Vector2<f64>,
+    cov: &Matrix2<f64>,
+    threshold_deg_s: f64,
+) -> Option<(f64, f64)> {
+    (beta[1] < 0.0).then(|| {
+        let t = (threshold_deg_s - beta[0]) / beta[1];
+        // dt/d(b0) = -1/b1, dt/d(b1) = -(thr - b0)/b1^2
+        let g = Vector2::new(
+            -1.0 / beta[1],
+            -(threshold_deg_s - beta[0]) / (beta[1] * beta[1]),
+        );
+        (t, (g.transpose() * cov * g)[0].max(0.0).sqrt())
+    })
+}
+
+/// Why no orientation date is predicted from a fit on `days` distinct days explaining the share
+/// `r_squared` of the rates' variance, if it is not.
+fn withheld_reason(days: usize, r_squared: f64, model: DampingModel) -> Option<String> {
+    if days < 3 {
+        Some(format!(
+            "passes on {days} days only: any two-parameter model fits them exactly, so nothing backs an extrapolation"
+        ))
+    } else if r_squared < MIN_R_SQUARED {
+        Some(format!(
+            "the {} model explains {:.0} % of the variance of the rates (R^2 {r_squared:.3}, at least {MIN_R_SQUARED} needed): a poor fit, so nothing backs an extrapolation",
+            model.words(),
+            100.0 * r_squared.max(0.0)
+        ))
+    } else {
+        None
+    }
 }
 
 impl DampingModel {

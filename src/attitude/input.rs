@@ -245,63 +245,9 @@ impl AttitudeInput {
 
     /// Checks lengths and values.
     pub fn validate(&self) -> Result<()> {
+        self.check_lengths()?;
+        self.check_sun_weights()?;
         let n = self.times.len();
-        for (what, got) in [
-            ("mag_nt", self.mag_nt.len()),
-            ("b_orb_nt", self.b_orb_nt.len()),
-            ("sun_orb_unit", self.sun_orb_unit.len()),
-        ] {
-            if got != n {
-                return Err(AttitudeError::LengthMismatch {
-                    what,
-                    expected: n,
-                    got,
-                });
-            }
-        }
-        if !self.sun_body.is_empty() && self.sun_body.len() != n {
-            return Err(AttitudeError::LengthMismatch {
-                what: "sun_body",
-                expected: n,
-                got: self.sun_body.len(),
-            });
-        }
-        if !self.sun_photodiodes.is_empty() && self.sun_photodiodes.len() != n {
-            return Err(AttitudeError::LengthMismatch {
-                what: "sun_photodiodes",
-                expected: n,
-                got: self.sun_photodiodes.len(),
-            });
-        }
-        if self
-            .sun_bias_sigma
-            .is_some_and(|s| !(s.is_finite() && s > 0.0))
-        {
-            return Err(AttitudeError::BadInput {
-                what: "sun_bias_sigma",
-                index: 0,
-            });
-        }
-        if let Some(index) = self
-            .sun_offset_sigmas
-            .iter()
-            .position(|s| !(s.is_finite() && *s > 0.0))
-        {
-            return Err(AttitudeError::BadInput {
-                what: "sun_offset_sigmas",
-                index,
-            });
-        }
-        if let Some(index) = self
-            .sun_photodiodes
-            .iter()
-            .position(|eqs| !eqs.iter().all(PhotodiodeSunEquation::is_valid))
-        {
-            return Err(AttitudeError::BadInput {
-                what: "sun_photodiodes",
-                index,
-            });
-        }
         let offsets = self.offsets_s();
         if let Some(index) = (1..n).find(|&k| offsets[k] <= offsets[k - 1]) {
             return Err(AttitudeError::BadInput {
@@ -335,6 +281,74 @@ impl AttitudeInput {
         if let Some(index) = self.sun_body.iter().position(bad_sun) {
             return Err(AttitudeError::BadInput {
                 what: "sun_body",
+                index,
+            });
+        }
+        Ok(())
+    }
+
+    /// Every per-sample series has a sample per time (the Sun series may be empty instead).
+    fn check_lengths(&self) -> Result<()> {
+        let n = self.times.len();
+        for (what, got) in [
+            ("mag_nt", self.mag_nt.len()),
+            ("b_orb_nt", self.b_orb_nt.len()),
+            ("sun_orb_unit", self.sun_orb_unit.len()),
+        ] {
+            if got != n {
+                return Err(AttitudeError::LengthMismatch {
+                    what,
+                    expected: n,
+                    got,
+                });
+            }
+        }
+        if !self.sun_body.is_empty() && self.sun_body.len() != n {
+            return Err(AttitudeError::LengthMismatch {
+                what: "sun_body",
+                expected: n,
+                got: self.sun_body.len(),
+            });
+        }
+        if !self.sun_photodiodes.is_empty() && self.sun_photodiodes.len() != n {
+            return Err(AttitudeError::LengthMismatch {
+                what: "sun_photodiodes",
+                expected: n,
+                got: self.sun_photodiodes.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The Sun term's weights are usable: the Sun bias sigma and the photodiode offset sigmas
+    /// positive and finite, every photodiode equation valid.
+    fn check_sun_weights(&self) -> Result<()> {
+        if self
+            .sun_bias_sigma
+            .is_some_and(|s| !(s.is_finite() && s > 0.0))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_bias_sigma",
+                index: 0,
+            });
+        }
+        if let Some(index) = self
+            .sun_offset_sigmas
+            .iter()
+            .position(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_offset_sigmas",
+                index,
+            });
+        }
+        if let Some(index) = self
+            .sun_photodiodes
+            .iter()
+            .position(|eqs| !eqs.iter().all(PhotodiodeSunEquation::is_valid))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_photodiodes",
                 index,
             });
         }

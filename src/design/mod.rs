@@ -115,100 +115,44 @@ pub fn design(spacecraft: &Spacecraft, path: &Path) -> Result<DesignResult, Desi
         path: path.to_owned(),
         source,
     })?;
-    let bad = |line: usize, key: &str, reason: String| DesignError::Input {
-        path: path.to_owned(),
-        line,
-        key: key.to_owned(),
-        reason,
-    };
+    let keys = DesignKeyCheck { path, text: &text };
     let (_, file): (_, DesignFile) = decode(&text).map_err(|f| {
         let reason = match f.kind {
             TomlFaultKind::UnknownKey { expected } => format!("unknown key, expected {expected}"),
             TomlFaultKind::MissingKey => "missing".into(),
             TomlFaultKind::Syntax { message, .. } | TomlFaultKind::WrongType { message } => message,
         };
-        bad(f.line, &f.key, reason)
+        keys.bad(f.line, &f.key, reason)
     })?;
     let d = file.design;
-    let line_of = |key: &str| {
-        text.lines()
-            .position(|l| l.trim_start().starts_with(key))
-            .map_or(1, |i| i + 1)
-    };
-    let need = |v: Option<f64>, key: &str| {
-        v.ok_or_else(|| {
-            bad(
-                line_of("[design]"),
-                &format!("design.{key}"),
-                "missing".into(),
-            )
-        })
-    };
-    let positive = |v: f64, key: &str| {
-        if v > 0.0 && v.is_finite() {
-            Ok(v)
-        } else {
-            Err(bad(
-                line_of(key),
-                &format!("design.{key}"),
-                format!("must be positive, found {v}"),
-            ))
-        }
-    };
-    let height_km = positive(
-        need(d.orbit_height_km, "orbit_height_km")?,
+    let height_km = keys.positive(
+        keys.need(d.orbit_height_km, "orbit_height_km")?,
         "orbit_height_km",
     )?;
-    let inc_deg = need(d.inclination_deg, "inclination_deg")?;
+    let inc_deg = keys.need(d.inclination_deg, "inclination_deg")?;
     if !(0.1..=89.9).contains(&inc_deg) {
-        return Err(bad(
-            line_of("inclination_deg"),
+        return Err(keys.bad(
+            keys.line_of("inclination_deg"),
             "design.inclination_deg",
             format!("must be in [0.1, 89.9] deg, found {inc_deg}"),
         ));
     }
     let a_kg_m2 = match d.equatorial_inertia_kg_m2 {
-        Some(a) => positive(a, "equatorial_inertia_kg_m2")?,
+        Some(a) => keys.positive(a, "equatorial_inertia_kg_m2")?,
         None => transverse_inertia_kg_m2(spacecraft),
     };
-    let mu_e = positive(
+    let mu_e = keys.positive(
         d.earth_dipole_t_m3.unwrap_or(DEFAULT_EARTH_DIPOLE_T_M3),
         "earth_dipole_t_m3",
     )?;
-    let field_a_m = positive(d.field_strength_a_m.unwrap_or(40.0), "field_strength_a_m")?;
-    let from_geometry =
-        match (d.magnet_height_mm, d.magnet_radius_mm, d.magnet_induction_t) {
-            (Some(h), Some(r), Some(b)) => {
-                Some(std::f64::consts::PI * (r * 1e-3).powi(2) * h * 1e-3 * b / MU0)
-            }
-            (None, None, None) => None,
-            _ => return Err(bad(
-                line_of("magnet_"),
-                "design.magnet_height_mm",
-                "give all of magnet_height_mm, magnet_radius_mm and magnet_induction_t, or none"
-                    .into(),
-            )),
-        };
+    let field_a_m = keys.positive(d.field_strength_a_m.unwrap_or(40.0), "field_strength_a_m")?;
+    let from_geometry = magnet_dipole_from_geometry_a_m2(&d, &keys)?;
     let m = spacecraft.magnet_dipole_body_a_m2.norm();
     let r_m = (EARTH_RADIUS_KM + height_km) * 1e3;
     let w0 = (MU_EARTH_M3_S2 / r_m.powi(3)).sqrt();
     let eta_for = |mu_e: f64| m * (mu_e / r_m.powi(3)) / (a_kg_m2 * w0 * w0);
     let eta = eta_for(mu_e);
-    let eta_igrf_dipole = match &d.epoch {
-        Some(text) => {
-            let epoch = Epoch::parse_iso8601(text)
-                .map_err(|e| bad(line_of("epoch"), "design.epoch", e.to_string()))?;
-            let c = IgrfModel::igrf14()
-                .and_then(|model| model.at(&epoch))
-                .map_err(|e| bad(line_of("epoch"), "design.epoch", e.to_string()))?;
-            let b_surface_t =
-                (c.g_nt(1, 0).powi(2) + c.g_nt(1, 1).powi(2) + c.h_nt(1, 1).powi(2)).sqrt() * 1e-9;
-            Some(eta_for(
-                b_surface_t * (IGRF_REFERENCE_RADIUS_KM * 1e3).powi(3),
-            ))
-        }
-        None => None,
-    };
+    let eta_igrf_dipole = igrf_dipole_t_m3(&d, &keys)?.map(eta_for);
     let (below, above) = resonance::bracket(eta, inc_deg.to_radians());
     let rods = RodSet::from_spacecraft(spacecraft).map_err(|e| DesignError::Rods(e.to_string()))?;
     Ok(DesignResult {
@@ -228,6 +172,94 @@ pub fn design(spacecraft: &Spacecraft, path: &Path) -> Result<DesignResult, Desi
         field_strength_a_m: field_a_m,
         rod_loss_per_cycle_j: rods.loss_per_cycle_j(field_a_m),
     })
+}
+
+/// The text and path of the spacecraft file, to name the line and key of a refused `[design]`
+/// value.
+struct DesignKeyCheck<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl DesignKeyCheck<'_> {
+    /// The input error of dotted `key` at 1-based `line`.
+    fn bad(&self, line: usize, key: &str, reason: String) -> DesignError {
+        DesignError::Input {
+            path: self.path.to_owned(),
+            line,
+            key: key.to_owned(),
+            reason,
+        }
+    }
+
+    /// The 1-based line of the first line that starts with `key` (1 when none does).
+    fn line_of(&self, key: &str) -> usize {
+        self.text
+            .lines()
+            .position(|l| l.trim_start().starts_with(key))
+            .map_or(1, |i| i + 1)
+    }
+
+    /// A required `[design]` value; missing, an error at the table's header.
+    fn need(&self, v: Option<f64>, key: &str) -> Result<f64, DesignError> {
+        v.ok_or_else(|| {
+            self.bad(
+                self.line_of("[design]"),
+                &format!("design.{key}"),
+                "missing".into(),
+            )
+        })
+    }
+
+    /// A positive, finite value; else an error at its key.
+    fn positive(&self, v: f64, key: &str) -> Result<f64, DesignError> {
+        if v > 0.0 && v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.bad(
+                self.line_of(key),
+                &format!("design.{key}"),
+                format!("must be positive, found {v}"),
+            ))
+        }
+    }
+}
+
+/// The magnet's dipole from its geometry, A m^2: pi r^2 h B / mu0 of its height and radius (mm) and
+/// induction (T); None when none of the three is given, an error when only some are.
+fn magnet_dipole_from_geometry_a_m2(
+    d: &DesignKeys,
+    keys: &DesignKeyCheck<'_>,
+) -> Result<Option<f64>, DesignError> {
+    match (d.magnet_height_mm, d.magnet_radius_mm, d.magnet_induction_t) {
+        (Some(h), Some(r), Some(b)) => Ok(Some(
+            std::f64::consts::PI * (r * 1e-3).powi(2) * h * 1e-3 * b / MU0,
+        )),
+        (None, None, None) => Ok(None),
+        _ => Err(keys.bad(
+            keys.line_of("magnet_"),
+            "design.magnet_height_mm",
+            "give all of magnet_height_mm, magnet_radius_mm and magnet_induction_t, or none".into(),
+        )),
+    }
+}
+
+/// The Earth's dipole constant of IGRF's degree-1 terms at the `[design]` table's `epoch`, T m^3:
+/// the surface dipole field (T) times the reference radius cubed; None without an epoch.
+fn igrf_dipole_t_m3(d: &DesignKeys, keys: &DesignKeyCheck<'_>) -> Result<Option<f64>, DesignError> {
+    match &d.epoch {
+        Some(text) => {
+            let epoch = Epoch::parse_iso8601(text)
+                .map_err(|e| keys.bad(keys.line_of("epoch"), "design.epoch", e.to_string()))?;
+            let c = IgrfModel::igrf14()
+                .and_then(|model| model.at(&epoch))
+                .map_err(|e| keys.bad(keys.line_of("epoch"), "design.epoch", e.to_string()))?;
+            let b_surface_t =
+                (c.g_nt(1, 0).powi(2) + c.g_nt(1, 1).powi(2) + c.h_nt(1, 1).powi(2)).sqrt() * 1e-9;
+            Ok(Some(b_surface_t * (IGRF_REFERENCE_RADIUS_KM * 1e3).powi(3)))
+        }
+        None => Ok(None),
+    }
 }
 
 /// Mean of the principal moments about the two principal axes furthest from the magnet's axis.

@@ -261,6 +261,35 @@ fn initial_step<const N: usize>(
     h.min(settings.max_step_s)
 }
 
+/// Refuses a further step once `settings.max_steps` were tried (accepted or rejected); `t_s` the
+/// time reached, s.
+fn check_step_budget(stats: &IntegrationStats, settings: &Dopri5Settings, t_s: f64) -> Result<()> {
+    if stats.accepted + stats.rejected >= settings.max_steps {
+        return Err(IntegratorError::TooManySteps {
+            max_steps: settings.max_steps,
+            t_s,
+        });
+    }
+    Ok(())
+}
+
+/// The step to try from `t` (s) with the proposed `h` (s), bounded by the largest step, and
+/// whether it is the last: it lands exactly on the last output `t_end` (s), never leaving a sliver
+/// step just before it. A step too small for the time's precision is an error.
+fn step_to_try(h: f64, t: f64, t_end: f64, settings: &Dopri5Settings) -> Result<(f64, bool)> {
+    // Land exactly on the last output; never take a sliver step just before it.
+    let remaining = t_end - t;
+    let mut h = h.min(settings.max_step_s);
+    let last_step = h > 0.99 * remaining;
+    if last_step {
+        h = remaining;
+    }
+    if h <= 1e-14 * t.abs().max(1.0) {
+        return Err(IntegratorError::StepTooSmall { t_s: t, h_s: h });
+    }
+    Ok((h, last_step))
+}
+
 /// Integrates from (`t0_s`, `x0`) through every time of `output_times_s` (sorted, >= t0), calling
 /// `on_output(sys, t, x)` at each one, in order; outputs at t0 are given x0 itself.
 pub fn integrate<const N: usize, S: StepSystem<N>>(
@@ -288,22 +317,9 @@ pub fn integrate<const N: usize, S: StepSystem<N>>(
     let mut h = initial_step(&x, &f, settings);
     let mut last_rejected = false;
     while next_out < output_times_s.len() {
-        if stats.accepted + stats.rejected >= settings.max_steps {
-            return Err(IntegratorError::TooManySteps {
-                max_steps: settings.max_steps,
-                t_s: t,
-            });
-        }
-        // Land exactly on the last output; never take a sliver step just before it.
-        let remaining = t_end - t;
-        h = h.min(settings.max_step_s);
-        let last_step = h > 0.99 * remaining;
-        if last_step {
-            h = remaining;
-        }
-        if h <= 1e-14 * t.abs().max(1.0) {
-            return Err(IntegratorError::StepTooSmall { t_s: t, h_s: h });
-        }
+        check_step_budget(&stats, settings, t)?;
+        let (h_try, last_step) = step_to_try(h, t, t_end, settings)?;
+        h = h_try;
         let step = attempt(sys, t, &x, &f, h, settings);
         stats.evaluations += 6;
         if !step.err.is_finite() || !step.x_new.iter().all(|v| v.is_finite()) {

@@ -18,67 +18,30 @@ pub(super) struct Shc {
     pub h_nt: Vec<Vec<f64>>,
 }
 
+/// Parses the text of a `.shc` file; `path` names it in errors.
 pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
-    let bad = |line: usize, reason: String| GeomagError::Shc {
-        path: path.to_owned(),
-        line,
-        reason,
-    };
+    let shc = ShcText { path };
     let mut rows = text
         .lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let numbers = |line: usize, l: &str| -> Result<Vec<f64>> {
-        l.split_whitespace()
-            .map(|w| {
-                w.parse::<f64>()
-                    .map_err(|_| bad(line, format!("`{w}` is not a number")))
-            })
-            .collect()
-    };
-    let (hline, header) = rows.next().ok_or_else(|| bad(0, "no header line".into()))?;
-    let header = numbers(hline, header)?;
-    if header.len() < 5 {
-        return Err(bad(
-            hline,
-            "header needs n_min n_max n_epochs spline_order n_step".into(),
-        ));
-    }
-    let (n_max, n_epochs, order) = (header[1] as usize, header[2] as usize, header[3] as usize);
-    if order != 2 {
-        return Err(bad(
-            hline,
-            format!("spline order {order} is not supported (only 2, piecewise linear)"),
-        ));
-    }
-    if !(1..=30).contains(&n_max) || n_epochs < 2 {
-        return Err(bad(
-            hline,
-            format!("implausible header: n_max {n_max}, {n_epochs} epochs"),
-        ));
-    }
+    let (hline, header) = rows
+        .next()
+        .ok_or_else(|| shc.bad(0, "no header line".into()))?;
+    let (n_max, n_epochs) = shc.header(hline, header)?;
     let (eline, epochs) = rows
         .next()
-        .ok_or_else(|| bad(hline, "no epoch line after the header".into()))?;
-    let epochs_yr = numbers(eline, epochs)?;
-    if epochs_yr.len() != n_epochs || epochs_yr.windows(2).any(|w| w[1] <= w[0]) {
-        return Err(bad(
-            eline,
-            format!(
-                "expected {n_epochs} increasing epochs, found {}",
-                epochs_yr.len()
-            ),
-        ));
-    }
+        .ok_or_else(|| shc.bad(hline, "no epoch line after the header".into()))?;
+    let epochs_yr = shc.epochs(eline, epochs, n_epochs)?;
     let size = nm_index(n_max, n_max) + 1;
     let mut g_nt = vec![vec![0.0; size]; n_epochs];
     let mut h_nt = vec![vec![0.0; size]; n_epochs];
     let mut seen = vec![[false; 2]; size];
     for (line, l) in rows {
-        let v = numbers(line, l)?;
+        let v = shc.numbers(line, l)?;
         if v.len() != n_epochs + 2 {
-            return Err(bad(
+            return Err(shc.bad(
                 line,
                 format!(
                     "expected n, m and {n_epochs} values, found {} numbers",
@@ -88,7 +51,7 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
         }
         let (n, m) = (v[0] as i64, v[1] as i64);
         if n < 1 || n as usize > n_max || m.unsigned_abs() as usize > n as usize {
-            return Err(bad(line, format!("degree/order ({n}, {m}) out of range")));
+            return Err(shc.bad(line, format!("degree/order ({n}, {m}) out of range")));
         }
         let k = nm_index(n as usize, m.unsigned_abs() as usize);
         let (table, slot) = if m >= 0 {
@@ -97,29 +60,102 @@ pub(super) fn parse(text: &str, path: &Path) -> Result<Shc> {
             (&mut h_nt, 1)
         };
         if std::mem::replace(&mut seen[k][slot], true) {
-            return Err(bad(line, format!("coefficient ({n}, {m}) given twice")));
+            return Err(shc.bad(line, format!("coefficient ({n}, {m}) given twice")));
         }
         for (e, value) in v[2..].iter().enumerate() {
             table[e][k] = *value;
         }
     }
-    for n in 1..=n_max {
-        for m in 0..=n {
-            let k = nm_index(n, m);
-            if !seen[k][0] || (m > 0 && !seen[k][1]) {
-                return Err(bad(
-                    0,
-                    format!("coefficient of degree {n}, order {m} is missing"),
-                ));
-            }
-        }
-    }
+    shc.check_complete(&seen, n_max)?;
     Ok(Shc {
         n_max,
         epochs_yr,
         g_nt,
         h_nt,
     })
+}
+
+/// The file being parsed, for its errors.
+struct ShcText<'a> {
+    path: &'a Path,
+}
+
+impl ShcText<'_> {
+    /// The error at 1-based `line` (0: the file as a whole).
+    fn bad(&self, line: usize, reason: String) -> GeomagError {
+        GeomagError::Shc {
+            path: self.path.to_owned(),
+            line,
+            reason,
+        }
+    }
+
+    /// The whitespace-separated numbers of line `line`, `l`.
+    fn numbers(&self, line: usize, l: &str) -> Result<Vec<f64>> {
+        l.split_whitespace()
+            .map(|w| {
+                w.parse::<f64>()
+                    .map_err(|_| self.bad(line, format!("`{w}` is not a number")))
+            })
+            .collect()
+    }
+
+    /// The header line `n_min n_max n_epochs spline_order n_step`: the maximum degree and the
+    /// number of epochs, checked (spline order 2 only).
+    fn header(&self, hline: usize, header: &str) -> Result<(usize, usize)> {
+        let header = self.numbers(hline, header)?;
+        if header.len() < 5 {
+            return Err(self.bad(
+                hline,
+                "header needs n_min n_max n_epochs spline_order n_step".into(),
+            ));
+        }
+        let (n_max, n_epochs, order) = (header[1] as usize, header[2] as usize, header[3] as usize);
+        if order != 2 {
+            return Err(self.bad(
+                hline,
+                format!("spline order {order} is not supported (only 2, piecewise linear)"),
+            ));
+        }
+        if !(1..=30).contains(&n_max) || n_epochs < 2 {
+            return Err(self.bad(
+                hline,
+                format!("implausible header: n_max {n_max}, {n_epochs} epochs"),
+            ));
+        }
+        Ok((n_max, n_epochs))
+    }
+
+    /// The epoch line: `n_epochs` increasing epochs, decimal years.
+    fn epochs(&self, eline: usize, epochs: &str, n_epochs: usize) -> Result<Vec<f64>> {
+        let epochs_yr = self.numbers(eline, epochs)?;
+        if epochs_yr.len() != n_epochs || epochs_yr.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(self.bad(
+                eline,
+                format!(
+                    "expected {n_epochs} increasing epochs, found {}",
+                    epochs_yr.len()
+                ),
+            ));
+        }
+        Ok(epochs_yr)
+    }
+
+    /// Every g_n^m (and h_n^m for m > 0) up to degree `n_max` was given (`seen[k]`: g, h).
+    fn check_complete(&self, seen: &[[bool; 2]], n_max: usize) -> Result<()> {
+        for n in 1..=n_max {
+            for m in 0..=n {
+                let k = nm_index(n, m);
+                if !seen[k][0] || (m > 0 && !seen[k][1]) {
+                    return Err(self.bad(
+                        0,
+                        format!("coefficient of degree {n}, order {m} is missing"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 #[cfg(test)]

@@ -166,13 +166,7 @@ impl PassContext {
             inputs.push(InputPath::new(role, &tle_path));
             paths::check(&inputs, &options.outputs)?;
         }
-        let (raw, read_report) = Telemetry::read_reporting(telemetry, &sc.columns)?;
-        raw.check_usable(
-            &read_report,
-            telemetry,
-            &sc.columns,
-            crate::validate::quality::MAG_PLAUSIBLE_NT,
-        )?;
+        let (raw, read_report) = read_usable_telemetry(telemetry, &sc)?;
         let source = Source {
             path: telemetry,
             lines: &read_report.lines,
@@ -196,27 +190,10 @@ impl PassContext {
         })?;
         let (tle_line, tle_warning) = (choice.set.line_no, choice.warning.clone());
         let igrf = IgrfModel::igrf14()?;
-        let env = {
-            let model = EnvironmentModel::new(&orbit, &igrf);
-            let sampled = t.times.iter().map(|e| model.sample(e).map_err(|s| (e, s)));
-            sampled
-                .collect::<std::result::Result<Vec<_>, _>>()
-                .map_err(|(time, source)| PipelineError::Sample {
-                    telemetry: telemetry.to_owned(),
-                    line: telemetry_line_of(telemetry, &sc.columns.time, time),
-                    time: *time,
-                    tle: tle.clone(),
-                    tle_line,
-                    source: Box::new(source),
-                })?
-        };
+        let env = sample_environment(&t.times, &orbit, &igrf, (telemetry, &sc), (&tle, tle_line))?;
         load_times.add(Stage::Environment, clock.elapsed().as_secs_f64());
         let clock = Instant::now();
-        let inputs = vec![
-            InputFile::hash(spacecraft)?,
-            InputFile::hash(telemetry)?,
-            InputFile::hash(&tle)?,
-        ];
+        let inputs = input_hashes(spacecraft, telemetry, &tle)?;
         load_times.add(Stage::Read, clock.elapsed().as_secs_f64());
         Ok(Self {
             spacecraft: sc,
@@ -293,6 +270,52 @@ impl PassContext {
     pub fn offsets_s(&self) -> Vec<f64> {
         self.pass_data().offsets_s()
     }
+}
+/// The telemetry file read with the spacecraft's columns, refused when it cannot be a pass of the
+/// spacecraft ([`Telemetry::check_usable`] with the plausible field magnitudes, nT).
+fn read_usable_telemetry(telemetry: &Path, sc: &Spacecraft) -> Result<(Telemetry, ReadReport)> {
+    let (raw, read_report) = Telemetry::read_reporting(telemetry, &sc.columns)?;
+    raw.check_usable(
+        &read_report,
+        telemetry,
+        &sc.columns,
+        crate::validate::quality::MAG_PLAUSIBLE_NT,
+    )?;
+    Ok((raw, read_report))
+}
+
+/// Orbit, field (IGRF) and Sun at each sample time; a sample that cannot be computed is an error
+/// naming its telemetry file and line (`telemetry`: the file and the spacecraft whose time column
+/// it has) and the element set (`tle`: file and line).
+fn sample_environment(
+    times: &[Epoch],
+    orbit: &Orbit,
+    igrf: &IgrfModel,
+    telemetry: (&Path, &Spacecraft),
+    tle: (&Path, usize),
+) -> Result<Vec<EnvironmentSample>> {
+    let ((telemetry, sc), (tle, tle_line)) = (telemetry, tle);
+    let model = EnvironmentModel::new(orbit, igrf);
+    let sampled = times.iter().map(|e| model.sample(e).map_err(|s| (e, s)));
+    sampled
+        .collect::<std::result::Result<Vec<_>, _>>()
+        .map_err(|(time, source)| PipelineError::Sample {
+            telemetry: telemetry.to_owned(),
+            line: telemetry_line_of(telemetry, &sc.columns.time, time),
+            time: *time,
+            tle: tle.to_owned(),
+            tle_line,
+            source: Box::new(source),
+        })
+}
+
+/// The SHA-256 of the pass's input files, as `result.json` lists them: spacecraft, telemetry, TLE.
+fn input_hashes(spacecraft: &Path, telemetry: &Path, tle: &Path) -> Result<Vec<InputFile>> {
+    Ok(vec![
+        InputFile::hash(spacecraft)?,
+        InputFile::hash(telemetry)?,
+        InputFile::hash(tle)?,
+    ])
 }
 
 /// The 1-based line of the first telemetry row stamped `time` (0 when it cannot be found): read

@@ -176,13 +176,7 @@ impl Figure {
         root.fill(&WHITE)?;
         let mut dots = String::new();
         let (plot_area, _legend_area) = root.split_horizontally(WIDTH_PX - LEGEND_PX);
-        let ticks: Vec<(f64, String)> = match &self.time_axis {
-            Some(axis) => axis.ticks(),
-            None => nice_ticks(&x_range, 8)
-                .into_iter()
-                .map(|x| (x, tick(x)))
-                .collect(),
-        };
+        let ticks = self.x_ticks(&x_range);
         let positions: Vec<f64> = ticks.iter().map(|t| t.0).collect();
         let label_of = |x: &f64| {
             ticks
@@ -246,29 +240,23 @@ impl Figure {
                     }
                 }
                 Mark::Points => {
-                    // One path of zero-length round-capped segments, one per pixel hit: a tenth
-                    // of the markup of a circle per point (a 24-hour pass's scatter stays small).
-                    let mut hit = std::collections::HashSet::new();
-                    let mut d = String::new();
-                    for p in thinned
-                        .iter()
-                        .filter(|p| p.0.is_finite() && p.1.is_finite())
-                    {
-                        let (x, y) = chart.backend_coord(p);
-                        if hit.insert((x, y)) {
-                            let _ = write!(d, "M{x} {y}h0");
-                        }
-                    }
-                    let RGBColor(r, g, b) = color;
-                    let _ = write!(
-                        dots,
-                        "<path d=\"{d}\" stroke=\"#{r:02x}{g:02x}{b:02x}\" stroke-width=\"4\" stroke-opacity=\"0.6\" stroke-linecap=\"round\" fill=\"none\"/>"
-                    );
+                    dots.push_str(&points_path(&thinned, color, |p| chart.backend_coord(p)));
                 }
             }
         }
         let (xs, ys) = chart.plotting_area().get_pixel_range();
         Ok((PixelRect { xs, ys }, dots))
+    }
+
+    /// The x axis's ticks and their labels: the time axis's, else round numbers over `x_range`.
+    fn x_ticks(&self, x_range: &std::ops::Range<f64>) -> Vec<(f64, String)> {
+        match &self.time_axis {
+            Some(axis) => axis.ticks(),
+            None => nice_ticks(x_range, 8)
+                .into_iter()
+                .map(|x| (x, tick(x)))
+                .collect(),
+        }
     }
 
     /// The legend column (one entry per series name and colour, and the shading's) and the
@@ -374,6 +362,31 @@ impl Figure {
 struct PixelRect {
     xs: std::ops::Range<i32>,
     ys: std::ops::Range<i32>,
+}
+
+/// A point series as one SVG path of zero-length round-capped segments, one per pixel hit (`to_px`
+/// maps a point to its backend pixel): a tenth of the markup of a circle per point (a 24-hour
+/// pass's scatter stays small). Points with a non-finite coordinate are left out.
+fn points_path(
+    points: &[(f64, f64)],
+    color: RGBColor,
+    to_px: impl Fn(&(f64, f64)) -> (i32, i32),
+) -> String {
+    let mut dots = String::new();
+    let mut hit = std::collections::HashSet::new();
+    let mut d = String::new();
+    for p in points.iter().filter(|p| p.0.is_finite() && p.1.is_finite()) {
+        let (x, y) = to_px(p);
+        if hit.insert((x, y)) {
+            let _ = write!(d, "M{x} {y}h0");
+        }
+    }
+    let RGBColor(r, g, b) = color;
+    let _ = write!(
+        dots,
+        "<path d=\"{d}\" stroke=\"#{r:02x}{g:02x}{b:02x}\" stroke-width=\"4\" stroke-opacity=\"0.6\" stroke-linecap=\"round\" fill=\"none\"/>"
+    );
+    dots
 }
 
 /// At most the first, minimum, maximum and last point of each of `columns` bins in x, in x order;

@@ -7,8 +7,26 @@ use super::{MagUnit, Spacecraft};
 
 /// The lines of the summary.
 pub fn lines(sc: &Spacecraft) -> Vec<String> {
-    let deg = |rad: f64| rad.to_degrees();
-    let v = |x: &nalgebra::Vector3<f64>| format!("[{:+.3}, {:+.3}, {:+.3}]", x[0], x[1], x[2]);
+    let mut out = mass_properties_lines(sc);
+    out.push(magnetometer_line(sc));
+    optical_lines(sc, &mut out);
+    out.extend(file_lines(sc));
+    out
+}
+
+/// Degrees of an angle in radians.
+fn deg(rad: f64) -> f64 {
+    rad.to_degrees()
+}
+
+/// A body-axes vector, three signed decimals per component.
+fn v(x: &nalgebra::Vector3<f64>) -> String {
+    format!("[{:+.3}, {:+.3}, {:+.3}]", x[0], x[1], x[2])
+}
+
+/// The name, the principal moments of inertia (kg m^2), the magnet (A m^2, body axes) and the
+/// hysteresis rods (mm, mm^2).
+fn mass_properties_lines(sc: &Spacecraft) -> Vec<String> {
     let mut moments: Vec<f64> = SymmetricEigen::new(sc.inertia_body_kg_m2)
         .eigenvalues
         .iter()
@@ -47,6 +65,11 @@ pub fn lines(sc: &Spacecraft) -> Vec<String> {
     } else {
         out.push("hysteresis rods: none".into());
     }
+    out
+}
+
+/// The magnetometer: its noise (nT per axis) and how its sensing axes sit in the body (deg).
+fn magnetometer_line(sc: &Spacecraft) -> String {
     let mounting = if (sc.magnetometer.dcm_body_to_mag - nalgebra::Matrix3::identity())
         .abs()
         .max()
@@ -60,10 +83,15 @@ pub fn lines(sc: &Spacecraft) -> Vec<String> {
             deg(angle)
         )
     };
-    out.push(format!(
+    format!(
         "magnetometer: noise {} nT per axis, {mounting}",
         sc.magnetometer.noise_sigma_nt
-    ));
+    )
+}
+
+/// The photodiodes, the UV and the IR sensor: axes in body axes, angles in degrees, levels and
+/// noise in counts.
+fn optical_lines(sc: &Spacecraft, out: &mut Vec<String>) {
     for pd in &sc.photodiodes {
         out.push(format!(
             "photodiode `{}`: normal {}, half angle {:.1} deg, I0 {} counts, dark {} counts, noise {} counts",
@@ -95,20 +123,24 @@ pub fn lines(sc: &Spacecraft) -> Vec<String> {
             i.noise_counts
         )
     }));
+}
+
+/// The telemetry columns (with the magnetometer's unit) and the orbit: element sets and launch.
+fn file_lines(sc: &Spacecraft) -> [String; 2] {
     let c = &sc.columns;
     let unit = match c.mag_unit {
         MagUnit::Counts { nt_per_count } => format!("counts of {nt_per_count} nT"),
         u => u.words().to_owned(),
     };
-    out.push(format!(
+    let columns = format!(
         "telemetry columns: {}, {} ({unit}), {}, {}, {}",
         c.time,
         c.mag.join(", "),
         c.photodiodes.join(", "),
         c.uv,
         c.ir
-    ));
-    out.push(format!(
+    );
+    let orbit = format!(
         "orbit: element sets {}; launch {}",
         sc.orbit
             .tle
@@ -118,8 +150,8 @@ pub fn lines(sc: &Spacecraft) -> Vec<String> {
             "not given (the damping trend counts from the first pass)".into(),
             |t| { t.to_iso8601_ms() }
         )
-    ));
-    out
+    );
+    [columns, orbit]
 }
 
 #[cfg(test)]
