@@ -21,6 +21,11 @@ use calval::spacecraft::Spacecraft;
 use calval::time::Epoch;
 use nalgebra::{UnitQuaternion, Vector3};
 
+/// An estimate the calibration must have made.
+fn est(x: Option<f64>) -> f64 {
+    x.expect("estimated")
+}
+
 const SEEDS: [u64; 2] = [20170823, 7];
 const I0_TOL_REL: f64 = 0.01; // issue 6: I0 within 1 %
 const DARK_TOL_COUNTS: f64 = 2.0; // issue 6: dark level within 2 counts
@@ -128,39 +133,43 @@ fn photodiodes_uv_and_sun_direction_on_the_tumbling_orbit() {
             eprintln!(
                 "seed {seed} {}: i0 {:.2} +- {:.2}, dark {:.2} +- {:.2}, gain {:.4} +- {:.4}, rms {:.2} vs {:.2} without albedo; paper i0 {:?} dark {:?}; active {:?}, rejected {}",
                 pd.name,
-                pd.i0,
-                pd.i0_sigma,
-                pd.dark,
-                pd.dark_sigma,
-                pd.albedo_gain,
-                pd.albedo_gain_sigma,
-                pd.residual_rms_counts,
-                pd.residual_rms_no_albedo_counts,
+                est(pd.i0),
+                est(pd.i0_sigma),
+                est(pd.dark),
+                est(pd.dark_sigma),
+                est(pd.albedo_gain),
+                est(pd.albedo_gain_sigma),
+                est(pd.residual_rms_counts),
+                est(pd.residual_rms_no_albedo_counts),
                 pd.paper_i0,
                 pd.paper_dark,
                 pd.active_constraints,
                 pd.samples_rejected
             );
             assert!(pd.status.is_usable(), "{}: {:?}", pd.name, pd.status);
-            assert!(((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
-            assert!((pd.dark - TRUE_DARK_COUNTS).abs() < DARK_TOL_COUNTS);
-            assert!((pd.albedo_gain - 1.0).abs() < GAIN_TOL);
-            assert!(pd.residual_rms_counts < pd.residual_rms_no_albedo_counts);
-            assert!(pd.i0_sigma > 0.0 && pd.dark_sigma > 0.0 && pd.albedo_gain_sigma > 0.0);
+            assert!(((est(pd.i0) - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
+            assert!((est(pd.dark) - TRUE_DARK_COUNTS).abs() < DARK_TOL_COUNTS);
+            assert!((est(pd.albedo_gain) - 1.0).abs() < GAIN_TOL);
+            assert!(est(pd.residual_rms_counts) < est(pd.residual_rms_no_albedo_counts));
+            assert!(
+                est(pd.i0_sigma) > 0.0
+                    && est(pd.dark_sigma) > 0.0
+                    && est(pd.albedo_gain_sigma) > 0.0
+            );
         }
         let uv = result.uv.as_ref().unwrap();
         eprintln!(
             "seed {seed} uv: i0 {:.2} dark {:.2} angle rms {:.3} deg max {:.3} over {} (rejected {})",
-            uv.i0,
-            uv.dark,
-            uv.angle_residual_rms_deg,
+            est(uv.i0),
+            est(uv.dark),
+            est(uv.angle_residual_rms_deg),
             uv.angle_residual_max_deg,
             uv.angle_samples,
             uv.angle_rejected
         );
         assert!(uv.angle_samples > 100);
-        assert!(uv.angle_residual_rms_deg < UV_ANGLE_RMS_MAX_DEG);
-        assert!(((uv.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
+        assert!(est(uv.angle_residual_rms_deg) < UV_ANGLE_RMS_MAX_DEG);
+        assert!(((est(uv.i0) - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
         check_sun_directions(&c, &result);
     }
 }
@@ -304,14 +313,14 @@ fn ir_crossings_detected_with_missing_samples() {
             ir.matched,
             ir.missed,
             ir.false_detections,
-            ir.residual_rms_s,
+            est(ir.residual_rms_s),
             ir.residual_max_abs_s,
             ir.matched_in_eclipse
         );
         assert!(ir.matched as f64 >= IR_DETECTED_MIN_REL * ir.predicted as f64);
         // Grazing crossings are slow, so a 0.5 deg attitude error moves a few predictions by more
         // than a period; the detection itself is timed against the truth above.
-        assert!(ir.residual_rms_s < 0.5 * SAMPLE_PERIOD_S);
+        assert!(est(ir.residual_rms_s) < 0.5 * SAMPLE_PERIOD_S);
         assert!(ir.matched_in_eclipse > 0);
     }
 }
@@ -328,10 +337,10 @@ fn albedo_gain_follows_the_earth_and_the_map_path_agrees() {
     c.pass = simulate(&sc, &scenario).unwrap();
     for pd in &run(&c).photodiodes {
         assert!(
-            (pd.albedo_gain - 0.5).abs() < GAIN_TOL,
+            (est(pd.albedo_gain) - 0.5).abs() < GAIN_TOL,
             "{}: {}",
             pd.name,
-            pd.albedo_gain
+            est(pd.albedo_gain)
         );
     }
     let dir = tempfile::tempdir().unwrap();
@@ -348,12 +357,12 @@ fn albedo_gain_follows_the_earth_and_the_map_path_agrees() {
     let inputs = c.inputs();
     for pd in &calibrate(&inputs, &albedo, &settings).unwrap().photodiodes {
         assert!(
-            (pd.albedo_gain - 1.0).abs() < GAIN_TOL,
+            (est(pd.albedo_gain) - 1.0).abs() < GAIN_TOL,
             "{}: {}",
             pd.name,
-            pd.albedo_gain
+            est(pd.albedo_gain)
         );
-        assert!(((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
+        assert!(((est(pd.i0) - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL);
     }
 }
 
@@ -398,7 +407,7 @@ fn every_bundled_pass_calibrates() {
             "{name}"
         );
         eprintln!(
-            "{name}: statuses {:?}; i0 {:?}; uv rms {:.2} deg; ir detected {} predicted {} matched {} rms {:.3} s",
+            "{name}: statuses {:?}; i0 {:?}; uv rms {:.2?} deg; ir detected {} predicted {} matched {} rms {:.3?} s",
             result
                 .photodiodes
                 .iter()
@@ -407,7 +416,7 @@ fn every_bundled_pass_calibrates() {
             result
                 .photodiodes
                 .iter()
-                .map(|p| p.i0.round())
+                .map(|p| p.i0.map(f64::round))
                 .collect::<Vec<_>>(),
             result.uv.as_ref().unwrap().angle_residual_rms_deg,
             ir.detected,
@@ -437,19 +446,19 @@ fn photodiode_outliers_are_rejected() {
     let result = run(&c);
     for pd in &result.photodiodes {
         assert!(
-            ((pd.i0 - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL,
+            ((est(pd.i0) - TRUE_I0_COUNTS) / TRUE_I0_COUNTS).abs() < I0_TOL_REL,
             "{}",
-            pd.i0
+            est(pd.i0)
         );
         assert!(
-            (pd.dark - TRUE_DARK_COUNTS).abs() < DARK_TOL_COUNTS,
+            (est(pd.dark) - TRUE_DARK_COUNTS).abs() < DARK_TOL_COUNTS,
             "{}",
-            pd.dark
+            est(pd.dark)
         );
         assert!(
-            (pd.albedo_gain - 1.0).abs() < GAIN_TOL,
+            (est(pd.albedo_gain) - 1.0).abs() < GAIN_TOL,
             "{}",
-            pd.albedo_gain
+            est(pd.albedo_gain)
         );
     }
     let rejected: usize = result.photodiodes.iter().map(|p| p.samples_rejected).sum();

@@ -17,14 +17,10 @@
 use nalgebra::Matrix3;
 use serde::{Deserialize, Deserializer, Serialize};
 
-/// Readers of the numbers a document writes as `null` (a figure that is not finite: the I0 of a
-/// photodiode that never saw the Sun), read back as NaN.
+/// Readers of the magnetometer's numbers a document writes as `null` (a figure that is not finite:
+/// the inverse of a singular matrix), read back as NaN.
 mod nullable {
     use super::{Deserialize, Deserializer};
-
-    pub fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
-    }
 
     pub fn vector<'de, D: Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
         Ok(<[Option<f64>; 3]>::deserialize(d)?.map(|x| x.unwrap_or(f64::NAN)))
@@ -113,21 +109,18 @@ impl FinalMagnetometer {
     }
 }
 
-/// A detector's fitted levels: the photodiodes' and the UV sensor's.
+/// A detector's fitted levels: the photodiodes' and the UV sensor's (None where not estimated:
+/// JSON null).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DetectorLevels {
     /// Output for the full Sun at normal incidence, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub i0_counts: f64,
+    pub i0_counts: Option<f64>,
     /// Its 1-sigma, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub i0_sigma_counts: f64,
+    pub i0_sigma_counts: Option<f64>,
     /// Dark level, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub dark_counts: f64,
+    pub dark_counts: Option<f64>,
     /// Its 1-sigma, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub dark_sigma_counts: f64,
+    pub dark_sigma_counts: Option<f64>,
 }
 
 /// A photodiode's calibration.
@@ -139,25 +132,20 @@ pub struct FinalPhotodiode {
     #[serde(flatten)]
     pub levels: DetectorLevels,
     /// Gain on the albedo model's irradiance.
-    #[serde(deserialize_with = "nullable::number")]
-    pub albedo_gain: f64,
+    pub albedo_gain: Option<f64>,
     /// Its 1-sigma.
-    #[serde(deserialize_with = "nullable::number")]
-    pub albedo_gain_sigma: f64,
+    pub albedo_gain_sigma: Option<f64>,
 }
 
 /// The IR horizon sensor's levels.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FinalIr {
     /// Output looking at space, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub space_level_counts: f64,
+    pub space_level_counts: Option<f64>,
     /// Output looking at the Earth, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub earth_level_counts: f64,
+    pub earth_level_counts: Option<f64>,
     /// Noise, counts.
-    #[serde(deserialize_with = "nullable::number")]
-    pub noise_counts: f64,
+    pub noise_counts: Option<f64>,
 }
 
 /// The calibration a pass hands on.
@@ -300,13 +288,13 @@ mod tests {
             photodiodes: vec![FinalPhotodiode {
                 name: "pd1".into(),
                 levels: DetectorLevels {
-                    i0_counts: f64::NAN,
-                    i0_sigma_counts: f64::NAN,
-                    dark_counts: 20.0,
-                    dark_sigma_counts: 0.1,
+                    i0_counts: None,
+                    i0_sigma_counts: None,
+                    dark_counts: Some(20.0),
+                    dark_sigma_counts: Some(0.1),
                 },
-                albedo_gain: f64::NAN,
-                albedo_gain_sigma: f64::NAN,
+                albedo_gain: None,
+                albedo_gain_sigma: None,
             }],
             uv: None,
             ir: None,
@@ -314,9 +302,9 @@ mod tests {
         let json = serde_json::to_string(&c).unwrap();
         let back: FinalCalibration = serde_json::from_str(&json).unwrap();
         assert!(
-            back.photodiodes[0].levels.i0_counts.is_nan() && back.magnetometer.bias_nt[1].is_nan()
+            back.photodiodes[0].levels.i0_counts.is_none() && back.magnetometer.bias_nt[1].is_nan()
         );
-        assert!((back.photodiodes[0].levels.dark_counts - 20.0).abs() < 1e-12);
+        assert_eq!(back.photodiodes[0].levels.dark_counts, Some(20.0));
         assert_eq!(back.magnetometer.source, CalibrationSource::Joint);
         let keys = serde_json::to_value(&c).unwrap()["photodiodes"][0]
             .as_object()

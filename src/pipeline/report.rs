@@ -4,16 +4,19 @@ use super::PassOutcome;
 use crate::frames::paper_components;
 use crate::report::{Block, Figure, Report, Section, Series, TimeAxis};
 
-pub(super) fn fmt(x: f64, decimals: usize) -> String {
-    if x.is_finite() {
-        format!("{x:.decimals$}")
-    } else {
-        "-".into()
+pub(super) fn fmt(x: impl Into<Option<f64>>, decimals: usize) -> String {
+    match x.into() {
+        Some(x) if x.is_finite() => format!("{x:.decimals$}"),
+        _ => "-".into(),
     }
 }
 
-/// `value +- sigma` with `decimals`.
-pub(super) fn plus_minus(value: f64, sigma: f64, decimals: usize) -> String {
+/// `value +- sigma` with `decimals` (`-` for a missing one).
+pub(super) fn plus_minus(
+    value: impl Into<Option<f64>>,
+    sigma: impl Into<Option<f64>>,
+    decimals: usize,
+) -> String {
     format!("{} +- {}", fmt(value, decimals), fmt(sigma, decimals))
 }
 

@@ -44,12 +44,12 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
                 .iter()
                 .map(|row| row.get(k).copied().flatten()),
         ))
-        .with(series(
+        .with(opt_series(
             "predicted with albedo",
             t,
             r.pd_predicted[k].iter().copied(),
         ))
-        .with(series(
+        .with(opt_series(
             "predicted without albedo",
             t,
             r.pd_predicted_no_albedo[k].iter().copied(),
@@ -71,7 +71,7 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
                     fmt(c.residual_rms_counts, 2),
                     fmt(c.residual_rms_no_albedo_counts, 2)
                 ),
-                format!("{} %", fmt(100.0 * c.albedo_rms_reduction, 0)),
+                format!("{} %", fmt(c.albedo_rms_reduction.map(|r| 100.0 * r), 0)),
                 format!(
                     "{} / {}",
                     c.paper_i0.map_or("-".into(), |v| fmt(v, 1)),
@@ -107,8 +107,16 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
             "angle, deg",
             axis,
         )
-        .with(series("measured", t, r.uv_angle_deg.iter().map(|a| a.0)))
-        .with(series("predicted", t, r.uv_angle_deg.iter().map(|a| a.1)));
+        .with(opt_series(
+            "measured",
+            t,
+            r.uv_angle_deg.iter().map(|a| a.0),
+        ))
+        .with(opt_series(
+            "predicted",
+            t,
+            r.uv_angle_deg.iter().map(|a| a.1),
+        ));
         s.push(Block::Figure(fig));
         s.push(Block::Text(format!("UV: I0 {} +- {} counts, dark {} +- {} counts, angle residual rms {} deg (max {}) over {} samples.", fmt(u.i0, 1), fmt(u.i0_sigma, 1), fmt(u.dark, 2), fmt(u.dark_sigma, 2), fmt(u.angle_residual_rms_deg, 3), fmt(u.angle_residual_max_deg, 3), u.angle_samples)));
     }
@@ -143,17 +151,22 @@ fn ir_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
     )
     .with(opt_series("ir", t, tel.ir.iter().copied()))
     .with(excluded_points(o, t, 4 + n_pd..5 + n_pd));
-    if let Some(ir) = &o.optical.ir {
+    // Without the two levels (too few samples) there are no crossings to mark.
+    let levels =
+        |ir: &crate::calibrate::optical::IrCalibration| Some((ir.space_level?, ir.earth_level?));
+    if let Some((ir, (space_level, earth_level))) =
+        o.optical.ir.as_ref().and_then(|ir| Some((ir, levels(ir)?)))
+    {
         let t0 = tel.times[0];
         let at = |e: &crate::time::Epoch| e.seconds_since(&t0);
-        let mid = 0.5 * (ir.space_level + ir.earth_level);
+        let mid = 0.5 * (space_level + earth_level);
         let detected = ir.crossings.iter().map(|c| (at(&c.time), mid)).collect();
         let predicted = ir
             .crossings
             .iter()
             .filter_map(|c| c.predicted_time.as_ref().map(at))
             .chain(ir.missed_predictions.iter().map(|m| at(&m.time)))
-            .map(|x| (x, mid + 0.1 * (ir.earth_level - ir.space_level)))
+            .map(|x| (x, mid + 0.1 * (earth_level - space_level)))
             .collect();
         fig = fig
             .with(Series::points("detected crossing", detected))

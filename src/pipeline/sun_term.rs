@@ -145,13 +145,9 @@ fn offset_sigmas(
         .zip(&ctx.spacecraft.photodiodes)
         .zip(share)
         .map(|((cal, pd), (sum, count))| {
-            let i0 = if cal.i0 > 0.0 { cal.i0 } else { pd.i0_counts };
+            let i0 = cal.i0.filter(|i0| *i0 > 0.0).unwrap_or(pd.i0_counts);
             let albedo = ALBEDO_MODEL_ERROR_REL * sum / count.max(1) as f64;
-            let dark = if cal.dark_sigma.is_finite() {
-                cal.dark_sigma / i0
-            } else {
-                0.0
-            };
+            let dark = cal.dark_sigma.map_or(0.0, |s| s / i0);
             dark.hypot(albedo).max(pd.noise_counts / i0)
         })
         .collect()

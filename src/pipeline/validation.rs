@@ -107,10 +107,10 @@ pub(super) fn validate_pass(
         &sc.validation,
     ));
     for (pd, c) in sc.photodiodes.iter().zip(&optical_cal.photodiodes) {
-        if c.status.is_usable() {
+        if let (true, Some(i0_counts), Some(dark_counts)) = (c.status.is_usable(), c.i0, c.dark) {
             let levels = PhotodiodeLevels {
-                i0_counts: c.i0,
-                dark_counts: c.dark,
+                i0_counts,
+                dark_counts,
             };
             all.extend(plausibility::photodiode(pd, &levels, &sc.validation));
         }

@@ -26,12 +26,14 @@ pub const PD_EDGE_MARGIN_SIGMAS: f64 = 4.0;
 
 /// Measured and predicted optical outputs per sample.
 pub struct OpticalResiduals {
-    /// Predicted photodiode outputs with the albedo term, `[photodiode][sample]`, counts.
-    pub pd_predicted: Vec<Vec<f64>>,
+    /// Predicted photodiode outputs with the albedo term, `[photodiode][sample]`, counts (None
+    /// when the calibration has no I0).
+    pub pd_predicted: Vec<Vec<Option<f64>>>,
     /// Predicted photodiode outputs without the albedo term, `[photodiode][sample]`, counts.
-    pub pd_predicted_no_albedo: Vec<Vec<f64>>,
-    /// UV incidence angle measured and predicted, deg (NaN where not comparable).
-    pub uv_angle_deg: Vec<(f64, f64)>,
+    pub pd_predicted_no_albedo: Vec<Vec<Option<f64>>>,
+    /// UV incidence angle measured and predicted, deg, where they are compared (the measured one
+    /// None without a reading or an angle from it).
+    pub uv_angle_deg: Vec<(Option<f64>, Option<f64>)>,
     /// The geometry of each photodiode prediction, `[photodiode][sample]` (`None` where it is not
     /// judged: in the penumbra, or within the edge margin of the cone); the calibration and noise
     /// terms are filled in by [`series`].
@@ -68,17 +70,18 @@ pub fn residuals(
         let (with_albedo, without_albedo) = (c.response(), c.response_no_albedo());
         r.pd_predicted.push(
             (0..g.len())
-                .map(|k| with_albedo.counts(g.illum[k], cos_phi(k), g.albedo_rel[k][p]))
+                .map(|k| with_albedo.map(|r| r.counts(g.illum[k], cos_phi(k), g.albedo_rel[k][p])))
                 .collect(),
         );
         r.pd_predicted_no_albedo.push(
             (0..g.len())
-                .map(|k| without_albedo.counts(g.illum[k], cos_phi(k), 0.0))
+                .map(|k| without_albedo.map(|r| r.counts(g.illum[k], cos_phi(k), 0.0)))
                 .collect(),
         );
         r.pd_terms.push(
             (0..g.len())
                 .map(|k| {
+                    let (i0_counts, albedo_gain) = (c.i0?, c.albedo_gain?);
                     let incidence = pd.normal_body.angle(&g.sun_body_unit[k]);
                     let lit = g.illum[k] > 0.0;
                     let near_edge = (incidence - pd.half_angle_rad).abs() < margin_rad[k];
@@ -88,12 +91,12 @@ pub fn residuals(
                     let inside = lit && incidence < pd.half_angle_rad;
                     Some(PhotodiodeTerms {
                         noise_counts: 0.0,
-                        i0_counts: c.i0,
+                        i0_counts,
                         i0_sigma_counts: 0.0,
                         dark_sigma_counts: 0.0,
                         direct: direct(k),
                         sin_incidence: if inside { incidence.sin() } else { 0.0 },
-                        albedo: c.albedo_gain * g.albedo_rel[k][p],
+                        albedo: albedo_gain * g.albedo_rel[k][p],
                         attitude_rad: 0.0,
                     })
                 })
@@ -106,29 +109,30 @@ pub fn residuals(
     r
 }
 
-/// The measured and predicted UV Sun angles of each sample, deg (NaN where not compared: no
-/// reading, the Sun partly eclipsed, or near the edge of the cone).
+/// The measured and predicted UV Sun angles of each sample, deg (None where not compared: the Sun
+/// partly eclipsed or near the edge of the cone; the measured one also without a reading).
 fn uv_angles(
     pass: &PassData<'_>,
     uv: &crate::spacecraft::UvSensor,
     u: &crate::calibrate::optical::UvCalibration,
     g: &PassGeometry,
-) -> Vec<(f64, f64)> {
+) -> Vec<(Option<f64>, Option<f64>)> {
     let limit = (uv.half_angle_rad.to_degrees() - UV_EDGE_MARGIN_DEG).max(0.0);
     (0..g.len())
         .map(|k| {
             let predicted = uv.axis_body.angle(&g.sun_body_unit[k]).to_degrees();
             let measured = pass.telemetry.uv[k]
-                .and_then(|v| {
-                    crate::sensors::uv::angle_from_output(v, u.i0, u.dark)
+                .zip(u.i0.zip(u.dark))
+                .and_then(|(v, (i0, dark))| {
+                    crate::sensors::uv::angle_from_output(v, i0, dark)
                         .ok()
                         .flatten()
                 })
-                .map_or(f64::NAN, f64::to_degrees);
+                .map(f64::to_degrees);
             if g.illum[k] >= 1.0 && predicted < limit {
-                (measured, predicted)
+                (measured, Some(predicted))
             } else {
-                (f64::NAN, f64::NAN)
+                (None, None)
             }
         })
         .collect()
@@ -199,26 +203,28 @@ fn photodiode_series(
         counts: ResidualSeries::new(),
         counts_no_albedo: ResidualSeries::new(),
     };
+    let (Some(i0_sigma_counts), Some(dark_sigma_counts)) = (c.i0_sigma, c.dark_sigma) else {
+        return out;
+    };
     for (k, m) in measured.iter().enumerate() {
         let (Some(m), Some(terms)) = (m, r.pd_terms[p][k]) else {
             continue;
         };
         let s = spread::photodiode_counts(&PhotodiodeTerms {
             noise_counts: pd.noise_counts,
-            i0_counts: c.i0,
-            i0_sigma_counts: c.i0_sigma,
-            dark_sigma_counts: c.dark_sigma,
+            i0_sigma_counts,
+            dark_sigma_counts,
             attitude_rad: attitude_rad[k],
             ..terms
         });
-        out.counts
-            .push_at(t[k], m - r.pd_predicted[p][k], s.independent, s.common);
-        out.counts_no_albedo.push_at(
-            t[k],
-            m - r.pd_predicted_no_albedo[p][k],
-            s.independent,
-            s.common,
-        );
+        if let Some(predicted) = r.pd_predicted[p][k] {
+            out.counts
+                .push_at(t[k], m - predicted, s.independent, s.common);
+        }
+        if let Some(predicted) = r.pd_predicted_no_albedo[p][k] {
+            out.counts_no_albedo
+                .push_at(t[k], m - predicted, s.independent, s.common);
+        }
     }
     out
 }
@@ -232,12 +238,18 @@ fn uv_angle_series(
     attitude_rad: &[f64],
 ) -> ResidualSeries {
     let mut angle_deg = ResidualSeries::new();
-    for (k, (m, q)) in r.uv_angle_deg.iter().enumerate() {
+    let (Some(i0), Some(i0_sigma), Some(dark_sigma)) = (u.i0, u.i0_sigma, u.dark_sigma) else {
+        return angle_deg;
+    };
+    for (k, angles) in r.uv_angle_deg.iter().enumerate() {
+        let (Some(m), Some(q)) = *angles else {
+            continue;
+        };
         let s = spread::uv_angle_rad(
             uv.noise_counts,
-            u.i0,
-            u.i0_sigma,
-            u.dark_sigma,
+            i0,
+            i0_sigma,
+            dark_sigma,
             q.to_radians(),
             attitude_rad[k],
         );

@@ -171,12 +171,12 @@ pub struct DetectedCrossing {
 pub struct Detection {
     /// Outcome.
     pub status: DetectionStatus,
-    /// Space level, counts.
-    pub space_level: f64,
+    /// Space level, counts (None with too few samples).
+    pub space_level: Option<f64>,
     /// Earth level, counts.
-    pub earth_level: f64,
+    pub earth_level: Option<f64>,
     /// Noise estimate, counts (1 sigma).
-    pub noise: f64,
+    pub noise: Option<f64>,
     /// Crossings, in time order.
     pub crossings: Vec<DetectedCrossing>,
     /// Gaps longer than the limit: (last time before, first time after).
@@ -209,9 +209,9 @@ pub fn detect_crossings(
     let valid = valid_samples(times, raw, sun_mask);
     let mut empty = Detection {
         status: DetectionStatus::TooFewSamples,
-        space_level: f64::NAN,
-        earth_level: f64::NAN,
-        noise: f64::NAN,
+        space_level: None,
+        earth_level: None,
+        noise: None,
         crossings: vec![],
         gaps: vec![],
     };
@@ -225,19 +225,22 @@ pub fn detect_crossings(
         .map(|seg| running_median(&valid[seg.clone()], window))
         .collect();
     let all: Vec<f64> = filtered.iter().flatten().copied().collect();
-    let (space, earth) = two_levels(&all);
+    let levels = two_levels(&all);
     let noise = noise_sigma(&valid, &segments);
     let at = |s: f64| t0.add_seconds(s).unwrap_or(t0);
     empty.gaps = segments
         .windows(2)
         .map(|w| (at(valid[w[0].end - 1].0), at(valid[w[1].start].0)))
         .collect();
-    (empty.space_level, empty.earth_level, empty.noise) = (space, earth, noise);
-    let separated = earth - space > settings.min_level_separation_sigma * noise;
-    if !separated || earth.is_nan() || space.is_nan() {
+    empty.space_level = levels.map(|l| l.0);
+    empty.earth_level = levels.map(|l| l.1);
+    empty.noise = Some(noise).filter(|n| n.is_finite());
+    let separated =
+        |(space, earth): &(f64, f64)| earth - space > settings.min_level_separation_sigma * noise;
+    let Some((space, earth)) = levels.filter(separated) else {
         empty.status = DetectionStatus::SingleLevel;
         return Ok(empty);
-    }
+    };
     let band = Hysteresis::new(space, earth, settings.hysteresis_fraction);
     let t: Vec<f64> = valid.iter().map(|p| p.0).collect();
     let f: Vec<f64> = filtered.into_iter().flatten().collect();
@@ -318,13 +321,13 @@ fn running_median(samples: &[(f64, f64)], window: usize) -> Vec<f64> {
 }
 
 /// The two modes (low, high) of `values`: cluster medians of a two-way split at their midpoint,
-/// iterated until the split no longer changes.
-fn two_levels(values: &[f64]) -> (f64, f64) {
+/// iterated until the split no longer changes (None without values, or when not finite).
+fn two_levels(values: &[f64]) -> Option<(f64, f64)> {
     let mut sorted = values.to_vec();
     sorted.sort_by(f64::total_cmp);
     let n = sorted.len();
     if n == 0 {
-        return (f64::NAN, f64::NAN);
+        return None;
     }
     let (mut lo, mut hi) = (sorted[n / 20], sorted[(n * 19) / 20]);
     let mut split = usize::MAX;
@@ -338,7 +341,7 @@ fn two_levels(values: &[f64]) -> (f64, f64) {
         lo = median_sorted(&sorted[..k]);
         hi = median_sorted(&sorted[k..]);
     }
-    (lo, hi)
+    (lo.is_finite() && hi.is_finite()).then_some((lo, hi))
 }
 
 fn median_sorted(v: &[f64]) -> f64 {

@@ -44,12 +44,12 @@ pub struct IrPredictionReport {
 pub struct IrCalibration {
     /// Outcome of the detection.
     pub status: DetectionStatus,
-    /// Space level, counts.
-    pub space_level: f64,
+    /// Space level, counts (None with too few samples: JSON null).
+    pub space_level: Option<f64>,
     /// Earth level, counts.
-    pub earth_level: f64,
+    pub earth_level: Option<f64>,
     /// Output noise estimate, counts.
-    pub noise_counts: f64,
+    pub noise_counts: Option<f64>,
     /// Atmosphere height used in the prediction, km.
     pub atmosphere_height_km: f64,
     /// Detected crossings, in time order.
@@ -69,8 +69,8 @@ pub struct IrCalibration {
     pub false_detections: usize,
     /// Predicted crossings inside long telemetry gaps (not counted as missed).
     pub predicted_in_gaps: usize,
-    /// RMS of the matched timing residuals, s.
-    pub residual_rms_s: f64,
+    /// RMS of the matched timing residuals, s (None without a matched crossing).
+    pub residual_rms_s: Option<f64>,
     /// Largest absolute matched timing residual, s.
     pub residual_max_abs_s: f64,
     /// Matched crossings in eclipse.
@@ -126,11 +126,8 @@ pub fn calibrate(
         missed: missed_predictions.len(),
         false_detections: crossings.len() - n_res,
         predicted_in_gaps: all_predicted.len() - predicted.len(),
-        residual_rms_s: if n_res > 0 {
-            (residuals.iter().map(|r| r * r).sum::<f64>() / n_res as f64).sqrt()
-        } else {
-            f64::NAN
-        },
+        residual_rms_s: (n_res > 0)
+            .then(|| (residuals.iter().map(|r| r * r).sum::<f64>() / n_res as f64).sqrt()),
         residual_max_abs_s: residuals.iter().fold(0.0, |m, r| m.max(r.abs())),
         matched_in_eclipse: crossings
             .iter()

@@ -85,8 +85,13 @@ fn finds_every_crossing_through_spikes_and_gaps() {
             };
             assert_eq!(c.kind, expected);
         }
-        assert!((d.space_level - 100.0).abs() < 5.0 && (d.earth_level - 800.0).abs() < 5.0);
-        assert!((d.noise / 5.0 - 1.0).abs() < 0.2, "noise {}", d.noise);
+        let (space, earth, noise) = (
+            d.space_level.unwrap(),
+            d.earth_level.unwrap(),
+            d.noise.unwrap(),
+        );
+        assert!((space - 100.0).abs() < 5.0 && (earth - 800.0).abs() < 5.0);
+        assert!((noise / 5.0 - 1.0).abs() < 0.2, "noise {noise}");
     }
 }
 

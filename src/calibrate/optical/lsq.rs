@@ -70,13 +70,13 @@ pub struct Constraint {
 /// The solution of a constrained least squares.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LsqSolution {
-    /// Parameters.
-    pub x: DVector<f64>,
+    /// Parameters (None when unobservable: fewer samples than parameters).
+    pub x: Option<DVector<f64>>,
     /// Covariance of the unconstrained problem at the solution, `s^2 (X^T X)^-1` (`None` when
     /// unobservable or with no degrees of freedom left).
     pub covariance: Option<DMatrix<f64>>,
-    /// Residual RMS, in the units of y.
-    pub residual_rms: f64,
+    /// Residual RMS, in the units of y (None when unobservable).
+    pub residual_rms: Option<f64>,
     /// Names of the active constraints.
     pub active: Vec<&'static str>,
     /// How the solve ended.
@@ -84,18 +84,24 @@ pub struct LsqSolution {
 }
 
 impl LsqSolution {
-    /// The 1-sigma uncertainty of parameter `j` (NaN without a covariance).
-    pub fn sigma(&self, j: usize) -> f64 {
-        self.covariance
-            .as_ref()
-            .map_or(f64::NAN, |c| c[(j, j)].max(0.0).sqrt())
+    /// Parameter `j` (None when unobservable or not finite).
+    pub fn value(&self, j: usize) -> Option<f64> {
+        self.x.as_ref().map(|x| x[j]).filter(|v| v.is_finite())
     }
 
-    fn unobservable(m: usize) -> Self {
+    /// The 1-sigma uncertainty of parameter `j` (None without a covariance).
+    pub fn sigma(&self, j: usize) -> Option<f64> {
+        self.covariance
+            .as_ref()
+            .map(|c| c[(j, j)].max(0.0).sqrt())
+            .filter(|s| s.is_finite())
+    }
+
+    fn unobservable() -> Self {
         Self {
-            x: DVector::from_element(m, f64::NAN),
+            x: None,
             covariance: None,
-            residual_rms: f64::NAN,
+            residual_rms: None,
             active: vec![],
             status: FitStatus::Unobservable,
         }
@@ -110,10 +116,10 @@ pub fn solve(design: &DMatrix<f64>, y: &DVector<f64>, constraints: &[Constraint]
     let col_norm = DVector::from_iterator(m, (0..m).map(|j| normal[(j, j)].sqrt()));
     let y_norm = y.norm();
     if n < m || col_norm.iter().any(|c| !(c.is_finite() && *c > 0.0)) || !y_norm.is_finite() {
-        return LsqSolution::unobservable(m);
+        return LsqSolution::unobservable();
     }
     if normal.clone().cholesky().is_none() {
-        return LsqSolution::unobservable(m);
+        return LsqSolution::unobservable();
     }
     let y_scale = if y_norm > 0.0 { y_norm } else { 1.0 };
     // Scaled variables w_j = x_j col_norm_j / y_scale.
@@ -146,9 +152,9 @@ pub fn solve(design: &DMatrix<f64>, y: &DVector<f64>, constraints: &[Constraint]
         .flatten()
         .map(|inv| inv * (rss / dof as f64));
     LsqSolution {
-        x,
+        x: Some(x),
         covariance,
-        residual_rms: (rss / n as f64).sqrt(),
+        residual_rms: Some((rss / n as f64).sqrt()),
         active: active_idx.iter().map(|&i| constraints[i].name).collect(),
         status,
     }
@@ -268,8 +274,8 @@ mod tests {
         }];
         let s = solve(&x, &y, &c);
         assert!(s.status.is_usable());
-        assert!((s.x[0] - 3.0).abs() < X_TOL_REL * 3.0);
-        assert!((s.x[1] - 2.0).abs() < X_TOL_REL * 2.0);
+        assert!((s.value(0).unwrap() - 3.0).abs() < X_TOL_REL * 3.0);
+        assert!((s.value(1).unwrap() - 2.0).abs() < X_TOL_REL * 2.0);
         assert!(s.active.is_empty());
     }
 
@@ -284,10 +290,10 @@ mod tests {
         }];
         let s = solve(&x, &y, &c);
         assert!(s.status.is_usable());
-        assert!((s.x[1] - 1.5).abs() < X_TOL_REL);
+        assert!((s.value(1).unwrap() - 1.5).abs() < X_TOL_REL);
         assert_eq!(s.active, vec!["b <= 1.5"]);
         // Best intercept for slope 1.5: mean(y - 1.5 t) = 3 + 0.5 mean(t).
-        assert!((s.x[0] - (3.0 + 0.5 * 0.95)).abs() < 1e-8);
+        assert!((s.value(0).unwrap() - (3.0 + 0.5 * 0.95)).abs() < 1e-8);
     }
 
     #[test]

@@ -122,30 +122,31 @@ pub struct PhotodiodeCalibration {
     pub name: String,
     /// How the fit ended.
     pub status: FitStatus,
-    /// Output for the Sun on the normal, counts.
-    pub i0: f64,
+    /// Output for the Sun on the normal, counts (None when the Sun was (almost) never in the cone,
+    /// or the fit unobservable; JSON null).
+    pub i0: Option<f64>,
     /// 1-sigma of `i0`, counts.
-    pub i0_sigma: f64,
-    /// Dark level, counts.
-    pub dark: f64,
+    pub i0_sigma: Option<f64>,
+    /// Dark level, counts (None when unobservable: no samples).
+    pub dark: Option<f64>,
     /// 1-sigma of `dark`, counts.
-    pub dark_sigma: f64,
-    /// Albedo gain relative to the albedo model.
-    pub albedo_gain: f64,
+    pub dark_sigma: Option<f64>,
+    /// Albedo gain relative to the albedo model (None with `i0`).
+    pub albedo_gain: Option<f64>,
     /// 1-sigma of `albedo_gain`.
-    pub albedo_gain_sigma: f64,
+    pub albedo_gain_sigma: Option<f64>,
     /// Constraints active at the solution (their sigmas are those of the unconstrained problem).
     pub active_constraints: Vec<&'static str>,
     /// Residual RMS of the fit with the albedo term, counts.
-    pub residual_rms_counts: f64,
+    pub residual_rms_counts: Option<f64>,
     /// Residual RMS of the fit without the albedo term, counts.
-    pub residual_rms_no_albedo_counts: f64,
+    pub residual_rms_no_albedo_counts: Option<f64>,
     /// 1 - residual_rms_counts / residual_rms_no_albedo_counts: how much the albedo term removes.
-    pub albedo_rms_reduction: f64,
+    pub albedo_rms_reduction: Option<f64>,
     /// I0 of the fit without the albedo term, counts.
-    pub i0_no_albedo: f64,
+    pub i0_no_albedo: Option<f64>,
     /// Dark level of the fit without the albedo term, counts.
-    pub dark_no_albedo: f64,
+    pub dark_no_albedo: Option<f64>,
     /// Samples in the fit.
     pub samples_used: usize,
     /// Samples dropped as outliers.
@@ -157,23 +158,33 @@ pub struct PhotodiodeCalibration {
 }
 
 impl PhotodiodeCalibration {
-    /// The response of eq. (5) this calibration found (with the albedo term).
-    pub fn response(&self) -> PhotodiodeResponse {
-        PhotodiodeResponse {
-            dark_counts: self.dark,
-            i0_counts: self.i0,
-            albedo_gain: self.albedo_gain,
-        }
+    /// The response of eq. (5) this calibration found (with the albedo term); None when it has
+    /// no I0.
+    pub fn response(&self) -> Option<PhotodiodeResponse> {
+        Some(PhotodiodeResponse {
+            dark_counts: self.dark?,
+            i0_counts: self.i0?,
+            albedo_gain: self.albedo_gain?,
+        })
     }
 
     /// The response of the fit without the albedo term.
-    pub fn response_no_albedo(&self) -> PhotodiodeResponse {
-        PhotodiodeResponse {
-            dark_counts: self.dark_no_albedo,
-            i0_counts: self.i0_no_albedo,
+    pub fn response_no_albedo(&self) -> Option<PhotodiodeResponse> {
+        Some(PhotodiodeResponse {
+            dark_counts: self.dark_no_albedo?,
+            i0_counts: self.i0_no_albedo?,
             albedo_gain: 0.0,
-        }
+        })
     }
+}
+
+/// 1 - rms(with) / rms(without): the share of the residual the albedo term removes (None when
+/// either fit has no residual).
+fn rms_reduction(with: &lsq::LsqSolution, without: &lsq::LsqSolution) -> Option<f64> {
+    with.residual_rms
+        .zip(without.residual_rms)
+        .map(|(w, wo)| 1.0 - w / wo)
+        .filter(|r| r.is_finite())
 }
 
 /// The paper's attitude-free normalisation: (I0, dark).
@@ -276,12 +287,16 @@ pub fn calibrate(
     let y = DVector::from_column_slice(&r.output);
     let bare = DMatrix::from_fn(n, 2, |i, j| if j == 0 { 1.0 } else { r.direct[i] });
     let without = lsq::solve(&bare, &y, &constraints(settings, false));
-    let (dark, i0, a) = (with.x[0], with.x[1], with.x[2]);
-    let gain = a / i0;
-    let gain_sigma = with.covariance.as_ref().map_or(f64::NAN, |c| {
+    let (dark, i0, a) = (with.value(0), with.value(1), with.value(2));
+    let gain = i0.zip(a).map(|(i0, a)| a / i0).filter(|g| g.is_finite());
+    let gain_sigma = match (&with.covariance, gain, i0) {
         // g = A / I0: var g = (var A - 2 g cov(A, I0) + g^2 var I0) / I0^2.
-        ((c[(2, 2)] - 2.0 * gain * c[(1, 2)] + gain * gain * c[(1, 1)]).max(0.0)).sqrt() / i0
-    });
+        (Some(c), Some(gain), Some(i0)) => Some(
+            ((c[(2, 2)] - 2.0 * gain * c[(1, 2)] + gain * gain * c[(1, 1)]).max(0.0)).sqrt() / i0,
+        )
+        .filter(|s| s.is_finite()),
+        _ => None,
+    };
     PhotodiodeCalibration {
         name: pd.name.clone(),
         status: with.status,
@@ -294,9 +309,9 @@ pub fn calibrate(
         active_constraints: with.active.clone(),
         residual_rms_counts: with.residual_rms,
         residual_rms_no_albedo_counts: without.residual_rms,
-        albedo_rms_reduction: 1.0 - with.residual_rms / without.residual_rms,
-        i0_no_albedo: without.x[1],
-        dark_no_albedo: without.x[0],
+        albedo_rms_reduction: rms_reduction(&with, &without),
+        i0_no_albedo: without.value(1),
+        dark_no_albedo: without.value(0),
         samples_used: n,
         samples_rejected: rejected,
         paper_i0,
@@ -330,7 +345,9 @@ fn fit_rejecting_outliers(
         else {
             return (fit, r, rejected);
         };
-        let residual = x * &fit.x - y;
+        let Some(residual) = fit.x.as_ref().map(|p| x * p - y) else {
+            return (fit, r, rejected);
+        };
         let mut abs: Vec<f64> = residual.iter().map(|e| e.abs()).collect();
         let limit = k_sigma * 1.4826 * median(&mut abs).unwrap_or(f64::INFINITY);
         let keep: Vec<bool> = residual.iter().map(|e| e.abs() <= limit).collect();
@@ -378,18 +395,18 @@ fn dark_only(
     PhotodiodeCalibration {
         name: pd.name.clone(),
         status: FitStatus::Unobservable,
-        i0: f64::NAN,
-        i0_sigma: f64::NAN,
-        dark: with.x[0],
+        i0: None,
+        i0_sigma: None,
+        dark: with.value(0),
         dark_sigma: with.sigma(0),
-        albedo_gain: f64::NAN,
-        albedo_gain_sigma: f64::NAN,
+        albedo_gain: None,
+        albedo_gain_sigma: None,
         active_constraints: with.active.clone(),
         residual_rms_counts: with.residual_rms,
         residual_rms_no_albedo_counts: without.residual_rms,
-        albedo_rms_reduction: 1.0 - with.residual_rms / without.residual_rms,
-        i0_no_albedo: f64::NAN,
-        dark_no_albedo: without.x[0],
+        albedo_rms_reduction: rms_reduction(&with, &without),
+        i0_no_albedo: None,
+        dark_no_albedo: without.value(0),
         samples_used: n,
         samples_rejected: 0,
         paper_i0,

@@ -167,16 +167,17 @@ fn project(
     illum: f64,
     settings: &SunDirectionSettings,
 ) -> Option<Projection> {
-    if !(cal.status.is_usable() && cal.i0 > 0.0 && output.is_finite()) {
+    let (response, residual_rms_counts) = (cal.response()?, cal.residual_rms_counts?);
+    if !(cal.status.is_usable() && response.i0_counts > 0.0 && output.is_finite()) {
         return None;
     }
-    let scale = cal.i0 * illum;
-    let value = cal.response().projection(output, illum, albedo_rel);
+    let scale = response.i0_counts * illum;
+    let value = response.projection(output, illum, albedo_rel);
     let cos_half = pd.half_angle_rad.cos();
     Some(Projection {
         normal: pd.normal_body.normalize(),
         value,
-        sigma: (cal.residual_rms_counts / scale).max(f64::MIN_POSITIVE),
+        sigma: (residual_rms_counts / scale).max(f64::MIN_POSITIVE),
         seen: value > settings.seen_fraction * cos_half,
         cos_half,
     })

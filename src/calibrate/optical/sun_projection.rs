@@ -172,19 +172,22 @@ fn project(
     illum: f64,
     settings: &SunProjectionSettings,
 ) -> Option<SunProjection> {
-    if !(cal.status.is_usable() && cal.i0 > 0.0 && output.is_finite() && pd.half_angle_rad > 0.0) {
+    let (response, i0_sigma) = (cal.response()?, cal.i0_sigma?);
+    let (gain_sigma, dark_sigma) = (cal.albedo_gain_sigma?, cal.dark_sigma?);
+    let i0 = response.i0_counts;
+    if !(cal.status.is_usable() && i0 > 0.0 && output.is_finite() && pd.half_angle_rad > 0.0) {
         return None;
     }
-    let scale = cal.i0 * illum;
-    let albedo_share = cal.albedo_gain * albedo_rel / illum;
-    let value = cal.response().projection(output, illum, albedo_rel);
+    let scale = i0 * illum;
+    let albedo_share = response.albedo_gain * albedo_rel / illum;
+    let value = response.projection(output, illum, albedo_rel);
     let cos_half_angle = pd.half_angle_rad.cos();
     let lit = value > settings.seen_fraction * cos_half_angle;
     let noise = pd.noise_counts / scale;
     let albedo = ALBEDO_MODEL_ERROR_REL * albedo_share;
-    let gain = cal.albedo_gain_sigma * albedo_rel / illum;
-    let i0 = value * cal.i0_sigma / cal.i0;
-    let dark = cal.dark_sigma / scale;
+    let gain = gain_sigma * albedo_rel / illum;
+    let i0 = value * i0_sigma / i0;
+    let dark = dark_sigma / scale;
     let sigma = [noise, albedo, gain, i0, dark]
         .iter()
         .map(|x| x * x)

@@ -73,22 +73,23 @@ impl UvSettings {
 pub struct UvCalibration {
     /// How the fit ended.
     pub status: FitStatus,
-    /// Output for the Sun on the axis, counts.
-    pub i0: f64,
+    /// Output for the Sun on the axis, counts (None when unobservable: JSON null).
+    pub i0: Option<f64>,
     /// 1-sigma of `i0`, counts.
-    pub i0_sigma: f64,
+    pub i0_sigma: Option<f64>,
     /// Dark level, counts.
-    pub dark: f64,
+    pub dark: Option<f64>,
     /// 1-sigma of `dark`, counts.
-    pub dark_sigma: f64,
+    pub dark_sigma: Option<f64>,
     /// Constraints active at the solution.
     pub active_constraints: Vec<&'static str>,
     /// Residual RMS of the fit, counts.
-    pub residual_rms_counts: f64,
+    pub residual_rms_counts: Option<f64>,
     /// Samples in the fit.
     pub samples_used: usize,
-    /// RMS of measured minus predicted incidence angle where the Sun is inside the cone, deg.
-    pub angle_residual_rms_deg: f64,
+    /// RMS of measured minus predicted incidence angle where the Sun is inside the cone, deg
+    /// (None without such samples).
+    pub angle_residual_rms_deg: Option<f64>,
     /// Largest absolute angle residual, deg.
     pub angle_residual_max_deg: f64,
     /// Samples in the angle comparison.
@@ -136,8 +137,11 @@ pub fn calibrate(
         },
     ];
     let fit = lsq::solve(&x, &DVector::from_column_slice(&output), &constraints);
-    let (dark, i0) = (fit.x[0], fit.x[1]);
-    let angles = angle_residuals(&axis, uv, values, geometry, settings, i0, dark);
+    let (dark, i0) = (fit.value(0), fit.value(1));
+    let angles = match (i0, dark) {
+        (Some(i0), Some(dark)) => angle_residuals(&axis, uv, values, geometry, settings, i0, dark),
+        _ => AngleStats::default(),
+    };
     UvCalibration {
         status: fit.status,
         i0,
@@ -154,8 +158,9 @@ pub fn calibrate(
     }
 }
 
+#[derive(Default)]
 struct AngleStats {
-    rms_deg: f64,
+    rms_deg: Option<f64>,
     max_deg: f64,
     count: usize,
     rejected: usize,
@@ -193,11 +198,7 @@ fn angle_residuals(
         }
     }
     AngleStats {
-        rms_deg: if count > 0 {
-            (sum_sq / count as f64).sqrt()
-        } else {
-            f64::NAN
-        },
+        rms_deg: (count > 0).then(|| (sum_sq / count as f64).sqrt()),
         max_deg,
         count,
         rejected,
