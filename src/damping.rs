@@ -200,9 +200,7 @@ pub fn fit(
         |r: &[f64]| -> f64 { passes.iter().zip(r).map(|(p, r)| weight(p) * r * r).sum() };
     let linear_aic = aicc(weighted_rss(&residuals), n_passes);
     let exponential = exponential_fit(&passes, &weight, all_sigma);
-    let exp_aic = exponential
-        .as_ref()
-        .map(|(_, residuals, _)| aicc(weighted_rss(residuals), n_passes));
+    let exp_aic = exponential.as_ref().map(|(e, _, _)| e.aic);
     let model = match exp_aic {
         Some(a) if a < linear_aic => DampingModel::Exponential,
         _ => DampingModel::Linear,
@@ -225,9 +223,7 @@ pub fn fit(
         slope_sigma_deg_s_per_day: cov[(1, 1)].sqrt(),
         residual_rms_deg_s: (rss / passes.len() as f64).sqrt(),
         linear_aic,
-        exponential: exponential
-            .zip(exp_aic)
-            .map(|((e, _, _), aic)| ExponentialFit { aic, ..e }),
+        exponential: exponential.map(|(e, _, _)| e),
         model,
         r_squared,
         threshold_deg_s,
@@ -425,7 +421,14 @@ fn exponential_fit(
         decay_time_days: 1.0 / k,
         decay_time_sigma_days: cov[(1, 1)].max(0.0).sqrt() / (k * k),
         residual_rms_deg_s: rms,
-        aic: f64::NAN,
+        aic: aicc(
+            passes
+                .iter()
+                .zip(&residuals)
+                .map(|(p, r)| weight(p) * r * r)
+                .sum(),
+            passes.len(),
+        ),
     };
     (w0.is_finite() && k.is_finite()).then_some((fit, residuals, cov))
 }

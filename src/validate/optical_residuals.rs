@@ -175,7 +175,7 @@ pub fn series(
             valid_samples: valid_samples(&tm.ir),
             offset_s: timing.as_ref().map(|t| t.offset_s.clone()),
             timing_s: timing.map(|t| t.residual_s),
-            miss_rate: cal.ir.as_ref().map_or(f64::NAN, |c| miss_rate(pass, c)),
+            miss_rate: cal.ir.as_ref().and_then(|c| miss_rate(pass, c)),
         }
     });
     (photodiodes, uv, ir)
@@ -290,7 +290,11 @@ fn ir_timing_series(
             .partition_point(|x| *x < t)
             .min(rates.len().saturating_sub(1));
         let height = spread::limb_height_rad(pass.env[k].orbit.r_teme_km.norm(), horizon_km);
-        let rate_rad_s = rates[k].to_radians();
+        // no rate across the limb (the limb not in view around the crossing): not judged
+        let Some(rate_deg_s) = rates[k] else {
+            continue;
+        };
+        let rate_rad_s = rate_deg_s.to_radians();
         let s = spread::ir_timing_s(period_s, rate_rad_s, attitude_rad[k], height);
         out.residual_s.push_at(
             t.seconds_since(&pass.telemetry.times[0]),
@@ -308,13 +312,14 @@ fn ir_timing_series(
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
     if !entering.is_empty() && !leaving.is_empty() {
-        let attitude_s = crate::validate::Quantiles::of(attitude_s).map_or(f64::NAN, |q| q.q50);
-        let s = spread::ir_offset_s(period_s, entering.len(), leaving.len(), attitude_s);
-        out.offset_s.push(
-            0.5 * (mean(&entering) + mean(&leaving)),
-            s.independent,
-            s.common,
-        );
+        if let Some(q) = crate::validate::Quantiles::of(attitude_s) {
+            let s = spread::ir_offset_s(period_s, entering.len(), leaving.len(), q.q50);
+            out.offset_s.push(
+                0.5 * (mean(&entering) + mean(&leaving)),
+                s.independent,
+                s.common,
+            );
+        }
     }
     out
 }
@@ -326,16 +331,15 @@ struct IrTiming {
     offset_s: ResidualSeries,
 }
 
-/// Missed predicted crossings over those expected, grazes excluded (NaN without any expected).
-fn miss_rate(pass: &PassData<'_>, ir: &crate::calibrate::optical::ir_report::IrCalibration) -> f64 {
+/// Missed predicted crossings over those expected, grazes excluded (None without any expected).
+fn miss_rate(
+    pass: &PassData<'_>,
+    ir: &crate::calibrate::optical::ir_report::IrCalibration,
+) -> Option<f64> {
     let expected = ir.predicted.saturating_sub(ir.predicted_in_gaps);
     let grazes = grazing_misses(ir, GRAZE_SAMPLES / pass.sample_rate_hz());
     let misses = ir.missed.saturating_sub(grazes);
-    if expected == 0 {
-        f64::NAN
-    } else {
-        misses as f64 / expected as f64
-    }
+    (expected > 0).then(|| misses as f64 / expected as f64)
 }
 
 /// A predicted entry and exit closer than this many sample periods is a graze of the limb, below
@@ -367,13 +371,13 @@ fn grazing_misses(
 }
 
 /// Rate of the IR boresight's angle from the limb at each sample, deg/s (central differences of the
-/// predicted alpha - rho along the fitted attitude).
+/// predicted alpha - rho along the fitted attitude; None where it cannot be predicted).
 fn limb_rate_deg_s(
     pass: &PassData<'_>,
     fit: &AttitudeFit,
     ir: &crate::spacecraft::IrHorizonSensor,
-) -> Vec<f64> {
-    let offsets: Vec<f64> = pass
+) -> Vec<Option<f64>> {
+    let offsets: Vec<Option<f64>> = pass
         .env
         .iter()
         .zip(&fit.history)
@@ -385,18 +389,18 @@ fn limb_rate_deg_s(
                 &(dcm_body_to_teme * ir.axis_body),
                 &e.orbit.r_teme_km,
             )
-            .map_or(f64::NAN, f64::to_degrees)
+            .ok()
+            .map(f64::to_degrees)
         })
         .collect();
     let t = pass.offsets_s();
     (0..offsets.len())
         .map(|k| {
             let (a, b) = (k.saturating_sub(1), (k + 1).min(offsets.len() - 1));
-            if b > a {
-                ((offsets[b] - offsets[a]) / (t[b] - t[a])).abs()
-            } else {
-                f64::NAN
-            }
+            let (Some(after), Some(before)) = (offsets[b], offsets[a]) else {
+                return None;
+            };
+            (b > a).then(|| ((after - before) / (t[b] - t[a])).abs())
         })
         .collect()
 }

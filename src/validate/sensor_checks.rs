@@ -84,8 +84,9 @@ pub struct IrSeries {
     /// Their offset, s: the entries' mean and the exits' mean averaged, one value (a limb height
     /// error cancels in it; late stamps and a turn along the sweep do not).
     pub offset_s: Option<ResidualSeries>,
-    /// Missed predicted crossings over those expected, grazes excluded (NaN without any).
-    pub miss_rate: f64,
+    /// Missed predicted crossings over those expected, grazes excluded (None without any, or
+    /// without an IR calibration).
+    pub miss_rate: Option<f64>,
 }
 
 /// Every residual of a pass.
@@ -223,7 +224,7 @@ fn ir_checks(ir: &IrSeries, file: &ValidationThresholds, p: f64) -> Vec<Check> {
             "ir",
             misses,
             "fraction",
-            [ir.miss_rate],
+            ir.miss_rate,
             Threshold::pick(
                 file.ir_miss_rate,
                 || IR_MISS_RATE_MAX,
