@@ -3,13 +3,41 @@
 
 use super::PassOutcome;
 use super::report::{excluded_points, fmt, opt_series, plus_minus, series};
+use crate::calibrate::optical::PhotodiodeCalibration;
 use crate::report::{Block, Figure, Section, Series, TimeAxis};
 
+/// The Sun and horizon sensors section.
 pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
     let mut s = Section::new("optical", "Sun and horizon sensors");
+    s.push(Block::Figure(photodiodes_raw_figure(o, t, axis)));
+    for (k, c) in o.optical.photodiodes.iter().enumerate() {
+        s.push(Block::Figure(photodiode_figure(o, t, axis, k, c)));
+    }
+    push_photodiode_table(&mut s, o);
+    push_uv(&mut s, o, t, axis);
+    s.push(Block::Figure(ir_figure(o, t, axis)));
+    if let Some(ir) = &o.optical.ir {
+        s.push(Block::Text(format!(
+            "IR: {} crossings detected, {} predicted ({} in data gaps), {} matched, {} missed, {} false; timing residual rms {} s, max {} s; {} matched in eclipse.",
+            ir.detected, ir.predicted, ir.predicted_in_gaps, ir.matched, ir.missed, ir.false_detections, fmt(ir.residual_rms_s, 3), fmt(ir.residual_max_abs_s, 3), ir.matched_in_eclipse
+        )));
+    }
+    s.push(Block::Figure(
+        Figure::over_time(
+            "fig-illumination",
+            "Illuminated fraction of the Sun (conical shadow)",
+            "fraction",
+            axis,
+        )
+        .with(series("illum", t, o.ctx.env.iter().map(|e| e.illum))),
+    ));
+    s
+}
+
+/// The raw outputs of every photodiode, with the cells left out marked.
+fn photodiodes_raw_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
     let tel = &o.ctx.raw_telemetry;
     let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
-    let r = &o.optical_residuals;
     let mut pd = Figure::over_time(
         "fig-photodiodes-raw",
         "Raw photodiode outputs",
@@ -25,37 +53,51 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
                 .map(|row| row.get(k).copied().flatten()),
         ));
     }
-    let pd = pd.with(excluded_points(o, t, 3..3 + n_pd));
-    s.push(Block::Figure(pd));
-    for (k, c) in o.optical.photodiodes.iter().enumerate() {
-        let fig = Figure::over_time(
-            &format!("fig-pd-{}", c.name),
-            &format!(
-                "Photodiode {}: measured against predicted, with and without the albedo model",
-                c.name
-            ),
-            "counts",
-            axis,
-        )
-        .with(opt_series(
-            "measured",
-            t,
-            tel.photodiodes
-                .iter()
-                .map(|row| row.get(k).copied().flatten()),
-        ))
-        .with(series(
-            "predicted with albedo",
-            t,
-            r.pd_predicted[k].iter().copied(),
-        ))
-        .with(series(
-            "predicted without albedo",
-            t,
-            r.pd_predicted_no_albedo[k].iter().copied(),
-        ));
-        s.push(Block::Figure(fig));
-    }
+    pd.with(excluded_points(o, t, 3..3 + n_pd))
+}
+
+/// Photodiode `k` (calibrated as `c`): measured against predicted with and without the albedo
+/// model.
+fn photodiode_figure(
+    o: &PassOutcome,
+    t: &[f64],
+    axis: &TimeAxis,
+    k: usize,
+    c: &PhotodiodeCalibration,
+) -> Figure {
+    let tel = &o.ctx.raw_telemetry;
+    let r = &o.optical_residuals;
+    Figure::over_time(
+        &format!("fig-pd-{}", c.name),
+        &format!(
+            "Photodiode {}: measured against predicted, with and without the albedo model",
+            c.name
+        ),
+        "counts",
+        axis,
+    )
+    .with(opt_series(
+        "measured",
+        t,
+        tel.photodiodes
+            .iter()
+            .map(|row| row.get(k).copied().flatten()),
+    ))
+    .with(series(
+        "predicted with albedo",
+        t,
+        r.pd_predicted[k].iter().copied(),
+    ))
+    .with(series(
+        "predicted without albedo",
+        t,
+        r.pd_predicted_no_albedo[k].iter().copied(),
+    ))
+}
+
+/// The photodiode calibration with the fitted attitude, a row per photodiode, the paper's
+/// attitude-free normalisation beside it.
+fn push_photodiode_table(s: &mut Section, o: &PassOutcome) {
     let rows = o
         .optical
         .photodiodes
@@ -95,6 +137,14 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
         .to_vec(),
         rows,
     });
+}
+
+/// The raw UV output, and when the UV sensor was calibrated its Sun angle measured against
+/// predicted with the calibration in words.
+fn push_uv(s: &mut Section, o: &PassOutcome, t: &[f64], axis: &TimeAxis) {
+    let tel = &o.ctx.raw_telemetry;
+    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
+    let r = &o.optical_residuals;
     s.push(Block::Figure(
         Figure::over_time("fig-uv-raw", "Raw UV sensor output", "counts", axis)
             .with(opt_series("uv", t, tel.uv.iter().copied()))
@@ -112,23 +162,6 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
         s.push(Block::Figure(fig));
         s.push(Block::Text(format!("UV: I0 {} +- {} counts, dark {} +- {} counts, angle residual rms {} deg (max {}) over {} samples.", fmt(u.i0, 1), fmt(u.i0_sigma, 1), fmt(u.dark, 2), fmt(u.dark_sigma, 2), fmt(u.angle_residual_rms_deg, 3), fmt(u.angle_residual_max_deg, 3), u.angle_samples)));
     }
-    s.push(Block::Figure(ir_figure(o, t, axis)));
-    if let Some(ir) = &o.optical.ir {
-        s.push(Block::Text(format!(
-            "IR: {} crossings detected, {} predicted ({} in data gaps), {} matched, {} missed, {} false; timing residual rms {} s, max {} s; {} matched in eclipse.",
-            ir.detected, ir.predicted, ir.predicted_in_gaps, ir.matched, ir.missed, ir.false_detections, fmt(ir.residual_rms_s, 3), fmt(ir.residual_max_abs_s, 3), ir.matched_in_eclipse
-        )));
-    }
-    s.push(Block::Figure(
-        Figure::over_time(
-            "fig-illumination",
-            "Illuminated fraction of the Sun (conical shadow)",
-            "fraction",
-            axis,
-        )
-        .with(series("illum", t, o.ctx.env.iter().map(|e| e.illum))),
-    ));
-    s
 }
 
 /// The raw IR output with the detected and the predicted limb crossings marked at the two levels.
