@@ -19,20 +19,20 @@
 //! the refined attitude has seen the photodiodes, so their validation against it is no longer
 //! independent of them, while the UV sensor and the IR horizon sensor still are.
 
-use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::context::PassContext;
 use super::rejection::REJECTION_ROUNDS;
 use super::{PipelineError, Result};
-use crate::attitude::sun_photodiodes::integrated_autocorrelation;
 use crate::attitude::{
-    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, PhotodiodeSun,
-    PhotodiodeSunEquation, refine_fit_same_shape,
+    AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, PhotodiodeSunEquation,
+    refine_fit_same_shape,
 };
-use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MODEL_ERROR_REL};
-use crate::calibrate::optical::{OpticalCalibration, SunProjection};
+use crate::calibrate::optical::OpticalCalibration;
 use crate::validate::{screen, sensor_checks};
+
+mod equations;
+use equations::{bias_sigma, correlation_times, equations_of, offset_sigmas, photodiode_residuals};
 
 /// Fewest samples with a lit photodiode worth a refinement (below, a handful of samples could not
 /// change the fit but could pull it with an outlier).
@@ -87,144 +87,6 @@ pub struct SunTermReport {
     /// Per photodiode, the integrated autocorrelation time (in equations) of its Sun residuals
     /// about the first refined fit; its equations' sigmas were multiplied by the root of it.
     pub photodiode_correlation: Vec<f64>,
-}
-
-/// The photodiode equations of samples `first..first + n`, one list per sample.
-fn equations_of(
-    projections: &[SunProjection],
-    first: usize,
-    n: usize,
-) -> Vec<Vec<PhotodiodeSunEquation>> {
-    let mut out = vec![vec![]; n];
-    for p in projections
-        .iter()
-        .filter(|p| (first..first + n).contains(&p.index))
-    {
-        out[p.index - first].push(PhotodiodeSunEquation {
-            photodiode: p.photodiode,
-            normal_body_unit: p.normal_body,
-            kind: if p.lit {
-                PhotodiodeSun::Lit {
-                    projection: p.projection,
-                }
-            } else {
-                PhotodiodeSun::Unlit {
-                    cos_half_angle: p.cos_half_angle,
-                }
-            },
-            sigma: p.sigma,
-        });
-    }
-    out
-}
-
-/// The prior 1-sigma of each photodiode's projection offset (`AttitudeInput::sun_offset_sigmas`):
-/// the dark level's sigma over I0, and [`ALBEDO_MODEL_ERROR_REL`] of the photodiode's mean modelled
-/// albedo share over the arc's projections (the dark level and the albedo gain absorb the albedo
-/// model's error on the samples the photodiode calibration fits), at least the noise over I0.
-fn offset_sigmas(
-    ctx: &PassContext,
-    optical: &OpticalCalibration,
-    projections: &[SunProjection],
-    first: usize,
-    n: usize,
-) -> Vec<f64> {
-    let mut share = vec![(0.0, 0usize); optical.photodiodes.len()];
-    for p in projections
-        .iter()
-        .filter(|p| (first..first + n).contains(&p.index))
-    {
-        if let Some(s) = share.get_mut(p.photodiode) {
-            s.0 += p.albedo_share.abs();
-            s.1 += 1;
-        }
-    }
-    optical
-        .photodiodes
-        .iter()
-        .zip(&ctx.spacecraft.photodiodes)
-        .zip(share)
-        .map(|((cal, pd), (sum, count))| {
-            let i0 = if cal.i0 > 0.0 { cal.i0 } else { pd.i0_counts };
-            let albedo = ALBEDO_MODEL_ERROR_REL * sum / count.max(1) as f64;
-            let dark = if cal.dark_sigma.is_finite() {
-                cal.dark_sigma / i0
-            } else {
-                0.0
-            };
-            dark.hypot(albedo).max(pd.noise_counts / i0)
-        })
-        .collect()
-}
-
-/// The prior 1-sigma of each orbital-axes component of the bias of the photodiodes' Sun
-/// (`AttitudeInput::sun_bias_sigma`): `ALBEDO_MODEL_ERROR_REL / sqrt(2)` times
-/// [`ALBEDO_HALF_CAP_LEVER`] of the mean modelled albedo share of the arc's lit equations (two
-/// halves of the footprint, each off by an independent [`ALBEDO_MODEL_ERROR_REL`]). A part of the footprint brighter or
-/// darker than the model shifts every lit photodiode's projection the same way in orbital axes, a
-/// Sun direction off by a fixed vector that no number of samples averages out; None without lit
-/// equations.
-fn bias_sigma(projections: &[SunProjection], first: usize, n: usize) -> Option<f64> {
-    let (sum, count) = projections
-        .iter()
-        .filter(|p| p.lit && (first..first + n).contains(&p.index))
-        .fold((0.0, 0usize), |(s, c), p| (s + p.albedo_share.abs(), c + 1));
-    let sigma =
-        ALBEDO_MODEL_ERROR_REL * std::f64::consts::FRAC_1_SQRT_2 * ALBEDO_HALF_CAP_LEVER * sum
-            / count.max(1) as f64;
-    (count > 0 && sigma > 0.0).then_some(sigma)
-}
-
-/// Per photodiode (`count` of them), the integrated autocorrelation time of its lit equations'
-/// residuals at the fitted attitude, in equation order (the gaps between lit runs ignored).
-fn correlation_times(input: &AttitudeInput, fit: &AttitudeFit, count: usize) -> Vec<f64> {
-    let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
-    let bias = fit
-        .xi
-        .sun_bias_orb
-        .map_or_else(Vector3::zeros, Vector3::from);
-    let mut series = vec![vec![]; count];
-    for (k, equations) in input.sun_photodiodes.iter().enumerate() {
-        let Some(h) = fit.history.get(k) else { break };
-        let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
-        for e in equations.iter().filter(|e| e.is_lit()) {
-            if let Some(s) = series.get_mut(e.photodiode) {
-                s.push(e.residual(e.normal_body_unit.dot(&s_body), offsets));
-            }
-        }
-    }
-    series
-        .iter()
-        .map(|s| integrated_autocorrelation(s))
-        .collect()
-}
-
-/// The residual in sigmas of every active photodiode equation of `input` at the fitted attitude
-/// (one degree of freedom each; `None` for a bound that holds), flattened in sample order, with
-/// the (sample, equation) of each.
-fn photodiode_residuals(
-    input: &AttitudeInput,
-    fit: &AttitudeFit,
-) -> (Vec<Option<f64>>, Vec<(usize, usize)>) {
-    let (mut norms, mut at) = (vec![], vec![]);
-    let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
-    let bias = fit
-        .xi
-        .sun_bias_orb
-        .map_or_else(Vector3::zeros, Vector3::from);
-    for (k, equations) in input.sun_photodiodes.iter().enumerate() {
-        let Some(h) = fit.history.get(k) else { break };
-        let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
-        for (j, e) in equations.iter().enumerate() {
-            let n_dot_s = e.normal_body_unit.dot(&s_body);
-            norms.push(
-                e.is_active(n_dot_s)
-                    .then(|| e.residual(n_dot_s, offsets).abs()),
-            );
-            at.push((k, j));
-        }
-    }
-    (norms, at)
 }
 
 /// What a refinement starts from: one arc of the magnetometer-only fit.

@@ -1,0 +1,153 @@
+//! The photodiode Sun equations of an arc for the Sun term ([`super::refine`]): the equations of
+//! its samples, the prior sigmas of the fitted photodiode offsets and Sun bias, and the residuals
+//! of the equations at a fitted attitude (their correlation times and their k-sigma screening).
+
+use nalgebra::Vector3;
+
+use crate::attitude::sun_photodiodes::integrated_autocorrelation;
+use crate::attitude::{AttitudeFit, AttitudeInput, PhotodiodeSun, PhotodiodeSunEquation};
+use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MODEL_ERROR_REL};
+use crate::calibrate::optical::{OpticalCalibration, SunProjection};
+use crate::pipeline::context::PassContext;
+
+/// The photodiode equations of samples `first..first + n`, one list per sample.
+pub(super) fn equations_of(
+    projections: &[SunProjection],
+    first: usize,
+    n: usize,
+) -> Vec<Vec<PhotodiodeSunEquation>> {
+    let mut out = vec![vec![]; n];
+    for p in projections
+        .iter()
+        .filter(|p| (first..first + n).contains(&p.index))
+    {
+        out[p.index - first].push(PhotodiodeSunEquation {
+            photodiode: p.photodiode,
+            normal_body_unit: p.normal_body,
+            kind: if p.lit {
+                PhotodiodeSun::Lit {
+                    projection: p.projection,
+                }
+            } else {
+                PhotodiodeSun::Unlit {
+                    cos_half_angle: p.cos_half_angle,
+                }
+            },
+            sigma: p.sigma,
+        });
+    }
+    out
+}
+
+/// The prior 1-sigma of each photodiode's projection offset (`AttitudeInput::sun_offset_sigmas`):
+/// the dark level's sigma over I0, and [`ALBEDO_MODEL_ERROR_REL`] of the photodiode's mean modelled
+/// albedo share over the arc's projections (the dark level and the albedo gain absorb the albedo
+/// model's error on the samples the photodiode calibration fits), at least the noise over I0.
+pub(super) fn offset_sigmas(
+    ctx: &PassContext,
+    optical: &OpticalCalibration,
+    projections: &[SunProjection],
+    first: usize,
+    n: usize,
+) -> Vec<f64> {
+    let mut share = vec![(0.0, 0usize); optical.photodiodes.len()];
+    for p in projections
+        .iter()
+        .filter(|p| (first..first + n).contains(&p.index))
+    {
+        if let Some(s) = share.get_mut(p.photodiode) {
+            s.0 += p.albedo_share.abs();
+            s.1 += 1;
+        }
+    }
+    optical
+        .photodiodes
+        .iter()
+        .zip(&ctx.spacecraft.photodiodes)
+        .zip(share)
+        .map(|((cal, pd), (sum, count))| {
+            let i0 = if cal.i0 > 0.0 { cal.i0 } else { pd.i0_counts };
+            let albedo = ALBEDO_MODEL_ERROR_REL * sum / count.max(1) as f64;
+            let dark = if cal.dark_sigma.is_finite() {
+                cal.dark_sigma / i0
+            } else {
+                0.0
+            };
+            dark.hypot(albedo).max(pd.noise_counts / i0)
+        })
+        .collect()
+}
+
+/// The prior 1-sigma of each orbital-axes component of the bias of the photodiodes' Sun
+/// (`AttitudeInput::sun_bias_sigma`): `ALBEDO_MODEL_ERROR_REL / sqrt(2)` times
+/// [`ALBEDO_HALF_CAP_LEVER`] of the mean modelled albedo share of the arc's lit equations (two
+/// halves of the footprint, each off by an independent [`ALBEDO_MODEL_ERROR_REL`]). A part of the footprint brighter or
+/// darker than the model shifts every lit photodiode's projection the same way in orbital axes, a
+/// Sun direction off by a fixed vector that no number of samples averages out; None without lit
+/// equations.
+pub(super) fn bias_sigma(projections: &[SunProjection], first: usize, n: usize) -> Option<f64> {
+    let (sum, count) = projections
+        .iter()
+        .filter(|p| p.lit && (first..first + n).contains(&p.index))
+        .fold((0.0, 0usize), |(s, c), p| (s + p.albedo_share.abs(), c + 1));
+    let sigma =
+        ALBEDO_MODEL_ERROR_REL * std::f64::consts::FRAC_1_SQRT_2 * ALBEDO_HALF_CAP_LEVER * sum
+            / count.max(1) as f64;
+    (count > 0 && sigma > 0.0).then_some(sigma)
+}
+
+/// Per photodiode (`count` of them), the integrated autocorrelation time of its lit equations'
+/// residuals at the fitted attitude, in equation order (the gaps between lit runs ignored).
+pub(super) fn correlation_times(
+    input: &AttitudeInput,
+    fit: &AttitudeFit,
+    count: usize,
+) -> Vec<f64> {
+    let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
+    let bias = fit
+        .xi
+        .sun_bias_orb
+        .map_or_else(Vector3::zeros, Vector3::from);
+    let mut series = vec![vec![]; count];
+    for (k, equations) in input.sun_photodiodes.iter().enumerate() {
+        let Some(h) = fit.history.get(k) else { break };
+        let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
+        for e in equations.iter().filter(|e| e.is_lit()) {
+            if let Some(s) = series.get_mut(e.photodiode) {
+                s.push(e.residual(e.normal_body_unit.dot(&s_body), offsets));
+            }
+        }
+    }
+    series
+        .iter()
+        .map(|s| integrated_autocorrelation(s))
+        .collect()
+}
+
+/// The residual in sigmas of every active photodiode equation of `input` at the fitted attitude
+/// (one degree of freedom each; `None` for a bound that holds), flattened in sample order, with
+/// the (sample, equation) of each.
+pub(super) fn photodiode_residuals(
+    input: &AttitudeInput,
+    fit: &AttitudeFit,
+) -> (Vec<Option<f64>>, Vec<(usize, usize)>) {
+    let (mut norms, mut at) = (vec![], vec![]);
+    let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
+    let bias = fit
+        .xi
+        .sun_bias_orb
+        .map_or_else(Vector3::zeros, Vector3::from);
+    for (k, equations) in input.sun_photodiodes.iter().enumerate() {
+        let Some(h) = fit.history.get(k) else { break };
+        let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
+        for (j, e) in equations.iter().enumerate() {
+            let n_dot_s = e.normal_body_unit.dot(&s_body);
+            norms.push(
+                e.is_active(n_dot_s)
+                    .then(|| e.residual(n_dot_s, offsets).abs()),
+            );
+            at.push((k, j));
+        }
+    }
+    (norms, at)
+}
