@@ -2,6 +2,7 @@
 
 use super::PassOutcome;
 use crate::report::{Block, Report, Section, Series, TimeAxis};
+use crate::validate::quality::DataQuality;
 
 pub(super) fn fmt(x: f64, decimals: usize) -> String {
     if x.is_finite() {
@@ -91,6 +92,8 @@ fn eclipses(t: &[f64], illum: &[f64], step_s: f64) -> Vec<(f64, f64)> {
     out
 }
 
+/// The checks other than the calibration's plausibility checks, and the data quality of the
+/// telemetry.
 fn summary(o: &PassOutcome) -> Section {
     let mut s = Section::new("summary", "Checks and data quality");
     for c in o
@@ -128,6 +131,13 @@ fn summary(o: &PassOutcome) -> Section {
         header: vec!["item".into(), "value".into()],
         rows,
     });
+    push_excluded(&mut s, q);
+    s
+}
+
+/// The cells left out of every estimate: how many in all, and per column and reason how many and
+/// the first.
+fn push_excluded(s: &mut Section, q: &DataQuality) {
     s.push(Block::Text(format!(
         "Cells left out of every estimate ({} in all; marked \"excluded\" on the raw-data figures): \
          by the screening before any fit, by the magnetometer calibration (magnitude outliers) and by \
@@ -159,7 +169,6 @@ fn summary(o: &PassOutcome) -> Section {
             })
             .collect(),
     });
-    s
 }
 
 /// The cells of mask columns `columns` left out of the pass, as points at their raw values.
@@ -182,6 +191,8 @@ pub(super) fn excluded_points(
     Series::points("excluded", points)
 }
 
+/// The inputs with their SHA-256, the version, the element set, the calibrations used and made, and
+/// the time per stage.
 fn provenance(o: &PassOutcome) -> Section {
     let mut s = Section::new("provenance", "Provenance");
     let mut rows: Vec<Vec<String>> = o
