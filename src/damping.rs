@@ -195,10 +195,7 @@ pub fn fit(
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
     let cov = scaled_covariance(&n_inv, &passes, &residuals, &weight, all_sigma);
     let line_crossing = line_crossing(&beta, &cov, threshold_deg_s);
-    let n_passes = passes.len();
-    let weighted_rss =
-        |r: &[f64]| -> f64 { passes.iter().zip(r).map(|(p, r)| weight(p) * r * r).sum() };
-    let linear_aic = aicc(weighted_rss(&residuals), n_passes);
+    let linear_aic = weighted_aicc(&passes, &weight, &residuals);
     let exponential = exponential_fit(&passes, &weight, all_sigma);
     let exp_aic = exponential.as_ref().map(|(e, _, _)| e.aic);
     let model = match exp_aic {
@@ -328,9 +325,11 @@ fn scaled_covariance(
 
 /// The corrected AIC of a two-parameter model with weighted residual sum `rss_w` over `n` passes
 /// (the small-sample term is left out where `n <= 3` makes it infinite).
-fn aicc(rss_w: f64, n: usize) -> f64 {
+/// The AICc of a two-parameter fit of `passes` with `residuals`, weighted by `weight`.
+fn weighted_aicc(passes: &[RatePoint], weight: &dyn Fn(&RatePoint) -> f64, r: &[f64]) -> f64 {
     const K: f64 = 2.0;
-    let n_f = n as f64;
+    let rss_w: f64 = passes.iter().zip(r).map(|(p, r)| weight(p) * r * r).sum();
+    let (n, n_f) = (passes.len(), passes.len() as f64);
     let small_sample = if n > 3 {
         2.0 * K * (K + 1.0) / (n_f - K - 1.0)
     } else {
@@ -421,14 +420,7 @@ fn exponential_fit(
         decay_time_days: 1.0 / k,
         decay_time_sigma_days: cov[(1, 1)].max(0.0).sqrt() / (k * k),
         residual_rms_deg_s: rms,
-        aic: aicc(
-            passes
-                .iter()
-                .zip(&residuals)
-                .map(|(p, r)| weight(p) * r * r)
-                .sum(),
-            passes.len(),
-        ),
+        aic: weighted_aicc(passes, weight, &residuals),
     };
     (w0.is_finite() && k.is_finite()).then_some((fit, residuals, cov))
 }
