@@ -16,32 +16,7 @@ const MAX_FILE_LINES: usize = 500;
 const MAX_FN_LINES: usize = 80;
 
 /// Exceptions: a file (`src/a/b.rs`) or a function (`src/a/b.rs::name`), and why.
-const ALLOWED: &[(&str, &str)] = &[
-    (
-        "src/pipeline/report.rs",
-        "issue 16 item 6: being split on main",
-    ),
-    (
-        "src/pipeline/sun_term.rs",
-        "issue 16 item 6: being split on main",
-    ),
-    (
-        "src/pipeline/report.rs::attitude",
-        "issue 16 item 6: being split on main",
-    ),
-    (
-        "src/pipeline/report.rs::magnetometer",
-        "issue 16 item 6: being split on main",
-    ),
-    (
-        "src/pipeline/report_optical.rs::optical",
-        "issue 16 item 6: being split on main",
-    ),
-    (
-        "src/pipeline/report_calibration.rs::calibration",
-        "issue 16 item 6: being split on main",
-    ),
-];
+const ALLOWED: &[(&str, &str)] = &[];
 
 /// Each `.rs` file under `dir` (recursively), sorted.
 fn sources(dir: &Path) -> Vec<PathBuf> {
