@@ -311,15 +311,16 @@ fn ir_timing_series(
         }
     }
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    if !entering.is_empty() && !leaving.is_empty() {
-        if let Some(q) = crate::validate::Quantiles::of(attitude_s) {
-            let s = spread::ir_offset_s(period_s, entering.len(), leaving.len(), q.q50);
-            out.offset_s.push(
-                0.5 * (mean(&entering) + mean(&leaving)),
-                s.independent,
-                s.common,
-            );
-        }
+    if !entering.is_empty()
+        && !leaving.is_empty()
+        && let Some(q) = crate::validate::Quantiles::of(attitude_s)
+    {
+        let s = spread::ir_offset_s(period_s, entering.len(), leaving.len(), q.q50);
+        out.offset_s.push(
+            0.5 * (mean(&entering) + mean(&leaving)),
+            s.independent,
+            s.common,
+        );
     }
     out
 }
