@@ -74,7 +74,7 @@ proptest! {
         for i in 0..3 {
             prop_assert!(close(a.bias_nt[i], b.bias_nt[i]), "bias {i}: {} vs {}", a.bias_nt[i], b.bias_nt[i]);
             for j in 0..3 {
-                prop_assert!(close(a.matrix[i][j], b.matrix[i][j]), "matrix {i}{j}");
+                prop_assert!(close(a.matrix[(i, j)], b.matrix[(i, j)]), "matrix {i}{j}");
             }
         }
     }

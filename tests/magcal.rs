@@ -56,7 +56,7 @@ fn normalised_errors(c: &MagnetometerCalibration, p: &Pass) -> Vec<f64> {
         .map(|i| (c.bias_nt[i] - p.truth.bias_nt[i]) / c.bias_sigma_nt[i])
         .collect();
     for (i, j) in [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)] {
-        z.push((c.matrix[i][j] - s_true[(i, j)]) / c.matrix_sigma[i][j]);
+        z.push((c.matrix[(i, j)] - s_true[(i, j)]) / c.matrix_sigma[(i, j)]);
     }
     z
 }
@@ -151,11 +151,7 @@ fn outliers_do_not_move_the_estimate() {
             "seed {seed}: {} vs {clean_b}",
             bias_error(&d, &dirty)
         );
-        let sigma_m = c
-            .matrix_sigma
-            .iter()
-            .flatten()
-            .fold(0.0f64, |a, b| a.max(*b));
+        let sigma_m = c.matrix_sigma.iter().fold(0.0f64, |a, b| a.max(*b));
         let clean_m = matrix_error(&c, &clean).abs().max().max(sigma_m);
         assert!(
             matrix_error(&d, &dirty).abs().max() < 2.0 * clean_m,

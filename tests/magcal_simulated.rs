@@ -47,9 +47,9 @@ fn tumbling_orbit_recovers_bias_and_matrix() {
     for r in 0..3 {
         for c in 0..3 {
             assert!(
-                (cal.matrix[r][c] - s_true[(r, c)]).abs() < MATRIX_TOL,
+                (cal.matrix[(r, c)] - s_true[(r, c)]).abs() < MATRIX_TOL,
                 "S[{r}][{c}] {} vs {}",
-                cal.matrix[r][c],
+                cal.matrix[(r, c)],
                 s_true[(r, c)]
             );
         }

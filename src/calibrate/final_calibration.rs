@@ -214,7 +214,7 @@ impl FinalMagnetometer {
         let c = s
             .try_inverse()
             .unwrap_or_else(|| Matrix3::from_element(f64::NAN));
-        let var_s = Matrix3::from_fn(|r, k| m.matrix_sigma[r][k].powi(2));
+        let var_s = m.matrix_sigma.map(|x| x.powi(2));
         // var(C_rk) = sum_ij C_ri^2 var(S_ij) C_jk^2
         let sigma = Matrix3::from_fn(|r, k| {
             let mut v = 0.0;
@@ -228,11 +228,11 @@ impl FinalMagnetometer {
         let rows = |a: &Matrix3<f64>| [0, 1, 2].map(|r| [a[(r, 0)], a[(r, 1)], a[(r, 2)]]);
         FinalMagnetometer {
             source: CalibrationSource::MagnitudeOnly,
-            bias_nt: m.bias_nt,
-            bias_sigma_nt: m.bias_sigma_nt,
+            bias_nt: m.bias_nt.into(),
+            bias_sigma_nt: m.bias_sigma_nt.into(),
             correction: rows(&c),
             correction_sigma: rows(&sigma),
-            matrix: m.matrix,
+            matrix: rows(&m.matrix),
         }
     }
 }

@@ -3,6 +3,7 @@
 pub mod attitude_csv;
 pub mod attitude_json;
 pub mod iso_time;
+pub mod magnetometer_json;
 pub mod paths;
 pub mod staging;
 pub mod telemetry;

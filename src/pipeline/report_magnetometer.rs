@@ -70,8 +70,8 @@ fn push_calibration(s: &mut Section, o: &PassOutcome) {
         for c in r..3 {
             rows.push(vec![
                 format!("matrix S[{r}][{c}]"),
-                fmt(m.matrix[r][c], 5),
-                fmt(m.matrix_sigma[r][c], 5),
+                fmt(m.matrix[(r, c)], 5),
+                fmt(m.matrix_sigma[(r, c)], 5),
                 "1 (bias only)".into(),
                 "-".into(),
             ]);

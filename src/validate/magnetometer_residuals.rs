@@ -31,13 +31,13 @@ pub fn correction(
 ) -> (Matrix3<f64>, Vector3<f64>) {
     match &fit.calibration {
         Some(c) => (c.correction, c.bias_nt),
-        None => {
-            let s = Matrix3::from_fn(|r, k| magcal.matrix[r][k]);
-            (
-                s.try_inverse().unwrap_or_else(Matrix3::identity),
-                Vector3::from(magcal.bias_nt),
-            )
-        }
+        None => (
+            magcal
+                .matrix
+                .try_inverse()
+                .unwrap_or_else(Matrix3::identity),
+            magcal.bias_nt,
+        ),
     }
 }
 
@@ -48,7 +48,8 @@ pub fn mag_residuals(
     magcal: &MagnetometerCalibration,
 ) -> MagResiduals {
     let (c, b) = correction(fit, magcal);
-    let s_inv = Matrix3::from_fn(|r, k| magcal.matrix[r][k])
+    let s_inv = magcal
+        .matrix
         .try_inverse()
         .unwrap_or_else(Matrix3::identity);
     let mag_to_body = pass.spacecraft.magnetometer.dcm_body_to_mag.transpose();
@@ -66,8 +67,7 @@ pub fn mag_residuals(
                 let m = Vector3::new(x, y, z);
                 (
                     mag_to_body * (c * (m - b)),
-                    (s_inv * (m - Vector3::from(magcal.bias_nt))).norm()
-                        - pass.env[k].b_teme_nt.norm(),
+                    (s_inv * (m - magcal.bias_nt)).norm() - pass.env[k].b_teme_nt.norm(),
                 )
             }
             _ => (Vector3::repeat(f64::NAN), f64::NAN),

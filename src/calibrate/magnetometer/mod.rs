@@ -386,25 +386,25 @@ fn assemble(
     let q = model::observables(&fit.theta);
     let sd = |i: usize| cov[(i, i)].max(0.0).sqrt();
     let s = model::shape_matrix(&fit.theta);
-    let mut matrix_sigma = [[0.0; 3]; 3];
+    let mut matrix_sigma = Matrix3::zeros();
     for (k, &(i, j)) in S_UPPER.iter().enumerate() {
-        matrix_sigma[i][j] = sd(3 + k);
-        matrix_sigma[j][i] = sd(3 + k);
+        matrix_sigma[(i, j)] = sd(3 + k);
+        matrix_sigma[(j, i)] = sd(3 + k);
     }
     let outlier_threshold = settings.outlier_k_sigma * fit.sigma;
     let (paper_b, paper_cov, _) = &parts.paper;
     Ok(MagnetometerCalibration {
         method: METHOD.to_owned(),
         status: status_of(fit.converged, &observability, settings),
-        bias_nt: [q[0] * rho, q[1] * rho, q[2] * rho],
-        bias_sigma_nt: [sd(0), sd(1), sd(2)],
-        matrix: [0, 1, 2].map(|i| [s[(i, 0)], s[(i, 1)], s[(i, 2)]]),
+        bias_nt: Vector3::new(q[0] * rho, q[1] * rho, q[2] * rho),
+        bias_sigma_nt: Vector3::new(sd(0), sd(1), sd(2)),
+        matrix: s,
         matrix_sigma,
         matrix_convention: "symmetric".to_owned(),
         residual_rms_nt: residual_rms(parts, fit, outlier_threshold),
-        paper_bias_nt: (paper_b * rho).into(),
-        paper_bias_sigma_nt: [0, 1, 2].map(|i| paper_cov[(i, i)].max(0.0).sqrt() * rho),
-        weakest_direction: observability.weakest_direction,
+        paper_bias_nt: paper_b * rho,
+        paper_bias_sigma_nt: Vector3::from_fn(|i, _| paper_cov[(i, i)].max(0.0).sqrt() * rho),
+        weakest_direction: Vector3::from(observability.weakest_direction),
         observability,
         outliers: (0..fit.errors.len())
             .filter(|&k| fit.errors[k].abs() > outlier_threshold)
@@ -415,9 +415,7 @@ fn assemble(
         iterations: fit.iterations,
         prior_used: parts.prior.is_some(),
         covariance_order: OBSERVABLE_NAMES.iter().map(|s| (*s).to_owned()).collect(),
-        covariance: (0..9)
-            .map(|i| (0..9).map(|j| cov[(i, j)]).collect())
-            .collect(),
+        covariance: cov,
     })
 }
 

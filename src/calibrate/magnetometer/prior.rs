@@ -35,13 +35,10 @@ pub struct MagnetometerPrior {
 impl MagnetometerPrior {
     /// The prior that a previous calibration gives: its estimates and full covariance.
     pub fn from_calibration(previous: &MagnetometerCalibration) -> Result<Self> {
-        let covariance = previous.covariance_matrix().ok_or(MagCalError::Prior {
-            reason: "the covariance is not a 9x9 matrix",
-        })?;
         let prior = Self {
             bias_nt: previous.bias(),
             matrix: previous.matrix(),
-            covariance,
+            covariance: previous.covariance,
         };
         prior.validate()?;
         Ok(prior)
@@ -82,12 +79,12 @@ impl MagnetometerPrior {
     /// How far a pass calibrated without the prior (`alone`) is from it: the squared Mahalanobis
     /// distance of the difference of the observables under the sum of both covariances (chi2 with
     /// 9 degrees of freedom when both estimate one sensor), and the observable that differs most in
-    /// its sigmas. `None` when the sum is singular or `alone` has no covariance.
+    /// its sigmas. `None` when the sum is singular.
     pub fn distance_to(&self, alone: &MagnetometerCalibration) -> Option<PriorDistance> {
         let other = Self {
             bias_nt: alone.bias(),
             matrix: alone.matrix(),
-            covariance: alone.covariance_matrix()?,
+            covariance: alone.covariance,
         };
         let delta = other.observables() - self.observables();
         let sum = self.covariance + other.covariance;

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::model::{Matrix9, N_PARAMS};
+use super::model::Matrix9;
 
 /// How the calibration ended (the JSON `status`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -74,31 +74,37 @@ pub struct Observability {
     pub condition_number: f64,
 }
 
-/// The calibration of one magnetometer from one pass (the JSON object `magnetometer`).
+/// The calibration of one magnetometer from one pass (the JSON object `magnetometer`, written and
+/// read as [`crate::io::magnetometer_json::MagnetometerDocument`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(
+    into = "crate::io::magnetometer_json::MagnetometerDocument",
+    try_from = "crate::io::magnetometer_json::MagnetometerDocument"
+)]
 pub struct MagnetometerCalibration {
     /// The estimator: `attitude_independent_lm_huber`.
     pub method: String,
     /// How the fit ended.
     pub status: CalibrationStatus,
     /// Bias `b` in sensing axes, nT.
-    pub bias_nt: [f64; 3],
+    pub bias_nt: Vector3<f64>,
     /// 1-sigma of each bias component, nT.
-    pub bias_sigma_nt: [f64; 3],
-    /// The observable matrix `S` (symmetric positive definite, rows), see `matrix_convention`.
-    pub matrix: [[f64; 3]; 3],
-    /// 1-sigma of each element of `matrix` (rows).
-    pub matrix_sigma: [[f64; 3]; 3],
+    pub bias_sigma_nt: Vector3<f64>,
+    /// The observable matrix `S` (symmetric positive definite), see `matrix_convention`.
+    pub matrix: Matrix3<f64>,
+    /// 1-sigma of each element of `matrix`.
+    pub matrix_sigma: Matrix3<f64>,
     /// `symmetric`: `matrix` is `S` of `M = S R` with the unobservable rotation `R` taken as identity.
     pub matrix_convention: String,
     /// Residual RMS before and after calibration.
     pub residual_rms_nt: ResidualRms,
-    /// The paper's bias-only estimate, eq. (4), nT.
-    pub paper_bias_nt: [f64; 3],
+    /// The paper's bias-only estimate, eq. (4), sensing axes, nT.
+    pub paper_bias_nt: Vector3<f64>,
     /// 1-sigma of the paper's bias from its own residual scatter, nT.
-    pub paper_bias_sigma_nt: [f64; 3],
-    /// Same as `observability.weakest_direction` (repeated at top level for quick reading).
-    pub weakest_direction: [f64; 3],
+    pub paper_bias_sigma_nt: Vector3<f64>,
+    /// Same as `observability.weakest_direction` (repeated at top level for quick reading), unit,
+    /// sensing axes.
+    pub weakest_direction: Vector3<f64>,
     /// Observability details.
     pub observability: Observability,
     /// Indices (0-based, into the samples given to the calibration) of samples flagged as outliers.
@@ -116,26 +122,19 @@ pub struct MagnetometerCalibration {
     pub prior_used: bool,
     /// Names of the rows and columns of `covariance`.
     pub covariance_order: Vec<String>,
-    /// Full covariance of `[bias (nT), upper triangle of matrix]`, rows (nT^2, nT, 1).
-    pub covariance: Vec<Vec<f64>>,
+    /// Full covariance of `[bias (nT), upper triangle of matrix]` (nT^2, nT, 1).
+    pub covariance: Matrix9,
 }
 
 impl MagnetometerCalibration {
     /// The bias as a vector, nT.
     pub fn bias(&self) -> Vector3<f64> {
-        Vector3::from(self.bias_nt)
+        self.bias_nt
     }
 
-    /// The matrix as a nalgebra matrix.
+    /// The matrix `S`.
     pub fn matrix(&self) -> Matrix3<f64> {
-        Matrix3::from_fn(|r, c| self.matrix[r][c])
-    }
-
-    /// The covariance as a 9x9 matrix; `None` when the stored one has the wrong size.
-    pub fn covariance_matrix(&self) -> Option<Matrix9> {
-        let ok = self.covariance.len() == N_PARAMS
-            && self.covariance.iter().all(|row| row.len() == N_PARAMS);
-        ok.then(|| Matrix9::from_fn(|r, c| self.covariance[r][c]))
+        self.matrix
     }
 
     /// Applies the calibration to a reading: `S^-1 (B_meas - b)`, nT; `None` if `S` is singular.

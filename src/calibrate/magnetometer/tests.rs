@@ -77,7 +77,7 @@ fn identity_and_zero_bias_are_returned() {
             c.bias_nt,
             c.bias_sigma_nt
         );
-        assert!((c.matrix[i][i] - 1.0).abs() < 3.0 * c.matrix_sigma[i][i]);
+        assert!((c.matrix[(i, i)] - 1.0).abs() < 3.0 * c.matrix_sigma[(i, i)]);
     }
 }
 
@@ -126,11 +126,16 @@ fn rejects_bad_input() {
     ));
     let c = calibrate(&y, &r, &s, None).unwrap();
     let mut broken = c.clone();
-    broken.covariance.pop();
+    broken.covariance[(4, 4)] = -1.0;
     assert!(matches!(
         MagnetometerPrior::from_calibration(&broken),
         Err(MagCalError::Prior { .. })
     ));
+    // A document whose covariance is not 9 x 9 is refused on reading, naming the key.
+    let mut doc: serde_json::Value = serde_json::to_value(&c).unwrap();
+    doc["covariance"].as_array_mut().unwrap().pop();
+    let err = serde_json::from_value::<MagnetometerCalibration>(doc).unwrap_err();
+    assert!(err.to_string().contains("magnetometer.covariance"), "{err}");
 }
 
 #[test]
@@ -225,7 +230,7 @@ fn a_prior_from_the_same_sensor_agrees_and_a_moved_bias_contradicts_it() {
     assert!((far.largest_difference - 1000.0).abs() < 100.0, "{far:?}");
     let mut microtesla = first.clone();
     microtesla.bias_nt = microtesla.bias_nt.map(|b| b * 1e-3);
-    microtesla.matrix = microtesla.matrix.map(|r| r.map(|m| m * 1e-3));
+    microtesla.matrix = microtesla.matrix.map(|m| m * 1e-3);
     let poisoned = MagnetometerPrior::from_calibration(&microtesla).unwrap();
     let d = poisoned.distance_to(&first).unwrap();
     assert!(d.mahalanobis2 > 1e3 * CHI2_9_0999, "{d:?}");
