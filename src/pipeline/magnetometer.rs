@@ -80,9 +80,13 @@ fn calibrate_once(
             ),
         });
     }
+    // rows with three values only: every reading is whole
     let b_meas_nt: Vec<Vector3<f64>> = rows
         .iter()
-        .map(|&k| Vector3::from_fn(|a, _| ctx.telemetry.mag_nt[k][a].unwrap_or(f64::NAN)))
+        .filter_map(|&k| match ctx.telemetry.mag_nt[k] {
+            [Some(x), Some(y), Some(z)] => Some(Vector3::new(x, y, z)),
+            _ => None,
+        })
         .collect();
     let b_ref_norm_nt: Vec<f64> = rows.iter().map(|&k| ctx.env[k].b_teme_nt.norm()).collect();
     let settings = MagCalSettings {

@@ -3,7 +3,7 @@
 //! motion of the pass.
 
 use super::PassOutcome;
-use super::report::{fmt, series};
+use super::report::{fmt, opt_series, series};
 use crate::frames::paper_components;
 use crate::report::{Block, Figure, Section, TimeAxis};
 
@@ -35,10 +35,10 @@ fn field_direction_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure
     );
     for (a, axis) in ["x", "y", "z"].iter().enumerate() {
         dir = dir
-            .with(series(
+            .with(opt_series(
                 &format!("measured {axis}"),
                 t,
-                r.b_cal_body_nt.iter().map(|b| b[a] / b.norm()),
+                r.b_cal_body_nt.iter().map(|b| b.map(|b| b[a] / b.norm())),
             ))
             .with(series(
                 &format!("predicted {axis}"),
@@ -57,7 +57,7 @@ fn direction_residual_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Fig
         "angle, deg",
         axis,
     )
-    .with(series(
+    .with(opt_series(
         "residual",
         t,
         o.mag_residuals.direction_deg.iter().copied(),

@@ -40,10 +40,10 @@ fn magnitude_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
         "|B|, nT",
         axis,
     )
-    .with(series(
+    .with(opt_series(
         "calibrated",
         t,
-        r.b_cal_body_nt.iter().map(nalgebra::Matrix::norm),
+        r.b_cal_body_nt.iter().map(|b| b.map(|b| b.norm())),
     ))
     .with(series(
         "IGRF-14",

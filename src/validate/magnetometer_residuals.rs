@@ -13,12 +13,12 @@ use crate::calibrate::magnetometer::MagnetometerCalibration;
 
 /// Per-sample magnetometer residuals of the fitted attitude, for the checks and the report.
 pub struct MagResiduals {
-    /// Angle between measured and predicted field direction, deg (NaN where missing).
-    pub direction_deg: Vec<f64>,
-    /// |B_cal| - |B_IGRF|, nT (NaN where missing).
-    pub magnitude_nt: Vec<f64>,
-    /// Calibrated field, body axes, nT (NaN where missing).
-    pub b_cal_body_nt: Vec<Vector3<f64>>,
+    /// Angle between measured and predicted field direction, deg (None without a reading).
+    pub direction_deg: Vec<Option<f64>>,
+    /// |B_cal| - |B_IGRF|, nT (None without a reading).
+    pub magnitude_nt: Vec<Option<f64>>,
+    /// Calibrated field, body axes, nT (None without a reading).
+    pub b_cal_body_nt: Vec<Option<Vector3<f64>>>,
     /// Predicted field, body axes, nT.
     pub b_pred_body_nt: Vec<Vector3<f64>>,
 }
@@ -66,13 +66,14 @@ pub fn mag_residuals(
             [Some(x), Some(y), Some(z)] => {
                 let m = Vector3::new(x, y, z);
                 (
-                    mag_to_body * (c * (m - b)),
-                    (s_inv * (m - magcal.bias_nt)).norm() - pass.env[k].b_teme_nt.norm(),
+                    Some(mag_to_body * (c * (m - b))),
+                    Some((s_inv * (m - magcal.bias_nt)).norm() - pass.env[k].b_teme_nt.norm()),
                 )
             }
-            _ => (Vector3::repeat(f64::NAN), f64::NAN),
+            _ => (None, None),
         };
-        r.direction_deg.push(cal.angle(&predicted).to_degrees());
+        r.direction_deg
+            .push(cal.map(|cal| cal.angle(&predicted).to_degrees()));
         r.magnitude_nt.push(magnitude);
         r.b_cal_body_nt.push(cal);
         r.b_pred_body_nt.push(predicted);
@@ -105,15 +106,19 @@ pub fn mag_series(pass: &PassData<'_>, r: &MagResiduals) -> MagnetometerSeries {
     {
         let b_norm = r.b_pred_body_nt[k].norm();
         let d = spread::mag_direction_rad(noise, b_norm);
-        out.direction_deg.push_at(
-            t,
-            r.direction_deg[k],
-            d.independent.to_degrees(),
-            d.common.to_degrees(),
-        );
+        if let Some(direction_deg) = r.direction_deg[k] {
+            out.direction_deg.push_at(
+                t,
+                direction_deg,
+                d.independent.to_degrees(),
+                d.common.to_degrees(),
+            );
+        }
         let m = spread::mag_magnitude_nt(noise);
-        out.magnitude_nt
-            .push_at(t, r.magnitude_nt[k], m.independent, m.common);
+        if let Some(magnitude_nt) = r.magnitude_nt[k] {
+            out.magnitude_nt
+                .push_at(t, magnitude_nt, m.independent, m.common);
+        }
     }
     out
 }

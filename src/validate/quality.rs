@@ -132,18 +132,13 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
     let magnitudes: Vec<f64> = t
         .mag_nt
         .iter()
-        .map(|m| match m {
-            [Some(x), Some(y), Some(z)] => (x * x + y * y + z * z).sqrt(),
-            _ => f64::NAN,
+        .filter_map(|m| match m {
+            [Some(x), Some(y), Some(z)] => Some((x * x + y * y + z * z).sqrt()),
+            _ => None,
         })
+        .filter(|x| x.is_finite())
         .collect();
-    let mag_median_nt = median(
-        &magnitudes
-            .iter()
-            .copied()
-            .filter(|x| x.is_finite())
-            .collect::<Vec<_>>(),
-    );
+    let mag_median_nt = median(&magnitudes);
     let mut warnings = Vec::new();
     for gap in gaps
         .iter()

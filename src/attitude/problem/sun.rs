@@ -16,10 +16,11 @@ impl FitProblem<'_> {
             let sigmas = self.input.sun_offset_sigmas.iter().copied();
             (o..).zip(sigmas)
         });
-        let bias = self.layout.sun_bias_index().into_iter().flat_map(|o| {
-            let sigma = self.input.sun_bias_sigma.unwrap_or(f64::NAN);
-            (o..o + 3).map(move |c| (c, sigma))
-        });
+        // the bias is fitted only with its prior sigma
+        let bias = (self.layout.sun_bias_index())
+            .zip(self.input.sun_bias_sigma)
+            .into_iter()
+            .flat_map(|(o, sigma)| (o..o + 3).map(move |c| (c, sigma)));
         for (column, sigma) in offsets.chain(bias) {
             out.push(Block {
                 k: self.start,
