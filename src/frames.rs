@@ -208,6 +208,16 @@ pub fn paper_attitude_matrix(l: [f64; 4]) -> Matrix3<f64> {
         - q.cross_matrix() * (2.0 * q0)
 }
 
+/// The rows of a 3x3 matrix, `rows[r][c] = m[(r, c)]` (the documents write matrices by rows).
+pub fn rows_of(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
+    [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
+}
+
+/// The matrix of its rows, the inverse of [`rows_of`].
+pub fn matrix_of_rows(rows: &[[f64; 3]; 3]) -> Matrix3<f64> {
+    Matrix3::from_fn(|r, c| rows[r][c])
+}
+
 /// The rotation matrix of a `q_orb_to_body`: `b_body = m * b_orb`.
 pub fn dcm_of(q: &UnitQuaternion<f64>) -> Matrix3<f64> {
     *Rotation3::from(*q).matrix()

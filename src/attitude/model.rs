@@ -81,10 +81,6 @@ pub struct Trajectory<T> {
     pub rods_end_t: Vec<T>,
 }
 
-fn mat3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
-    [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
-}
-
 fn mul_mf<T: Scalar>(m: &[[f64; 3]; 3], v: &V3<T>) -> V3<T> {
     [0, 1, 2].map(|r| v[0] * m[r][0] + v[1] * m[r][1] + v[2] * m[r][2])
 }
@@ -185,8 +181,8 @@ impl FitDynamics {
             .to_vec();
         let m = spacecraft.magnet_dipole_body_a_m2;
         Ok(Self {
-            inertia_kg_m2: mat3(&j),
-            inertia_inv: mat3(&inv),
+            inertia_kg_m2: crate::frames::rows_of(&j),
+            inertia_inv: crate::frames::rows_of(&inv),
             dipole_body_a_m2: [m.x, m.y, m.z],
             rod_runs: rod_runs(&rods),
             rods,
@@ -198,8 +194,8 @@ impl FitDynamics {
     pub fn with_inertia(&self, inertia_kg_m2: &nalgebra::Matrix3<f64>) -> Option<Self> {
         let inv = inertia_kg_m2.try_inverse()?;
         Some(Self {
-            inertia_kg_m2: mat3(inertia_kg_m2),
-            inertia_inv: mat3(&inv),
+            inertia_kg_m2: crate::frames::rows_of(inertia_kg_m2),
+            inertia_inv: crate::frames::rows_of(&inv),
             ..self.clone()
         })
     }

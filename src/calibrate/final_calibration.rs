@@ -71,7 +71,7 @@ pub struct FinalMagnetometer {
 impl FinalMagnetometer {
     /// C as a matrix.
     pub fn correction(&self) -> Matrix3<f64> {
-        Matrix3::from_fn(|r, k| self.correction[r][k])
+        crate::frames::matrix_of_rows(&self.correction)
     }
 
     /// The sensing axes of `C^-1` (scale factors and non-orthogonality), each with its 1-sigma
@@ -225,7 +225,7 @@ impl FinalMagnetometer {
             }
             v.sqrt()
         });
-        let rows = |a: &Matrix3<f64>| [0, 1, 2].map(|r| [a[(r, 0)], a[(r, 1)], a[(r, 2)]]);
+        let rows = crate::frames::rows_of;
         FinalMagnetometer {
             source: CalibrationSource::MagnitudeOnly,
             bias_nt: m.bias_nt.into(),

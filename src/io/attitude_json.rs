@@ -6,10 +6,8 @@
 
 use serde::Serialize;
 
-use nalgebra::Matrix3;
-
 use crate::attitude::{CalibrationEstimate, FitStatus, WindowReport, WindowStart, Xi};
-use crate::frames::paper_components;
+use crate::frames::{paper_components, rows_of as rows};
 
 /// `attitude.xi`: the fitted initial state with 1-sigma uncertainties.
 #[derive(Debug, Serialize)]
@@ -116,11 +114,6 @@ impl From<WindowReport> for WindowDocument {
             reason: w.reason,
         }
     }
-}
-
-/// The rows of a 3x3 matrix, as the documents write matrices.
-pub fn rows(m: &Matrix3<f64>) -> [[f64; 3]; 3] {
-    [0, 1, 2].map(|r| [m[(r, 0)], m[(r, 1)], m[(r, 2)]])
 }
 
 /// `attitude.calibration`: the jointly refined magnetometer calibration.

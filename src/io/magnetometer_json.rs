@@ -4,13 +4,13 @@
 //! are a contract (the table in [`crate::calibrate::magnetometer`]): vectors as `[x, y, z]` in
 //! sensing axes, matrices and the covariance as rows.
 
-use nalgebra::{Matrix3, SMatrix, Vector3};
+use nalgebra::{SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::attitude_json::rows;
 use crate::calibrate::magnetometer::{
     CalibrationStatus, MagnetometerCalibration, Observability, ResidualRms,
 };
+use crate::frames::{matrix_of_rows, rows_of as rows};
 
 /// Rows and columns of the covariance: bias (3) and the upper triangle of the matrix (6).
 const COVARIANCE_SIZE: usize = 9;
@@ -84,14 +84,13 @@ impl TryFrom<MagnetometerDocument> for MagnetometerCalibration {
                 "magnetometer.covariance must be {COVARIANCE_SIZE} rows of {COVARIANCE_SIZE} numbers"
             ));
         }
-        let matrix = |m: [[f64; 3]; 3]| Matrix3::from_fn(|r, k| m[r][k]);
         Ok(Self {
             method: d.method,
             status: d.status,
             bias_nt: Vector3::from(d.bias_nt),
             bias_sigma_nt: Vector3::from(d.bias_sigma_nt),
-            matrix: matrix(d.matrix),
-            matrix_sigma: matrix(d.matrix_sigma),
+            matrix: matrix_of_rows(&d.matrix),
+            matrix_sigma: matrix_of_rows(&d.matrix_sigma),
             matrix_convention: d.matrix_convention,
             residual_rms_nt: d.residual_rms_nt,
             paper_bias_nt: Vector3::from(d.paper_bias_nt),

@@ -245,6 +245,12 @@ pub struct ReadReport {
 }
 
 impl Telemetry {
+    /// The magnetometer reading of sample `k` when all three axes have a value, nT, sensing axes.
+    pub fn mag_reading_nt(&self, k: usize) -> Option<nalgebra::Vector3<f64>> {
+        let [x, y, z] = *self.mag_nt.get(k)?;
+        Some(nalgebra::Vector3::new(x?, y?, z?))
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.times.len()
@@ -336,14 +342,8 @@ impl Telemetry {
                 return Err(empty(name));
             }
         }
-        let readings: Vec<(usize, f64)> = self
-            .mag_nt
-            .iter()
-            .enumerate()
-            .filter_map(|(k, m)| match m {
-                [Some(x), Some(y), Some(z)] => Some((k, (x * x + y * y + z * z).sqrt())),
-                _ => None,
-            })
+        let readings: Vec<(usize, f64)> = (0..self.mag_nt.len())
+            .filter_map(|k| Some((k, self.mag_reading_nt(k)?.norm())))
             .filter(|(_, b)| *b > 0.0)
             .collect();
         if readings.len() < MIN_UNIT_READINGS {

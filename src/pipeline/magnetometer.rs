@@ -46,8 +46,7 @@ fn magnitude_residuals_nt(ctx: &PassContext, cal: &MagnetometerCalibration) -> V
     let bias = cal.bias();
     (0..ctx.telemetry.times.len())
         .map(|k| {
-            let [x, y, z] = ctx.telemetry.mag_nt[k];
-            let m = Vector3::new(x?, y?, z?);
+            let m = ctx.telemetry.mag_reading_nt(k)?;
             Some((correction * (m - bias)).norm() - ctx.env[k].b_teme_nt.norm())
         })
         .collect()
@@ -57,9 +56,9 @@ fn calibrate_once(
     ctx: &PassContext,
     prior: Option<&MagnetometerPrior>,
 ) -> Result<MagnetometerCalibration> {
-    let rows: Vec<usize> = (0..ctx.telemetry.times.len())
-        .filter(|&k| ctx.telemetry.mag_nt[k].iter().all(Option::is_some))
-        .collect();
+    let (rows, b_meas_nt): (Vec<usize>, Vec<Vector3<f64>>) = (0..ctx.telemetry.times.len())
+        .filter_map(|k| Some((k, ctx.telemetry.mag_reading_nt(k)?)))
+        .unzip();
     if rows.is_empty() {
         return Err(PipelineError::Input {
             path: ctx.telemetry_path.clone(),
@@ -80,14 +79,6 @@ fn calibrate_once(
             ),
         });
     }
-    // rows with three values only: every reading is whole
-    let b_meas_nt: Vec<Vector3<f64>> = rows
-        .iter()
-        .filter_map(|&k| match ctx.telemetry.mag_nt[k] {
-            [Some(x), Some(y), Some(z)] => Some(Vector3::new(x, y, z)),
-            _ => None,
-        })
-        .collect();
     let b_ref_norm_nt: Vec<f64> = rows.iter().map(|&k| ctx.env[k].b_teme_nt.norm()).collect();
     let settings = MagCalSettings {
         noise_sigma_nt: Some(ctx.spacecraft.magnetometer.noise_sigma_nt),

@@ -114,11 +114,7 @@ fn push_photodiode_table(s: &mut Section, o: &PassOutcome) {
                     fmt(c.residual_rms_no_albedo_counts, 2)
                 ),
                 format!("{} %", fmt(c.albedo_rms_reduction.map(|r| 100.0 * r), 0)),
-                format!(
-                    "{} / {}",
-                    c.paper_i0.map_or("-".into(), |v| fmt(v, 1)),
-                    c.paper_dark.map_or("-".into(), |v| fmt(v, 2))
-                ),
+                format!("{} / {}", fmt(c.paper_i0, 1), fmt(c.paper_dark, 2)),
             ]
         })
         .collect();

@@ -11,7 +11,7 @@ use crate::attitude::{AttitudeFit, FitStatus};
 use crate::calibrate::final_calibration::{CalibrationSource, FinalCalibration, FinalMagnetometer};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::calibrate::optical::OpticalCalibration;
-use crate::io::attitude_json::rows;
+use crate::frames::rows_of as rows;
 use crate::validate::isolation::{LikelyCause, isolate};
 use crate::validate::magnetometer_residuals::{self as mag, MagResiduals};
 use crate::validate::optical_residuals::{self as optical, OpticalResiduals};

@@ -65,8 +65,18 @@ impl PhotodiodeResponse {
     /// cone-limited cosine ([`super::cosine_in_cone`]) and the relative albedo irradiance.
     pub fn counts(&self, illum_fraction: f64, cos_phi: f64, albedo_irradiance_rel: f64) -> f64 {
         self.dark_counts
-            + self.i0_counts * illum_fraction * cos_phi
-            + self.i0_counts * self.albedo_gain * albedo_irradiance_rel
+            + self.direct_counts(illum_fraction, cos_phi)
+            + self.albedo_counts(albedo_irradiance_rel)
+    }
+
+    /// The direct-Sun share `I0 illum cos(phi)`, counts.
+    pub fn direct_counts(&self, illum_fraction: f64, cos_phi: f64) -> f64 {
+        self.i0_counts * illum_fraction * cos_phi
+    }
+
+    /// The albedo share `I0 gain E_albedo`, counts.
+    pub fn albedo_counts(&self, albedo_irradiance_rel: f64) -> f64 {
+        self.i0_counts * self.albedo_gain * albedo_irradiance_rel
     }
 
     /// The inverse of [`Self::counts`]: the cone-limited cosine `cos(phi)` (the Sun's projection
@@ -97,17 +107,15 @@ pub fn output_noiseless(pd: &Photodiode, input: &PhotodiodeInput) -> PhotodiodeR
         .try_normalize(0.0)
         .unwrap_or_else(Vector3::zeros);
     let cos_phi = super::cosine_in_cone(&normal, &sun, pd.half_angle_rad);
-    let i0 = pd.i0_counts.max(0.0);
-    let albedo_rel = input.albedo_irradiance_rel.max(0.0);
     let response = PhotodiodeResponse {
         dark_counts: pd.dark_counts,
-        i0_counts: i0,
+        i0_counts: pd.i0_counts.max(0.0),
         albedo_gain: 1.0,
     };
-    let direct_counts = i0 * illum * cos_phi;
-    let albedo_counts = i0 * albedo_rel;
+    let direct_counts = response.direct_counts(illum, cos_phi);
+    let albedo_counts = response.albedo_counts(input.albedo_irradiance_rel.max(0.0));
     PhotodiodeReading {
-        output_counts: response.counts(illum, cos_phi, albedo_rel),
+        output_counts: response.dark_counts + direct_counts + albedo_counts,
         direct_counts,
         albedo_counts,
         noise_counts: 0.0,

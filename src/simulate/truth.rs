@@ -214,7 +214,7 @@ impl Truth {
                 epoch: set.epoch.to_iso8601_ms(),
             },
             magnetometer: TruthMagnetometer {
-                matrix: [0, 1, 2].map(|r| [mm[(r, 0)], mm[(r, 1)], mm[(r, 2)]]),
+                matrix: crate::frames::rows_of(mm),
                 bias_nt: arr3(&m.magnetometer.bias_nt),
                 noise_sigma_nt: m.magnetometer.noise_sigma_nt,
             },

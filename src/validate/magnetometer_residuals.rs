@@ -61,17 +61,10 @@ pub fn mag_residuals(
     };
     for (k, s) in fit.history.iter().enumerate() {
         let predicted = s.q_orb_to_body * pass.env[k].b_orb_nt;
-        let reading = pass.telemetry.mag_nt[k];
-        let (cal, magnitude) = match reading {
-            [Some(x), Some(y), Some(z)] => {
-                let m = Vector3::new(x, y, z);
-                (
-                    Some(mag_to_body * (c * (m - b))),
-                    Some((s_inv * (m - magcal.bias_nt)).norm() - pass.env[k].b_teme_nt.norm()),
-                )
-            }
-            _ => (None, None),
-        };
+        let reading = pass.telemetry.mag_reading_nt(k);
+        let cal = reading.map(|m| mag_to_body * (c * (m - b)));
+        let magnitude =
+            reading.map(|m| (s_inv * (m - magcal.bias_nt)).norm() - pass.env[k].b_teme_nt.norm());
         r.direction_deg
             .push(cal.map(|cal| cal.angle(&predicted).to_degrees()));
         r.magnitude_nt.push(magnitude);

@@ -129,13 +129,8 @@ pub fn check(t: &Telemetry, names: &[String]) -> DataQuality {
         .zip(&columns)
         .map(|(n, c)| (n.clone(), c.iter().filter(|v| v.is_none()).count()))
         .collect();
-    let magnitudes: Vec<f64> = t
-        .mag_nt
-        .iter()
-        .filter_map(|m| match m {
-            [Some(x), Some(y), Some(z)] => Some((x * x + y * y + z * z).sqrt()),
-            _ => None,
-        })
+    let magnitudes: Vec<f64> = (0..t.mag_nt.len())
+        .filter_map(|k| t.mag_reading_nt(k).map(|m| m.norm()))
         .filter(|x| x.is_finite())
         .collect();
     let mag_median_nt = median(&magnitudes);

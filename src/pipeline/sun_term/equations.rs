@@ -100,10 +100,7 @@ pub(super) fn correlation_times(
     count: usize,
 ) -> Vec<f64> {
     let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
-    let bias = fit
-        .xi
-        .sun_bias_orb
-        .map_or_else(Vector3::zeros, Vector3::from);
+    let bias = fit.xi.sun_bias_orb.unwrap_or_else(Vector3::zeros);
     let mut series = vec![vec![]; count];
     for (k, equations) in input.sun_photodiodes.iter().enumerate() {
         let Some(h) = fit.history.get(k) else { break };
@@ -129,10 +126,7 @@ pub(super) fn photodiode_residuals(
 ) -> (Vec<Option<f64>>, Vec<(usize, usize)>) {
     let (mut norms, mut at) = (vec![], vec![]);
     let offsets = fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]);
-    let bias = fit
-        .xi
-        .sun_bias_orb
-        .map_or_else(Vector3::zeros, Vector3::from);
+    let bias = fit.xi.sun_bias_orb.unwrap_or_else(Vector3::zeros);
     for (k, equations) in input.sun_photodiodes.iter().enumerate() {
         let Some(h) = fit.history.get(k) else { break };
         let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
