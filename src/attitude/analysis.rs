@@ -25,6 +25,24 @@ const OVERSAMPLING: f64 = 4.0;
 /// (independent recurrences the processor overlaps, and vector registers hold); a run's rounding
 /// grows as j epsilon over its `count / LANES` steps, below 1e-13 here.
 fn powers(t_s: &[f64], x: &[f64], f_min_hz: f64, df_hz: f64, count: usize) -> Vec<f64> {
+    // the two halves of the frequencies on the two cores (each its own lockstep runs)
+    if count < 2 * PARALLEL_MIN_FREQUENCIES {
+        return powers_in_runs(t_s, x, f_min_hz, df_hz, count);
+    }
+    let half = count / 2;
+    let (mut low, high) = rayon::join(
+        || powers_in_runs(t_s, x, f_min_hz, df_hz, half),
+        || powers_in_runs(t_s, x, f_min_hz + half as f64 * df_hz, df_hz, count - half),
+    );
+    low.extend(high);
+    low
+}
+
+/// Frequencies below which [`powers`] runs on one core.
+const PARALLEL_MIN_FREQUENCIES: usize = 256;
+
+/// [`powers`] on one core.
+fn powers_in_runs(t_s: &[f64], x: &[f64], f_min_hz: f64, df_hz: f64, count: usize) -> Vec<f64> {
     let run = count.div_ceil(LANES);
     let (mut c, mut s) = (vec![[0.0; LANES]; run], vec![[0.0; LANES]; run]);
     for (t, v) in t_s.iter().zip(x) {

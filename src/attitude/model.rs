@@ -8,7 +8,10 @@
 //! of the hysteresis: every stage plays the rods from their state at the step start, and the rods
 //! advance at each step end). The fixed step sequence depends only on the output times and the step
 //! bound, never on the state, so the fitted model is a smooth function of the unknowns between
-//! kinks of the rods' play operator.
+//! kinks of the rods' play operator. A step ends on an output time: when several outputs fall
+//! within one step bound, one step goes to the farthest of them and the ones before it are read
+//! off the step's cubic Hermite interpolant (the states and derivatives at both ends; the
+//! derivative at the end is the next step's first stage, so the interpolant costs no evaluation).
 //!
 //! # Units and frames
 //! As in [`crate::dynamics`]: SI units, Hamilton `q_orb_to_body` components (w, i, j, k), absolute
@@ -23,8 +26,10 @@ use crate::spacecraft::Spacecraft;
 pub use super::jet::Scalar;
 
 mod inertia;
+mod rods;
 
 use inertia::{FittedInertia, FixedInertia, InertiaOps};
+use rods::{RodRun, play, rod_runs, run_moment_a_m2};
 
 /// Three components.
 pub type V3<T> = [T; 3];
@@ -42,32 +47,6 @@ pub struct FitDynamics {
     /// is computed once per run, and the run's moments summed before they turn into a dipole.
     rod_runs: Vec<RodRun>,
     torques: TorqueSwitches,
-}
-
-/// Consecutive rods along one axis.
-#[derive(Debug, Clone)]
-struct RodRun {
-    axis_body: [f64; 3],
-    rods: std::ops::Range<usize>,
-}
-
-/// The runs of consecutive rods with the same axis.
-fn rod_runs(rods: &[RodLoop]) -> Vec<RodRun> {
-    let mut runs: Vec<RodRun> = vec![];
-    for (k, rod) in rods.iter().enumerate() {
-        let a = [rod.axis_body.x, rod.axis_body.y, rod.axis_body.z];
-        match runs.last_mut() {
-            // the same axis, to the bit (one group of the spacecraft file)
-            Some(run) if run.axis_body.map(f64::to_bits) == a.map(f64::to_bits) => {
-                run.rods.end = k + 1;
-            }
-            _ => runs.push(RodRun {
-                axis_body: a,
-                rods: k..k + 1,
-            }),
-        }
-    }
-    runs
 }
 
 /// Predicted motion at the output times.
@@ -122,23 +101,6 @@ pub fn dcm<T: Scalar>(q: &Q4<T>) -> [[T; 3]; 3] {
             one - (x * x + y * y) * s,
         ],
     ]
-}
-
-fn max_t<T: Scalar>(a: T, b: T) -> T {
-    if a.re() < b.re() { b } else { a }
-}
-
-fn min_t<T: Scalar>(a: T, b: T) -> T {
-    if a.re() > b.re() { b } else { a }
-}
-
-/// The play operator of one rod, generic (see [`RodLoop::play_t`]).
-fn play<T: Scalar>(rod: &RodLoop, b_old_t: T, h_a_m: T) -> T {
-    let bs = T::from(rod.saturation_t);
-    let clamp = |b: T| min_t(max_t(b, -bs), bs);
-    let asc = clamp((h_a_m - rod.coercive_force_a_m) * rod.slope_app_t_per_a_m);
-    let desc = clamp((h_a_m + rod.coercive_force_a_m) * rod.slope_app_t_per_a_m);
-    min_t(max_t(b_old_t, asc), desc)
 }
 
 /// One integrator state: quaternion (w, i, j, k) and absolute rate W.
@@ -237,13 +199,7 @@ impl FitDynamics {
             for run in &self.rod_runs {
                 let a = &run.axis_body;
                 let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
-                let mut m = T::from(0.0);
-                for (rod, b_old) in self.rods[run.rods.clone()]
-                    .iter()
-                    .zip(&rods[run.rods.clone()])
-                {
-                    m += (play(rod, *b_old, h_rod) * (1.0 / MU0_T_M_PER_A) - h_rod) * rod.volume_m3;
-                }
+                let m = run_moment_a_m2(&self.rods, run, rods, h_rod);
                 dipole = [0, 1, 2].map(|i| dipole[i] + m * a[i]);
             }
         }
@@ -341,21 +297,82 @@ impl FitDynamics {
         h_max_s: f64,
         inertia: &I,
     ) -> Result<Trajectory<T>> {
-        let Start {
-            q0,
-            w_rel0_body_rad_s,
-            dipole_scale,
-            rods0_t,
-            t0_s,
-        } = start;
-        let e0 = env.sample(t0_s);
-        let w_orb0 = [e0.w_orb_rad_s.x, e0.w_orb_rad_s.y, e0.w_orb_rad_s.z];
-        let rw = mul_tf(&dcm(&q0), &w_orb0);
-        let mut x = X {
-            q: q0,
-            w_abs: [0, 1, 2].map(|i| w_rel0_body_rad_s[i] + rw[i]),
+        let (mut x, mut rods) = self.initial(env, &start)?;
+        let mut out = Trajectory {
+            q_orb_to_body: Vec::with_capacity(t_out_s.len()),
+            w_rel_body_rad_s: Vec::with_capacity(t_out_s.len()),
+            rods_end_t: vec![],
         };
-        let mut rods = match rods0_t {
+        let scale = start.dipole_scale;
+        let mut t = start.t0_s;
+        // the derivative at (t, x) with the rods' current state: the next step's first stage
+        let mut f_now: Option<X<T>> = None;
+        let mut i = 0;
+        while i < t_out_s.len() {
+            let t_next = t_out_s[i];
+            if !(t_next >= t && t_next.is_finite()) {
+                return Err(AttitudeError::TimesNotIncreasing { t_s: t_next });
+            }
+            // the farthest output one step of at most h_max reaches: the ones before it are read
+            // off the step's cubic Hermite interpolant
+            let reach = t + h_max_s * (1.0 + 1e-9);
+            let mut j = i;
+            while j + 1 < t_out_s.len() && t_out_s[j + 1] >= t_out_s[j] && t_out_s[j + 1] <= reach {
+                j += 1;
+            }
+            if j > i && t_out_s[j] > t {
+                let (x0, t0) = (x, t);
+                let f0 = f_now
+                    .take()
+                    .unwrap_or_else(|| self.derivative(&env.sample(t), &x, &rods, scale, inertia));
+                let h = t_out_s[j] - t;
+                x = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia);
+                t = t_out_s[j];
+                self.advance_rods(&env.sample(t), &x.q, &mut rods);
+                let f1 = self.derivative(&env.sample(t), &x, &rods, scale, inertia);
+                f_now = Some(f1);
+                self.check_finite(&x, t)?;
+                for &t_k in &t_out_s[i..j] {
+                    let xk = hermite(&x0, &f0, &x, &f1, h, (t_k - t0) / h);
+                    self.push_output(env, &mut out, t_k, &xk);
+                }
+                self.push_output(env, &mut out, t, &x);
+                i = j + 1;
+                continue;
+            }
+            let n = ((t_next - t) / h_max_s - 1e-9).ceil().max(0.0) as usize;
+            let h = if n > 0 { (t_next - t) / n as f64 } else { 0.0 };
+            for _ in 0..n {
+                let f0 = f_now
+                    .take()
+                    .unwrap_or_else(|| self.derivative(&env.sample(t), &x, &rods, scale, inertia));
+                x = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia);
+                t += h;
+                self.advance_rods(&env.sample(t), &x.q, &mut rods);
+            }
+            t = t_next;
+            self.check_finite(&x, t)?;
+            self.push_output(env, &mut out, t, &x);
+            i += 1;
+        }
+        out.rods_end_t = rods;
+        Ok(out)
+    }
+
+    /// The integrator state and the rods' inductions at the start of a propagation.
+    fn initial<T: Scalar>(
+        &self,
+        env: &TabulatedEnvironment,
+        start: &Start<'_, T>,
+    ) -> Result<(X<T>, Vec<T>)> {
+        let e0 = env.sample(start.t0_s);
+        let w_orb0 = [e0.w_orb_rad_s.x, e0.w_orb_rad_s.y, e0.w_orb_rad_s.z];
+        let rw = mul_tf(&dcm(&start.q0), &w_orb0);
+        let x = X {
+            q: start.q0,
+            w_abs: [0, 1, 2].map(|i| start.w_rel0_body_rad_s[i] + rw[i]),
+        };
+        let rods = match start.rods0_t {
             Some(b) if b.len() == self.rods.len() => b.iter().map(|&v| T::from(v)).collect(),
             Some(b) => {
                 return Err(AttitudeError::LengthMismatch {
@@ -370,53 +387,50 @@ impl FitDynamics {
                 r
             }
         };
-        let mut out = Trajectory {
-            q_orb_to_body: Vec::with_capacity(t_out_s.len()),
-            w_rel_body_rad_s: Vec::with_capacity(t_out_s.len()),
-            rods_end_t: vec![],
-        };
-        let mut t = t0_s;
-        for &t_next in t_out_s {
-            if !(t_next >= t && t_next.is_finite()) {
-                return Err(AttitudeError::TimesNotIncreasing { t_s: t_next });
-            }
-            let n = ((t_next - t) / h_max_s - 1e-9).ceil().max(0.0) as usize;
-            let h = if n > 0 { (t_next - t) / n as f64 } else { 0.0 };
-            for _ in 0..n {
-                x = self.rk4_step(env, t, h, &x, &rods, dipole_scale, inertia);
-                t += h;
-                self.advance_rods(&env.sample(t), &x.q, &mut rods);
-            }
-            t = t_next;
-            if !x.q.iter().chain(&x.w_abs).all(|v| v.re().is_finite()) {
-                return Err(AttitudeError::Diverged { t_s: t });
-            }
-            let e = env.sample(t);
-            let rw = mul_tf(
-                &dcm(&x.q),
-                &[e.w_orb_rad_s.x, e.w_orb_rad_s.y, e.w_orb_rad_s.z],
-            );
-            out.q_orb_to_body.push(x.q);
-            out.w_rel_body_rad_s
-                .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
-        }
-        out.rods_end_t = rods;
-        Ok(out)
+        Ok((x, rods))
     }
 
-    #[allow(clippy::too_many_arguments)] // the state, the step, the model's parameters
+    fn check_finite<T: Scalar>(&self, x: &X<T>, t_s: f64) -> Result<()> {
+        if x.q.iter().chain(&x.w_abs).all(|v| v.re().is_finite()) {
+            Ok(())
+        } else {
+            Err(AttitudeError::Diverged { t_s })
+        }
+    }
+
+    /// Appends the state `x` at `t_s` to the outputs: the normalised attitude and the rate
+    /// relative to the orbital frame.
+    fn push_output<T: Scalar>(
+        &self,
+        env: &TabulatedEnvironment,
+        out: &mut Trajectory<T>,
+        t_s: f64,
+        x: &X<T>,
+    ) {
+        let e = env.sample(t_s);
+        let rw = mul_tf(
+            &dcm(&x.q),
+            &[e.w_orb_rad_s.x, e.w_orb_rad_s.y, e.w_orb_rad_s.z],
+        );
+        out.q_orb_to_body.push(x.q);
+        out.w_rel_body_rad_s
+            .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
+    }
+
+    #[allow(clippy::too_many_arguments)] // the state and its derivative, the step, the model's parameters
     fn rk4_step<T: Scalar, I: InertiaOps<T>>(
         &self,
         env: &TabulatedEnvironment,
         t: f64,
         h: f64,
         x: &X<T>,
+        k1: &X<T>,
         rods: &[T],
         scale: T,
         inertia: &I,
     ) -> X<T> {
-        let (e0, em, e1) = (env.sample(t), env.sample(t + 0.5 * h), env.sample(t + h));
-        let k1 = self.derivative(&e0, x, rods, scale, inertia);
+        let (em, e1) = (env.sample(t + 0.5 * h), env.sample(t + h));
+        let k1 = *k1;
         let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
         let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
         let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
@@ -435,5 +449,23 @@ impl FitDynamics {
             .sqrt();
         next.q = next.q.map(|c| c / n);
         next
+    }
+}
+
+/// The cubic Hermite interpolant of a step from `x0` (derivative `f0`) to `x1` (derivative `f1`)
+/// of length `h_s`, at the fraction `s` of the step (0..1), its quaternion normalised. Its error is
+/// of order h^4 of the motion's fourth derivative, the order of the RK4 step's own.
+fn hermite<T: Scalar>(x0: &X<T>, f0: &X<T>, x1: &X<T>, f1: &X<T>, h_s: f64, s: f64) -> X<T> {
+    let (s2, s3) = (s * s, s * s * s);
+    let c00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+    let c10 = (s3 - 2.0 * s2 + s) * h_s;
+    let c01 = 3.0 * s2 - 2.0 * s3;
+    let c11 = (s3 - s2) * h_s;
+    let mix = |a: T, da: T, b: T, db: T| a * c00 + da * c10 + b * c01 + db * c11;
+    let q = [0, 1, 2, 3].map(|i| mix(x0.q[i], f0.q[i], x1.q[i], f1.q[i]));
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    X {
+        q: q.map(|c| c / n),
+        w_abs: [0, 1, 2].map(|i| mix(x0.w_abs[i], f0.w_abs[i], x1.w_abs[i], f1.w_abs[i])),
     }
 }

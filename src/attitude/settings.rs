@@ -23,9 +23,12 @@ pub struct FitSettings {
     /// Huber threshold on each sample's residual norm, in sigmas (default 4.0, the 99.9 % point of a
     /// 3-D Gaussian; 0 turns the robust loss off).
     pub huber_threshold: f64,
-    /// Largest integration step, s (default 1.0).
+    /// Largest integration step, s (default 4.0; the samples within a step are read off its
+    /// cubic Hermite interpolant, and the simulator's own steps reach 10 s).
     pub max_step_s: f64,
-    /// Largest rotation per integration step, rad, at twice the rate bound of the data (default 0.1).
+    /// Largest rotation per integration step, rad, at twice the rate bound of the data (default
+    /// 0.3: 0.15 rad per step at the bound, where the classical Runge-Kutta step's phase error
+    /// is about (w h)^4 / 120 = 4e-6 rad per radian turned).
     pub max_angle_per_step_rad: f64,
     /// Levenberg-Marquardt iterations per arc (default 40).
     pub max_iterations: u64,
@@ -60,8 +63,8 @@ impl Default for FitSettings {
             fit_inertia_ratios: false,
             torques: TorqueSwitches::default(),
             huber_threshold: 4.0,
-            max_step_s: 1.0,
-            max_angle_per_step_rad: 0.1,
+            max_step_s: 4.0,
+            max_angle_per_step_rad: 0.3,
             max_iterations: 40,
             cost_tol_rel: 1e-7,
             chi2_converged: 1.5,

@@ -335,3 +335,118 @@ fn halton_is_the_van_der_corput_sequence() {
         assert!((g - e).abs() < 1e-15);
     }
 }
+
+/// A tumble of about 6 deg/s propagated to outputs every `dt_s` in steps of at most `h_max_s`.
+fn tumble(dt_s: f64, span_s: f64, h_max_s: f64) -> super::model::Trajectory<f64> {
+    let sc = spacecraft();
+    let env = table(span_s);
+    let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+    let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
+    let w0 = [3.0f64, -2.0, 5.0].map(f64::to_radians);
+    let n = (span_s / dt_s).round() as usize;
+    let t_out: Vec<f64> = (0..=n).map(|k| dt_s * k as f64).collect();
+    fit.propagate(&env, q0, w0, 1.0, None, None, 0.0, &t_out, h_max_s)
+        .unwrap()
+}
+
+fn q_gap(a: &Q4<f64>, b: &Q4<f64>) -> f64 {
+    let dot: f64 = (0..4).map(|i| a[i] * b[i]).sum();
+    2.0 * dot.abs().min(1.0).acos()
+}
+
+/// Outputs read off a step's interpolant leave the steps as they were: at the step ends the motion
+/// is the one propagated to those ends alone, to the bit.
+#[test]
+fn outputs_inside_a_step_leave_its_ends_unchanged() {
+    let dense = tumble(0.25, 300.0, 1.0);
+    let ends = tumble(1.0, 300.0, 1.0);
+    for (k, q) in ends.q_orb_to_body.iter().enumerate() {
+        let d = dense.q_orb_to_body[4 * k];
+        assert!(
+            (0..4).all(|i| d[i].to_bits() == q[i].to_bits()),
+            "step end {k}"
+        );
+    }
+    assert!(
+        dense
+            .rods_end_t
+            .iter()
+            .zip(&ends.rods_end_t)
+            .all(|(a, b)| a.to_bits() == b.to_bits())
+    );
+}
+
+/// The interpolated outputs (steps of 0.1 rad spanning four outputs) agree with a propagation of
+/// 0.005 rad steps to within the classical Runge-Kutta bound: over 300 s (30 rad turned) the phase
+/// error is about 30 (w h)^4 / 120 = 2.5e-5 rad, and the cubic Hermite interpolant's own error
+/// (w h)^4 / 384 is smaller still; 1e-4 rad allows for the rods' kinks inside a step (3.3e-5
+/// seen). The rate's error is that phase error times the rate, 3e-6 rad/s (7e-7 seen).
+#[test]
+fn interpolated_outputs_agree_with_fine_steps() {
+    let dense = tumble(0.25, 300.0, 1.0);
+    let fine = tumble(0.25, 300.0, 0.05);
+    let worst = dense
+        .q_orb_to_body
+        .iter()
+        .zip(&fine.q_orb_to_body)
+        .map(|(a, b)| q_gap(a, b))
+        .fold(0.0, f64::max);
+    assert!(worst < 1e-4, "largest attitude difference {worst:e} rad");
+    let w_worst = dense
+        .w_rel_body_rad_s
+        .iter()
+        .zip(&fine.w_rel_body_rad_s)
+        .map(|(a, b)| (0..3).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(w_worst < 3e-6, "largest rate difference {w_worst:e} rad/s");
+    // the interpolant is not a hold of the step ends (the test can fail)
+    let held = q_gap(&dense.q_orb_to_body[1], &dense.q_orb_to_body[0]);
+    assert!(held > 1e-3, "{held:e}");
+}
+
+/// On the interpolated outputs too the value part of a jet propagation is the f64 propagation,
+/// to the bit.
+#[test]
+fn interpolated_jets_carry_the_f64_values() {
+    use super::jet::Jet;
+    let sc = spacecraft();
+    let env = table(120.0);
+    let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+    let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
+    let w0 = [3.0f64, -2.0, 5.0].map(f64::to_radians);
+    let t_out: Vec<f64> = (0..=480).map(|k| 0.25 * f64::from(k)).collect();
+    let plain = fit
+        .propagate(&env, q0, w0, 1.0, None, None, 0.0, &t_out, 1.0)
+        .unwrap();
+    let w_jets: [Jet<3>; 3] = std::array::from_fn(|i| Jet::variable(w0[i], i));
+    let jets = fit
+        .propagate(
+            &env,
+            q0.map(Jet::constant),
+            w_jets,
+            Jet::constant(1.0),
+            None,
+            None,
+            0.0,
+            &t_out,
+            1.0,
+        )
+        .unwrap();
+    for (k, (q, p)) in jets
+        .q_orb_to_body
+        .iter()
+        .zip(&plain.q_orb_to_body)
+        .enumerate()
+    {
+        assert!(
+            (0..4).all(|i| q[i].re.to_bits() == p[i].to_bits()),
+            "sample {k}"
+        );
+    }
+    assert!(
+        jets.q_orb_to_body[479][1]
+            .eps
+            .iter()
+            .any(|d| d.abs() > 1e-3)
+    );
+}

@@ -40,6 +40,60 @@ pub struct Normal {
 }
 
 impl Normal {
+    /// Empty normal equations of `n` parameters, to [`Self::add_rows`] to.
+    pub fn zeros(n: usize) -> Self {
+        Self {
+            jtj: DMatrix::zeros(n, n),
+            jtr: DVector::zeros(n),
+            j_norm: 0.0,
+        }
+    }
+
+    /// Adds the Jacobian rows `rows` (each of `n` columns) with their residuals `r`. Only the
+    /// non-zero entries of a row are visited (the rows of a residual block touch few of the
+    /// parameters) and only the upper triangle of `J^T J` is accumulated: [`Self::finish`]
+    /// mirrors it and takes the square root of the norm. `nz` is scratch space.
+    pub fn add_rows(
+        &mut self,
+        rows: &nalgebra::DMatrixView<'_, f64>,
+        r: &nalgebra::DVectorView<'_, f64>,
+        nz: &mut Vec<(usize, f64)>,
+    ) {
+        for k in 0..rows.nrows() {
+            nz.clear();
+            nz.extend(
+                rows.row(k)
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, v)| **v != 0.0)
+                    .map(|(c, v)| (c, *v)),
+            );
+            for (i, &(a, va)) in nz.iter().enumerate() {
+                self.jtr[a] += va * r[k];
+                self.j_norm += va * va;
+                for &(b, vb) in &nz[i..] {
+                    self.jtj[(a, b)] += va * vb;
+                }
+            }
+        }
+    }
+
+    /// The sum of two accumulations of [`Self::add_rows`] (of disjoint rows of one Jacobian).
+    pub fn plus(mut self, other: Self) -> Self {
+        self.jtj += other.jtj;
+        self.jtr += other.jtr;
+        self.j_norm += other.j_norm;
+        self
+    }
+
+    /// The equations [`Self::add_rows`] accumulated: `J^T J` made symmetric from its upper
+    /// triangle, `|J|` from its square.
+    pub fn finish(mut self) -> Self {
+        self.jtj.fill_lower_triangle_with_upper_triangle();
+        self.j_norm = self.j_norm.sqrt();
+        self
+    }
+
     /// The normal equations of a Jacobian `j` and residuals `r`.
     pub fn of_jacobian(j: &DMatrix<f64>, r: &DVector<f64>) -> Self {
         Self {

@@ -117,21 +117,20 @@ impl FitProblem<'_> {
         let (motion, sens) = self.motion_jacobian(theta, &blocks, sensitivities)?;
         let closed = self.closed_form(theta, &traj);
         let (offsets, _) = Self::row_offsets(&blocks);
+        // the two halves of the blocks accumulated on the two cores, then summed
         let n = self.layout.n();
-        let (mut jtj, mut jtr, mut j_sq) = (DMatrix::zeros(n, n), DVector::zeros(n), 0.0);
-        let mut rows = DMatrix::zeros(3, n);
-        for (b, &i) in blocks.iter().zip(&offsets) {
-            self.block_jacobian(b, &motion, i, &closed, &mut rows);
-            let block = rows.rows(0, b.rows);
-            jtj.gemm_tr(1.0, &block, &block, 1.0);
-            jtr.gemv_tr(1.0, &block, &r.rows(i, b.rows), 1.0);
-            j_sq += block.norm_squared();
-        }
-        let normal = Normal {
-            jtj,
-            jtr,
-            j_norm: j_sq.sqrt(),
+        let half = blocks.len() / 2;
+        let accumulate = |range: std::ops::Range<usize>| {
+            let mut normal = Normal::zeros(n);
+            let (mut rows, mut nz) = (DMatrix::zeros(3, n), Vec::with_capacity(n));
+            for (b, &i) in blocks[range.clone()].iter().zip(&offsets[range]) {
+                self.block_jacobian(b, &motion, i, &closed, &mut rows);
+                normal.add_rows(&rows.rows(0, b.rows), &r.rows(i, b.rows), &mut nz);
+            }
+            normal
         };
+        let (low, high) = rayon::join(|| accumulate(0..half), || accumulate(half..blocks.len()));
+        let normal = low.plus(high).finish();
         Ok((normal, sens))
     }
 

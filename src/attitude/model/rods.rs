@@ -1,0 +1,199 @@
+//! The hysteresis rods of the fit's model: the runs of rods along one axis, and the play operator
+//! of [`RodLoop::play_t`] decided on the values and applied in the fit's scalar.
+//!
+//! The play operator is piecewise linear in the field: a rod keeps its induction, follows one of
+//! its two branches, or sits at saturation. Which of these holds is decided once on the values
+//! (`f64`), with the comparisons of `max(b_old, asc).min(desc)`, and only the branch taken is
+//! evaluated in the scalar. The moment of a run of rods is then one sum of the held inductions
+//! plus one linear function of the field: a handful of scalar operations per run, not a dozen per
+//! rod, which matters in jets (the rods were most of the derivative's cost).
+//!
+//! # Units
+//! Inductions in T, field strengths in A/m, volumes in m^3, moments in A m^2.
+
+use super::Scalar;
+use crate::dynamics::hysteresis::{MU0_T_M_PER_A, RodLoop};
+
+/// Consecutive rods along one axis.
+#[derive(Debug, Clone)]
+pub(super) struct RodRun {
+    pub(super) axis_body: [f64; 3],
+    pub(super) rods: std::ops::Range<usize>,
+    /// Total volume of the run's rods, m^3.
+    volume_m3: f64,
+    /// Per rod of the run: `V / mu0` and `k_app V / mu0` (the weights of its moment).
+    weights: Vec<(f64, f64)>,
+}
+
+/// The runs of consecutive rods with the same axis.
+pub(super) fn rod_runs(rods: &[RodLoop]) -> Vec<RodRun> {
+    let mut runs: Vec<RodRun> = vec![];
+    for (k, rod) in rods.iter().enumerate() {
+        let a = [rod.axis_body.x, rod.axis_body.y, rod.axis_body.z];
+        match runs.last_mut() {
+            // the same axis, to the bit (one group of the spacecraft file)
+            Some(run) if run.axis_body.map(f64::to_bits) == a.map(f64::to_bits) => {
+                run.rods.end = k + 1;
+                run.volume_m3 += rod.volume_m3;
+                run.weights.push(weights(rod));
+            }
+            _ => runs.push(RodRun {
+                axis_body: a,
+                rods: k..k + 1,
+                volume_m3: rod.volume_m3,
+                weights: vec![weights(rod)],
+            }),
+        }
+    }
+    runs
+}
+
+fn weights(rod: &RodLoop) -> (f64, f64) {
+    let w = rod.volume_m3 / MU0_T_M_PER_A;
+    (w, rod.slope_app_t_per_a_m * w)
+}
+
+/// Where the play operator leaves a rod.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Branch {
+    /// The induction at the step start is kept.
+    Held,
+    /// On a branch, `B = k_app (H + offset_a_m)`: `offset_a_m` is `-H_c` ascending, `+H_c`
+    /// descending.
+    Line { offset_a_m: f64 },
+    /// At the induction `b_t` (plus or minus saturation).
+    Saturated { b_t: f64 },
+}
+
+/// One branch of the loop, ascending (`offset_a_m = -H_c`) or descending (`+H_c`), clamped to
+/// saturation with the comparisons of `b.max(-B_s).min(B_s)`; with its value, T.
+fn branch_of(rod: &RodLoop, h_a_m: f64, offset_a_m: f64) -> (Branch, f64) {
+    let bs = rod.saturation_t;
+    let raw = (h_a_m + offset_a_m) * rod.slope_app_t_per_a_m;
+    if raw < -bs {
+        (Branch::Saturated { b_t: -bs }, -bs)
+    } else if raw > bs {
+        (Branch::Saturated { b_t: bs }, bs)
+    } else {
+        (Branch::Line { offset_a_m }, raw)
+    }
+}
+
+/// The play operator's case for a rod of induction `b_old_t` at the field `h_a_m` along it: the
+/// same comparisons, in the same order, as `b_old.max(asc).min(desc)` on the values.
+fn play_branch(rod: &RodLoop, b_old_t: f64, h_a_m: f64) -> Branch {
+    let hc = rod.coercive_force_a_m;
+    let (asc, asc_t) = branch_of(rod, h_a_m, -hc);
+    let (desc, desc_t) = branch_of(rod, h_a_m, hc);
+    let (kept, kept_t) = if b_old_t < asc_t {
+        (asc, asc_t)
+    } else {
+        (Branch::Held, b_old_t)
+    };
+    if kept_t > desc_t { desc } else { kept }
+}
+
+/// The induction of a rod after the play operator: `branch` applied in the scalar.
+fn apply<T: Scalar>(rod: &RodLoop, branch: Branch, b_old_t: T, h_a_m: T) -> T {
+    match branch {
+        Branch::Held => b_old_t,
+        Branch::Line { offset_a_m } => (h_a_m + offset_a_m) * rod.slope_app_t_per_a_m,
+        Branch::Saturated { b_t } => T::from(b_t),
+    }
+}
+
+/// The play operator of one rod in the scalar (see [`RodLoop::play_t`]).
+pub(super) fn play<T: Scalar>(rod: &RodLoop, b_old_t: T, h_a_m: T) -> T {
+    apply(
+        rod,
+        play_branch(rod, b_old_t.re(), h_a_m.re()),
+        b_old_t,
+        h_a_m,
+    )
+}
+
+/// The moment along the axis of a run of rods, A m^2: the sum of `(B / mu0 - H) V` over its rods,
+/// each rod's induction `B` the play of `b_old_t` (its state at the step start) at the field
+/// `h_a_m` along the axis.
+pub(super) fn run_moment_a_m2<T: Scalar>(
+    rods: &[RodLoop],
+    run: &RodRun,
+    b_old_t: &[T],
+    h_a_m: T,
+) -> T {
+    let h = h_a_m.re();
+    // sum of V B / mu0 over the held rods (in the scalar), of V k_app / mu0 over the rods on a
+    // branch (the slope in H), and of the constant parts
+    let mut held = T::from(0.0);
+    let mut slope_m3_per_mu0 = 0.0;
+    let mut constant_a_m2 = 0.0;
+    let range = run.rods.clone();
+    for ((rod, b_old), &(w, s)) in rods[range.clone()]
+        .iter()
+        .zip(&b_old_t[range])
+        .zip(&run.weights)
+    {
+        match play_branch(rod, b_old.re(), h) {
+            Branch::Held => held += *b_old * w,
+            Branch::Line { offset_a_m } => {
+                slope_m3_per_mu0 += s;
+                constant_a_m2 += s * offset_a_m;
+            }
+            Branch::Saturated { b_t } => constant_a_m2 += b_t * w,
+        }
+    }
+    held + h_a_m * (slope_m3_per_mu0 - run.volume_m3) + constant_a_m2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::attitude::jet::Jet;
+    use proptest::prelude::*;
+
+    fn rod(length_m: f64) -> RodLoop {
+        RodLoop {
+            axis_body: nalgebra::Vector3::x(),
+            volume_m3: 1e-6 * length_m,
+            coercive_force_a_m: 12.0,
+            slope_app_t_per_a_m: 2e-3 / length_m.max(0.04),
+            saturation_t: 0.75,
+        }
+    }
+
+    proptest! {
+        /// The branch-decided play is `RodLoop::play_t` to the bit, on the loop, beyond
+        /// saturation and on both branches.
+        #[test]
+        fn play_is_the_rods_play_operator(b_old in -0.75f64..0.75, h in -2000.0f64..2000.0,
+                                          len in 0.04f64..0.2) {
+            let r = rod(len);
+            prop_assert_eq!(play(&r, b_old, h).to_bits(), r.play_t(b_old, h).to_bits());
+        }
+
+        /// The run's moment is the sum of the rods' `moment_a_m2` of their play (round-off), and
+        /// its derivative in H is the finite difference's away from the kinks.
+        #[test]
+        fn run_moment_is_the_sum_of_the_rods_moments(
+            b in proptest::collection::vec(-0.75f64..0.75, 4), h in -600.0f64..600.0) {
+            let rods: Vec<RodLoop> = [0.042, 0.075, 0.12, 0.164].iter().map(|&l| rod(l)).collect();
+            let runs = rod_runs(&rods);
+            prop_assert_eq!(runs.len(), 1);
+            let direct: f64 = rods.iter().zip(&b)
+                .map(|(r, &b0)| r.moment_a_m2(r.play_t(b0, h), h)).sum();
+            let m = run_moment_a_m2(&rods, &runs[0], &b, h);
+            prop_assert!((m - direct).abs() <= 1e-12 * (1.0 + direct.abs()), "{} vs {}", m, direct);
+            let jet = run_moment_a_m2(&rods, &runs[0], &b.iter().map(|&v| Jet::<1>::constant(v))
+                .collect::<Vec<_>>(), Jet::<1>::variable(h, 0));
+            prop_assert_eq!(jet.re.to_bits(), m.to_bits());
+            let dh = 1e-4;
+            let fd = (run_moment_a_m2(&rods, &runs[0], &b, h + dh)
+                - run_moment_a_m2(&rods, &runs[0], &b, h - dh)) / (2.0 * dh);
+            let same_case = rods.iter().zip(&b).all(|(r, &b0)|
+                play_branch(r, b0, h - dh) == play_branch(r, b0, h + dh));
+            if same_case {
+                prop_assert!((jet.eps[0] - fd).abs() <= 1e-6 * (1.0 + fd.abs()), "{} vs {}", jet.eps[0], fd);
+            }
+        }
+    }
+}
