@@ -362,19 +362,27 @@ fn tumbling_orbit_is_fitted_in_windows_and_agrees_with_the_truth() {
             .unwrap()
             .contains("does not fit within the noise")
     );
-    // How each window started, in the enum and in the words: window 1 by the global search (or,
-    // after the Sun term's refinement, from the known state), each after it from the motion of the
-    // one before.
+    // How each window started, in the enum and in the words: window 1 by the global search, each
+    // after it from the motion of the one before; after the Sun term's refinement every window
+    // from its own minimum before (or, when that does not converge, window 1 from the known state
+    // and the others from the motion before them).
     let words =
         |w: &serde_json::Value, needle: &str| w["reason"].as_str().unwrap().contains(needle);
+    let own_minimum = |w: &serde_json::Value| {
+        w["started_by"] == "previous_minimum" && words(w, "from its own minimum before")
+    };
     match windows[0]["started_by"].as_str().unwrap() {
         "global_search" => assert!(words(&windows[0], "by the global search")),
         "known_state" => assert!(words(&windows[0], "from the known initial state")),
+        "previous_minimum" => assert!(own_minimum(&windows[0])),
         other => panic!("window 1 started by {other}"),
     }
     for w in &windows[1..] {
-        assert_eq!(w["started_by"], "previous_window", "{w}");
-        assert!(words(w, "from the motion of window"), "{w}");
+        assert!(
+            own_minimum(w)
+                || (w["started_by"] == "previous_window" && words(w, "from the motion of window")),
+            "{w}"
+        );
     }
     for w in windows {
         assert_eq!(w["status"], "converged", "{w}");

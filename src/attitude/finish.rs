@@ -8,7 +8,7 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use super::arc::{Context, DataHints, Guess, Start, Track, chi2_of, step_from, whole_pass_layout};
 use super::problem::{FitProblem, Layout, unit_of, vec3};
 use super::{
-    AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Result,
+    AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Minimum, Result,
     SearchReport, Xi,
 };
 
@@ -155,6 +155,7 @@ pub(super) fn assemble_polished(
         arcs: vec![],
         motion,
         history,
+        window_minima: vec![],
     })
 }
 
@@ -262,12 +263,7 @@ fn calibration_of(
 /// bias where `layout` fits them (0 where the previous fit had none), and its joint calibration
 /// relative to the context's (bias correction and lower-triangular refinement of the context's
 /// correction matrix; 0 when they are the same).
-fn theta_of(
-    ctx: &Context<'_>,
-    start: &Start,
-    layout: Layout,
-    previous: &AttitudeFit,
-) -> DVector<f64> {
+fn theta_of(ctx: &Context<'_>, start: &Start, layout: Layout, previous: &Minimum) -> DVector<f64> {
     let xi = &previous.xi;
     let mut x = Context::theta0(start, layout, None);
     if layout.dipole {
@@ -314,7 +310,7 @@ pub(super) fn fit_from_minimum(
     ctx: &Context<'_>,
     hints: &DataHints,
     start: Start,
-    previous: &AttitudeFit,
+    previous: &Minimum,
 ) -> Result<AttitudeFit> {
     let ctx = &ctx.whitened();
     let n = ctx.offsets_s.len();

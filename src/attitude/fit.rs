@@ -128,7 +128,7 @@ fn refine_one_arc(request: &FitRequest<'_>, previous: &AttitudeFit) -> Result<At
         q: initial.q_orb_to_body,
         w_rad_s: initial.w_rel_body_rad_s,
     };
-    fit_from_minimum(&ctx, &hints, start, previous)
+    fit_from_minimum(&ctx, &hints, start, &previous.minimum())
 }
 
 /// The initial state a fit started from, as a start for refining it.
@@ -155,6 +155,7 @@ fn windowed_refinement(
         request,
         &format!("{why}; refined from the previous windowed fit"),
         Some(initial),
+        &previous.window_minima,
     )
 }
 
@@ -202,7 +203,7 @@ fn or_windows(
         );
         // A window whose motion diverges is an outcome of the data, not bad input: the single
         // arc's fit (not converged) is then the result.
-        match windowed(request, &why, initial) {
+        match windowed(request, &why, initial, &[]) {
             Ok(fit) if fit.status == FitStatus::Converged => return Ok(fit),
             Ok(fit) if fit.statistics.chi2_reduced < single.statistics.chi2_reduced => fit,
             _ => single,

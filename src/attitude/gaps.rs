@@ -125,7 +125,7 @@ fn fit_arc(
         return single();
     }
     let why = format!("{why}; an arc of {total_s:.0} s, longer than a window");
-    match windowed(request, &why, initial) {
+    match windowed(request, &why, initial, &[]) {
         Ok(fit) if fit.status == FitStatus::Converged => Ok(fit),
         // A window whose motion diverges is an outcome of the data: the single arc is tried.
         Ok(windowed) => {

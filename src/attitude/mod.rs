@@ -99,8 +99,8 @@ pub use fit::{
 pub use input::{AttitudeInput, MagCalibration, SunObservation};
 pub use request::InitialState;
 pub use result::{
-    AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, SearchReport,
-    WindowReport, WindowStart, Windowing, WindowingKind, Xi,
+    AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Minimum,
+    SearchReport, WindowReport, WindowStart, Windowing, WindowingKind, Xi,
 };
 pub use settings::{FitOptions, FitSettings, SearchSettings, WindowSettings};
 pub use sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};

@@ -215,6 +215,9 @@ pub enum WindowStart {
     KnownState,
     /// From the motion of the window before it at the window's first sample.
     PreviousWindow,
+    /// A refinement's window from the window's own minimum in the fit refined (its rods from
+    /// the motion of the window before it).
+    PreviousMinimum,
     /// A separate arc of a pass cut at its gaps, fitted on its own.
     SeparateArc,
 }
@@ -342,6 +345,33 @@ pub struct AttitudeFit {
     /// The history, one entry per telemetry sample (written to `attitude.csv`, not to JSON).
     #[serde(skip)]
     pub history: Vec<AttitudeSample>,
+    /// Each window's own minimum (empty: one arc), so that a refinement starts each window from
+    /// it.
+    #[serde(skip)]
+    pub window_minima: Vec<Minimum>,
+}
+
+/// A fit's minimum as a refinement starts from it: the fitted initial state, the joint
+/// calibration and the status.
+#[derive(Debug, Clone)]
+pub struct Minimum {
+    /// The fitted initial state.
+    pub xi: Xi,
+    /// The joint calibration, when estimated.
+    pub calibration: Option<CalibrationEstimate>,
+    /// Outcome.
+    pub status: FitStatus,
+}
+
+impl AttitudeFit {
+    /// The fit's minimum (of its first window when windowed).
+    pub fn minimum(&self) -> Minimum {
+        Minimum {
+            xi: self.xi.clone(),
+            calibration: self.calibration.clone(),
+            status: self.status,
+        }
+    }
 }
 
 #[cfg(test)]
