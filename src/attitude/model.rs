@@ -10,8 +10,8 @@
 //! bound, never on the state, so the fitted model is a smooth function of the unknowns between
 //! kinks of the rods' play operator. A step ends on an output time: when several outputs fall
 //! within one step bound, one step goes to the farthest of them and the ones before it are read
-//! off the step's cubic Hermite interpolant (the states and derivatives at both ends; the
-//! derivative at the end is the next step's first stage, so the interpolant costs no evaluation).
+//! off the step's continuous extension (its own stages, no further evaluation); the rods play at
+//! each of those outputs too, so that their memory follows the field at the samples' resolution.
 //!
 //! # Units and frames
 //! As in [`crate::dynamics`]: SI units, Hamilton `q_orb_to_body` components (w, i, j, k), absolute
@@ -326,16 +326,19 @@ impl FitDynamics {
                     .take()
                     .unwrap_or_else(|| self.derivative(&env.sample(t), &x, &rods, scale, inertia));
                 let h = t_out_s[j] - t;
-                x = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia);
+                let stages;
+                (x, stages) = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia);
                 t = t_out_s[j];
-                self.advance_rods(&env.sample(t), &x.q, &mut rods);
-                let f1 = self.derivative(&env.sample(t), &x, &rods, scale, inertia);
-                f_now = Some(f1);
                 self.check_finite(&x, t)?;
+                // the rods play at every output inside the step too: their memory keeps the
+                // field's reversals at the samples' resolution, not the step's
                 for &t_k in &t_out_s[i..j] {
-                    let xk = hermite(&x0, &f0, &x, &f1, h, (t_k - t0) / h);
+                    let xk = dense(&x0, &stages, h, (t_k - t0) / h);
+                    let e = env.sample(t_k);
+                    self.advance_rods(&e, &xk.q, &mut rods);
                     self.push_output(env, &mut out, t_k, &xk);
                 }
+                self.advance_rods(&env.sample(t), &x.q, &mut rods);
                 self.push_output(env, &mut out, t, &x);
                 i = j + 1;
                 continue;
@@ -346,7 +349,7 @@ impl FitDynamics {
                 let f0 = f_now
                     .take()
                     .unwrap_or_else(|| self.derivative(&env.sample(t), &x, &rods, scale, inertia));
-                x = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia);
+                x = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia).0;
                 t += h;
                 self.advance_rods(&env.sample(t), &x.q, &mut rods);
             }
@@ -428,7 +431,7 @@ impl FitDynamics {
         rods: &[T],
         scale: T,
         inertia: &I,
-    ) -> X<T> {
+    ) -> (X<T>, [X<T>; 4]) {
         let (em, e1) = (env.sample(t + 0.5 * h), env.sample(t + h));
         let k1 = *k1;
         let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
@@ -448,24 +451,35 @@ impl FitDynamics {
             + next.q[3] * next.q[3])
             .sqrt();
         next.q = next.q.map(|c| c / n);
-        next
+        (next, [k1, k2, k3, k4])
     }
 }
 
-/// The cubic Hermite interpolant of a step from `x0` (derivative `f0`) to `x1` (derivative `f1`)
-/// of length `h_s`, at the fraction `s` of the step (0..1), its quaternion normalised. Its error is
-/// of order h^4 of the motion's fourth derivative, the order of the RK4 step's own.
-fn hermite<T: Scalar>(x0: &X<T>, f0: &X<T>, x1: &X<T>, f1: &X<T>, h_s: f64, s: f64) -> X<T> {
+/// The state at the fraction `s` (0..1) of a classical Runge-Kutta step of length `h_s` from `x0`
+/// with the stages `k`: the step's continuous extension of order 3, `x0 + h sum b_i(s) k_i` with
+/// `b_1 = s - 3 s^2 / 2 + 2 s^3 / 3`, `b_2 = b_3 = s^2 - 2 s^3 / 3`, `b_4 = -s^2 / 2 + 2 s^3 / 3`
+/// (the step's own weights 1/6, 1/3, 1/3, 1/6 at s = 1; Hairer, Norsett and Wanner, Solving
+/// Ordinary Differential Equations I, II.6), its quaternion normalised. It needs no evaluation
+/// beyond the step's and none at its end, where the rods have moved on.
+fn dense<T: Scalar>(x0: &X<T>, k: &[X<T>; 4], h_s: f64, s: f64) -> X<T> {
     let (s2, s3) = (s * s, s * s * s);
-    let c00 = 2.0 * s3 - 3.0 * s2 + 1.0;
-    let c10 = (s3 - 2.0 * s2 + s) * h_s;
-    let c01 = 3.0 * s2 - 2.0 * s3;
-    let c11 = (s3 - s2) * h_s;
-    let mix = |a: T, da: T, b: T, db: T| a * c00 + da * c10 + b * c01 + db * c11;
-    let q = [0, 1, 2, 3].map(|i| mix(x0.q[i], f0.q[i], x1.q[i], f1.q[i]));
+    let b1 = (s - 1.5 * s2 + s3 * (2.0 / 3.0)) * h_s;
+    let b23 = (s2 - s3 * (2.0 / 3.0)) * h_s;
+    let b4 = (s3 * (2.0 / 3.0) - 0.5 * s2) * h_s;
+    let mix = |x: T, k1: T, k2: T, k3: T, k4: T| x + k1 * b1 + (k2 + k3) * b23 + k4 * b4;
+    let q = [0, 1, 2, 3].map(|i| mix(x0.q[i], k[0].q[i], k[1].q[i], k[2].q[i], k[3].q[i]));
     let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    let w = |i: usize| {
+        mix(
+            x0.w_abs[i],
+            k[0].w_abs[i],
+            k[1].w_abs[i],
+            k[2].w_abs[i],
+            k[3].w_abs[i],
+        )
+    };
     X {
         q: q.map(|c| c / n),
-        w_abs: [0, 1, 2].map(|i| mix(x0.w_abs[i], f0.w_abs[i], x1.w_abs[i], f1.w_abs[i])),
+        w_abs: [w(0), w(1), w(2)],
     }
 }

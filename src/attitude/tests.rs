@@ -23,7 +23,8 @@ const MODEL_TOL_RAD: f64 = 5e-4;
 /// 1e-6 step.
 const JACOBIAN_TOL_REL: f64 = 1e-5;
 /// With the rods: their play operator has kinks where a rod changes branch, and a central difference
-/// that straddles one differs from the one-sided derivative the fit uses.
+/// that straddles one differs from the one-sided derivative the fit uses (there the difference on
+/// the side of the branch taken is compared).
 const JACOBIAN_WITH_RODS_TOL_REL: f64 = 1e-3;
 
 fn spacecraft() -> Spacecraft {
@@ -191,13 +192,22 @@ proptest! {
         prop_assert!((&normal.jtj - &jtj).abs().max() <= 1e-12 * jtj.abs().max());
         prop_assert!((&normal.jtr - &jtr).abs().max() <= 1e-12 * jtr.abs().max().max(1e-300));
         prop_assert!((normal.j_norm - jac.norm()).abs() <= 1e-12 * jac.norm());
+        // Each element agrees with the central difference or, where a rod changes branch within
+        // the step (a kink: the central difference straddles it), with the difference on the side
+        // of the branch the fit takes.
+        let r0 = pb.residuals_with_count(&theta).unwrap().0;
         for col in 0..layout.n() {
             let step = 1e-6;
             let (mut plus, mut minus) = (theta.clone(), theta.clone());
             plus[col] += step; minus[col] -= step;
-            let fd = (pb.residuals_with_count(&plus).unwrap().0 - pb.residuals_with_count(&minus).unwrap().0) / (2.0 * step);
-            let diff = (&fd - jac.column(col)).abs().max();
-            prop_assert!(diff < tol_rel * scale, "column {col}: {diff:e} vs scale {scale:e} (rods {rods})");
+            let (rp, rm) = (pb.residuals_with_count(&plus).unwrap().0, pb.residuals_with_count(&minus).unwrap().0);
+            for row in 0..jac.nrows() {
+                let j = jac[(row, col)];
+                let central = (rp[row] - rm[row]) / (2.0 * step);
+                let sided = ((rp[row] - r0[row]) / step - j).abs().min(((r0[row] - rm[row]) / step - j).abs());
+                let diff = (central - j).abs().min(if rods { sided } else { f64::INFINITY });
+                prop_assert!(diff < tol_rel * scale, "column {col}, row {row}: {diff:e} vs scale {scale:e} (rods {rods})");
+            }
         }
     }
 }
@@ -354,33 +364,32 @@ fn q_gap(a: &Q4<f64>, b: &Q4<f64>) -> f64 {
     2.0 * dot.abs().min(1.0).acos()
 }
 
-/// Outputs read off a step's interpolant leave the steps as they were: at the step ends the motion
-/// is the one propagated to those ends alone, to the bit.
+/// The rods play at the outputs inside a step too: at the end of a tumble their inductions with
+/// steps of 1 s spanning four outputs are closer to those of steps of 0.0125 s than with the same
+/// steps and the rods playing at the step ends only (outputs every 1 s).
 #[test]
-fn outputs_inside_a_step_leave_its_ends_unchanged() {
-    let dense = tumble(0.25, 300.0, 1.0);
-    let ends = tumble(1.0, 300.0, 1.0);
-    for (k, q) in ends.q_orb_to_body.iter().enumerate() {
-        let d = dense.q_orb_to_body[4 * k];
-        assert!(
-            (0..4).all(|i| d[i].to_bits() == q[i].to_bits()),
-            "step end {k}"
-        );
-    }
-    assert!(
-        dense
-            .rods_end_t
+fn the_rods_play_at_the_outputs_inside_a_step() {
+    let gap = |a: &super::model::Trajectory<f64>, b: &super::model::Trajectory<f64>| {
+        a.rods_end_t
             .iter()
-            .zip(&ends.rods_end_t)
-            .all(|(a, b)| a.to_bits() == b.to_bits())
+            .zip(&b.rods_end_t)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    };
+    let fine = tumble(0.25, 300.0, 0.0125);
+    let dense = gap(&tumble(0.25, 300.0, 1.0), &fine);
+    let step_ends = gap(&tumble(1.0, 300.0, 1.0), &fine);
+    assert!(
+        dense < 0.5 * step_ends,
+        "{dense:e} T against {step_ends:e} T"
     );
 }
 
 /// The interpolated outputs (steps of 0.1 rad spanning four outputs) agree with a propagation of
 /// 0.005 rad steps to within the classical Runge-Kutta bound: over 300 s (30 rad turned) the phase
-/// error is about 30 (w h)^4 / 120 = 2.5e-5 rad, and the cubic Hermite interpolant's own error
-/// (w h)^4 / 384 is smaller still; 1e-4 rad allows for the rods' kinks inside a step (3.3e-5
-/// seen). The rate's error is that phase error times the rate, 3e-6 rad/s (7e-7 seen).
+/// error is about 30 (w h)^4 / 120 = 2.5e-5 rad, and the step's continuous extension's own error
+/// of the same order; 1e-4 rad allows for the rods' kinks inside a step (2.7e-5 seen). The rate's
+/// error is that phase error times the rate, 3e-6 rad/s (1.4e-6 seen).
 #[test]
 fn interpolated_outputs_agree_with_fine_steps() {
     let dense = tumble(0.25, 300.0, 1.0);
