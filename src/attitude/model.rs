@@ -305,8 +305,6 @@ impl FitDynamics {
         };
         let scale = start.dipole_scale;
         let mut t = start.t0_s;
-        // the derivative at (t, x) with the rods' current state: the next step's first stage
-        let mut f_now: Option<X<T>> = None;
         let mut i = 0;
         while i < t_out_s.len() {
             let t_next = t_out_s[i];
@@ -314,7 +312,7 @@ impl FitDynamics {
                 return Err(AttitudeError::TimesNotIncreasing { t_s: t_next });
             }
             // the farthest output one step of at most h_max reaches: the ones before it are read
-            // off the step's cubic Hermite interpolant
+            // off the step's continuous extension
             let reach = t + h_max_s * (1.0 + 1e-9);
             let mut j = i;
             while j + 1 < t_out_s.len() && t_out_s[j + 1] >= t_out_s[j] && t_out_s[j + 1] <= reach {
@@ -322,12 +320,9 @@ impl FitDynamics {
             }
             if j > i && t_out_s[j] > t {
                 let (x0, t0) = (x, t);
-                let f0 = f_now
-                    .take()
-                    .unwrap_or_else(|| self.derivative(&env.sample(t), &x, &rods, scale, inertia));
                 let h = t_out_s[j] - t;
                 let stages;
-                (x, stages) = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia);
+                (x, stages) = self.rk4_step(env, t, h, &x, &rods, scale, inertia);
                 t = t_out_s[j];
                 self.check_finite(&x, t)?;
                 // the rods play at every output inside the step too: their memory keeps the
@@ -336,26 +331,24 @@ impl FitDynamics {
                     let xk = dense(&x0, &stages, h, (t_k - t0) / h);
                     let e = env.sample(t_k);
                     self.advance_rods(&e, &xk.q, &mut rods);
-                    self.push_output(env, &mut out, t_k, &xk);
+                    Self::push_output(&e, &mut out, &xk);
                 }
-                self.advance_rods(&env.sample(t), &x.q, &mut rods);
-                self.push_output(env, &mut out, t, &x);
+                let e = env.sample(t);
+                self.advance_rods(&e, &x.q, &mut rods);
+                Self::push_output(&e, &mut out, &x);
                 i = j + 1;
                 continue;
             }
             let n = ((t_next - t) / h_max_s - 1e-9).ceil().max(0.0) as usize;
             let h = if n > 0 { (t_next - t) / n as f64 } else { 0.0 };
             for _ in 0..n {
-                let f0 = f_now
-                    .take()
-                    .unwrap_or_else(|| self.derivative(&env.sample(t), &x, &rods, scale, inertia));
-                x = self.rk4_step(env, t, h, &x, &f0, &rods, scale, inertia).0;
+                x = self.rk4_step(env, t, h, &x, &rods, scale, inertia).0;
                 t += h;
                 self.advance_rods(&env.sample(t), &x.q, &mut rods);
             }
             t = t_next;
             self.check_finite(&x, t)?;
-            self.push_output(env, &mut out, t, &x);
+            Self::push_output(&env.sample(t), &mut out, &x);
             i += 1;
         }
         out.rods_end_t = rods;
@@ -401,16 +394,9 @@ impl FitDynamics {
         }
     }
 
-    /// Appends the state `x` at `t_s` to the outputs: the normalised attitude and the rate
-    /// relative to the orbital frame.
-    fn push_output<T: Scalar>(
-        &self,
-        env: &TabulatedEnvironment,
-        out: &mut Trajectory<T>,
-        t_s: f64,
-        x: &X<T>,
-    ) {
-        let e = env.sample(t_s);
+    /// Appends the state `x` to the outputs, `e` the environment at its time: the normalised
+    /// attitude and the rate relative to the orbital frame.
+    fn push_output<T: Scalar>(e: &EnvSample, out: &mut Trajectory<T>, x: &X<T>) {
         let rw = mul_tf(
             &dcm(&x.q),
             &[e.w_orb_rad_s.x, e.w_orb_rad_s.y, e.w_orb_rad_s.z],
@@ -420,20 +406,19 @@ impl FitDynamics {
             .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
     }
 
-    #[allow(clippy::too_many_arguments)] // the state and its derivative, the step, the model's parameters
+    #[allow(clippy::too_many_arguments)] // the state, the step, the model's parameters
     fn rk4_step<T: Scalar, I: InertiaOps<T>>(
         &self,
         env: &TabulatedEnvironment,
         t: f64,
         h: f64,
         x: &X<T>,
-        k1: &X<T>,
         rods: &[T],
         scale: T,
         inertia: &I,
     ) -> (X<T>, [X<T>; 4]) {
-        let (em, e1) = (env.sample(t + 0.5 * h), env.sample(t + h));
-        let k1 = *k1;
+        let (e0, em, e1) = (env.sample(t), env.sample(t + 0.5 * h), env.sample(t + h));
+        let k1 = self.derivative(&e0, x, rods, scale, inertia);
         let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
         let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
         let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
