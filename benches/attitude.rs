@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use calval::attitude::jet::Jet;
 use calval::attitude::model::FitDynamics;
 use calval::attitude::{AttitudeInput, FitSettings, MagCalibration, fit_attitude};
+use calval::dynamics::jet::Jet;
 use calval::environment::EnvironmentModel;
 use calval::geomag::IgrfModel;
 use calval::orbit::{Orbit, TleFile};

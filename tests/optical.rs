@@ -19,6 +19,7 @@ use calval::sensors::albedo::DEFAULT_ALBEDO;
 use calval::simulate::{Scenario, SimulatedPass, simulate};
 use calval::spacecraft::Spacecraft;
 use calval::time::Epoch;
+use calval::validate::optical_residuals::GRAZE_SAMPLES;
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// An estimate the calibration must have made.
@@ -251,6 +252,25 @@ fn check_sun_directions(c: &Case, result: &OpticalCalibration) {
     assert!(proj.len() > 1000 && within as f64 > 0.95 * proj.len() as f64);
 }
 
+/// The crossings that are not in a graze: an entry and an exit (either order) closer than
+/// `window_s`, as the validation's miss rate counts them.
+fn without_grazes(truth: &[(Epoch, &'static str)], window_s: f64) -> Vec<(Epoch, &'static str)> {
+    let mut kept = vec![];
+    let mut k = 0;
+    while k < truth.len() {
+        let pair = truth
+            .get(k + 1)
+            .filter(|next| next.1 != truth[k].1 && next.0.seconds_since(&truth[k].0) < window_s);
+        if pair.is_some() {
+            k += 2;
+        } else {
+            kept.push(truth[k]);
+            k += 1;
+        }
+    }
+    kept
+}
+
 fn truth_crossings(pass: &SimulatedPass) -> Vec<(Epoch, &'static str)> {
     pass.truth
         .ir_crossings
@@ -279,26 +299,38 @@ fn detect(c: &Case) -> Detection {
 fn ir_crossings_detected_with_missing_samples() {
     for (seed, missing) in [(SEEDS[0], 0.0), (SEEDS[0], 0.02), (SEEDS[1], 0.02)] {
         let c = case(seed, missing);
-        let truth = truth_crossings(&c.pass);
+        let all = truth_crossings(&c.pass);
+        // an entry and an exit closer than GRAZE_SAMPLES periods graze the limb below the
+        // sensor's resolution: the validation's miss rate leaves them out, and so does the count
+        // here (they stay rare: asserted)
+        let truth = without_grazes(&all, GRAZE_SAMPLES * SAMPLE_PERIOD_S);
+        assert!(
+            all.len() - truth.len() <= all.len() / 20,
+            "{} grazes",
+            all.len() - truth.len()
+        );
         let detection = detect(&c);
-        let mut found = 0;
-        let mut worst_s: f64 = 0.0;
-        for (t, kind) in &truth {
-            let best = detection
+        let error_s = |(t, kind): &(Epoch, &str)| {
+            detection
                 .crossings
                 .iter()
                 .filter(|d| format!("{:?}", d.kind).to_lowercase() == *kind)
                 .map(|d| d.time.seconds_since(t).abs())
-                .fold(f64::INFINITY, f64::min);
-            if best < SAMPLE_PERIOD_S {
-                found += 1;
-                worst_s = worst_s.max(best);
-            }
-        }
-        let false_count = detection.crossings.len().saturating_sub(found);
+                .fold(f64::INFINITY, f64::min)
+        };
+        let errors: Vec<f64> = truth
+            .iter()
+            .map(error_s)
+            .filter(|e| *e < SAMPLE_PERIOD_S)
+            .collect();
+        let (found, worst_s) = (errors.len(), errors.iter().copied().fold(0.0, f64::max));
+        // a detection of a graze is no false one
+        let found_all = all.iter().filter(|c| error_s(c) < SAMPLE_PERIOD_S).count();
+        let false_count = detection.crossings.len().saturating_sub(found_all);
         eprintln!(
-            "seed {seed} missing {missing}: {} true, {found} found, {} detected, worst {worst_s:.3} s",
-            truth.len(),
+            "seed {seed} missing {missing}: {} true ({} in grazes), {found} of the rest found, {} detected, worst {worst_s:.3} s",
+            all.len(),
+            all.len() - truth.len(),
             detection.crossings.len()
         );
         assert!(truth.len() > 50);
@@ -317,7 +349,23 @@ fn ir_crossings_detected_with_missing_samples() {
             ir.residual_max_abs_s,
             ir.matched_in_eclipse
         );
-        assert!(ir.matched as f64 >= IR_DETECTED_MIN_REL * ir.predicted as f64);
+        // the predictions missed in grazes, by the validation's definition, are not expected
+        let missed: Vec<(Epoch, &'static str)> = ir
+            .missed_predictions
+            .iter()
+            .map(|m| {
+                (
+                    m.time,
+                    if format!("{:?}", m.kind) == "Entering" {
+                        "entering"
+                    } else {
+                        "leaving"
+                    },
+                )
+            })
+            .collect();
+        let grazes = missed.len() - without_grazes(&missed, GRAZE_SAMPLES * SAMPLE_PERIOD_S).len();
+        assert!(ir.matched as f64 >= IR_DETECTED_MIN_REL * (ir.predicted - grazes) as f64);
         // Grazing crossings are slow, so a 0.5 deg attitude error moves a few predictions by more
         // than a period; the detection itself is timed against the truth above.
         assert!(est(ir.residual_rms_s) < 0.5 * SAMPLE_PERIOD_S);

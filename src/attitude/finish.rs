@@ -2,7 +2,7 @@
 //! maximum-likelihood cost, covariance, attitude sigmas, statistics, status; and the refinement of
 //! a previous one-arc fit from its own minimum.
 
-use super::jet::Jet;
+use crate::dynamics::jet::Jet;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::arc::{Context, DataHints, Guess, Start, Track, chi2_of, step_from, whole_pass_layout};

@@ -7,7 +7,6 @@ use std::path::Path;
 /// The modules of `attitude/`, lowest first (as in the module docs).
 const LAYERS: &[&str] = &[
     // 1. the leaves
-    "jet",
     "sun_photodiodes",
     "input",
     "settings",

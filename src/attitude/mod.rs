@@ -21,7 +21,7 @@
 //! (the search weighs the vector residual so, the final estimate in the sensor's axes,
 //! `| (B_meas - b) - ((I + L) C0)^-1 D A(t_k) B_o^k |^2 / sigma^2`, the maximum likelihood) with a Huber loss on each sample's residual, minimised by a Levenberg-Marquardt trust-region
 //! solver written against argmin's `Solver` trait ([`crate::calibrate::lm`], shared with the magnetometer calibration), Jacobians by forward-mode automatic
-//! differentiation through the integration ([`jet`]), checked against central differences.
+//! differentiation through the integration ([`crate::dynamics::jet`]), checked against central differences.
 //!
 //! # Global start
 //! [`search`] and `continuation`: a low-discrepancy (Halton) set over the rotation about the first
@@ -45,7 +45,7 @@
 //! Lowest first; each module imports only modules before it in this list (checked by the test in
 //! `layering.rs`), and nothing here imports `crate::simulate`:
 //!
-//! 1. the leaves: [`jet`], [`sun_photodiodes`], `input`, `settings`, `request` (the `FitRequest`
+//! 1. the leaves: [`sun_photodiodes`], `input`, `settings`, `request` (the `FitRequest`
 //!    of input, spacecraft, calibration and settings that the fit carries down, and
 //!    [`InitialState`]), [`model`], `problem`, `result`, [`analysis`], [`output`];
 //! 2. the arc fit: `arc` (the context of a pass, the solve of one arc from a start), then `finish`
@@ -74,7 +74,6 @@ mod finish;
 mod fit;
 mod gaps;
 mod input;
-pub mod jet;
 pub mod model;
 pub mod output;
 mod problem;

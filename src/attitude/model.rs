@@ -1,12 +1,12 @@
 //! The motion model of the fit: paper eqs. (1) and (2) with gravity-gradient, magnet and hysteresis
 //! torques, integrated by a fixed-step classical Runge-Kutta scheme that is generic over the scalar,
-//! so that the same code gives the predicted motion in `f64` and, with [`Jet`](super::jet::Jet)s, its
+//! so that the same code gives the predicted motion in `f64` and, with [`Jet`](crate::dynamics::jet::Jet)s, its
 //! exact derivatives with respect to the initial state (forward-mode automatic differentiation
 //! through the integration, equivalent to integrating the variational equations with the same steps).
 //!
-//! The physics are those of [`crate::dynamics`] (same torques, same rod loops, same operator splitting
-//! of the hysteresis: every stage plays the rods from their state at the step start, and the rods
-//! advance at each step end). The fixed step sequence depends only on the output times and the step
+//! The equations of motion are the simulator's own, [`crate::dynamics::equations`] (same torques,
+//! same rod loops, same operator splitting of the hysteresis: every stage plays the rods from their
+//! state at the step start, and the rods advance at each step end); only the integrator differs. The fixed step sequence depends only on the output times and the step
 //! bound, never on the state, so the fitted model is a smooth function of the unknowns between
 //! kinks of the rods' play operator. A step ends on an output time: when several outputs fall
 //! within one step bound, one step goes to the farthest of them and the ones before it are read
@@ -19,34 +19,21 @@
 //! first telemetry sample.
 
 use super::{AttitudeError, Result};
-use crate::dynamics::hysteresis::{MU0_T_M_PER_A, RodLoop};
+use crate::dynamics::equations::{BodyState, Equations, FittedInertia, InertiaOps, dcm, mul_tf};
 use crate::dynamics::{EnvSample, Environment, TabulatedEnvironment, TorqueSwitches};
 use crate::spacecraft::Spacecraft;
 
-pub use super::jet::Scalar;
+pub use crate::dynamics::equations::{Q4, V3, cross};
+pub use crate::dynamics::jet::Scalar;
 
-mod inertia;
-mod rods;
+/// One integrator state: quaternion (w, i, j, k) and absolute rate W.
+type X<T> = BodyState<T>;
 
-use inertia::{FittedInertia, FixedInertia, InertiaOps};
-use rods::{RodRun, play, rod_runs, run_moment_a_m2};
-
-/// Three components.
-pub type V3<T> = [T; 3];
-/// Hamilton quaternion components (w, i, j, k).
-pub type Q4<T> = [T; 4];
-
-/// The rigid-body model of the fit.
+/// The rigid-body model of the fit: the shared equations of motion ([`Equations`], the
+/// simulator's too) and their fixed-step integration.
 #[derive(Debug, Clone)]
 pub struct FitDynamics {
-    inertia_kg_m2: [[f64; 3]; 3],
-    inertia_inv: [[f64; 3]; 3],
-    dipole_body_a_m2: [f64; 3],
-    rods: Vec<RodLoop>,
-    /// The rods in runs along one axis (a spacecraft file's rod groups): the field along the axis
-    /// is computed once per run, and the run's moments summed before they turn into a dipole.
-    rod_runs: Vec<RodRun>,
-    torques: TorqueSwitches,
+    equations: Equations,
 }
 
 /// Predicted motion at the output times.
@@ -58,65 +45,6 @@ pub struct Trajectory<T> {
     pub w_rel_body_rad_s: Vec<V3<T>>,
     /// Induction of each rod after the last output, T (the state a following window starts from).
     pub rods_end_t: Vec<T>,
-}
-
-fn mul_mf<T: Scalar>(m: &[[f64; 3]; 3], v: &V3<T>) -> V3<T> {
-    [0, 1, 2].map(|r| v[0] * m[r][0] + v[1] * m[r][1] + v[2] * m[r][2])
-}
-
-/// `m v` for a matrix of `T` and a vector of `f64`.
-pub fn mul_tf<T: Scalar>(m: &[[T; 3]; 3], v: &[f64; 3]) -> V3<T> {
-    [0, 1, 2].map(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
-}
-
-/// `a x b`.
-pub fn cross<T: Scalar>(a: &V3<T>, b: &V3<T>) -> V3<T> {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-/// The rotation matrix of a (not necessarily normalised) Hamilton quaternion: `v_body = m v_orb`.
-pub fn dcm<T: Scalar>(q: &Q4<T>) -> [[T; 3]; 3] {
-    let n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
-    let s = n2.recip() * 2.0;
-    let [w, x, y, z] = *q;
-    let one = T::from(1.0);
-    [
-        [
-            one - (y * y + z * z) * s,
-            (x * y - w * z) * s,
-            (x * z + w * y) * s,
-        ],
-        [
-            (x * y + w * z) * s,
-            one - (x * x + z * z) * s,
-            (y * z - w * x) * s,
-        ],
-        [
-            (x * z - w * y) * s,
-            (y * z + w * x) * s,
-            one - (x * x + y * y) * s,
-        ],
-    ]
-}
-
-/// One integrator state: quaternion (w, i, j, k) and absolute rate W.
-#[derive(Clone, Copy)]
-struct X<T> {
-    q: Q4<T>,
-    w_abs: V3<T>,
-}
-
-impl<T: Scalar> X<T> {
-    fn axpy(&self, h: f64, d: &X<T>) -> X<T> {
-        X {
-            q: [0, 1, 2, 3].map(|i| self.q[i] + d.q[i] * h),
-            w_abs: [0, 1, 2].map(|i| self.w_abs[i] + d.w_abs[i] * h),
-        }
-    }
 }
 
 /// The initial state of one integration.
@@ -131,46 +59,30 @@ struct Start<'a, T> {
 impl FitDynamics {
     /// The model of a spacecraft with the given torques.
     pub fn new(spacecraft: &Spacecraft, torques: TorqueSwitches) -> Result<Self> {
-        let j = spacecraft.inertia_body_kg_m2;
-        let inv = j.try_inverse().ok_or(AttitudeError::Spacecraft {
-            reason: "inertia tensor is singular",
-        })?;
-        let rods = crate::dynamics::RodSet::from_spacecraft(spacecraft)
-            .map_err(|_| AttitudeError::Spacecraft {
+        let rods = crate::dynamics::RodSet::from_spacecraft(spacecraft).map_err(|_| {
+            AttitudeError::Spacecraft {
                 reason: "a hysteresis rod is invalid",
-            })?
-            .rods()
-            .to_vec();
-        let m = spacecraft.magnet_dipole_body_a_m2;
-        Ok(Self {
-            inertia_kg_m2: crate::frames::rows_of(&j),
-            inertia_inv: crate::frames::rows_of(&inv),
-            dipole_body_a_m2: [m.x, m.y, m.z],
-            rod_runs: rod_runs(&rods),
-            rods,
-            torques,
-        })
+            }
+        })?;
+        let equations =
+            Equations::new(spacecraft, &rods, torques).ok_or(AttitudeError::Spacecraft {
+                reason: "inertia tensor is singular",
+            })?;
+        Ok(Self { equations })
     }
 
     /// The same model with the inertia tensor scaled to `inertia_kg_m2`.
     pub fn with_inertia(&self, inertia_kg_m2: &nalgebra::Matrix3<f64>) -> Option<Self> {
-        let inv = inertia_kg_m2.try_inverse()?;
         Some(Self {
-            inertia_kg_m2: crate::frames::rows_of(inertia_kg_m2),
-            inertia_inv: crate::frames::rows_of(&inv),
-            ..self.clone()
+            equations: self.equations.with_inertia(inertia_kg_m2)?,
         })
     }
 
     /// Largest over smallest principal moment (bounds the body-frame nutation rate).
     pub fn inertia_spread(&self) -> f64 {
-        let j = nalgebra::Matrix3::from_fn(|r, c| self.inertia_kg_m2[r][c]);
+        let j = nalgebra::Matrix3::from_fn(|r, c| self.equations.inertia_kg_m2[r][c]);
         let p = nalgebra::SymmetricEigen::new(j).eigenvalues;
         p.max() / p.min().max(f64::MIN_POSITIVE)
-    }
-
-    fn h_body<T: Scalar>(b_body_t: &V3<T>) -> V3<T> {
-        b_body_t.map(|b| b * (1.0 / MU0_T_M_PER_A))
     }
 
     fn derivative<T: Scalar, I: InertiaOps<T>>(
@@ -181,65 +93,12 @@ impl FitDynamics {
         dipole_scale: T,
         inertia: &I,
     ) -> X<T> {
-        let r = dcm(&x.q);
-        let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
-        let b_body = mul_tf(&r, &b_orb);
-        let mut torque = [T::from(0.0); 3];
-        if self.torques.gravity_gradient {
-            let radial = [r[0][2], r[1][2], r[2][2]];
-            let gg = cross(&radial, &inertia.j(&radial));
-            torque = [0, 1, 2].map(|i| torque[i] + gg[i] * (3.0 * env.mu_over_r3_s2));
-        }
-        let mut dipole = [T::from(0.0); 3];
-        if self.torques.magnet {
-            dipole = self.dipole_body_a_m2.map(|m| dipole_scale * m);
-        }
-        if self.torques.hysteresis && !self.rods.is_empty() {
-            let h = Self::h_body(&b_body);
-            for run in &self.rod_runs {
-                let a = &run.axis_body;
-                let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
-                let m = run_moment_a_m2(&self.rods, run, rods, h_rod);
-                dipole = [0, 1, 2].map(|i| dipole[i] + m * a[i]);
-            }
-        }
-        let mt = cross(&dipole, &b_body);
-        let jw = inertia.j(&x.w_abs);
-        let gyro = cross(&x.w_abs, &jw);
-        let net = [0, 1, 2].map(|i| torque[i] + mt[i] - gyro[i]);
-        let dw = inertia.j_inv(&net); // eq. (1)
-        let w_orb = [env.w_orb_rad_s.x, env.w_orb_rad_s.y, env.w_orb_rad_s.z];
-        let rw = mul_tf(&r, &w_orb);
-        let w = [0, 1, 2].map(|i| x.w_abs[i] - rw[i]);
-        // eq. (2), Hamilton form: dq/dt = -1/2 (0, w) q
-        let [qw, qx, qy, qz] = x.q;
-        let dot = w[0] * qx + w[1] * qy + w[2] * qz;
-        let c = cross(&w, &[qx, qy, qz]);
-        let dq = [
-            dot * 0.5,
-            -(w[0] * qw + c[0]) * 0.5,
-            -(w[1] * qw + c[1]) * 0.5,
-            -(w[2] * qw + c[2]) * 0.5,
-        ];
-        X { q: dq, w_abs: dw }
+        self.equations
+            .derivative(env, x, rods, dipole_scale, inertia)
     }
 
     fn advance_rods<T: Scalar>(&self, env: &EnvSample, q: &Q4<T>, rods: &mut [T]) {
-        if !self.torques.hysteresis {
-            return;
-        }
-        let b_orb = [env.b_orb_t.x, env.b_orb_t.y, env.b_orb_t.z];
-        let h = Self::h_body(&mul_tf(&dcm(q), &b_orb));
-        for run in &self.rod_runs {
-            let a = &run.axis_body;
-            let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
-            for (rod, b) in self.rods[run.rods.clone()]
-                .iter()
-                .zip(&mut rods[run.rods.clone()])
-            {
-                *b = play(rod, *b, h_rod);
-            }
-        }
+        self.equations.advance_rods(env, q, rods);
     }
 
     /// Integrates from `q0` and the relative rate `w_rel0_body_rad_s` at `t0_s` to each of `t_out_s`
@@ -274,17 +133,14 @@ impl FitDynamics {
                 start,
                 t_out_s,
                 h_max_s,
-                &FittedInertia::corrected(&self.inertia_kg_m2, c),
+                &FittedInertia::corrected(&self.equations.inertia_kg_m2, c),
             ),
             None => self.run(
                 env,
                 start,
                 t_out_s,
                 h_max_s,
-                &FixedInertia {
-                    j: &self.inertia_kg_m2,
-                    inv: &self.inertia_inv,
-                },
+                &self.equations.fixed_inertia(),
             ),
         }
     }
@@ -369,16 +225,18 @@ impl FitDynamics {
             w_abs: [0, 1, 2].map(|i| start.w_rel0_body_rad_s[i] + rw[i]),
         };
         let rods = match start.rods0_t {
-            Some(b) if b.len() == self.rods.len() => b.iter().map(|&v| T::from(v)).collect(),
+            Some(b) if b.len() == self.equations.rod_count() => {
+                b.iter().map(|&v| T::from(v)).collect()
+            }
             Some(b) => {
                 return Err(AttitudeError::LengthMismatch {
                     what: "initial rod state",
-                    expected: self.rods.len(),
+                    expected: self.equations.rod_count(),
                     got: b.len(),
                 });
             }
             None => {
-                let mut r = vec![T::from(0.0); self.rods.len()];
+                let mut r = vec![T::from(0.0); self.equations.rod_count()];
                 self.advance_rods(&e0, &x.q, &mut r);
                 r
             }

@@ -301,7 +301,15 @@ impl FitProblem<'_> {
         } else {
             Matrix3::identity()
         };
-        let mut out = Vec::with_capacity(2 * (self.end - self.start));
+        // the exact count: a long pass's blocks are its largest allocation, not to be doubled
+        let count: usize = (self.start..self.end)
+            .map(|k| {
+                usize::from(self.input.reading(k).is_some())
+                    + usize::from(matches!(self.input.sun_body.get(k), Some(Some(_))))
+                    + self.input.photodiode_equations(k).len()
+            })
+            .sum();
+        let mut out = Vec::with_capacity(count + self.layout.n());
         for k in self.start..self.end {
             let mut push = |meas: Vector3<f64>, kind: Kind| {
                 let sigma = self.target(k, kind).1;

@@ -264,7 +264,7 @@ fn a_split_propagation_continues_the_motion_exactly() {
 /// the fit's derivative type changes nothing of the trajectory it differentiates).
 #[test]
 fn the_value_part_of_a_jet_propagation_is_the_f64_propagation() {
-    use super::jet::Jet;
+    use crate::dynamics::jet::Jet;
     let sc = spacecraft();
     let env = table(600.0);
     let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
@@ -413,49 +413,4 @@ fn interpolated_outputs_agree_with_fine_steps() {
     assert!(held > 1e-3, "{held:e}");
 }
 
-/// On the interpolated outputs too the value part of a jet propagation is the f64 propagation,
-/// to the bit.
-#[test]
-fn interpolated_jets_carry_the_f64_values() {
-    use super::jet::Jet;
-    let sc = spacecraft();
-    let env = table(120.0);
-    let fit = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
-    let q0 = hamilton_of(&UnitQuaternion::from_euler_angles(0.4, 0.2, -1.0));
-    let w0 = [3.0f64, -2.0, 5.0].map(f64::to_radians);
-    let t_out: Vec<f64> = (0..=480).map(|k| 0.25 * f64::from(k)).collect();
-    let plain = fit
-        .propagate(&env, q0, w0, 1.0, None, None, 0.0, &t_out, 1.0)
-        .unwrap();
-    let w_jets: [Jet<3>; 3] = std::array::from_fn(|i| Jet::variable(w0[i], i));
-    let jets = fit
-        .propagate(
-            &env,
-            q0.map(Jet::constant),
-            w_jets,
-            Jet::constant(1.0),
-            None,
-            None,
-            0.0,
-            &t_out,
-            1.0,
-        )
-        .unwrap();
-    for (k, (q, p)) in jets
-        .q_orb_to_body
-        .iter()
-        .zip(&plain.q_orb_to_body)
-        .enumerate()
-    {
-        assert!(
-            (0..4).all(|i| q[i].re.to_bits() == p[i].to_bits()),
-            "sample {k}"
-        );
-    }
-    assert!(
-        jets.q_orb_to_body[479][1]
-            .eps
-            .iter()
-            .any(|d| d.abs() > 1e-3)
-    );
-}
+mod jets;

@@ -273,22 +273,6 @@ impl RodSet {
         }
     }
 
-    /// Total moment of the rods (body axes, A m^2) after the field moves to `h_body_a_m` from the
-    /// inductions `b_start_t`, without changing the stored state.
-    #[inline]
-    pub fn moment_after_play_body_a_m2(
-        &self,
-        b_start_t: &[f64],
-        h_body_a_m: &Vector3<f64>,
-    ) -> Vector3<f64> {
-        let mut m_body = Vector3::zeros();
-        for (rod, b_old) in self.rods.iter().zip(b_start_t) {
-            let h = rod.axis_body.dot(h_body_a_m);
-            m_body += rod.axis_body * rod.moment_a_m2(rod.play_t(*b_old, h), h);
-        }
-        m_body
-    }
-
     /// Inductions of demagnetised rods (B = 0) brought onto the loop at the field `h_body_a_m`, T.
     pub fn demagnetised_b_t(&self, h_body_a_m: &Vector3<f64>) -> Vec<f64> {
         let mut b_t = vec![0.0; self.rods.len()];

@@ -17,6 +17,12 @@
 //! which is eq. (2) after the change of components L = (-q_vec, q_w) (checked in the tests). The
 //! integrator carries (q_w, q_i, q_j, q_k, W_x, W_y, W_z); q is renormalised at every step end.
 //!
+//! # One implementation of the equations
+//! [`equations`] writes the torques and the kinematics once, generic over the scalar ([`jet`]:
+//! `f64` or a jet of derivatives). [`AttitudeModel`] integrates them in `f64` with an adaptive
+//! Dormand-Prince scheme (the simulator's truth); the attitude fit integrates the same equations
+//! with fixed Runge-Kutta steps, in `f64` and in jets ([`crate::attitude::model`]).
+//!
 //! # Hysteresis and operator splitting
 //! Rod inductions are not ODE states (the play operator is rate independent and not smooth). Within
 //! a step from t_n, every stage evaluates each rod as B = play(B_n, H(stage)), with B_n the rods'
@@ -42,8 +48,10 @@
 //! and Control" (1978), sections 16.1 and 17.2; Shuster (1993) for the quaternion conventions.
 
 pub mod env_table;
+pub mod equations;
 pub mod hysteresis;
 pub mod integrator;
+pub mod jet;
 mod model;
 pub mod torques;
 

@@ -3,9 +3,9 @@
 use nalgebra::{Matrix3, Quaternion, SVector, SymmetricEigen, UnitQuaternion, Vector3};
 
 use super::env_table::Environment;
-use super::hysteresis::{MU0_T_M_PER_A, RodSet};
+use super::equations::{BodyState, Equations};
+use super::hysteresis::RodSet;
 use super::integrator::{self, IntegrationStats, StepSystem};
-use super::torques::{dipole_body_n_m, gravity_gradient_body_n_m};
 use super::{AttitudeState, DynamicsError, DynamicsSettings, Result};
 use crate::frames::dcm_of;
 use crate::spacecraft::Spacecraft;
@@ -16,13 +16,13 @@ const INERTIA_SYMMETRY_TOL_REL: f64 = 1e-9;
 /// Integrated state: (q_w, q_i, q_j, q_k, W_x, W_y, W_z).
 type State = SVector<f64, 7>;
 
-/// Rigid-body attitude model: inertia, magnet, rods and settings.
+/// Rigid-body attitude model: inertia, magnet, rods and settings, and their equations of motion
+/// (the fit's too: [`super::equations`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct AttitudeModel {
     inertia_body_kg_m2: Matrix3<f64>,
-    inertia_inv_body: Matrix3<f64>,
-    magnet_dipole_body_a_m2: Vector3<f64>,
     rods: RodSet,
+    equations: Equations,
     settings: DynamicsSettings,
 }
 
@@ -51,20 +51,22 @@ impl AttitudeModel {
         settings.validate()?;
         let j = spacecraft.inertia_body_kg_m2;
         validate_inertia(&j)?;
-        let inertia_inv_body = j.try_inverse().ok_or(DynamicsError::InertiaNotPositive {
-            principal_kg_m2: [0.0; 3],
-        })?;
         let m = spacecraft.magnet_dipole_body_a_m2;
         if !m.iter().all(|c| c.is_finite()) {
             return Err(DynamicsError::MagnetNotFinite {
                 dipole_a_m2: [m.x, m.y, m.z],
             });
         }
+        let rods = RodSet::from_spacecraft(spacecraft)?;
+        let equations = Equations::new(spacecraft, &rods, settings.torques).ok_or(
+            DynamicsError::InertiaNotPositive {
+                principal_kg_m2: [0.0; 3],
+            },
+        )?;
         Ok(Self {
             inertia_body_kg_m2: j,
-            inertia_inv_body,
-            magnet_dipole_body_a_m2: m,
-            rods: RodSet::from_spacecraft(spacecraft)?,
+            rods,
+            equations,
             settings,
         })
     }
@@ -174,35 +176,24 @@ struct RigidBody<'a> {
     rods_b_start_t: Vec<f64>,
 }
 
-/// Paper eq. (2) in Hamilton form for a `q_orb_to_body`: dq/dt = -1/2 (0, w_rel) q, with w_rel the
-/// body rate relative to the orbital frame (body axes, rad/s).
-pub(super) fn quaternion_rate(
-    q: &Quaternion<f64>,
-    w_rel_body_rad_s: &Vector3<f64>,
-) -> Quaternion<f64> {
-    Quaternion::from_imag(*w_rel_body_rad_s) * q * -0.5
-}
-
 fn attitude_of(x: &State) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(x[0], x[1], x[2], x[3]))
 }
 
 impl RigidBody<'_> {
-    /// Field in body axes (T), and field strength in body axes (A/m), at (t, x).
-    fn field_body(&self, t_s: f64, dcm_orb_to_body: &Matrix3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        let b_body_t = dcm_orb_to_body * self.env.sample(t_s).b_orb_t;
-        (b_body_t, b_body_t / MU0_T_M_PER_A)
+    /// Plays the rods of `rods_b_t` (T) to the field at `(t_s, x)`.
+    fn advance_rods(&self, t_s: f64, x: &State, rods_b_t: &mut [f64]) {
+        let q = [x[0], x[1], x[2], x[3]];
+        self.model
+            .equations
+            .advance_rods(&self.env.sample(t_s), &q, rods_b_t);
     }
 
     fn output_state(&self, t_s: f64, x: &State) -> AttitudeState {
-        let q_orb_to_body = attitude_of(x);
-        let (_, h_body_a_m) = self.field_body(t_s, &dcm_of(&q_orb_to_body));
         let mut rods_b_t = self.rods_b_start_t.clone();
-        if self.model.settings.torques.hysteresis {
-            self.model.rods.play_in_place(&mut rods_b_t, &h_body_a_m);
-        }
+        self.advance_rods(t_s, x, &mut rods_b_t);
         AttitudeState {
-            q_orb_to_body,
+            q_orb_to_body: attitude_of(x),
             w_body_rad_s: Vector3::new(x[4], x[5], x[6]),
             rods_b_t,
         }
@@ -212,44 +203,28 @@ impl RigidBody<'_> {
 impl StepSystem<7> for RigidBody<'_> {
     fn derivative(&self, t_s: f64, x: &State) -> State {
         let model = self.model;
-        let switches = &model.settings.torques;
-        let q = Quaternion::new(x[0], x[1], x[2], x[3]);
-        let w_body = Vector3::new(x[4], x[5], x[6]);
-        let dcm = dcm_of(&UnitQuaternion::new_unchecked(q / q.norm()));
-        let env = self.env.sample(t_s);
-        let b_body_t = dcm * env.b_orb_t;
-        let j = &model.inertia_body_kg_m2;
-        let mut torque_body_n_m = Vector3::zeros();
-        if switches.gravity_gradient {
-            torque_body_n_m += gravity_gradient_body_n_m(env.mu_over_r3_s2, &dcm, j);
-        }
-        let mut dipole_body_a_m2 = Vector3::zeros();
-        if switches.magnet {
-            dipole_body_a_m2 += model.magnet_dipole_body_a_m2;
-        }
-        if switches.hysteresis && !model.rods.is_empty() {
-            let h_body_a_m = b_body_t / MU0_T_M_PER_A;
-            dipole_body_a_m2 += model
-                .rods
-                .moment_after_play_body_a_m2(&self.rods_b_start_t, &h_body_a_m);
-        }
-        torque_body_n_m += dipole_body_n_m(&dipole_body_a_m2, &b_body_t);
-        // eq. (1): J dW/dt = M - W x J W
-        let dw = model.inertia_inv_body * (torque_body_n_m - w_body.cross(&(j * w_body)));
-        // eq. (2) in Hamilton form: dq/dt = -1/2 (0, w_rel) q, w_rel = W - A w_orb
-        let dq = quaternion_rate(&q, &(w_body - dcm * env.w_orb_rad_s));
-        State::from_column_slice(&[dq.w, dq.i, dq.j, dq.k, dw.x, dw.y, dw.z])
+        let state = BodyState {
+            q: [x[0], x[1], x[2], x[3]],
+            w_abs: [x[4], x[5], x[6]],
+        };
+        let d = model.equations.derivative(
+            &self.env.sample(t_s),
+            &state,
+            &self.rods_b_start_t,
+            1.0,
+            &model.equations.fixed_inertia(),
+        );
+        State::from_column_slice(&[
+            d.q[0], d.q[1], d.q[2], d.q[3], d.w_abs[0], d.w_abs[1], d.w_abs[2],
+        ])
     }
 
     fn accept_step(&mut self, t_s: f64, x: &mut State) {
         let q = attitude_of(x);
         let qq = q.quaternion();
         (x[0], x[1], x[2], x[3]) = (qq.w, qq.i, qq.j, qq.k);
-        if self.model.settings.torques.hysteresis {
-            let (_, h_body_a_m) = self.field_body(t_s, &dcm_of(&q));
-            self.model
-                .rods
-                .play_in_place(&mut self.rods_b_start_t, &h_body_a_m);
-        }
+        let mut rods = std::mem::take(&mut self.rods_b_start_t);
+        self.advance_rods(t_s, x, &mut rods);
+        self.rods_b_start_t = rods;
     }
 }

@@ -5,8 +5,8 @@ use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Matrix3, Matrix4, UnitQuaternion, Vector3, Vector4};
 
+use super::equations::quaternion_rate;
 use super::hysteresis::{MU0_T_M_PER_A, tns0_2_rods};
-use super::model::quaternion_rate;
 use super::*;
 use crate::frames::paper_components;
 use crate::spacecraft::{HysteresisRod, Magnetometer, Spacecraft, TelemetryColumns};
@@ -245,7 +245,9 @@ fn quaternion_rate_is_the_papers_equation_2() {
     const RATE_TOL: f64 = 1e-15;
     let q = UnitQuaternion::from_euler_angles(0.3, -1.1, 2.0);
     let w = Vector3::new(0.7, -0.2, 1.3);
-    let dq = quaternion_rate(q.quaternion(), &w);
+    let qq = q.quaternion();
+    let [dw, di, dj, dk] = quaternion_rate(&[qq.w, qq.i, qq.j, qq.k], &[w.x, w.y, w.z]);
+    let dq = nalgebra::Quaternion::new(dw, di, dj, dk);
     let l = paper_components(&q);
     let sign = if q.w < 0.0 { -1.0 } else { 1.0 }; // paper_components picks q0 >= 0
     let dl = Vector4::new(-dq.i, -dq.j, -dq.k, dq.w) * sign;

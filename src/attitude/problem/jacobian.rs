@@ -8,9 +8,9 @@ use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::{Block, FitProblem, Kind, LOWER, qmul};
 use crate::attitude::Result;
-use crate::attitude::jet::Jet;
 use crate::attitude::model::{Scalar, Trajectory};
 use crate::calibrate::lm::{Normal, NormalEquations};
+use crate::dynamics::jet::Jet;
 
 impl FitProblem<'_> {
     /// The motion with its derivatives with respect to the motion parameters `first..first + P`

@@ -10,7 +10,8 @@
 use nalgebra::Vector3;
 
 use super::{FitProblem, Kind, v3, vec3};
-use crate::attitude::model::{Scalar, Trajectory, V3, cross, dcm, mul_tf};
+use crate::attitude::model::{Scalar, Trajectory, V3};
+use crate::dynamics::equations::{cross, dcm, mul_tf};
 
 impl FitProblem<'_> {
     /// Rate of an orbital-axes series at sample k (central differences; one-sided at the ends).

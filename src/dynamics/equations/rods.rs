@@ -1,4 +1,4 @@
-//! The hysteresis rods of the fit's model: the runs of rods along one axis, and the play operator
+//! The hysteresis rods of the equations of motion: the runs of rods along one axis, and the play operator
 //! of [`RodLoop::play_t`] decided on the values and applied in the fit's scalar.
 //!
 //! The play operator is piecewise linear in the field: a rod keeps its induction, follows one of
@@ -15,7 +15,7 @@ use super::Scalar;
 use crate::dynamics::hysteresis::{MU0_T_M_PER_A, RodLoop};
 
 /// Consecutive rods along one axis.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub(super) struct RodRun {
     pub(super) axis_body: [f64; 3],
     pub(super) rods: std::ops::Range<usize>,
@@ -148,7 +148,7 @@ pub(super) fn run_moment_a_m2<T: Scalar>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::attitude::jet::Jet;
+    use crate::dynamics::jet::Jet;
     use proptest::prelude::*;
 
     fn rod(length_m: f64) -> RodLoop {

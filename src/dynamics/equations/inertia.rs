@@ -8,7 +8,7 @@ use super::{Scalar, V3, mul_mf};
 
 /// An inertia tensor and its inverse applied to vectors of the fit's scalar: fixed (`f64`), or
 /// with fitted corrections (in the scalar itself, so that AD differentiates through them).
-pub(super) trait InertiaOps<T: Scalar> {
+pub(crate) trait InertiaOps<T: Scalar> {
     /// `J v`.
     fn j(&self, v: &V3<T>) -> V3<T>;
     /// `J^-1 v`.
@@ -16,9 +16,9 @@ pub(super) trait InertiaOps<T: Scalar> {
 }
 
 /// A fixed tensor, kg m^2, and its inverse.
-pub(super) struct FixedInertia<'a> {
-    pub(super) j: &'a [[f64; 3]; 3],
-    pub(super) inv: &'a [[f64; 3]; 3],
+pub(crate) struct FixedInertia<'a> {
+    pub(crate) j: &'a [[f64; 3]; 3],
+    pub(crate) inv: &'a [[f64; 3]; 3],
 }
 
 impl<T: Scalar> InertiaOps<T> for FixedInertia<'_> {
@@ -31,7 +31,7 @@ impl<T: Scalar> InertiaOps<T> for FixedInertia<'_> {
 }
 
 /// A tensor of the fit's scalar and its inverse.
-pub(super) struct FittedInertia<T> {
+pub(crate) struct FittedInertia<T> {
     j: [[T; 3]; 3],
     inv: [[T; 3]; 3],
 }
@@ -45,7 +45,7 @@ impl<T: Scalar> FittedInertia<T> {
     /// `J + diag(c_x J_xx, c_y J_yy, 0)`: relative corrections of the x and y moments, J_zz held
     /// (with the magnet's dipole along Z, the ratios J_xx / J_zz and J_yy / J_zz are what the
     /// motion tells; the absolute scale acts as the dipole scale does).
-    pub(super) fn corrected(j0: &[[f64; 3]; 3], c: [T; 2]) -> Self {
+    pub(crate) fn corrected(j0: &[[f64; 3]; 3], c: [T; 2]) -> Self {
         let mut j = j0.map(|row| row.map(T::from));
         j[0][0] += c[0] * j0[0][0];
         j[1][1] += c[1] * j0[1][1];
