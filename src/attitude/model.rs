@@ -85,22 +85,6 @@ impl FitDynamics {
         p.max() / p.min().max(f64::MIN_POSITIVE)
     }
 
-    fn derivative<T: Scalar, I: InertiaOps<T>>(
-        &self,
-        env: &EnvSample,
-        x: &X<T>,
-        rods: &[T],
-        dipole_scale: T,
-        inertia: &I,
-    ) -> X<T> {
-        self.equations
-            .derivative(env, x, rods, dipole_scale, inertia)
-    }
-
-    fn advance_rods<T: Scalar>(&self, env: &EnvSample, q: &Q4<T>, rods: &mut [T]) {
-        self.equations.advance_rods(env, q, rods);
-    }
-
     /// Integrates from `q0` and the relative rate `w_rel0_body_rad_s` at `t0_s` to each of `t_out_s`
     /// (sorted, >= `t0_s`), in RK4 steps of at most `h_max_s`. The rods start from `rods0_t` (T, one
     /// per rod, e.g. the [`Trajectory::rods_end_t`] of a previous arc) or, when `None`, demagnetised
@@ -186,11 +170,11 @@ impl FitDynamics {
                 for &t_k in &t_out_s[i..j] {
                     let xk = dense(&x0, &stages, h, (t_k - t0) / h);
                     let e = env.sample(t_k);
-                    self.advance_rods(&e, &xk.q, &mut rods);
+                    self.equations.advance_rods(&e, &xk.q, &mut rods);
                     Self::push_output(&e, &mut out, &xk);
                 }
                 let e = env.sample(t);
-                self.advance_rods(&e, &x.q, &mut rods);
+                self.equations.advance_rods(&e, &x.q, &mut rods);
                 Self::push_output(&e, &mut out, &x);
                 i = j + 1;
                 continue;
@@ -200,7 +184,7 @@ impl FitDynamics {
             for _ in 0..n {
                 x = self.rk4_step(env, t, h, &x, &rods, scale, inertia).0;
                 t += h;
-                self.advance_rods(&env.sample(t), &x.q, &mut rods);
+                self.equations.advance_rods(&env.sample(t), &x.q, &mut rods);
             }
             t = t_next;
             self.check_finite(&x, t)?;
@@ -237,7 +221,7 @@ impl FitDynamics {
             }
             None => {
                 let mut r = vec![T::from(0.0); self.equations.rod_count()];
-                self.advance_rods(&e0, &x.q, &mut r);
+                self.equations.advance_rods(&e0, &x.q, &mut r);
                 r
             }
         };
@@ -276,10 +260,16 @@ impl FitDynamics {
         inertia: &I,
     ) -> (X<T>, [X<T>; 4]) {
         let (e0, em, e1) = (env.sample(t), env.sample(t + 0.5 * h), env.sample(t + h));
-        let k1 = self.derivative(&e0, x, rods, scale, inertia);
-        let k2 = self.derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
-        let k3 = self.derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
-        let k4 = self.derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
+        let k1 = self.equations.derivative(&e0, x, rods, scale, inertia);
+        let k2 = self
+            .equations
+            .derivative(&em, &x.axpy(0.5 * h, &k1), rods, scale, inertia);
+        let k3 = self
+            .equations
+            .derivative(&em, &x.axpy(0.5 * h, &k2), rods, scale, inertia);
+        let k4 = self
+            .equations
+            .derivative(&e1, &x.axpy(h, &k3), rods, scale, inertia);
         let mut next = *x;
         for i in 0..4 {
             next.q[i] += (k1.q[i] + (k2.q[i] + k3.q[i]) * 2.0 + k4.q[i]) * (h / 6.0);

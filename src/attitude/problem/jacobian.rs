@@ -49,7 +49,8 @@ impl FitProblem<'_> {
             let f = self.loss_factor(b.r.norm());
             let sigma = self.target(b.k, b.kind).1;
             let pred = self.predicted(&traj, b.k, b.kind, dt).0;
-            let d = DMatrix::from_fn(3, P, |row, col| pred[row].eps[col]);
+            // on the stack: this runs for every block of every Jacobian
+            let d = nalgebra::SMatrix::<f64, 3, P>::from_fn(|row, col| pred[row].eps[col]);
             let rows = -(b.white * d) * (f / sigma);
             jac.view_mut((o, 0), (b.rows, P))
                 .copy_from(&rows.rows(0, b.rows));
