@@ -19,7 +19,7 @@ use calval::sensors::albedo::DEFAULT_ALBEDO;
 use calval::simulate::{Scenario, SimulatedPass, simulate};
 use calval::spacecraft::Spacecraft;
 use calval::time::Epoch;
-use calval::validate::optical_residuals::GRAZE_SAMPLES;
+use calval::validate::optical_residuals::{GRAZE_SAMPLES, in_grazes};
 use nalgebra::{UnitQuaternion, Vector3};
 
 /// An estimate the calibration must have made.
@@ -252,23 +252,15 @@ fn check_sun_directions(c: &Case, result: &OpticalCalibration) {
     assert!(proj.len() > 1000 && within as f64 > 0.95 * proj.len() as f64);
 }
 
-/// The crossings that are not in a graze: an entry and an exit (either order) closer than
-/// `window_s`, as the validation's miss rate counts them.
-fn without_grazes(truth: &[(Epoch, &'static str)], window_s: f64) -> Vec<(Epoch, &'static str)> {
-    let mut kept = vec![];
-    let mut k = 0;
-    while k < truth.len() {
-        let pair = truth
-            .get(k + 1)
-            .filter(|next| next.1 != truth[k].1 && next.0.seconds_since(&truth[k].0) < window_s);
-        if pair.is_some() {
-            k += 2;
-        } else {
-            kept.push(truth[k]);
-            k += 1;
-        }
-    }
-    kept
+/// The crossings of `events` that are not in a graze ([`in_grazes`], the validation's definition).
+fn without_grazes<K: PartialEq + Copy>(events: &[(Epoch, K)], window_s: f64) -> Vec<(Epoch, K)> {
+    let grazes = in_grazes(events, window_s);
+    events
+        .iter()
+        .zip(grazes)
+        .filter(|(_, g)| !g)
+        .map(|(e, _)| *e)
+        .collect()
 }
 
 fn truth_crossings(pass: &SimulatedPass) -> Vec<(Epoch, &'static str)> {
@@ -350,20 +342,12 @@ fn ir_crossings_detected_with_missing_samples() {
             ir.matched_in_eclipse
         );
         // the predictions missed in grazes, by the validation's definition, are not expected
-        let missed: Vec<(Epoch, &'static str)> = ir
+        let mut missed: Vec<_> = ir
             .missed_predictions
             .iter()
-            .map(|m| {
-                (
-                    m.time,
-                    if format!("{:?}", m.kind) == "Entering" {
-                        "entering"
-                    } else {
-                        "leaving"
-                    },
-                )
-            })
+            .map(|m| (m.time, m.kind))
             .collect();
+        missed.sort_by_key(|m| m.0);
         let grazes = missed.len() - without_grazes(&missed, GRAZE_SAMPLES * SAMPLE_PERIOD_S).len();
         assert!(ir.matched as f64 >= IR_DETECTED_MIN_REL * (ir.predicted - grazes) as f64);
         // Grazing crossings are slow, so a 0.5 deg attitude error moves a few predictions by more

@@ -1,17 +1,19 @@
 //! The motion model of the fit: paper eqs. (1) and (2) with gravity-gradient, magnet and hysteresis
 //! torques, integrated by a fixed-step classical Runge-Kutta scheme that is generic over the scalar,
-//! so that the same code gives the predicted motion in `f64` and, with [`Jet`](crate::dynamics::jet::Jet)s, its
-//! exact derivatives with respect to the initial state (forward-mode automatic differentiation
-//! through the integration, equivalent to integrating the variational equations with the same steps).
+//! so that the same code gives the predicted motion in `f64` and, with
+//! [`Jet`](crate::dynamics::jet::Jet)s, its exact derivatives with respect to the initial state
+//! (forward-mode automatic differentiation through the integration, equivalent to integrating the
+//! variational equations with the same steps).
 //!
 //! The equations of motion are the simulator's own, [`crate::dynamics::equations`] (same torques,
 //! same rod loops, same operator splitting of the hysteresis: every stage plays the rods from their
-//! state at the step start, and the rods advance at each step end); only the integrator differs. The fixed step sequence depends only on the output times and the step
-//! bound, never on the state, so the fitted model is a smooth function of the unknowns between
-//! kinks of the rods' play operator. A step ends on an output time: when several outputs fall
-//! within one step bound, one step goes to the farthest of them and the ones before it are read
-//! off the step's continuous extension (its own stages, no further evaluation); the rods play at
-//! each of those outputs too, so that their memory follows the field at the samples' resolution.
+//! state at the step start, and the rods advance at each step end); only the integrator differs.
+//! The fixed step sequence depends only on the output times and the step bound, never on the
+//! state, so the fitted model is a smooth function of the unknowns between kinks of the rods' play
+//! operator. A step ends on an output time: when several outputs fall within one step bound, one
+//! step goes to the farthest of them and the ones before it are read off the step's continuous
+//! extension (its own stages, no further evaluation); the rods play at each of those outputs too,
+//! so that their memory follows the field at the samples' resolution.
 //!
 //! # Units and frames
 //! As in [`crate::dynamics`]: SI units, Hamilton `q_orb_to_body` components (w, i, j, k), absolute
@@ -80,7 +82,7 @@ impl FitDynamics {
 
     /// Largest over smallest principal moment (bounds the body-frame nutation rate).
     pub fn inertia_spread(&self) -> f64 {
-        let j = nalgebra::Matrix3::from_fn(|r, c| self.equations.inertia_kg_m2[r][c]);
+        let j = crate::frames::matrix_of_rows(&self.equations.inertia_kg_m2);
         let p = nalgebra::SymmetricEigen::new(j).eigenvalues;
         p.max() / p.min().max(f64::MIN_POSITIVE)
     }

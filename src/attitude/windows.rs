@@ -34,7 +34,7 @@ use super::problem::hamilton_of;
 use super::request::{FitRequest, InitialState};
 use super::result::{Windowing, WindowingKind};
 use super::search::global_fit;
-use super::{AttitudeFit, FitStatus, Minimum, Result, WindowStart};
+use super::{AttitudeError, AttitudeFit, FitStatus, Minimum, Result, WindowStart};
 
 /// The windows of a pass: sample ranges `first..end` of at most `length_s`, overlapping by at
 /// least `overlap_s`, all of one length, covering every sample.
@@ -187,7 +187,8 @@ fn fit_window(
 
 /// A window of a refinement from its own minimum before (`finish::fit_from_minimum`), the rods at
 /// its start from `state` (the motion of the window before it, or the known initial state); None
-/// when that solve does not converge (the window is then fitted from `state` over growing arcs).
+/// when that solve does not converge or its motion diverges (the window is then fitted from
+/// `state` over growing arcs).
 fn from_minimum(
     sub: &FitRequest<'_>,
     state: &InitialState,
@@ -199,9 +200,12 @@ fn from_minimum(
         q: minimum.xi.q_orb_to_body,
         w_rad_s: minimum.xi.w_rel_body_rad_s,
     };
-    Ok(fit_from_minimum(&ctx, &hints, start, minimum)
-        .ok()
-        .filter(|f| f.status == FitStatus::Converged))
+    // a motion that diverges from there is an outcome (the growing arcs then); bad input is not
+    match fit_from_minimum(&ctx, &hints, start, minimum) {
+        Ok(fit) => Ok(Some(fit).filter(|f| f.status == FitStatus::Converged)),
+        Err(AttitudeError::Diverged { .. }) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// The state a window's fitted motion reaches at its sample `k` (attitude, relative rate, rods).

@@ -81,11 +81,6 @@ pub fn dcm<T: Scalar>(q: &Q4<T>) -> [[T; 3]; 3] {
     ]
 }
 
-/// Components of an `f64` vector of nalgebra.
-fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
-    [v.x, v.y, v.z]
-}
-
 /// Gravity-gradient torque, N m, body axes: 3 (mu/r^3) (A e3) x J (A e3), with `e3` the radial
 /// direction in orbital axes and `A` = `dcm_orb_to_body` (paper eq. (1) with w0^2 generalised to
 /// mu/r^3 of the actual orbit; Wertz eq. 17-50).
@@ -164,7 +159,7 @@ impl Equations {
         Some(Self {
             inertia_kg_m2: crate::frames::rows_of(&j),
             inertia_inv: crate::frames::rows_of(&inv),
-            dipole_body_a_m2: v3(&spacecraft.magnet_dipole_body_a_m2),
+            dipole_body_a_m2: spacecraft.magnet_dipole_body_a_m2.into(),
             rod_runs: rod_runs(&rods),
             rods,
             torques,
@@ -210,7 +205,7 @@ impl Equations {
         inertia: &I,
     ) -> BodyState<T> {
         let r = dcm(&x.q);
-        let b_body = mul_tf(&r, &v3(&env.b_orb_t));
+        let b_body = mul_tf(&r, &env.b_orb_t.into());
         let mut torque = [T::from(0.0); 3];
         if self.torques.gravity_gradient {
             torque = gravity_gradient_body_n_m(env.mu_over_r3_s2, &r, inertia);
@@ -235,7 +230,7 @@ impl Equations {
         // eq. (1): J dW/dt = M - W x J W
         let dw = inertia.j_inv(&net);
         // eq. (2): w_rel = W - A w_orb
-        let rw = mul_tf(&r, &v3(&env.w_orb_rad_s));
+        let rw = mul_tf(&r, &env.w_orb_rad_s.into());
         let w = [0, 1, 2].map(|i| x.w_abs[i] - rw[i]);
         BodyState {
             q: quaternion_rate(&x.q, &w),
@@ -249,7 +244,7 @@ impl Equations {
         if !self.torques.hysteresis {
             return;
         }
-        let h = Self::h_body(&mul_tf(&dcm(q), &v3(&env.b_orb_t)));
+        let h = Self::h_body(&mul_tf(&dcm(q), &env.b_orb_t.into()));
         for run in &self.rod_runs {
             let a = &run.axis_body;
             let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];

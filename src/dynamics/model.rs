@@ -181,17 +181,22 @@ fn attitude_of(x: &State) -> UnitQuaternion<f64> {
 }
 
 impl RigidBody<'_> {
-    /// Plays the rods of `rods_b_t` (T) to the field at `(t_s, x)`.
-    fn advance_rods(&self, t_s: f64, x: &State, rods_b_t: &mut [f64]) {
+    /// Plays the rods of `rods_b_t` (T) to the field of the model's environment at `(t_s, x)`
+    /// (an associated function, so that `rods_b_t` may be the body's own `rods_b_start_t`).
+    fn advance_rods(
+        model: &AttitudeModel,
+        env: &dyn Environment,
+        t_s: f64,
+        x: &State,
+        rods_b_t: &mut [f64],
+    ) {
         let q = [x[0], x[1], x[2], x[3]];
-        self.model
-            .equations
-            .advance_rods(&self.env.sample(t_s), &q, rods_b_t);
+        model.equations.advance_rods(&env.sample(t_s), &q, rods_b_t);
     }
 
     fn output_state(&self, t_s: f64, x: &State) -> AttitudeState {
         let mut rods_b_t = self.rods_b_start_t.clone();
-        self.advance_rods(t_s, x, &mut rods_b_t);
+        Self::advance_rods(self.model, self.env, t_s, x, &mut rods_b_t);
         AttitudeState {
             q_orb_to_body: attitude_of(x),
             w_body_rad_s: Vector3::new(x[4], x[5], x[6]),
@@ -223,8 +228,6 @@ impl StepSystem<7> for RigidBody<'_> {
         let q = attitude_of(x);
         let qq = q.quaternion();
         (x[0], x[1], x[2], x[3]) = (qq.w, qq.i, qq.j, qq.k);
-        let mut rods = std::mem::take(&mut self.rods_b_start_t);
-        self.advance_rods(t_s, x, &mut rods);
-        self.rods_b_start_t = rods;
+        Self::advance_rods(self.model, self.env, t_s, x, &mut self.rods_b_start_t);
     }
 }

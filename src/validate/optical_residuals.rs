@@ -358,11 +358,18 @@ fn grazing_misses(
         .map(|m| (m.time, m.kind))
         .collect();
     missed.sort_by_key(|m| m.0);
-    let (mut k, mut grazes) = (0, 0);
-    while k + 1 < missed.len() {
-        if missed[k].1 != missed[k + 1].1 && missed[k + 1].0.seconds_since(&missed[k].0) < window_s
-        {
-            grazes += 2;
+    in_grazes(&missed, window_s).iter().filter(|g| **g).count()
+}
+
+/// Which of the crossings `events` (time and kind, sorted by time) are in a graze: an entry and
+/// an exit, in either order, closer than `window_s`, paired from the first on.
+pub fn in_grazes<K: PartialEq>(events: &[(crate::time::Epoch, K)], window_s: f64) -> Vec<bool> {
+    let mut grazes = vec![false; events.len()];
+    let mut k = 0;
+    while k + 1 < events.len() {
+        let (a, b) = (&events[k], &events[k + 1]);
+        if a.1 != b.1 && b.0.seconds_since(&a.0) < window_s {
+            (grazes[k], grazes[k + 1]) = (true, true);
             k += 2;
         } else {
             k += 1;
