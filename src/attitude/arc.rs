@@ -218,6 +218,10 @@ pub(super) struct Refined {
 pub(super) struct Guess {
     pub x0: DVector<f64>,
     pub near_minimum: bool,
+    /// A reduced chi-square the solve is abandoned above once it stalls there (see
+    /// [`crate::calibrate::lm::LevenbergMarquardt::abandon_above`]): none but where a misfit is
+    /// an answer in itself (windows follow it).
+    pub abandon_chi2: Option<f64>,
 }
 
 /// The initial LM damping (relative to the scaling diagonal) of a solve from a previous minimum:
@@ -306,11 +310,17 @@ pub(super) fn refine(
     l_sigma: f64,
 ) -> Result<(Refined, DVector<f64>, u64)> {
     let problem = ctx.problem(start, layout, 0, end)?;
-    let Guess { x0, near_minimum } = guess;
+    let Guess {
+        x0,
+        near_minimum,
+        abandon_chi2,
+    } = guess;
     let mut solver = LevenbergMarquardt::with_cost_tol_rel(ctx.settings.cost_tol_rel);
     if near_minimum {
         solver.mu_init = NEAR_MINIMUM_DAMPING;
     }
+    // The solver's cost is |r|^2, the reduced chi-square's numerator.
+    solver.abandon_above = abandon_chi2.map(|chi2| chi2 * dof_of(ctx, layout, end));
     solver.max_damping_tries = ATTITUDE_DAMPING_TRIES;
     let regularised = Regularised {
         problem: problem.clone(),
@@ -361,16 +371,45 @@ pub(super) fn step(
     iters: u64,
     l_sigma: f64,
 ) -> Result<Track> {
-    let x0 = Context::theta0(start, layout, calib);
     let guess = Guess {
-        x0,
+        x0: Context::theta0(start, layout, calib),
         near_minimum: false,
+        abandon_chi2: None,
     };
-    let mut track = step_from(ctx, start, guess, layout, end, iters, l_sigma)?;
-    if !layout.calib {
+    let track = step_from(ctx, start, guess, layout, end, iters, l_sigma)?;
+    Ok(keeping_calibration(track, calib))
+}
+
+/// [`step`] over the whole pass when windows follow a misfit: with the refinement's prior
+/// `FitSettings::refinement_sigma`, abandoned (not converged) once it stalls above the reduced
+/// chi-square `abandon_chi2` (a chaotic one-orbit tumble crept 40 iterations at 1e-5 of its cost
+/// each, reduced chi2 152, for 2.1 s of its 4.8 s fit before the windows that fit it).
+pub(super) fn step_abandoning(
+    ctx: &Context<'_>,
+    start: &Start,
+    calib: Option<&DVector<f64>>,
+    layout: Layout,
+    iters: u64,
+    abandon_chi2: f64,
+) -> Result<Track> {
+    let end = ctx.offsets_s.len();
+    let guess = Guess {
+        x0: Context::theta0(start, layout, calib),
+        near_minimum: false,
+        abandon_chi2: Some(abandon_chi2),
+    };
+    let sigma = ctx.settings.refinement_sigma;
+    let track = step_from(ctx, start, guess, layout, end, iters, sigma)?;
+    Ok(keeping_calibration(track, calib))
+}
+
+/// A solved track that carries the calibration it started from when its layout does not refine
+/// one.
+fn keeping_calibration(mut track: Track, calib: Option<&DVector<f64>>) -> Track {
+    if !track.layout.calib {
         track.calib = calib.cloned();
     }
-    Ok(track)
+    track
 }
 
 /// Solves one arc `0..end` from a start and a guess of the parameters of a problem centred on it.
@@ -424,8 +463,13 @@ fn residual_count(ctx: &Context<'_>, end: usize) -> usize {
 }
 
 pub(super) fn chi2_of(ctx: &Context<'_>, t: &Track, end: usize) -> f64 {
+    2.0 * t.cost / dof_of(ctx, t.layout, end)
+}
+
+/// Degrees of freedom of the arc `0..end` with the unknowns of `layout` (at least one).
+fn dof_of(ctx: &Context<'_>, layout: Layout, end: usize) -> f64 {
     // The offsets' priors are one residual each, against the parameter each adds.
-    let priors = t.layout.sun_offsets + if t.layout.sun_bias { 3 } else { 0 };
+    let priors = layout.sun_offsets + if layout.sun_bias { 3 } else { 0 };
     let count = residual_count(ctx, end) + priors;
-    2.0 * t.cost / (count as f64 - t.layout.n() as f64).max(1.0)
+    (count as f64 - layout.n() as f64).max(1.0)
 }

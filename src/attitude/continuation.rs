@@ -3,7 +3,9 @@
 
 use rayon::prelude::*;
 
-use super::arc::{Context, DataHints, Start, Track, chi2_of, step, whole_pass_layout};
+use super::arc::{
+    Context, DataHints, Start, Track, chi2_of, step, step_abandoning, whole_pass_layout,
+};
 use super::finish::assemble;
 use super::problem::Layout;
 use super::request::{FitRequest, InitialState};
@@ -14,6 +16,19 @@ pub(super) const CALIBRATION_ARC_SHARE: f64 = 0.4;
 
 /// Once an arc would cover this share of the pass, the next arc is the whole pass.
 pub(super) const CONTINUATION_JUMP_SHARE: f64 = 0.6;
+
+/// A whole-pass misfit this many times the convergence threshold, right after an arc that fitted,
+/// is a motion the model cannot carry over the pass (the one-orbit tumble: reduced chi2 155 after
+/// 1.0 on the arc before), not a wrong minimum (those misfit by a few times the noise: 2.2 on the
+/// steady seeds that needed the back-off).
+pub(super) const GROSS_MISFIT: f64 = 10.0;
+
+/// Whether windows follow a one-arc fit of the whole pass that does not fit within the noise
+/// (see `fit::or_windows`).
+pub(super) fn windows_can_follow(ctx: &Context<'_>) -> bool {
+    let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
+    ctx.settings.windows.apply_to(total_s)
+}
 
 /// Prior 1-sigma on the refinement that holds it at zero (a bias-only estimate).
 pub(super) const PINNED_REFINEMENT_SIGMA: f64 = 1e-6;
@@ -92,7 +107,10 @@ pub(super) struct Attempt {
 }
 
 /// Carries the minima over arcs growing by `growth` until the whole pass, all in parallel,
-/// dropping those that fall behind the best.
+/// dropping those that fall behind the best. When windows can follow, a whole-pass solve that
+/// stalls above [`GROSS_MISFIT`] times the convergence threshold is abandoned: at its rate it could
+/// not come below it within ten times the iterations left ([`step_abandoning`]), and that misfit
+/// sends the pass to the windows anyway.
 pub(super) fn continuation(
     ctx: &Context<'_>,
     mut tracks: Vec<Track>,
@@ -124,9 +142,15 @@ pub(super) fn continuation(
         } else {
             s.iterations
         };
+        let gross = GROSS_MISFIT * ctx.settings.chi2_converged;
+        let abandon = last && windows_can_follow(ctx);
         let next: Vec<Track> = tracks
             .par_iter()
             .filter_map(|t| {
+                if abandon {
+                    return step_abandoning(ctx, &t.start, t.calib.as_ref(), layout, iters, gross)
+                        .ok();
+                }
                 let sigma = if last || arc >= at.refinement_share * total_s {
                     ctx.settings.refinement_sigma
                 } else {

@@ -49,6 +49,7 @@ fn polished(ctx: &Context<'_>, track: &Track) -> Result<Track> {
     let guess = Guess {
         x0: track.theta.clone(),
         near_minimum: true,
+        abandon_chi2: None,
     };
     let mut t = step_from(
         ctx,
@@ -318,6 +319,7 @@ pub(super) fn fit_from_minimum(
     let guess = Guess {
         x0: theta_of(ctx, &start, layout, previous),
         near_minimum: true,
+        abandon_chi2: None,
     };
     let iters = ctx.settings.max_iterations;
     let sigma = ctx.settings.refinement_sigma;

@@ -190,13 +190,12 @@ fn or_windows(
     initial: Option<&InitialState>,
 ) -> Result<AttitudeFit> {
     let (input, settings) = (request.input, request.settings);
-    let w = &settings.windows;
     let offsets_s = input.offsets_s();
     let total_s = offsets_s[offsets_s.len() - 1];
     if single.statistics.chi2_reduced < settings.chi2_converged {
         return Ok(single);
     }
-    let best = if w.enabled && total_s > w.length_s {
+    let best = if settings.windows.apply_to(total_s) {
         let why = format!(
             "one arc over the whole pass ({:.0} s) does not fit within the noise (reduced chi2 {:.2} >= {:.2})",
             total_s, single.statistics.chi2_reduced, settings.chi2_converged,

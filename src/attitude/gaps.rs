@@ -120,8 +120,7 @@ fn fit_arc(
     let (input, settings) = (request.input, request.settings);
     let total_s = input.offsets_s().last().copied().unwrap_or(0.0);
     let single = || whole(request, initial, total_s);
-    let w = &settings.windows;
-    if !(w.enabled && total_s > w.length_s) {
+    if !settings.windows.apply_to(total_s) {
         return single();
     }
     let why = format!("{why}; an arc of {total_s:.0} s, longer than a window");

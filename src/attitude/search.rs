@@ -8,10 +8,10 @@ use rayon::prelude::*;
 
 use super::arc::{Context, DataHints, Start, Track, chi2_of, data_hints, step};
 use super::continuation::{
-    Attempt, CALIBRATION_ARC_SHARE, CONTINUATION_JUMP_SHARE, PINNED_REFINEMENT_SIGMA, continuation,
-    distinct, end_of_arc, prune,
+    Attempt, CALIBRATION_ARC_SHARE, CONTINUATION_JUMP_SHARE, GROSS_MISFIT, PINNED_REFINEMENT_SIGMA,
+    continuation, distinct, end_of_arc, prune, windows_can_follow,
 };
-use super::finish::assemble;
+use super::finish::{assemble, assemble_polished};
 use super::problem::{FitProblem, Layout};
 use super::{AttitudeFit, AttitudeInput, Result, SearchReport};
 
@@ -236,6 +236,11 @@ pub(super) fn global_fit(ctx: &Context<'_>, hints: &DataHints) -> Result<Attitud
     let ratio = heads.get(1).map(|(h, _)| h.cost / best.cost.max(1e-300));
     report.second_cost_ratio = ratio;
     let ambiguous = ratio.is_some_and(|r| r - 1.0 < s.ambiguous_cost_rel);
+    if report.long_pass {
+        // Windows follow this misfit: the one arc is kept only as their fallback, and polishing
+        // a gross misfit in the maximum-likelihood cost cannot make it fit.
+        return assemble_polished(&ctx.whitened(), &best, ambiguous, report);
+    }
     assemble(ctx, &best, ambiguous, report)
 }
 
@@ -338,22 +343,13 @@ fn shifted(mut t: Track, shift: &nalgebra::Vector3<f64>) -> Track {
     t
 }
 
-/// A whole-pass misfit this many times the convergence threshold, right after an arc that fitted,
-/// is a motion the model cannot carry over the pass (the one-orbit tumble: reduced chi2 155 after
-/// 1.0 on the arc before), not a wrong minimum (those misfit by a few times the noise: 2.2 on the
-/// steady seeds that needed the back-off).
-const GROSS_MISFIT: f64 = 10.0;
-
 /// The first attempt failed on the whole pass only because the pass is long: windows will follow
 /// (enabled, the pass longer than a window), the whole pass misfits grossly, the arc before it
 /// fitted within the noise.
 fn long_pass(ctx: &Context<'_>, report: &SearchReport) -> bool {
-    let w = &ctx.settings.windows;
-    let total_s = ctx.offsets_s[ctx.offsets_s.len() - 1];
     let chi2 = &report.continuation_chi2;
     let limit = ctx.settings.chi2_converged;
-    w.enabled
-        && total_s > w.length_s
+    windows_can_follow(ctx)
         && chi2.len() >= 2
         && chi2[chi2.len() - 1] > GROSS_MISFIT * limit
         && chi2[chi2.len() - 2] < limit

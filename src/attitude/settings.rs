@@ -164,6 +164,14 @@ pub struct WindowSettings {
     pub overlap_s: f64,
 }
 
+impl WindowSettings {
+    /// Whether a pass of `total_s` seconds is cut into windows when one arc does not fit it:
+    /// enabled, and the pass longer than a window.
+    pub fn apply_to(&self, total_s: f64) -> bool {
+        self.enabled && total_s > self.length_s
+    }
+}
+
 impl Default for WindowSettings {
     fn default() -> Self {
         Self {

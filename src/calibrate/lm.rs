@@ -16,8 +16,9 @@
 //!
 //! Termination: [`TerminationReason::SolverConverged`] when the relative cost decrease of an accepted
 //! step is below `cost_tol_rel` or the step is below `step_tol_rel` of the parameter norm (plus one
-//! unit), `SolverExit("no_decrease")` when no damping gives a decrease, and argmin's
-//! `MaxItersReached` otherwise.
+//! unit), `SolverExit("no_decrease")` when no damping gives a decrease, `SolverExit("stalled")` when
+//! an [`LevenbergMarquardt::abandon_above`] cost is out of reach at the rate the cost falls, and
+//! argmin's `MaxItersReached` otherwise.
 //!
 //! # References
 //! K. Madsen, H. B. Nielsen, O. Tingleff, "Methods for non-linear least squares problems", DTU 2004,
@@ -127,9 +128,34 @@ pub struct LevenbergMarquardt {
     pub step_tol_rel: f64,
     /// Largest number of damping increases tried within one iteration (default 30).
     pub max_damping_tries: u32,
+    /// A cost the caller needs to come below (none by default): the run is abandoned, not
+    /// converged, once [`STALLED_STEPS`] accepted steps in a row each lowered the cost so little
+    /// that at that rate it would take more than [`STALL_FACTOR`] times the iterations left to
+    /// come below it.
+    pub abandon_above: Option<f64>,
     mu: f64,
     nu: f64,
+    stalled: u32,
     done: Option<TerminationReason>,
+}
+
+/// Accepted steps in a row that must each be out of reach of [`LevenbergMarquardt::abandon_above`]
+/// before a run is abandoned (one slow step may precede a faster one once the damping falls).
+pub const STALLED_STEPS: u32 = 3;
+
+/// How many times the iterations left a stalled run would need, at its last step's rate of
+/// decrease, to come below [`LevenbergMarquardt::abandon_above`].
+pub const STALL_FACTOR: f64 = 10.0;
+
+/// Iterations the cost needs to fall from `cost_new` to `target`, falling by the factor
+/// `cost_new / cost` per iteration (infinite when it does not fall).
+fn iterations_to_reach(cost: f64, cost_new: f64, target: f64) -> f64 {
+    let rate = (cost / cost_new).ln();
+    if rate > 0.0 {
+        (cost_new / target).ln() / rate
+    } else {
+        f64::INFINITY
+    }
 }
 
 impl LevenbergMarquardt {
@@ -149,8 +175,10 @@ impl Default for LevenbergMarquardt {
             cost_tol_rel: 1e-12,
             step_tol_rel: 1e-10,
             max_damping_tries: 30,
+            abandon_above: None,
             mu: 1e-3,
             nu: 2.0,
+            stalled: 0,
             done: None,
         }
     }
@@ -177,6 +205,25 @@ impl LevenbergMarquardt {
         }
         a.cholesky()
             .is_some_and(|chol| g.dot(&chol.solve(g)) <= self.cost_tol_rel * cost)
+    }
+}
+
+impl LevenbergMarquardt {
+    /// After an accepted step from `cost` to `cost_new`: whether [`Self::abandon_above`] has now
+    /// been out of reach for [`STALLED_STEPS`] steps in a row.
+    fn out_of_reach(&mut self, state: &LmState, cost: f64, cost_new: f64) -> bool {
+        let Some(target) = self.abandon_above.filter(|&t| cost_new > t) else {
+            self.stalled = 0;
+            return false;
+        };
+        // This step is iteration `get_iter()`; the iterations after it are the ones left.
+        let left = state.get_max_iters().saturating_sub(state.get_iter() + 1) as f64;
+        if iterations_to_reach(cost, cost_new, target) > STALL_FACTOR * left {
+            self.stalled += 1;
+        } else {
+            self.stalled = 0;
+        }
+        self.stalled >= STALLED_STEPS
     }
 }
 
@@ -209,6 +256,7 @@ where
         }
         self.mu = self.mu_init;
         self.nu = 2.0;
+        self.stalled = 0;
         self.done = None;
         Ok((state.param(x0).residuals(r0).cost(cost), None))
     }
@@ -260,6 +308,8 @@ where
                 let small_step = dx.norm() <= self.step_tol_rel * (x.norm() + 1.0);
                 if small_cost || small_step {
                     self.done = Some(TerminationReason::SolverConverged);
+                } else if self.out_of_reach(&state, cost, cost_new) {
+                    self.done = Some(TerminationReason::SolverExit("stalled".into()));
                 }
                 return Ok((state.param(x_new).residuals(r_new).cost(cost_new), None));
             }
@@ -378,5 +428,62 @@ mod tests {
         assert!(out.converged);
         assert!((out.param[0] - 1.0).abs() < PARAM_TOL, "{}", out.param);
         assert!((out.param[1] - 1.0).abs() < PARAM_TOL, "{}", out.param);
+    }
+
+    /// r = (x^10, 100): the cost x^20 + 1e4 falls ever more slowly towards its floor 1e4.
+    struct Floored;
+
+    impl Operator for Floored {
+        type Param = DVector<f64>;
+        type Output = DVector<f64>;
+        fn apply(&self, p: &DVector<f64>) -> Result<DVector<f64>, Error> {
+            Ok(DVector::from_vec(vec![p[0].powi(10), 100.0]))
+        }
+    }
+
+    impl NormalEquations for Floored {
+        fn normal_equations(&self, p: &DVector<f64>, r: &DVector<f64>) -> Result<Normal, Error> {
+            let j = DMatrix::from_row_slice(2, 1, &[10.0 * p[0].powi(9), 0.0]);
+            Ok(Normal::of_jacobian(&j, r))
+        }
+    }
+
+    fn floored(abandon_above: Option<f64>) -> LmOutcome {
+        let solver = LevenbergMarquardt {
+            abandon_above,
+            ..LevenbergMarquardt::default()
+        };
+        solve(Floored, solver, DVector::from_vec(vec![2.0]), 400).unwrap()
+    }
+
+    #[test]
+    fn a_cost_out_of_reach_abandons_the_run_and_one_within_reach_does_not() {
+        const FLOOR: f64 = 1e4;
+        let free = floored(None);
+        let reachable = floored(Some(2.0 * FLOOR));
+        let out_of_reach = floored(Some(0.5 * FLOOR));
+        // Without a target the run ends once a step lowers the cost by less than 1e-12 of it.
+        assert!(free.converged, "{free:?}");
+        // A target above the floor is reached: the run is not abandoned, and ends as the free one.
+        assert!(reachable.converged, "{reachable:?}");
+        assert_eq!(reachable.iterations, free.iterations);
+        // Below the floor: abandoned, not converged, once three steps in a row could not reach it
+        // within ten times the iterations left, before the free run ends.
+        assert!(!out_of_reach.converged, "{out_of_reach:?}");
+        assert!(out_of_reach.cost > reachable.cost);
+        assert!(
+            out_of_reach.iterations < free.iterations,
+            "{out_of_reach:?} {free:?}"
+        );
+        assert!(out_of_reach.iterations > u64::from(STALLED_STEPS));
+    }
+
+    #[test]
+    fn iterations_to_reach_a_cost_follow_its_rate_of_decrease() {
+        const TOL: f64 = 1e-12;
+        // Halving per iteration, 1024 -> 1 takes ten iterations after the step to 1024.
+        assert!((iterations_to_reach(2048.0, 1024.0, 1.0) - 10.0).abs() < TOL);
+        assert_eq!(iterations_to_reach(5.0, 5.0, 1.0), f64::INFINITY);
+        assert!(iterations_to_reach(8.0, 4.0, 5.0) < 0.0);
     }
 }
