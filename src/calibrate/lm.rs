@@ -483,7 +483,7 @@ mod tests {
         const TOL: f64 = 1e-12;
         // Halving per iteration, 1024 -> 1 takes ten iterations after the step to 1024.
         assert!((iterations_to_reach(2048.0, 1024.0, 1.0) - 10.0).abs() < TOL);
-        assert_eq!(iterations_to_reach(5.0, 5.0, 1.0), f64::INFINITY);
+        assert!(iterations_to_reach(5.0, 5.0, 1.0).is_infinite());
         assert!(iterations_to_reach(8.0, 4.0, 5.0) < 0.0);
     }
 }

@@ -100,24 +100,35 @@ fn merged(
         .map_err(step_error(ctx, "attitude arcs"))
 }
 
-/// The Sun term over each arc; the refined fit (the arcs merged) when it is used in at least one
-/// arc. An arc without Sun directions to use (in eclipse, or with too few) keeps its
-/// magnetometer-only fit: one arc in the Earth's shadow must not cost the other arcs their Sun term
-/// (seen on two steady contacts a day apart: the second contact 3.4 deg off instead of 0.9 deg).
+/// One round of the Sun term over a pass: the refined fit (the arcs merged) when it is used in at
+/// least one arc, each arc's refined fit (`None` where it is not used) and the report.
+pub(super) struct SunRound {
+    pub fit: Option<AttitudeFit>,
+    pub arcs: Vec<Option<AttitudeFit>>,
+    pub report: SunTermReport,
+}
+
+/// The Sun term over each arc, each from its fit of the `earlier` round when it has one (see
+/// [`sun_term::ArcStart::earlier_round`]), else from its magnetometer-only fit. An arc without Sun
+/// directions to use (in eclipse, or with too few) keeps its magnetometer-only fit: one arc in the
+/// Earth's shadow must not cost the other arcs their Sun term (seen on two steady contacts a day
+/// apart: the second contact 3.4 deg off instead of 0.9 deg).
 pub(super) fn refine_with_sun(
     ctx: &PassContext,
     pass: &PassFit,
     optical: &OpticalCalibration,
-) -> Result<(Option<AttitudeFit>, SunTermReport)> {
+    earlier: Option<&SunRound>,
+) -> Result<SunRound> {
     let mut fits = Vec::with_capacity(pass.arcs.len());
     let mut reports = Vec::with_capacity(pass.arcs.len());
-    for arc in &pass.arcs {
+    for (i, arc) in pass.arcs.iter().enumerate() {
         let start = sun_term::ArcStart {
             first: arc.first,
             input: &arc.input,
             fit: &arc.fit,
             calibration: &pass.calibration,
             settings: &pass.settings,
+            earlier_round: earlier.and_then(|e| e.arcs.get(i)?.as_ref()),
         };
         let (refined, report) = sun_term::refine(ctx, &start, optical)?;
         // The refinement starts from the k-sigma rejection's result: its count carries over.
@@ -128,16 +139,27 @@ pub(super) fn refine_with_sun(
         reports.push((report, arc.input.times.len()));
     }
     let report = sun_term::combine(&pass.fit, reports);
-    if fits.iter().all(Option::is_none) {
-        return Ok((None, report));
-    }
-    let fit = merged(ctx, &pass.calibration, &pass.settings, &pass.arcs, |p| {
-        let i = pass
-            .arcs
-            .iter()
-            .position(|a| a.first == p.first)
-            .unwrap_or(0);
-        fits[i].clone().unwrap_or_else(|| p.fit.clone())
-    })?;
-    Ok((Some(fit), report))
+    let fit = if fits.iter().all(Option::is_none) {
+        None
+    } else {
+        Some(merged(
+            ctx,
+            &pass.calibration,
+            &pass.settings,
+            &pass.arcs,
+            |p| {
+                let i = pass
+                    .arcs
+                    .iter()
+                    .position(|a| a.first == p.first)
+                    .unwrap_or(0);
+                fits[i].clone().unwrap_or_else(|| p.fit.clone())
+            },
+        )?)
+    };
+    Ok(SunRound {
+        fit,
+        arcs: fits,
+        report,
+    })
 }

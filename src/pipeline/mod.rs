@@ -326,9 +326,10 @@ fn calibrate_with_candidate(
 /// Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
 /// on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
 /// every sample, which the fit cannot average out (issue 12). The first round gives the attitude
-/// the photodiodes are calibrated against again; the second, again from the magnetometer-only
-/// minimum, is the Sun term the pass keeps. A second round that does not converge keeps the
-/// first's fit.
+/// the photodiodes are calibrated against again; the second, with that calibration, is the Sun
+/// term the pass keeps. It starts from the first round's minimum, nearer its own than the
+/// magnetometer-only one (the prior stays centred on the magnetometer-only calibration). A second
+/// round that does not converge keeps the first's fit.
 fn refine_with_sun_twice(
     ctx: &PassContext,
     pass_fit: attitude_fit::PassFit,
@@ -340,17 +341,18 @@ fn refine_with_sun_twice(
     OpticalCalibration,
     OpticalResiduals,
 )> {
-    let (mut refined, mut sun_term) = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical)?;
-    if let Some(fit) = &refined {
-        (optical, optical_residuals) = optical::calibrate(ctx, fit)?;
-        let (again, report) = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical)?;
-        if let Some(fit) = &again {
-            (optical, optical_residuals) = optical::calibrate(ctx, fit)?;
-            (refined, sun_term) = (again, report);
-        }
-    }
-    let attitude = refined.unwrap_or(pass_fit.fit);
-    Ok((attitude, sun_term, optical, optical_residuals))
+    let first = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical, None)?;
+    let Some(first_fit) = &first.fit else {
+        return Ok((pass_fit.fit, first.report, optical, optical_residuals));
+    };
+    (optical, optical_residuals) = optical::calibrate(ctx, first_fit)?;
+    let again = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical, Some(&first))?;
+    let Some(fit) = again.fit else {
+        let attitude = first.fit.unwrap_or(pass_fit.fit);
+        return Ok((attitude, first.report, optical, optical_residuals));
+    };
+    (optical, optical_residuals) = optical::calibrate(ctx, &fit)?;
+    Ok((fit, again.report, optical, optical_residuals))
 }
 
 /// The magnetometer residuals of the fitted attitude, then the pass's validation: its verdicts,

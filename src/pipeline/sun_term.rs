@@ -101,6 +101,9 @@ pub struct ArcStart<'a> {
     pub calibration: &'a MagCalibration,
     /// The fit settings.
     pub settings: &'a FitSettings,
+    /// The arc's refined fit of an earlier round, with the photodiodes calibrated before it: the
+    /// refinement then starts at its minimum, nearer than the magnetometer-only one.
+    pub earlier_round: Option<&'a AttitudeFit>,
 }
 
 /// The refined fit of an arc when the Sun term helps, with the report; `None` for the fit when it
@@ -172,7 +175,7 @@ pub fn refine(
             },
         )
     };
-    let refined = refine(&with_sun, fit)?;
+    let refined = refine(&with_sun, arc.earlier_round.unwrap_or(fit))?;
     let refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
     finish(ctx, fit, refined, report)
 }
