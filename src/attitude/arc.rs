@@ -224,6 +224,18 @@ pub(super) struct Guess {
     pub abandon_chi2: Option<f64>,
 }
 
+impl Guess {
+    /// The parameters of a problem centred on `start` with the calibration `calib` (as
+    /// [`Context::theta0`]), no previous minimum, never abandoned.
+    fn fresh(start: &Start, layout: Layout, calib: Option<&DVector<f64>>) -> Self {
+        Self {
+            x0: Context::theta0(start, layout, calib),
+            near_minimum: false,
+            abandon_chi2: None,
+        }
+    }
+}
+
 /// The initial LM damping (relative to the scaling diagonal) of a solve from a previous minimum:
 /// nearly the Gauss-Newton step, which a quadratic model that good takes to the minimum at once
 /// (the default 1e-3, shrinking by at most a third per accepted step, took six iterations of
@@ -371,35 +383,30 @@ pub(super) fn step(
     iters: u64,
     l_sigma: f64,
 ) -> Result<Track> {
-    let guess = Guess {
-        x0: Context::theta0(start, layout, calib),
-        near_minimum: false,
-        abandon_chi2: None,
-    };
+    let guess = Guess::fresh(start, layout, calib);
     let track = step_from(ctx, start, guess, layout, end, iters, l_sigma)?;
     Ok(keeping_calibration(track, calib))
 }
 
-/// [`step`] over the whole pass when windows follow a misfit: with the refinement's prior
-/// `FitSettings::refinement_sigma`, abandoned (not converged) once it stalls above the reduced
-/// chi-square `abandon_chi2` (a chaotic one-orbit tumble crept 40 iterations at 1e-5 of its cost
-/// each, reduced chi2 152, for 2.1 s of its 4.8 s fit before the windows that fit it).
+/// [`step`] from a track's start and calibration over the whole pass when windows follow a
+/// misfit: with the refinement's prior `FitSettings::refinement_sigma`, abandoned (not converged)
+/// once it stalls above the reduced chi-square `abandon_chi2` (a chaotic one-orbit tumble crept 40
+/// iterations at 1e-5 of its cost each, reduced chi2 152, for 2.1 s of its 4.8 s fit before the
+/// windows that fit it).
 pub(super) fn step_abandoning(
     ctx: &Context<'_>,
-    start: &Start,
-    calib: Option<&DVector<f64>>,
+    from: &Track,
     layout: Layout,
     iters: u64,
     abandon_chi2: f64,
 ) -> Result<Track> {
-    let end = ctx.offsets_s.len();
+    let calib = from.calib.as_ref();
     let guess = Guess {
-        x0: Context::theta0(start, layout, calib),
-        near_minimum: false,
         abandon_chi2: Some(abandon_chi2),
+        ..Guess::fresh(&from.start, layout, calib)
     };
-    let sigma = ctx.settings.refinement_sigma;
-    let track = step_from(ctx, start, guess, layout, end, iters, sigma)?;
+    let (end, sigma) = (ctx.offsets_s.len(), ctx.settings.refinement_sigma);
+    let track = step_from(ctx, &from.start, guess, layout, end, iters, sigma)?;
     Ok(keeping_calibration(track, calib))
 }
 

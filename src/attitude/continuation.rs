@@ -148,8 +148,7 @@ pub(super) fn continuation(
             .par_iter()
             .filter_map(|t| {
                 if abandon {
-                    return step_abandoning(ctx, &t.start, t.calib.as_ref(), layout, iters, gross)
-                        .ok();
+                    return step_abandoning(ctx, t, layout, iters, gross).ok();
                 }
                 let sigma = if last || arc >= at.refinement_share * total_s {
                     ctx.settings.refinement_sigma
