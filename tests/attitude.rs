@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use calval::attitude::analysis::analyse;
+use calval::attitude::analysis::{analyse, oscillation_period_s};
 use calval::attitude::{
     AttitudeFit, AttitudeInput, AttitudeSample, FitSettings, FitStatus, MagCalibration,
     MotionAnalysis, SunObservation, fit_attitude,
@@ -203,19 +203,45 @@ fn quantiles(v: &[f64]) -> (f64, f64) {
     (s[s.len() / 2], s[s.len() - 1])
 }
 
-/// The motion analysis of the truth's history (the same analysis as the fit's).
-fn truth_motion(sc: &Spacecraft, scen: &Scenario, pass: &SimulatedPass) -> MotionAnalysis {
-    let input = input_of(sc, scen, pass, false);
+/// The truth's attitude history at the samples of `input`.
+fn truth_history(input: &AttitudeInput, pass: &SimulatedPass) -> Vec<AttitudeSample> {
     let s = &pass.truth.samples;
-    let history: Vec<AttitudeSample> = (0..s.time.len())
+    (0..s.time.len())
         .map(|k| AttitudeSample {
             time: input.times[k],
             q_orb_to_body: from_paper_components(s.q_orb_to_body[k]),
             w_rel_body_rad_s: Vector3::from(s.w_rel_body_deg_s[k]).map(f64::to_radians),
             sigma_deg: 0.0,
         })
-        .collect();
-    analyse(&input, &history, &sc.inertia_body_kg_m2)
+        .collect()
+}
+
+/// The motion analysis of the truth's history (the same analysis as the fit's).
+fn truth_motion(sc: &Spacecraft, scen: &Scenario, pass: &SimulatedPass) -> MotionAnalysis {
+    let input = input_of(sc, scen, pass, false);
+    analyse(
+        &input,
+        &truth_history(&input, pass),
+        &sc.inertia_body_kg_m2,
+        true,
+    )
+}
+
+/// The analysis without its oscillation period (what the pipeline's refinements compute) is the
+/// full analysis but for the period, and `oscillation_period_s` (what completes the fit the pass
+/// keeps) gives the full analysis's period to the bit.
+#[test]
+fn the_oscillation_period_left_out_completes_to_the_full_analysis() {
+    let (sc, scen) = (spacecraft(), scenario("steady-2017-10-02", 20171002));
+    let pass = simulate(&sc, &scen).unwrap();
+    let input = input_of(&sc, &scen, &pass, false);
+    let history = truth_history(&input, &pass);
+    let full = analyse(&input, &history, &sc.inertia_body_kg_m2, true);
+    let mut without = analyse(&input, &history, &sc.inertia_body_kg_m2, false);
+    assert!(full.oscillation_period_s.is_some());
+    assert_eq!(without.oscillation_period_s, None);
+    without.oscillation_period_s = oscillation_period_s(&input, &history);
+    assert_eq!(format!("{without:?}"), format!("{full:?}"));
 }
 
 fn assert_within_rel(what: &str, got: f64, truth: f64, tol_rel: f64) {

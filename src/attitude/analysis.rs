@@ -108,20 +108,45 @@ pub fn dominant_period_s(t_s: &[f64], x: &[f64]) -> Option<f64> {
     Some(1.0 / f)
 }
 
-/// Analyses a history against the model field of the input.
-pub fn analyse(
-    input: &AttitudeInput,
-    history: &[AttitudeSample],
-    inertia_body_kg_m2: &Matrix3<f64>,
-) -> MotionAnalysis {
+/// Angle of body Z from the model field at each sample of the history (at most the input's), deg.
+fn z_field_angles_deg(input: &AttitudeInput, history: &[AttitudeSample]) -> Vec<f64> {
     let n = history.len().min(input.b_orb_nt.len());
-    let t = input.offsets_s();
-    let angles: Vec<f64> = (0..n)
+    (0..n)
         .map(|k| {
             let a = dcm_of(&history[k].q_orb_to_body);
             (a * input.b_orb_nt[k]).angle(&Vector3::z()).to_degrees()
         })
-        .collect();
+        .collect()
+}
+
+/// The dominant oscillation period of body Z's angle from the model field over the history, s.
+pub fn oscillation_period_s(input: &AttitudeInput, history: &[AttitudeSample]) -> Option<f64> {
+    let angles = z_field_angles_deg(input, history);
+    dominant_period_s(&input.offsets_s()[..angles.len()], &angles)
+}
+
+/// A fit whose motion analysis left out the oscillation period
+/// ([`super::FitSettings::oscillation_period`] off) with it: `input` is the one it was fitted to
+/// (for a pass fitted as arcs, the arcs' inputs joined).
+pub fn with_oscillation_period(
+    mut fit: super::AttitudeFit,
+    input: &AttitudeInput,
+) -> super::AttitudeFit {
+    fit.motion.oscillation_period_s = oscillation_period_s(input, &fit.history);
+    fit
+}
+
+/// Analyses a history against the model field of the input; the oscillation period only when
+/// `period` (the periodogram over the whole history is the analysis's cost).
+pub fn analyse(
+    input: &AttitudeInput,
+    history: &[AttitudeSample],
+    inertia_body_kg_m2: &Matrix3<f64>,
+    period: bool,
+) -> MotionAnalysis {
+    let angles = z_field_angles_deg(input, history);
+    let n = angles.len();
+    let t = input.offsets_s();
     let w: Vec<Vector3<f64>> = history[..n]
         .iter()
         .map(|s| s.w_rel_body_rad_s.map(f64::to_degrees))
@@ -151,7 +176,11 @@ pub fn analyse(
         rate_norm_mean_deg_s,
         rate_norm_sigma_deg_s: None,
         rate_max_deg_s: w.iter().map(nalgebra::Matrix::norm).fold(0.0, f64::max),
-        oscillation_period_s: dominant_period_s(&t[..n], &angles),
+        oscillation_period_s: if period {
+            dominant_period_s(&t[..n], &angles)
+        } else {
+            None
+        },
         principal_moments_kg_m2: order.map(|i| eig.eigenvalues[i]),
         rotation_axis_principal: axis_p.map(|c| c * sign),
         rotation_axis_angles_deg: axis_p.map(|c| c.abs().min(1.0).acos().to_degrees()),

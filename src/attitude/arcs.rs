@@ -18,10 +18,12 @@
 //! the separate arcs of a pass and their whole fit, above the entry point
 //! ([`super::fit_attitude`]).
 
-pub use super::gaps::{merge, split_at_gaps};
+pub use super::gaps::split_at_gaps;
 pub use super::settings::ArcSettings;
 
 use super::fit::fit_attitude;
+use super::gaps::merge;
+use super::request::FitRequest;
 use super::result::{Windowing, WindowingKind};
 use super::{AttitudeFit, AttitudeInput, FitSettings, MagCalibration, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
@@ -79,7 +81,8 @@ pub fn merge_separate(
         kind: WindowingKind::SeparateArcs,
         because: why,
     };
-    Ok(merge(&whole, spacecraft, calibration, ranges, windowing))
+    let request = FitRequest::new(&whole, spacecraft, calibration, settings);
+    Ok(merge(&request, ranges, windowing))
 }
 
 /// The whole fit of a pass from its [`separate`] arcs: [`fit_attitude`] on each, merged.

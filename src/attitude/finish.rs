@@ -142,7 +142,8 @@ pub(super) fn assemble_polished(
     };
     let xi = xi_of(ctx, &pb, theta, &cov, layout);
     let calibration = layout.calib.then(|| calibration_of(&pb, theta, &cov));
-    let mut motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2);
+    let period = ctx.settings.oscillation_period;
+    let mut motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2, period);
     let rate_var = (&rate_gradient * &cov_dyn * rate_gradient.transpose())[(0, 0)];
     motion.rate_norm_sigma_deg_s = Some(rate_var.max(0.0).sqrt().to_degrees());
     Ok(AttitudeFit {

@@ -9,8 +9,7 @@
 use super::request::{FitRequest, InitialState};
 use super::result::{Windowing, WindowingKind};
 use super::windows::{stitch, windowed};
-use super::{AttitudeFit, AttitudeInput, FitStatus, MagCalibration, Result, WindowStart};
-use crate::spacecraft::Spacecraft;
+use super::{AttitudeFit, FitStatus, Result, WindowStart};
 
 /// The whole fit of a pass (one arc, else windows, else arcs): from a known initial state refined
 /// over arcs from `first_arc_s`, or without one by the global search.
@@ -66,12 +65,7 @@ pub(super) fn or_arcs(
     single: &AttitudeFit,
     whole: WholeFit,
 ) -> Result<Option<AttitudeFit>> {
-    let FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    } = *request;
+    let (input, settings) = (request.input, request.settings);
     let a = &settings.arcs;
     let arcs = split_at_gaps(&input.offsets_s(), a.split_gap_s, a.min_arc_s);
     if arcs.len() < 2 {
@@ -95,13 +89,7 @@ pub(super) fn or_arcs(
         kind: WindowingKind::ArcsAtGaps,
         because: why,
     };
-    Ok(Some(merge(
-        input,
-        spacecraft,
-        calibration,
-        parts,
-        windowing,
-    )))
+    Ok(Some(merge(request, parts, windowing)))
 }
 
 /// One arc of a pass that one arc (or windows) through its gaps did not fit. An arc longer than a
@@ -141,11 +129,9 @@ fn fit_arc(
     }
 }
 
-/// The arcs' fits (`first..end` of `input` each) as one fit of `input`.
-pub fn merge(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    calibration: &MagCalibration,
+/// The arcs' fits (`first..end` of the request's input each) as one fit of it.
+pub(super) fn merge(
+    request: &FitRequest<'_>,
     parts: Vec<(usize, usize, AttitudeFit)>,
     windowing: Windowing,
 ) -> AttitudeFit {
@@ -169,7 +155,7 @@ pub fn merge(
         .collect();
     let fits: Vec<AttitudeFit> = parts.into_iter().map(|p| p.2).collect();
     let rejected = fits.iter().map(|f| f.statistics.rejected).sum();
-    let mut fit = stitch(input, spacecraft, calibration, &ranges, fits, reasons);
+    let mut fit = stitch(request, &ranges, fits, reasons);
     fit.statistics.rejected = rejected;
     fit.windowing = Some(windowing);
     fit.arcs = ranges;
@@ -183,12 +169,7 @@ pub(super) fn refine_arcs(
     previous: &AttitudeFit,
     whole: WholeFit,
 ) -> Result<AttitudeFit> {
-    let FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        ..
-    } = *request;
+    let input = request.input;
     let windowing = previous.windowing.clone().unwrap_or(Windowing {
         kind: WindowingKind::ArcsAtGaps,
         because: String::new(),
@@ -209,7 +190,7 @@ pub(super) fn refine_arcs(
             Ok((first, end, fit))
         })
         .collect::<Result<Vec<_>>>()?;
-    Ok(merge(input, spacecraft, calibration, parts, windowing))
+    Ok(merge(request, parts, windowing))
 }
 
 #[cfg(test)]

@@ -91,7 +91,7 @@ mod tests;
 
 use thiserror::Error;
 
-pub use analysis::MotionAnalysis;
+pub use analysis::{MotionAnalysis, oscillation_period_s, with_oscillation_period};
 pub use fit::{
     fit_attitude, fit_attitude_from, refine_fit, refine_fit_same_shape, residual_rms_deg_at,
 };

@@ -52,6 +52,12 @@ pub struct FitSettings {
     pub windows: WindowSettings,
     /// Arcs at data gaps.
     pub arcs: ArcSettings,
+    /// Estimate the motion analysis's oscillation period (default true): a periodogram over the
+    /// whole history, 10 % of a steady pass's time when every refinement computed it. A caller
+    /// that refines a fit several times and keeps one turns it off and completes the fit it keeps
+    /// with [`super::analysis::with_oscillation_period`] (`MotionAnalysis::oscillation_period_s`
+    /// is `None` until then).
+    pub oscillation_period: bool,
 }
 
 impl Default for FitSettings {
@@ -73,6 +79,7 @@ impl Default for FitSettings {
             search: SearchSettings::default(),
             windows: WindowSettings::default(),
             arcs: ArcSettings::default(),
+            oscillation_period: true,
         }
     }
 }

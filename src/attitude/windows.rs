@@ -75,12 +75,7 @@ pub(super) fn windowed(
     initial: Option<&InitialState>,
     minima: &[Minimum],
 ) -> Result<AttitudeFit> {
-    let FitRequest {
-        input,
-        spacecraft,
-        calibration,
-        settings,
-    } = *request;
+    let (input, settings) = (request.input, request.settings);
     let w = &settings.windows;
     let offsets_s = input.offsets_s();
     let windows = plan(&offsets_s, w.length_s, w.overlap_s);
@@ -119,7 +114,7 @@ pub(super) fn windowed(
         }
         fits.push(fit);
     }
-    let mut fit = stitch(input, spacecraft, calibration, &windows, fits, reasons);
+    let mut fit = stitch(request, &windows, fits, reasons);
     fit.windowing = Some(Windowing {
         kind: WindowingKind::Windows,
         because,

@@ -59,8 +59,11 @@ pub(super) fn fit_pass(
             ctx.spacecraft.magnetometer.noise_sigma_nt,
         )
     };
+    // The pass refines its fit several times and keeps one: only that one gets the oscillation
+    // period (`whole_input`).
     let settings = options.apply(FitSettings {
         joint_calibration: true,
+        oscillation_period: false,
         ..FitSettings::default()
     });
     let arcs = arcs::separate(
@@ -85,6 +88,20 @@ pub(super) fn fit_pass(
         settings,
         fit,
     })
+}
+
+/// The input of the whole pass its `arcs` were fitted on: the one arc's, else the arcs' joined.
+pub(super) fn whole_input<'a>(
+    ctx: &PassContext,
+    arcs: &'a [ArcFit],
+) -> Result<std::borrow::Cow<'a, AttitudeInput>> {
+    if let [arc] = arcs {
+        return Ok(std::borrow::Cow::Borrowed(&arc.input));
+    }
+    let inputs: Vec<&AttitudeInput> = arcs.iter().map(|a| &a.input).collect();
+    AttitudeInput::joined(&inputs)
+        .map(std::borrow::Cow::Owned)
+        .map_err(step_error(ctx, "attitude arcs"))
 }
 
 /// The arcs' fits (as `pick` gives them) merged into one fit of the pass.

@@ -65,8 +65,8 @@ pub use sun_term::SunTermReport;
 pub use timing::{Stage, StageTimes};
 pub use validation::Validation;
 
-use crate::attitude::AttitudeFit;
 use crate::attitude::output::AemHeader;
+use crate::attitude::{AttitudeFit, with_oscillation_period};
 use crate::calibrate::final_calibration::FinalCalibration;
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
@@ -333,26 +333,47 @@ fn calibrate_with_candidate(
 fn refine_with_sun_twice(
     ctx: &PassContext,
     pass_fit: attitude_fit::PassFit,
-    mut optical: OpticalCalibration,
-    mut optical_residuals: OpticalResiduals,
+    optical: OpticalCalibration,
+    optical_residuals: OpticalResiduals,
 ) -> Result<(
     AttitudeFit,
     SunTermReport,
     OpticalCalibration,
     OpticalResiduals,
 )> {
-    let first = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical, None)?;
+    let (refined, sun_term, optical, optical_residuals) =
+        sun_rounds(ctx, &pass_fit, optical, optical_residuals)?;
+    // The fits were made without their oscillation period (`FitSettings::oscillation_period`):
+    // the one the pass keeps gets it.
+    let whole = attitude_fit::whole_input(ctx, &pass_fit.arcs)?;
+    let attitude = with_oscillation_period(refined.unwrap_or(pass_fit.fit), &whole);
+    Ok((attitude, sun_term, optical, optical_residuals))
+}
+
+/// The two rounds of [`refine_with_sun_twice`]: the refined fit the pass keeps (`None`: the
+/// magnetometer-only one), the report and the optical calibration against the kept attitude.
+fn sun_rounds(
+    ctx: &PassContext,
+    pass_fit: &attitude_fit::PassFit,
+    mut optical: OpticalCalibration,
+    mut optical_residuals: OpticalResiduals,
+) -> Result<(
+    Option<AttitudeFit>,
+    SunTermReport,
+    OpticalCalibration,
+    OpticalResiduals,
+)> {
+    let first = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, None)?;
     let Some(first_fit) = &first.fit else {
-        return Ok((pass_fit.fit, first.report, optical, optical_residuals));
+        return Ok((None, first.report, optical, optical_residuals));
     };
     (optical, optical_residuals) = optical::calibrate(ctx, first_fit)?;
-    let again = attitude_fit::refine_with_sun(ctx, &pass_fit, &optical, Some(&first))?;
+    let again = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, Some(&first))?;
     let Some(fit) = again.fit else {
-        let attitude = first.fit.unwrap_or(pass_fit.fit);
-        return Ok((attitude, first.report, optical, optical_residuals));
+        return Ok((first.fit, first.report, optical, optical_residuals));
     };
     (optical, optical_residuals) = optical::calibrate(ctx, &fit)?;
-    Ok((fit, again.report, optical, optical_residuals))
+    Ok((Some(fit), again.report, optical, optical_residuals))
 }
 
 /// The magnetometer residuals of the fitted attitude, then the pass's validation: its verdicts,

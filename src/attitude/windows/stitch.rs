@@ -4,12 +4,12 @@
 
 use nalgebra::{Matrix3, Vector3};
 
+use super::super::request::FitRequest;
 use super::super::sun_photodiodes::PhotodiodeResiduals;
 use super::super::{
     AttitudeFit, AttitudeInput, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus,
     MagCalibration, WindowReport, WindowStart,
 };
-use crate::spacecraft::Spacecraft;
 
 /// Severity order of the statuses: the windowed fit is as good as its worst window.
 fn rank(s: FitStatus) -> u8 {
@@ -41,13 +41,17 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// The stitched fit of the windows (or of arcs: windows that do not overlap).
 pub(in crate::attitude) fn stitch(
-    input: &AttitudeInput,
-    spacecraft: &Spacecraft,
-    cal: &MagCalibration,
+    request: &FitRequest<'_>,
     windows: &[(usize, usize)],
     fits: Vec<AttitudeFit>,
     reasons: Vec<(WindowStart, String)>,
 ) -> AttitudeFit {
+    let FitRequest {
+        input,
+        spacecraft,
+        calibration: cal,
+        settings,
+    } = *request;
     let n = input.times.len();
     let cuts = core_cuts(windows, n);
     let inflation = overlap_inflation(windows, &fits);
@@ -60,8 +64,9 @@ pub(in crate::attitude) fn stitch(
         .max_by_key(|s| rank(*s))
         .unwrap_or(FitStatus::NotConverged);
     let history = stitched.history;
-    let mut motion =
-        super::super::analysis::analyse(input, &history, &spacecraft.inertia_body_kg_m2);
+    let inertia = &spacecraft.inertia_body_kg_m2;
+    let period = settings.oscillation_period;
+    let mut motion = super::super::analysis::analyse(input, &history, inertia, period);
     // The mean rate over the pass is the core-weighted mean of the windows' means; its sigma
     // combines the windows' (independent) sigmas with the same weights.
     motion.rate_norm_sigma_deg_s = fits
