@@ -80,7 +80,8 @@ pub(super) fn assemble(
 }
 
 /// The fit of a track at a minimum of the maximum-likelihood cost (`ctx` whitened): covariance,
-/// attitude sigmas, history, statistics, status.
+/// attitude sigmas, history, statistics, status (without the covariance, the sigmas unknown,
+/// when `FitSettings::covariance` is off).
 pub(super) fn assemble_polished(
     ctx: &Context<'_>,
     track: &Track,
@@ -95,14 +96,21 @@ pub(super) fn assemble_polished(
     // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
     let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);
     let chi2 = r.norm_squared() / dof;
-    let (normal, sensitivities) = pb.normal_equations_with(theta, &r, true)?;
-    let sensitivities = sensitivities.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?;
-    let (cov, condition) = covariance(&normal.jtj, chi2);
-    let cov = cov.unwrap_or_else(|| DMatrix::from_element(layout.n(), layout.n(), f64::NAN));
-    let (sens, rate_gradient) = (sensitivities.attitude, sensitivities.rate);
+    let unknown = || DMatrix::from_element(layout.n(), layout.n(), f64::NAN);
+    let (cov, condition, sensitivities) = if ctx.settings.covariance {
+        let (normal, sensitivities) = pb.normal_equations_with(theta, &r, true)?;
+        let sensitivities = sensitivities.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?;
+        let (cov, condition) = covariance(&normal.jtj, chi2);
+        (cov.unwrap_or_else(unknown), condition, Some(sensitivities))
+    } else {
+        (unknown(), f64::NAN, None)
+    };
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
-    let sigma_deg = attitude_sigmas_deg(&sens, &cov_dyn);
+    let sigma_deg = sensitivities.as_ref().map_or_else(
+        || vec![f64::NAN; n],
+        |s| attitude_sigmas_deg(&s.attitude, &cov_dyn),
+    );
     let traj = pb.motion(theta)?;
     let history: Vec<AttitudeSample> = (0..n)
         .map(|k| AttitudeSample {
@@ -135,7 +143,8 @@ pub(super) fn assemble_polished(
         sigma_inflation: 1.0,
         rejected: 0,
     };
-    let status = if condition > ctx.settings.max_condition || !cov[(0, 0)].is_finite() {
+    let unobservable = condition > ctx.settings.max_condition || !cov[(0, 0)].is_finite();
+    let status = if ctx.settings.covariance && unobservable {
         FitStatus::Unobservable
     } else {
         status_of(ctx, ambiguous, converged, chi2)
@@ -144,8 +153,10 @@ pub(super) fn assemble_polished(
     let calibration = layout.calib.then(|| calibration_of(&pb, theta, &cov));
     let period = ctx.settings.oscillation_period;
     let mut motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2, period);
-    let rate_var = (&rate_gradient * &cov_dyn * rate_gradient.transpose())[(0, 0)];
-    motion.rate_norm_sigma_deg_s = Some(rate_var.max(0.0).sqrt().to_degrees());
+    motion.rate_norm_sigma_deg_s = sensitivities.map(|s| {
+        let rate_var = (&s.rate * &cov_dyn * s.rate.transpose())[(0, 0)];
+        rate_var.max(0.0).sqrt().to_degrees()
+    });
     Ok(AttitudeFit {
         status,
         xi,

@@ -58,6 +58,13 @@ pub struct FitSettings {
     /// with [`super::analysis::with_oscillation_period`] (`MotionAnalysis::oscillation_period_s`
     /// is `None` until then).
     pub oscillation_period: bool,
+    /// Compute the covariance of the unknowns at the minimum (default true), with the attitude,
+    /// rate, calibration and parameter sigmas and the observability check of the status. Off,
+    /// those sigmas are NaN (`rate_norm_sigma_deg_s` none) and an unobservable fit is not told
+    /// apart: for a provisional fit whose minimum only starts another refinement (the Sun term's
+    /// first solve of a round, whose residuals scale the photodiode sigmas of the next), where the
+    /// normal equations with the per-sample sensitivities were half of an assembly's time.
+    pub covariance: bool,
 }
 
 impl Default for FitSettings {
@@ -80,6 +87,7 @@ impl Default for FitSettings {
             windows: WindowSettings::default(),
             arcs: ArcSettings::default(),
             oscillation_period: true,
+            covariance: true,
         }
     }
 }

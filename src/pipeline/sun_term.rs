@@ -166,7 +166,7 @@ pub fn refine(
     // relative to (the centre of the refinement's prior); each refinement starts at the minimum
     // of the one before.
     let calibration = super::rejection::joint_calibration(fit, start_calibration);
-    let refine = |with_sun: &AttitudeInput, previous: &AttitudeFit| {
+    let solve = |with_sun: &AttitudeInput, settings: &FitSettings, previous: &AttitudeFit| {
         refine_fit_same_shape(with_sun, &ctx.spacecraft, &calibration, settings, previous).map_err(
             |source| PipelineError::Attitude {
                 step: "attitude reconstruction with the Sun term",
@@ -175,7 +175,15 @@ pub fn refine(
             },
         )
     };
-    let refined = refine(&with_sun, arc.earlier_round.unwrap_or(fit))?;
+    let refine =
+        |with_sun: &AttitudeInput, previous: &AttitudeFit| solve(with_sun, settings, previous);
+    // The first solve only scales the photodiode sigmas of the next (by its residuals'
+    // correlation) and starts it: provisional, without its covariance.
+    let provisional = FitSettings {
+        covariance: false,
+        ..settings.clone()
+    };
+    let refined = solve(&with_sun, &provisional, arc.earlier_round.unwrap_or(fit))?;
     let refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
     finish(ctx, fit, refined, report)
 }
