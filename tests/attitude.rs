@@ -5,7 +5,7 @@ use std::path::Path;
 use calval::attitude::analysis::{analyse, oscillation_period_s};
 use calval::attitude::{
     AttitudeFit, AttitudeInput, AttitudeSample, FitSettings, FitStatus, MagCalibration,
-    MotionAnalysis, SunObservation, fit_attitude,
+    MotionAnalysis, SunObservation, fit_attitude, refine_fit_same_shape,
 };
 use calval::environment::EnvironmentModel;
 use calval::frames::from_paper_components;
@@ -373,4 +373,40 @@ fn the_true_state_fits_within_the_noise() {
         .unwrap();
         assert!(r < TRUTH_RESIDUAL_DEG, "{name}: {r} deg");
     }
+}
+
+/// A provisional refinement (`FitSettings::covariance` off) reaches the refinement's own minimum
+/// to the bit, its attitude history and initial state, with its sigmas unknown (NaN) where the
+/// full one has them.
+#[test]
+fn a_provisional_refinement_has_the_full_ones_minimum_without_its_sigmas() {
+    let (sc, scen) = (spacecraft(), scenario("fast-tumble-2017-08-19", 20170819));
+    let pass = simulate(&sc, &scen).unwrap();
+    let input = input_of(&sc, &scen, &pass, true);
+    let cal = imperfect_calibration(&sc, &pass);
+    let settings = FitSettings::default();
+    let fit = fit_attitude(&input, &sc, &cal, &settings).unwrap();
+    let provisional = FitSettings {
+        covariance: false,
+        ..settings.clone()
+    };
+    let full = refine_fit_same_shape(&input, &sc, &cal, &settings, &fit).unwrap();
+    let brief = refine_fit_same_shape(&input, &sc, &cal, &provisional, &fit).unwrap();
+    assert_eq!(full.history.len(), brief.history.len());
+    for (a, b) in full.history.iter().zip(&brief.history) {
+        assert_eq!(a.q_orb_to_body, b.q_orb_to_body);
+        assert_eq!(a.w_rel_body_rad_s, b.w_rel_body_rad_s);
+        assert!(a.sigma_deg.is_finite() && b.sigma_deg.is_nan());
+    }
+    assert_eq!(full.xi.q_orb_to_body, brief.xi.q_orb_to_body);
+    assert_eq!(full.xi.w_rel_body_rad_s, brief.xi.w_rel_body_rad_s);
+    assert_eq!(
+        full.xi.sun_photodiode_offsets,
+        brief.xi.sun_photodiode_offsets
+    );
+    assert_eq!(full.statistics.iterations, brief.statistics.iterations);
+    assert!(full.xi.q_vec_sigma.iter().all(|s| s.is_finite()));
+    assert!(brief.xi.q_vec_sigma.iter().all(|s| s.is_nan()));
+    assert!(full.motion.rate_norm_sigma_deg_s.is_some());
+    assert_eq!(brief.motion.rate_norm_sigma_deg_s, None);
 }

@@ -210,11 +210,11 @@ fn xi_of(
     let sign = if q[0].re < 0.0 { -1.0 } else { 1.0 };
     let g = DMatrix::from_fn(3, 3, |r, c| -sign * q[r + 1].eps[c]);
     let cq = &g * cov.view((0, 0), (3, 3)) * g.transpose();
-    let sig = |i: usize| cov[(i, i)].max(0.0).sqrt();
+    let sig = |i: usize| std_dev(cov[(i, i)]);
     Xi {
         epoch: ctx.input.times[0],
         q_orb_to_body: unit_of(&q.map(|c| c.re)),
-        q_vec_sigma: [0, 1, 2].map(|i| cq[(i, i)].max(0.0).sqrt()),
+        q_vec_sigma: [0, 1, 2].map(|i| std_dev(cq[(i, i)])),
         w_rel_body_rad_s: vec3(&[theta[3], theta[4], theta[5]]),
         w_rel_body_sigma_rad_s: vec3(&[sig(3), sig(4), sig(5)]),
         dipole_scale: layout.dipole.then(|| 1.0 + theta[6]),
@@ -240,6 +240,16 @@ fn xi_of(
     }
 }
 
+/// The standard deviation of a variance: a round-off negative one is zero, an unknown (NaN) one
+/// stays unknown (no covariance, or none could be inverted).
+fn std_dev(variance: f64) -> f64 {
+    if variance.is_nan() {
+        f64::NAN
+    } else {
+        variance.max(0.0).sqrt()
+    }
+}
+
 fn calibration_of(
     pb: &FitProblem<'_>,
     theta: &DVector<f64>,
@@ -254,7 +264,8 @@ fn calibration_of(
     // dC = dL C0: var(C_rk) = sum_j var(L_rj) C0_jk^2 over the lower-triangular L
     let mut var_l = Matrix3::zeros();
     for (i, &(r, c)) in super::problem::LOWER.iter().enumerate() {
-        var_l[(r, c)] = cov[(o + 3 + i, o + 3 + i)].max(0.0);
+        let v = cov[(o + 3 + i, o + 3 + i)];
+        var_l[(r, c)] = if v.is_nan() { v } else { v.max(0.0) };
     }
     let sigma_c = Matrix3::from_fn(|r, k| {
         (0..3)
@@ -265,7 +276,7 @@ fn calibration_of(
     CalibrationEstimate {
         correction_sigma: sigma_c,
         bias_nt: bias,
-        bias_sigma_nt: Vector3::from_fn(|i, _| cov[(o + i, o + i)].max(0.0).sqrt()),
+        bias_sigma_nt: Vector3::from_fn(|i, _| std_dev(cov[(o + i, o + i)])),
         correction: c,
         matrix: m,
     }
