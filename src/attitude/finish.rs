@@ -6,7 +6,7 @@ use crate::dynamics::jet::Jet;
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::arc::{Context, DataHints, Guess, Start, Track, chi2_of, step_from, whole_pass_layout};
-use super::problem::{FitProblem, Layout, unit_of, vec3};
+use super::problem::{FitProblem, Layout, Sensitivities, unit_of, vec3};
 use super::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Minimum, Result,
     SearchReport, Xi,
@@ -96,15 +96,7 @@ pub(super) fn assemble_polished(
     // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
     let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);
     let chi2 = r.norm_squared() / dof;
-    let unknown = || DMatrix::from_element(layout.n(), layout.n(), f64::NAN);
-    let (cov, condition, sensitivities) = if ctx.settings.covariance {
-        let (normal, sensitivities) = pb.normal_equations_with(theta, &r, true)?;
-        let sensitivities = sensitivities.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?;
-        let (cov, condition) = covariance(&normal.jtj, chi2);
-        (cov.unwrap_or_else(unknown), condition, Some(sensitivities))
-    } else {
-        (unknown(), f64::NAN, None)
-    };
+    let (cov, condition, sensitivities) = uncertainty(ctx, &pb, theta, &r, chi2)?;
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
     let sigma_deg = sensitivities.as_ref().map_or_else(
@@ -153,10 +145,8 @@ pub(super) fn assemble_polished(
     let calibration = layout.calib.then(|| calibration_of(&pb, theta, &cov));
     let period = ctx.settings.oscillation_period;
     let mut motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2, period);
-    motion.rate_norm_sigma_deg_s = sensitivities.map(|s| {
-        let rate_var = (&s.rate * &cov_dyn * s.rate.transpose())[(0, 0)];
-        rate_var.max(0.0).sqrt().to_degrees()
-    });
+    let rate_var = |s: Sensitivities| (&s.rate * &cov_dyn * s.rate.transpose())[(0, 0)];
+    motion.rate_norm_sigma_deg_s = sensitivities.map(|s| rate_var(s).max(0.0).sqrt().to_degrees());
     Ok(AttitudeFit {
         status,
         xi,
@@ -170,6 +160,27 @@ pub(super) fn assemble_polished(
         history,
         window_minima: vec![],
     })
+}
+
+/// The covariance of the unknowns at the minimum `theta` (residuals `r`, reduced chi-square
+/// `chi2`), its condition number and the per-sample sensitivities; all unknown (NaN, NaN, none)
+/// with `FitSettings::covariance` off.
+fn uncertainty(
+    ctx: &Context<'_>,
+    pb: &FitProblem<'_>,
+    theta: &DVector<f64>,
+    r: &DVector<f64>,
+    chi2: f64,
+) -> Result<(DMatrix<f64>, f64, Option<Sensitivities>)> {
+    let n = pb.layout.n();
+    let unknown = || DMatrix::from_element(n, n, f64::NAN);
+    if !ctx.settings.covariance {
+        return Ok((unknown(), f64::NAN, None));
+    }
+    let (normal, sensitivities) = pb.normal_equations_with(theta, r, true)?;
+    let sensitivities = sensitivities.ok_or(super::AttitudeError::Diverged { t_s: 0.0 })?;
+    let (cov, condition) = covariance(&normal.jtj, chi2);
+    Ok((cov.unwrap_or_else(unknown), condition, Some(sensitivities)))
 }
 
 /// The 1-sigma attitude uncertainty of each sample, deg: the root of the trace of `G P G^T`, `G`

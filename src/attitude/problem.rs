@@ -93,6 +93,7 @@ impl Layout {
 }
 
 mod jacobian;
+pub(super) use jacobian::Sensitivities;
 mod sun;
 mod time_offset;
 
