@@ -155,6 +155,15 @@ fn errors(fit: &AttitudeFit, pass: &SimulatedPass) -> Errors {
     }
 }
 
+/// The bundled spacecraft, a simulated pass of scenario `name` with `seed` and its fit input (with
+/// the Sun directions when `sun`).
+fn simulated(name: &str, seed: u64, sun: bool) -> (Spacecraft, SimulatedPass, AttitudeInput) {
+    let (sc, scen) = (spacecraft(), scenario(name, seed));
+    let pass = simulate(&sc, &scen).unwrap();
+    let input = input_of(&sc, &scen, &pass, sun);
+    (sc, pass, input)
+}
+
 fn run_scenario(scen: &Scenario, sun: bool) -> (AttitudeFit, SimulatedPass, Errors) {
     let sc = spacecraft();
     let pass = simulate(&sc, scen).unwrap();
@@ -232,9 +241,7 @@ fn truth_motion(sc: &Spacecraft, scen: &Scenario, pass: &SimulatedPass) -> Motio
 /// keeps) gives the full analysis's period to the bit.
 #[test]
 fn the_oscillation_period_left_out_completes_to_the_full_analysis() {
-    let (sc, scen) = (spacecraft(), scenario("steady-2017-10-02", 20171002));
-    let pass = simulate(&sc, &scen).unwrap();
-    let input = input_of(&sc, &scen, &pass, false);
+    let (sc, pass, input) = simulated("steady-2017-10-02", 20171002, false);
     let history = truth_history(&input, &pass);
     let full = analyse(&input, &history, &sc.inertia_body_kg_m2, true);
     let mut without = analyse(&input, &history, &sc.inertia_body_kg_m2, false);
@@ -380,9 +387,7 @@ fn the_true_state_fits_within_the_noise() {
 /// full one has them.
 #[test]
 fn a_provisional_refinement_has_the_full_ones_minimum_without_its_sigmas() {
-    let (sc, scen) = (spacecraft(), scenario("fast-tumble-2017-08-19", 20170819));
-    let pass = simulate(&sc, &scen).unwrap();
-    let input = input_of(&sc, &scen, &pass, true);
+    let (sc, pass, input) = simulated("fast-tumble-2017-08-19", 20170819, true);
     let cal = imperfect_calibration(&sc, &pass);
     let settings = FitSettings::default();
     let fit = fit_attitude(&input, &sc, &cal, &settings).unwrap();
