@@ -192,9 +192,9 @@ proptest! {
         prop_assert!((&normal.jtj - &jtj).abs().max() <= 1e-12 * jtj.abs().max());
         prop_assert!((&normal.jtr - &jtr).abs().max() <= 1e-12 * jtr.abs().max().max(1e-300));
         prop_assert!((normal.j_norm - jac.norm()).abs() <= 1e-12 * jac.norm());
-        // Each element agrees with the central difference or, where a rod changes branch within
-        // the step (a kink: the central difference straddles it), with the difference on the side
-        // of the branch the fit takes.
+        // Each element agrees with the central difference or, where a rod changes branch or a
+        // photodiode bound starts or stops holding within the step (kinks: the central difference
+        // straddles them), with the difference on the side of the branch the fit takes.
         let r0 = pb.residuals_with_count(&theta).unwrap().0;
         for col in 0..layout.n() {
             let step = 1e-6;
@@ -205,7 +205,8 @@ proptest! {
                 let j = jac[(row, col)];
                 let central = (rp[row] - rm[row]) / (2.0 * step);
                 let sided = ((rp[row] - r0[row]) / step - j).abs().min(((r0[row] - rm[row]) / step - j).abs());
-                let diff = (central - j).abs().min(if rods { sided } else { f64::INFINITY });
+                let kinked = rods || photodiodes;
+                let diff = (central - j).abs().min(if kinked { sided } else { f64::INFINITY });
                 prop_assert!(diff < tol_rel * scale, "column {col}, row {row}: {diff:e} vs scale {scale:e} (rods {rods})");
             }
         }

@@ -180,21 +180,42 @@ pub struct AlbedoModel<R: Reflectivity = UniformAlbedo> {
     sector_cos_sin: Vec<(f64, f64)>,
 }
 
-/// One sunlit visible cell, as the sensors see it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Cell {
-    /// Unit direction from the satellite to the cell centre.
-    dir_unit: Vector3<f64>,
-    /// Irradiance on a plate facing the cell, relative to E_sun: a cos(z) dOmega / pi.
-    weight: f64,
-    /// Angular size of the cell seen from the satellite, sqrt(dOmega), rad.
+/// One ring of the visible cap seen from the satellite: the cells of one band of nadir angle
+/// `eta`, the sunlit ones among them kept.
+#[derive(Debug, Clone, PartialEq)]
+struct Ring {
+    /// sin and cos of the nadir angle of the ring's centre line.
+    sin_eta: f64,
+    cos_eta: f64,
+    /// Angular size of its cells seen from the satellite, sqrt(dOmega), rad.
     size_rad: f64,
+    /// Its sunlit cells, a range of [`AlbedoSources`]'s cell arrays.
+    cells: std::ops::Range<usize>,
+    /// Over its sunlit cells: the sums of `weight`, `weight cos(az)` and `weight sin(az)`.
+    sums: [f64; 3],
 }
 
 /// The sunlit visible cells of one time sample, ready to be summed for any number of sensors.
+///
+/// A cell of ring `eta` at azimuth `az` lies in the direction `h(az) sin(eta) - up cos(eta)`
+/// from the satellite, `h(az) = e1 cos(az) + e2 sin(az)` horizontal, so a sensor normal `n` makes
+/// with it `cos(phi) = sin(eta) (a cos(az) + b sin(az)) - cos(eta) u` with `a = n.e1`, `b = n.e2`,
+/// `u = n.up`: over a ring it runs between `-sin(eta) rho - cos(eta) u` and
+/// `sin(eta) rho - cos(eta) u`, `rho = sqrt(a^2 + b^2)`. A ring wholly outside the sensor's
+/// cone adds nothing and one wholly inside adds `sum weight cos(phi)`, which its three sums give
+/// at once; only the rings the cone's edge crosses are summed cell by cell.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct AlbedoSources {
-    cells: Vec<Cell>,
+    /// The local vertical (unit, from the Earth's centre to the satellite) and two horizontals.
+    up: Vector3<f64>,
+    e1: Vector3<f64>,
+    e2: Vector3<f64>,
+    rings: Vec<Ring>,
+    /// Per sunlit cell: cos and sin of its azimuth, and its irradiance on a plate facing it,
+    /// relative to E_sun, `a cos(z) dOmega / pi`.
+    cos_az: Vec<f64>,
+    sin_az: Vec<f64>,
+    weight: Vec<f64>,
 }
 
 impl AlbedoModel<UniformAlbedo> {
@@ -239,13 +260,8 @@ impl<R: Reflectivity> AlbedoModel<R> {
             return Err(AlbedoError::SunDirection { norm });
         }
         let sun = sun_unit / norm;
-        self.cells_with(r_sat_km, |surface_unit| {
-            let cos_zenith = surface_unit.dot(&sun);
-            if cos_zenith > 0.0 {
-                self.reflectivity.albedo_at(surface_unit).clamp(0.0, 1.0) * cos_zenith
-            } else {
-                0.0
-            }
+        self.cells_with(r_sat_km, Some(&sun), |surface_unit| {
+            self.reflectivity.albedo_at(surface_unit).clamp(0.0, 1.0)
         })
     }
 
@@ -257,14 +273,18 @@ impl<R: Reflectivity> AlbedoModel<R> {
         r_sat_km: &Vector3<f64>,
         exitance_rel: f64,
     ) -> Result<AlbedoSources> {
-        self.cells_with(r_sat_km, |_| exitance_rel)
+        self.cells_with(r_sat_km, None, |_| exitance_rel)
     }
 
-    /// Builds the cells whose brightness `a cos(z)` (or exitance) from `brightness` is positive.
+    /// Builds the cells whose brightness is positive: `a cos(z)` with `a` from `albedo` and `z`
+    /// the solar zenith angle of the cell under the Sun `sun_unit`, or `albedo` alone (an
+    /// exitance) without a Sun. `cos(z)` comes from the cell's ring and azimuth (a cell centre
+    /// is `up cos(theta) + h(az) sin(theta)`), so that a dark cell costs four products.
     fn cells_with<F: Fn(&Vector3<f64>) -> f64>(
         &self,
         r_sat_km: &Vector3<f64>,
-        brightness: F,
+        sun_unit: Option<&Vector3<f64>>,
+        albedo: F,
     ) -> Result<AlbedoSources> {
         let r_km = r_sat_km.norm();
         if !(r_km > EARTH_RADIUS_KM && r_km.is_finite()) {
@@ -272,34 +292,60 @@ impl<R: Reflectivity> AlbedoModel<R> {
         }
         let up = r_sat_km / r_km;
         let (e1, e2) = perpendicular_basis(&up);
-        let horizontals: Vec<Vector3<f64>> = self
-            .sector_cos_sin
-            .iter()
-            .map(|&(c, s)| e1 * c + e2 * s)
-            .collect();
+        // the Sun along the vertical and the two horizontals
+        let sun_along = sun_unit.map_or([0.0; 3], |s| [s.dot(&up), s.dot(&e1), s.dot(&e2)]);
         let eta_max_rad = (EARTH_RADIUS_KM / r_km).asin();
         let d_eta = eta_max_rad / self.settings.rings as f64;
         let d_az = TAU / self.settings.sectors as f64;
-        let mut cells = Vec::with_capacity(self.settings.rings * self.settings.sectors);
+        let capacity = self.settings.rings * self.settings.sectors;
+        let mut out = AlbedoSources {
+            up,
+            e1,
+            e2,
+            rings: Vec::with_capacity(self.settings.rings),
+            cos_az: Vec::with_capacity(capacity),
+            sin_az: Vec::with_capacity(capacity),
+            weight: Vec::with_capacity(capacity),
+        };
         for j in 0..self.settings.rings {
             let (eta_lo, eta_hi) = (j as f64 * d_eta, (j + 1) as f64 * d_eta);
             let d_omega_sr = (eta_lo.cos() - eta_hi.cos()) * d_az;
             let (sin_eta, cos_eta) = (0.5 * (eta_lo + eta_hi)).sin_cos();
             let ring = RingGeometry::new(r_km, sin_eta, cos_eta);
-            for h in &horizontals {
-                let surface_unit = up * ring.cos_theta + h * ring.sin_theta;
-                let b = brightness(&surface_unit);
+            let first = out.weight.len();
+            let mut sums = [0.0; 3];
+            let vertical = sun_along[0] * ring.cos_theta;
+            for &(c, s) in &self.sector_cos_sin {
+                let cos_zenith = match sun_unit {
+                    Some(_) => vertical + ring.sin_theta * (c * sun_along[1] + s * sun_along[2]),
+                    None => 1.0,
+                };
+                if cos_zenith <= 0.0 {
+                    continue;
+                }
+                let surface_unit = up * ring.cos_theta + (e1 * c + e2 * s) * ring.sin_theta;
+                let b = albedo(&surface_unit) * cos_zenith;
                 if b > 0.0 {
-                    let dir_unit = h * sin_eta - up * cos_eta;
-                    cells.push(Cell {
-                        dir_unit,
-                        weight: b * d_omega_sr / PI,
-                        size_rad: d_omega_sr.sqrt(),
-                    });
+                    let weight = b * d_omega_sr / PI;
+                    out.cos_az.push(c);
+                    out.sin_az.push(s);
+                    out.weight.push(weight);
+                    sums[0] += weight;
+                    sums[1] += weight * c;
+                    sums[2] += weight * s;
                 }
             }
+            if out.weight.len() > first {
+                out.rings.push(Ring {
+                    sin_eta,
+                    cos_eta,
+                    size_rad: d_omega_sr.sqrt(),
+                    cells: first..out.weight.len(),
+                    sums,
+                });
+            }
         }
-        Ok(AlbedoSources { cells })
+        Ok(out)
     }
 }
 
@@ -344,21 +390,45 @@ impl AlbedoSources {
         if half_angle_rad.is_nan() || half_angle_rad <= 0.0 {
             return 0.0;
         }
-        if half_angle_rad >= FRAC_PI_2 {
-            return self
-                .cells
-                .iter()
-                .map(|c| c.weight * n.dot(&c.dir_unit).max(0.0))
-                .sum();
-        }
-        let (sin_h, cos_h) = half_angle_rad.sin_cos();
+        let (a, b, u) = (n.dot(&self.e1), n.dot(&self.e2), n.dot(&self.up));
+        let rho = a.hypot(b);
+        let (sin_h, cos_h) = half_angle_rad.min(FRAC_PI_2).sin_cos();
+        let cone = half_angle_rad < FRAC_PI_2;
         let mut sum = 0.0;
-        for c in &self.cells {
-            let cos_phi = n.dot(&c.dir_unit);
-            if cos_phi > 0.0 {
-                // Inside fraction: 1/2 + (half angle - phi) / cell size, with half - phi ~ (cos phi - cos h) / sin h.
-                let inside = (0.5 + (cos_phi - cos_h) / (sin_h * c.size_rad)).clamp(0.0, 1.0);
-                sum += c.weight * cos_phi * inside;
+        for ring in &self.rings {
+            let centre = -ring.cos_eta * u;
+            let (lowest, highest) = (centre - ring.sin_eta * rho, centre + ring.sin_eta * rho);
+            // A cell's inside fraction of the cone: 1/2 + (half angle - phi) / cell size, with
+            // half - phi ~ (cos phi - cos h) / sin h; 1 for the hemisphere.
+            let ramp = if cone { sin_h * ring.size_rad } else { 0.0 };
+            let (outside, inside) = if cone {
+                ((cos_h - 0.5 * ramp).max(0.0), cos_h + 0.5 * ramp)
+            } else {
+                (0.0, 0.0)
+            };
+            if highest <= outside {
+                continue;
+            }
+            if lowest >= inside {
+                let [w, wc, ws] = ring.sums;
+                sum += ring.sin_eta * (a * wc + b * ws) + centre * w;
+                continue;
+            }
+            let cells = ring.cells.clone();
+            for ((&c, &s), &w) in self.cos_az[cells.clone()]
+                .iter()
+                .zip(&self.sin_az[cells.clone()])
+                .zip(&self.weight[cells])
+            {
+                let cos_phi = ring.sin_eta * (a * c + b * s) + centre;
+                if cos_phi > 0.0 {
+                    let fraction = if cone {
+                        (0.5 + (cos_phi - cos_h) / ramp).clamp(0.0, 1.0)
+                    } else {
+                        1.0
+                    };
+                    sum += w * cos_phi * fraction;
+                }
             }
         }
         sum
@@ -366,12 +436,12 @@ impl AlbedoSources {
 
     /// Number of sunlit visible cells.
     pub fn len(&self) -> usize {
-        self.cells.len()
+        self.weight.len()
     }
 
     /// True when no visible cell is sunlit.
     pub fn is_empty(&self) -> bool {
-        self.cells.is_empty()
+        self.weight.is_empty()
     }
 }
 

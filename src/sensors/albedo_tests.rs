@@ -229,3 +229,45 @@ proptest! {
         prop_assert!(sources.irradiance_on(&tilted(&up, tau, az), h).abs() < 1e-300);
     }
 }
+
+/// The definition summed cell by cell: every sunlit cell's direction from the satellite built
+/// as a vector, `weight cos(phi)` times its inside fraction of the cone (1 for the hemisphere).
+fn cell_by_cell(sources: &AlbedoSources, normal: &Vector3<f64>, half_rad: f64) -> f64 {
+    let n = normal.normalize();
+    let (sin_h, cos_h) = half_rad.sin_cos();
+    let mut sum = 0.0;
+    for ring in &sources.rings {
+        for i in ring.cells.clone() {
+            let h = sources.e1 * sources.cos_az[i] + sources.e2 * sources.sin_az[i];
+            let dir = h * ring.sin_eta - sources.up * ring.cos_eta;
+            let cos_phi = n.dot(&dir);
+            if cos_phi > 0.0 {
+                let fraction = if half_rad >= FRAC_PI_2 {
+                    1.0
+                } else {
+                    (0.5 + (cos_phi - cos_h) / (sin_h * ring.size_rad)).clamp(0.0, 1.0)
+                };
+                sum += sources.weight[i] * cos_phi * fraction;
+            }
+        }
+    }
+    sum
+}
+
+proptest! {
+    /// The rings skipped as wholly outside the cone and summed at once as wholly inside give the
+    /// cell-by-cell sum (round-off), from low orbit to geostationary, for any Sun, normal and cone.
+    #[test]
+    fn ring_sums_are_the_cell_by_cell_sum(alt_km in 200.0f64..40000.0, sun_deg in 0.0f64..180.0,
+            tilt_deg in 0.0f64..180.0, half_deg in 0.5f64..180.0, az1 in 0.0f64..6.3,
+            az2 in 0.0f64..6.3) {
+        let r = r_sat(alt_km);
+        let up = r.normalize();
+        let sources = AlbedoModel::uniform(0.3).unwrap()
+            .sources(&r, &tilted(&up, sun_deg * DEG, az1)).unwrap();
+        let normal = tilted(&-up, tilt_deg * DEG, az2);
+        let fast = sources.irradiance_on(&normal, half_deg * DEG);
+        let reference = cell_by_cell(&sources, &normal, half_deg * DEG);
+        prop_assert!((fast - reference).abs() <= 1e-13 + 1e-12 * reference, "{} vs {}", fast, reference);
+    }
+}
