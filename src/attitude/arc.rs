@@ -286,6 +286,10 @@ impl Operator for Regularised<'_> {
 }
 
 impl NormalEquations for Regularised<'_> {
+    fn expect_normal_equations(&self, theta: &DVector<f64>) {
+        self.problem.expect_normal_equations(theta);
+    }
+
     fn normal_equations(
         &self,
         theta: &DVector<f64>,

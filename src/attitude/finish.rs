@@ -92,6 +92,10 @@ pub(super) fn assemble_polished(
     let (iterations, converged) = (track.iterations, track.converged);
     let n = ctx.offsets_s.len();
     let pb = ctx.problem(start, layout, 0, n)?;
+    if ctx.settings.covariance {
+        // the covariance's normal equations and the residuals from one propagation
+        pb.expect_normal_equations(theta);
+    }
     let (r, down) = pb.residuals_with_count(theta)?;
     // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
     let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);

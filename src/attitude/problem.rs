@@ -134,17 +134,26 @@ struct MotionKey {
     samples: (usize, usize),
 }
 
-/// The last motion a problem propagated in `f64`, so that the residual, the Jacobian and the
-/// statistics at one point share one propagation (the least squares evaluates the residual at a
-/// trial point, then, once it is accepted, the Jacobian there). Cloning gives an empty cache: a
-/// clone may change the chart (`q_ref`).
+/// The last motion a problem propagated in `f64` ([`FitProblem::motion`]), so that the residual,
+/// the Jacobian and the statistics at one point share one propagation (the least squares evaluates
+/// the residual at a trial point, then, once it is accepted, the Jacobian there); and the motion
+/// with its derivatives propagated ahead of the residuals when the Jacobian is expected to follow
+/// ([`FitProblem::expect_normal_equations`]: its value part is the `f64` motion, to the bit).
+/// Cloning gives an empty cache: a clone may change the chart (`q_ref`).
 #[derive(Debug, Default)]
-pub struct MotionCache(Mutex<Option<(MotionKey, Arc<Trajectory<f64>>)>>);
+pub struct MotionCache {
+    values: Mutex<Option<(MotionKey, Arc<Trajectory<f64>>)>>,
+    derivatives: Mutex<Option<(MotionKey, jacobian::DualMotion)>>,
+}
 
 impl Clone for MotionCache {
     fn clone(&self) -> Self {
         Self::default()
     }
+}
+
+fn locked<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 /// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian: three
@@ -227,26 +236,28 @@ impl FitProblem<'_> {
         )
     }
 
-    /// The predicted motion in `f64` at the parameters, from the cache when it holds this point.
-    pub fn motion(&self, theta: &DVector<f64>) -> Result<Arc<Trajectory<f64>>> {
-        let p = &theta.as_slice()[..self.layout.n_dyn()];
-        let key = MotionKey {
-            theta_dyn: p.iter().map(|v| v.to_bits()).collect(),
+    /// What the motion at the parameters depends on.
+    fn motion_key(&self, theta: &DVector<f64>) -> MotionKey {
+        MotionKey {
+            theta_dyn: theta.as_slice()[..self.layout.n_dyn()]
+                .iter()
+                .map(|v| v.to_bits())
+                .collect(),
             q_ref: self.q_ref.map(f64::to_bits),
             samples: (self.start, self.end),
-        };
-        let mut cache = self
-            .cache
-            .0
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner);
-        if let Some((k, traj)) = cache.as_ref()
+        }
+    }
+
+    /// The predicted motion in `f64` at the parameters, from the cache when it holds this point.
+    pub fn motion(&self, theta: &DVector<f64>) -> Result<Arc<Trajectory<f64>>> {
+        let key = self.motion_key(theta);
+        if let Some((k, traj)) = locked(&self.cache.values).as_ref()
             && *k == key
         {
             return Ok(Arc::clone(traj));
         }
-        let traj = Arc::new(self.trajectory(p)?);
-        *cache = Some((key, Arc::clone(&traj)));
+        let traj = Arc::new(self.trajectory(&theta.as_slice()[..self.layout.n_dyn()])?);
+        *locked(&self.cache.values) = Some((key, Arc::clone(&traj)));
         Ok(traj)
     }
 

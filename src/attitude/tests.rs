@@ -213,6 +213,68 @@ proptest! {
     }
 }
 
+/// The motion propagated with its derivatives ahead of the residuals (as the least squares does
+/// when it expects the normal equations to follow) changes nothing: the residuals and the normal
+/// equations are those of a problem that propagates in `f64` first, to the bit, with every motion
+/// unknown fitted (the widest split of the derivative directions) and the rods on.
+#[test]
+fn the_motion_propagated_with_its_derivatives_first_changes_nothing() {
+    let sc = spacecraft();
+    let (mut input, cal) = synthetic_input(120.0);
+    with_photodiode_equations(&mut input);
+    let dynamics = FitDynamics::new(&sc, TorqueSwitches::default()).unwrap();
+    let offsets = input.offsets_s();
+    let layout = Layout {
+        dipole: true,
+        calib: true,
+        time_offset: true,
+        inertia: true,
+        sun_offsets: input.sun_offset_sigmas.len(),
+        sun_bias: true,
+    };
+    let pb = FitProblem {
+        input: &input,
+        dynamics: &dynamics,
+        calibration: &cal,
+        c0: cal.correction().unwrap(),
+        q_ref: hamilton_of(&UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1)),
+        layout,
+        start: 0,
+        end: input.times.len(),
+        offsets_s: &offsets,
+        h_max_s: 0.5,
+        huber: 2.0,
+        whiten: true,
+        rods0_t: None,
+        cache: Default::default(),
+    };
+    let mut theta = DVector::from_fn(layout.n(), |i, _| 0.01 * (i as f64 + 1.0).sin());
+    theta[3] = 0.02;
+    theta[4] = -0.03;
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let plain = pb.clone();
+    let r_plain = plain.residuals_with_count(&theta).unwrap().0;
+    let n_plain = plain.normal_equations_with(&theta, &r_plain, true).unwrap();
+    pb.expect_normal_equations(&theta);
+    let r = pb.residuals_with_count(&theta).unwrap().0;
+    let (normal, sens) = pb.normal_equations_with(&theta, &r, true).unwrap();
+    assert_eq!(bits(r.as_slice()), bits(r_plain.as_slice()));
+    assert_eq!(bits(normal.jtj.as_slice()), bits(n_plain.0.jtj.as_slice()));
+    assert_eq!(bits(normal.jtr.as_slice()), bits(n_plain.0.jtr.as_slice()));
+    let (a, b) = (sens.unwrap(), n_plain.1.unwrap());
+    assert_eq!(bits(a.rate.as_slice()), bits(b.rate.as_slice()));
+    let traj = (pb.motion(&theta).unwrap(), plain.motion(&theta).unwrap());
+    assert_eq!(bits(&traj.0.rods_end_t), bits(&traj.1.rods_end_t));
+    let q = |t: &super::model::Trajectory<f64>| -> Vec<u64> {
+        t.q_orb_to_body
+            .iter()
+            .flatten()
+            .map(|x| x.to_bits())
+            .collect()
+    };
+    assert_eq!(q(&traj.0), q(&traj.1));
+}
+
 /// Propagating to t1 and on from the state reached there (attitude, rate and rod inductions) is
 /// the same as propagating in one go: the semigroup law the windowed fit relies on.
 #[test]

@@ -112,6 +112,11 @@ pub trait NormalEquations {
     /// # Errors
     /// When the problem cannot be evaluated at `x`.
     fn normal_equations(&self, x: &DVector<f64>, r: &DVector<f64>) -> Result<Normal, Error>;
+
+    /// Told before the residuals at `x` are asked for when the normal equations there are likely
+    /// to follow: a problem whose residuals and Jacobian share one costly evaluation may make it
+    /// once for both. It must not change what either returns. Default: nothing.
+    fn expect_normal_equations(&self, _x: &DVector<f64>) {}
 }
 
 /// The argmin state used by [`LevenbergMarquardt`].
@@ -247,6 +252,11 @@ where
         let x0 = state
             .take_param()
             .ok_or_else(|| Error::msg("Levenberg-Marquardt needs an initial parameter vector"))?;
+        // the first iteration starts with the normal equations here
+        problem.problem("expect_count", |p| {
+            p.expect_normal_equations(&x0);
+            Ok(())
+        })?;
         let r0 = problem.apply(&x0)?;
         let cost = cost_of(&r0);
         if !cost.is_finite() {
@@ -296,16 +306,24 @@ where
             };
             let dx = -chol.solve(&g);
             let x_new = &x + &dx;
-            let r_new = problem.apply(&x_new)?;
-            let cost_new = cost_of(&r_new);
             // Predicted decrease of the linear model: dx^T (mu D dx - g) (Madsen et al. eq. 3.14).
             let predicted = dx.dot(&(dx.component_mul(&diag) * self.mu - &g));
+            let small_step = dx.norm() <= self.step_tol_rel * (x.norm() + 1.0);
+            // An accepted step is followed by the normal equations at it unless it ends the run:
+            // by its size, or by a decrease that the linear model already puts under the tolerance.
+            if !small_step && predicted > self.cost_tol_rel * cost {
+                problem.problem("expect_count", |p| {
+                    p.expect_normal_equations(&x_new);
+                    Ok(())
+                })?;
+            }
+            let r_new = problem.apply(&x_new)?;
+            let cost_new = cost_of(&r_new);
             let rho = (cost - cost_new) / predicted.max(f64::MIN_POSITIVE);
             if cost_new.is_finite() && cost_new < cost && rho > 0.0 {
                 self.mu *= (1.0 - (2.0 * rho - 1.0).powi(3)).max(1.0 / 3.0);
                 self.nu = 2.0;
                 let small_cost = (cost - cost_new) <= self.cost_tol_rel * cost;
-                let small_step = dx.norm() <= self.step_tol_rel * (x.norm() + 1.0);
                 if small_cost || small_step {
                     self.done = Some(TerminationReason::SolverConverged);
                 } else if self.out_of_reach(&state, cost, cost_new) {

@@ -5,6 +5,7 @@
 
 use argmin::core::{Error, Operator};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use std::sync::Arc;
 
 use super::{Block, FitProblem, Kind, LOWER, qmul};
 use crate::attitude::Result;
@@ -32,51 +33,105 @@ impl FitProblem<'_> {
         self.trajectory(&p)
     }
 
-    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks, and
-    /// the same columns of the attitude sensitivities when asked ([`Sensitivities`]).
+    /// The motion with its derivatives with respect to all the motion parameters: the first
+    /// three directions and the others, in two propagations run in parallel (the integration is
+    /// sequential in time, the derivative directions are not).
+    fn dual_motion(&self, theta: &DVector<f64>) -> Result<DualMotion> {
+        let (left, right) = rayon::join(
+            || self.dual_trajectory_of::<3>(theta, 0),
+            || match self.layout.n_dyn() - 3 {
+                3 => self.dual_trajectory_of::<3>(theta, 3).map(Right::P3),
+                4 => self.dual_trajectory_of::<4>(theta, 3).map(Right::P4),
+                5 => self.dual_trajectory_of::<5>(theta, 3).map(Right::P5),
+                _ => self.dual_trajectory_of::<6>(theta, 3).map(Right::P6),
+            },
+        );
+        Ok(DualMotion {
+            left: left?,
+            right: right?,
+        })
+    }
+
+    /// The normal equations at the parameters are expected next: the motion is propagated once
+    /// with its derivatives, its value part cached as the `f64` motion the residuals use (the
+    /// same to the bit) and the derivatives kept for the normal equations. A failed propagation
+    /// caches nothing: the residuals then report it.
+    pub fn expect_normal_equations(&self, theta: &DVector<f64>) {
+        let key = self.motion_key(theta);
+        if super::locked(&self.cache.derivatives)
+            .as_ref()
+            .is_some_and(|(k, _)| *k == key)
+        {
+            return;
+        }
+        let Ok(dual) = self.dual_motion(theta) else {
+            return;
+        };
+        *super::locked(&self.cache.values) = Some((key.clone(), Arc::new(dual.values())));
+        *super::locked(&self.cache.derivatives) = Some((key, dual));
+    }
+
+    /// The motion with its derivatives at the parameters: the expected one, taken from the
+    /// cache (the normal equations use it once), else propagated.
+    fn take_dual_motion(&self, theta: &DVector<f64>) -> Result<DualMotion> {
+        let key = self.motion_key(theta);
+        let mut cached = super::locked(&self.cache.derivatives);
+        match cached.take() {
+            Some((k, dual)) if k == key => Ok(dual),
+            other => {
+                *cached = other;
+                drop(cached);
+                self.dual_motion(theta)
+            }
+        }
+    }
+
+    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks from
+    /// the motion `traj` with the derivatives with respect to them, and the same columns of the
+    /// attitude sensitivities when asked ([`Sensitivities`]).
     fn motion_columns<const P: usize>(
         &self,
+        traj: &Trajectory<Jet<P>>,
         theta: &DVector<f64>,
-        first: usize,
         blocks: &[Block],
         sensitivities: bool,
-    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
-        let traj = self.dual_trajectory_of::<P>(theta, first)?;
+    ) -> (DMatrix<f64>, Option<Sensitivities>) {
         let dt = self.time_offset_s(theta);
         let (offsets, n_rows) = Self::row_offsets(blocks);
         let mut jac = DMatrix::zeros(n_rows, P);
         for (b, &o) in blocks.iter().zip(&offsets) {
             let f = self.loss_factor(b.r.norm());
             let sigma = self.target(b.k, b.kind).1;
-            let pred = self.predicted(&traj, b.k, b.kind, dt).0;
+            let pred = self.predicted(traj, b.k, b.kind, dt).0;
             // on the stack: this runs for every block of every Jacobian
             let d = nalgebra::SMatrix::<f64, 3, P>::from_fn(|row, col| pred[row].eps[col]);
             let rows = -(b.white * d) * (f / sigma);
             jac.view_mut((o, 0), (b.rows, P))
                 .copy_from(&rows.rows(0, b.rows));
         }
-        Ok((jac, sensitivities.then(|| Sensitivities::of(&traj))))
+        (jac, sensitivities.then(|| Sensitivities::of(traj)))
     }
 
-    /// The motion columns of the Jacobian (forward AD through the integration, split in two
-    /// halves integrated in parallel: the integration is sequential in time, the derivative
-    /// directions are not), and the attitude sensitivities from the same propagations when asked.
+    /// The motion columns of the Jacobian (forward AD through the integration,
+    /// [`Self::dual_motion`]), the two halves of the directions on the two cores, and the
+    /// attitude sensitivities from the same propagations when asked.
     fn motion_jacobian(
         &self,
         theta: &DVector<f64>,
         blocks: &[Block],
         sensitivities: bool,
     ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
+        let dual = self.take_dual_motion(theta)?;
         let (left, right) = rayon::join(
-            || self.motion_columns::<3>(theta, 0, blocks, sensitivities),
-            || match self.layout.n_dyn() - 3 {
-                3 => self.motion_columns::<3>(theta, 3, blocks, sensitivities),
-                4 => self.motion_columns::<4>(theta, 3, blocks, sensitivities),
-                5 => self.motion_columns::<5>(theta, 3, blocks, sensitivities),
-                _ => self.motion_columns::<6>(theta, 3, blocks, sensitivities),
+            || self.motion_columns(&dual.left, theta, blocks, sensitivities),
+            || match &dual.right {
+                Right::P3(t) => self.motion_columns(t, theta, blocks, sensitivities),
+                Right::P4(t) => self.motion_columns(t, theta, blocks, sensitivities),
+                Right::P5(t) => self.motion_columns(t, theta, blocks, sensitivities),
+                Right::P6(t) => self.motion_columns(t, theta, blocks, sensitivities),
             },
         );
-        let ((left, sl), (right, sr)) = (left?, right?);
+        let ((left, sl), (right, sr)) = (left, right);
         let mut jac = DMatrix::zeros(left.nrows(), left.ncols() + right.ncols());
         jac.columns_mut(0, left.ncols()).copy_from(&left);
         jac.columns_mut(left.ncols(), right.ncols())
@@ -202,6 +257,44 @@ impl FitProblem<'_> {
     }
 }
 
+/// The motion with its derivatives with respect to the motion parameters: the first three
+/// directions (`left`) and the others (`right`, three to six).
+#[derive(Debug)]
+pub(in crate::attitude) struct DualMotion {
+    left: Trajectory<Jet<3>>,
+    right: Right,
+}
+
+#[derive(Debug)]
+enum Right {
+    P3(Trajectory<Jet<3>>),
+    P4(Trajectory<Jet<4>>),
+    P5(Trajectory<Jet<5>>),
+    P6(Trajectory<Jet<6>>),
+}
+
+impl DualMotion {
+    /// The value part: the `f64` motion (to the bit, the jets' values being computed as `f64`s).
+    fn values(&self) -> Trajectory<f64> {
+        let re = |q: &[Jet<3>]| -> Vec<f64> { q.iter().map(|c| c.re).collect() };
+        Trajectory {
+            q_orb_to_body: self
+                .left
+                .q_orb_to_body
+                .iter()
+                .map(|q| q.map(|c| c.re))
+                .collect(),
+            w_rel_body_rad_s: self
+                .left
+                .w_rel_body_rad_s
+                .iter()
+                .map(|w| w.map(|c| c.re))
+                .collect(),
+            rods_end_t: re(&self.left.rods_end_t),
+        }
+    }
+}
+
 /// The parts of the closed-form Jacobian columns shared by the blocks at one point.
 struct ClosedForm {
     /// Calibration bias, nT.
@@ -284,6 +377,10 @@ impl Operator for FitProblem<'_> {
 }
 
 impl NormalEquations for FitProblem<'_> {
+    fn expect_normal_equations(&self, theta: &DVector<f64>) {
+        FitProblem::expect_normal_equations(self, theta);
+    }
+
     fn normal_equations(
         &self,
         theta: &DVector<f64>,
