@@ -21,7 +21,9 @@
 //! first telemetry sample.
 
 use super::{AttitudeError, Result};
-use crate::dynamics::equations::{BodyState, Equations, FittedInertia, InertiaOps, dcm, mul_tf};
+use crate::dynamics::equations::{
+    BodyState, Equations, FittedInertia, InertiaOps, RodState, dcm, mul_tf,
+};
 use crate::dynamics::{EnvSample, Environment, TabulatedEnvironment, TorqueSwitches};
 use crate::spacecraft::Spacecraft;
 
@@ -139,7 +141,8 @@ impl FitDynamics {
         h_max_s: f64,
         inertia: &I,
     ) -> Result<Trajectory<T>> {
-        let (mut x, mut rods) = self.initial(env, &start)?;
+        let (mut x, rods) = self.initial(env, &start)?;
+        let mut rods = self.equations.rod_state(rods);
         let mut out = Trajectory {
             q_orb_to_body: Vec::with_capacity(t_out_s.len()),
             w_rel_body_rad_s: Vec::with_capacity(t_out_s.len()),
@@ -172,11 +175,11 @@ impl FitDynamics {
                 for &t_k in &t_out_s[i..j] {
                     let xk = dense(&x0, &stages, h, (t_k - t0) / h);
                     let e = env.sample(t_k);
-                    self.equations.advance_rods(&e, &xk.q, &mut rods);
+                    self.equations.advance_rod_state(&e, &xk.q, &mut rods);
                     Self::push_output(&e, &mut out, &xk);
                 }
                 let e = env.sample(t);
-                self.equations.advance_rods(&e, &x.q, &mut rods);
+                self.equations.advance_rod_state(&e, &x.q, &mut rods);
                 Self::push_output(&e, &mut out, &x);
                 i = j + 1;
                 continue;
@@ -186,14 +189,15 @@ impl FitDynamics {
             for _ in 0..n {
                 x = self.rk4_step(env, t, h, &x, &rods, scale, inertia).0;
                 t += h;
-                self.equations.advance_rods(&env.sample(t), &x.q, &mut rods);
+                self.equations
+                    .advance_rod_state(&env.sample(t), &x.q, &mut rods);
             }
             t = t_next;
             self.check_finite(&x, t)?;
             Self::push_output(&env.sample(t), &mut out, &x);
             i += 1;
         }
-        out.rods_end_t = rods;
+        out.rods_end_t = rods.into_b_t();
         Ok(out)
     }
 
@@ -257,7 +261,7 @@ impl FitDynamics {
         t: f64,
         h: f64,
         x: &X<T>,
-        rods: &[T],
+        rods: &RodState<T>,
         scale: T,
         inertia: &I,
     ) -> (X<T>, [X<T>; 4]) {

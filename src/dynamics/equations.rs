@@ -29,7 +29,7 @@ pub(crate) mod inertia;
 mod rods;
 
 pub(crate) use inertia::{FittedInertia, FixedInertia, InertiaOps};
-use rods::{RodRun, play, rod_runs, run_moment_a_m2};
+use rods::{HeldRun, RodRun, held_run, play, rod_runs, run_moment_a_m2};
 
 /// Three components.
 pub type V3<T> = [T; 3];
@@ -136,6 +136,27 @@ impl<T: Scalar> BodyState<T> {
     }
 }
 
+/// The rods between two plays: each rod's induction, T, and per run of rods where the play
+/// holds them all ([`rods::HeldRun`]), which every derivative until the next play reads. Made and
+/// advanced by [`Equations::rod_state`] and [`Equations::advance_rod_state`], so the two agree.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct RodState<T> {
+    b_t: Vec<T>,
+    held: Vec<HeldRun<T>>,
+}
+
+impl<T> RodState<T> {
+    /// The rods' inductions, T.
+    pub(crate) fn b_t(&self) -> &[T] {
+        &self.b_t
+    }
+
+    /// The rods' inductions, T, the state given up.
+    pub(crate) fn into_b_t(self) -> Vec<T> {
+        self.b_t
+    }
+}
+
 /// The rigid body's equations of motion: inertia, magnet, rods and the torques applied.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Equations {
@@ -193,14 +214,43 @@ impl Equations {
         b_body_t.map(|b| b * (1.0 / MU0_T_M_PER_A))
     }
 
-    /// dx/dt at the environment `env` (the state's time), the rods played from `rods_t` (T, one
-    /// per rod) to the field of `x`, the magnet's dipole times `dipole_scale`, the inertia
-    /// `inertia` (paper eqs. (1) and (2)).
+    /// The rods' state of the inductions `b_t` (T, one per rod).
+    pub(crate) fn rod_state<T: Scalar>(&self, b_t: Vec<T>) -> RodState<T> {
+        let mut state = RodState { b_t, held: vec![] };
+        self.refresh_held(&mut state);
+        state
+    }
+
+    fn refresh_held<T: Scalar>(&self, state: &mut RodState<T>) {
+        state.held.clear();
+        if self.torques.hysteresis {
+            let runs = self.rod_runs.iter();
+            state
+                .held
+                .extend(runs.map(|run| held_run(&self.rods, run, &state.b_t)));
+        }
+    }
+
+    /// Plays every rod of `state` to the field at the attitude `q` in the environment `env`
+    /// ([`Self::advance_rods`]), and what the derivative reads of them with it.
+    pub(crate) fn advance_rod_state<T: Scalar>(
+        &self,
+        env: &EnvSample,
+        q: &Q4<T>,
+        state: &mut RodState<T>,
+    ) {
+        self.advance_rods(env, q, &mut state.b_t);
+        self.refresh_held(state);
+    }
+
+    /// dx/dt at the environment `env` (the state's time), the rods played from `rods` (their
+    /// state at the step start) to the field of `x`, the magnet's dipole times `dipole_scale`,
+    /// the inertia `inertia` (paper eqs. (1) and (2)).
     pub(crate) fn derivative<T: Scalar, I: InertiaOps<T>>(
         &self,
         env: &EnvSample,
         x: &BodyState<T>,
-        rods_t: &[T],
+        rods: &RodState<T>,
         dipole_scale: T,
         inertia: &I,
     ) -> BodyState<T> {
@@ -216,10 +266,10 @@ impl Equations {
         }
         if self.torques.hysteresis && !self.rods.is_empty() {
             let h = Self::h_body(&b_body);
-            for run in &self.rod_runs {
+            for (run, held) in self.rod_runs.iter().zip(&rods.held) {
                 let a = &run.axis_body;
                 let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
-                let m = run_moment_a_m2(&self.rods, run, rods_t, h_rod);
+                let m = run_moment_a_m2(&self.rods, run, &rods.b_t, held, h_rod);
                 dipole = [0, 1, 2].map(|i| dipole[i] + m * a[i]);
             }
         }
@@ -345,7 +395,7 @@ mod tests {
             w_abs: [x[4], x[5], x[6]],
         };
         let j = FittedInertia::corrected(&eq.inertia_kg_m2, [x[7], x[8]]);
-        let d = eq.derivative(env, &s, rods, 1.0, &j);
+        let d = eq.derivative(env, &s, &eq.rod_state(rods.to_vec()), 1.0, &j);
         [
             d.q[0], d.q[1], d.q[2], d.q[3], d.w_abs[0], d.w_abs[1], d.w_abs[2],
         ]
@@ -374,6 +424,7 @@ mod tests {
             let s = BodyState { q: [v(0), v(1), v(2), v(3)], w_abs: [v(4), v(5), v(6)] };
             let jet_rods: Vec<Jet<9>> = rods_t.iter().map(|&r| Jet::constant(r)).collect();
             let j = FittedInertia::corrected(&eq.inertia_kg_m2, [v(7), v(8)]);
+            let jet_rods = eq.rod_state(jet_rods);
             let d = eq.derivative(&env, &s, &jet_rods, Jet::constant(1.0), &j);
             let jets = [d.q[0], d.q[1], d.q[2], d.q[3], d.w_abs[0], d.w_abs[1], d.w_abs[2]];
             for (k, (a, b)) in jets.iter().zip(&f).enumerate() {

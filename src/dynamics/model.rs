@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, Quaternion, SVector, SymmetricEigen, UnitQuaternion, Vector3};
 
 use super::env_table::Environment;
-use super::equations::{BodyState, Equations};
+use super::equations::{BodyState, Equations, RodState};
 use super::hysteresis::RodSet;
 use super::integrator::{self, IntegrationStats, StepSystem};
 use super::{AttitudeState, DynamicsError, DynamicsSettings, Result};
@@ -152,7 +152,7 @@ impl AttitudeModel {
         let mut system = RigidBody {
             model: self,
             env,
-            rods_b_start_t: state0.rods_b_t.clone(),
+            rods: self.equations.rod_state(state0.rods_b_t.clone()),
         };
         let mut states = Vec::with_capacity(output_times_s.len());
         let on_output =
@@ -173,7 +173,7 @@ impl AttitudeModel {
 struct RigidBody<'a> {
     model: &'a AttitudeModel,
     env: &'a dyn Environment,
-    rods_b_start_t: Vec<f64>,
+    rods: RodState<f64>,
 }
 
 fn attitude_of(x: &State) -> UnitQuaternion<f64> {
@@ -181,22 +181,11 @@ fn attitude_of(x: &State) -> UnitQuaternion<f64> {
 }
 
 impl RigidBody<'_> {
-    /// Plays the rods of `rods_b_t` (T) to the field of the model's environment at `(t_s, x)`
-    /// (an associated function, so that `rods_b_t` may be the body's own `rods_b_start_t`).
-    fn advance_rods(
-        model: &AttitudeModel,
-        env: &dyn Environment,
-        t_s: f64,
-        x: &State,
-        rods_b_t: &mut [f64],
-    ) {
-        let q = [x[0], x[1], x[2], x[3]];
-        model.equations.advance_rods(&env.sample(t_s), &q, rods_b_t);
-    }
-
     fn output_state(&self, t_s: f64, x: &State) -> AttitudeState {
-        let mut rods_b_t = self.rods_b_start_t.clone();
-        Self::advance_rods(self.model, self.env, t_s, x, &mut rods_b_t);
+        let mut rods_b_t = self.rods.b_t().to_vec();
+        let q = [x[0], x[1], x[2], x[3]];
+        let env = self.env.sample(t_s);
+        self.model.equations.advance_rods(&env, &q, &mut rods_b_t);
         AttitudeState {
             q_orb_to_body: attitude_of(x),
             w_body_rad_s: Vector3::new(x[4], x[5], x[6]),
@@ -215,7 +204,7 @@ impl StepSystem<7> for RigidBody<'_> {
         let d = model.equations.derivative(
             &self.env.sample(t_s),
             &state,
-            &self.rods_b_start_t,
+            &self.rods,
             1.0,
             &model.equations.fixed_inertia(),
         );
@@ -228,6 +217,10 @@ impl StepSystem<7> for RigidBody<'_> {
         let q = attitude_of(x);
         let qq = q.quaternion();
         (x[0], x[1], x[2], x[3]) = (qq.w, qq.i, qq.j, qq.k);
-        Self::advance_rods(self.model, self.env, t_s, x, &mut self.rods_b_start_t);
+        let q = [x[0], x[1], x[2], x[3]];
+        let env = self.env.sample(t_s);
+        self.model
+            .equations
+            .advance_rod_state(&env, &q, &mut self.rods);
     }
 }

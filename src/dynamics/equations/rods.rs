@@ -112,16 +112,68 @@ pub(super) fn play<T: Scalar>(rod: &RodLoop, b_old_t: T, h_a_m: T) -> T {
     )
 }
 
+/// Relative margin by which [`HeldRun`]'s interval lies inside the one where the play holds every
+/// rod, against the round-off of the play's own comparisons (of order 1e-16 relative).
+const HELD_MARGIN_REL: f64 = 1e-9;
+
+/// Where every rod of a run keeps its induction: an interval of the field along the axis inside
+/// the one where the play operator holds them all (rod by rod `|H - B / k_app| < H_c`, with the
+/// margin [`HELD_MARGIN_REL`], so that the play's comparisons in rounded arithmetic agree), and
+/// the sum of `V B / mu0` over the rods there. Between two plays the rods' inductions do not
+/// change while the stages of a step evaluate the moment several times: within the interval, a
+/// stage's moment is one product (most of a slow pass's evaluations, half a fast tumble's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct HeldRun<T> {
+    lo_a_m: f64,
+    hi_a_m: f64,
+    held: T,
+}
+
+/// The [`HeldRun`] of a run of rods of inductions `b_t` (one per rod of the spacecraft); an
+/// empty interval when an induction is beyond saturation or not finite.
+pub(super) fn held_run<T: Scalar>(rods: &[RodLoop], run: &RodRun, b_t: &[T]) -> HeldRun<T> {
+    let mut held = T::from(0.0);
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    let range = run.rods.clone();
+    for ((rod, b), &(w, _)) in rods[range.clone()]
+        .iter()
+        .zip(&b_t[range])
+        .zip(&run.weights)
+    {
+        // the same sum, in the same order, as the held rods' in `run_moment_a_m2`
+        held += *b * w;
+        let centre = b.re() / rod.slope_app_t_per_a_m;
+        let hc = rod.coercive_force_a_m;
+        if !(b.re().abs() <= rod.saturation_t && centre.is_finite() && hc.is_finite()) {
+            (lo, hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            continue;
+        }
+        let margin = HELD_MARGIN_REL * (centre.abs() + hc);
+        lo = lo.max(centre - hc + margin);
+        hi = hi.min(centre + hc - margin);
+    }
+    HeldRun {
+        lo_a_m: lo,
+        hi_a_m: hi,
+        held,
+    }
+}
+
 /// The moment along the axis of a run of rods, A m^2: the sum of `(B / mu0 - H) V` over its rods,
 /// each rod's induction `B` the play of `b_old_t` (its state at the step start) at the field
-/// `h_a_m` along the axis.
+/// `h_a_m` along the axis; `held` the run's [`HeldRun`] at those inductions.
 pub(super) fn run_moment_a_m2<T: Scalar>(
     rods: &[RodLoop],
     run: &RodRun,
     b_old_t: &[T],
+    held_run: &HeldRun<T>,
     h_a_m: T,
 ) -> T {
     let h = h_a_m.re();
+    if h >= held_run.lo_a_m && h <= held_run.hi_a_m {
+        // every rod held: the loop's result with no rod on a branch or saturated, to the bit
+        return held_run.held + h_a_m * (0.0 - run.volume_m3) + 0.0;
+    }
     // sum of V B / mu0 over the held rods (in the scalar), of V k_app / mu0 over the rods on a
     // branch (the slope in H), and of the constant parts
     let mut held = T::from(0.0);
@@ -161,7 +213,75 @@ mod tests {
         }
     }
 
+    /// The moment with the run's [`HeldRun`] at the inductions `b`.
+    fn moment<T: Scalar>(rods: &[RodLoop], run: &RodRun, b: &[T], h: T) -> T {
+        run_moment_a_m2(rods, run, b, &held_run(rods, run, b), h)
+    }
+
+    /// The moment rod by rod: a [`HeldRun`] whose interval is empty.
+    fn moment_rod_by_rod<T: Scalar>(rods: &[RodLoop], run: &RodRun, b: &[T], h: T) -> T {
+        let none = HeldRun {
+            lo_a_m: f64::INFINITY,
+            hi_a_m: f64::NEG_INFINITY,
+            held: T::from(0.0),
+        };
+        run_moment_a_m2(rods, run, b, &none, h)
+    }
+
+    /// Four rods each `offsets_a_m` from a common centre `c_a_m` on the field axis (their
+    /// inductions `k_app (c + offset)` within saturation): the jets of the inductions carry
+    /// derivatives `(1, -1)` times the induction.
+    fn rods_near(c_a_m: f64, offsets_a_m: &[f64]) -> (Vec<RodLoop>, Vec<Jet<2>>) {
+        let rods: Vec<RodLoop> = [0.042, 0.075, 0.12, 0.164]
+            .iter()
+            .map(|&l| rod(l))
+            .collect();
+        let b = rods
+            .iter()
+            .zip(offsets_a_m)
+            .map(|(r, d)| {
+                let v = (r.slope_app_t_per_a_m * (c_a_m + d)).clamp(-0.75, 0.75);
+                Jet {
+                    re: v,
+                    eps: [v, -v],
+                }
+            })
+            .collect();
+        (rods, b)
+    }
+
+    #[test]
+    fn a_run_whose_rods_are_all_held_takes_the_held_sum() {
+        let (rods, b) = rods_near(10.0, &[0.5, -0.5, 1.0, -1.0]);
+        let runs = rod_runs(&rods);
+        let held = held_run(&rods, &runs[0], &b);
+        // every rod held for |H - B / k| < H_c = 12 A/m
+        assert!(held.lo_a_m > -1.0 && held.lo_a_m < 0.0, "{held:?}");
+        assert!(held.hi_a_m > 20.0 && held.hi_a_m < 21.0, "{held:?}");
+        let h = Jet::<2>::variable(10.0, 1);
+        let (fast, slow) = (
+            moment(&rods, &runs[0], &b, h),
+            moment_rod_by_rod(&rods, &runs[0], &b, h),
+        );
+        assert_eq!(fast.re.to_bits(), slow.re.to_bits());
+        assert_eq!(fast.eps.map(f64::to_bits), slow.eps.map(f64::to_bits));
+    }
+
     proptest! {
+        /// Inside or outside its held interval, near its edges too, a run's moment is the one
+        /// summed rod by rod, value and derivatives to the bit.
+        #[test]
+        fn the_held_sum_is_the_rod_by_rod_moment(c in -60.0f64..60.0,
+                offsets in proptest::collection::vec(-8.0f64..8.0, 4), dh in -25.0f64..25.0) {
+            let (rods, b) = rods_near(c, &offsets);
+            let runs = rod_runs(&rods);
+            let h = Jet::<2>::variable(c + dh, 0);
+            let (fast, slow) = (moment(&rods, &runs[0], &b, h),
+                moment_rod_by_rod(&rods, &runs[0], &b, h));
+            prop_assert_eq!(fast.re.to_bits(), slow.re.to_bits());
+            prop_assert_eq!(fast.eps.map(f64::to_bits), slow.eps.map(f64::to_bits));
+        }
+
         /// The branch-decided play is `RodLoop::play_t` to the bit, on the loop, beyond
         /// saturation and on both branches.
         #[test]
@@ -181,14 +301,14 @@ mod tests {
             prop_assert_eq!(runs.len(), 1);
             let direct: f64 = rods.iter().zip(&b)
                 .map(|(r, &b0)| r.moment_a_m2(r.play_t(b0, h), h)).sum();
-            let m = run_moment_a_m2(&rods, &runs[0], &b, h);
+            let m = moment(&rods, &runs[0], &b, h);
             prop_assert!((m - direct).abs() <= 1e-12 * (1.0 + direct.abs()), "{} vs {}", m, direct);
-            let jet = run_moment_a_m2(&rods, &runs[0], &b.iter().map(|&v| Jet::<1>::constant(v))
+            let jet = moment(&rods, &runs[0], &b.iter().map(|&v| Jet::<1>::constant(v))
                 .collect::<Vec<_>>(), Jet::<1>::variable(h, 0));
             prop_assert_eq!(jet.re.to_bits(), m.to_bits());
             let dh = 1e-4;
-            let fd = (run_moment_a_m2(&rods, &runs[0], &b, h + dh)
-                - run_moment_a_m2(&rods, &runs[0], &b, h - dh)) / (2.0 * dh);
+            let fd = (moment(&rods, &runs[0], &b, h + dh)
+                - moment(&rods, &runs[0], &b, h - dh)) / (2.0 * dh);
             let same_case = rods.iter().zip(&b).all(|(r, &b0)|
                 play_branch(r, b0, h - dh) == play_branch(r, b0, h + dh));
             if same_case {
