@@ -143,6 +143,8 @@ impl<T: Scalar> BodyState<T> {
 pub(crate) struct RodState<T> {
     b_t: Vec<T>,
     held: Vec<HeldRun<T>>,
+    /// Per rod, the field interval along its axis where the play holds it, A/m.
+    intervals_a_m: Vec<[f64; 2]>,
 }
 
 impl<T> RodState<T> {
@@ -216,18 +218,23 @@ impl Equations {
 
     /// The rods' state of the inductions `b_t` (T, one per rod).
     pub(crate) fn rod_state<T: Scalar>(&self, b_t: Vec<T>) -> RodState<T> {
-        let mut state = RodState { b_t, held: vec![] };
+        let mut state = RodState {
+            b_t,
+            held: vec![],
+            intervals_a_m: vec![],
+        };
         self.refresh_held(&mut state);
         state
     }
 
     fn refresh_held<T: Scalar>(&self, state: &mut RodState<T>) {
         state.held.clear();
+        state.intervals_a_m.clear();
         if self.torques.hysteresis {
-            let runs = self.rod_runs.iter();
-            state
-                .held
-                .extend(runs.map(|run| held_run(&self.rods, run, &state.b_t)));
+            for run in &self.rod_runs {
+                let held = held_run(&self.rods, run, &state.b_t, &mut state.intervals_a_m);
+                state.held.push(held);
+            }
         }
     }
 
@@ -269,6 +276,7 @@ impl Equations {
             for (run, held) in self.rod_runs.iter().zip(&rods.held) {
                 let a = &run.axis_body;
                 let h_rod = h[0] * a[0] + h[1] * a[1] + h[2] * a[2];
+                let held = (held, &rods.intervals_a_m[..]);
                 let m = run_moment_a_m2(&self.rods, run, &rods.b_t, held, h_rod);
                 dipole = [0, 1, 2].map(|i| dipole[i] + m * a[i]);
             }

@@ -21,8 +21,9 @@ pub(super) struct RodRun {
     pub(super) rods: std::ops::Range<usize>,
     /// Total volume of the run's rods, m^3.
     volume_m3: f64,
-    /// Per rod of the run: `V / mu0` and `k_app V / mu0` (the weights of its moment).
-    weights: Vec<(f64, f64)>,
+    /// Per rod of the run: `V / mu0` and `k_app V / mu0` (the weights of its moment), and
+    /// `1 / k_app`, A/m per T.
+    weights: Vec<(f64, f64, f64)>,
 }
 
 /// The runs of consecutive rods with the same axis.
@@ -48,9 +49,13 @@ pub(super) fn rod_runs(rods: &[RodLoop]) -> Vec<RodRun> {
     runs
 }
 
-fn weights(rod: &RodLoop) -> (f64, f64) {
+fn weights(rod: &RodLoop) -> (f64, f64, f64) {
     let w = rod.volume_m3 / MU0_T_M_PER_A;
-    (w, rod.slope_app_t_per_a_m * w)
+    (
+        w,
+        rod.slope_app_t_per_a_m * w,
+        rod.slope_app_t_per_a_m.recip(),
+    )
 }
 
 /// Where the play operator leaves a rod.
@@ -129,28 +134,36 @@ pub(super) struct HeldRun<T> {
     held: T,
 }
 
-/// The [`HeldRun`] of a run of rods of inductions `b_t` (one per rod of the spacecraft); an
-/// empty interval when an induction is beyond saturation or not finite.
-pub(super) fn held_run<T: Scalar>(rods: &[RodLoop], run: &RodRun, b_t: &[T]) -> HeldRun<T> {
+/// The [`HeldRun`] of a run of rods of inductions `b_t` (one per rod of the spacecraft), with
+/// each rod's own interval (the same margin) pushed to `intervals_a_m`; an empty interval for a
+/// rod whose induction is beyond saturation or not finite.
+pub(super) fn held_run<T: Scalar>(
+    rods: &[RodLoop],
+    run: &RodRun,
+    b_t: &[T],
+    intervals_a_m: &mut Vec<[f64; 2]>,
+) -> HeldRun<T> {
     let mut held = T::from(0.0);
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     let range = run.rods.clone();
-    for ((rod, b), &(w, _)) in rods[range.clone()]
+    for ((rod, b), &(w, _, inv_k)) in rods[range.clone()]
         .iter()
         .zip(&b_t[range])
         .zip(&run.weights)
     {
         // the same sum, in the same order, as the held rods' in `run_moment_a_m2`
         held += *b * w;
-        let centre = b.re() / rod.slope_app_t_per_a_m;
+        let centre = b.re() * inv_k;
         let hc = rod.coercive_force_a_m;
-        if !(b.re().abs() <= rod.saturation_t && centre.is_finite() && hc.is_finite()) {
-            (lo, hi) = (f64::INFINITY, f64::NEG_INFINITY);
-            continue;
-        }
-        let margin = HELD_MARGIN_REL * (centre.abs() + hc);
-        lo = lo.max(centre - hc + margin);
-        hi = hi.min(centre + hc - margin);
+        let rod_interval = if b.re().abs() <= rod.saturation_t && (centre + hc).is_finite() {
+            let margin = HELD_MARGIN_REL * (centre.abs() + hc);
+            [centre - hc + margin, centre + hc - margin]
+        } else {
+            [f64::INFINITY, f64::NEG_INFINITY]
+        };
+        lo = lo.max(rod_interval[0]);
+        hi = hi.min(rod_interval[1]);
+        intervals_a_m.push(rod_interval);
     }
     HeldRun {
         lo_a_m: lo,
@@ -161,12 +174,13 @@ pub(super) fn held_run<T: Scalar>(rods: &[RodLoop], run: &RodRun, b_t: &[T]) -> 
 
 /// The moment along the axis of a run of rods, A m^2: the sum of `(B / mu0 - H) V` over its rods,
 /// each rod's induction `B` the play of `b_old_t` (its state at the step start) at the field
-/// `h_a_m` along the axis; `held` the run's [`HeldRun`] at those inductions.
+/// `h_a_m` along the axis; `held` the run's [`HeldRun`] at those inductions and `intervals_a_m`
+/// each rod's (one per rod of the spacecraft, [`held_run`]'s).
 pub(super) fn run_moment_a_m2<T: Scalar>(
     rods: &[RodLoop],
     run: &RodRun,
     b_old_t: &[T],
-    held_run: &HeldRun<T>,
+    (held_run, intervals_a_m): (&HeldRun<T>, &[[f64; 2]]),
     h_a_m: T,
 ) -> T {
     let h = h_a_m.re();
@@ -180,12 +194,19 @@ pub(super) fn run_moment_a_m2<T: Scalar>(
     let mut slope_m3_per_mu0 = 0.0;
     let mut constant_a_m2 = 0.0;
     let range = run.rods.clone();
-    for ((rod, b_old), &(w, s)) in rods[range.clone()]
+    for (((rod, b_old), &(w, s, _)), &[lo, hi]) in rods[range.clone()]
         .iter()
-        .zip(&b_old_t[range])
+        .zip(&b_old_t[range.clone()])
         .zip(&run.weights)
+        .zip(&intervals_a_m[range])
     {
-        match play_branch(rod, b_old.re(), h) {
+        // inside its own interval a rod is held: the play's comparisons need not be made
+        let branch = if h >= lo && h <= hi {
+            Branch::Held
+        } else {
+            play_branch(rod, b_old.re(), h)
+        };
+        match branch {
             Branch::Held => held += *b_old * w,
             Branch::Line { offset_a_m } => {
                 slope_m3_per_mu0 += s;
@@ -215,7 +236,9 @@ mod tests {
 
     /// The moment with the run's [`HeldRun`] at the inductions `b`.
     fn moment<T: Scalar>(rods: &[RodLoop], run: &RodRun, b: &[T], h: T) -> T {
-        run_moment_a_m2(rods, run, b, &held_run(rods, run, b), h)
+        let mut intervals = vec![];
+        let held = held_run(rods, run, b, &mut intervals);
+        run_moment_a_m2(rods, run, b, (&held, &intervals), h)
     }
 
     /// The moment rod by rod: a [`HeldRun`] whose interval is empty.
@@ -225,7 +248,8 @@ mod tests {
             hi_a_m: f64::NEG_INFINITY,
             held: T::from(0.0),
         };
-        run_moment_a_m2(rods, run, b, &none, h)
+        let empty = vec![[f64::INFINITY, f64::NEG_INFINITY]; b.len()];
+        run_moment_a_m2(rods, run, b, (&none, &empty), h)
     }
 
     /// Four rods each `offsets_a_m` from a common centre `c_a_m` on the field axis (their
@@ -254,7 +278,7 @@ mod tests {
     fn a_run_whose_rods_are_all_held_takes_the_held_sum() {
         let (rods, b) = rods_near(10.0, &[0.5, -0.5, 1.0, -1.0]);
         let runs = rod_runs(&rods);
-        let held = held_run(&rods, &runs[0], &b);
+        let held = held_run(&rods, &runs[0], &b, &mut vec![]);
         // every rod held for |H - B / k| < H_c = 12 A/m
         assert!(held.lo_a_m > -1.0 && held.lo_a_m < 0.0, "{held:?}");
         assert!(held.hi_a_m > 20.0 && held.hi_a_m < 21.0, "{held:?}");
