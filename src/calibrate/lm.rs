@@ -236,6 +236,17 @@ fn cost_of(r: &DVector<f64>) -> f64 {
     r.norm_squared()
 }
 
+/// [`NormalEquations::expect_normal_equations`] of the problem at `x`, counted by argmin.
+fn expect_normal_equations<O: NormalEquations>(
+    problem: &mut Problem<O>,
+    x: &DVector<f64>,
+) -> Result<(), Error> {
+    problem.problem("expect_count", |p| {
+        p.expect_normal_equations(x);
+        Ok(())
+    })
+}
+
 impl<O> Solver<O, LmState> for LevenbergMarquardt
 where
     O: Operator<Param = DVector<f64>, Output = DVector<f64>> + NormalEquations,
@@ -253,10 +264,7 @@ where
             .take_param()
             .ok_or_else(|| Error::msg("Levenberg-Marquardt needs an initial parameter vector"))?;
         // the first iteration starts with the normal equations here
-        problem.problem("expect_count", |p| {
-            p.expect_normal_equations(&x0);
-            Ok(())
-        })?;
+        expect_normal_equations(problem, &x0)?;
         let r0 = problem.apply(&x0)?;
         let cost = cost_of(&r0);
         if !cost.is_finite() {
@@ -312,10 +320,7 @@ where
             // An accepted step is followed by the normal equations at it unless it ends the run:
             // by its size, or by a decrease that the linear model already puts under the tolerance.
             if !small_step && predicted > self.cost_tol_rel * cost {
-                problem.problem("expect_count", |p| {
-                    p.expect_normal_equations(&x_new);
-                    Ok(())
-                })?;
+                expect_normal_equations(problem, &x_new)?;
             }
             let r_new = problem.apply(&x_new)?;
             let cost_new = cost_of(&r_new);
