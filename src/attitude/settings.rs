@@ -32,7 +32,9 @@ pub struct FitSettings {
     pub max_angle_per_step_rad: f64,
     /// Levenberg-Marquardt iterations per arc (default 40).
     pub max_iterations: u64,
-    /// Stop when the cost decreases by less than this fraction in an iteration (default 1e-7).
+    /// Stop when the cost decreases by less than this fraction in an iteration (default 1e-7), on
+    /// the whole pass; an arc shorter than the pass (the search's, the continuation's) stops at
+    /// 1e-5 when that is larger (its minimum only starts the next arc).
     pub cost_tol_rel: f64,
     /// Ratio of the reduced chi-square to call the fit converged (default 1.5; above it the fit is
     /// retried over windows).
