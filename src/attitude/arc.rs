@@ -313,23 +313,6 @@ impl NormalEquations for Regularised<'_> {
     }
 }
 
-/// Relative cost decrease below which an arc shorter than the pass is converged: its minimum only
-/// starts the next, longer arc (the continuation's growth is 1.6-2.5), whose first Gauss-Newton
-/// step corrects what a closer minimum would add. At 1e-5 of a cost of `dof` (reduced chi-square
-/// about one) the minimum is within about `sqrt(1e-5 dof)` sigma of the arc's own, 0.1-0.3 sigma
-/// on 1e3-1e4 residuals. The last iterations of an arc crept at 1e-6 to 1e-8 of its cost each.
-const ARC_COST_TOL_REL: f64 = 1e-5;
-
-/// The solver's relative cost tolerance on the arc `0..end`: the settings' on the whole pass,
-/// [`ARC_COST_TOL_REL`] at most on a shorter arc.
-fn arc_cost_tol_rel(ctx: &Context<'_>, end: usize) -> f64 {
-    if end < ctx.offsets_s.len() {
-        ctx.settings.cost_tol_rel.max(ARC_COST_TOL_REL)
-    } else {
-        ctx.settings.cost_tol_rel
-    }
-}
-
 /// Solves one problem from a start and a guess of its parameters; returns the start at the
 /// minimum. `l_sigma` is the prior's
 /// 1-sigma on each entry of the refinement L (see [`Regularised`]); the cost includes the prior.
@@ -348,7 +331,9 @@ pub(super) fn refine(
         near_minimum,
         abandon_chi2,
     } = guess;
-    let mut solver = LevenbergMarquardt::with_cost_tol_rel(arc_cost_tol_rel(ctx, end));
+    let whole_pass = end >= ctx.offsets_s.len();
+    let mut solver =
+        LevenbergMarquardt::with_cost_tol_rel(ctx.settings.arc_cost_tol_rel(whole_pass));
     if near_minimum {
         solver.mu_init = NEAR_MINIMUM_DAMPING;
     }

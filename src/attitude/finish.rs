@@ -91,11 +91,7 @@ pub(super) fn assemble_polished(
     let (start, theta, layout) = (&track.start, &track.theta, track.layout);
     let (iterations, converged) = (track.iterations, track.converged);
     let n = ctx.offsets_s.len();
-    let pb = ctx.problem(start, layout, 0, n)?;
-    if ctx.settings.covariance {
-        // the covariance's normal equations and the residuals from one propagation
-        pb.expect_normal_equations(theta);
-    }
+    let pb = whole_pass_problem(ctx, start, layout, theta)?;
     let (r, down) = pb.residuals_with_count(theta)?;
     // A photodiode bound has a residual row but is no measurement: not a degree of freedom.
     let dof = (pb.measured_components() as f64 - layout.n() as f64).max(1.0);
@@ -164,6 +160,21 @@ pub(super) fn assemble_polished(
         history,
         window_minima: vec![],
     })
+}
+
+/// The problem of the whole pass from `start`, its motion at the minimum `theta` propagated once
+/// with its derivatives when the covariance's normal equations will follow the residuals.
+fn whole_pass_problem<'a>(
+    ctx: &'a Context<'_>,
+    start: &Start,
+    layout: Layout,
+    theta: &DVector<f64>,
+) -> Result<FitProblem<'a>> {
+    let pb = ctx.problem(start, layout, 0, ctx.offsets_s.len())?;
+    if ctx.settings.covariance {
+        pb.expect_normal_equations(theta);
+    }
+    Ok(pb)
 }
 
 /// The covariance of the unknowns at the minimum `theta` (residuals `r`, reduced chi-square

@@ -199,7 +199,24 @@ impl Default for WindowSettings {
     }
 }
 
+/// Relative cost decrease below which an arc shorter than the pass is converged: its minimum only
+/// starts the next, longer arc (the continuation's growth is 1.6-2.5), whose first Gauss-Newton
+/// step corrects what a closer minimum would add. At 1e-5 of a cost of `dof` (reduced chi-square
+/// about one) the minimum is within about `sqrt(1e-5 dof)` sigma of the arc's own, 0.1-0.3 sigma
+/// on 1e3-1e4 residuals. The last iterations of an arc crept at 1e-6 to 1e-8 of its cost each.
+pub const ARC_COST_TOL_REL: f64 = 1e-5;
+
 impl FitSettings {
+    /// The solver's relative cost tolerance on an arc: [`Self::cost_tol_rel`] on the whole pass,
+    /// at most [`ARC_COST_TOL_REL`] on a shorter one.
+    pub fn arc_cost_tol_rel(&self, whole_pass: bool) -> f64 {
+        if whole_pass {
+            self.cost_tol_rel
+        } else {
+            self.cost_tol_rel.max(ARC_COST_TOL_REL)
+        }
+    }
+
     /// Checks every number.
     pub fn validate(&self) -> Result<()> {
         let s = &self.search;
