@@ -64,6 +64,8 @@ impl FitProblem<'_> {
         {
             return;
         }
+        // a rejected trial's derivatives are not needed: not held beside the new ones
+        *super::locked(&self.cache.derivatives) = None;
         let Ok(dual) = self.dual_motion(theta) else {
             return;
         };
