@@ -99,9 +99,10 @@ pub(super) fn assemble_polished(
     let (cov, condition, sensitivities) = uncertainty(ctx, &pb, theta, &r, chi2)?;
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
-    let sigma_deg = sensitivities.as_ref().map_or_else(
-        || vec![f64::NAN; n],
-        |s| attitude_sigmas_deg(&s.attitude, &cov_dyn),
+    // the sensitivities hold the motion's derivatives: read, then dropped
+    let (sigma_deg, rate_sigma_deg_s) = sensitivities.map_or_else(
+        || (vec![f64::NAN; n], None),
+        |s| motion_sigmas_deg(&s, &cov_dyn),
     );
     let traj = pb.motion(theta)?;
     let history: Vec<AttitudeSample> = (0..n)
@@ -145,8 +146,7 @@ pub(super) fn assemble_polished(
     let calibration = layout.calib.then(|| calibration_of(&pb, theta, &cov));
     let period = ctx.settings.oscillation_period;
     let mut motion = super::analysis::analyse(ctx.input, &history, &ctx.inertia_body_kg_m2, period);
-    let rate_var = |s: Sensitivities| (&s.rate * &cov_dyn * s.rate.transpose())[(0, 0)];
-    motion.rate_norm_sigma_deg_s = sensitivities.map(|s| rate_var(s).max(0.0).sqrt().to_degrees());
+    motion.rate_norm_sigma_deg_s = rate_sigma_deg_s;
     Ok(AttitudeFit {
         status,
         xi,
@@ -199,17 +199,22 @@ fn uncertainty(
 }
 
 /// The 1-sigma attitude uncertainty of each sample, deg: the root of the trace of `G P G^T`, `G`
-/// the sample's attitude sensitivity to the dynamic unknowns and `P` their covariance.
-fn attitude_sigmas_deg(sens: &[DMatrix<f64>], cov_dyn: &DMatrix<f64>) -> Vec<f64> {
-    sens.iter()
-        .map(|g| {
-            (g * cov_dyn * g.transpose())
+/// the sample's attitude sensitivity to the dynamic unknowns and `P` their covariance; and the
+/// 1-sigma of the mean relative rate norm, deg/s, from its gradient the same way.
+fn motion_sigmas_deg(sens: &Sensitivities, cov_dyn: &DMatrix<f64>) -> (Vec<f64>, Option<f64>) {
+    let attitude = (0..sens.len())
+        .map(|i| {
+            let g = sens.attitude(i);
+            (&g * cov_dyn * g.transpose())
                 .trace()
                 .max(0.0)
                 .sqrt()
                 .to_degrees()
         })
-        .collect()
+        .collect();
+    let rate = sens.rate();
+    let rate_var = (&rate * cov_dyn * rate.transpose())[(0, 0)];
+    (attitude, Some(rate_var.max(0.0).sqrt().to_degrees()))
 }
 
 /// The status of an observable fit: ambiguous, converged within the noise, or not converged.

@@ -92,6 +92,8 @@ impl Layout {
     }
 }
 
+mod blocks;
+use blocks::{Block, Kind};
 mod jacobian;
 pub(super) use jacobian::Sensitivities;
 mod sun;
@@ -154,41 +156,6 @@ impl Clone for MotionCache {
 
 fn locked<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
-/// One sample's residual before the loss, in sigmas, with what it needs for the Jacobian: three
-/// components (a field or a Sun direction), or one (a photodiode's Sun equation, in `r[0]`).
-struct Block {
-    k: usize,
-    r: Vector3<f64>,
-    /// Components of the residual used: 3, or 1 for a photodiode.
-    rows: usize,
-    kind: Kind,
-    /// Derivative of the residual with respect to the time offset, sigmas per second, negated.
-    p_dot: Vector3<f64>,
-    /// Maps a body-axes difference (calibrated minus predicted) to the residual's axes: the
-    /// identity, or for the vector residual the whitening `K^-1 D` (module docs).
-    white: Matrix3<f64>,
-}
-
-#[derive(Clone, Copy)]
-enum Kind {
-    /// Vector residual (joint calibration): predicted = A b_orb_nt, sigma in nT.
-    Vector { sigma_nt: f64 },
-    /// Direction residual: predicted = A b_orb_unit, sigma in rad.
-    Direction { sigma_rad: f64 },
-    /// Sun residual.
-    Sun { sigma_rad: f64 },
-    /// A photodiode's Sun equation or bound (`sun_photodiodes`): predicted = A s_orb, projected
-    /// on the normal by the block's `white`; `offset` the photodiode's fitted offset column, for a
-    /// lit equation when offsets are fitted.
-    Photodiode {
-        sigma: f64,
-        offset: Option<usize>,
-        bias_orb: [f64; 3],
-    },
-    /// The Gaussian prior of a photodiode offset (parameter `column`): `r = b / sigma`.
-    OffsetPrior { sigma: f64, column: usize },
 }
 
 fn v3(v: &Vector3<f64>) -> [f64; 3] {
@@ -305,73 +272,6 @@ impl FitProblem<'_> {
             )
     }
 
-    fn blocks(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> Vec<Block> {
-        let sigma_nt = self.calibration.noise_sigma_nt;
-        let dt = self.time_offset_s(theta);
-        let white = if self.layout.calib && self.whiten {
-            self.whitening(theta)
-        } else {
-            Matrix3::identity()
-        };
-        // the exact count: a long pass's blocks are its largest allocation, not to be doubled
-        let count: usize = (self.start..self.end)
-            .map(|k| {
-                usize::from(self.input.reading(k).is_some())
-                    + usize::from(matches!(self.input.sun_body.get(k), Some(Some(_))))
-                    + self.input.photodiode_equations(k).len()
-            })
-            .sum();
-        let mut out = Vec::with_capacity(count + self.layout.n());
-        for k in self.start..self.end {
-            let mut push = |meas: Vector3<f64>, kind: Kind| {
-                let sigma = self.target(k, kind).1;
-                let (p, d) = self.predicted(traj, k, kind, dt);
-                let w = match kind {
-                    Kind::Vector { .. } => white,
-                    _ => Matrix3::identity(),
-                };
-                out.push(Block {
-                    k,
-                    r: w * (meas - vec3(&p)) / sigma,
-                    rows: 3,
-                    kind,
-                    p_dot: w * vec3(&d) / sigma,
-                    white: w,
-                });
-            };
-            if let Some(b_cal) = self.calibrated_body_nt(theta, k) {
-                if self.layout.calib {
-                    push(b_cal, Kind::Vector { sigma_nt });
-                } else {
-                    let sigma_rad = sigma_nt / self.input.b_orb_nt[k].norm();
-                    push(b_cal.normalize(), Kind::Direction { sigma_rad });
-                }
-            }
-            if let Some(Some(s)) = self.input.sun_body.get(k) {
-                push(
-                    s.sun_body_unit,
-                    Kind::Sun {
-                        sigma_rad: s.sigma_rad,
-                    },
-                );
-            }
-            self.photodiode_blocks(theta, traj, k, dt, &mut out);
-        }
-        self.prior_blocks(theta, &mut out);
-        out
-    }
-
-    /// First residual row of each block, and the total.
-    fn row_offsets(blocks: &[Block]) -> (Vec<usize>, usize) {
-        let mut offsets = Vec::with_capacity(blocks.len());
-        let mut n = 0;
-        for b in blocks {
-            offsets.push(n);
-            n += b.rows;
-        }
-        (offsets, n)
-    }
-
     /// Measured residual components of the samples `start..end` (a photodiode bound is not one):
     /// the count behind the degrees of freedom.
     pub fn measured_components(&self) -> usize {
@@ -394,15 +294,14 @@ impl FitProblem<'_> {
     /// Residuals after the loss, and the number of down-weighted samples.
     pub fn residuals_with_count(&self, theta: &DVector<f64>) -> Result<(DVector<f64>, usize)> {
         let traj = self.motion(theta)?;
-        let blocks = self.blocks(theta, &traj);
-        let (offsets, rows) = Self::row_offsets(&blocks);
+        let (blocks, rows) = self.block_counts(theta);
         let mut r = DVector::zeros(rows);
         let mut down = 0;
-        for (b, &o) in blocks.iter().zip(&offsets) {
+        self.each_block(theta, &traj, 0..blocks, |b, o| {
             let f = self.loss_factor(b.r.norm());
             down += usize::from(f < 1.0);
             r.rows_mut(o, b.rows).copy_from(&(b.r * f).rows(0, b.rows));
-        }
+        });
         Ok((r, down))
     }
 

@@ -262,7 +262,14 @@ fn the_motion_propagated_with_its_derivatives_first_changes_nothing() {
     assert_eq!(bits(normal.jtj.as_slice()), bits(n_plain.0.jtj.as_slice()));
     assert_eq!(bits(normal.jtr.as_slice()), bits(n_plain.0.jtr.as_slice()));
     let (a, b) = (sens.unwrap(), n_plain.1.unwrap());
-    assert_eq!(bits(a.rate.as_slice()), bits(b.rate.as_slice()));
+    assert_eq!(bits(a.rate().as_slice()), bits(b.rate().as_slice()));
+    assert_eq!(a.len(), b.len());
+    for i in 0..a.len() {
+        assert_eq!(
+            bits(a.attitude(i).as_slice()),
+            bits(b.attitude(i).as_slice())
+        );
+    }
     let traj = (pb.motion(&theta).unwrap(), plain.motion(&theta).unwrap());
     assert_eq!(bits(&traj.0.rods_end_t), bits(&traj.1.rods_end_t));
     let q = |t: &super::model::Trajectory<f64>| -> Vec<u64> {

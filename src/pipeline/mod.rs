@@ -183,9 +183,10 @@ pub struct PassOutcome {
     pub sun_term: SunTermReport,
     /// Magnetometer residuals of the fit.
     pub mag_residuals: MagResiduals,
-    /// Photodiode, UV and IR calibration.
+    /// Photodiode, UV and IR calibration (its `sun_projections` empty: the Sun term's, not kept).
     pub optical: crate::calibrate::optical::OpticalCalibration,
-    /// Their measured and predicted outputs.
+    /// Their measured and predicted outputs (the photodiodes' spread terms, `pd_terms`, empty:
+    /// the validation's series hold them).
     pub optical_residuals: crate::validate::optical_residuals::OpticalResiduals,
     /// Validation.
     pub validation: Validation,
@@ -244,13 +245,15 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     }
     clock.start(Stage::Optical);
-    let (optical, optical_residuals) = optical::calibrate(&ctx, &pass_fit.fit)?;
+    let optical = optical::calibrate(&ctx, &pass_fit.fit)?.0;
     clock.start(Stage::SunTerm);
-    let (attitude, sun_term, optical, optical_residuals) =
-        refine_with_sun_twice(&ctx, pass_fit, optical, optical_residuals)?;
+    let (attitude, sun_term, optical, mut optical_residuals) =
+        refine_with_sun_twice(&ctx, pass_fit, optical)?;
     clock.start(Stage::Validation);
     let (mag_residuals, validation, calibration, series) =
         validate(&ctx, &attitude, &magcal, &optical, &optical_residuals);
+    // the terms of the photodiodes' spread are in the series now
+    optical_residuals.pd_terms = Vec::new();
     quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     complete_history_document(&mut doc, &calibration, &attitude, &validation);
@@ -321,7 +324,8 @@ fn calibrate_with_candidate(
 
 /// The attitude with the Sun term, and the optical calibration against it: the magnetometer-only
 /// `pass_fit` and the `optical` calibration against it in, the attitude the pass keeps, the Sun
-/// term's report and the optical calibration and residuals out.
+/// term's report and the optical calibration against the kept attitude out, with its residuals
+/// (the calibration's photodiode equations, the Sun term's, not kept).
 ///
 /// Two rounds: the photodiode calibration against the magnetometer-only attitude (1-2 deg off
 /// on a fast tumble) biases I0 and the dark level by several of their sigmas, the same way for
@@ -334,46 +338,49 @@ fn refine_with_sun_twice(
     ctx: &PassContext,
     pass_fit: attitude_fit::PassFit,
     optical: OpticalCalibration,
-    optical_residuals: OpticalResiduals,
 ) -> Result<(
     AttitudeFit,
     SunTermReport,
     OpticalCalibration,
     OpticalResiduals,
 )> {
-    let (refined, sun_term, optical, optical_residuals) =
-        sun_rounds(ctx, &pass_fit, optical, optical_residuals)?;
+    let (refined, sun_term, mut optical, geometry) = sun_rounds(ctx, &pass_fit, optical)?;
     // The fits were made without their oscillation period (`FitSettings::oscillation_period`):
     // the one the pass keeps gets it.
     let whole = attitude_fit::whole_input(ctx, &pass_fit.arcs)?;
     let attitude = with_oscillation_period(refined.unwrap_or(pass_fit.fit), &whole);
-    Ok((attitude, sun_term, optical, optical_residuals))
+    optical.sun_projections = Vec::new();
+    // the geometry is not held through the Sun term (a long pass's is large): that of the last
+    // calibration, when it was against the kept attitude, else computed again
+    let geometry = geometry.map_or_else(|| optical::Geometry::of(ctx, &attitude), Ok)?;
+    let residuals = optical::residuals(ctx, &attitude, &optical, &geometry);
+    Ok((attitude, sun_term, optical, residuals))
 }
 
 /// The two rounds of [`refine_with_sun_twice`]: the refined fit the pass keeps (`None`: the
-/// magnetometer-only one), the report and the optical calibration against the kept attitude.
+/// magnetometer-only one), the report and the optical calibration against the kept attitude (with
+/// the pass's geometry there when the last calibration was against it).
 fn sun_rounds(
     ctx: &PassContext,
     pass_fit: &attitude_fit::PassFit,
     mut optical: OpticalCalibration,
-    mut optical_residuals: OpticalResiduals,
 ) -> Result<(
     Option<AttitudeFit>,
     SunTermReport,
     OpticalCalibration,
-    OpticalResiduals,
+    Option<optical::Geometry>,
 )> {
     let first = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, None)?;
     let Some(first_fit) = &first.fit else {
-        return Ok((None, first.report, optical, optical_residuals));
+        return Ok((None, first.report, optical, None));
     };
-    (optical, optical_residuals) = optical::calibrate(ctx, first_fit)?;
+    optical = optical::calibrate(ctx, first_fit)?.0;
     let again = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, Some(&first))?;
     let Some(fit) = again.fit else {
-        return Ok((first.fit, first.report, optical, optical_residuals));
+        return Ok((first.fit, first.report, optical, None));
     };
-    (optical, optical_residuals) = optical::calibrate(ctx, &fit)?;
-    Ok((Some(fit), again.report, optical, optical_residuals))
+    let (optical, geometry) = optical::calibrate(ctx, &fit)?;
+    Ok((Some(fit), again.report, optical, Some(geometry)))
 }
 
 /// The magnetometer residuals of the fitted attitude, then the pass's validation: its verdicts,

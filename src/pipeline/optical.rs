@@ -16,27 +16,59 @@ use crate::validate::optical_residuals::OpticalResiduals;
 /// The albedo of the model Earth the photodiode fit regresses on.
 pub const MODEL_ALBEDO: f64 = crate::sensors::albedo::DEFAULT_ALBEDO;
 
-/// Calibrates the optical sensors with the fitted attitude.
-pub fn calibrate(
+/// Calibrates the optical sensors with the fitted attitude; with the pass's geometry at that
+/// attitude, which the residuals of the kept calibration use too ([`residuals`]).
+pub fn calibrate(ctx: &PassContext, fit: &AttitudeFit) -> Result<(OpticalCalibration, Geometry)> {
+    let pass = Geometry::of(ctx, fit)?;
+    let cal = optical::calibrate_with_geometry(&pass.inputs(ctx), &pass.geometry, &pass.settings)
+        .map_err(PipelineError::Optical)?;
+    Ok((cal, pass))
+}
+
+/// The optical residuals of the fitted attitude with its calibration `cal` and the pass's
+/// geometry at that attitude: the predictions the validation and the report compare with the
+/// measurements.
+pub fn residuals(
     ctx: &PassContext,
     fit: &AttitudeFit,
-) -> Result<(OpticalCalibration, OpticalResiduals)> {
-    let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();
-    let q: Vec<UnitQuaternion<f64>> = fit.history.iter().map(|s| s.q_orb_to_body).collect();
-    let settings = OpticalSettings::default();
-    let step = PipelineError::Optical;
-    let albedo = EarthAlbedo::uniform(MODEL_ALBEDO, settings.albedo_grid).map_err(step)?;
-    let inputs = OpticalInputs {
-        telemetry: &ctx.telemetry,
-        samples: &samples,
-        q_orb_to_body: &q,
-        spacecraft: &ctx.spacecraft,
-    };
-    // One albedo table serves the calibration and the predictions the checks compare with.
-    let geometry =
-        PassGeometry::new(&samples, &q, &ctx.spacecraft.photodiodes, &albedo).map_err(step)?;
-    let cal = optical::calibrate_with_geometry(&inputs, &geometry, &settings).map_err(step)?;
-    let residuals =
-        crate::validate::optical_residuals::residuals(&ctx.pass_data(), fit, &cal, &geometry);
-    Ok((cal, residuals))
+    cal: &OpticalCalibration,
+    pass: &Geometry,
+) -> OpticalResiduals {
+    crate::validate::optical_residuals::residuals(&ctx.pass_data(), fit, cal, &pass.geometry)
+}
+
+/// The Sun and albedo geometry of a pass at a fitted attitude, with what it was built from.
+pub struct Geometry {
+    samples: Vec<OpticalSample>,
+    q: Vec<UnitQuaternion<f64>>,
+    settings: OpticalSettings,
+    geometry: PassGeometry,
+}
+
+impl Geometry {
+    /// The geometry at the attitude of `fit`.
+    pub fn of(ctx: &PassContext, fit: &AttitudeFit) -> Result<Self> {
+        let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();
+        let q: Vec<UnitQuaternion<f64>> = fit.history.iter().map(|s| s.q_orb_to_body).collect();
+        let settings = OpticalSettings::default();
+        let step = PipelineError::Optical;
+        let albedo = EarthAlbedo::uniform(MODEL_ALBEDO, settings.albedo_grid).map_err(step)?;
+        let geometry =
+            PassGeometry::new(&samples, &q, &ctx.spacecraft.photodiodes, &albedo).map_err(step)?;
+        Ok(Self {
+            samples,
+            q,
+            settings,
+            geometry,
+        })
+    }
+
+    fn inputs<'a>(&'a self, ctx: &'a PassContext) -> OpticalInputs<'a> {
+        OpticalInputs {
+            telemetry: &ctx.telemetry,
+            samples: &self.samples,
+            q_orb_to_body: &self.q,
+            spacecraft: &ctx.spacecraft,
+        }
+    }
 }

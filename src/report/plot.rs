@@ -133,8 +133,13 @@ impl Figure {
         }
     }
 
-    /// Adds a series.
-    pub fn with(mut self, series: Series) -> Self {
+    /// Adds a series. One over the pass's time axis is thinned here as it is when drawn
+    /// ([`thin`], the same bins), so that the report of a long pass holds the envelope of each
+    /// series, not every sample.
+    pub fn with(mut self, mut series: Series) -> Self {
+        if let Some(axis) = &self.time_axis {
+            series.points = thin(&series.points, &time_x_range(axis), WIDTH_PX as usize);
+        }
         self.series.push(series);
         self
     }
@@ -343,17 +348,27 @@ impl Figure {
         for p in finite().filter(|p| p.0 >= x0 && p.0 <= x1) {
             (y0, y1) = (y0.min(p.1), y1.max(p.1));
         }
-        let pad = |a: f64, b: f64, share: f64| {
-            if !(a.is_finite() && b.is_finite()) {
-                0.0..1.0
-            } else if b - a < 1e-12 * a.abs().max(1.0) {
-                a - 0.5 * a.abs().max(1.0)..b + 0.5 * b.abs().max(1.0)
-            } else {
-                a - share * (b - a)..b + share * (b - a)
-            }
-        };
-        let x_share = if self.time_axis.is_some() { 0.01 } else { 0.05 };
-        (pad(x0, x1, x_share), pad(y0, y1, 0.05))
+        let x_range = self
+            .time_axis
+            .as_ref()
+            .map_or_else(|| pad(x0, x1, 0.05), time_x_range);
+        (x_range, pad(y0, y1, 0.05))
+    }
+}
+
+/// The x range of a figure over the time axis `axis`: the whole pass, padded by 1 %.
+fn time_x_range(axis: &TimeAxis) -> std::ops::Range<f64> {
+    pad(0.0, axis.span_s.max(1.0), 0.01)
+}
+
+/// `a..b` padded by `share` of its width on each side; a unit range around a constant.
+fn pad(a: f64, b: f64, share: f64) -> std::ops::Range<f64> {
+    if !(a.is_finite() && b.is_finite()) {
+        0.0..1.0
+    } else if b - a < 1e-12 * a.abs().max(1.0) {
+        a - 0.5 * a.abs().max(1.0)..b + 0.5 * b.abs().max(1.0)
+    } else {
+        a - share * (b - a)..b + share * (b - a)
     }
 }
 

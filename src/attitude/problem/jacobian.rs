@@ -4,12 +4,12 @@
 //! block without forming it; and the attitude sensitivities from the same propagation of jets.
 
 use argmin::core::{Error, Operator};
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, Vector3};
 use std::sync::Arc;
 
 use super::{Block, FitProblem, Kind, LOWER, qmul};
 use crate::attitude::Result;
-use crate::attitude::model::{Scalar, Trajectory};
+use crate::attitude::model::{Q4, Scalar, Trajectory};
 use crate::calibrate::lm::{Normal, NormalEquations};
 use crate::dynamics::jet::Jet;
 
@@ -88,76 +88,64 @@ impl FitProblem<'_> {
         }
     }
 
-    /// Columns `first..first + P` of the Jacobian (motion parameters) for the given blocks from
-    /// the motion `traj` with the derivatives with respect to them, and the same columns of the
-    /// attitude sensitivities when asked ([`Sensitivities`]).
-    fn motion_columns<const P: usize>(
+    /// The motion columns of block `b`'s Jacobian rows, `first..first + P`, into `out` from the
+    /// motion `traj` with the derivatives with respect to them.
+    fn motion_rows<const P: usize>(
         &self,
         traj: &Trajectory<Jet<P>>,
-        theta: &DVector<f64>,
-        blocks: &[Block],
-        sensitivities: bool,
-    ) -> (DMatrix<f64>, Option<Sensitivities>) {
-        let dt = self.time_offset_s(theta);
-        let (offsets, n_rows) = Self::row_offsets(blocks);
-        let mut jac = DMatrix::zeros(n_rows, P);
-        for (b, &o) in blocks.iter().zip(&offsets) {
-            let f = self.loss_factor(b.r.norm());
-            let sigma = self.target(b.k, b.kind).1;
-            let pred = self.predicted(traj, b.k, b.kind, dt).0;
-            // on the stack: this runs for every block of every Jacobian
-            let d = nalgebra::SMatrix::<f64, 3, P>::from_fn(|row, col| pred[row].eps[col]);
-            let rows = -(b.white * d) * (f / sigma);
-            jac.view_mut((o, 0), (b.rows, P))
-                .copy_from(&rows.rows(0, b.rows));
-        }
-        (jac, sensitivities.then(|| Sensitivities::of(traj)))
+        b: &Block,
+        dt: f64,
+        first: usize,
+        out: &mut DMatrix<f64>,
+    ) {
+        let f = self.loss_factor(b.r.norm());
+        let sigma = self.target(b.k, b.kind).1;
+        let pred = self.predicted(traj, b.k, b.kind, dt).0;
+        // on the stack: this runs for every block of every Jacobian
+        let d = nalgebra::SMatrix::<f64, 3, P>::from_fn(|row, col| pred[row].eps[col]);
+        let rows = -(b.white * d) * (f / sigma);
+        out.view_mut((0, first), (b.rows, P))
+            .copy_from(&rows.rows(0, b.rows));
     }
 
-    /// The motion columns of the Jacobian (forward AD through the integration,
-    /// [`Self::dual_motion`]), the two halves of the directions on the two cores, and the
-    /// attitude sensitivities from the same propagations when asked.
-    fn motion_jacobian(
+    /// Visits the blocks `range` ([`Self::each_block`]) with their first residual row and their
+    /// Jacobian rows (the first `b.rows` of a 3 x n matrix): the motion columns from `dual`, the
+    /// motion with its derivatives at the parameters, the others in closed form.
+    fn each_jacobian_block(
         &self,
         theta: &DVector<f64>,
-        blocks: &[Block],
-        sensitivities: bool,
-    ) -> Result<(DMatrix<f64>, Option<Sensitivities>)> {
-        let dual = self.take_dual_motion(theta)?;
-        let (left, right) = rayon::join(
-            || self.motion_columns(&dual.left, theta, blocks, sensitivities),
-            || match &dual.right {
-                Right::P3(t) => self.motion_columns(t, theta, blocks, sensitivities),
-                Right::P4(t) => self.motion_columns(t, theta, blocks, sensitivities),
-                Right::P5(t) => self.motion_columns(t, theta, blocks, sensitivities),
-                Right::P6(t) => self.motion_columns(t, theta, blocks, sensitivities),
-            },
-        );
-        let ((left, sl), (right, sr)) = (left, right);
-        let mut jac = DMatrix::zeros(left.nrows(), left.ncols() + right.ncols());
-        jac.columns_mut(0, left.ncols()).copy_from(&left);
-        jac.columns_mut(left.ncols(), right.ncols())
-            .copy_from(&right);
-        Ok((jac, sl.zip(sr).map(|(l, r)| l.beside(&r))))
+        traj: &Trajectory<f64>,
+        dual: &DualMotion,
+        range: std::ops::Range<usize>,
+        mut visit: impl FnMut(&Block, usize, &DMatrix<f64>),
+    ) {
+        let closed = self.closed_form(theta);
+        let mut rows = DMatrix::zeros(3, self.layout.n());
+        // the Sun bias's sensitivity is the sample's, shared by its blocks
+        let mut bias: Option<(usize, Option<Matrix3<f64>>)> = None;
+        self.each_block(theta, traj, range, |b, i| {
+            if bias.as_ref().is_none_or(|(k, _)| *k != b.k) {
+                bias = Some((b.k, self.bias_sensitivity(theta, traj, b.k)));
+            }
+            let sensitivity = bias.as_ref().and_then(|(_, m)| m.as_ref());
+            self.block_jacobian(b, dual, &closed, sensitivity, &mut rows);
+            visit(b, i, &rows);
+        });
     }
 
     /// The Jacobian of [`Self::residuals_with_count`] (the Huber factor held fixed): the motion
-    /// columns by forward AD ([`Self::motion_jacobian`]), the others in closed form
+    /// columns by forward AD ([`Self::dual_motion`]), the others in closed form
     /// ([`Self::block_jacobian`]). The solver works on the normal equations; this formed Jacobian
     /// is what the tests check them and the AD against.
     #[cfg(test)]
     pub fn jacobian_matrix(&self, theta: &DVector<f64>) -> Result<DMatrix<f64>> {
         let traj = self.motion(theta)?;
-        let blocks = self.blocks(theta, &traj);
-        let (motion, _) = self.motion_jacobian(theta, &blocks, false)?;
-        let closed = self.closed_form(theta, &traj);
-        let (offsets, n_rows) = Self::row_offsets(&blocks);
+        let dual = self.take_dual_motion(theta)?;
+        let (blocks, n_rows) = self.block_counts(theta);
         let mut jac = DMatrix::zeros(n_rows, self.layout.n());
-        let mut rows = DMatrix::zeros(3, self.layout.n());
-        for (b, &i) in blocks.iter().zip(&offsets) {
-            self.block_jacobian(b, &motion, i, &closed, &mut rows);
+        self.each_jacobian_block(theta, &traj, &dual, 0..blocks, |b, i, rows| {
             jac.rows_mut(i, b.rows).copy_from(&rows.rows(0, b.rows));
-        }
+        });
         Ok(jac)
     }
 
@@ -171,29 +159,26 @@ impl FitProblem<'_> {
         sensitivities: bool,
     ) -> Result<(Normal, Option<Sensitivities>)> {
         let traj = self.motion(theta)?;
-        let blocks = self.blocks(theta, &traj);
-        let (motion, sens) = self.motion_jacobian(theta, &blocks, sensitivities)?;
-        let closed = self.closed_form(theta, &traj);
-        let (offsets, _) = Self::row_offsets(&blocks);
+        let dual = self.take_dual_motion(theta)?;
+        let (blocks, _) = self.block_counts(theta);
         // the two halves of the blocks accumulated on the two cores, then summed
         let n = self.layout.n();
-        let half = blocks.len() / 2;
+        let half = blocks / 2;
         let accumulate = |range: std::ops::Range<usize>| {
             let mut normal = Normal::zeros(n);
-            let (mut rows, mut nz) = (DMatrix::zeros(3, n), Vec::with_capacity(n));
-            for (b, &i) in blocks[range.clone()].iter().zip(&offsets[range]) {
-                self.block_jacobian(b, &motion, i, &closed, &mut rows);
+            let mut nz = Vec::with_capacity(n);
+            self.each_jacobian_block(theta, &traj, &dual, range, |b, i, rows| {
                 normal.add_rows(&rows.rows(0, b.rows), &r.rows(i, b.rows), &mut nz);
-            }
+            });
             normal
         };
-        let (low, high) = rayon::join(|| accumulate(0..half), || accumulate(half..blocks.len()));
+        let (low, high) = rayon::join(|| accumulate(0..half), || accumulate(half..blocks));
         let normal = low.plus(high).finish();
-        Ok((normal, sens))
+        Ok((normal, sensitivities.then_some(Sensitivities { dual })))
     }
 
     /// What the closed-form columns of every block need at the parameters.
-    fn closed_form(&self, theta: &DVector<f64>, traj: &Trajectory<f64>) -> ClosedForm {
+    fn closed_form(&self, theta: &DVector<f64>) -> ClosedForm {
         let (bias, l) = self.calibration_of(theta);
         let k = (Matrix3::identity() + l) * self.c0;
         let k_inv = k
@@ -204,34 +189,29 @@ impl FitProblem<'_> {
             k,
             k_inv,
             d_t: self.calibration.dcm_body_to_mag.transpose(),
-            sun_bias_dp: self.bias_sensitivities(theta, traj),
+            dt: self.time_offset_s(theta),
         }
     }
 
-    /// The Jacobian rows of block `b` (its first row `i` of the residuals) into the first
-    /// `b.rows` rows of `out` (3 x n): the motion columns from `motion` (the motion Jacobian of
-    /// every row), the time offset, Sun and calibration columns in closed form.
+    /// The Jacobian rows of block `b` into the first `b.rows` rows of `out` (3 x n): the motion
+    /// columns from `dual`, the time offset, Sun and calibration columns in closed form;
+    /// `sensitivity` the block's sample's [`Self::bias_sensitivity`].
     fn block_jacobian(
         &self,
         b: &Block,
-        motion: &DMatrix<f64>,
-        i: usize,
+        dual: &DualMotion,
         closed: &ClosedForm,
+        sensitivity: Option<&Matrix3<f64>>,
         out: &mut DMatrix<f64>,
     ) {
         out.fill(0.0);
-        let nd = motion.ncols();
-        out.view_mut((0, 0), (b.rows, nd))
-            .copy_from(&motion.view((i, 0), (b.rows, nd)));
+        self.motion_rows(&dual.left, b, closed.dt, 0, out);
+        with_right!(&dual.right, t => self.motion_rows(t, b, closed.dt, 3, out));
         let f = self.loss_factor(b.r.norm());
         if let Some(c) = self.layout.time_offset_index() {
             out.view_mut((0, c), (b.rows, 1))
                 .copy_from(&(-b.p_dot * f).rows(0, b.rows));
         }
-        let sensitivity = closed
-            .sun_bias_dp
-            .get(b.k - self.start)
-            .and_then(Option::as_ref);
         self.sun_columns(b, 0, f, sensitivity, out);
         let (Kind::Vector { sigma_nt }, Some(meas)) = (b.kind, self.input.reading(b.k)) else {
             return;
@@ -266,6 +246,19 @@ pub(in crate::attitude) struct DualMotion {
     left: Trajectory<Jet<3>>,
     right: Right,
 }
+
+/// `$body` with `$t` the right half's trajectory, whatever its number of directions.
+macro_rules! with_right {
+    ($right:expr, $t:ident => $body:expr) => {
+        match $right {
+            Right::P3($t) => $body,
+            Right::P4($t) => $body,
+            Right::P5($t) => $body,
+            Right::P6($t) => $body,
+        }
+    };
+}
+use with_right;
 
 #[derive(Debug)]
 enum Right {
@@ -306,68 +299,72 @@ struct ClosedForm {
     k_inv: Matrix3<f64>,
     /// `D^T`, sensor to body axes.
     d_t: Matrix3<f64>,
-    /// Per sample, [`FitProblem::bias_sensitivities`].
-    sun_bias_dp: Vec<Option<Matrix3<f64>>>,
+    /// The time offset, s.
+    dt: f64,
 }
 
-/// The sensitivities of the fitted attitude to the motion parameters.
-#[derive(Debug, Clone)]
+/// The sensitivities of the fitted attitude to the motion parameters, read from the motion's
+/// derivatives at the minimum when asked (a long pass's are not all stored).
+#[derive(Debug)]
 pub struct Sensitivities {
-    /// Per sample `start..end`: 3 x n_dyn derivative of the small attitude error (rotation
-    /// vector, body axes).
-    pub attitude: Vec<DMatrix<f64>>,
-    /// The gradient (1 x n_dyn, rad/s) of the mean relative rate norm over the arc.
-    pub rate: DMatrix<f64>,
+    dual: DualMotion,
 }
 
 impl Sensitivities {
-    /// The sensitivities to the directions a propagation of jets carries.
-    fn of<const P: usize>(traj: &Trajectory<Jet<P>>) -> Self {
-        let attitude = traj
-            .q_orb_to_body
-            .iter()
-            .map(|q| {
-                let re = q.map(|c| c.re);
-                let conj = [re[0], -re[1], -re[2], -re[3]];
-                let d: Vec<_> = q.iter().map(|c| c.eps).collect();
-                DMatrix::from_fn(3, P, |r, j| {
-                    let dq = [d[0][j], d[1][j], d[2][j], d[3][j]];
-                    2.0 * qmul(&dq, &conj)[r + 1]
-                })
-            })
-            .collect();
-        let n = traj.w_rel_body_rad_s.len().max(1) as f64;
-        let mut rate = DMatrix::zeros(1, P);
-        for w in &traj.w_rel_body_rad_s {
-            let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-            if norm.re > 0.0 {
-                let d = norm.eps;
-                for j in 0..P {
-                    rate[(0, j)] += d[j] / n;
-                }
-            }
-        }
-        Self { attitude, rate }
+    /// The number of samples `start..end`.
+    pub fn len(&self) -> usize {
+        self.dual.left.q_orb_to_body.len()
     }
 
-    /// These sensitivities (to the first directions) beside `other` (to the next ones).
-    fn beside(&self, other: &Self) -> Self {
-        let join = |a: &DMatrix<f64>, b: &DMatrix<f64>| {
-            let mut m = DMatrix::zeros(a.nrows(), a.ncols() + b.ncols());
-            m.columns_mut(0, a.ncols()).copy_from(a);
-            m.columns_mut(a.ncols(), b.ncols()).copy_from(b);
-            m
-        };
-        Self {
-            attitude: self
-                .attitude
-                .iter()
-                .zip(&other.attitude)
-                .map(|(a, b)| join(a, b))
-                .collect(),
-            rate: join(&self.rate, &other.rate),
+    /// Sample `start + i`: the 3 x n_dyn derivative of the small attitude error (rotation
+    /// vector, body axes).
+    pub fn attitude(&self, i: usize) -> DMatrix<f64> {
+        let left = attitude_of(&self.dual.left.q_orb_to_body[i]);
+        with_right!(&self.dual.right, t => beside(&left, &attitude_of(&t.q_orb_to_body[i])))
+    }
+
+    /// The gradient (1 x n_dyn, rad/s) of the mean relative rate norm over the arc.
+    pub fn rate(&self) -> DMatrix<f64> {
+        let left = rate_of(&self.dual.left);
+        with_right!(&self.dual.right, t => beside(&left, &rate_of(t)))
+    }
+}
+
+/// The derivative of the small attitude error (rotation vector, body axes) to the directions a
+/// quaternion of jets carries.
+fn attitude_of<const P: usize>(q: &Q4<Jet<P>>) -> SMatrix<f64, 3, P> {
+    let re = q.map(|c| c.re);
+    let conj = [re[0], -re[1], -re[2], -re[3]];
+    SMatrix::from_fn(|r, j| {
+        let dq = [q[0].eps[j], q[1].eps[j], q[2].eps[j], q[3].eps[j]];
+        2.0 * qmul(&dq, &conj)[r + 1]
+    })
+}
+
+/// The gradient of the mean relative rate norm over a motion to the directions it carries.
+fn rate_of<const P: usize>(traj: &Trajectory<Jet<P>>) -> SMatrix<f64, 1, P> {
+    let n = traj.w_rel_body_rad_s.len().max(1) as f64;
+    let mut rate = SMatrix::zeros();
+    for w in &traj.w_rel_body_rad_s {
+        let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
+        if norm.re > 0.0 {
+            for j in 0..P {
+                rate[(0, j)] += norm.eps[j] / n;
+            }
         }
     }
+    rate
+}
+
+/// `a` (the first directions) beside `b` (the next ones).
+fn beside<const R: usize, const A: usize, const B: usize>(
+    a: &SMatrix<f64, R, A>,
+    b: &SMatrix<f64, R, B>,
+) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(R, A + B);
+    m.columns_mut(0, A).copy_from(a);
+    m.columns_mut(A, B).copy_from(b);
+    m
 }
 
 impl Operator for FitProblem<'_> {

@@ -130,18 +130,20 @@ impl FitProblem<'_> {
         Ok(out)
     }
 
-    /// Per sample `start..end` with photodiode equations, when the Sun bias is fitted: the
+    /// For sample k, when it has photodiode equations and the Sun bias is fitted: the
     /// derivative of the predicted Sun (body axes, at the sample's true time) with respect to the
     /// bias `c`. The prediction is linear in `c` (`A (s + c)` and its rates along the motion), so
     /// the difference of two predictions a unit apart is exact.
-    pub(super) fn bias_sensitivities(
+    pub(super) fn bias_sensitivity(
         &self,
         theta: &DVector<f64>,
         traj: &Trajectory<f64>,
-    ) -> Vec<Option<Matrix3<f64>>> {
-        let Some(_) = self.layout.sun_bias_index() else {
-            return vec![];
-        };
+        k: usize,
+    ) -> Option<Matrix3<f64>> {
+        self.layout.sun_bias_index()?;
+        if self.input.photodiode_equations(k).is_empty() {
+            return None;
+        }
         let c = self.sun_bias_orb(theta);
         let dt = self.time_offset_s(theta);
         let kind = |bias: Vector3<f64>| Kind::Photodiode {
@@ -149,26 +151,19 @@ impl FitProblem<'_> {
             offset: None,
             bias_orb: v3(&bias),
         };
-        (self.start..self.end)
-            .map(|k| {
-                if self.input.photodiode_equations(k).is_empty() {
-                    return None;
-                }
-                let at = vec3(&self.predicted(traj, k, kind(c), dt).0);
-                Some(Matrix3::from_fn(|r, j| {
-                    let e = vec3(
-                        &self
-                            .predicted(traj, k, kind(c + Vector3::ith(j, 1.0)), dt)
-                            .0,
-                    );
-                    e[r] - at[r]
-                }))
-            })
-            .collect()
+        let at = vec3(&self.predicted(traj, k, kind(c), dt).0);
+        Some(Matrix3::from_fn(|r, j| {
+            let e = vec3(
+                &self
+                    .predicted(traj, k, kind(c + Vector3::ith(j, 1.0)), dt)
+                    .0,
+            );
+            e[r] - at[r]
+        }))
     }
 
     /// The Jacobian entries of block `b` (row `row`, Huber factor `f`) in the offset and bias
-    /// columns; `bias` the block's sample's [`Self::bias_sensitivities`].
+    /// columns; `bias` the block's sample's [`Self::bias_sensitivity`].
     pub(super) fn sun_columns(
         &self,
         b: &Block,

@@ -159,6 +159,8 @@ pub fn projections(
             }
         }
     }
+    // held through the attitude fit's Sun term: not with the growth's spare capacity
+    out.shrink_to_fit();
     out
 }
 

@@ -17,26 +17,33 @@ pub(super) fn equations_of(
     n: usize,
 ) -> Vec<Vec<PhotodiodeSunEquation>> {
     let mut out = vec![vec![]; n];
-    for p in projections
-        .iter()
-        .filter(|p| (first..first + n).contains(&p.index))
-    {
-        out[p.index - first].push(PhotodiodeSunEquation {
-            photodiode: p.photodiode,
-            normal_body_unit: p.normal_body,
-            kind: if p.lit {
-                PhotodiodeSun::Lit {
-                    projection: p.projection,
-                }
-            } else {
-                PhotodiodeSun::Unlit {
-                    cos_half_angle: p.cos_half_angle,
-                }
-            },
-            sigma: p.sigma,
-        });
+    // one sample's projections are consecutive: each list is allocated at its size (a long
+    // pass has one per lit sample)
+    for sample in projections.chunk_by(|a, b| a.index == b.index) {
+        let k = sample[0].index;
+        if (first..first + n).contains(&k) {
+            out[k - first] = sample.iter().map(equation_of).collect();
+        }
     }
     out
+}
+
+/// The attitude fit's equation of one projection.
+fn equation_of(p: &SunProjection) -> PhotodiodeSunEquation {
+    PhotodiodeSunEquation {
+        photodiode: p.photodiode,
+        normal_body_unit: p.normal_body,
+        kind: if p.lit {
+            PhotodiodeSun::Lit {
+                projection: p.projection,
+            }
+        } else {
+            PhotodiodeSun::Unlit {
+                cos_half_angle: p.cos_half_angle,
+            }
+        },
+        sigma: p.sigma,
+    }
 }
 
 /// The prior 1-sigma of each photodiode's projection offset (`AttitudeInput::sun_offset_sigmas`):
