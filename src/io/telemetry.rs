@@ -245,6 +245,15 @@ pub struct ReadReport {
 }
 
 impl Telemetry {
+    /// Frees the columns' spare capacity (the reader's growth).
+    pub fn shrink_to_fit(&mut self) {
+        self.times.shrink_to_fit();
+        self.mag_nt.shrink_to_fit();
+        self.photodiodes.shrink_to_fit();
+        self.uv.shrink_to_fit();
+        self.ir.shrink_to_fit();
+    }
+
     /// The magnetometer reading of sample `k` when all three axes have a value, nT, sensing axes.
     pub fn mag_reading_nt(&self, k: usize) -> Option<nalgebra::Vector3<f64>> {
         let [x, y, z] = *self.mag_nt.get(k)?;

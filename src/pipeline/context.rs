@@ -296,17 +296,19 @@ fn sample_environment(
 ) -> Result<Vec<EnvironmentSample>> {
     let ((telemetry, sc), (tle, tle_line)) = (telemetry, tle);
     let model = EnvironmentModel::new(orbit, igrf);
-    let sampled = times.iter().map(|e| model.sample(e).map_err(|s| (e, s)));
-    sampled
-        .collect::<std::result::Result<Vec<_>, _>>()
-        .map_err(|(time, source)| PipelineError::Sample {
+    // at its size: held to the pass's end, a long pass's largest table
+    let mut env = Vec::with_capacity(times.len());
+    for time in times {
+        env.push(model.sample(time).map_err(|source| PipelineError::Sample {
             telemetry: telemetry.to_owned(),
             line: crate::io::telemetry_line::line_of_time(telemetry, &sc.columns.time, time),
             time: *time,
             tle: tle.to_owned(),
             tle_line,
             source: Box::new(source),
-        })
+        })?);
+    }
+    Ok(env)
 }
 
 /// The SHA-256 of the pass's input files, as `result.json` lists them: spacecraft, telemetry, TLE.

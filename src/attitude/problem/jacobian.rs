@@ -35,8 +35,13 @@ impl FitProblem<'_> {
 
     /// The motion with its derivatives with respect to all the motion parameters: the first
     /// three directions and the others, in two propagations run in parallel (the integration is
-    /// sequential in time, the derivative directions are not).
-    fn dual_motion(&self, theta: &DVector<f64>) -> Result<DualMotion> {
+    /// sequential in time, the derivative directions are not); with its value part, the `f64`
+    /// motion, when asked (before the rates' jets are dropped).
+    fn dual_motion(
+        &self,
+        theta: &DVector<f64>,
+        values: bool,
+    ) -> Result<(DualMotion, Option<Trajectory<f64>>)> {
         let (left, right) = rayon::join(
             || self.dual_trajectory_of::<3>(theta, 0),
             || match self.layout.n_dyn() - 3 {
@@ -46,10 +51,16 @@ impl FitProblem<'_> {
                 _ => self.dual_trajectory_of::<6>(theta, 3).map(Right::P6),
             },
         );
-        Ok(DualMotion {
-            left: left?,
-            right: right?,
-        })
+        let (mut left, mut right) = (left?, right?);
+        let values = values.then(|| values_of(&left));
+        let rate = with_right!(&right, t => beside(&rate_of(&left), &rate_of(t)));
+        // The predictions use the rates' jets only at a time offset: a long pass's are not held
+        // without one (the rate's gradient is taken above).
+        if !self.layout.time_offset {
+            left.w_rel_body_rad_s = Vec::new();
+            with_right!(&mut right, t => t.w_rel_body_rad_s = Vec::new());
+        }
+        Ok((DualMotion { left, right, rate }, values))
     }
 
     /// The normal equations at the parameters are expected next: the motion is propagated once
@@ -64,12 +75,13 @@ impl FitProblem<'_> {
         {
             return;
         }
-        // a rejected trial's derivatives are not needed: not held beside the new ones
+        // a rejected trial's motion is not needed: not held beside the new one
         *super::locked(&self.cache.derivatives) = None;
-        let Ok(dual) = self.dual_motion(theta) else {
+        *super::locked(&self.cache.values) = None;
+        let Ok((dual, Some(values))) = self.dual_motion(theta, true) else {
             return;
         };
-        *super::locked(&self.cache.values) = Some((key.clone(), Arc::new(dual.values())));
+        *super::locked(&self.cache.values) = Some((key.clone(), Arc::new(values)));
         *super::locked(&self.cache.derivatives) = Some((key, dual));
     }
 
@@ -83,7 +95,7 @@ impl FitProblem<'_> {
             other => {
                 *cached = other;
                 drop(cached);
-                self.dual_motion(theta)
+                Ok(self.dual_motion(theta, false)?.0)
             }
         }
     }
@@ -245,6 +257,8 @@ impl FitProblem<'_> {
 pub(in crate::attitude) struct DualMotion {
     left: Trajectory<Jet<3>>,
     right: Right,
+    /// The gradient (1 x n_dyn, rad/s) of the mean relative rate norm over the arc.
+    rate: DMatrix<f64>,
 }
 
 /// `$body` with `$t` the right half's trajectory, whatever its number of directions.
@@ -268,25 +282,15 @@ enum Right {
     P6(Trajectory<Jet<6>>),
 }
 
-impl DualMotion {
-    /// The value part: the `f64` motion (to the bit, the jets' values being computed as `f64`s).
-    fn values(&self) -> Trajectory<f64> {
-        let re = |q: &[Jet<3>]| -> Vec<f64> { q.iter().map(|c| c.re).collect() };
-        Trajectory {
-            q_orb_to_body: self
-                .left
-                .q_orb_to_body
-                .iter()
-                .map(|q| q.map(|c| c.re))
-                .collect(),
-            w_rel_body_rad_s: self
-                .left
-                .w_rel_body_rad_s
-                .iter()
-                .map(|w| w.map(|c| c.re))
-                .collect(),
-            rods_end_t: re(&self.left.rods_end_t),
-        }
+/// The value part of a motion of jets: the `f64` motion (to the bit, the jets' values being
+/// computed as `f64`s).
+fn values_of(traj: &Trajectory<Jet<3>>) -> Trajectory<f64> {
+    Trajectory {
+        q_orb_to_body: traj.q_orb_to_body.iter().map(|q| q.map(|c| c.re)).collect(),
+        w_rel_body_rad_s: (traj.w_rel_body_rad_s.iter())
+            .map(|w| w.map(|c| c.re))
+            .collect(),
+        rods_end_t: traj.rods_end_t.iter().map(|c| c.re).collect(),
     }
 }
 
@@ -325,8 +329,7 @@ impl Sensitivities {
 
     /// The gradient (1 x n_dyn, rad/s) of the mean relative rate norm over the arc.
     pub fn rate(&self) -> DMatrix<f64> {
-        let left = rate_of(&self.dual.left);
-        with_right!(&self.dual.right, t => beside(&left, &rate_of(t)))
+        self.dual.rate.clone()
     }
 }
 

@@ -205,7 +205,8 @@ pub struct OpticalCalibration {
     /// Sun directions in body axes.
     pub sun_direction: SunDirections,
     /// Every lit sample's photodiode projections with their error model, in sample order (the
-    /// attitude fit's Sun term; not in the JSON document, which has the Sun directions).
+    /// attitude fit's Sun term; not in the JSON document, which has the Sun directions; empty in
+    /// a pass's outcome, `pipeline::PassOutcome`, once the Sun term has used them).
     #[serde(skip)]
     pub sun_projections: Vec<SunProjection>,
 }

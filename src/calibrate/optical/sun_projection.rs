@@ -138,28 +138,33 @@ pub fn projections(
     geometry: &PassGeometry,
     settings: &SunProjectionSettings,
 ) -> Vec<SunProjection> {
-    let mut out = vec![];
-    for (k, row) in outputs.iter().enumerate().take(geometry.len()) {
+    // The lit samples' outputs off the cone edges, (sample, photodiode, output): counted first,
+    // so that a long pass's projections are allocated once, at most at their number.
+    let candidates = || {
+        let lit = (0..outputs.len().min(geometry.len())).filter(|&k| {
+            let illum = geometry.illum[k];
+            !illum.is_nan() && illum >= settings.illum_min
+        });
+        lit.flat_map(move |k| {
+            photodiodes.iter().enumerate().filter_map(move |(p, pd)| {
+                let v = outputs[k].get(p).copied().flatten()?;
+                let edge = geometry.sun_body_unit[k].angle(&pd.normal_body) - pd.half_angle_rad;
+                (edge.abs() >= settings.cone_edge_margin_rad).then_some((k, p, v))
+            })
+        })
+    };
+    let mut out = Vec::with_capacity(candidates().count());
+    for (k, p, v) in candidates() {
+        let (pd, cal) = (&photodiodes[p], calibrations.get(p));
         let illum = geometry.illum[k];
-        if illum.is_nan() || illum < settings.illum_min {
-            continue;
-        }
-        for (p, (pd, cal)) in photodiodes.iter().zip(calibrations).enumerate() {
-            let Some(v) = row.get(p).copied().flatten() else {
-                continue;
-            };
-            let edge = geometry.sun_body_unit[k].angle(&pd.normal_body) - pd.half_angle_rad;
-            if edge.abs() < settings.cone_edge_margin_rad {
-                continue;
-            }
-            if let Some(mut pr) = project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings) {
-                pr.index = k;
-                pr.photodiode = p;
-                out.push(pr);
-            }
+        if let Some(mut pr) =
+            cal.and_then(|cal| project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings))
+        {
+            pr.index = k;
+            pr.photodiode = p;
+            out.push(pr);
         }
     }
-    // held through the attitude fit's Sun term: not with the growth's spare capacity
     out.shrink_to_fit();
     out
 }

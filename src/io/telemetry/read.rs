@@ -95,6 +95,9 @@ impl Telemetry {
             previous_line = line;
             previous_record = Some(record);
         }
+        // a long pass's columns are held to its end: not with the growth's spare capacity
+        telemetry.shrink_to_fit();
+        report.lines.shrink_to_fit();
         Ok((telemetry, report))
     }
 }
@@ -204,12 +207,12 @@ impl RowContext<'_> {
             nt(self.number(index.mag[1], &columns.mag[1])?),
             nt(self.number(index.mag[2], &columns.mag[2])?),
         ]);
-        let pds = index
-            .photodiodes
-            .iter()
-            .zip(&columns.photodiodes)
-            .map(|(&i, name)| self.number(i, name));
-        telemetry.photodiodes.push(pds.collect::<Result<Vec<_>>>()?);
+        // at its size: a long pass holds one per row
+        let mut pds = Vec::with_capacity(index.photodiodes.len());
+        for (&i, name) in index.photodiodes.iter().zip(&columns.photodiodes) {
+            pds.push(self.number(i, name)?);
+        }
+        telemetry.photodiodes.push(pds);
         telemetry
             .uv
             .push(index.uv.map_or(Ok(None), |i| self.number(i, &columns.uv))?);
