@@ -152,3 +152,53 @@ fn bad_input_exits_2_with_file_and_line() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Issue 15: `magcal` uses the magnetometer only, so a file with the time and magnetometer columns
+/// alone is a pass, calibrated as the same readings with empty optical columns are.
+#[test]
+fn a_file_of_magnetometer_columns_only_is_a_pass() {
+    let s = setup();
+    let full = s.root.join("full.json");
+    let o = magcal(&s, &full, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&s.telemetry).unwrap();
+    let mag_only: String = text
+        .lines()
+        .map(|line| line.split(',').take(4).collect::<Vec<_>>().join(",") + "\n")
+        .collect();
+    assert!(mag_only.lines().next().unwrap().split(',').count() == 4);
+    std::fs::write(&s.telemetry, mag_only).unwrap();
+    let out = s.root.join("mag_only.json");
+    let o = magcal(&s, &out, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read =
+        |p: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let (a, b) = (read(&full), read(&out));
+    assert_eq!(b["magnetometer"]["status"], "converged");
+    for key in ["bias_nt", "matrix", "bias_sigma_nt", "sample_count"] {
+        assert_eq!(a["magnetometer"][key], b["magnetometer"][key], "{key}");
+    }
+}
+
+/// Issue 15: a calibration that did not converge is never a prior: `--prior` with one is refused
+/// before any work, naming the file, and nothing is written.
+#[test]
+fn a_prior_that_did_not_converge_is_refused() {
+    let s = setup();
+    let first = s.root.join("first.json");
+    let o = magcal(&s, &first, None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(&first).unwrap()).unwrap();
+    doc["magnetometer"]["status"] = "not_converged".into();
+    let prior = s.root.join("stalled.json");
+    std::fs::write(&prior, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
+    let out = s.root.join("second.json");
+    let o = magcal(&s, &out, Some(&prior));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("stalled.json") && err.contains("not_converged"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

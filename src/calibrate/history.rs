@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use super::magnetometer::MagnetometerCalibration;
+use super::magnetometer::{CalibrationStatus, MagnetometerCalibration};
 use crate::time::Epoch;
 
 /// Largest number of same-pass suffixes tried before giving up.
@@ -113,11 +113,13 @@ pub struct CalibrationDocument {
 }
 
 impl CalibrationDocument {
-    /// Whether a later pass may take this calibration as its prior (not when the pass's own
-    /// magnetometer checks failed: a calibration in the wrong unit, or of a broken sensor, must not
-    /// propagate).
+    /// Whether a later pass may take this calibration as its prior: not when the pass's own
+    /// magnetometer checks failed (a calibration in the wrong unit, or of a broken sensor, must not
+    /// propagate), nor when the calibration did not converge (its values are wherever the solver
+    /// stopped: seen at matrix elements of 1e153 on raw counts).
     pub fn usable_as_prior(&self) -> bool {
         self.magnetometer_validated != Some(false)
+            && self.magnetometer.status != CalibrationStatus::NotConverged
     }
 
     /// Pretty JSON with a final newline.
@@ -290,6 +292,32 @@ fn link_first_free(folder: &Path, stem: &str, tmp: &Path) -> Result<PathBuf> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bundled fast tumble's history document (converged, validated).
+    fn document() -> CalibrationDocument {
+        serde_json::from_str(include_str!(
+            "../../fixtures/documents/fast-tumble-2017-08-19/history.json"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn a_calibration_that_did_not_converge_or_failed_its_checks_is_no_prior() {
+        let mut doc = document();
+        assert!(doc.usable_as_prior());
+        doc.magnetometer.status = CalibrationStatus::WeaklyObservable;
+        assert!(
+            doc.usable_as_prior(),
+            "a prior fills what the pass leaves weak"
+        );
+        doc.magnetometer.status = CalibrationStatus::NotConverged;
+        assert!(!doc.usable_as_prior());
+        let mut doc = document();
+        doc.magnetometer_validated = Some(false);
+        assert!(!doc.usable_as_prior());
+        doc.magnetometer_validated = None;
+        assert!(doc.usable_as_prior(), "a magcal document is not validated");
+    }
 
     #[test]
     fn appends_without_overwriting() {

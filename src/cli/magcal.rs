@@ -14,6 +14,7 @@ use std::path::PathBuf;
 use calval::calibrate::history;
 use calval::io::paths::{InputPath, OutputPath};
 use calval::io::staging::Staging;
+use calval::io::telemetry::OpticalColumns;
 use calval::pipeline::{
     calibrate_with_prior, calibration_document, default_history_dir, read_prior,
 };
@@ -57,7 +58,10 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         .as_ref()
         .map(|path| read_prior(path).map(|prior| (path.clone(), prior)))
         .transpose()?;
-    let mut ctx = args.pass.load(extra_inputs, outputs)?;
+    // the magnetometer alone is used: a file of magnetometer columns is a pass
+    let mut ctx = args
+        .pass
+        .load_with(extra_inputs, outputs, OpticalColumns::Optional)?;
     let (calibration, prior) = calibrate_with_prior(&mut ctx, candidate)?;
     if let Some((path, reason)) = &prior.rejected {
         eprintln!(

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use calval::io::paths::{InputPath, OutputPath};
+use calval::io::telemetry::OpticalColumns;
 use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{LoadOptions, PassContext};
 use clap::Args;
@@ -43,10 +44,21 @@ impl PassArgs {
         extra_inputs: Vec<InputPath>,
         outputs: Vec<OutputPath>,
     ) -> Result<PassContext, CliError> {
+        self.load_with(extra_inputs, outputs, OpticalColumns::Required)
+    }
+
+    /// As [`Self::load`], the photodiode columns of the telemetry required or not (`optical`).
+    pub fn load_with(
+        &self,
+        extra_inputs: Vec<InputPath>,
+        outputs: Vec<OutputPath>,
+        optical: OpticalColumns,
+    ) -> Result<PassContext, CliError> {
         let options = LoadOptions {
             extra_inputs,
             outputs,
             max_tle_age_days: self.max_tle_age_days()?,
+            optical_columns: optical,
         };
         let ctx = PassContext::load_with(
             &self.spacecraft,

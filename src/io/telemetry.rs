@@ -41,6 +41,18 @@ use crate::time::{Epoch, TimeError};
 
 mod read;
 
+/// Whether a telemetry file must have the spacecraft's photodiode columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OpticalColumns {
+    /// Every photodiode column must be in the header (`calibrate`, `optical`: their absence is a
+    /// misnamed column, not a sensor without data).
+    #[default]
+    Required,
+    /// A photodiode column may be absent: read as missing in every row (`magcal`, which uses the
+    /// magnetometer only, on a file of magnetometer columns).
+    Optional,
+}
+
 /// Errors of reading or writing a telemetry file. Lines are 1-based (the header is line 1).
 #[derive(Debug, Error)]
 #[non_exhaustive]

@@ -13,7 +13,7 @@ use super::{PipelineError, Result};
 use crate::environment::{EnvironmentModel, EnvironmentSample};
 use crate::geomag::IgrfModel;
 use crate::io::paths::{self, InputPath, OutputPath};
-use crate::io::telemetry::{ReadReport, Telemetry};
+use crate::io::telemetry::{OpticalColumns, ReadReport, Telemetry};
 use crate::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use crate::orbit::{Orbit, TleFile};
 use crate::spacecraft::Spacecraft;
@@ -118,6 +118,8 @@ pub struct LoadOptions {
     pub outputs: Vec<OutputPath>,
     /// Largest |pass start - element epoch| accepted, days.
     pub max_tle_age_days: f64,
+    /// Whether the telemetry must have the photodiode columns.
+    pub optical_columns: OpticalColumns,
 }
 
 impl Default for LoadOptions {
@@ -126,6 +128,7 @@ impl Default for LoadOptions {
             extra_inputs: Vec::new(),
             outputs: Vec::new(),
             max_tle_age_days: DEFAULT_MAX_TLE_AGE_DAYS,
+            optical_columns: OpticalColumns::Required,
         }
     }
 }
@@ -166,7 +169,7 @@ impl PassContext {
             inputs.push(InputPath::new(role, &tle_path));
             paths::check(&inputs, &options.outputs)?;
         }
-        let (raw, read_report) = read_usable_telemetry(telemetry, &sc)?;
+        let (raw, read_report) = read_usable_telemetry(telemetry, &sc, options.optical_columns)?;
         let source = Source {
             path: telemetry,
             lines: &read_report.lines,
@@ -273,8 +276,12 @@ impl PassContext {
 }
 /// The telemetry file read with the spacecraft's columns, refused when it cannot be a pass of the
 /// spacecraft ([`Telemetry::check_usable`] with the plausible field magnitudes, nT).
-fn read_usable_telemetry(telemetry: &Path, sc: &Spacecraft) -> Result<(Telemetry, ReadReport)> {
-    let (raw, read_report) = Telemetry::read_reporting(telemetry, &sc.columns)?;
+fn read_usable_telemetry(
+    telemetry: &Path,
+    sc: &Spacecraft,
+    optical: OpticalColumns,
+) -> Result<(Telemetry, ReadReport)> {
+    let (raw, read_report) = Telemetry::read_reporting_with(telemetry, &sc.columns, optical)?;
     raw.check_usable(
         &read_report,
         telemetry,

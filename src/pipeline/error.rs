@@ -121,6 +121,15 @@ pub enum PipelineError {
         /// Why it cannot serve.
         source: crate::calibrate::magnetometer::MagCalError,
     },
+    /// A calibration document given as the prior did not converge.
+    #[error(
+        "prior: {}: its magnetometer calibration did not converge (status not_converged); a calibration that did not converge is never used as a prior",
+        path.display()
+    )]
+    PriorNotConverged {
+        /// The document.
+        path: PathBuf,
+    },
     /// The calibration history could not be written.
     #[error("history: {0}")]
     History(#[source] crate::calibrate::history::HistoryError),

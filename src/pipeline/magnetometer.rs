@@ -9,7 +9,7 @@ use super::context::PassContext;
 use super::{PipelineError, Result};
 use crate::calibrate::history::CalibrationDocument;
 use crate::calibrate::magnetometer::{
-    self, MagCalSettings, MagnetometerCalibration, MagnetometerPrior,
+    self, CalibrationStatus, MagCalSettings, MagnetometerCalibration, MagnetometerPrior,
 };
 use crate::time::Epoch;
 use crate::validate::mask::ExclusionReason;
@@ -149,9 +149,15 @@ pub fn calibrate_with_prior(
     }
 }
 
-/// Reads a calibration document as a prior.
+/// Reads a calibration document as a prior; one whose calibration did not converge is refused
+/// ([`CalibrationDocument::usable_as_prior`]).
 pub fn read_prior(path: &Path) -> Result<MagnetometerPrior> {
     let doc = CalibrationDocument::read(path).map_err(PipelineError::PriorDocument)?;
+    if doc.magnetometer.status == CalibrationStatus::NotConverged {
+        return Err(PipelineError::PriorNotConverged {
+            path: path.to_owned(),
+        });
+    }
     MagnetometerPrior::from_calibration(&doc.magnetometer).map_err(|source| PipelineError::Prior {
         path: path.to_owned(),
         source,
@@ -174,4 +180,37 @@ pub fn latest_before(folder: &Path, start: &Epoch) -> Option<PathBuf> {
         .collect();
     candidates.sort_by(|a, b| a.0.cmp(&b.0).then_with(|| a.1.cmp(&b.1)));
     candidates.pop().map(|(_, p)| p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bundled fast tumble's history document, its pass started `days_before` days earlier,
+    /// with the calibration's `status`, written into `folder` as `name`.
+    fn write_document(folder: &Path, name: &str, days_before: f64, status: CalibrationStatus) {
+        let mut doc: CalibrationDocument = serde_json::from_str(include_str!(
+            "../../fixtures/documents/fast-tumble-2017-08-19/history.json"
+        ))
+        .unwrap();
+        doc.pass.start = doc.pass.start.add_seconds(-86_400.0 * days_before).unwrap();
+        doc.magnetometer.status = status;
+        std::fs::write(folder.join(name), doc.to_json()).unwrap();
+    }
+
+    #[test]
+    fn a_calibration_that_did_not_converge_never_becomes_a_prior() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path();
+        write_document(folder, "a.json", 2.0, CalibrationStatus::Converged);
+        write_document(folder, "b.json", 1.0, CalibrationStatus::NotConverged);
+        let start = Epoch::parse_iso8601("2017-08-19T17:11:00Z").unwrap();
+        assert_eq!(latest_before(folder, &start), Some(folder.join("a.json")));
+        assert!(read_prior(&folder.join("a.json")).is_ok());
+        let refused = read_prior(&folder.join("b.json")).unwrap_err().to_string();
+        assert!(
+            refused.contains("b.json") && refused.contains("not_converged"),
+            "{refused}"
+        );
+    }
 }

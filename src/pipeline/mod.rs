@@ -299,6 +299,7 @@ fn load_options(inputs: &PipelineInputs, history_dir: &Path) -> LoadOptions {
             OutputPath::folder("--history-dir", history_dir, &[]),
         ],
         max_tle_age_days: inputs.max_tle_age_days,
+        optical_columns: crate::io::telemetry::OpticalColumns::Required,
     }
 }
 

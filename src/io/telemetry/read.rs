@@ -6,7 +6,7 @@
 
 use std::path::Path;
 
-use super::{DuplicateRow, ReadReport, Result, Telemetry, TelemetryError};
+use super::{DuplicateRow, OpticalColumns, ReadReport, Result, Telemetry, TelemetryError};
 use crate::spacecraft::TelemetryColumns;
 use crate::time::Epoch;
 
@@ -18,6 +18,15 @@ impl Telemetry {
 
     /// As [`Self::read`], with what the reading found beside the data (rows dropped as repeats).
     pub fn read_reporting(path: &Path, columns: &TelemetryColumns) -> Result<(Self, ReadReport)> {
+        Self::read_reporting_with(path, columns, OpticalColumns::Required)
+    }
+
+    /// As [`Self::read_reporting`], the photodiode columns required or not (`optical`).
+    pub fn read_reporting_with(
+        path: &Path,
+        columns: &TelemetryColumns,
+        optical: OpticalColumns,
+    ) -> Result<(Self, ReadReport)> {
         if path.is_dir() {
             return Err(TelemetryError::IsFolder {
                 path: path.to_owned(),
@@ -27,7 +36,7 @@ impl Telemetry {
             path: path.to_owned(),
             source,
         })?;
-        Self::from_reader_reporting(std::io::BufReader::new(file), path, columns)
+        Self::from_reader_reporting_with(std::io::BufReader::new(file), path, columns, optical)
     }
 
     /// Reads telemetry CSV from any reader; `path` only names the source in errors.
@@ -45,6 +54,16 @@ impl Telemetry {
         path: &Path,
         columns: &TelemetryColumns,
     ) -> Result<(Self, ReadReport)> {
+        Self::from_reader_reporting_with(reader, path, columns, OpticalColumns::Required)
+    }
+
+    /// As [`Self::from_reader_reporting`], the photodiode columns required or not (`optical`).
+    pub fn from_reader_reporting_with<R: std::io::Read>(
+        reader: R,
+        path: &Path,
+        columns: &TelemetryColumns,
+        optical: OpticalColumns,
+    ) -> Result<(Self, ReadReport)> {
         let mut csv_reader = csv::ReaderBuilder::new()
             .has_headers(false)
             .flexible(true)
@@ -52,7 +71,7 @@ impl Telemetry {
             .from_reader(reader);
         let mut records = csv_reader.records();
         let header = read_header(&mut records, path)?;
-        let index = ColumnIndex::from_header(&header, path, columns)?;
+        let index = ColumnIndex::from_header(&header, path, columns, optical)?;
         let mut telemetry = Telemetry::default();
         let mut report = ReadReport::default();
         let mut previous_line = 1;
@@ -106,7 +125,8 @@ impl Telemetry {
 struct ColumnIndex {
     time: usize,
     mag: [usize; 3],
-    photodiodes: Vec<usize>,
+    /// `None`: absent, with [`OpticalColumns::Optional`].
+    photodiodes: Vec<Option<usize>>,
     uv: Option<usize>,
     ir: Option<usize>,
 }
@@ -116,6 +136,7 @@ impl ColumnIndex {
         header: &csv::StringRecord,
         path: &Path,
         columns: &TelemetryColumns,
+        optical: OpticalColumns,
     ) -> Result<Self> {
         let find = |name: &str| -> Result<Option<usize>> {
             let mut hits = header
@@ -154,7 +175,10 @@ impl ColumnIndex {
             photodiodes: columns
                 .photodiodes
                 .iter()
-                .map(|n| require(n))
+                .map(|n| match optical {
+                    OpticalColumns::Required => require(n).map(Some),
+                    OpticalColumns::Optional => find(n),
+                })
                 .collect::<Result<_>>()?,
             uv: find(&columns.uv)?,
             ir: find(&columns.ir)?,
@@ -210,7 +234,7 @@ impl RowContext<'_> {
         // at its size: a long pass holds one per row
         let mut pds = Vec::with_capacity(index.photodiodes.len());
         for (&i, name) in index.photodiodes.iter().zip(&columns.photodiodes) {
-            pds.push(self.number(i, name)?);
+            pds.push(i.map_or(Ok(None), |i| self.number(i, name))?);
         }
         telemetry.photodiodes.push(pds);
         telemetry
