@@ -11,7 +11,7 @@ use crate::attitude::{
     AttitudeFit, AttitudeInput, FitOptions, FitSettings, MagCalibration, fit_attitude,
 };
 use crate::calibrate::magnetometer::MagnetometerCalibration;
-use crate::calibrate::optical::OpticalCalibration;
+use crate::calibrate::optical::{OpticalCalibration, SunProjection};
 
 /// One arc of the pass: its samples `first..end`, its input and its fit.
 pub(super) struct ArcFit {
@@ -129,25 +129,31 @@ pub(super) struct SunRound {
 /// [`sun_term::ArcStart::earlier_round`]), else from its magnetometer-only fit. An arc without Sun
 /// directions to use (in eclipse, or with too few) keeps its magnetometer-only fit: one arc in the
 /// Earth's shadow must not cost the other arcs their Sun term (seen on two steady contacts a day
-/// apart: the second contact 3.4 deg off instead of 0.9 deg).
+/// apart: the second contact 3.4 deg off instead of 0.9 deg). The arcs' photodiode equations are
+/// built from `projections` (the calibration's, taken out of it) before any arc is fitted, and the
+/// projections dropped.
 pub(super) fn refine_with_sun(
     ctx: &PassContext,
     pass: &PassFit,
     optical: &OpticalCalibration,
+    projections: Vec<SunProjection>,
     earlier: Option<&SunRound>,
 ) -> Result<SunRound> {
+    let suns: Vec<_> = (pass.arcs.iter())
+        .map(|a| sun_term::arc_equations(ctx, optical, &projections, a.first, a.input.times.len()))
+        .collect();
+    drop(projections);
     let mut fits = Vec::with_capacity(pass.arcs.len());
     let mut reports = Vec::with_capacity(pass.arcs.len());
-    for (i, arc) in pass.arcs.iter().enumerate() {
+    for ((i, arc), sun) in pass.arcs.iter().enumerate().zip(suns) {
         let start = sun_term::ArcStart {
-            first: arc.first,
             input: &arc.input,
             fit: &arc.fit,
             calibration: &pass.calibration,
             settings: &pass.settings,
             earlier_round: earlier.and_then(|e| e.arcs.get(i)?.as_ref()),
         };
-        let (refined, report) = sun_term::refine(ctx, &start, optical)?;
+        let (refined, report) = sun_term::refine(ctx, &start, optical, sun)?;
         // The refinement starts from the k-sigma rejection's result: its count carries over.
         fits.push(refined.map(|mut f| {
             f.statistics.rejected = arc.fit.statistics.rejected;

@@ -371,18 +371,18 @@ fn sun_rounds(
     OpticalCalibration,
     Option<optical::Geometry>,
 )> {
-    let first = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, None)?;
+    // each round takes the calibration's photodiode equations: not held through its fits
+    let projections = std::mem::take(&mut optical.sun_projections);
+    let first = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, projections, None)?;
     let Some(first_fit) = &first.fit else {
         return Ok((None, first.report, optical, None));
     };
-    // the equations of the round are not held beside the next calibration's
-    optical.sun_projections = Vec::new();
     optical = optical::calibrate(ctx, first_fit)?.0;
-    let again = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, Some(&first))?;
+    let projections = std::mem::take(&mut optical.sun_projections);
+    let again = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, projections, Some(&first))?;
     let Some(fit) = again.fit else {
         return Ok((first.fit, first.report, optical, None));
     };
-    optical.sun_projections = Vec::new();
     let (optical, geometry) = optical::calibrate(ctx, &fit)?;
     Ok((Some(fit), again.report, optical, Some(geometry)))
 }

@@ -32,7 +32,8 @@ use crate::calibrate::optical::OpticalCalibration;
 use crate::validate::{screen, sensor_checks};
 
 mod equations;
-use equations::{bias_sigma, correlation_times, equations_of, offset_sigmas, photodiode_residuals};
+pub use equations::{ArcEquations, arc_equations};
+use equations::{correlation_times, photodiode_residuals};
 
 /// Fewest samples with a lit photodiode worth a refinement (below, a handful of samples could not
 /// change the fit but could pull it with an outlier).
@@ -91,8 +92,6 @@ pub struct SunTermReport {
 
 /// What a refinement starts from: one arc of the magnetometer-only fit.
 pub struct ArcStart<'a> {
-    /// The arc's first sample in the pass.
-    pub first: usize,
     /// The arc's samples `first..`.
     pub input: &'a AttitudeInput,
     /// Its magnetometer-only fit.
@@ -107,15 +106,16 @@ pub struct ArcStart<'a> {
 }
 
 /// The refined fit of an arc when the Sun term helps, with the report; `None` for the fit when it
-/// is not used. The photodiode equations of the arc's samples are used.
+/// is not used. The photodiode equations of the arc's samples (`sun`, [`arc_equations`]) are used.
 pub fn refine(
     ctx: &PassContext,
     arc: &ArcStart<'_>,
     optical: &OpticalCalibration,
+    sun: ArcEquations,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
-    let (first, input, fit) = (arc.first, arc.input, arc.fit);
+    let (input, fit) = (arc.input, arc.fit);
     let (start_calibration, settings) = (arc.calibration, arc.settings);
-    let equations = equations_of(&optical.sun_projections, first, input.times.len());
+    let equations = sun.equations;
     let lit = |e: &PhotodiodeSunEquation| e.is_lit();
     let observations = equations.iter().filter(|e| e.iter().any(lit)).count();
     let lit_count: usize = equations
@@ -154,14 +154,8 @@ pub fn refine(
     let mut with_sun = input.clone();
     with_sun.sun_body = vec![];
     with_sun.sun_photodiodes = equations;
-    with_sun.sun_offset_sigmas = offset_sigmas(
-        ctx,
-        optical,
-        &optical.sun_projections,
-        first,
-        input.times.len(),
-    );
-    with_sun.sun_bias_sigma = bias_sigma(&optical.sun_projections, first, input.times.len());
+    with_sun.sun_offset_sigmas = sun.offset_sigmas;
+    with_sun.sun_bias_sigma = sun.bias_sigma;
     // The magnetometer-only minimum's joint calibration is the one every refinement's is
     // relative to (the centre of the refinement's prior); each refinement starts at the minimum
     // of the one before.

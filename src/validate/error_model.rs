@@ -112,6 +112,14 @@ impl ResidualSeries {
         }
     }
 
+    /// Frees the spare capacity of the growth (a long pass's series are held to its report).
+    pub fn shrink_to_fit(&mut self) {
+        self.residual.shrink_to_fit();
+        self.sigma_independent.shrink_to_fit();
+        self.sigma_common.shrink_to_fit();
+        self.time_s.shrink_to_fit();
+    }
+
     /// Number of compared samples.
     pub fn len(&self) -> usize {
         self.residual.len()

@@ -113,5 +113,7 @@ pub fn mag_series(pass: &PassData<'_>, r: &MagResiduals) -> MagnetometerSeries {
                 .push_at(t, magnitude_nt, m.independent, m.common);
         }
     }
+    out.direction_deg.shrink_to_fit();
+    out.magnitude_nt.shrink_to_fit();
     out
 }

@@ -35,9 +35,21 @@ pub struct OpticalResiduals {
     /// None without a reading or an angle from it).
     pub uv_angle_deg: Vec<(Option<f64>, Option<f64>)>,
     /// The geometry of each photodiode prediction, `[photodiode][sample]` (`None` where it is not
-    /// judged: in the penumbra, or within the edge margin of the cone); the calibration and noise
-    /// terms are filled in by [`series`].
-    pub pd_terms: Vec<Vec<Option<PhotodiodeTerms>>>,
+    /// judged: in the penumbra, within the edge margin of the cone, or without a fitted I0 and
+    /// albedo gain); [`series`] adds the calibration and noise terms.
+    pub pd_terms: Vec<Vec<Option<PhotodiodeGeometry>>>,
+}
+
+/// What one photodiode prediction's spread takes from the sample's geometry (the per-sample part
+/// of [`PhotodiodeTerms`]; a long pass holds one per photodiode and sample).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhotodiodeGeometry {
+    /// Lit fraction of the Sun times the cosine of the incidence (0 outside the cone).
+    pub direct: f64,
+    /// Sine of the incidence (its sensitivity to a rotation), 0 outside the cone.
+    pub sin_incidence: f64,
+    /// The albedo share g E the fit predicts, in units of I0.
+    pub albedo: f64,
 }
 
 /// The optical residuals of a pass at the fitted attitude, with the calibration and the pass's
@@ -81,7 +93,7 @@ pub fn residuals(
         r.pd_terms.push(
             (0..g.len())
                 .map(|k| {
-                    let (i0_counts, albedo_gain) = (c.i0?, c.albedo_gain?);
+                    let (_, albedo_gain) = (c.i0?, c.albedo_gain?);
                     let incidence = pd.normal_body.angle(&g.sun_body_unit[k]);
                     let lit = g.illum[k] > 0.0;
                     let near_edge = (incidence - pd.half_angle_rad).abs() < margin_rad[k];
@@ -89,15 +101,10 @@ pub fn residuals(
                         return None;
                     }
                     let inside = lit && incidence < pd.half_angle_rad;
-                    Some(PhotodiodeTerms {
-                        noise_counts: 0.0,
-                        i0_counts,
-                        i0_sigma_counts: 0.0,
-                        dark_sigma_counts: 0.0,
+                    Some(PhotodiodeGeometry {
                         direct: direct(k),
                         sin_incidence: if inside { incidence.sin() } else { 0.0 },
                         albedo: albedo_gain * g.albedo_rel[k][p],
-                        attitude_rad: 0.0,
                     })
                 })
                 .collect(),
@@ -203,19 +210,24 @@ fn photodiode_series(
         counts: ResidualSeries::new(),
         counts_no_albedo: ResidualSeries::new(),
     };
-    let (Some(i0_sigma_counts), Some(dark_sigma_counts)) = (c.i0_sigma, c.dark_sigma) else {
+    let (Some(i0_counts), Some(i0_sigma_counts), Some(dark_sigma_counts)) =
+        (c.i0, c.i0_sigma, c.dark_sigma)
+    else {
         return out;
     };
     for (k, m) in measured.iter().enumerate() {
-        let (Some(m), Some(terms)) = (m, r.pd_terms[p][k]) else {
+        let (Some(m), Some(geometry)) = (m, r.pd_terms[p][k]) else {
             continue;
         };
         let s = spread::photodiode_counts(&PhotodiodeTerms {
             noise_counts: pd.noise_counts,
+            i0_counts,
             i0_sigma_counts,
             dark_sigma_counts,
+            direct: geometry.direct,
+            sin_incidence: geometry.sin_incidence,
+            albedo: geometry.albedo,
             attitude_rad: attitude_rad[k],
-            ..terms
         });
         if let Some(predicted) = r.pd_predicted[p][k] {
             out.counts
@@ -226,6 +238,8 @@ fn photodiode_series(
                 .push_at(t[k], m - predicted, s.independent, s.common);
         }
     }
+    out.counts.shrink_to_fit();
+    out.counts_no_albedo.shrink_to_fit();
     out
 }
 
@@ -260,6 +274,7 @@ fn uv_angle_series(
             s.common.to_degrees(),
         );
     }
+    angle_deg.shrink_to_fit();
     angle_deg
 }
 

@@ -10,8 +10,36 @@ use crate::calibrate::optical::sun_projection::{ALBEDO_HALF_CAP_LEVER, ALBEDO_MO
 use crate::calibrate::optical::{OpticalCalibration, SunProjection};
 use crate::pipeline::context::PassContext;
 
+/// The photodiode Sun term of one arc, built from the optical calibration's projections before
+/// the arcs are fitted (the projections are then not held through the fits): the equations of its
+/// samples and the prior sigmas of the fitted offsets and Sun bias.
+pub struct ArcEquations {
+    /// One list per sample of the arc (`AttitudeInput::sun_photodiodes`).
+    pub(super) equations: Vec<Vec<PhotodiodeSunEquation>>,
+    /// `AttitudeInput::sun_offset_sigmas`.
+    pub(super) offset_sigmas: Vec<f64>,
+    /// `AttitudeInput::sun_bias_sigma`.
+    pub(super) bias_sigma: Option<f64>,
+}
+
+/// The Sun term of the arc of samples `first..first + n` from the optical calibration and its
+/// photodiode projections.
+pub fn arc_equations(
+    ctx: &PassContext,
+    optical: &OpticalCalibration,
+    projections: &[SunProjection],
+    first: usize,
+    n: usize,
+) -> ArcEquations {
+    ArcEquations {
+        equations: equations_of(projections, first, n),
+        offset_sigmas: offset_sigmas(ctx, optical, projections, first, n),
+        bias_sigma: bias_sigma(projections, first, n),
+    }
+}
+
 /// The photodiode equations of samples `first..first + n`, one list per sample.
-pub(super) fn equations_of(
+fn equations_of(
     projections: &[SunProjection],
     first: usize,
     n: usize,
@@ -50,7 +78,7 @@ fn equation_of(p: &SunProjection) -> PhotodiodeSunEquation {
 /// the dark level's sigma over I0, and [`ALBEDO_MODEL_ERROR_REL`] of the photodiode's mean modelled
 /// albedo share over the arc's projections (the dark level and the albedo gain absorb the albedo
 /// model's error on the samples the photodiode calibration fits), at least the noise over I0.
-pub(super) fn offset_sigmas(
+fn offset_sigmas(
     ctx: &PassContext,
     optical: &OpticalCalibration,
     projections: &[SunProjection],
@@ -88,7 +116,7 @@ pub(super) fn offset_sigmas(
 /// darker than the model shifts every lit photodiode's projection the same way in orbital axes, a
 /// Sun direction off by a fixed vector that no number of samples averages out; None without lit
 /// equations.
-pub(super) fn bias_sigma(projections: &[SunProjection], first: usize, n: usize) -> Option<f64> {
+fn bias_sigma(projections: &[SunProjection], first: usize, n: usize) -> Option<f64> {
     let (sum, count) = projections
         .iter()
         .filter(|p| p.lit && (first..first + n).contains(&p.index))
