@@ -80,13 +80,18 @@ fn magcal(s: &Setup, out: &Path, prior: Option<&Path>) -> Output {
     cmd.output().unwrap()
 }
 
+/// `magcal` run to success: the document it wrote to `out`.
+fn calibrated(s: &Setup, out: &Path, prior: Option<&Path>) -> Value {
+    let o = magcal(s, out, prior);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap()
+}
+
 #[test]
 fn writes_the_contract_keys_and_the_history() {
     let s = setup();
     let out = s.root.join("magcal.json");
-    let o = magcal(&s, &out, None);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let doc: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let doc = calibrated(&s, &out, None);
     let m = &doc["magnetometer"];
     for key in [
         "bias_nt",
@@ -158,9 +163,7 @@ fn bad_input_exits_2_with_file_and_line() {
 #[test]
 fn a_file_of_magnetometer_columns_only_is_a_pass() {
     let s = setup();
-    let full = s.root.join("full.json");
-    let o = magcal(&s, &full, None);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = calibrated(&s, &s.root.join("full.json"), None);
     let text = std::fs::read_to_string(&s.telemetry).unwrap();
     let mag_only: String = text
         .lines()
@@ -168,12 +171,7 @@ fn a_file_of_magnetometer_columns_only_is_a_pass() {
         .collect();
     assert!(mag_only.lines().next().unwrap().split(',').count() == 4);
     std::fs::write(&s.telemetry, mag_only).unwrap();
-    let out = s.root.join("mag_only.json");
-    let o = magcal(&s, &out, None);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let read =
-        |p: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
-    let (a, b) = (read(&full), read(&out));
+    let b = calibrated(&s, &s.root.join("mag_only.json"), None);
     assert_eq!(b["magnetometer"]["status"], "converged");
     for key in ["bias_nt", "matrix", "bias_sigma_nt", "sample_count"] {
         assert_eq!(a["magnetometer"][key], b["magnetometer"][key], "{key}");
@@ -185,10 +183,7 @@ fn a_file_of_magnetometer_columns_only_is_a_pass() {
 #[test]
 fn a_prior_that_did_not_converge_is_refused() {
     let s = setup();
-    let first = s.root.join("first.json");
-    let o = magcal(&s, &first, None);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string(&first).unwrap()).unwrap();
+    let mut doc = calibrated(&s, &s.root.join("first.json"), None);
     doc["magnetometer"]["status"] = "not_converged".into();
     let prior = s.root.join("stalled.json");
     std::fs::write(&prior, serde_json::to_string_pretty(&doc).unwrap()).unwrap();
