@@ -100,10 +100,7 @@ pub(super) fn assemble_polished(
     let nd = layout.n_dyn();
     let cov_dyn = cov.view((0, 0), (nd, nd)).into_owned();
     // the sensitivities hold the motion's derivatives: read, then dropped
-    let (sigma_deg, rate_sigma_deg_s) = sensitivities.map_or_else(
-        || (vec![f64::NAN; n], None),
-        |s| motion_sigmas_deg(&s, &cov_dyn),
-    );
+    let (sigma_deg, rate_sigma_deg_s) = motion_sigmas_deg(sensitivities, &cov_dyn, n);
     let traj = pb.motion(theta)?;
     let history: Vec<AttitudeSample> = (0..n)
         .map(|k| AttitudeSample {
@@ -200,8 +197,16 @@ fn uncertainty(
 
 /// The 1-sigma attitude uncertainty of each sample, deg: the root of the trace of `G P G^T`, `G`
 /// the sample's attitude sensitivity to the dynamic unknowns and `P` their covariance; and the
-/// 1-sigma of the mean relative rate norm, deg/s, from its gradient the same way.
-fn motion_sigmas_deg(sens: &Sensitivities, cov_dyn: &DMatrix<f64>) -> (Vec<f64>, Option<f64>) {
+/// 1-sigma of the mean relative rate norm, deg/s, from its gradient the same way; unknown (NaN for
+/// each of the `n` samples, none for the rate) without sensitivities.
+fn motion_sigmas_deg(
+    sens: Option<Sensitivities>,
+    cov_dyn: &DMatrix<f64>,
+    n: usize,
+) -> (Vec<f64>, Option<f64>) {
+    let Some(sens) = sens else {
+        return (vec![f64::NAN; n], None);
+    };
     let attitude = (0..sens.len())
         .map(|i| {
             let g = sens.attitude(i);

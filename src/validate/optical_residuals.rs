@@ -93,7 +93,9 @@ pub fn residuals(
         r.pd_terms.push(
             (0..g.len())
                 .map(|k| {
-                    let (_, albedo_gain) = (c.i0?, c.albedo_gain?);
+                    // judged only with a fitted I0 (the series' scale) and albedo gain
+                    c.i0?;
+                    let albedo_gain = c.albedo_gain?;
                     let incidence = pd.normal_body.angle(&g.sun_body_unit[k]);
                     let lit = g.illum[k] > 0.0;
                     let near_edge = (incidence - pd.half_angle_rad).abs() < margin_rad[k];

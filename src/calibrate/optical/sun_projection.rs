@@ -138,31 +138,28 @@ pub fn projections(
     geometry: &PassGeometry,
     settings: &SunProjectionSettings,
 ) -> Vec<SunProjection> {
-    // The lit samples' outputs off the cone edges, (sample, photodiode, output): counted first,
-    // so that a long pass's projections are allocated once, at most at their number.
-    let candidates = || {
-        let lit = (0..outputs.len().min(geometry.len())).filter(|&k| {
-            let illum = geometry.illum[k];
-            !illum.is_nan() && illum >= settings.illum_min
-        });
-        lit.flat_map(move |k| {
-            photodiodes.iter().enumerate().filter_map(move |(p, pd)| {
-                let v = outputs[k].get(p).copied().flatten()?;
-                let edge = geometry.sun_body_unit[k].angle(&pd.normal_body) - pd.half_angle_rad;
-                (edge.abs() >= settings.cone_edge_margin_rad).then_some((k, p, v))
-            })
-        })
-    };
-    let mut out = Vec::with_capacity(candidates().count());
-    for (k, p, v) in candidates() {
-        let (pd, cal) = (&photodiodes[p], calibrations.get(p));
+    let lit = |k: usize| {
         let illum = geometry.illum[k];
-        if let Some(mut pr) =
-            cal.and_then(|cal| project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings))
-        {
-            pr.index = k;
-            pr.photodiode = p;
-            out.push(pr);
+        !illum.is_nan() && illum >= settings.illum_min
+    };
+    let samples = outputs.len().min(geometry.len());
+    // at most one per photodiode of each lit sample: allocated once (a long pass's are many)
+    let mut out = Vec::with_capacity((0..samples).filter(|&k| lit(k)).count() * photodiodes.len());
+    for k in (0..samples).filter(|&k| lit(k)) {
+        let illum = geometry.illum[k];
+        for (p, (pd, cal)) in photodiodes.iter().zip(calibrations).enumerate() {
+            let Some(v) = outputs[k].get(p).copied().flatten() else {
+                continue;
+            };
+            let edge = geometry.sun_body_unit[k].angle(&pd.normal_body) - pd.half_angle_rad;
+            if edge.abs() < settings.cone_edge_margin_rad {
+                continue;
+            }
+            if let Some(mut pr) = project(pd, cal, v, geometry.albedo_rel[k][p], illum, settings) {
+                pr.index = k;
+                pr.photodiode = p;
+                out.push(pr);
+            }
         }
     }
     out.shrink_to_fit();
