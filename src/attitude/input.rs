@@ -76,7 +76,34 @@ pub struct AttitudeInput {
     pub sun_bias_sigma: Option<f64>,
 }
 
+/// The Sun observations of an [`AttitudeInput`], its four `sun_*` fields, swapped in and out as one
+/// (a refinement with the Sun term on a long pass, without a copy of the rest of the input).
+#[derive(Debug, Clone, Default)]
+pub struct SunInputs {
+    /// As [`AttitudeInput::sun_body`].
+    pub sun_body: Vec<Option<SunObservation>>,
+    /// As [`AttitudeInput::sun_photodiodes`].
+    pub sun_photodiodes: Vec<Vec<PhotodiodeSunEquation>>,
+    /// As [`AttitudeInput::sun_offset_sigmas`].
+    pub sun_offset_sigmas: Vec<f64>,
+    /// As [`AttitudeInput::sun_bias_sigma`].
+    pub sun_bias_sigma: Option<f64>,
+}
+
 impl AttitudeInput {
+    /// Puts `sun` in place of the input's Sun observations and gives back the ones it held.
+    pub fn replace_sun(&mut self, sun: SunInputs) -> SunInputs {
+        SunInputs {
+            sun_body: std::mem::replace(&mut self.sun_body, sun.sun_body),
+            sun_photodiodes: std::mem::replace(&mut self.sun_photodiodes, sun.sun_photodiodes),
+            sun_offset_sigmas: std::mem::replace(
+                &mut self.sun_offset_sigmas,
+                sun.sun_offset_sigmas,
+            ),
+            sun_bias_sigma: std::mem::replace(&mut self.sun_bias_sigma, sun.sun_bias_sigma),
+        }
+    }
+
     /// The environment at the telemetry times (and tabulated for the dynamics) from an orbit and
     /// field model, with the telemetry's magnetometer readings; no Sun observations.
     pub fn from_telemetry(model: &EnvironmentModel<'_>, telemetry: &Telemetry) -> Result<Self> {

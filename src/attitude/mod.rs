@@ -95,7 +95,7 @@ pub use analysis::{MotionAnalysis, oscillation_period_s, with_oscillation_period
 pub use fit::{
     fit_attitude, fit_attitude_from, refine_fit, refine_fit_same_shape, residual_rms_deg_at,
 };
-pub use input::{AttitudeInput, MagCalibration, SunObservation};
+pub use input::{AttitudeInput, MagCalibration, SunInputs, SunObservation};
 pub use request::InitialState;
 pub use result::{
     AttitudeFit, AttitudeSample, CalibrationEstimate, FitStatistics, FitStatus, Minimum,

@@ -9,6 +9,7 @@ use super::{PipelineError, Result, rejection};
 use crate::attitude::arcs;
 use crate::attitude::{
     AttitudeFit, AttitudeInput, FitOptions, FitSettings, MagCalibration, fit_attitude,
+    with_oscillation_period,
 };
 use crate::calibrate::magnetometer::MagnetometerCalibration;
 use crate::calibrate::optical::{OpticalCalibration, SunProjection};
@@ -25,8 +26,21 @@ pub(super) struct PassFit {
     pub arcs: Vec<ArcFit>,
     pub calibration: MagCalibration,
     pub settings: FitSettings,
-    /// The fit of the whole pass (the arcs merged).
-    pub fit: AttitudeFit,
+    /// The arcs' fits merged, for a pass of several arcs (None: one arc, whose fit is the pass's;
+    /// a long pass's fit is not held twice).
+    merged: Option<AttitudeFit>,
+}
+
+impl PassFit {
+    /// The fit of the whole pass.
+    pub fn fit(&self) -> &AttitudeFit {
+        self.merged.as_ref().unwrap_or_else(|| &self.arcs[0].fit)
+    }
+
+    /// The fit of the whole pass, owned.
+    pub fn into_fit(mut self) -> AttitudeFit {
+        self.merged.unwrap_or_else(|| self.arcs.swap_remove(0).fit)
+    }
 }
 
 fn step_error(
@@ -60,7 +74,7 @@ pub(super) fn fit_pass(
         )
     };
     // The pass refines its fit several times and keeps one: only that one gets the oscillation
-    // period (`whole_input`).
+    // period (`kept_fit`).
     let settings = options.apply(FitSettings {
         joint_calibration: true,
         oscillation_period: false,
@@ -81,48 +95,79 @@ pub(super) fn fit_pass(
             rejection::reject_and_refine(ctx, first, &mut input, &calibration, &settings, fit)?;
         parts.push(ArcFit { first, input, fit });
     }
-    let fit = merged(ctx, &calibration, &settings, &parts, |p| p.fit.clone())?;
+    let merged = merged(ctx, &calibration, &settings, &parts, |p| p.fit.clone())?;
     Ok(PassFit {
         arcs: parts,
         calibration,
         settings,
-        fit,
+        merged,
     })
 }
 
-/// The input of the whole pass its `arcs` were fitted on: the one arc's, else the arcs' joined.
-pub(super) fn whole_input<'a>(
+/// The fit the pass keeps, `refined` (the Sun term's) else the magnetometer-only one, with its
+/// oscillation period: the fits were made without it (`FitSettings::oscillation_period`), over
+/// the input of the whole pass (the one arc's, else the arcs' joined).
+pub(super) fn kept_fit(
     ctx: &PassContext,
-    arcs: &'a [ArcFit],
-) -> Result<std::borrow::Cow<'a, AttitudeInput>> {
-    if let [arc] = arcs {
-        return Ok(std::borrow::Cow::Borrowed(&arc.input));
+    mut pass: PassFit,
+    refined: Option<AttitudeFit>,
+) -> Result<AttitudeFit> {
+    if pass.arcs.len() == 1 {
+        let arc = pass.arcs.swap_remove(0);
+        return Ok(with_oscillation_period(
+            refined.unwrap_or(arc.fit),
+            &arc.input,
+        ));
     }
-    let inputs: Vec<&AttitudeInput> = arcs.iter().map(|a| &a.input).collect();
-    AttitudeInput::joined(&inputs)
-        .map(std::borrow::Cow::Owned)
-        .map_err(step_error(ctx, "attitude arcs"))
+    let inputs: Vec<&AttitudeInput> = pass.arcs.iter().map(|a| &a.input).collect();
+    let whole = AttitudeInput::joined(&inputs).map_err(step_error(ctx, "attitude arcs"))?;
+    let fit = refined.unwrap_or_else(|| pass.into_fit());
+    Ok(with_oscillation_period(fit, &whole))
 }
 
-/// The arcs' fits (as `pick` gives them) merged into one fit of the pass.
+/// The arcs' fits (as `pick` gives them) merged into one fit of the pass; None for one arc, whose
+/// fit is the pass's.
 fn merged(
     ctx: &PassContext,
     calibration: &MagCalibration,
     settings: &FitSettings,
     parts: &[ArcFit],
     pick: impl Fn(&ArcFit) -> AttitudeFit,
-) -> Result<AttitudeFit> {
+) -> Result<Option<AttitudeFit>> {
+    if parts.len() == 1 {
+        return Ok(None);
+    }
     let fits = parts.iter().map(|p| (p.first, &p.input, pick(p))).collect();
     arcs::merge_separate(fits, &ctx.spacecraft, calibration, settings)
+        .map(Some)
         .map_err(step_error(ctx, "attitude arcs"))
 }
 
-/// One round of the Sun term over a pass: the refined fit (the arcs merged) when it is used in at
-/// least one arc, each arc's refined fit (`None` where it is not used) and the report.
+/// One round of the Sun term over a pass: each arc's refined fit (`None` where it is not used),
+/// their merge when the pass has several arcs and the term is used in one, and the report.
 pub(super) struct SunRound {
-    pub fit: Option<AttitudeFit>,
     pub arcs: Vec<Option<AttitudeFit>>,
+    merged: Option<AttitudeFit>,
     pub report: SunTermReport,
+}
+
+impl SunRound {
+    /// The refined fit of the pass (the arcs merged) when the Sun term is used in at least one arc.
+    pub fn fit(&self) -> Option<&AttitudeFit> {
+        match self.arcs.as_slice() {
+            [one] => one.as_ref(),
+            _ => self.merged.as_ref(),
+        }
+    }
+
+    /// The refined fit of the pass, owned, with the report.
+    pub fn into_fit(mut self) -> (Option<AttitudeFit>, SunTermReport) {
+        let fit = match self.arcs.len() {
+            1 => self.arcs.swap_remove(0),
+            _ => self.merged,
+        };
+        (fit, self.report)
+    }
 }
 
 /// The Sun term over each arc, each from its fit of the `earlier` round when it has one (see
@@ -134,7 +179,7 @@ pub(super) struct SunRound {
 /// projections dropped.
 pub(super) fn refine_with_sun(
     ctx: &PassContext,
-    pass: &PassFit,
+    pass: &mut PassFit,
     optical: &OpticalCalibration,
     projections: Vec<SunProjection>,
     earlier: Option<&SunRound>,
@@ -145,15 +190,14 @@ pub(super) fn refine_with_sun(
     drop(projections);
     let mut fits = Vec::with_capacity(pass.arcs.len());
     let mut reports = Vec::with_capacity(pass.arcs.len());
-    for ((i, arc), sun) in pass.arcs.iter().enumerate().zip(suns) {
+    for ((i, arc), sun) in pass.arcs.iter_mut().enumerate().zip(suns) {
         let start = sun_term::ArcStart {
-            input: &arc.input,
             fit: &arc.fit,
             calibration: &pass.calibration,
             settings: &pass.settings,
             earlier_round: earlier.and_then(|e| e.arcs.get(i)?.as_ref()),
         };
-        let (refined, report) = sun_term::refine(ctx, &start, optical, sun)?;
+        let (refined, report) = sun_term::refine(ctx, &mut arc.input, &start, optical, sun)?;
         // The refinement starts from the k-sigma rejection's result: its count carries over.
         fits.push(refined.map(|mut f| {
             f.statistics.rejected = arc.fit.statistics.rejected;
@@ -161,28 +205,22 @@ pub(super) fn refine_with_sun(
         }));
         reports.push((report, arc.input.times.len()));
     }
-    let report = sun_term::combine(&pass.fit, reports);
-    let fit = if fits.iter().all(Option::is_none) {
+    let report = sun_term::combine(pass.fit(), reports);
+    let merged = if fits.iter().all(Option::is_none) {
         None
     } else {
-        Some(merged(
-            ctx,
-            &pass.calibration,
-            &pass.settings,
-            &pass.arcs,
-            |p| {
-                let i = pass
-                    .arcs
-                    .iter()
-                    .position(|a| a.first == p.first)
-                    .unwrap_or(0);
-                fits[i].clone().unwrap_or_else(|| p.fit.clone())
-            },
-        )?)
+        merged(ctx, &pass.calibration, &pass.settings, &pass.arcs, |p| {
+            let i = pass
+                .arcs
+                .iter()
+                .position(|a| a.first == p.first)
+                .unwrap_or(0);
+            fits[i].clone().unwrap_or_else(|| p.fit.clone())
+        })?
     };
     Ok(SunRound {
-        fit,
         arcs: fits,
+        merged,
         report,
     })
 }

@@ -18,7 +18,7 @@ use crate::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use crate::orbit::{Orbit, TleFile};
 use crate::spacecraft::Spacecraft;
 use crate::time::Epoch;
-use crate::validate::mask::{ExclusionMask, ExclusionReason};
+use crate::validate::mask::{self, ExclusionMask, ExclusionReason, RawCell};
 use crate::validate::screen::{self, Source};
 
 /// An input file with its SHA-256, for the provenance of the result.
@@ -53,8 +53,9 @@ pub struct PassContext {
     /// The telemetry every estimator reads: the file's, with every cell of the exclusion mask
     /// missing.
     pub telemetry: Telemetry,
-    /// The telemetry as read (for the raw-data plots).
-    pub raw_telemetry: Telemetry,
+    /// The values as read of the cells the mask made missing in `telemetry`: with them,
+    /// [`Self::raw_telemetry`] gives the telemetry as read without a second copy held.
+    pub excluded_values: Vec<RawCell>,
     /// The cells left out, by the screening and then by each estimator.
     pub mask: ExclusionMask,
     /// What reading the file found beside the data (rows dropped as repeats, lines).
@@ -179,7 +180,8 @@ impl PassContext {
         let mask = screen::screen(&raw, &sc, &column_names(&sc), &source)?;
         load_times.add(Stage::Screening, clock.elapsed().as_secs_f64());
         let clock = Instant::now();
-        let t = mask.apply(&raw);
+        let mut t = raw;
+        let excluded_values = mask.apply_in_place(&mut t);
         let first = *t.times.first().ok_or_else(|| PipelineError::Input {
             path: telemetry.to_owned(),
             reason: "no data rows".into(),
@@ -202,7 +204,7 @@ impl PassContext {
             spacecraft: sc,
             spacecraft_path: spacecraft.to_owned(),
             telemetry: t,
-            raw_telemetry: raw,
+            excluded_values,
             mask,
             read_report,
             telemetry_path: telemetry.to_owned(),
@@ -225,6 +227,14 @@ impl PassContext {
         })
     }
 
+    /// The telemetry as read, every excluded cell with its value again (for the screening's
+    /// checks and the raw-data plots).
+    pub fn raw_telemetry(&self) -> Telemetry {
+        let mut raw = self.telemetry.clone();
+        mask::restore(&mut raw, &self.excluded_values);
+        raw
+    }
+
     /// Leaves the given magnetometer samples out (an estimator's rejections) and updates the
     /// telemetry the estimators read; returns how many were newly excluded.
     pub fn exclude_mag_samples(&mut self, samples: &[usize], reason: ExclusionReason) -> usize {
@@ -233,7 +243,8 @@ impl PassContext {
             .filter(|&&k| self.mask.exclude_mag_sample(k, reason))
             .count();
         if new > 0 {
-            self.telemetry = self.mask.apply(&self.raw_telemetry);
+            let taken = self.mask.apply_in_place(&mut self.telemetry);
+            self.excluded_values.extend(taken);
         }
         new
     }
@@ -245,7 +256,8 @@ impl PassContext {
             .filter(|&&(c, k)| self.mask.exclude(c, k, reason))
             .count();
         if new > 0 {
-            self.telemetry = self.mask.apply(&self.raw_telemetry);
+            let taken = self.mask.apply_in_place(&mut self.telemetry);
+            self.excluded_values.extend(taken);
         }
         new
     }

@@ -65,8 +65,8 @@ pub use sun_term::SunTermReport;
 pub use timing::{Stage, StageTimes};
 pub use validation::Validation;
 
+use crate::attitude::AttitudeFit;
 use crate::attitude::output::AemHeader;
-use crate::attitude::{AttitudeFit, with_oscillation_period};
 use crate::calibrate::final_calibration::FinalCalibration;
 use crate::calibrate::history::{self, CalibrationDocument, PassAttitude, PassInfo};
 use crate::calibrate::magnetometer::MagnetometerCalibration;
@@ -223,7 +223,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
     )?;
     clock.add(&ctx.load_times);
     clock.start(Stage::Screening);
-    let mut quality = quality::check(&ctx.raw_telemetry, &column_names(&ctx.spacecraft));
+    let mut quality = quality::check(&ctx.raw_telemetry(), &column_names(&ctx.spacecraft));
     clock.stop();
     if no_magnetometer::too_few(&ctx) {
         return Err(no_magnetometer::judge(&ctx, quality, inputs, &history_dir)?);
@@ -245,7 +245,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         magcal = calibrate_pass(&mut ctx, prior.as_ref())?;
     }
     clock.start(Stage::Optical);
-    let optical = optical::calibrate(&ctx, &pass_fit.fit)?.0;
+    let optical = optical::calibrate(&ctx, pass_fit.fit(), optical::Use::SunTerm)?.0;
     clock.start(Stage::SunTerm);
     let (attitude, sun_term, optical, mut optical_residuals) =
         refine_with_sun_twice(&ctx, pass_fit, optical)?;
@@ -254,7 +254,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         validate(&ctx, &attitude, &magcal, &optical, &optical_residuals);
     // the terms of the photodiodes' spread are in the series now
     optical_residuals.pd_terms = Vec::new();
-    quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
+    quality.record_exclusions(&ctx.mask, &ctx.telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     complete_history_document(&mut doc, &calibration, &attitude, &validation);
     clock.start(Stage::Damping);
@@ -337,7 +337,7 @@ fn calibrate_with_candidate(
 /// round that does not converge keeps the first's fit.
 fn refine_with_sun_twice(
     ctx: &PassContext,
-    pass_fit: attitude_fit::PassFit,
+    mut pass_fit: attitude_fit::PassFit,
     optical: OpticalCalibration,
 ) -> Result<(
     AttitudeFit,
@@ -345,12 +345,8 @@ fn refine_with_sun_twice(
     OpticalCalibration,
     OpticalResiduals,
 )> {
-    let (refined, sun_term, mut optical, geometry) = sun_rounds(ctx, &pass_fit, optical)?;
-    // The fits were made without their oscillation period (`FitSettings::oscillation_period`):
-    // the one the pass keeps gets it.
-    let whole = attitude_fit::whole_input(ctx, &pass_fit.arcs)?;
-    let attitude = with_oscillation_period(refined.unwrap_or(pass_fit.fit), &whole);
-    optical.sun_projections = Vec::new();
+    let (refined, sun_term, optical, geometry) = sun_rounds(ctx, &mut pass_fit, optical)?;
+    let attitude = attitude_fit::kept_fit(ctx, pass_fit, refined)?;
     // the geometry is not held through the Sun term (a long pass's is large): that of the last
     // calibration, when it was against the kept attitude, else computed again
     let geometry = geometry.map_or_else(|| optical::Geometry::of(ctx, &attitude), Ok)?;
@@ -363,7 +359,7 @@ fn refine_with_sun_twice(
 /// the pass's geometry there when the last calibration was against it).
 fn sun_rounds(
     ctx: &PassContext,
-    pass_fit: &attitude_fit::PassFit,
+    pass_fit: &mut attitude_fit::PassFit,
     mut optical: OpticalCalibration,
 ) -> Result<(
     Option<AttitudeFit>,
@@ -374,17 +370,18 @@ fn sun_rounds(
     // each round takes the calibration's photodiode equations: not held through its fits
     let projections = std::mem::take(&mut optical.sun_projections);
     let first = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, projections, None)?;
-    let Some(first_fit) = &first.fit else {
+    let Some(first_fit) = first.fit() else {
         return Ok((None, first.report, optical, None));
     };
-    optical = optical::calibrate(ctx, first_fit)?.0;
+    optical = optical::calibrate(ctx, first_fit, optical::Use::SunTerm)?.0;
     let projections = std::mem::take(&mut optical.sun_projections);
     let again = attitude_fit::refine_with_sun(ctx, pass_fit, &optical, projections, Some(&first))?;
-    let Some(fit) = again.fit else {
-        return Ok((first.fit, first.report, optical, None));
+    let (Some(fit), report) = again.into_fit() else {
+        let (fit, report) = first.into_fit();
+        return Ok((fit, report, optical, None));
     };
-    let (optical, geometry) = optical::calibrate(ctx, &fit)?;
-    Ok((Some(fit), again.report, optical, Some(geometry)))
+    let (optical, geometry) = optical::calibrate(ctx, &fit, optical::Use::Kept)?;
+    Ok((Some(fit), report, optical, Some(geometry)))
 }
 
 /// The magnetometer residuals of the fitted attitude, then the pass's validation: its verdicts,

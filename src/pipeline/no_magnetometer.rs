@@ -79,7 +79,7 @@ pub(super) fn judge(
     inputs: &PipelineInputs,
     history_dir: &std::path::Path,
 ) -> Result<PipelineError> {
-    quality.record_exclusions(&ctx.mask, &ctx.raw_telemetry.times, &ctx.read_report);
+    quality.record_exclusions(&ctx.mask, &ctx.telemetry.times, &ctx.read_report);
     let validation = verdicts(
         checks(ctx),
         false_alarm_probability(&ctx.spacecraft.validation),

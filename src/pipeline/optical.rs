@@ -8,19 +8,34 @@ use super::context::PassContext;
 use super::{PipelineError, Result};
 use crate::attitude::AttitudeFit;
 use crate::calibrate::optical::{
-    self, EarthAlbedo, OpticalCalibration, OpticalInputs, OpticalSample, OpticalSettings,
-    PassGeometry,
+    self, EarthAlbedo, OpticalCalibration, OpticalSettings, PassGeometry,
 };
 use crate::validate::optical_residuals::OpticalResiduals;
 
 /// The albedo of the model Earth the photodiode fit regresses on.
 pub const MODEL_ALBEDO: f64 = crate::sensors::albedo::DEFAULT_ALBEDO;
 
-/// Calibrates the optical sensors with the fitted attitude; with the pass's geometry at that
-/// attitude, which the residuals of the kept calibration use too ([`residuals`]).
-pub fn calibrate(ctx: &PassContext, fit: &AttitudeFit) -> Result<(OpticalCalibration, Geometry)> {
-    let pass = Geometry::of(ctx, fit)?;
-    let cal = optical::calibrate_with_geometry(&pass.inputs(ctx), &pass.geometry, &pass.settings)
+/// Whether an optical calibration is for a Sun term, which takes its photodiodes' Sun projections
+/// (`OpticalCalibration::sun_projections`), or is the last one, which computes none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Use {
+    /// The Sun term of the attitude fit follows.
+    SunTerm,
+    /// The calibration the pass keeps: no Sun term follows.
+    Kept,
+}
+
+/// Calibrates the optical sensors with the fitted attitude, for `usage`; with the pass's geometry
+/// at that attitude, which the residuals of the kept calibration use too ([`residuals`]).
+pub fn calibrate(
+    ctx: &PassContext,
+    fit: &AttitudeFit,
+    usage: Use,
+) -> Result<(OpticalCalibration, Geometry)> {
+    let mut pass = Geometry::of(ctx, fit)?;
+    pass.settings.sun_projection.wanted = usage == Use::SunTerm;
+    let (tm, sc) = (&ctx.telemetry, &ctx.spacecraft);
+    let cal = optical::calibrate_with_geometry(tm, sc, &pass.geometry, &pass.settings)
         .map_err(PipelineError::Optical)?;
     Ok((cal, pass))
 }
@@ -37,38 +52,22 @@ pub fn residuals(
     crate::validate::optical_residuals::residuals(&ctx.pass_data(), fit, cal, &pass.geometry)
 }
 
-/// The Sun and albedo geometry of a pass at a fitted attitude, with what it was built from.
+/// The Sun and albedo geometry of a pass at a fitted attitude, with the settings of the
+/// calibration against it.
 pub struct Geometry {
-    samples: Vec<OpticalSample>,
-    q: Vec<UnitQuaternion<f64>>,
     settings: OpticalSettings,
     geometry: PassGeometry,
 }
 
 impl Geometry {
-    /// The geometry at the attitude of `fit`.
+    /// The geometry at the attitude of `fit`, from the pass's environment.
     pub fn of(ctx: &PassContext, fit: &AttitudeFit) -> Result<Self> {
-        let samples: Vec<OpticalSample> = ctx.env.iter().map(OpticalSample::from).collect();
         let q: Vec<UnitQuaternion<f64>> = fit.history.iter().map(|s| s.q_orb_to_body).collect();
         let settings = OpticalSettings::default();
         let step = PipelineError::Optical;
         let albedo = EarthAlbedo::uniform(MODEL_ALBEDO, settings.albedo_grid).map_err(step)?;
         let geometry =
-            PassGeometry::new(&samples, &q, &ctx.spacecraft.photodiodes, &albedo).map_err(step)?;
-        Ok(Self {
-            samples,
-            q,
-            settings,
-            geometry,
-        })
-    }
-
-    fn inputs<'a>(&'a self, ctx: &'a PassContext) -> OpticalInputs<'a> {
-        OpticalInputs {
-            telemetry: &ctx.telemetry,
-            samples: &self.samples,
-            q_orb_to_body: &self.q,
-            spacecraft: &ctx.spacecraft,
-        }
+            PassGeometry::new(&ctx.env, &q, &ctx.spacecraft.photodiodes, &albedo).map_err(step)?;
+        Ok(Self { settings, geometry })
     }
 }

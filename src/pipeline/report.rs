@@ -1,6 +1,7 @@
 //! The pass report: the paper's figures and more, with every estimate, verdict and provenance.
 
 use super::PassOutcome;
+use crate::io::telemetry::Telemetry;
 use crate::report::{Block, Report, Section, Series, TimeAxis};
 use crate::validate::quality::DataQuality;
 
@@ -30,6 +31,8 @@ pub(super) fn opt_series(name: &str, t: &[f64], y: impl Iterator<Item = Option<f
 
 /// Builds the report of a pass.
 pub fn build(o: &PassOutcome) -> Report {
+    // the telemetry as read, for the raw-data plots: rebuilt here only (a long pass's is large)
+    let raw = o.ctx.raw_telemetry();
     let t = o.ctx.offsets_s();
     let axis = time_axis(o, &t);
     let mut report = Report::new(&format!(
@@ -43,13 +46,13 @@ pub fn build(o: &PassOutcome) -> Report {
     report.sections.push(summary(o));
     report
         .sections
-        .push(super::report_magnetometer::magnetometer(o, &t, &axis));
+        .push(super::report_magnetometer::magnetometer(o, &raw, &t, &axis));
     report
         .sections
         .push(super::report_attitude::attitude(o, &t, &axis));
     report
         .sections
-        .push(super::report_optical::optical(o, &t, &axis));
+        .push(super::report_optical::optical(o, &raw, &t, &axis));
     report
         .sections
         .push(super::report_residuals::section(o, &axis));
@@ -174,13 +177,14 @@ fn push_excluded(s: &mut Section, q: &DataQuality) {
     });
 }
 
-/// The cells of mask columns `columns` left out of the pass, as points at their raw values.
+/// The cells of mask columns `columns` left out of the pass, as points at their values in `raw`,
+/// the telemetry as read.
 pub(super) fn excluded_points(
     o: &PassOutcome,
+    raw: &Telemetry,
     t: &[f64],
     columns: std::ops::Range<usize>,
 ) -> Series {
-    let raw = &o.ctx.raw_telemetry;
     let mut points = vec![];
     for c in columns {
         for (k, &tk) in t.iter().enumerate() {

@@ -4,12 +4,18 @@
 
 use super::PassOutcome;
 use super::report::{excluded_points, fmt, opt_series, series};
+use crate::io::telemetry::Telemetry;
 use crate::report::{Block, Figure, Section, TimeAxis};
 
 /// The magnetometer section.
-pub(super) fn magnetometer(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
+pub(super) fn magnetometer(
+    o: &PassOutcome,
+    raw: &Telemetry,
+    t: &[f64],
+    axis: &TimeAxis,
+) -> Section {
     let mut s = Section::new("magnetometer", "Magnetometer");
-    s.push(Block::Figure(raw_figure(o, t, axis)));
+    s.push(Block::Figure(raw_figure(o, raw, t, axis)));
     s.push(Block::Figure(magnitude_figure(o, t, axis)));
     push_calibration(&mut s, o);
     push_joint_refinement(&mut s, o);
@@ -17,8 +23,8 @@ pub(super) fn magnetometer(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Secti
 }
 
 /// The raw readings on the sensing axes, with the cells left out marked.
-fn raw_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
-    let tm = &o.ctx.raw_telemetry.mag_nt;
+fn raw_figure(o: &PassOutcome, raw: &Telemetry, t: &[f64], axis: &TimeAxis) -> Figure {
+    let tm = &raw.mag_nt;
     Figure::over_time(
         "fig-mag-raw",
         "Raw magnetometer readings (sensing axes)",
@@ -28,7 +34,7 @@ fn raw_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
     .with(opt_series("x", t, tm.iter().map(|m| m[0])))
     .with(opt_series("y", t, tm.iter().map(|m| m[1])))
     .with(opt_series("z", t, tm.iter().map(|m| m[2])))
-    .with(excluded_points(o, t, 0..3))
+    .with(excluded_points(o, raw, t, 0..3))
 }
 
 /// The calibrated field magnitude against IGRF-14's at the SGP4 position.

@@ -4,18 +4,19 @@
 use super::PassOutcome;
 use super::report::{excluded_points, fmt, opt_series, plus_minus, series};
 use crate::calibrate::optical::PhotodiodeCalibration;
+use crate::io::telemetry::Telemetry;
 use crate::report::{Block, Figure, Section, Series, TimeAxis};
 
 /// The Sun and horizon sensors section.
-pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
+pub(super) fn optical(o: &PassOutcome, raw: &Telemetry, t: &[f64], axis: &TimeAxis) -> Section {
     let mut s = Section::new("optical", "Sun and horizon sensors");
-    s.push(Block::Figure(photodiodes_raw_figure(o, t, axis)));
+    s.push(Block::Figure(photodiodes_raw_figure(o, raw, t, axis)));
     for (k, c) in o.optical.photodiodes.iter().enumerate() {
-        s.push(Block::Figure(photodiode_figure(o, t, axis, k, c)));
+        s.push(Block::Figure(photodiode_figure(o, raw, t, axis, k, c)));
     }
     push_photodiode_table(&mut s, o);
-    push_uv(&mut s, o, t, axis);
-    s.push(Block::Figure(ir_figure(o, t, axis)));
+    push_uv(&mut s, o, raw, t, axis);
+    s.push(Block::Figure(ir_figure(o, raw, t, axis)));
     if let Some(ir) = &o.optical.ir {
         s.push(Block::Text(format!(
             "IR: {} crossings detected, {} predicted ({} in data gaps), {} matched, {} missed, {} false; timing residual rms {} s, max {} s; {} matched in eclipse.",
@@ -35,8 +36,7 @@ pub(super) fn optical(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Section {
 }
 
 /// The raw outputs of every photodiode, with the cells left out marked.
-fn photodiodes_raw_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
-    let tel = &o.ctx.raw_telemetry;
+fn photodiodes_raw_figure(o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &TimeAxis) -> Figure {
     let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
     let mut pd = Figure::over_time(
         "fig-photodiodes-raw",
@@ -53,19 +53,19 @@ fn photodiodes_raw_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure
                 .map(|row| row.get(k).copied().flatten()),
         ));
     }
-    pd.with(excluded_points(o, t, 3..3 + n_pd))
+    pd.with(excluded_points(o, tel, t, 3..3 + n_pd))
 }
 
 /// Photodiode `k` (calibrated as `c`): measured against predicted with and without the albedo
 /// model.
 fn photodiode_figure(
     o: &PassOutcome,
+    tel: &Telemetry,
     t: &[f64],
     axis: &TimeAxis,
     k: usize,
     c: &PhotodiodeCalibration,
 ) -> Figure {
-    let tel = &o.ctx.raw_telemetry;
     let r = &o.optical_residuals;
     Figure::over_time(
         &format!("fig-pd-{}", c.name),
@@ -137,14 +137,13 @@ fn push_photodiode_table(s: &mut Section, o: &PassOutcome) {
 
 /// The raw UV output, and when the UV sensor was calibrated its Sun angle measured against
 /// predicted with the calibration in words.
-fn push_uv(s: &mut Section, o: &PassOutcome, t: &[f64], axis: &TimeAxis) {
-    let tel = &o.ctx.raw_telemetry;
+fn push_uv(s: &mut Section, o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &TimeAxis) {
     let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
     let r = &o.optical_residuals;
     s.push(Block::Figure(
         Figure::over_time("fig-uv-raw", "Raw UV sensor output", "counts", axis)
             .with(opt_series("uv", t, tel.uv.iter().copied()))
-            .with(excluded_points(o, t, 3 + n_pd..4 + n_pd)),
+            .with(excluded_points(o, tel, t, 3 + n_pd..4 + n_pd)),
     ));
     if let Some(u) = &o.optical.uv {
         let fig = Figure::over_time(
@@ -169,8 +168,7 @@ fn push_uv(s: &mut Section, o: &PassOutcome, t: &[f64], axis: &TimeAxis) {
 }
 
 /// The raw IR output with the detected and the predicted limb crossings marked at the two levels.
-fn ir_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
-    let tel = &o.ctx.raw_telemetry;
+fn ir_figure(o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &TimeAxis) -> Figure {
     let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
     let mut fig = Figure::over_time(
         "fig-ir-raw",
@@ -179,7 +177,7 @@ fn ir_figure(o: &PassOutcome, t: &[f64], axis: &TimeAxis) -> Figure {
         axis,
     )
     .with(opt_series("ir", t, tel.ir.iter().copied()))
-    .with(excluded_points(o, t, 4 + n_pd..5 + n_pd));
+    .with(excluded_points(o, tel, t, 4 + n_pd..5 + n_pd));
     // Without the two levels (too few samples) there are no crossings to mark.
     let levels =
         |ir: &crate::calibrate::optical::IrCalibration| Some((ir.space_level?, ir.earth_level?));

@@ -26,7 +26,7 @@ use super::rejection::REJECTION_ROUNDS;
 use super::{PipelineError, Result};
 use crate::attitude::{
     AttitudeFit, AttitudeInput, FitSettings, FitStatus, MagCalibration, PhotodiodeSunEquation,
-    refine_fit_same_shape,
+    SunInputs, refine_fit_same_shape,
 };
 use crate::calibrate::optical::OpticalCalibration;
 use crate::validate::{screen, sensor_checks};
@@ -92,9 +92,7 @@ pub struct SunTermReport {
 
 /// What a refinement starts from: one arc of the magnetometer-only fit.
 pub struct ArcStart<'a> {
-    /// The arc's samples `first..`.
-    pub input: &'a AttitudeInput,
-    /// Its magnetometer-only fit.
+    /// The arc's magnetometer-only fit.
     pub fit: &'a AttitudeFit,
     /// The magnetometer calibration that fit started from.
     pub calibration: &'a MagCalibration,
@@ -106,15 +104,16 @@ pub struct ArcStart<'a> {
 }
 
 /// The refined fit of an arc when the Sun term helps, with the report; `None` for the fit when it
-/// is not used. The photodiode equations of the arc's samples (`sun`, [`arc_equations`]) are used.
+/// is not used. The photodiode equations of the arc's samples (`sun`, [`arc_equations`]) are used
+/// in `input`, the arc's input, in place of its Sun observations, which it holds again after.
 pub fn refine(
     ctx: &PassContext,
+    input: &mut AttitudeInput,
     arc: &ArcStart<'_>,
     optical: &OpticalCalibration,
     sun: ArcEquations,
 ) -> Result<(Option<AttitudeFit>, SunTermReport)> {
-    let (input, fit) = (arc.input, arc.fit);
-    let (start_calibration, settings) = (arc.calibration, arc.settings);
+    let fit = arc.fit;
     let equations = sun.equations;
     let lit = |e: &PhotodiodeSunEquation| e.is_lit();
     let observations = equations.iter().filter(|e| e.iter().any(lit)).count();
@@ -151,11 +150,28 @@ pub fn refine(
         );
         return Ok((None, report));
     }
-    let mut with_sun = input.clone();
-    with_sun.sun_body = vec![];
-    with_sun.sun_photodiodes = equations;
-    with_sun.sun_offset_sigmas = sun.offset_sigmas;
-    with_sun.sun_bias_sigma = sun.bias_sigma;
+    // The arc's own input with the photodiode equations in place of its Sun observations (no copy
+    // of a long pass's input), its own given back after the refinements.
+    let own = input.replace_sun(SunInputs {
+        sun_body: vec![],
+        sun_photodiodes: equations,
+        sun_offset_sigmas: sun.offset_sigmas,
+        sun_bias_sigma: sun.bias_sigma,
+    });
+    let refined = refine_with_equations(ctx, input, arc, optical, &mut report);
+    input.replace_sun(own);
+    finish(ctx, arc.fit, refined?, report)
+}
+
+/// The refinements of [`refine`] on `with_sun`, the arc's input with its photodiode equations.
+fn refine_with_equations(
+    ctx: &PassContext,
+    with_sun: &mut AttitudeInput,
+    arc: &ArcStart<'_>,
+    optical: &OpticalCalibration,
+    report: &mut SunTermReport,
+) -> Result<AttitudeFit> {
+    let (fit, start_calibration, settings) = (arc.fit, arc.calibration, arc.settings);
     // The magnetometer-only minimum's joint calibration is the one every refinement's is
     // relative to (the centre of the refinement's prior); each refinement starts at the minimum
     // of the one before.
@@ -177,9 +193,8 @@ pub fn refine(
         covariance: false,
         ..settings.clone()
     };
-    let refined = solve(&with_sun, &provisional, arc.earlier_round.unwrap_or(fit))?;
-    let refined = scaled_and_screened(&mut with_sun, refined, optical, &mut report, &refine)?;
-    finish(ctx, fit, refined, report)
+    let refined = solve(with_sun, &provisional, arc.earlier_round.unwrap_or(fit))?;
+    scaled_and_screened(with_sun, refined, optical, report, &refine)
 }
 
 /// The refinements after the first: the photodiode sigmas scaled by their correlation, then the

@@ -29,26 +29,27 @@ pub(super) fn write_pass(
     clock.stop();
     o.timings = clock.times();
     clock.start(Stage::Write);
-    let json = result_json(o, inputs);
     let start = o.ctx.telemetry.times[0].to_iso8601_ms();
-    let aem = attitude_output::aem(
-        &o.attitude,
-        &aem_header(&o.ctx.spacecraft),
-        start.trim_end_matches('Z'),
-    );
-    let csv = attitude_output::attitude_csv(&o.attitude);
-    let attitude_json = attitude_output::result_json(&o.attitude);
-    let files: [(&str, &[u8]); 5] = [
-        ("result.json", json.as_bytes()),
-        ("attitude.csv", csv.as_bytes()),
-        ("attitude.json", attitude_json.as_bytes()),
-        ("attitude.aem", aem.as_bytes()),
-        ("report.html", html.as_bytes()),
+    // each document staged as soon as it is made and dropped (a long pass's are large)
+    let documents: [(&str, &dyn Fn() -> String); 4] = [
+        ("result.json", &|| result_json(o, inputs)),
+        ("attitude.csv", &|| {
+            attitude_output::attitude_csv(&o.attitude)
+        }),
+        ("attitude.json", &|| {
+            attitude_output::result_json(&o.attitude)
+        }),
+        ("attitude.aem", &|| {
+            let header = aem_header(&o.ctx.spacecraft);
+            attitude_output::aem(&o.attitude, &header, start.trim_end_matches('Z'))
+        }),
     ];
     let mut staging = Staging::new();
-    for (name, bytes) in files {
-        staging.stage(&inputs.out_dir.join(name), bytes)?;
+    for (name, document) in documents {
+        staging.stage(&inputs.out_dir.join(name), document().as_bytes())?;
     }
+    staging.stage(&inputs.out_dir.join("report.html"), html.as_bytes())?;
+    drop(html);
     let committed = staging.commit()?;
     // On error `committed` is dropped, which undoes the move.
     history::append_as(&o.history_file, doc.to_json().as_bytes())

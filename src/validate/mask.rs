@@ -50,6 +50,25 @@ impl ExclusionReason {
     }
 }
 
+/// The value a cell held before the mask made it missing ([`ExclusionMask::apply_in_place`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawCell {
+    /// Its column, in the mask's order.
+    pub column: usize,
+    /// Its sample.
+    pub sample: usize,
+    /// The value as read (counts or nT, as the column).
+    pub value: f64,
+}
+
+/// Puts the values `cells` back into `telemetry` (the inverse of
+/// [`ExclusionMask::apply_in_place`]).
+pub fn restore(telemetry: &mut Telemetry, cells: &[RawCell]) {
+    for c in cells {
+        *telemetry.cell_mut(c.column, c.sample) = Some(c.value);
+    }
+}
+
 /// One excluded cell, as written in result.json.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ExcludedCell {
@@ -134,17 +153,35 @@ impl ExclusionMask {
     /// loses all three, since the estimators use readings whole).
     pub fn apply(&self, telemetry: &Telemetry) -> Telemetry {
         let mut t = telemetry.clone();
-        let n_pd = t.photodiodes.first().map_or(0, Vec::len);
+        self.apply_in_place(&mut t);
+        t
+    }
+
+    /// [`Self::apply`] in place: every excluded cell of `telemetry` made missing (a telemetry
+    /// the mask was applied to before loses only the newly excluded ones); the values it held are
+    /// returned, so that [`restore`] gives the telemetry as it was without a second copy of it.
+    pub fn apply_in_place(&self, telemetry: &mut Telemetry) -> Vec<RawCell> {
+        let n_pd = telemetry.photodiodes.first().map_or(0, Vec::len);
         let columns = self.columns.len().min(5 + n_pd);
-        for k in 0..t.times.len().min(self.samples()) {
+        let mut taken = vec![];
+        let mut take = |t: &mut Telemetry, column: usize, sample: usize| {
+            if let Some(value) = t.cell_mut(column, sample).take() {
+                taken.push(RawCell {
+                    column,
+                    sample,
+                    value,
+                });
+            }
+        };
+        for k in 0..telemetry.times.len().min(self.samples()) {
             if self.mag_excluded(k) {
-                t.mag_nt[k] = [None; 3];
+                (0..3).for_each(|c| take(telemetry, c, k));
             }
             for c in (3..columns).filter(|&c| self.cells[c][k].is_some()) {
-                *t.cell_mut(c, k) = None;
+                take(telemetry, c, k);
             }
         }
-        t
+        taken
     }
 
     /// Every excluded cell, column by column, in time order.
@@ -214,6 +251,20 @@ mod tests {
         mask.exclude(3, 1, ExclusionReason::Saturated);
         mask.exclude(5, 2, ExclusionReason::OutOfRange);
         let m = mask.apply(&t);
+        let mut in_place = t.clone();
+        let taken = mask.apply_in_place(&mut in_place);
+        assert_eq!(in_place, m);
+        assert_eq!(
+            taken.len(),
+            3 + 1 + 1,
+            "the whole reading of mag_y's sample, pd1, ir"
+        );
+        assert!(
+            mask.apply_in_place(&mut in_place).is_empty(),
+            "nothing new to take"
+        );
+        restore(&mut in_place, &taken);
+        assert_eq!(in_place, t);
         assert_eq!(m.mag_nt[0], [None; 3]);
         assert_eq!(m.mag_nt[1], t.mag_nt[1]);
         assert_eq!(m.photodiodes[1][0], None);

@@ -50,6 +50,12 @@ impl From<&EnvironmentSample> for OpticalSample {
     }
 }
 
+impl From<&OpticalSample> for OpticalSample {
+    fn from(s: &OpticalSample) -> Self {
+        *s
+    }
+}
+
 /// The Earth's reflectivity model used for the albedo regressor.
 #[derive(Debug, Clone)]
 pub enum EarthAlbedo {
@@ -131,13 +137,19 @@ pub struct PassGeometry {
 }
 
 impl PassGeometry {
-    /// Builds the geometry; `q_orb_to_body` has one attitude per sample.
-    pub fn new(
-        samples: &[OpticalSample],
+    /// Builds the geometry; `q_orb_to_body` has one attitude per sample. The samples are
+    /// [`OpticalSample`]s or anything one is taken from (an [`EnvironmentSample`]: a long pass's
+    /// environment is not copied).
+    pub fn new<S>(
+        samples: &[S],
         q_orb_to_body: &[UnitQuaternion<f64>],
         photodiodes: &[Photodiode],
         albedo: &EarthAlbedo,
-    ) -> Result<Self> {
+    ) -> Result<Self>
+    where
+        S: Sync,
+        for<'s> OpticalSample: From<&'s S>,
+    {
         if samples.len() != q_orb_to_body.len() {
             return Err(OpticalError::LengthMismatch {
                 what: "attitude samples",
@@ -145,10 +157,11 @@ impl PassGeometry {
                 found: q_orb_to_body.len(),
             });
         }
+        let optical = |s: &S| OpticalSample::from(s);
         let dcm_teme_to_body: Vec<Matrix3<f64>> = samples
             .iter()
             .zip(q_orb_to_body)
-            .map(|(s, q)| dcm_of(q) * s.dcm_teme_to_orb)
+            .map(|(s, q)| dcm_of(q) * optical(s).dcm_teme_to_orb)
             .collect();
         let albedo_rel = samples
             .par_iter()
@@ -156,7 +169,7 @@ impl PassGeometry {
             .enumerate()
             .map(|(k, (s, dcm))| {
                 albedo
-                    .irradiance(s, dcm, photodiodes)
+                    .irradiance(&optical(s), dcm, photodiodes)
                     .map_err(|source| OpticalError::Albedo {
                         index: Some(k),
                         source,
@@ -167,10 +180,10 @@ impl PassGeometry {
             sun_body_unit: samples
                 .iter()
                 .zip(&dcm_teme_to_body)
-                .map(|(s, dcm)| dcm * s.sun_teme_unit)
+                .map(|(s, dcm)| dcm * optical(s).sun_teme_unit)
                 .collect(),
-            illum: samples.iter().map(|s| s.illum).collect(),
-            r_teme_km: samples.iter().map(|s| s.r_teme_km).collect(),
+            illum: samples.iter().map(|s| optical(s).illum).collect(),
+            r_teme_km: samples.iter().map(|s| optical(s).r_teme_km).collect(),
             dcm_teme_to_body,
             albedo_rel,
         })

@@ -220,22 +220,27 @@ impl OpticalCalibration {
 
 /// Every per-sample input has one entry per telemetry sample.
 fn check_lengths(inputs: &OpticalInputs<'_>) -> Result<()> {
-    let tm = inputs.telemetry;
-    let n = tm.len();
-    for (what, found) in [
-        ("environment samples", inputs.samples.len()),
-        ("attitude samples", inputs.q_orb_to_body.len()),
-        ("photodiode rows", tm.photodiodes.len()),
-        ("UV samples", tm.uv.len()),
-        ("IR samples", tm.ir.len()),
-    ] {
-        if found != n {
-            return Err(OpticalError::LengthMismatch {
-                what,
-                expected: n,
-                found,
-            });
-        }
+    let n = inputs.telemetry.len();
+    check_columns(inputs.telemetry, n)?;
+    check_length("environment samples", inputs.samples.len(), n)?;
+    check_length("attitude samples", inputs.q_orb_to_body.len(), n)
+}
+
+/// Each column of the telemetry has `n` samples.
+fn check_columns(tm: &Telemetry, n: usize) -> Result<()> {
+    check_length("telemetry samples", tm.len(), n)?;
+    check_length("photodiode rows", tm.photodiodes.len(), n)?;
+    check_length("UV samples", tm.uv.len(), n)?;
+    check_length("IR samples", tm.ir.len(), n)
+}
+
+fn check_length(what: &'static str, found: usize, expected: usize) -> Result<()> {
+    if found != expected {
+        return Err(OpticalError::LengthMismatch {
+            what,
+            expected,
+            found,
+        });
     }
     Ok(())
 }
@@ -253,27 +258,20 @@ pub fn calibrate(
         &inputs.spacecraft.photodiodes,
         albedo,
     )?;
-    calibrate_with_geometry(inputs, &geometry, settings)
+    calibrate_with_geometry(inputs.telemetry, inputs.spacecraft, &geometry, settings)
 }
 
-/// [`calibrate`] with the pass geometry (attitude, Sun and albedo table) already built, for callers
-/// that use the same geometry for their own predictions.
+/// [`calibrate`] of the telemetry `tm` with the pass geometry (attitude, Sun and albedo table)
+/// already built, one entry per sample, for callers that use the same geometry for their own
+/// predictions.
 pub fn calibrate_with_geometry(
-    inputs: &OpticalInputs<'_>,
+    tm: &Telemetry,
+    sc: &Spacecraft,
     geometry: &PassGeometry,
     settings: &OpticalSettings,
 ) -> Result<OpticalCalibration> {
     settings.validate()?;
-    let sc = inputs.spacecraft;
-    let tm = inputs.telemetry;
-    check_lengths(inputs)?;
-    if geometry.len() != tm.len() {
-        return Err(OpticalError::LengthMismatch {
-            what: "geometry samples",
-            expected: tm.len(),
-            found: geometry.len(),
-        });
-    }
+    check_columns(tm, geometry.len())?;
     let photodiodes: Vec<PhotodiodeCalibration> = sc
         .photodiodes
         .iter()
@@ -290,13 +288,17 @@ pub fn calibrate_with_geometry(
         geometry,
         &settings.sun,
     );
-    let sun_projections = sun_projection::projections(
-        &tm.photodiodes,
-        &sc.photodiodes,
-        &photodiodes,
-        geometry,
-        &settings.sun_projection,
-    );
+    let sun_projections = if settings.sun_projection.wanted {
+        sun_projection::projections(
+            &tm.photodiodes,
+            &sc.photodiodes,
+            &photodiodes,
+            geometry,
+            &settings.sun_projection,
+        )
+    } else {
+        Vec::new()
+    };
     let uv = sc
         .uv
         .as_ref()

@@ -70,6 +70,9 @@ pub struct SunProjectionSettings {
     /// Photodiodes whose predicted Sun is this close to the cone edge give no equation, rad.
     /// Default 2 deg (as the photodiode calibration's).
     pub cone_edge_margin_rad: f64,
+    /// Whether the projections are computed at all (a calibration that no Sun term will use
+    /// needs none; a long pass's are large). Default true.
+    pub wanted: bool,
 }
 
 impl Default for SunProjectionSettings {
@@ -78,6 +81,7 @@ impl Default for SunProjectionSettings {
             seen_fraction: 0.5,
             illum_min: 0.5,
             cone_edge_margin_rad: 2f64.to_radians(),
+            wanted: true,
         }
     }
 }
