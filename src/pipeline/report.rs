@@ -1,8 +1,9 @@
 //! The pass report: the paper's figures and more, with every estimate, verdict and provenance.
 
 use super::PassOutcome;
-use crate::io::telemetry::Telemetry;
+use super::context::PassContext;
 use crate::report::{Block, Report, Section, Series, TimeAxis};
+use crate::validate::mask::RawCell;
 use crate::validate::quality::DataQuality;
 
 pub(super) fn fmt(x: impl Into<Option<f64>>, decimals: usize) -> String {
@@ -31,8 +32,7 @@ pub(super) fn opt_series(name: &str, t: &[f64], y: impl Iterator<Item = Option<f
 
 /// Builds the report of a pass.
 pub fn build(o: &PassOutcome) -> Report {
-    // the telemetry as read, for the raw-data plots: rebuilt here only (a long pass's is large)
-    let raw = o.ctx.raw_telemetry();
+    let raw = RawColumns::of(&o.ctx);
     let t = o.ctx.offsets_s();
     let axis = time_axis(o, &t);
     let mut report = Report::new(&format!(
@@ -177,25 +177,62 @@ fn push_excluded(s: &mut Section, q: &DataQuality) {
     });
 }
 
-/// The cells of mask columns `columns` left out of the pass, as points at their values in `raw`,
-/// the telemetry as read.
-pub(super) fn excluded_points(
-    o: &PassOutcome,
-    raw: &Telemetry,
-    t: &[f64],
-    columns: std::ops::Range<usize>,
-) -> Series {
-    let mut points = vec![];
-    for c in columns {
-        for (k, &tk) in t.iter().enumerate() {
-            if o.ctx.mask.reason(c, k).is_some()
-                && let Some(v) = raw.cell(c, k)
-            {
-                points.push((tk, v));
-            }
-        }
+/// The telemetry as read, one column at a time for the raw-data plots: the pass's telemetry with
+/// the values the mask took put back (`PassContext::excluded_values`), without a copy of a long
+/// pass's whole telemetry.
+pub(super) struct RawColumns<'a> {
+    ctx: &'a PassContext,
+    /// The values the mask took, by column and sample.
+    taken: Vec<RawCell>,
+}
+
+impl<'a> RawColumns<'a> {
+    pub(super) fn of(ctx: &'a PassContext) -> Self {
+        let mut taken = ctx.excluded_values.clone();
+        taken.sort_by_key(|c| (c.column, c.sample));
+        Self { ctx, taken }
     }
-    Series::points("excluded", points)
+
+    /// The values the mask took from column `column` (mask order), in time order.
+    fn taken(&self, column: usize) -> &[RawCell] {
+        let first = self.taken.partition_point(|c| c.column < column);
+        let end = self.taken.partition_point(|c| c.column <= column);
+        &self.taken[first..end]
+    }
+
+    /// Column `column` (mask order: magnetometer x, y, z, the photodiodes, uv, ir) as read.
+    pub(super) fn column(&self, column: usize) -> Vec<Option<f64>> {
+        let tm = &self.ctx.telemetry;
+        let mut values: Vec<Option<f64>> = match column {
+            0..=2 => tm.mag_nt.iter().map(|m| m[column]).collect(),
+            c if c < 3 + self.photodiodes() => (tm.photodiodes.iter())
+                .map(|row| row.get(c - 3).copied().flatten())
+                .collect(),
+            c if c == 3 + self.photodiodes() => tm.uv.clone(),
+            _ => tm.ir.clone(),
+        };
+        for cell in self.taken(column) {
+            values[cell.sample] = Some(cell.value);
+        }
+        values
+    }
+
+    /// The number of photodiode columns.
+    pub(super) fn photodiodes(&self) -> usize {
+        self.ctx.telemetry.photodiodes.first().map_or(0, Vec::len)
+    }
+
+    /// The cells of mask columns `columns` left out of the pass, as points at their values as
+    /// read (`t`: each sample's time).
+    pub(super) fn excluded_points(&self, t: &[f64], columns: std::ops::Range<usize>) -> Series {
+        let mask = &self.ctx.mask;
+        let points = columns
+            .flat_map(|c| self.taken(c))
+            .filter(|cell| mask.reason(cell.column, cell.sample).is_some())
+            .filter_map(|cell| Some((*t.get(cell.sample)?, cell.value)))
+            .collect();
+        Series::points("excluded", points)
+    }
 }
 
 /// The inputs with their SHA-256, the version, the element set, the calibrations used and made, and

@@ -3,19 +3,18 @@
 //! joint refinement with the attitude.
 
 use super::PassOutcome;
-use super::report::{excluded_points, fmt, opt_series, series};
-use crate::io::telemetry::Telemetry;
+use super::report::{RawColumns, fmt, opt_series, series};
 use crate::report::{Block, Figure, Section, TimeAxis};
 
 /// The magnetometer section.
 pub(super) fn magnetometer(
     o: &PassOutcome,
-    raw: &Telemetry,
+    raw: &RawColumns,
     t: &[f64],
     axis: &TimeAxis,
 ) -> Section {
     let mut s = Section::new("magnetometer", "Magnetometer");
-    s.push(Block::Figure(raw_figure(o, raw, t, axis)));
+    s.push(Block::Figure(raw_figure(raw, t, axis)));
     s.push(Block::Figure(magnitude_figure(o, t, axis)));
     push_calibration(&mut s, o);
     push_joint_refinement(&mut s, o);
@@ -23,18 +22,17 @@ pub(super) fn magnetometer(
 }
 
 /// The raw readings on the sensing axes, with the cells left out marked.
-fn raw_figure(o: &PassOutcome, raw: &Telemetry, t: &[f64], axis: &TimeAxis) -> Figure {
-    let tm = &raw.mag_nt;
+fn raw_figure(raw: &RawColumns, t: &[f64], axis: &TimeAxis) -> Figure {
     Figure::over_time(
         "fig-mag-raw",
         "Raw magnetometer readings (sensing axes)",
         "B, nT",
         axis,
     )
-    .with(opt_series("x", t, tm.iter().map(|m| m[0])))
-    .with(opt_series("y", t, tm.iter().map(|m| m[1])))
-    .with(opt_series("z", t, tm.iter().map(|m| m[2])))
-    .with(excluded_points(o, raw, t, 0..3))
+    .with(opt_series("x", t, raw.column(0).into_iter()))
+    .with(opt_series("y", t, raw.column(1).into_iter()))
+    .with(opt_series("z", t, raw.column(2).into_iter()))
+    .with(raw.excluded_points(t, 0..3))
 }
 
 /// The calibrated field magnitude against IGRF-14's at the SGP4 position.

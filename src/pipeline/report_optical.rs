@@ -2,13 +2,12 @@
 //! prediction with and without the albedo model, the UV angle, the IR crossings and the lit fraction.
 
 use super::PassOutcome;
-use super::report::{excluded_points, fmt, opt_series, plus_minus, series};
+use super::report::{RawColumns, fmt, opt_series, plus_minus, series};
 use crate::calibrate::optical::PhotodiodeCalibration;
-use crate::io::telemetry::Telemetry;
 use crate::report::{Block, Figure, Section, Series, TimeAxis};
 
 /// The Sun and horizon sensors section.
-pub(super) fn optical(o: &PassOutcome, raw: &Telemetry, t: &[f64], axis: &TimeAxis) -> Section {
+pub(super) fn optical(o: &PassOutcome, raw: &RawColumns, t: &[f64], axis: &TimeAxis) -> Section {
     let mut s = Section::new("optical", "Sun and horizon sensors");
     s.push(Block::Figure(photodiodes_raw_figure(o, raw, t, axis)));
     for (k, c) in o.optical.photodiodes.iter().enumerate() {
@@ -36,8 +35,8 @@ pub(super) fn optical(o: &PassOutcome, raw: &Telemetry, t: &[f64], axis: &TimeAx
 }
 
 /// The raw outputs of every photodiode, with the cells left out marked.
-fn photodiodes_raw_figure(o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &TimeAxis) -> Figure {
-    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
+fn photodiodes_raw_figure(o: &PassOutcome, raw: &RawColumns, t: &[f64], axis: &TimeAxis) -> Figure {
+    let n_pd = raw.photodiodes();
     let mut pd = Figure::over_time(
         "fig-photodiodes-raw",
         "Raw photodiode outputs",
@@ -45,22 +44,16 @@ fn photodiodes_raw_figure(o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &Ti
         axis,
     );
     for (k, name) in o.ctx.spacecraft.columns.photodiodes.iter().enumerate() {
-        pd = pd.with(opt_series(
-            name,
-            t,
-            tel.photodiodes
-                .iter()
-                .map(|row| row.get(k).copied().flatten()),
-        ));
+        pd = pd.with(opt_series(name, t, raw.column(3 + k).into_iter()));
     }
-    pd.with(excluded_points(o, tel, t, 3..3 + n_pd))
+    pd.with(raw.excluded_points(t, 3..3 + n_pd))
 }
 
 /// Photodiode `k` (calibrated as `c`): measured against predicted with and without the albedo
 /// model.
 fn photodiode_figure(
     o: &PassOutcome,
-    tel: &Telemetry,
+    raw: &RawColumns,
     t: &[f64],
     axis: &TimeAxis,
     k: usize,
@@ -76,13 +69,7 @@ fn photodiode_figure(
         "counts",
         axis,
     )
-    .with(opt_series(
-        "measured",
-        t,
-        tel.photodiodes
-            .iter()
-            .map(|row| row.get(k).copied().flatten()),
-    ))
+    .with(opt_series("measured", t, raw.column(3 + k).into_iter()))
     .with(opt_series(
         "predicted with albedo",
         t,
@@ -137,13 +124,13 @@ fn push_photodiode_table(s: &mut Section, o: &PassOutcome) {
 
 /// The raw UV output, and when the UV sensor was calibrated its Sun angle measured against
 /// predicted with the calibration in words.
-fn push_uv(s: &mut Section, o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &TimeAxis) {
-    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
+fn push_uv(s: &mut Section, o: &PassOutcome, raw: &RawColumns, t: &[f64], axis: &TimeAxis) {
+    let n_pd = raw.photodiodes();
     let r = &o.optical_residuals;
     s.push(Block::Figure(
         Figure::over_time("fig-uv-raw", "Raw UV sensor output", "counts", axis)
-            .with(opt_series("uv", t, tel.uv.iter().copied()))
-            .with(excluded_points(o, tel, t, 3 + n_pd..4 + n_pd)),
+            .with(opt_series("uv", t, raw.column(3 + n_pd).into_iter()))
+            .with(raw.excluded_points(t, 3 + n_pd..4 + n_pd)),
     ));
     if let Some(u) = &o.optical.uv {
         let fig = Figure::over_time(
@@ -168,23 +155,23 @@ fn push_uv(s: &mut Section, o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &
 }
 
 /// The raw IR output with the detected and the predicted limb crossings marked at the two levels.
-fn ir_figure(o: &PassOutcome, tel: &Telemetry, t: &[f64], axis: &TimeAxis) -> Figure {
-    let n_pd = tel.photodiodes.first().map_or(0, Vec::len);
+fn ir_figure(o: &PassOutcome, raw: &RawColumns, t: &[f64], axis: &TimeAxis) -> Figure {
+    let n_pd = raw.photodiodes();
     let mut fig = Figure::over_time(
         "fig-ir-raw",
         "IR horizon sensor output with detected and predicted limb crossings",
         "counts",
         axis,
     )
-    .with(opt_series("ir", t, tel.ir.iter().copied()))
-    .with(excluded_points(o, tel, t, 4 + n_pd..5 + n_pd));
+    .with(opt_series("ir", t, raw.column(4 + n_pd).into_iter()))
+    .with(raw.excluded_points(t, 4 + n_pd..5 + n_pd));
     // Without the two levels (too few samples) there are no crossings to mark.
     let levels =
         |ir: &crate::calibrate::optical::IrCalibration| Some((ir.space_level?, ir.earth_level?));
     if let Some((ir, (space_level, earth_level))) =
         o.optical.ir.as_ref().and_then(|ir| Some((ir, levels(ir)?)))
     {
-        let t0 = tel.times[0];
+        let t0 = o.ctx.telemetry.times[0];
         let at = |e: &crate::time::Epoch| e.seconds_since(&t0);
         let mid = 0.5 * (space_level + earth_level);
         let detected = ir.crossings.iter().map(|c| (at(&c.time), mid)).collect();
