@@ -51,13 +51,27 @@ pub struct Trajectory<T> {
     pub rods_end_t: Vec<T>,
 }
 
+/// What a propagation does with the relative rate at each output.
+pub(super) enum Rates<'a, T> {
+    /// Keeps them, in [`Trajectory::w_rel_body_rad_s`].
+    Keep,
+    /// Hands each to the closure, in output order, and keeps none (that vector stays empty): a
+    /// long pass's rates with their derivatives are large and read once.
+    Each(&'a mut dyn FnMut(&V3<T>)),
+}
+
 /// The initial state of one integration.
-struct Start<'a, T> {
-    q0: Q4<T>,
-    w_rel0_body_rad_s: V3<T>,
-    dipole_scale: T,
-    rods0_t: Option<&'a [f64]>,
-    t0_s: f64,
+pub(super) struct Start<'a, T> {
+    /// `q_orb_to_body` at `t0_s`.
+    pub q0: Q4<T>,
+    /// The relative rate at `t0_s`, body axes, rad/s.
+    pub w_rel0_body_rad_s: V3<T>,
+    /// The scale of the magnet's dipole (1: as declared).
+    pub dipole_scale: T,
+    /// The rods' inductions at `t0_s`, T (None: demagnetised, as [`FitDynamics::propagate`]).
+    pub rods0_t: Option<&'a [f64]>,
+    /// The start time, s.
+    pub t0_s: f64,
 }
 
 impl FitDynamics {
@@ -115,37 +129,54 @@ impl FitDynamics {
             rods0_t,
             t0_s,
         };
+        self.propagate_from(
+            env,
+            start,
+            inertia_corrections,
+            t_out_s,
+            h_max_s,
+            Rates::Keep,
+        )
+    }
+
+    /// [`Self::propagate`] from `start`, the rates at the outputs kept or handed on as `rates`
+    /// says.
+    pub(super) fn propagate_from<T: Scalar>(
+        &self,
+        env: &TabulatedEnvironment,
+        start: Start<'_, T>,
+        inertia_corrections: Option<[T; 2]>,
+        t_out_s: &[f64],
+        h_max_s: f64,
+        rates: Rates<'_, T>,
+    ) -> Result<Trajectory<T>> {
+        let (start, out) = ((start, rates), (t_out_s, h_max_s));
         match inertia_corrections {
             Some(c) => self.run(
                 env,
                 start,
-                t_out_s,
-                h_max_s,
+                out,
                 &FittedInertia::corrected(&self.equations.inertia_kg_m2, c),
             ),
-            None => self.run(
-                env,
-                start,
-                t_out_s,
-                h_max_s,
-                &self.equations.fixed_inertia(),
-            ),
+            None => self.run(env, start, out, &self.equations.fixed_inertia()),
         }
     }
 
     fn run<T: Scalar, I: InertiaOps<T>>(
         &self,
         env: &TabulatedEnvironment,
-        start: Start<'_, T>,
-        t_out_s: &[f64],
-        h_max_s: f64,
+        (start, mut rates): (Start<'_, T>, Rates<'_, T>),
+        (t_out_s, h_max_s): (&[f64], f64),
         inertia: &I,
     ) -> Result<Trajectory<T>> {
         let (mut x, rods) = self.initial(env, &start)?;
         let mut rods = self.equations.rod_state(rods);
         let mut out = Trajectory {
             q_orb_to_body: Vec::with_capacity(t_out_s.len()),
-            w_rel_body_rad_s: Vec::with_capacity(t_out_s.len()),
+            w_rel_body_rad_s: match rates {
+                Rates::Keep => Vec::with_capacity(t_out_s.len()),
+                Rates::Each(_) => Vec::new(),
+            },
             rods_end_t: vec![],
         };
         let scale = start.dipole_scale;
@@ -176,11 +207,11 @@ impl FitDynamics {
                     let xk = dense(&x0, &stages, h, (t_k - t0) / h);
                     let e = env.sample(t_k);
                     self.equations.advance_rod_state(&e, &xk.q, &mut rods);
-                    Self::push_output(&e, &mut out, &xk);
+                    Self::push_output(&e, &mut out, &mut rates, &xk);
                 }
                 let e = env.sample(t);
                 self.equations.advance_rod_state(&e, &x.q, &mut rods);
-                Self::push_output(&e, &mut out, &x);
+                Self::push_output(&e, &mut out, &mut rates, &x);
                 i = j + 1;
                 continue;
             }
@@ -194,7 +225,7 @@ impl FitDynamics {
             }
             t = t_next;
             self.check_finite(&x, t)?;
-            Self::push_output(&env.sample(t), &mut out, &x);
+            Self::push_output(&env.sample(t), &mut out, &mut rates, &x);
             i += 1;
         }
         out.rods_end_t = rods.into_b_t();
@@ -244,14 +275,22 @@ impl FitDynamics {
 
     /// Appends the state `x` to the outputs, `e` the environment at its time: the normalised
     /// attitude and the rate relative to the orbital frame.
-    fn push_output<T: Scalar>(e: &EnvSample, out: &mut Trajectory<T>, x: &X<T>) {
+    fn push_output<T: Scalar>(
+        e: &EnvSample,
+        out: &mut Trajectory<T>,
+        rates: &mut Rates<'_, T>,
+        x: &X<T>,
+    ) {
         let rw = mul_tf(
             &dcm(&x.q),
             &[e.w_orb_rad_s.x, e.w_orb_rad_s.y, e.w_orb_rad_s.z],
         );
         out.q_orb_to_body.push(x.q);
-        out.w_rel_body_rad_s
-            .push([0, 1, 2].map(|i| x.w_abs[i] - rw[i]));
+        let w = [0, 1, 2].map(|i| x.w_abs[i] - rw[i]);
+        match rates {
+            Rates::Keep => out.w_rel_body_rad_s.push(w),
+            Rates::Each(f) => f(&w),
+        }
     }
 
     #[allow(clippy::too_many_arguments)] // the state, the step, the model's parameters

@@ -28,7 +28,7 @@
 use nalgebra::{DVector, Matrix3, Vector3};
 use std::sync::{Arc, Mutex};
 
-use super::model::{FitDynamics, Q4, Scalar, Trajectory, V3};
+use super::model::{FitDynamics, Q4, Rates, Scalar, Start, Trajectory, V3};
 use super::{AttitudeInput, MagCalibration, Result};
 
 /// Which unknowns are fitted.
@@ -94,6 +94,7 @@ impl Layout {
 
 mod blocks;
 use blocks::{Block, Kind};
+mod halves;
 mod jacobian;
 pub(super) use jacobian::Sensitivities;
 mod sun;
@@ -184,22 +185,36 @@ impl FitProblem<'_> {
 
     /// Predicted motion at samples `start..end` from the motion parameters.
     pub fn trajectory<T: Scalar>(&self, p: &[T]) -> Result<Trajectory<T>> {
-        let scale = if self.layout.dipole {
+        self.trajectory_with(p, Rates::Keep)
+    }
+
+    /// [`Self::trajectory`], the rates kept or handed on as `rates` says.
+    pub(super) fn trajectory_with<T: Scalar>(
+        &self,
+        p: &[T],
+        rates: Rates<'_, T>,
+    ) -> Result<Trajectory<T>> {
+        let dipole_scale = if self.layout.dipole {
             p[6] + 1.0
         } else {
             T::from(1.0)
         };
         let inertia = self.layout.inertia_index().map(|i| [p[i], p[i + 1]]);
-        self.dynamics.propagate(
+        let start = Start {
+            q0: self.q0(&p[0..3]),
+            w_rel0_body_rad_s: [p[3], p[4], p[5]],
+            dipole_scale,
+            rods0_t: self.rods0_t,
+            t0_s: self.offsets_s[self.start],
+        };
+        let t_out_s = &self.offsets_s[self.start..self.end];
+        (self.dynamics).propagate_from(
             &self.input.table,
-            self.q0(&p[0..3]),
-            [p[3], p[4], p[5]],
-            scale,
+            start,
             inertia,
-            self.rods0_t,
-            self.offsets_s[self.start],
-            &self.offsets_s[self.start..self.end],
+            t_out_s,
             self.h_max_s,
+            rates,
         )
     }
 

@@ -251,9 +251,7 @@ pub fn run(inputs: &PipelineInputs, progress: &mut dyn Progress) -> Result<PassO
         refine_with_sun_twice(&ctx, pass_fit, optical)?;
     clock.start(Stage::Validation);
     let (mag_residuals, validation, calibration, series) =
-        validate(&ctx, &attitude, &magcal, &optical, &optical_residuals);
-    // the terms of the photodiodes' spread are in the series now
-    optical_residuals.pd_terms = Vec::new();
+        validate(&ctx, &attitude, &magcal, &optical, &mut optical_residuals);
     quality.record_exclusions(&ctx.mask, &ctx.telemetry.times, &ctx.read_report);
     let mut doc = calibration_document(&ctx, &magcal, prior_path.as_deref());
     complete_history_document(&mut doc, &calibration, &attitude, &validation);
@@ -391,7 +389,7 @@ fn validate(
     attitude: &AttitudeFit,
     magcal: &MagnetometerCalibration,
     optical: &OpticalCalibration,
-    optical_residuals: &OpticalResiduals,
+    optical_residuals: &mut OpticalResiduals,
 ) -> (
     MagResiduals,
     Validation,

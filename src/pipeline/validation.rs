@@ -84,7 +84,7 @@ pub(super) fn validate_pass(
     fit: &AttitudeFit,
     magcal: &MagnetometerCalibration,
     optical_cal: &OpticalCalibration,
-    optical_residuals: &OpticalResiduals,
+    optical_residuals: &mut OpticalResiduals,
     mag_residuals: &MagResiduals,
 ) -> (Validation, FinalCalibration, PassSeries) {
     let sc = &ctx.spacecraft;

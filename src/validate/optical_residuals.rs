@@ -11,9 +11,10 @@ use super::pass::PassData;
 use super::sensor_checks::{IrSeries, PhotodiodeSeries, UvSeries};
 use super::spread::{self, PhotodiodeTerms};
 use crate::attitude::AttitudeFit;
-use crate::calibrate::optical::{OpticalCalibration, PassGeometry};
+use crate::calibrate::optical::{OpticalCalibration, PassGeometry, PhotodiodeCalibration};
 use crate::sensors::cosine_in_cone;
 use crate::sensors::ir::CrossingKind;
+use crate::spacecraft::Photodiode;
 
 /// Margin inside the UV cone edge for the angle comparison, deg.
 const UV_EDGE_MARGIN_DEG: f64 = 2.0;
@@ -148,12 +149,14 @@ fn uv_angles(
 }
 
 /// The optical residual series with their spread: every photodiode with and without the albedo
-/// model, the UV Sun angle, the IR crossing timing and miss rate.
+/// model, the UV Sun angle, the IR crossing timing and miss rate. The photodiodes' spread terms
+/// are taken from `r` (`pd_terms` is empty after): each photodiode's are dropped once its series
+/// holds them, so that a long pass does not hold both.
 pub fn series(
     pass: &PassData<'_>,
     fit: &AttitudeFit,
     cal: &OpticalCalibration,
-    r: &OpticalResiduals,
+    r: &mut OpticalResiduals,
 ) -> (Vec<PhotodiodeSeries>, Option<UvSeries>, Option<IrSeries>) {
     let sc = &pass.spacecraft;
     let tm = &pass.telemetry;
@@ -167,8 +170,23 @@ pub fn series(
         .photodiodes
         .iter()
         .enumerate()
-        .map(|(p, pd)| photodiode_series(pass, p, pd, &cal.photodiodes[p], r, &t, &attitude_rad))
+        .map(|(p, pd)| {
+            let terms = r
+                .pd_terms
+                .get_mut(p)
+                .map(std::mem::take)
+                .unwrap_or_default();
+            photodiode_series(
+                pass,
+                (p, pd, &cal.photodiodes[p]),
+                r,
+                terms,
+                &t,
+                &attitude_rad,
+            )
+        })
         .collect();
+    r.pd_terms = Vec::new();
     let uv = sc.uv.as_ref().map(|uv| UvSeries {
         valid_samples: valid_samples(&tm.uv),
         angle_deg: cal.uv.as_ref().map_or_else(ResidualSeries::new, |u| {
@@ -195,13 +213,13 @@ fn valid_samples(values: &[Option<f64>]) -> usize {
     values.iter().flatten().count()
 }
 
-/// Photodiode `p`'s count residuals (with and without the albedo model) with their spread.
+/// Photodiode `p`'s count residuals (with and without the albedo model) with their spread, from
+/// its predictions in `r` and its spread terms `terms`.
 fn photodiode_series(
     pass: &PassData<'_>,
-    p: usize,
-    pd: &crate::spacecraft::Photodiode,
-    c: &crate::calibrate::optical::PhotodiodeCalibration,
+    (p, pd, c): (usize, &Photodiode, &PhotodiodeCalibration),
     r: &OpticalResiduals,
+    terms: Vec<Option<PhotodiodeGeometry>>,
     t: &[f64],
     attitude_rad: &[f64],
 ) -> PhotodiodeSeries {
@@ -218,7 +236,7 @@ fn photodiode_series(
         return out;
     };
     for (k, m) in measured.iter().enumerate() {
-        let (Some(m), Some(geometry)) = (m, r.pd_terms[p][k]) else {
+        let (Some(m), Some(geometry)) = (m, terms[k]) else {
             continue;
         };
         let s = spread::photodiode_counts(&PhotodiodeTerms {

@@ -9,58 +9,53 @@ use std::sync::Arc;
 
 use super::{Block, FitProblem, Kind, LOWER, qmul};
 use crate::attitude::Result;
-use crate::attitude::model::{Q4, Scalar, Trajectory};
+use crate::attitude::model::{Q4, Trajectory};
 use crate::calibrate::lm::{Normal, NormalEquations};
 use crate::dynamics::jet::Jet;
 
 impl FitProblem<'_> {
-    /// The motion with its derivatives with respect to the motion parameters `first..first + P`
-    /// (the others held fixed).
-    fn dual_trajectory_of<const P: usize>(
-        &self,
-        theta: &DVector<f64>,
-        first: usize,
-    ) -> Result<Trajectory<Jet<P>>> {
-        let p: Vec<Jet<P>> = (0..self.layout.n_dyn())
-            .map(|i| {
-                if (first..first + P).contains(&i) {
-                    Jet::variable(theta[i], i - first)
-                } else {
-                    Jet::constant(theta[i])
-                }
-            })
-            .collect();
-        self.trajectory(&p)
-    }
-
     /// The motion with its derivatives with respect to all the motion parameters: the first
     /// three directions and the others, in two propagations run in parallel (the integration is
     /// sequential in time, the derivative directions are not); with its value part, the `f64`
-    /// motion, when asked (before the rates' jets are dropped).
+    /// motion, when asked. The rates' jets are kept only at a time offset, where the predictions
+    /// use them: a long pass's are not held (their gradient is taken as they come out).
     fn dual_motion(
         &self,
         theta: &DVector<f64>,
         values: bool,
     ) -> Result<(DualMotion, Option<Trajectory<f64>>)> {
+        let keep = self.layout.time_offset;
+        let row = |m: &[f64]| DMatrix::from_row_slice(1, m.len(), m);
         let (left, right) = rayon::join(
-            || self.dual_trajectory_of::<3>(theta, 0),
+            || self.dual_half::<3>(theta, 0, keep, values),
             || match self.layout.n_dyn() - 3 {
-                3 => self.dual_trajectory_of::<3>(theta, 3).map(Right::P3),
-                4 => self.dual_trajectory_of::<4>(theta, 3).map(Right::P4),
-                5 => self.dual_trajectory_of::<5>(theta, 3).map(Right::P5),
-                _ => self.dual_trajectory_of::<6>(theta, 3).map(Right::P6),
+                3 => (self.dual_half::<3>(theta, 3, keep, false))
+                    .map(|h| (row(h.rate.as_slice()), Right::P3(h.traj))),
+                4 => (self.dual_half::<4>(theta, 3, keep, false))
+                    .map(|h| (row(h.rate.as_slice()), Right::P4(h.traj))),
+                5 => (self.dual_half::<5>(theta, 3, keep, false))
+                    .map(|h| (row(h.rate.as_slice()), Right::P5(h.traj))),
+                _ => (self.dual_half::<6>(theta, 3, keep, false))
+                    .map(|h| (row(h.rate.as_slice()), Right::P6(h.traj))),
             },
         );
-        let (mut left, mut right) = (left?, right?);
-        let values = values.then(|| values_of(&left));
-        let rate = with_right!(&right, t => beside(&rate_of(&left), &rate_of(t)));
-        // The predictions use the rates' jets only at a time offset: a long pass's are not held
-        // without one (the rate's gradient is taken above).
-        if !self.layout.time_offset {
-            left.w_rel_body_rad_s = Vec::new();
-            with_right!(&mut right, t => t.w_rel_body_rad_s = Vec::new());
-        }
-        Ok((DualMotion { left, right, rate }, values))
+        let (left, (right_rate, right)) = (left?, right?);
+        let mut rate = DMatrix::zeros(1, 3 + right_rate.ncols());
+        rate.columns_mut(0, 3).copy_from(&left.rate);
+        rate.columns_mut(3, right_rate.ncols())
+            .copy_from(&right_rate);
+        let traj = left.traj;
+        let values = values.then(|| Trajectory {
+            q_orb_to_body: traj.q_orb_to_body.iter().map(|q| q.map(|c| c.re)).collect(),
+            w_rel_body_rad_s: left.w_values,
+            rods_end_t: traj.rods_end_t.iter().map(|c| c.re).collect(),
+        });
+        let dual = DualMotion {
+            left: traj,
+            right,
+            rate,
+        };
+        Ok((dual, values))
     }
 
     /// The normal equations at the parameters are expected next: the motion is propagated once
@@ -282,18 +277,6 @@ enum Right {
     P6(Trajectory<Jet<6>>),
 }
 
-/// The value part of a motion of jets: the `f64` motion (to the bit, the jets' values being
-/// computed as `f64`s).
-fn values_of(traj: &Trajectory<Jet<3>>) -> Trajectory<f64> {
-    Trajectory {
-        q_orb_to_body: traj.q_orb_to_body.iter().map(|q| q.map(|c| c.re)).collect(),
-        w_rel_body_rad_s: (traj.w_rel_body_rad_s.iter())
-            .map(|w| w.map(|c| c.re))
-            .collect(),
-        rods_end_t: traj.rods_end_t.iter().map(|c| c.re).collect(),
-    }
-}
-
 /// The parts of the closed-form Jacobian columns shared by the blocks at one point.
 struct ClosedForm {
     /// Calibration bias, nT.
@@ -342,21 +325,6 @@ fn attitude_of<const P: usize>(q: &Q4<Jet<P>>) -> SMatrix<f64, 3, P> {
         let dq = [q[0].eps[j], q[1].eps[j], q[2].eps[j], q[3].eps[j]];
         2.0 * qmul(&dq, &conj)[r + 1]
     })
-}
-
-/// The gradient of the mean relative rate norm over a motion to the directions it carries.
-fn rate_of<const P: usize>(traj: &Trajectory<Jet<P>>) -> SMatrix<f64, 1, P> {
-    let n = traj.w_rel_body_rad_s.len().max(1) as f64;
-    let mut rate = SMatrix::zeros();
-    for w in &traj.w_rel_body_rad_s {
-        let norm = (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt();
-        if norm.re > 0.0 {
-            for j in 0..P {
-                rate[(0, j)] += norm.eps[j] / n;
-            }
-        }
-    }
-    rate
 }
 
 /// `a` (the first directions) beside `b` (the next ones).
