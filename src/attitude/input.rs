@@ -68,6 +68,9 @@ pub struct AttitudeInput {
     /// The photodiodes' Sun equations and bounds (empty, or one list per time; see
     /// [`super::sun_photodiodes`]).
     pub sun_photodiodes: Vec<Vec<PhotodiodeSunEquation>>,
+    /// Unit normal of each photodiode, body axes, by the equations' `photodiode` (empty without
+    /// photodiode equations).
+    pub sun_photodiode_normals_body: Vec<Vector3<f64>>,
     /// Prior 1-sigma of each photodiode's offset of its Sun projection, fitted with the
     /// photodiode equations (empty: no offsets fitted; see [`super::sun_photodiodes`]).
     pub sun_offset_sigmas: Vec<f64>,
@@ -84,6 +87,8 @@ pub struct SunInputs {
     pub sun_body: Vec<Option<SunObservation>>,
     /// As [`AttitudeInput::sun_photodiodes`].
     pub sun_photodiodes: Vec<Vec<PhotodiodeSunEquation>>,
+    /// As [`AttitudeInput::sun_photodiode_normals_body`].
+    pub sun_photodiode_normals_body: Vec<Vector3<f64>>,
     /// As [`AttitudeInput::sun_offset_sigmas`].
     pub sun_offset_sigmas: Vec<f64>,
     /// As [`AttitudeInput::sun_bias_sigma`].
@@ -96,6 +101,10 @@ impl AttitudeInput {
         SunInputs {
             sun_body: std::mem::replace(&mut self.sun_body, sun.sun_body),
             sun_photodiodes: std::mem::replace(&mut self.sun_photodiodes, sun.sun_photodiodes),
+            sun_photodiode_normals_body: std::mem::replace(
+                &mut self.sun_photodiode_normals_body,
+                sun.sun_photodiode_normals_body,
+            ),
             sun_offset_sigmas: std::mem::replace(
                 &mut self.sun_offset_sigmas,
                 sun.sun_offset_sigmas,
@@ -156,6 +165,7 @@ impl AttitudeInput {
             table,
             sun_body: vec![],
             sun_photodiodes: vec![],
+            sun_photodiode_normals_body: vec![],
             sun_offset_sigmas: vec![],
             sun_bias_sigma: None,
         })
@@ -189,6 +199,7 @@ impl AttitudeInput {
             } else {
                 self.sun_photodiodes[first..end].to_vec()
             },
+            sun_photodiode_normals_body: self.sun_photodiode_normals_body.clone(),
             sun_offset_sigmas: self.sun_offset_sigmas.clone(),
             sun_bias_sigma: self.sun_bias_sigma,
         })
@@ -213,6 +224,12 @@ impl AttitudeInput {
         let with_pd = parts.iter().any(|p| !p.sun_photodiodes.is_empty());
         if with_pd && out.sun_photodiodes.is_empty() {
             out.sun_photodiodes = vec![vec![]; out.times.len()];
+        }
+        if let Some(p) = parts
+            .iter()
+            .find(|p| !p.sun_photodiode_normals_body.is_empty())
+        {
+            out.sun_photodiode_normals_body = p.sun_photodiode_normals_body.clone();
         }
         for p in &parts[1..] {
             out.times.extend_from_slice(&p.times);
@@ -245,6 +262,12 @@ impl AttitudeInput {
             .iter()
             .map(|t| t.seconds_since(&self.times[0]))
             .collect()
+    }
+
+    /// The unit normal of an equation's photodiode, body axes (the input is valid:
+    /// [`Self::validate`] checks that every equation has one).
+    pub fn sun_normal(&self, equation: &PhotodiodeSunEquation) -> &Vector3<f64> {
+        &self.sun_photodiode_normals_body[equation.photodiode]
     }
 
     /// The photodiode Sun equations and bounds of sample k (none when there are none).
@@ -369,10 +392,23 @@ impl AttitudeInput {
                 index,
             });
         }
+        let unit =
+            |n: &Vector3<f64>| n.iter().all(|c| c.is_finite()) && (n.norm() - 1.0).abs() < 1e-6;
+        if let Some(index) = self
+            .sun_photodiode_normals_body
+            .iter()
+            .position(|n| !unit(n))
+        {
+            return Err(AttitudeError::BadInput {
+                what: "sun_photodiode_normals_body",
+                index,
+            });
+        }
+        let photodiodes = self.sun_photodiode_normals_body.len();
         if let Some(index) = self
             .sun_photodiodes
             .iter()
-            .position(|eqs| !eqs.iter().all(PhotodiodeSunEquation::is_valid))
+            .position(|eqs| !eqs.iter().all(|e| e.is_valid(photodiodes)))
         {
             return Err(AttitudeError::BadInput {
                 what: "sun_photodiodes",

@@ -11,7 +11,6 @@
 //! `ATTITUDE_DIR = A2B` (the quaternion takes components in frame A to frame B). The data lines carry
 //! the epoch and (q1, q2, q3, qc) of the same rotation as `attitude.csv`.
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use serde::Serialize;
@@ -25,12 +24,22 @@ pub use crate::io::attitude_csv::ATTITUDE_COLUMNS;
 
 /// `attitude.csv` as text ([`crate::io::attitude_csv`]).
 pub fn attitude_csv(fit: &AttitudeFit) -> String {
-    crate::io::attitude_csv::to_text(fit.history.iter().map(|s| AttitudeRow {
+    crate::io::attitude_csv::to_text(attitude_rows(fit))
+}
+
+/// [`attitude_csv`] written into `out` (a file: a long pass's text is not held).
+pub fn write_attitude_csv(out: &mut impl std::fmt::Write, fit: &AttitudeFit) -> std::fmt::Result {
+    crate::io::attitude_csv::write_text(out, attitude_rows(fit))
+}
+
+/// The rows of `attitude.csv`.
+fn attitude_rows(fit: &AttitudeFit) -> impl ExactSizeIterator<Item = AttitudeRow> + '_ {
+    fit.history.iter().map(|s| AttitudeRow {
         time: s.time,
         q_orb_to_body: paper_components(&s.q_orb_to_body),
         w_rel_body_deg_s: s.w_rel_body_rad_s.map(f64::to_degrees).into(),
         sigma_deg: s.sigma_deg,
-    }))
+    })
 }
 
 /// Identification of the object in the AEM header.
@@ -46,28 +55,43 @@ pub struct AemHeader {
 
 /// The AEM (KVN) of the history.
 pub fn aem(fit: &AttitudeFit, header: &AemHeader, creation_date: &str) -> String {
+    let mut o = String::new();
+    let _ = write_aem(&mut o, fit, header, creation_date);
+    o
+}
+
+/// [`aem`] written into `o` (a file: a long pass's text is not held); nothing without a history.
+pub fn write_aem(
+    o: &mut impl std::fmt::Write,
+    fit: &AttitudeFit,
+    header: &AemHeader,
+    creation_date: &str,
+) -> std::fmt::Result {
     let (Some(first), Some(last)) = (fit.history.first(), fit.history.last()) else {
-        return String::new();
+        return Ok(());
     };
     let iso = |t: &crate::time::Epoch| t.to_iso8601_ms().trim_end_matches('Z').to_owned();
-    let mut o = String::new();
-    let _ = writeln!(o, "CCSDS_AEM_VERS = 1.0");
-    let _ = writeln!(o, "CREATION_DATE = {creation_date}");
-    let _ = writeln!(o, "ORIGINATOR = {}", header.originator);
-    o.push_str("\nMETA_START\n");
-    o.push_str("COMMENT Attitude reconstructed by calval from the magnetometer (paper eq. (6)).\n");
-    o.push_str("COMMENT REF_FRAME_A LVLH_ZR_YN is the orbital frame: Z along the radius vector,\n");
-    o.push_str("COMMENT Y along the orbit normal r x v, X = Y x Z (along the velocity on a circular orbit).\n");
-    let _ = writeln!(o, "OBJECT_NAME = {}", header.object_name);
-    let _ = writeln!(o, "OBJECT_ID = {}", header.object_id);
-    o.push_str("CENTER_NAME = EARTH\nREF_FRAME_A = LVLH_ZR_YN\nREF_FRAME_B = SC_BODY_1\n");
-    o.push_str("ATTITUDE_DIR = A2B\nTIME_SYSTEM = UTC\n");
-    let _ = writeln!(o, "START_TIME = {}", iso(&first.time));
-    let _ = writeln!(o, "STOP_TIME = {}", iso(&last.time));
-    o.push_str("ATTITUDE_TYPE = QUATERNION\nQUATERNION_TYPE = LAST\nMETA_STOP\n\nDATA_START\n");
+    writeln!(o, "CCSDS_AEM_VERS = 1.0")?;
+    writeln!(o, "CREATION_DATE = {creation_date}")?;
+    writeln!(o, "ORIGINATOR = {}", header.originator)?;
+    o.write_str("\nMETA_START\n")?;
+    o.write_str(
+        "COMMENT Attitude reconstructed by calval from the magnetometer (paper eq. (6)).\n",
+    )?;
+    o.write_str(
+        "COMMENT REF_FRAME_A LVLH_ZR_YN is the orbital frame: Z along the radius vector,\n",
+    )?;
+    o.write_str("COMMENT Y along the orbit normal r x v, X = Y x Z (along the velocity on a circular orbit).\n")?;
+    writeln!(o, "OBJECT_NAME = {}", header.object_name)?;
+    writeln!(o, "OBJECT_ID = {}", header.object_id)?;
+    o.write_str("CENTER_NAME = EARTH\nREF_FRAME_A = LVLH_ZR_YN\nREF_FRAME_B = SC_BODY_1\n")?;
+    o.write_str("ATTITUDE_DIR = A2B\nTIME_SYSTEM = UTC\n")?;
+    writeln!(o, "START_TIME = {}", iso(&first.time))?;
+    writeln!(o, "STOP_TIME = {}", iso(&last.time))?;
+    o.write_str("ATTITUDE_TYPE = QUATERNION\nQUATERNION_TYPE = LAST\nMETA_STOP\n\nDATA_START\n")?;
     for s in &fit.history {
         let q = paper_components(&s.q_orb_to_body);
-        let _ = writeln!(
+        writeln!(
             o,
             "{} {:.9} {:.9} {:.9} {:.9}",
             iso(&s.time),
@@ -75,10 +99,9 @@ pub fn aem(fit: &AttitudeFit, header: &AemHeader, creation_date: &str) -> String
             q[1],
             q[2],
             q[3]
-        );
+        )?;
     }
-    o.push_str("DATA_STOP\n");
-    o
+    o.write_str("DATA_STOP\n")
 }
 
 #[derive(Serialize)]

@@ -347,11 +347,10 @@ impl FitProblem<'_> {
                     bias_orb: v3(&bias),
                 };
                 let pred = vec3(&self.predicted(&traj, k, kind, dt).0);
-                sun.extend(
-                    equations
-                        .iter()
-                        .filter_map(|e| e.incidence_residual_deg(&pred, &offsets)),
-                );
+                sun.extend(equations.iter().filter_map(|e| {
+                    let n_dot_s = self.input.sun_normal(e).dot(&pred);
+                    e.incidence_residual_deg(n_dot_s, &offsets)
+                }));
             }
         }
         Ok((mag, sun))

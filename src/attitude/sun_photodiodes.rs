@@ -41,13 +41,13 @@ pub enum PhotodiodeSun {
     },
 }
 
-/// One photodiode's Sun equation or bound at one sample.
+/// One photodiode's Sun equation or bound at one sample. Its normal is the photodiode's, held once
+/// per input (`AttitudeInput::sun_photodiode_normals_body`, by `photodiode`): a long pass has
+/// hundreds of thousands of equations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PhotodiodeSunEquation {
-    /// 0-based photodiode (for the caller's bookkeeping).
+    /// 0-based photodiode: its offset, and its normal in the input.
     pub photodiode: usize,
-    /// Unit normal, body axes.
-    pub normal_body_unit: Vector3<f64>,
     /// Equation or bound.
     pub kind: PhotodiodeSun,
     /// 1-sigma of the projection, dimensionless.
@@ -95,32 +95,22 @@ impl PhotodiodeSunEquation {
     }
 
     /// For a lit photodiode, the measured (less its offset, clamped to [-1, 1]) minus the predicted
-    /// angle of the Sun from the normal, deg; `None` for a bound.
-    pub fn incidence_residual_deg(
-        &self,
-        s_body_unit: &Vector3<f64>,
-        offsets: &[f64],
-    ) -> Option<f64> {
+    /// angle of the Sun from the normal (`n_dot_s = n . s_body`), deg; `None` for a bound.
+    pub fn incidence_residual_deg(&self, n_dot_s: f64, offsets: &[f64]) -> Option<f64> {
         let PhotodiodeSun::Lit { projection } = self.kind else {
             return None;
         };
-        let predicted = self
-            .normal_body_unit
-            .dot(s_body_unit)
-            .clamp(-1.0, 1.0)
-            .acos();
+        let predicted = n_dot_s.clamp(-1.0, 1.0).acos();
         let measured = (projection - self.offset_in(offsets))
             .clamp(-1.0, 1.0)
             .acos();
         Some((measured - predicted).to_degrees())
     }
 
-    /// True when the normal is a finite unit vector, the sigma finite and positive and the target
-    /// finite.
-    pub fn is_valid(&self) -> bool {
-        let n = &self.normal_body_unit;
-        n.iter().all(|c| c.is_finite())
-            && (n.norm() - 1.0).abs() < 1e-6
+    /// True when the photodiode has one of `photodiodes` normals, the sigma is finite and
+    /// positive and the target finite.
+    pub fn is_valid(&self, photodiodes: usize) -> bool {
+        self.photodiode < photodiodes
             && self.sigma.is_finite()
             && self.sigma > 0.0
             && self.target().is_finite()
@@ -141,17 +131,18 @@ pub struct PhotodiodeResiduals {
 }
 
 impl PhotodiodeResiduals {
-    /// Adds one sample's equations at the predicted Sun `s_body_unit`, with the photodiodes' fitted
-    /// `offsets`.
+    /// Adds one sample's equations at the predicted Sun `s_body_unit`, with the photodiodes' unit
+    /// `normals_body` (by the equations' `photodiode`) and fitted `offsets`.
     pub fn add(
         &mut self,
         equations: &[PhotodiodeSunEquation],
+        normals_body: &[Vector3<f64>],
         s_body_unit: &Vector3<f64>,
         offsets: &[f64],
     ) {
         for eq in equations {
-            let n_dot_s = eq.normal_body_unit.dot(s_body_unit);
-            if let Some(d) = eq.incidence_residual_deg(s_body_unit, offsets) {
+            let n_dot_s = normals_body[eq.photodiode].dot(s_body_unit);
+            if let Some(d) = eq.incidence_residual_deg(n_dot_s, offsets) {
                 self.equations += 1;
                 self.sum_sq_deg2 += d * d;
             } else if eq.is_active(n_dot_s) {
@@ -210,7 +201,6 @@ mod tests {
     fn eq(kind: PhotodiodeSun) -> PhotodiodeSunEquation {
         PhotodiodeSunEquation {
             photodiode: 0,
-            normal_body_unit: Vector3::z(),
             kind,
             sigma: 0.01,
         }
@@ -244,7 +234,7 @@ mod tests {
         assert!(b.residual(0.49, &[]).abs() < 1e-12);
         assert!(!b.is_active(0.3));
         assert!((b.residual(0.52, &[0.1]) - (-2.0)).abs() < 1e-9);
-        assert!(b.incidence_residual_deg(&Vector3::z(), &[]).is_none());
+        assert!(b.incidence_residual_deg(1.0, &[]).is_none());
     }
 
     #[test]
@@ -255,10 +245,10 @@ mod tests {
         assert!((e.residual(0.5, &[])).abs() < 1e-9);
         assert!((e.residual(0.49, &[0.01])).abs() < 1e-9);
         let s = Vector3::new(59f64.to_radians().sin(), 0.0, 59f64.to_radians().cos());
-        let d = e.incidence_residual_deg(&s, &[]).unwrap();
+        let d = e.incidence_residual_deg(Vector3::z().dot(&s), &[]).unwrap();
         assert!((d - 1.0).abs() < 1e-9, "{d}");
         let mut r = PhotodiodeResiduals::default();
-        r.add(&[e], &s, &[]);
+        r.add(&[e], &[Vector3::z()], &s, &[]);
         assert_eq!(r.equations, 1);
         assert!((r.rms_deg().unwrap() - 1.0).abs() < 1e-9);
     }

@@ -113,6 +113,7 @@ fn synthetic_input(span_s: f64) -> (AttitudeInput, MagCalibration) {
         table: env,
         sun_body: vec![],
         sun_photodiodes: vec![],
+        sun_photodiode_normals_body: vec![],
         sun_offset_sigmas: vec![],
         sun_bias_sigma: None,
     };
@@ -124,7 +125,7 @@ fn synthetic_input(span_s: f64) -> (AttitudeInput, MagCalibration) {
 /// of the motion, with the offsets' and the bias's priors.
 fn with_photodiode_equations(input: &mut AttitudeInput) {
     use super::sun_photodiodes::{PhotodiodeSun, PhotodiodeSunEquation};
-    let normals = [
+    let normals: [Vector3<f64>; 6] = [
         Vector3::x(),
         -Vector3::x(),
         Vector3::y(),
@@ -132,12 +133,9 @@ fn with_photodiode_equations(input: &mut AttitudeInput) {
         Vector3::z(),
         -Vector3::z(),
     ];
-    let equations: Vec<PhotodiodeSunEquation> = normals
-        .iter()
-        .enumerate()
-        .map(|(p, n)| PhotodiodeSunEquation {
+    let equations: Vec<PhotodiodeSunEquation> = (0..normals.len())
+        .map(|p| PhotodiodeSunEquation {
             photodiode: p,
-            normal_body_unit: *n,
             kind: if p < 4 {
                 PhotodiodeSun::Lit {
                     projection: 0.1 * p as f64,
@@ -151,6 +149,7 @@ fn with_photodiode_equations(input: &mut AttitudeInput) {
         })
         .collect();
     input.sun_photodiodes = vec![equations; input.times.len()];
+    input.sun_photodiode_normals_body = normals.to_vec();
     input.sun_offset_sigmas = vec![0.02; normals.len()];
     input.sun_bias_sigma = Some(0.005);
 }

@@ -46,13 +46,21 @@ pub struct AttitudeRow {
 
 /// The file's text of the rows.
 pub fn to_text(rows: impl ExactSizeIterator<Item = AttitudeRow>) -> String {
-    use std::fmt::Write as _;
     let mut out = String::with_capacity(110 * (rows.len() + 1));
-    out.push_str(ATTITUDE_COLUMNS);
-    out.push('\n');
+    let _ = write_text(&mut out, rows);
+    out
+}
+
+/// The file's text of the rows, written into `out` (a file: a long pass's text is not held).
+pub fn write_text(
+    out: &mut impl std::fmt::Write,
+    rows: impl Iterator<Item = AttitudeRow>,
+) -> std::fmt::Result {
+    out.write_str(ATTITUDE_COLUMNS)?;
+    out.write_char('\n')?;
     for r in rows {
         let (q, w) = (r.q_orb_to_body, r.w_rel_body_deg_s);
-        let _ = writeln!(
+        writeln!(
             out,
             "{},{:.9},{:.9},{:.9},{:.9},{:.6},{:.6},{:.6},{:.4}",
             r.time.to_iso8601_ms(),
@@ -64,9 +72,9 @@ pub fn to_text(rows: impl ExactSizeIterator<Item = AttitudeRow>) -> String {
             w[1],
             w[2],
             r.sigma_deg
-        );
+        )?;
     }
-    out
+    Ok(())
 }
 
 /// The columns the reader needs.

@@ -15,6 +15,48 @@ use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
+/// A [`std::fmt::Write`] into an [`std::io::Write`]: text written with `write!` goes straight to
+/// the file. The first error of the writer is kept for [`Self::finish`].
+pub struct TextWriter<'a> {
+    out: &'a mut dyn Write,
+    error: Option<std::io::Error>,
+}
+
+impl<'a> TextWriter<'a> {
+    /// Text into `out`.
+    pub fn new(out: &'a mut dyn Write) -> Self {
+        Self { out, error: None }
+    }
+
+    /// The first error of the writer, if any.
+    pub fn finish(self) -> std::io::Result<()> {
+        self.error.map_or(Ok(()), Err)
+    }
+
+    /// Writes the text `format` makes into `out`.
+    pub fn write(
+        out: &mut dyn Write,
+        format: impl FnOnce(&mut TextWriter<'_>) -> std::fmt::Result,
+    ) -> std::io::Result<()> {
+        let mut text = TextWriter::new(out);
+        let formatted = format(&mut text);
+        text.finish()?;
+        formatted.map_err(|_| std::io::Error::other("a value could not be formatted"))
+    }
+}
+
+impl std::fmt::Write for TextWriter<'_> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        if self.error.is_some() {
+            return Err(std::fmt::Error);
+        }
+        self.out.write_all(s.as_bytes()).map_err(|e| {
+            self.error = Some(e);
+            std::fmt::Error
+        })
+    }
+}
+
 /// Errors of writing an output file.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -60,6 +102,15 @@ pub fn read_text(path: &Path) -> Result<String, TextReadError> {
 /// Writes `bytes` to `path` through a temporary file in the same folder that is renamed into place,
 /// so that a reader never sees half a file and an error leaves no partial output behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// [`write_atomic`] of what `write` writes (buffered), so that a long document need not be held
+/// whole in memory.
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), WriteError> {
     let fail = |source| WriteError::Io {
         path: path.to_owned(),
         source,
@@ -77,8 +128,11 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
         std::process::id()
     ));
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        write(&mut f)?;
+        let f = f
+            .into_inner()
+            .map_err(std::io::IntoInnerError::into_error)?;
         f.sync_all()?;
         std::fs::rename(&tmp, path)
     })();

@@ -10,7 +10,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{WriteError, write_atomic};
+use super::{WriteError, write_atomic_with};
 
 /// Outputs written but not yet in place. Dropping it removes what was staged.
 #[derive(Debug, Default)]
@@ -70,6 +70,15 @@ impl Staging {
 
     /// Writes `bytes` for `dest` into the staging folder (created on first use).
     pub fn stage(&mut self, dest: &Path, bytes: &[u8]) -> Result<(), WriteError> {
+        self.stage_with(dest, |w| w.write_all(bytes))
+    }
+
+    /// [`Self::stage`] of what `write` writes (a long document is not held whole).
+    pub fn stage_with(
+        &mut self,
+        dest: &Path,
+        write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+    ) -> Result<(), WriteError> {
         let ancestor = existing_ancestor(folder_of(dest));
         let folder = ancestor.join(format!(".calval-staging.{}", std::process::id()));
         if !self.folders.contains(&folder) {
@@ -80,7 +89,7 @@ impl Staging {
             .file_name()
             .ok_or_else(|| io_error(dest)(std::io::Error::other("no file name")))?;
         let staged = folder.join(format!("{}.{}", self.entries.len(), name.to_string_lossy()));
-        write_atomic(&staged, bytes).map_err(|e| match e {
+        write_atomic_with(&staged, write).map_err(|e| match e {
             WriteError::Io { source, .. } => io_error(dest)(source),
         })?;
         self.entries.push(Entry {

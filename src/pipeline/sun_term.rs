@@ -155,6 +155,7 @@ pub fn refine(
     let own = input.replace_sun(SunInputs {
         sun_body: vec![],
         sun_photodiodes: equations,
+        sun_photodiode_normals_body: sun.normals_body,
         sun_offset_sigmas: sun.offset_sigmas,
         sun_bias_sigma: sun.bias_sigma,
     });

@@ -8,6 +8,7 @@ use super::{
 };
 use crate::attitude::output as attitude_output;
 use crate::calibrate::history::{self, CalibrationDocument};
+use crate::io::TextWriter;
 use crate::io::staging::Staging;
 
 /// Writes the outputs of a pass, all or nothing: every file is written into a staging folder, then
@@ -30,25 +31,25 @@ pub(super) fn write_pass(
     o.timings = clock.times();
     clock.start(Stage::Write);
     let start = o.ctx.telemetry.times[0].to_iso8601_ms();
-    // each document staged as soon as it is made and dropped (a long pass's are large)
-    let documents: [(&str, &dyn Fn() -> String); 4] = [
-        ("result.json", &|| result_json(o, inputs)),
-        ("attitude.csv", &|| {
-            attitude_output::attitude_csv(&o.attitude)
-        }),
-        ("attitude.json", &|| {
-            attitude_output::result_json(&o.attitude)
-        }),
-        ("attitude.aem", &|| {
-            let header = aem_header(&o.ctx.spacecraft);
-            attitude_output::aem(&o.attitude, &header, start.trim_end_matches('Z'))
-        }),
-    ];
+    let creation = start.trim_end_matches('Z');
+    let header = aem_header(&o.ctx.spacecraft);
+    let out = |name: &str| inputs.out_dir.join(name);
+    // each document staged as soon as it is made, the long ones written straight into their
+    // files (a long pass's are large)
     let mut staging = Staging::new();
-    for (name, document) in documents {
-        staging.stage(&inputs.out_dir.join(name), document().as_bytes())?;
-    }
-    staging.stage(&inputs.out_dir.join("report.html"), html.as_bytes())?;
+    staging.stage(&out("result.json"), result_json(o, inputs).as_bytes())?;
+    staging.stage_with(&out("attitude.csv"), |w| {
+        TextWriter::write(w, |t| attitude_output::write_attitude_csv(t, &o.attitude))
+    })?;
+    let attitude_json = attitude_output::result_json(&o.attitude);
+    staging.stage(&out("attitude.json"), attitude_json.as_bytes())?;
+    drop(attitude_json);
+    staging.stage_with(&out("attitude.aem"), |w| {
+        TextWriter::write(w, |t| {
+            attitude_output::write_aem(t, &o.attitude, &header, creation)
+        })
+    })?;
+    staging.stage(&out("report.html"), html.as_bytes())?;
     drop(html);
     let committed = staging.commit()?;
     // On error `committed` is dropped, which undoes the move.

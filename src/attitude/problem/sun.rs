@@ -78,7 +78,7 @@ impl FitProblem<'_> {
         let (p, d) = (vec3(&p), vec3(&d));
         let first = self.layout.sun_offset_index();
         for eq in equations {
-            let n = eq.normal_body_unit;
+            let n = *self.input.sun_normal(eq);
             let offset = first
                 .filter(|_| eq.is_lit() && eq.photodiode < self.layout.sun_offsets)
                 .map(|o| o + eq.photodiode);
@@ -122,6 +122,7 @@ impl FitProblem<'_> {
                 };
                 out.add(
                     equations,
+                    &self.input.sun_photodiode_normals_body,
                     &vec3(&self.predicted(&traj, k, kind, dt).0),
                     &offsets,
                 );

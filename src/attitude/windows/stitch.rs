@@ -161,6 +161,7 @@ fn stitched_history(
             }
             out.photodiodes.add(
                 input.photodiode_equations(k),
+                &input.sun_photodiode_normals_body,
                 &(a * (input.sun_orb_unit[k] + sun_bias)),
                 fit.xi.sun_photodiode_offsets.as_deref().unwrap_or(&[]),
             );

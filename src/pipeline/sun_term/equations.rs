@@ -16,6 +16,8 @@ use crate::pipeline::context::PassContext;
 pub struct ArcEquations {
     /// One list per sample of the arc (`AttitudeInput::sun_photodiodes`).
     pub(super) equations: Vec<Vec<PhotodiodeSunEquation>>,
+    /// `AttitudeInput::sun_photodiode_normals_body`: the spacecraft's photodiodes' unit normals.
+    pub(super) normals_body: Vec<Vector3<f64>>,
     /// `AttitudeInput::sun_offset_sigmas`.
     pub(super) offset_sigmas: Vec<f64>,
     /// `AttitudeInput::sun_bias_sigma`.
@@ -33,6 +35,9 @@ pub fn arc_equations(
 ) -> ArcEquations {
     ArcEquations {
         equations: equations_of(projections, first, n),
+        normals_body: (ctx.spacecraft.photodiodes.iter())
+            .map(|pd| pd.normal_body.normalize())
+            .collect(),
         offset_sigmas: offset_sigmas(ctx, optical, projections, first, n),
         bias_sigma: bias_sigma(projections, first, n),
     }
@@ -60,7 +65,6 @@ fn equations_of(
 fn equation_of(p: &SunProjection) -> PhotodiodeSunEquation {
     PhotodiodeSunEquation {
         photodiode: p.photodiode,
-        normal_body_unit: p.normal_body,
         kind: if p.lit {
             PhotodiodeSun::Lit {
                 projection: p.projection,
@@ -142,7 +146,7 @@ pub(super) fn correlation_times(
         let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
         for e in equations.iter().filter(|e| e.is_lit()) {
             if let Some(s) = series.get_mut(e.photodiode) {
-                s.push(e.residual(e.normal_body_unit.dot(&s_body), offsets));
+                s.push(e.residual(input.sun_normal(e).dot(&s_body), offsets));
             }
         }
     }
@@ -166,7 +170,7 @@ pub(super) fn photodiode_residuals(
         let Some(h) = fit.history.get(k) else { break };
         let s_body = h.q_orb_to_body * (input.sun_orb_unit[k] + bias);
         for (j, e) in equations.iter().enumerate() {
-            let n_dot_s = e.normal_body_unit.dot(&s_body);
+            let n_dot_s = input.sun_normal(e).dot(&s_body);
             norms.push(
                 e.is_active(n_dot_s)
                     .then(|| e.residual(n_dot_s, offsets).abs()),
