@@ -54,10 +54,6 @@ pub type Result<T> = std::result::Result<T, EnvironmentError>;
 pub struct EnvironmentSample {
     /// Orbit state (TEME position, velocity, GMST).
     pub orbit: OrbitState,
-    /// WGS84 geodetic position.
-    pub geodetic: Geodetic,
-    /// Field in local north, east, down, nT.
-    pub b_ned_nt: Vector3<f64>,
     /// Field in TEME, nT.
     pub b_teme_nt: Vector3<f64>,
     /// Field in the orbital frame, nT.
@@ -72,6 +68,16 @@ pub struct EnvironmentSample {
     pub sun_teme_unit: Vector3<f64>,
     /// Illuminated fraction of the solar disk, 0 (umbra) to 1.
     pub illum: f64,
+}
+
+/// Where the satellite is over the Earth and the field there in local axes: what the `env` command
+/// writes beside an [`EnvironmentSample`] (a pass does not hold it per sample).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocalField {
+    /// WGS84 geodetic position.
+    pub geodetic: Geodetic,
+    /// Field in local north, east, down, nT.
+    pub b_ned_nt: Vector3<f64>,
 }
 
 /// Evaluates the environment of one orbit in one field model.
@@ -93,6 +99,11 @@ impl<'a> EnvironmentModel<'a> {
 
     /// The environment at one time.
     pub fn sample(&self, epoch: &Epoch) -> Result<EnvironmentSample> {
+        Ok(self.sample_with_local(epoch)?.0)
+    }
+
+    /// [`Self::sample`] with the geodetic position and the field in local axes.
+    pub fn sample_with_local(&self, epoch: &Epoch) -> Result<(EnvironmentSample, LocalField)> {
         let orbit = self.orbit.state_at(epoch)?;
         let geodetic = orbit.geodetic();
         let year = epoch.decimal_year();
@@ -112,9 +123,7 @@ impl<'a> EnvironmentModel<'a> {
             .dcm_teme_to_orb()
             .ok_or(EnvironmentError::NoOrbitPlane { epoch: *epoch })?;
         let r_sun_teme_km = sun::sun_position_teme_km(epoch);
-        Ok(EnvironmentSample {
-            geodetic,
-            b_ned_nt,
+        let sample = EnvironmentSample {
             b_teme_nt,
             b_orb_nt: dcm_teme_to_orb * b_teme_nt,
             dcm_teme_to_orb,
@@ -123,7 +132,8 @@ impl<'a> EnvironmentModel<'a> {
             illum: sun::illuminated_fraction(&orbit.r_teme_km, &r_sun_teme_km),
             r_sun_teme_km,
             orbit,
-        })
+        };
+        Ok((sample, LocalField { geodetic, b_ned_nt }))
     }
 
     /// Samples every `step_s` seconds from `start` for `duration_s` seconds (both ends included when
@@ -137,6 +147,19 @@ impl<'a> EnvironmentModel<'a> {
         time_grid(start, duration_s, step_s)?
             .iter()
             .map(|t| self.sample(t))
+            .collect()
+    }
+
+    /// [`Self::series`] with each sample's geodetic position and field in local axes.
+    pub fn series_with_local(
+        &self,
+        start: &Epoch,
+        duration_s: f64,
+        step_s: f64,
+    ) -> Result<Vec<(EnvironmentSample, LocalField)>> {
+        time_grid(start, duration_s, step_s)?
+            .iter()
+            .map(|t| self.sample_with_local(t))
             .collect()
     }
 }

@@ -364,6 +364,17 @@ pub struct Minimum {
 }
 
 impl AttitudeFit {
+    /// The fit as a refinement of it starts from ([`super::refine_fit`],
+    /// [`super::refine_fit_same_shape`]), and nothing more: its history dropped unless the fit is
+    /// cut into arcs, each of which a refinement starts from the history (a long pass's is large,
+    /// and the refinement makes its own).
+    pub fn into_refinement_start(mut self) -> Self {
+        if self.arcs.is_empty() {
+            self.history = Vec::new();
+        }
+        self
+    }
+
     /// The fit's minimum (of its first window when windowed).
     pub fn minimum(&self) -> Minimum {
         Minimum {

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use calval::environment::{EnvironmentError, EnvironmentModel, EnvironmentSample};
+use calval::environment::{EnvironmentError, EnvironmentModel, EnvironmentSample, LocalField};
 use calval::geomag::IgrfModel;
 use calval::io::paths::{self, InputPath, OutputPath};
 use calval::io::write_atomic;
@@ -97,7 +97,7 @@ fn env_csv(
     let igrf = IgrfModel::igrf14()?;
     let model = EnvironmentModel::new(&orbit, &igrf);
     let samples = model
-        .series(start, duration_s, step_s)
+        .series_with_local(start, duration_s, step_s)
         .map_err(|e| match e {
             EnvironmentError::Orbit(_) => CliError(format!("{}: {e}", tle.display())),
             other => CliError(format!("argument --start {start}: {other}")),
@@ -105,15 +105,15 @@ fn env_csv(
     let mut out = String::with_capacity(260 * (samples.len() + 1));
     out.push_str(ENV_COLUMNS);
     out.push('\n');
-    for s in &samples {
-        push_row(&mut out, s);
+    for (s, local) in &samples {
+        push_row(&mut out, s, local);
     }
     Ok(out)
 }
 
-fn push_row(out: &mut String, s: &EnvironmentSample) {
+fn push_row(out: &mut String, s: &EnvironmentSample, local: &LocalField) {
     let (r, v) = (&s.orbit.r_teme_km, &s.orbit.v_teme_km_s);
-    let g = &s.geodetic;
+    let g = &local.geodetic;
     let _ = writeln!(
         out,
         "{},{:.6},{:.6},{:.6},{:.9},{:.9},{:.9},{:.8},{:.8},{:.6},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.12},{:.12},{:.12},{:.6}",
@@ -127,9 +127,9 @@ fn push_row(out: &mut String, s: &EnvironmentSample) {
         g.lat_gd_rad.to_degrees(),
         g.lon_rad.to_degrees(),
         g.alt_km,
-        s.b_ned_nt.x,
-        s.b_ned_nt.y,
-        s.b_ned_nt.z,
+        local.b_ned_nt.x,
+        local.b_ned_nt.y,
+        local.b_ned_nt.z,
         s.b_orb_nt.x,
         s.b_orb_nt.y,
         s.b_orb_nt.z,

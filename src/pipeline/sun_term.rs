@@ -219,7 +219,7 @@ fn scaled_and_screened(
             }
         }
     }
-    refined = refine(with_sun, &refined)?;
+    refined = refine(with_sun, &refined.into_refinement_start())?;
     // The k-sigma rejection of photodiode equations (a shifted stamp, a burst of photodiode
     // noise, a stuck photodiode), each round refined from the minimum before it.
     for _ in 0..REJECTION_ROUNDS {
@@ -234,7 +234,7 @@ fn scaled_and_screened(
             with_sun.sun_photodiodes[k].remove(j);
         }
         report.rejected += flagged.len();
-        refined = refine(with_sun, &refined)?;
+        refined = refine(with_sun, &refined.into_refinement_start())?;
     }
     Ok(refined)
 }
