@@ -286,7 +286,47 @@ fn provenance(o: &PassOutcome) -> Section {
 
 #[cfg(test)]
 mod tests {
-    use super::eclipses;
+    use super::{PassContext, RawColumns, eclipses};
+    use crate::validate::mask::ExclusionReason;
+
+    #[test]
+    fn the_raw_columns_are_the_telemetry_as_read_and_the_excluded_points_their_values() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let mut ctx = PassContext::load(
+            &root.join("calib/tns0-2/spacecraft.toml"),
+            &root.join("fixtures/passes/settling-2017-09-24/telemetry.csv"),
+            Some(&root.join("fixtures/tle/iss-2017.tle")),
+        )
+        .unwrap();
+        // an estimator's rejections on top of the screening's, one of them twice
+        ctx.exclude_mag_samples(&[10, 11, 500, 10], ExclusionReason::FitResidual);
+        ctx.exclude_cells(&[(3, 700), (4, 701)], ExclusionReason::Stuck);
+        let raw = ctx.raw_telemetry();
+        assert_eq!(
+            ctx.mask.apply(&raw),
+            ctx.telemetry,
+            "the mask of the rebuilt raw telemetry"
+        );
+        assert!(
+            raw.mag_nt[10].iter().all(Option::is_some) && ctx.telemetry.mag_nt[10][0].is_none()
+        );
+        let columns = RawColumns::of(&ctx);
+        let n_pd = columns.photodiodes();
+        let t: Vec<f64> = (0..raw.len()).map(|k| k as f64).collect();
+        for c in 0..5 + n_pd {
+            let expected: Vec<Option<f64>> = (0..raw.len()).map(|k| raw.cell(c, k)).collect();
+            assert_eq!(columns.column(c), expected, "column {c}");
+            let points: Vec<(f64, f64)> = (0..raw.len())
+                .filter(|&k| ctx.mask.reason(c, k).is_some())
+                .filter_map(|k| Some((t[k], raw.cell(c, k)?)))
+                .collect();
+            assert_eq!(
+                columns.excluded_points(&t, c..c + 1).points,
+                points,
+                "column {c}"
+            );
+        }
+    }
 
     #[test]
     fn eclipses_are_the_runs_without_full_sun_broken_at_gaps() {
