@@ -157,36 +157,37 @@ impl PassGeometry {
                 found: q_orb_to_body.len(),
             });
         }
-        let optical = |s: &S| OpticalSample::from(s);
-        let dcm_teme_to_body: Vec<Matrix3<f64>> = samples
-            .iter()
-            .zip(q_orb_to_body)
-            .map(|(s, q)| dcm_of(q) * optical(s).dcm_teme_to_orb)
-            .collect();
-        let albedo_rel = samples
+        let n = samples.len();
+        let mut geometry = Self {
+            sun_body_unit: Vec::with_capacity(n),
+            illum: Vec::with_capacity(n),
+            dcm_teme_to_body: Vec::with_capacity(n),
+            r_teme_km: Vec::with_capacity(n),
+            albedo_rel: vec![],
+        };
+        // each sample taken once here and once for its albedo
+        for (s, q) in samples.iter().zip(q_orb_to_body) {
+            let s = OpticalSample::from(s);
+            let dcm = dcm_of(q) * s.dcm_teme_to_orb;
+            geometry.sun_body_unit.push(dcm * s.sun_teme_unit);
+            geometry.illum.push(s.illum);
+            geometry.r_teme_km.push(s.r_teme_km);
+            geometry.dcm_teme_to_body.push(dcm);
+        }
+        geometry.albedo_rel = samples
             .par_iter()
-            .zip(dcm_teme_to_body.par_iter())
+            .zip(geometry.dcm_teme_to_body.par_iter())
             .enumerate()
             .map(|(k, (s, dcm))| {
                 albedo
-                    .irradiance(&optical(s), dcm, photodiodes)
+                    .irradiance(&OpticalSample::from(s), dcm, photodiodes)
                     .map_err(|source| OpticalError::Albedo {
                         index: Some(k),
                         source,
                     })
             })
             .collect::<Result<Vec<_>>>()?;
-        Ok(Self {
-            sun_body_unit: samples
-                .iter()
-                .zip(&dcm_teme_to_body)
-                .map(|(s, dcm)| dcm * optical(s).sun_teme_unit)
-                .collect(),
-            illum: samples.iter().map(|s| optical(s).illum).collect(),
-            r_teme_km: samples.iter().map(|s| optical(s).r_teme_km).collect(),
-            dcm_teme_to_body,
-            albedo_rel,
-        })
+        Ok(geometry)
     }
 
     /// Number of samples.
