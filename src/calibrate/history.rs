@@ -77,6 +77,29 @@ pub struct PassInfo {
     pub prior: Option<String>,
     /// calval version that wrote the document.
     pub calval_version: String,
+    /// The passes of a pooled calibration (`calval magcal` with several `--telemetry`), in time
+    /// order; empty (and not written) for one pass. `start`, `telemetry` and `tle` above are then
+    /// the first pass's, `end` the last one's, and `magnetometer.outliers` index the passes' data
+    /// rows one after the other in this order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub pooled: Vec<PooledPass>,
+}
+
+/// One pass of a pooled calibration (`pass.pooled[]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PooledPass {
+    /// Telemetry file as given.
+    pub telemetry: String,
+    /// TLE file as given.
+    pub tle: String,
+    /// First sample time.
+    #[serde(with = "crate::io::iso_time")]
+    pub start: Epoch,
+    /// Last sample time.
+    #[serde(with = "crate::io::iso_time")]
+    pub end: Epoch,
+    /// Data rows of the file.
+    pub rows: usize,
 }
 
 /// The attitude of a pass, as far as the multi-pass damping trend needs it.

@@ -1,13 +1,16 @@
-//! `calval magcal`: magnetometer calibration of one telemetry pass against IGRF along the orbit.
+//! `calval magcal`: magnetometer calibration of one telemetry pass, or of several pooled, against
+//! IGRF along the orbit.
 //!
-//! Reads the spacecraft file (telemetry columns, magnetometer noise), the telemetry CSV and the TLE
-//! file; propagates the orbit with the TLE set chosen for the pass start; evaluates IGRF-14 at each
-//! sample with a complete magnetometer reading; runs `calval::calibrate::magnetometer::calibrate`;
-//! writes the calibration document to `--out` atomically and adds it to the spacecraft's history
-//! folder (default: `history/` beside the spacecraft file) without overwriting anything.
+//! Reads the spacecraft file (telemetry columns, magnetometer noise and unit), each telemetry CSV
+//! and the TLE file; propagates the orbit of each pass with the TLE set chosen for its start;
+//! evaluates IGRF-14 at each sample with a complete magnetometer reading; runs
+//! `calval::calibrate::magnetometer::calibrate` on all the passes' samples together; writes the
+//! calibration document to `--out` atomically and adds it to the spacecraft's history folder
+//! (default: `history/` beside the spacecraft file) without overwriting anything.
 //!
 //! In the written document `magnetometer.outliers` are 0-based telemetry data-row indices (file line
-//! = index + 2), not indices among the samples used.
+//! = index + 2), not indices among the samples used; with several files, indices into their data
+//! rows one after the other in the order of `pass.pooled` (time order).
 
 use std::path::PathBuf;
 
@@ -15,8 +18,10 @@ use calval::calibrate::history;
 use calval::io::paths::{InputPath, OutputPath};
 use calval::io::staging::Staging;
 use calval::io::telemetry::OpticalColumns;
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::pipeline::{
-    calibrate_with_prior, calibration_document, default_history_dir, read_prior,
+    PassContext, calibrate_pooled_with_prior, default_history_dir, pooled_calibration_document,
+    read_prior,
 };
 use clap::Args;
 
@@ -25,8 +30,21 @@ use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct MagcalArgs {
-    #[command(flatten)]
-    pass: PassArgs,
+    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
+    #[arg(long)]
+    spacecraft: PathBuf,
+    /// Telemetry CSV of the pass; repeat it (`--telemetry a.csv --telemetry b.csv`) to pool the
+    /// samples of several passes, e.g. sparse housekeeping frames of many ground passes, into one
+    /// calibration.
+    #[arg(long, required = true)]
+    telemetry: Vec<PathBuf>,
+    /// TLE file (for each pass the set nearest before its first sample is used); default: the
+    /// spacecraft file's `[orbit] tle`.
+    #[arg(long)]
+    tle: Option<PathBuf>,
+    /// Largest distance between the element set's epoch and a pass start, days.
+    #[arg(long, default_value_t = DEFAULT_MAX_TLE_AGE_DAYS)]
+    max_tle_age_days: f64,
     /// A previous calibration document (JSON) used as a prior.
     #[arg(long)]
     prior: Option<PathBuf>,
@@ -38,12 +56,44 @@ pub struct MagcalArgs {
     history_dir: Option<PathBuf>,
 }
 
+/// Each telemetry file read as a pass (every path of the command checked against each), in time
+/// order; a file named twice is refused.
+fn load_passes(
+    args: &MagcalArgs,
+    extra_inputs: &[InputPath],
+    outputs: &[OutputPath],
+) -> Result<Vec<PassContext>, CliError> {
+    let mut passes = Vec::with_capacity(args.telemetry.len());
+    for (i, telemetry) in args.telemetry.iter().enumerate() {
+        if args.telemetry[..i].contains(telemetry) {
+            return Err(CliError(format!(
+                "argument --telemetry: {} is given twice",
+                telemetry.display()
+            )));
+        }
+        let pass = PassArgs {
+            spacecraft: args.spacecraft.clone(),
+            telemetry: telemetry.clone(),
+            tle: args.tle.clone(),
+            max_tle_age_days: args.max_tle_age_days,
+        };
+        // the magnetometer alone is used: a file of magnetometer columns is a pass
+        passes.push(pass.load_with(
+            extra_inputs.to_vec(),
+            outputs.to_vec(),
+            OpticalColumns::Optional,
+        )?);
+    }
+    passes.sort_by(|a, b| a.telemetry.times[0].cmp(&b.telemetry.times[0]));
+    Ok(passes)
+}
+
 pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
     let folder = args
         .history_dir
         .clone()
-        .unwrap_or_else(|| default_history_dir(&args.pass.spacecraft));
-    let extra_inputs = args
+        .unwrap_or_else(|| default_history_dir(&args.spacecraft));
+    let extra_inputs: Vec<InputPath> = args
         .prior
         .iter()
         .map(|p| InputPath::new("--prior", p))
@@ -58,31 +108,34 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         .as_ref()
         .map(|path| read_prior(path).map(|prior| (path.clone(), prior)))
         .transpose()?;
-    // the magnetometer alone is used: a file of magnetometer columns is a pass
-    let mut ctx = args
-        .pass
-        .load_with(extra_inputs, outputs, OpticalColumns::Optional)?;
-    let (calibration, prior) = calibrate_with_prior(&mut ctx, candidate)?;
+    let mut passes = load_passes(args, &extra_inputs, &outputs)?;
+    let (calibration, prior) = calibrate_pooled_with_prior(&mut passes, candidate)?;
     if let Some((path, reason)) = &prior.rejected {
         eprintln!(
             "calval: warning: prior {} not used: {reason}",
             path.display()
         );
     }
-    let document = calibration_document(&ctx, &calibration, prior.path.as_deref());
+    let document = pooled_calibration_document(&passes, &calibration, prior.path.as_deref());
     let bytes = document.to_json();
     // All or nothing: --out in place first, then the history document; if that fails, --out is
     // put back as it was (dropping `committed` undoes the move).
     let mut staging = Staging::new();
     staging.stage(&args.out, bytes.as_bytes())?;
     let committed = staging.commit()?;
-    let saved = history::append(&folder, &ctx.telemetry.times[0], bytes.as_bytes())?;
+    let saved = history::append(&folder, &passes[0].telemetry.times[0], bytes.as_bytes())?;
     committed.finish();
     let m = &document.magnetometer;
+    let pooled = if passes.len() > 1 {
+        format!(" of {} passes", passes.len())
+    } else {
+        String::new()
+    };
     println!(
-        "calval magcal: {} samples, status {}, bias [{:.0}, {:.0}, {:.0}] nT (1-sigma [{:.0}, {:.0}, {:.0}]), residual RMS {:.0} -> {:.0} nT, {} outliers; wrote {} and {}",
+        "calval magcal: {} samples{pooled}, status {}, model {}, bias [{:.0}, {:.0}, {:.0}] nT (1-sigma [{:.0}, {:.0}, {:.0}]), residual RMS {:.0} -> {:.0} nT, {} outliers; wrote {} and {}",
         m.sample_count,
         m.status.name(),
+        m.model_order.order.name(),
         m.bias_nt[0],
         m.bias_nt[1],
         m.bias_nt[2],

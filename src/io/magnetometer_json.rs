@@ -8,7 +8,7 @@ use nalgebra::{SMatrix, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::calibrate::magnetometer::{
-    CalibrationStatus, MagnetometerCalibration, Observability, ResidualRms,
+    CalibrationStatus, MagnetometerCalibration, ModelOrderChoice, Observability, ResidualRms,
 };
 use crate::frames::{matrix_of_rows, rows_of as rows};
 
@@ -39,6 +39,8 @@ pub struct MagnetometerDocument {
     pub prior_used: bool,
     pub covariance_order: Vec<String>,
     pub covariance: Vec<Vec<f64>>,
+    #[serde(default)]
+    pub model_order: ModelOrderChoice,
 }
 
 impl From<MagnetometerCalibration> for MagnetometerDocument {
@@ -68,6 +70,7 @@ impl From<MagnetometerCalibration> for MagnetometerDocument {
                 .row_iter()
                 .map(|r| r.iter().copied().collect())
                 .collect(),
+            model_order: c.model_order,
         }
     }
 }
@@ -105,6 +108,7 @@ impl TryFrom<MagnetometerDocument> for MagnetometerCalibration {
             prior_used: d.prior_used,
             covariance_order: d.covariance_order,
             covariance: SMatrix::from_fn(|r, k| d.covariance[r][k]),
+            model_order: d.model_order,
         })
     }
 }

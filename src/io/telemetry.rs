@@ -49,7 +49,8 @@ pub enum OpticalColumns {
     #[default]
     Required,
     /// A photodiode column may be absent: read as missing in every row (`magcal`, which uses the
-    /// magnetometer only, on a file of magnetometer columns).
+    /// magnetometer only, on a file of magnetometer columns; it alone also reads counts of an
+    /// unknown scale, which every other command refuses).
     Optional,
 }
 
@@ -358,6 +359,7 @@ impl Telemetry {
         if rows == 0 {
             return Ok(());
         }
+        let counts = matches!(columns.mag_unit, crate::spacecraft::MagUnit::Counts { .. });
         for (axis, name) in columns.mag.iter().enumerate() {
             if self.mag_nt.iter().all(|m| m[axis].is_none()) {
                 return Err(empty(name));
@@ -367,7 +369,8 @@ impl Telemetry {
             .filter_map(|k| Some((k, self.mag_reading_nt(k)?.norm())))
             .filter(|(_, b)| *b > 0.0)
             .collect();
-        if readings.len() < MIN_UNIT_READINGS {
+        // counts carry the converter's offsets: their raw magnitude says nothing of the unit
+        if counts || readings.len() < MIN_UNIT_READINGS {
             return Ok(());
         }
         let mut magnitudes: Vec<f64> = readings.iter().map(|r| r.1).collect();

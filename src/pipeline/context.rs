@@ -293,6 +293,14 @@ fn read_usable_telemetry(
     sc: &Spacecraft,
     optical: OpticalColumns,
 ) -> Result<(Telemetry, ReadReport)> {
+    let unknown_scale =
+        sc.columns.mag_unit == crate::spacecraft::MagUnit::Counts { nt_per_count: None };
+    if unknown_scale && optical == OpticalColumns::Required {
+        return Err(PipelineError::Input {
+            path: telemetry.to_owned(),
+            reason: "the spacecraft file's [telemetry] mag_unit = \"counts\" has no mag_nt_per_count: only `calval magcal` calibrates counts of an unknown scale; declare the nominal nT per count (e.g. the mean diagonal of magcal's matrix inverted) to run this command".to_owned(),
+        });
+    }
     let (raw, read_report) = Telemetry::read_reporting_with(telemetry, &sc.columns, optical)?;
     raw.check_usable(
         &read_report,

@@ -1,5 +1,7 @@
 //! The magnetometer step of a pass: the attitude-independent calibration against the IGRF magnitude
-//! at every complete sample, with a prior from the spacecraft's history when there is one.
+//! at every complete sample, with a prior from the spacecraft's history when there is one. Several
+//! passes (sparse housekeeping frames of many ground passes) pool into one calibration: their
+//! samples are calibrated together, each pass screened on its own.
 
 use std::path::{Path, PathBuf};
 
@@ -25,15 +27,28 @@ pub fn calibrate_pass(
     ctx: &mut PassContext,
     prior: Option<&MagnetometerPrior>,
 ) -> Result<MagnetometerCalibration> {
-    let mut cal = calibrate_once(ctx, prior)?;
+    calibrate_pooled(std::slice::from_mut(ctx), prior)
+}
+
+/// As [`calibrate_pass`] over the samples of several passes together (each pass screened on its
+/// own); `outliers` index the passes' data rows one after the other, in the order of `passes`.
+pub fn calibrate_pooled(
+    passes: &mut [PassContext],
+    prior: Option<&MagnetometerPrior>,
+) -> Result<MagnetometerCalibration> {
+    let mut cal = calibrate_once(passes, prior)?;
     for _ in 1..MAGNITUDE_SCREENING_ROUNDS {
-        let residuals = magnitude_residuals_nt(ctx, &cal);
-        let flagged =
-            screen::magnitude_outliers(&residuals, ctx.spacecraft.magnetometer.noise_sigma_nt);
-        if ctx.exclude_mag_samples(&flagged, ExclusionReason::MagnitudeOutlier) == 0 {
+        let mut excluded = 0;
+        for ctx in passes.iter_mut() {
+            let residuals = magnitude_residuals_nt(ctx, &cal);
+            let flagged =
+                screen::magnitude_outliers(&residuals, ctx.spacecraft.magnetometer.noise_sigma_nt);
+            excluded += ctx.exclude_mag_samples(&flagged, ExclusionReason::MagnitudeOutlier);
+        }
+        if excluded == 0 {
             break;
         }
-        cal = calibrate_once(ctx, prior)?;
+        cal = calibrate_once(passes, prior)?;
     }
     Ok(cal)
 }
@@ -52,13 +67,30 @@ fn magnitude_residuals_nt(ctx: &PassContext, cal: &MagnetometerCalibration) -> V
         .collect()
 }
 
+/// Every complete reading of the passes: its row index among all the passes' data rows, the
+/// reading (nT) and the IGRF magnitude (nT).
+fn pooled_samples(passes: &[PassContext]) -> (Vec<usize>, Vec<Vector3<f64>>, Vec<f64>) {
+    let (mut rows, mut b_meas_nt, mut b_ref_norm_nt) = (vec![], vec![], vec![]);
+    let mut first_row = 0;
+    for ctx in passes {
+        for k in 0..ctx.telemetry.times.len() {
+            if let Some(b) = ctx.telemetry.mag_reading_nt(k) {
+                rows.push(first_row + k);
+                b_meas_nt.push(b);
+                b_ref_norm_nt.push(ctx.env[k].b_teme_nt.norm());
+            }
+        }
+        first_row += ctx.telemetry.times.len();
+    }
+    (rows, b_meas_nt, b_ref_norm_nt)
+}
+
 fn calibrate_once(
-    ctx: &PassContext,
+    passes: &[PassContext],
     prior: Option<&MagnetometerPrior>,
 ) -> Result<MagnetometerCalibration> {
-    let (rows, b_meas_nt): (Vec<usize>, Vec<Vector3<f64>>) = (0..ctx.telemetry.times.len())
-        .filter_map(|k| Some((k, ctx.telemetry.mag_reading_nt(k)?)))
-        .unzip();
+    let (rows, b_meas_nt, b_ref_norm_nt) = pooled_samples(passes);
+    let ctx = &passes[0];
     if rows.is_empty() {
         return Err(PipelineError::Input {
             path: ctx.telemetry_path.clone(),
@@ -79,7 +111,6 @@ fn calibrate_once(
             ),
         });
     }
-    let b_ref_norm_nt: Vec<f64> = rows.iter().map(|&k| ctx.env[k].b_teme_nt.norm()).collect();
     let settings = MagCalSettings {
         noise_sigma_nt: Some(ctx.spacecraft.magnetometer.noise_sigma_nt),
         ..MagCalSettings::default()
@@ -114,10 +145,19 @@ pub fn calibrate_with_prior(
     ctx: &mut PassContext,
     candidate: Option<(PathBuf, MagnetometerPrior)>,
 ) -> Result<(MagnetometerCalibration, PriorChoice)> {
+    calibrate_pooled_with_prior(std::slice::from_mut(ctx), candidate)
+}
+
+/// As [`calibrate_with_prior`] over several passes pooled ([`calibrate_pooled`]).
+pub fn calibrate_pooled_with_prior(
+    passes: &mut [PassContext],
+    candidate: Option<(PathBuf, MagnetometerPrior)>,
+) -> Result<(MagnetometerCalibration, PriorChoice)> {
     let Some((path, prior)) = candidate else {
-        return Ok((calibrate_pass(ctx, None)?, PriorChoice::default()));
+        return Ok((calibrate_pooled(passes, None)?, PriorChoice::default()));
     };
-    let alone = calibrate_pass(ctx, None)?;
+    let alone = calibrate_pooled(passes, None)?;
+    let ctx = &passes[0];
     let p = sensor_checks::false_alarm_probability(&ctx.spacecraft.validation);
     let dof = crate::calibrate::magnetometer::model::N_PARAMS;
     let limit = dof as f64 * sensor_checks::chi2_reduced_quantile(dof, 1.0 - p);
@@ -138,7 +178,7 @@ pub fn calibrate_with_prior(
             Ok((alone, choice))
         }
         _ => {
-            let cal = calibrate_pass(ctx, Some(&prior))?;
+            let cal = calibrate_pooled(passes, Some(&prior))?;
             let choice = PriorChoice {
                 path: Some(path),
                 prior: Some(prior),
@@ -147,6 +187,34 @@ pub fn calibrate_with_prior(
             Ok((cal, choice))
         }
     }
+}
+
+/// The calibration document of several passes pooled (in time order): the first pass's start, files
+/// and spacecraft, the last one's end, and every pass in `pass.pooled`.
+pub fn pooled_calibration_document(
+    passes: &[PassContext],
+    magcal: &MagnetometerCalibration,
+    prior: Option<&Path>,
+) -> CalibrationDocument {
+    let mut doc = super::calibration_document(&passes[0], magcal, prior);
+    if passes.len() > 1 {
+        let last = &passes[passes.len() - 1].telemetry.times;
+        doc.pass.end = last[last.len() - 1];
+        doc.pass.pooled = passes
+            .iter()
+            .map(|ctx| {
+                let times = &ctx.telemetry.times;
+                crate::calibrate::history::PooledPass {
+                    telemetry: ctx.telemetry_path.display().to_string(),
+                    tle: ctx.tle_path.display().to_string(),
+                    start: times[0],
+                    end: times[times.len() - 1],
+                    rows: times.len(),
+                }
+            })
+            .collect();
+    }
+    doc
 }
 
 /// Reads a calibration document as a prior; one whose calibration did not converge is refused

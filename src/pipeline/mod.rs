@@ -59,7 +59,8 @@ pub use context::{InputFile, LoadOptions, PassContext, column_names, read_tle};
 pub use damping::DampingTrend;
 pub use error::{PipelineError, Result};
 pub use magnetometer::{
-    PriorChoice, calibrate_pass, calibrate_with_prior, latest_before, read_prior,
+    PriorChoice, calibrate_pass, calibrate_pooled, calibrate_pooled_with_prior,
+    calibrate_with_prior, latest_before, pooled_calibration_document, read_prior,
 };
 pub use sun_term::SunTermReport;
 pub use timing::{Stage, StageTimes};
@@ -468,6 +469,7 @@ pub fn calibration_document(
             tle: ctx.tle_path.display().to_string(),
             prior: prior.map(|p| p.display().to_string()),
             calval_version: env!("CARGO_PKG_VERSION").to_owned(),
+            pooled: vec![],
         },
         attitude: None,
         magnetometer_validated: None,

@@ -17,7 +17,7 @@ use crate::sensors::albedo::{AlbedoModel, AlbedoSources, Reflectivity, UniformAl
 use crate::sensors::albedo_bands::LatitudeBands;
 use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
 use crate::sensors::{ir, photodiode, uv};
-use crate::spacecraft::Spacecraft;
+use crate::spacecraft::{MagUnit, Spacecraft};
 
 /// What the sensors read, with the parts the truth records.
 pub(super) struct Measured {
@@ -46,6 +46,7 @@ pub(super) fn measure(
     states: &[AttitudeState],
 ) -> Result<Measured> {
     let mag = magnetometer_errors(sc, scenario)?;
+    let counts = Counts::of(sc, scenario);
     let uniform = UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?;
     let bands = LatitudeBands::with_mean(scenario.albedo);
     let map = scenario.albedo_map;
@@ -82,7 +83,7 @@ pub(super) fn measure(
             .measure(&(sc.magnetometer.dcm_body_to_mag * b_body_nt), &mut rng);
         m.telemetry
             .mag_nt
-            .push([Some(b_meas.x), Some(b_meas.y), Some(b_meas.z)]);
+            .push(b_meas.map(|v| Some(counts.read(v))).into());
         let sources = albedo
             .sources(&s.orbit.r_teme_km, &s.r_sun_teme_km.normalize())
             .map_err(|e| SimulateError::Sensor(e.to_string()))?;
@@ -104,6 +105,36 @@ pub(super) fn measure(
     }
     inject_faults(sc, scenario, &mut m);
     Ok(m)
+}
+
+/// A magnetometer read in raw counts (spacecraft `[telemetry] mag_unit = "counts"`): whole counts
+/// of the scenario's true size, held as the reader holds them (times the nominal scale).
+#[derive(Debug, Clone, Copy)]
+struct Counts {
+    /// True nT of one count, and the nominal nT per count the reader applies; `None` for a
+    /// magnetometer read in nT, uT or G.
+    scales: Option<(f64, f64)>,
+}
+
+impl Counts {
+    fn of(sc: &Spacecraft, scenario: &Scenario) -> Self {
+        let nominal = sc.columns.mag_unit.nt_per_unit();
+        let scales = matches!(sc.columns.mag_unit, MagUnit::Counts { .. }).then(|| {
+            (
+                scenario.magnetometer.nt_per_count.unwrap_or(nominal),
+                nominal,
+            )
+        });
+        Self { scales }
+    }
+
+    /// The value held for a reading of `b_nt` nT.
+    fn read(self, b_nt: f64) -> f64 {
+        match self.scales {
+            Some((true_nt, nominal_nt)) => (b_nt / true_nt).round() * nominal_nt,
+            None => b_nt,
+        }
+    }
 }
 
 /// The magnetometer's error model of the scenario: scale, non-orthogonality (rad) and bias (nT)

@@ -25,6 +25,7 @@
 //! bias_nt = [5800.0, -90800.0, -20900.0]
 //! scale = [0.005, -0.005, 0.003]        # per-axis scale errors, fractions
 //! nonorthogonality_deg = [1.0, 0.5, -0.7]  # y from x in the x-y plane; z from x; z from y
+//! nt_per_count = 90.0                   # true nT of one count, when the spacecraft's unit is counts
 //!
 //! [optical]
 //! albedo = 0.3                          # Lambertian Earth: the albedo, or a map's global mean
@@ -88,6 +89,10 @@ pub struct MagnetometerTruth {
     pub scale: Vector3<f64>,
     /// Axis non-orthogonality angles, rad.
     pub nonorthogonality_rad: Vector3<f64>,
+    /// True nT of one count (scenario `nt_per_count`), used when the spacecraft file's
+    /// `[telemetry] mag_unit` is `counts`: the readings are then whole counts of this size, written
+    /// in the file's unit. `None`: the spacecraft's nominal scale (1 nT without one).
+    pub nt_per_count: Option<f64>,
 }
 
 /// The Earth's reflectivity in the simulator (scenario key `optical.albedo_map`).
@@ -212,6 +217,7 @@ struct RawMagnetometer {
     scale: [f64; 3],
     #[serde(default)]
     nonorthogonality_deg: [f64; 3],
+    nt_per_count: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -295,6 +301,21 @@ impl Default for RawFaults {
     }
 }
 
+impl RawMagnetometer {
+    fn checked(&self, check: &Checker<'_>) -> Result<MagnetometerTruth> {
+        Ok(MagnetometerTruth {
+            bias_nt: Vector3::from(self.bias_nt),
+            scale: Vector3::from(self.scale),
+            nonorthogonality_rad: Vector3::from(self.nonorthogonality_deg).map(f64::to_radians),
+            nt_per_count: self
+                .nt_per_count
+                .as_ref()
+                .map(|v| check.positive(v))
+                .transpose()?,
+        })
+    }
+}
+
 impl Scenario {
     /// Reads and checks a scenario file.
     pub fn read(path: &Path) -> Result<Self> {
@@ -370,12 +391,7 @@ impl Scenario {
                 magnet: raw.torques.magnet,
                 hysteresis: raw.torques.hysteresis,
             },
-            magnetometer: MagnetometerTruth {
-                bias_nt: Vector3::from(raw.magnetometer.bias_nt),
-                scale: Vector3::from(raw.magnetometer.scale),
-                nonorthogonality_rad: Vector3::from(raw.magnetometer.nonorthogonality_deg)
-                    .map(f64::to_radians),
-            },
+            magnetometer: raw.magnetometer.checked(&check)?,
             albedo: check.fraction(&raw.optical.albedo)?,
             albedo_map: check.albedo_map(&raw.optical)?,
             albedo_grid: check.albedo_grid(&raw.optical)?,

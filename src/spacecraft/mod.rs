@@ -224,10 +224,14 @@ pub enum MagUnit {
     Microtesla,
     /// Gauss (1 G = 1e5 nT).
     Gauss,
-    /// Raw converter counts, with the scale of `[telemetry] mag_nt_per_count`.
+    /// Raw converter counts, with the nominal scale of `[telemetry] mag_nt_per_count` when the
+    /// file gives one. Counts carry the converter's offsets (thousands of counts), so their raw
+    /// magnitude is not checked against the field in orbit; `calval magcal` finds bias and matrix
+    /// from any scale and offset, and without a nominal scale reads one count as 1 nT (its matrix
+    /// then holds counts per nT). The other commands need the nominal scale.
     Counts {
-        /// nT per count.
-        nt_per_count: f64,
+        /// Nominal nT per count, if known.
+        nt_per_count: Option<f64>,
     },
 }
 
@@ -238,7 +242,7 @@ impl MagUnit {
             MagUnit::Nanotesla => 1.0,
             MagUnit::Microtesla => 1.0e3,
             MagUnit::Gauss => 1.0e5,
-            MagUnit::Counts { nt_per_count } => nt_per_count,
+            MagUnit::Counts { nt_per_count } => nt_per_count.unwrap_or(1.0),
         }
     }
 

@@ -129,7 +129,10 @@ fn optical_lines(sc: &Spacecraft, out: &mut Vec<String>) {
 fn file_lines(sc: &Spacecraft) -> [String; 2] {
     let c = &sc.columns;
     let unit = match c.mag_unit {
-        MagUnit::Counts { nt_per_count } => format!("counts of {nt_per_count} nT"),
+        MagUnit::Counts {
+            nt_per_count: Some(nt_per_count),
+        } => format!("counts of {nt_per_count} nT"),
+        MagUnit::Counts { nt_per_count: None } => "counts of an unknown scale".to_owned(),
         u => u.words().to_owned(),
     };
     let columns = format!(

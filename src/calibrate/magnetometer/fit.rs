@@ -3,7 +3,7 @@
 
 use nalgebra::{DVector, Vector3};
 
-use super::model::{MagnitudeProblem, N_PARAMS, NormalisedPrior, Theta};
+use super::model::{MagnitudeProblem, ModelOrder, NormalisedPrior, Theta};
 use super::{MagCalError, MagCalSettings, Result};
 use crate::calibrate::lm::{self, LevenbergMarquardt, LmOutcome};
 
@@ -85,7 +85,7 @@ pub fn paper_bias(
         r,
         scale: &scale,
         prior: None,
-        bias_only: true,
+        order: ModelOrder::Bias,
     };
     let out = run_lm(problem, DVector::from_column_slice(b0.as_slice()), settings)?;
     Ok((Vector3::new(out.param[0], out.param[1], out.param[2]), out))
@@ -103,14 +103,17 @@ pub struct RobustInput<'a> {
     pub sigma_given: Option<f64>,
 }
 
-/// The Huber-weighted fit by iteratively reweighted least squares from `theta0`.
+/// The Huber-weighted fit of the model `order` by iteratively reweighted least squares from
+/// `theta0` (its parameters that `order` fixes are set to zero).
 pub fn robust(
     input: &RobustInput<'_>,
     theta0: &Theta,
+    order: ModelOrder,
     settings: &MagCalSettings,
 ) -> Result<RobustFit> {
     let floor = input.sigma_given.unwrap_or(0.0).max(SIGMA_FLOOR_REL);
-    let mut theta = *theta0;
+    let n_free = order.n_free();
+    let mut theta = order.project(theta0);
     let mut weights: Vec<f64> = vec![1.0; input.y.len()];
     let mut sigma = robust_sigma(&errors_at(input, &theta), floor);
     let (mut iterations, mut converged) = (0, false);
@@ -121,14 +124,14 @@ pub fn robust(
             r: input.r,
             scale: &scale,
             prior: input.prior,
-            bias_only: false,
+            order,
         };
         let out = run_lm(
             problem,
-            DVector::from_column_slice(theta.as_slice()),
+            DVector::from_column_slice(&theta.as_slice()[..n_free]),
             settings,
         )?;
-        theta = Theta::from_column_slice(out.param.as_slice());
+        theta = Theta::from_fn(|i, _| if i < n_free { out.param[i] } else { 0.0 });
         iterations += out.iterations;
         converged = out.converged;
         let errors = errors_at(input, &theta);
@@ -150,7 +153,7 @@ pub fn robust(
         &errors,
         robust_sigma(&errors, 0.0),
         settings.outlier_k_sigma,
-        N_PARAMS,
+        n_free,
     );
     Ok(RobustFit {
         theta,
@@ -169,7 +172,7 @@ fn errors_at(input: &RobustInput<'_>, theta: &Theta) -> Vec<f64> {
         r: input.r,
         scale: &scale,
         prior: None,
-        bias_only: false,
+        order: ModelOrder::Full,
     }
     .errors(theta)
 }

@@ -66,6 +66,21 @@ pub fn bias_only(y: &[Vector3<f64>], r: &[f64]) -> Option<Vector3<f64>> {
     centred_solve(&rows, &z, &w).map(|p| Vector3::new(p[0], p[1], p[2]))
 }
 
+/// The bias with one scale for every axis (`S = k I`): `|y|^2 = 2 y^T b + k^2 r^2 - |b|^2`, centred.
+/// It assumes neither the unit nor the size of the readings, so it starts the fit of a magnetometer
+/// read in raw counts of any scale and offset. `None` when the system is singular or `k^2 <= 0`.
+pub fn bias_and_scale(y: &[Vector3<f64>], r: &[f64]) -> Option<(Vector3<f64>, f64)> {
+    let rows: Vec<Vec<f64>> = y
+        .iter()
+        .zip(r)
+        .map(|(y, r)| vec![2.0 * y.x, 2.0 * y.y, 2.0 * y.z, r * r])
+        .collect();
+    let z: Vec<f64> = y.iter().map(nalgebra::Matrix::norm_squared).collect();
+    let w: Vec<f64> = r.iter().map(|r| 1.0 / (r * r)).collect();
+    let p = centred_solve(&rows, &z, &w)?;
+    (p[3] > 0.0).then(|| (Vector3::new(p[0], p[1], p[2]), p[3].sqrt()))
+}
+
 /// The full linear centred estimate: normalised bias and `Q = S^-2`; `None` when the centred system
 /// is singular or `Q` is not positive definite.
 pub fn full(y: &[Vector3<f64>], r: &[f64]) -> Option<(Vector3<f64>, Matrix3<f64>)> {
@@ -125,5 +140,12 @@ mod tests {
         assert!((q - (s * s).try_inverse().unwrap()).abs().max() < EXACT_TOL);
         let (y, r) = synthetic(&Matrix3::identity(), &b);
         assert!((bias_only(&y, &r).unwrap() - b).abs().max() < EXACT_TOL);
+        // raw counts: a scale of 1/90 and an offset of thousands of counts
+        let k = 1.0 / 90.0;
+        let b_counts = Vector3::new(40.0, -25.0, 61.0);
+        let (y, r) = synthetic(&Matrix3::from_diagonal_element(k), &b_counts);
+        let (b_est, k_est) = bias_and_scale(&y, &r).unwrap();
+        assert!((b_est - b_counts).abs().max() < EXACT_TOL * b_counts.amax());
+        assert!((k_est - k).abs() < EXACT_TOL * k);
     }
 }

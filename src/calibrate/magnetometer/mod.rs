@@ -22,8 +22,10 @@
 //!    squares on `e_k = |S^-1 (B_meas_k - b)| - |B_ref_k|` with the Levenberg-Marquardt solver of
 //!    [`crate::calibrate::lm`] (an argmin `Solver`). `S^-2 = L L^T` with `L` lower triangular and
 //!    positive (exponential) diagonal, so `S` stays positive definite ([`model`]). The start is the
-//!    lowest-cost of the linear estimate, the bias-only estimate with `S = I`, the prior and (feature
-//!    `sdp`) the semidefinite ellipsoid fit.
+//!    lowest-cost of the linear estimate, the bias with one scale (any unit), the bias-only estimate
+//!    with `S = I`, the prior and (feature `sdp`) the semidefinite ellipsoid fit. The simpler models
+//!    (bias alone, bias and per-axis scale) are fitted beside it and the reported one is chosen by
+//!    an information criterion among those the data determine ([`order`], key `model_order`).
 //! 3. Robustness: Huber loss by iteratively reweighted least squares; samples whose final residual
 //!    exceeds `outlier_k_sigma` sigmas are listed in `outliers`.
 //! 4. Uncertainty: covariance `(J^T W J / sigma^2 + prior information)^-1` from the Fisher
@@ -62,14 +64,27 @@
 //! | `outliers` | `[int]` | | 0-based sample indices with residual > `outlier_k_sigma` sigma |
 //! | `sample_count` | int | | samples used |
 //! | `noise_sigma_nt` | number | nT | noise level behind the sigmas |
-//! | `start` | string | | `linear_centred`, `bias_only`, `prior` or `sdp` |
+//! | `observability.weak_parameters` | `[string]` | | names of `covariance_order` whose data-only sigma (full model, referred to the field) exceeds its budget |
+//! | `start` | string | | `linear_centred`, `linear_scale`, `bias_only`, `prior` or `sdp` |
 //! | `iterations` | int | | LM iterations over all reweightings |
 //! | `prior_used` | bool | | a prior entered the fit |
 //! | `covariance_order` | `[9]` string | | `bias_x_nt` .. `bias_z_nt`, `matrix_xx`, `matrix_xy`, `matrix_xz`, `matrix_yy`, `matrix_yz`, `matrix_zz` |
 //! | `covariance` | `[9][9]` | nT^2, nT, 1 | full covariance in that order (used as the next prior) |
+//! | `model_order.order` | string | | `bias` (`S = I`), `bias_scale` (`S` diagonal) or `full`: the model reported ([`order`]) |
+//! | `model_order.reason` | string | | why, in words, with each order's criterion |
+//! | `model_order.candidates[]` | objects | | `order`, `criterion` (robust BIC), `converged`, `determined` (by the data alone) |
+//!
+//! Elements of `matrix` that the chosen `model_order` fixes (the off-diagonals of `bias_scale`,
+//! all of `S` for `bias`) are reported at their fixed value with the sigma the full model's
+//! information gives them, without correlations: what this data set could say of them.
 //!
 //! # Units and frames
-//! Fields and biases in nT in the magnetometer's sensing axes; the matrix is dimensionless.
+//! Fields and biases in nT in the magnetometer's sensing axes; the matrix is dimensionless. A
+//! magnetometer read in raw counts (spacecraft file `[magnetometer] unit = "counts"`) is calibrated
+//! in counts times its nominal `nt_per_count` (1 when none is declared): `bias_nt` is then in those
+//! units and `matrix` in them per nT, so that `S^-1 (B_meas - b)` is still the field in nT. No
+//! start assumes a near-identity matrix ([`start`]); the budgets of the status are referred to the
+//! field (divided by the mean diagonal of `S`).
 //!
 //! # References
 //! Paper eq. (3), (4); R. Alonso and M. D. Shuster, J. Astronaut. Sci. 50 (2002) 433-451 and 477-490;
@@ -78,21 +93,26 @@
 mod fit;
 pub mod linear;
 pub mod model;
+pub mod order;
 mod prior;
 mod result;
 #[cfg(feature = "sdp")]
 pub mod sdp;
 mod settings;
+pub mod start;
 mod uncertainty;
 
 use nalgebra::{Matrix3, Vector3};
 use thiserror::Error;
 
+pub use model::ModelOrder;
+pub use order::{ModelOrderChoice, OrderCandidate};
 pub use prior::{MagnetometerPrior, PRIOR_SYMMETRY_REL, PriorDistance};
 pub use result::{CalibrationStatus, MagnetometerCalibration, Observability, ResidualRms};
 pub use settings::MagCalSettings;
 
-use model::{Matrix9, NormalisedPrior, OBSERVABLE_NAMES, S_UPPER, Theta};
+use model::{Matrix9, NormalisedPrior, OBSERVABLE_NAMES, S_UPPER};
+use start::{PaperFit, Scales};
 
 /// Fewest samples accepted (9 parameters and some redundancy).
 pub const MIN_SAMPLES: usize = 12;
@@ -165,28 +185,29 @@ pub fn calibrate(
 ) -> Result<MagnetometerCalibration> {
     settings.validate()?;
     check_inputs(b_meas_nt, b_ref_norm_nt)?;
-    let rho_nt = b_ref_norm_nt.iter().sum::<f64>() / b_ref_norm_nt.len() as f64;
-    let y: Vec<Vector3<f64>> = b_meas_nt.iter().map(|b| b / rho_nt).collect();
-    let r: Vec<f64> = b_ref_norm_nt.iter().map(|b| b / rho_nt).collect();
-    let prior_n = prior.map(|p| p.normalised(rho_nt)).transpose()?;
-    let paper = paper_method(&y, &r, settings)?;
-    let (start, theta0) = choose_start(&y, &r, &paper.0, prior_n.as_ref());
+    let scales = Scales::of(b_meas_nt, b_ref_norm_nt);
+    let y: Vec<Vector3<f64>> = b_meas_nt.iter().map(|b| b / scales.meas).collect();
+    let r: Vec<f64> = b_ref_norm_nt.iter().map(|b| b / scales.field_nt).collect();
+    let prior_n = prior.map(|p| p.normalised(&scales)).transpose()?;
+    let paper = start::paper_method(&y, &r, settings)?;
+    let (start, theta0) = start::choose_start(&y, &r, &paper.0, prior_n.as_ref());
     let input = fit::RobustInput {
         y: &y,
         r: &r,
         prior: prior_n.as_ref(),
-        sigma_given: settings.noise_sigma_nt.map(|s| s / rho_nt),
+        sigma_given: settings.noise_sigma_nt.map(|s| s / scales.field_nt),
     };
-    let robust = fit::robust(&input, &theta0, settings)?;
+    let full = fit::robust(&input, &theta0, ModelOrder::Full, settings)?;
+    let chosen = order::choose(&input, full, &scales, settings)?;
     let parts = Parts {
         y: &y,
         r: &r,
-        rho_nt,
+        scales,
         prior: prior_n.as_ref(),
         paper,
         start,
     };
-    assemble(&parts, &robust, settings)
+    assemble(&parts, &chosen, settings)
 }
 
 fn check_inputs(b_meas_nt: &[Vector3<f64>], b_ref_norm_nt: &[f64]) -> Result<()> {
@@ -221,81 +242,11 @@ fn check_inputs(b_meas_nt: &[Vector3<f64>], b_ref_norm_nt: &[f64]) -> Result<()>
     Ok(())
 }
 
-/// The paper's bias (normalised), its covariance (normalised) and residual RMS (normalised).
-type PaperFit = (Vector3<f64>, Matrix3<f64>, f64);
-
-fn paper_method(y: &[Vector3<f64>], r: &[f64], settings: &MagCalSettings) -> Result<PaperFit> {
-    let b0 = linear::bias_only(y, r).unwrap_or_default();
-    let (b, out) = fit::paper_bias(y, r, &b0, settings)?;
-    let n = y.len() as f64;
-    let rms = (out.cost / n).sqrt();
-    let sigma2 = out.cost / (n - 3.0);
-    let mut info = Matrix3::zeros();
-    for y in y {
-        let u = (y - b).try_normalize(f64::MIN_POSITIVE).unwrap_or_default();
-        info += u * u.transpose();
-    }
-    let cov = info
-        .try_inverse()
-        .unwrap_or_else(|| Matrix3::from_diagonal_element(f64::MAX.sqrt()))
-        * sigma2;
-    Ok((b, cov, rms))
-}
-
-fn choose_start(
-    y: &[Vector3<f64>],
-    r: &[f64],
-    paper_b: &Vector3<f64>,
-    prior: Option<&NormalisedPrior>,
-) -> (&'static str, Theta) {
-    let mut candidates: Vec<(&'static str, Theta)> = vec![(
-        "bias_only",
-        model::theta_from(paper_b, &Matrix3::identity()),
-    )];
-    if let Some((b, chol)) = linear::full(y, r).and_then(|(b, q)| Some((b, q.cholesky()?))) {
-        candidates.push(("linear_centred", model::theta_from(&b, &chol.l())));
-    }
-    if let Some(p) = prior {
-        let s = Matrix3::from_fn(|i, j| {
-            let k = S_UPPER
-                .iter()
-                .position(|&(a, b)| (a, b) == (i.min(j), i.max(j)))
-                .unwrap_or(0);
-            p.mean[3 + k]
-        });
-        let q = (s * s).try_inverse().and_then(nalgebra::Matrix::cholesky);
-        if let Some(chol) = q {
-            let b = p.mean.fixed_rows::<3>(0).into_owned();
-            candidates.push(("prior", model::theta_from(&b, &chol.l())));
-        }
-    }
-    #[cfg(feature = "sdp")]
-    if let Some((b, l)) = sdp::ellipsoid_start(y, r) {
-        candidates.push(("sdp", model::theta_from(&b, &l)));
-    }
-    let scale = vec![1.0; y.len()];
-    let problem = model::MagnitudeProblem {
-        y,
-        r,
-        scale: &scale,
-        prior: None,
-        bias_only: false,
-    };
-    let cost = |t: &Theta| {
-        let c: f64 = problem.errors(t).iter().map(|e| e * e).sum();
-        if c.is_finite() { c } else { f64::INFINITY }
-    };
-    candidates
-        .into_iter()
-        .min_by(|a, b| cost(&a.1).total_cmp(&cost(&b.1)))
-        .expect("the bias-only candidate is always present")
-}
-
 /// What [`assemble`] needs besides the robust fit.
 struct Parts<'a> {
     y: &'a [Vector3<f64>],
     r: &'a [f64],
-    rho_nt: f64,
+    scales: Scales,
     prior: Option<&'a NormalisedPrior>,
     paper: PaperFit,
     start: &'static str,
@@ -306,19 +257,15 @@ fn rms(values: impl Iterator<Item = f64>) -> f64 {
     (sum / n.max(1) as f64).sqrt()
 }
 
-/// Denormalised covariance of the observables (bias rows and columns times rho).
-fn denormalise(cov: &Matrix9, rho_nt: f64) -> Matrix9 {
-    Matrix9::from_fn(|i, j| {
-        cov[(i, j)] * if i < 3 { rho_nt } else { 1.0 } * if j < 3 { rho_nt } else { 1.0 }
-    })
-}
-
-/// Covariance (prior included) and the data-only observability at the fitted point.
+/// Covariance (prior included) of the chosen order, its fixed parameters as the full model's
+/// information says, and the data-only observability of the full model at the fitted point.
 fn uncertainty_and_observability(
     parts: &Parts<'_>,
-    fit: &fit::RobustFit,
+    chosen: &order::Chosen,
+    settings: &MagCalSettings,
 ) -> Result<(Matrix9, Observability)> {
-    let rho = parts.rho_nt;
+    let fit = &chosen.fit;
+    let scales = &parts.scales;
     let info = uncertainty::information(
         parts.y,
         parts.r,
@@ -327,44 +274,61 @@ fn uncertainty_and_observability(
         parts.prior,
         &fit.theta,
     )?;
-    let cov = denormalise(
-        &uncertainty::observable_covariance(&info.total, &fit.theta).0,
-        rho,
+    let full = ModelOrder::Full;
+    let (cov, _) = uncertainty::observable_covariance(
+        &info.total,
+        &fit.theta,
+        chosen.choice.order,
+        uncertainty::Fixed::AsFull,
     );
-    let (cov_data, condition) = uncertainty::observable_covariance(&info.data, &fit.theta);
-    let cov_data = denormalise(&cov_data, rho);
+    let cov = scales.denormalise(&cov);
+    let (cov_data, condition) =
+        uncertainty::observable_covariance(&info.data, &fit.theta, full, uncertainty::Fixed::Known);
+    let cov_data = scales.denormalise(&cov_data);
     let (weak_var, weak_dir) =
         uncertainty::weakest(&cov_data.fixed_view::<3, 3>(0, 0).into_owned());
+    let unit = order::mean_diagonal(&model::shape_matrix(&fit.theta)) * scales.matrix();
+    let sd = |i: usize| cov_data[(i, i)].max(0.0).sqrt();
+    let weak_parameters = OBSERVABLE_NAMES
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| {
+            let limit = if i < 3 {
+                settings.bias_sigma_max_nt
+            } else {
+                settings.matrix_sigma_max
+            };
+            sd(i) / unit > limit
+        })
+        .map(|(_, name)| (*name).to_owned())
+        .collect();
     let observability = Observability {
         direction_spread: uncertainty::direction_spread(parts.y, &fit.theta),
         weakest_direction: weak_dir.into(),
         weakest_bias_sigma_nt: weak_var.sqrt(),
-        largest_matrix_sigma: (3..9)
-            .map(|i| cov_data[(i, i)].max(0.0).sqrt())
-            .fold(0.0, f64::max),
+        largest_matrix_sigma: (3..9).map(sd).fold(0.0, f64::max),
         condition_number: condition,
+        weak_parameters,
     };
     Ok((cov, observability))
 }
 
-fn status_of(
-    converged: bool,
-    observability: &Observability,
-    settings: &MagCalSettings,
-) -> CalibrationStatus {
-    let weak = observability.weakest_bias_sigma_nt > settings.bias_sigma_max_nt
-        || observability.largest_matrix_sigma > settings.matrix_sigma_max;
-    match (converged, weak) {
+fn status_of(chosen: &order::Chosen) -> CalibrationStatus {
+    match (chosen.fit.converged, chosen.determined) {
         (false, _) => CalibrationStatus::NotConverged,
-        (true, true) => CalibrationStatus::WeaklyObservable,
-        (true, false) => CalibrationStatus::Converged,
+        (true, false) => CalibrationStatus::WeaklyObservable,
+        (true, true) => CalibrationStatus::Converged,
     }
 }
 
 fn residual_rms(parts: &Parts<'_>, fit: &fit::RobustFit, outlier_threshold: f64) -> ResidualRms {
-    let rho = parts.rho_nt;
+    let rho = parts.scales.field_nt;
     ResidualRms {
-        before: rho * rms(parts.y.iter().zip(parts.r).map(|(y, r)| y.norm() - r)),
+        before: rms(parts
+            .y
+            .iter()
+            .zip(parts.r)
+            .map(|(y, r)| y.norm() * parts.scales.meas - r * rho)),
         after: rho * rms(fit.errors.iter().copied()),
         after_inliers: rho
             * rms(fit
@@ -378,14 +342,15 @@ fn residual_rms(parts: &Parts<'_>, fit: &fit::RobustFit, outlier_threshold: f64)
 
 fn assemble(
     parts: &Parts<'_>,
-    fit: &fit::RobustFit,
+    chosen: &order::Chosen,
     settings: &MagCalSettings,
 ) -> Result<MagnetometerCalibration> {
-    let rho = parts.rho_nt;
-    let (cov, observability) = uncertainty_and_observability(parts, fit)?;
+    let fit = &chosen.fit;
+    let meas = parts.scales.meas;
+    let (cov, observability) = uncertainty_and_observability(parts, chosen, settings)?;
     let q = model::observables(&fit.theta);
     let sd = |i: usize| cov[(i, i)].max(0.0).sqrt();
-    let s = model::shape_matrix(&fit.theta);
+    let s = model::shape_matrix(&fit.theta) * parts.scales.matrix();
     let mut matrix_sigma = Matrix3::zeros();
     for (k, &(i, j)) in S_UPPER.iter().enumerate() {
         matrix_sigma[(i, j)] = sd(3 + k);
@@ -395,27 +360,28 @@ fn assemble(
     let (paper_b, paper_cov, _) = &parts.paper;
     Ok(MagnetometerCalibration {
         method: METHOD.to_owned(),
-        status: status_of(fit.converged, &observability, settings),
-        bias_nt: Vector3::new(q[0] * rho, q[1] * rho, q[2] * rho),
+        status: status_of(chosen),
+        bias_nt: Vector3::new(q[0] * meas, q[1] * meas, q[2] * meas),
         bias_sigma_nt: Vector3::new(sd(0), sd(1), sd(2)),
         matrix: s,
         matrix_sigma,
         matrix_convention: "symmetric".to_owned(),
         residual_rms_nt: residual_rms(parts, fit, outlier_threshold),
-        paper_bias_nt: paper_b * rho,
-        paper_bias_sigma_nt: Vector3::from_fn(|i, _| paper_cov[(i, i)].max(0.0).sqrt() * rho),
+        paper_bias_nt: paper_b * meas,
+        paper_bias_sigma_nt: Vector3::from_fn(|i, _| paper_cov[(i, i)].max(0.0).sqrt() * meas),
         weakest_direction: Vector3::from(observability.weakest_direction),
         observability,
         outliers: (0..fit.errors.len())
             .filter(|&k| fit.errors[k].abs() > outlier_threshold)
             .collect(),
         sample_count: parts.y.len(),
-        noise_sigma_nt: fit.sigma * rho,
+        noise_sigma_nt: fit.sigma * parts.scales.field_nt,
         start: parts.start.to_owned(),
         iterations: fit.iterations,
         prior_used: parts.prior.is_some(),
         covariance_order: OBSERVABLE_NAMES.iter().map(|s| (*s).to_owned()).collect(),
         covariance: cov,
+        model_order: chosen.choice.clone(),
     })
 }
 

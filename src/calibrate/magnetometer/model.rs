@@ -41,6 +41,47 @@ pub const OBSERVABLE_NAMES: [&str; N_PARAMS] = [
     "matrix_zz",
 ];
 
+/// The magnetometer model a fit estimates (JSON `model_order.order`). The free parameters are a
+/// prefix of [`Theta`]; the others stay at zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModelOrder {
+    /// `bias`: the bias alone, `S = I` (the paper's eq. (4)), 3 parameters.
+    Bias,
+    /// `bias_scale`: the bias and a scale per axis, `S` diagonal, 6 parameters.
+    BiasScale,
+    /// `full`: the bias and the symmetric `S`, 9 parameters.
+    Full,
+}
+
+impl ModelOrder {
+    /// Every order, simplest first.
+    pub const ALL: [Self; 3] = [Self::Bias, Self::BiasScale, Self::Full];
+
+    /// Number of free parameters (the first entries of [`Theta`]).
+    pub fn n_free(self) -> usize {
+        match self {
+            Self::Bias => 3,
+            Self::BiasScale => 6,
+            Self::Full => N_PARAMS,
+        }
+    }
+
+    /// The JSON name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Bias => "bias",
+            Self::BiasScale => "bias_scale",
+            Self::Full => "full",
+        }
+    }
+
+    /// `theta` with the parameters this order fixes set to zero.
+    pub fn project(self, theta: &Theta) -> Theta {
+        Theta::from_fn(|i, _| if i < self.n_free() { theta[i] } else { 0.0 })
+    }
+}
+
 /// Central-difference step for the derivative of the observables with respect to theta.
 const DIFF_STEP: f64 = 1e-6;
 
@@ -129,33 +170,26 @@ pub struct MagnitudeProblem<'a> {
     pub scale: &'a [f64],
     /// Prior, if any.
     pub prior: Option<&'a NormalisedPrior>,
-    /// When true only the bias is estimated (`S = I`, the paper's eq. (4)); theta then has 3 entries.
-    pub bias_only: bool,
+    /// The parameters estimated: the first `order.n_free()` of theta, the others zero. A prior
+    /// enters only the full model.
+    pub order: ModelOrder,
 }
 
 impl MagnitudeProblem<'_> {
     fn full_theta(&self, p: &DVector<f64>) -> Theta {
-        let mut theta = Theta::zeros();
-        theta
-            .fixed_rows_mut::<3>(0)
-            .copy_from(&p.fixed_rows::<3>(0));
-        if !self.bias_only {
-            theta.copy_from(&p.fixed_rows::<N_PARAMS>(0));
-        }
-        theta
+        Theta::from_fn(|i, _| if i < self.n_params() { p[i] } else { 0.0 })
     }
 
     fn n_params(&self) -> usize {
-        if self.bias_only { 3 } else { N_PARAMS }
+        self.order.n_free()
+    }
+
+    fn full_prior(&self) -> Option<&NormalisedPrior> {
+        self.prior.filter(|_| self.order == ModelOrder::Full)
     }
 
     fn n_residuals(&self) -> usize {
-        self.y.len()
-            + if self.prior.is_some() && !self.bias_only {
-                N_PARAMS
-            } else {
-                0
-            }
+        self.y.len() + self.full_prior().map_or(0, |_| N_PARAMS)
     }
 
     /// Unweighted magnitude errors `e_k` (normalised units).
@@ -192,7 +226,7 @@ impl Operator for MagnitudeProblem<'_> {
         for (k, (e, s)) in self.errors(&theta).iter().zip(self.scale).enumerate() {
             out[k] = e * s;
         }
-        if let (Some(prior), false) = (self.prior, self.bias_only) {
+        if let Some(prior) = self.full_prior() {
             let penalty = prior.sqrt_information * (observables(&theta) - prior.mean);
             out.rows_mut(self.y.len(), N_PARAMS).copy_from(&penalty);
         }
@@ -230,7 +264,7 @@ impl Jacobian for MagnitudeProblem<'_> {
                 jac[(k, c)] = value * s;
             }
         }
-        if let (Some(prior), false) = (self.prior, self.bias_only) {
+        if let Some(prior) = self.full_prior() {
             let block = prior.sqrt_information * observables_jacobian(&theta);
             jac.view_mut((self.y.len(), 0), (N_PARAMS, N_PARAMS))
                 .copy_from(&block);
@@ -277,7 +311,7 @@ mod tests {
             r: &r,
             scale: &scale,
             prior: Some(&prior),
-            bias_only: false,
+            order: ModelOrder::Full,
         };
         let p = DVector::from_vec(vec![0.1, -0.2, 0.05, 0.02, -0.03, 0.01, 0.02, -0.01, 0.03]);
         let analytic = problem.jacobian(&p).unwrap();

@@ -3,6 +3,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::model::{Matrix9, N_PARAMS, NormalisedPrior, OBSERVABLE_NAMES, Observable, S_UPPER};
+use super::start::Scales;
 use super::{MagCalError, MagnetometerCalibration, Result};
 
 /// Largest asymmetry accepted in a prior matrix, relative to its largest element.
@@ -112,18 +113,17 @@ impl MagnetometerPrior {
         })
     }
 
-    /// The prior in the units of data normalised by `rho_nt`.
-    pub(crate) fn normalised(&self, rho_nt: f64) -> Result<NormalisedPrior> {
+    /// The prior in the units of the data normalised by `scales`.
+    pub(crate) fn normalised(&self, scales: &Scales) -> Result<NormalisedPrior> {
         let mut mean = Observable::zeros();
         mean.fixed_rows_mut::<3>(0)
-            .copy_from(&(self.bias_nt / rho_nt));
+            .copy_from(&(self.bias_nt / scales.meas));
         for (i, &(r, c)) in S_UPPER.iter().enumerate() {
-            mean[3 + i] = self.matrix[(r, c)];
+            mean[3 + i] = self.matrix[(r, c)] / scales.matrix();
         }
-        let d =
-            Matrix9::from_diagonal(&Observable::from_fn(
-                |i, _| if i < 3 { 1.0 / rho_nt } else { 1.0 },
-            ));
+        let d = Matrix9::from_diagonal(&Observable::from_fn(|i, _| {
+            1.0 / if i < 3 { scales.meas } else { scales.matrix() }
+        }));
         let cov = d * self.covariance * d;
         let information = cov.try_inverse().ok_or(MagCalError::Prior {
             reason: "the covariance is singular",

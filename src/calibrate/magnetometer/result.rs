@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::ModelOrderChoice;
 use super::model::Matrix9;
 
 /// How the calibration ended (the JSON `status`).
@@ -72,6 +73,11 @@ pub struct Observability {
     /// Ratio of the largest to the smallest eigenvalue of the data-only Fisher information in the
     /// normalised parameters.
     pub condition_number: f64,
+    /// The observables (names of `covariance_order`) whose data-only sigma of the full model,
+    /// referred to the field, exceeds its budget: what this geometry cannot determine. Empty in a
+    /// document of an earlier calval.
+    #[serde(default)]
+    pub weak_parameters: Vec<String>,
 }
 
 /// The calibration of one magnetometer from one pass (the JSON object `magnetometer`, written and
@@ -114,7 +120,8 @@ pub struct MagnetometerCalibration {
     /// Noise level behind the sigmas, nT: the larger of the given sensor noise and the residual
     /// scatter.
     pub noise_sigma_nt: f64,
-    /// Starting point of the refinement: `linear_centred`, `bias_only`, `prior` or `sdp`.
+    /// Starting point of the refinement: `linear_centred`, `linear_scale`, `bias_only`, `prior` or
+    /// `sdp`.
     pub start: String,
     /// Levenberg-Marquardt iterations summed over the robust reweightings.
     pub iterations: u64,
@@ -124,6 +131,8 @@ pub struct MagnetometerCalibration {
     pub covariance_order: Vec<String>,
     /// Full covariance of `[bias (nT), upper triangle of matrix]` (nT^2, nT, 1).
     pub covariance: Matrix9,
+    /// The model order the data support, and why ([`super::order`]).
+    pub model_order: ModelOrderChoice,
 }
 
 impl MagnetometerCalibration {

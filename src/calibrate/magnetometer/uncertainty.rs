@@ -7,9 +7,9 @@
 //! so an unobservable direction gets a huge but finite sigma instead of a failure.
 
 use argmin::core::Jacobian;
-use nalgebra::{DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
-use super::model::{self, MagnitudeProblem, Matrix9, NormalisedPrior, Theta};
+use super::model::{self, MagnitudeProblem, Matrix9, ModelOrder, NormalisedPrior, Theta};
 use super::{MagCalError, Result};
 
 /// Eigenvalues of the information below this fraction of the largest are raised to it.
@@ -38,7 +38,7 @@ pub fn information(
         r,
         scale: &scale,
         prior: None,
-        bias_only: false,
+        order: ModelOrder::Full,
     };
     let j = problem
         .jacobian(&DVector::from_column_slice(theta.as_slice()))
@@ -57,7 +57,7 @@ pub fn information(
 }
 
 /// Inverse through the floored eigen-decomposition, and the condition number before flooring.
-pub fn floored_inverse(information: &Matrix9) -> (Matrix9, f64) {
+pub fn floored_inverse(information: &DMatrix<f64>) -> (DMatrix<f64>, f64) {
     let sym = (information + information.transpose()) * 0.5;
     let eigen = sym.symmetric_eigen();
     let max = eigen.eigenvalues.max().max(f64::MIN_POSITIVE);
@@ -65,14 +65,44 @@ pub fn floored_inverse(information: &Matrix9) -> (Matrix9, f64) {
     let inv = eigen
         .eigenvalues
         .map(|v| 1.0 / v.max(INFORMATION_FLOOR_REL * max));
-    let cov = eigen.eigenvectors * Matrix9::from_diagonal(&inv) * eigen.eigenvectors.transpose();
+    let cov = &eigen.eigenvectors * DMatrix::from_diagonal(&inv) * eigen.eigenvectors.transpose();
     let condition = if min > 0.0 { max / min } else { f64::INFINITY };
     (cov, condition.min(1e300))
 }
 
-/// Covariance of the observables from parameter information.
-pub fn observable_covariance(information: &Matrix9, theta: &Theta) -> (Matrix9, f64) {
-    let (cov_theta, condition) = floored_inverse(information);
+/// What the covariance of a restricted model says of the parameters it fixes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fixed {
+    /// Nothing: they are known (variance zero), as the model assumes.
+    Known,
+    /// What the full model's information says of each: its variance, without correlations.
+    AsFull,
+}
+
+/// Covariance of the observables of the model `order` from the full parameter information: the
+/// inverse of the information of its free parameters, the fixed ones as `fixed` says; and the
+/// condition number of the free block.
+pub fn observable_covariance(
+    information: &Matrix9,
+    theta: &Theta,
+    order: ModelOrder,
+    fixed: Fixed,
+) -> (Matrix9, f64) {
+    let n = order.n_free();
+    let free = DMatrix::from_fn(n, n, |i, j| information[(i, j)]);
+    let (cov_free, condition) = floored_inverse(&free);
+    let mut cov_theta = Matrix9::zeros();
+    cov_theta.view_mut((0, 0), (n, n)).copy_from(&cov_free);
+    if fixed == Fixed::AsFull && n < model::N_PARAMS {
+        let (cov_full, _) = floored_inverse(&DMatrix::from_fn(
+            model::N_PARAMS,
+            model::N_PARAMS,
+            |i, j| information[(i, j)],
+        ));
+        for i in n..model::N_PARAMS {
+            cov_theta[(i, i)] = cov_full[(i, i)];
+        }
+    }
     let g = model::observables_jacobian(theta);
     (g * cov_theta * g.transpose(), condition)
 }

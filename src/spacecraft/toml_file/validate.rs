@@ -365,19 +365,13 @@ fn mag_unit(raw: &RawSpacecraft) -> Checked<MagUnit> {
             "nT" => MagUnit::Nanotesla,
             "uT" => MagUnit::Microtesla,
             "G" => MagUnit::Gauss,
-            "counts" => {
-                let Some(scale) = &t.mag_nt_per_count else {
-                    return Err(fault(
-                        u,
-                        Problem::MagScale {
-                            message: "mag_unit = \"counts\" needs mag_nt_per_count, the nT of one count",
-                        },
-                    ));
-                };
-                MagUnit::Counts {
-                    nt_per_count: bounded(scale, &limits::MAG_NT_PER_COUNT)?,
-                }
-            }
+            "counts" => MagUnit::Counts {
+                nt_per_count: t
+                    .mag_nt_per_count
+                    .as_ref()
+                    .map(|scale| bounded(scale, &limits::MAG_NT_PER_COUNT))
+                    .transpose()?,
+            },
             other => {
                 return Err(fault(
                     u,

@@ -250,7 +250,9 @@ fn telemetry_mag_unit_is_read_and_checked() {
     let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\nmag_nt_per_count = 2.5\n");
     assert_eq!(
         load(&text).unwrap().columns.mag_unit,
-        MagUnit::Counts { nt_per_count: 2.5 }
+        MagUnit::Counts {
+            nt_per_count: Some(2.5)
+        }
     );
     let text = format!("{BASE}\n[telemetry]\nmag_unit = \"mT\"\n");
     let problem = bad_value(error_at(
@@ -260,8 +262,10 @@ fn telemetry_mag_unit_is_read_and_checked() {
     ));
     assert_eq!(problem, Problem::UnknownMagUnit { unit: "mT".into() });
     let text = format!("{BASE}\n[telemetry]\nmag_unit = \"counts\"\n");
-    let err = error_at(&text, line_with(&text, "\"counts\""), "telemetry.mag_unit");
-    assert!(err.to_string().contains("needs mag_nt_per_count"), "{err}");
+    assert_eq!(
+        load(&text).unwrap().columns.mag_unit,
+        MagUnit::Counts { nt_per_count: None }
+    );
     let text = format!("{BASE}\n[telemetry]\nmag_nt_per_count = 2.75\n");
     let err = error_at(
         &text,
