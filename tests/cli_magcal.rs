@@ -197,3 +197,126 @@ fn a_prior_that_did_not_converge_is_refused() {
     );
     assert!(!out.exists());
 }
+
+/// The pass's data rows split into `parts` files of consecutive rows: their paths.
+fn split_pass(s: &Setup, parts: usize) -> Vec<PathBuf> {
+    let text = std::fs::read_to_string(&s.telemetry).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let rows: Vec<&str> = lines.collect();
+    rows.chunks(rows.len().div_ceil(parts))
+        .enumerate()
+        .map(|(i, chunk)| {
+            let path = s.root.join(format!("part{i}.csv"));
+            std::fs::write(&path, format!("{header}\n{}\n", chunk.join("\n"))).unwrap();
+            path
+        })
+        .collect()
+}
+
+fn magcal_files(s: &Setup, files: &[PathBuf], out: &Path) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_calval"));
+    cmd.arg("magcal").arg("--spacecraft").arg(&s.spacecraft);
+    for f in files {
+        cmd.arg("--telemetry").arg(f);
+    }
+    cmd.arg("--tle")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle"))
+        .arg("--out")
+        .arg(out);
+    cmd.output().unwrap()
+}
+
+/// Issue 15: several `--telemetry` pool their samples into one calibration, listed in time order in
+/// `pass.pooled`; the same rows split into files give the same calibration; a file given twice is
+/// refused.
+#[test]
+fn several_telemetry_files_pool_into_one_calibration() {
+    let s = setup();
+    let whole = calibrated(&s, &s.root.join("whole.json"), None);
+    let mut parts = split_pass(&s, 3);
+    parts.reverse(); // given out of time order
+    let out = s.root.join("pooled.json");
+    let o = magcal_files(&s, &parts, &out);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("of 3 passes"));
+    let pooled: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let list = pooled["pass"]["pooled"].as_array().unwrap();
+    assert_eq!(list.len(), 3);
+    assert!(
+        list[0]["telemetry"]
+            .as_str()
+            .unwrap()
+            .ends_with("part0.csv")
+    );
+    assert_eq!(pooled["pass"]["start"], whole["pass"]["start"]);
+    assert_eq!(pooled["pass"]["end"], whole["pass"]["end"]);
+    let (a, b) = (&whole["magnetometer"], &pooled["magnetometer"]);
+    assert_eq!(a["sample_count"], b["sample_count"]);
+    for i in 0..3 {
+        let d = a["bias_nt"][i].as_f64().unwrap() - b["bias_nt"][i].as_f64().unwrap();
+        // the same samples, solved along another path of round-off: the stopping rule (relative
+        // cost change 1e-12) leaves about 1e-4 nT, far below the bias sigma of tens of nT
+        assert!(d.abs() < 1e-3, "axis {i}: {d}");
+    }
+    let o = magcal_files(
+        &s,
+        &[parts[0].clone(), parts[0].clone()],
+        &s.root.join("x.json"),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"));
+}
+
+/// Issue 15: a magnetometer in raw counts of an unknown scale (`mag_unit = "counts"` without
+/// `mag_nt_per_count`) is calibrated by `magcal` in counts (matrix in counts per nT); `calibrate`
+/// refuses such a file and says what to declare.
+#[test]
+fn raw_counts_of_an_unknown_scale_are_calibrated_and_other_commands_ask_for_the_scale() {
+    const NT_PER_COUNT: f64 = 90.0;
+    let s = setup();
+    let text = std::fs::read_to_string(&s.spacecraft).unwrap();
+    std::fs::write(
+        &s.spacecraft,
+        format!("{text}\n[telemetry]\nmag_unit = \"counts\"\n"),
+    )
+    .unwrap();
+    let sc = Spacecraft::read_toml(&s.spacecraft).unwrap();
+    let mut tm = Telemetry::read(&s.telemetry, &sc.columns).unwrap();
+    for m in &mut tm.mag_nt {
+        for v in m.iter_mut() {
+            *v = v.map(|nt| (nt / NT_PER_COUNT).round());
+        }
+    }
+    tm.write(&s.telemetry, &sc.columns).unwrap();
+    let doc = calibrated(&s, &s.root.join("counts.json"), None);
+    let m = &doc["magnetometer"];
+    assert_eq!(m["status"], "converged", "{}", m["model_order"]["reason"]);
+    for (i, truth) in support::PAPER_BIAS_NT.iter().enumerate() {
+        let b = m["bias_nt"][i].as_f64().unwrap();
+        assert!(
+            (b - truth / NT_PER_COUNT).abs() < BIAS_BUDGET_NT / NT_PER_COUNT,
+            "axis {i}: {b} counts"
+        );
+        let s_ii = m["matrix"][i][i].as_f64().unwrap();
+        assert!(
+            (s_ii * NT_PER_COUNT - 1.0).abs() < 0.02,
+            "S[{i}][{i}] {s_ii}"
+        );
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .args(["calibrate", "--spacecraft"])
+        .arg(&s.spacecraft)
+        .arg("--telemetry")
+        .arg(&s.telemetry)
+        .arg("--tle")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle"))
+        .arg("--out")
+        .arg(s.root.join("out"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("mag_nt_per_count"), "{err}");
+    assert!(!s.root.join("out").exists());
+}

@@ -323,7 +323,11 @@ fn frames_over_one_station_of_a_field_aligned_spacecraft_are_weakly_observable()
             cal.model_order.reason,
             cal.observability.weak_parameters
         );
-        assert_eq!(cal.status, CalibrationStatus::WeaklyObservable, "seed {seed}");
+        assert_eq!(
+            cal.status,
+            CalibrationStatus::WeaklyObservable,
+            "seed {seed}"
+        );
         assert!(!cal.observability.weak_parameters.is_empty(), "seed {seed}");
         // not a confident wrong answer: the errors stay within the (large) reported sigmas
         let z = normalised_errors(&cal, &b, &s);
