@@ -4,6 +4,7 @@
 pub mod attitude;
 pub mod bundled;
 pub mod calibrate;
+pub mod campaign;
 pub mod constants;
 pub mod damping;
 pub mod design;

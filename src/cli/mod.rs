@@ -3,6 +3,7 @@
 mod attitude;
 mod bench;
 mod calibrate;
+mod campaign;
 mod damping;
 mod design;
 mod env;
@@ -68,6 +69,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// One pass end to end: calibrate, reconstruct the attitude, validate, report.
     Calibrate(calibrate::CalibrateArgs),
+    /// Many passes calibrated (in parallel, resumed when unchanged), then the calibration trends
+    /// over the mission, the damping and the passes that disagree: campaign.json, campaign.html.
+    Campaign(campaign::CampaignArgs),
     /// Orbit, geomagnetic field and Sun along a TLE's orbit, one CSV row per step.
     Env(env::EnvArgs),
     /// A telemetry pass of known truth from a scenario: DIR/telemetry.csv and DIR/truth.json.
@@ -116,6 +120,7 @@ pub fn run() -> Result<Outcome, CliError> {
         Command::Magcal(args) => magcal::run(&args),
         Command::Attitude(args) => attitude::run(&args),
         Command::Calibrate(args) => calibrate::run_calibrate(&args),
+        Command::Campaign(args) => campaign::run(&args),
         Command::Bench(args) => bench::run_bench(&args),
         Command::Demo { out } => calibrate::demo(&out),
         Command::Optical(args) => optical::run(&args),

@@ -51,6 +51,9 @@ pub enum Block {
         /// The outcome.
         verdict: Verdict,
     },
+    /// A list of links to files beside the report: (text, relative path), both escaped. A path
+    /// with a scheme (`http:` ...) is written as text, not as a link: a report fetches nothing.
+    Links(Vec<(String, String)>),
 }
 
 /// A titled section.
@@ -189,6 +192,22 @@ fn render_block(h: &mut String, block: &Block) -> Result<()> {
                 escape(&f.id),
                 escape(&f.title)
             );
+        }
+        Block::Links(links) => {
+            h.push_str("<ul>\n");
+            for (text, path) in links {
+                if path.contains(':') {
+                    let _ = writeln!(h, "<li>{} ({})</li>", escape(text), escape(path));
+                } else {
+                    let _ = writeln!(
+                        h,
+                        "<li><a href=\"{}\">{}</a></li>",
+                        escape(path),
+                        escape(text)
+                    );
+                }
+            }
+            h.push_str("</ul>\n");
         }
         Block::Verdict { label, verdict } => {
             let _ = writeln!(

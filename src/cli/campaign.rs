@@ -1,0 +1,129 @@
+//! `calval campaign`: many passes of one spacecraft calibrated by `calibrate`'s pipeline (in
+//! parallel, resumed when unchanged), then the calibration trends over the mission
+//! (`calval::campaign`).
+
+use std::path::PathBuf;
+
+use calval::campaign::{self, CampaignSettings, PassRow, PassStatus, passes};
+use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
+use calval::spacecraft::Spacecraft;
+use clap::Args;
+
+use super::pass_args::{FitArgs, max_tle_age_days};
+use super::{CliError, Outcome};
+
+#[derive(Args)]
+pub struct CampaignArgs {
+    /// Spacecraft description (TOML).
+    #[arg(long)]
+    spacecraft: PathBuf,
+    /// The passes: a folder (each `*.csv`, and each subfolder with a `telemetry.csv`) or a
+    /// manifest (`.csv` with columns pass,telemetry[,tle] or `.toml` with [[pass]] tables).
+    #[arg(long, required_unless_present = "collect")]
+    passes: Option<PathBuf>,
+    /// Campaign folder: campaign.json, campaign.html, passes/<pass>/, history/<pass>/.
+    #[arg(long, required_unless_present = "collect")]
+    out: Option<PathBuf>,
+    /// Fit the trends from the passes already in this campaign folder (calibrated elsewhere, e.g.
+    /// by a job array), without calibrating any.
+    #[arg(long, conflicts_with_all = ["passes", "out"])]
+    collect: Option<PathBuf>,
+    /// Passes calibrated at once (default: the machine's cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// TLE file for the passes that name none (default: the spacecraft file's `[orbit] tle`).
+    #[arg(long)]
+    tle: Option<PathBuf>,
+    /// Largest distance between a pass start and its element set's epoch, days.
+    #[arg(long, default_value_t = DEFAULT_MAX_TLE_AGE_DAYS)]
+    max_tle_age_days: f64,
+    /// A pass further than this many sigmas from the other passes' trend is flagged.
+    #[arg(long, default_value_t = campaign::DEFAULT_FLAG_SIGMAS)]
+    flag_sigmas: f64,
+    #[command(flatten)]
+    fit: FitArgs,
+}
+
+fn progress_line(row: &PassRow) {
+    let what = match row.status {
+        PassStatus::Validated => "validated".to_owned(),
+        PassStatus::Failed => format!("validation failed for {}", row.failed_sensors.join(", ")),
+        PassStatus::Error => format!("not calibrated: {}", row.error.as_deref().unwrap_or("")),
+    };
+    let reused = if row.reused {
+        " (unchanged, reused)"
+    } else {
+        ""
+    };
+    eprintln!("calval campaign: {}: {what}{reused}", row.name);
+}
+
+pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
+    if !(args.flag_sigmas > 0.0 && args.flag_sigmas.is_finite()) {
+        return Err(CliError(format!(
+            "argument --flag-sigmas: {} is not a positive number",
+            args.flag_sigmas
+        )));
+    }
+    let sc = Spacecraft::read_toml(&args.spacecraft)?;
+    let (out_dir, rows) = match (&args.collect, &args.passes, &args.out) {
+        (Some(dir), _, _) => (dir.clone(), campaign::collect(dir)?),
+        (None, Some(source), Some(out)) => {
+            let specs = passes::find(source, &sc.columns.time)?;
+            std::fs::create_dir_all(out)
+                .map_err(|e| CliError(format!("{}: cannot create: {e}", out.display())))?;
+            let settings = CampaignSettings {
+                spacecraft: args.spacecraft.clone(),
+                tle: args.tle.clone(),
+                out_dir: out.clone(),
+                jobs: args.jobs.unwrap_or_else(|| {
+                    std::thread::available_parallelism().map_or(1, std::num::NonZero::get)
+                }),
+                fit: args.fit.options(),
+                max_tle_age_days: max_tle_age_days(args.max_tle_age_days)?,
+                flag_sigmas: args.flag_sigmas,
+            };
+            eprintln!(
+                "calval campaign: {} passes from {}, {} at once",
+                specs.len(),
+                source.display(),
+                settings.jobs
+            );
+            let rows = campaign::calibrate_passes(&settings, &specs, &progress_line)?;
+            (out.clone(), rows)
+        }
+        _ => return Err(CliError("give --passes and --out, or --collect".into())),
+    };
+    let doc = campaign::trends_of(&sc, rows, args.flag_sigmas);
+    campaign::html::write(&doc, &out_dir)?;
+    let s = &doc.summary;
+    for f in &doc.flags {
+        eprintln!(
+            "calval campaign: flagged: {} {}: {:.6} vs the others' trend {:.6} ({:+.1} sigma)",
+            f.pass, f.parameter, f.value, f.trend, f.sigmas
+        );
+    }
+    println!(
+        "calval campaign: {} passes, {} validated, {} failed, {} not calibrated, {} flagged; {} trends; wrote {} and {}",
+        s.passes,
+        s.validated,
+        s.failed.len(),
+        s.errors.len(),
+        s.flagged.len(),
+        doc.trends.len(),
+        out_dir.join("campaign.json").display(),
+        out_dir.join("campaign.html").display()
+    );
+    if s.failed.is_empty() && s.errors.is_empty() {
+        Ok(Outcome::Success)
+    } else {
+        let names: Vec<&str> = s
+            .failed
+            .iter()
+            .chain(&s.errors)
+            .map(String::as_str)
+            .collect();
+        eprintln!("calval campaign: not validated: {}", names.join(", "));
+        Ok(Outcome::ValidationFailed)
+    }
+}

@@ -1,0 +1,181 @@
+//! `calval campaign` end to end (issue 15, items 1 and 2): six 20-minute passes over 25 days of the
+//! settling spacecraft (the bundled 2017-09-24 scenario at other times and seeds) whose
+//! magnetometer bias drifts along Z (the axis such passes observe best), simulated into a folder of
+//! pass folders.
+//! The campaign calibrates them in parallel, writes its table, trends and report, recovers the
+//! drift within its sigmas, reuses unchanged passes on a re-run, carries on past a broken pass
+//! (exit 1, named), and refuses a passes folder without passes (exit 2, nothing written).
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use calval::simulate::{Scenario, simulate};
+use calval::spacecraft::Spacecraft;
+use serde_json::Value;
+
+const PASSES: usize = 6;
+const DAYS_APART: f64 = 5.0;
+/// The true drift of the bias's z axis, nT per day.
+const DRIFT_Z_NT_PER_DAY: f64 = 8.0;
+const BIAS_NT: [f64; 3] = [5800.0, -90800.0, -20900.0];
+/// The drift's error within this many of its sigmas (a 3-sigma test of one number).
+const DRIFT_SIGMAS: f64 = 3.0;
+
+/// Simulates the campaign's passes into `dir/pNN/telemetry.csv`.
+fn simulate_passes(dir: &Path) {
+    let root = common::pass::root();
+    let sc = Spacecraft::read_toml(&common::pass::spacecraft_path()).unwrap();
+    let base =
+        std::fs::read_to_string(root.join("fixtures/scenarios/settling-2017-09-24.toml")).unwrap();
+    let start = calval::time::Epoch::parse_iso8601("2017-09-05T06:00:00Z").unwrap();
+    for k in 0..PASSES {
+        let days = DAYS_APART * k as f64;
+        let t0 = start.add_seconds(days * 86_400.0).unwrap();
+        let bias = [
+            BIAS_NT[0],
+            BIAS_NT[1],
+            BIAS_NT[2] + DRIFT_Z_NT_PER_DAY * days,
+        ];
+        let text = base
+            .replace(
+                "start = \"2017-09-24T20:42:58Z\"",
+                &format!("start = \"{}\"", t0.to_iso8601_ms()),
+            )
+            .replace("seed = 20170924", &format!("seed = {}", 4_000 + k))
+            .replace(
+                "bias_nt = [5800.0, -90800.0, -20900.0]",
+                &format!("bias_nt = {bias:?}"),
+            );
+        let scenario =
+            Scenario::from_toml_str(&text, &root.join("fixtures/scenarios/campaign-pass.toml"))
+                .unwrap();
+        let pass = simulate(&sc, &scenario).unwrap();
+        pass.write(&dir.join(format!("p{k:02}")), &sc).unwrap();
+    }
+}
+
+fn campaign(passes: &Path, out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_calval"))
+        .arg("campaign")
+        .arg("--spacecraft")
+        .arg(common::pass::spacecraft_path())
+        .arg("--passes")
+        .arg(passes)
+        .arg("--out")
+        .arg(out)
+        .arg("--tle")
+        .arg(common::pass::root().join("fixtures/tle/iss-2017.tle"))
+        .args(["--jobs", "2"])
+        .output()
+        .unwrap()
+}
+
+fn document(out: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap()).unwrap()
+}
+
+fn trend<'a>(doc: &'a Value, parameter: &str) -> &'a Value {
+    doc["trends"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["parameter"] == parameter)
+        .unwrap_or_else(|| panic!("no trend of {parameter}"))
+}
+
+#[test]
+fn a_campaign_calibrates_trends_resumes_and_carries_on_past_a_broken_pass() {
+    let dir = tempfile::tempdir().unwrap();
+    let passes = dir.path().join("passes");
+    simulate_passes(&passes);
+    let out = dir.path().join("campaign");
+    let o = campaign(&passes, &out);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    eprintln!("{stderr}");
+    let doc = document(&out);
+    let summary = &doc["summary"];
+    assert_eq!(summary["passes"], PASSES);
+    assert_eq!(
+        o.status.code(),
+        Some(if summary["validated"] == PASSES { 0 } else { 1 }),
+        "{stderr}"
+    );
+    let rows = doc["passes"].as_array().unwrap();
+    let names: Vec<&str> = rows.iter().map(|r| r["name"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        ["p00", "p01", "p02", "p03", "p04", "p05"],
+        "time order"
+    );
+    for r in rows {
+        assert_eq!(r["reused"], false);
+        let report = out.join(r["report"].as_str().unwrap());
+        assert!(report.is_file(), "{}", report.display());
+    }
+    let z = trend(&doc, "magnetometer.bias_z_nt");
+    let drift = z["drift_per_day"].as_f64().unwrap();
+    let sigma = z["drift_sigma_per_day"].as_f64().unwrap();
+    eprintln!("bias z drift {drift:.2} +- {sigma:.2} nT/day (true {DRIFT_Z_NT_PER_DAY})");
+    assert!(
+        (drift - DRIFT_Z_NT_PER_DAY).abs() < DRIFT_SIGMAS * sigma
+            && sigma < 0.25 * DRIFT_Z_NT_PER_DAY,
+        "{drift} +- {sigma}"
+    );
+    let html = std::fs::read_to_string(out.join("campaign.html")).unwrap();
+    assert!(html.contains("href=\"passes/p00/report.html\""));
+    assert!(html.contains("id=\"fig-trend-magnetometer-bias_x_nt\""));
+    assert!(!html.contains("<script") && !html.contains("href=\"http"));
+
+    // A re-run with nothing changed calibrates nothing again.
+    let again = campaign(&passes, &out);
+    assert_eq!(again.status.code(), o.status.code());
+    let doc2 = document(&out);
+    assert!(
+        doc2["passes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|r| r["reused"] == true)
+    );
+    assert_eq!(doc2["trends"], doc["trends"]);
+
+    // A broken pass is a row with its error; the others are reused; exit 1 names it.
+    let broken = passes.join("p03/telemetry.csv");
+    let mut text = std::fs::read_to_string(&broken).unwrap();
+    text.push_str("not,a,row\n");
+    std::fs::write(&broken, text).unwrap();
+    let third = campaign(&passes, &out);
+    assert_eq!(third.status.code(), Some(1));
+    let stderr = String::from_utf8_lossy(&third.stderr);
+    assert!(
+        stderr.contains("not validated") && stderr.contains("p03"),
+        "{stderr}"
+    );
+    let doc3 = document(&out);
+    for r in doc3["passes"].as_array().unwrap() {
+        let is_broken = r["name"] == "p03";
+        assert_eq!(r["reused"], !is_broken, "{}", r["name"]);
+        if is_broken {
+            assert_eq!(r["status"], "error");
+            assert!(
+                r["error"].as_str().unwrap().contains("telemetry.csv"),
+                "{r}"
+            );
+        }
+    }
+    assert_eq!(doc3["summary"]["errors"][0], "p03");
+}
+
+#[test]
+fn a_passes_folder_without_passes_exits_2_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let out = dir.path().join("campaign");
+    let o = campaign(&empty, &out);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no pass found"));
+    assert!(!out.exists());
+}
