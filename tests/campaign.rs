@@ -179,3 +179,82 @@ fn a_passes_folder_without_passes_exits_2_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no pass found"));
     assert!(!out.exists());
 }
+
+/// Issue 15, item 4: each pass of a manifest calibrated as one task of a job array (`calibrate
+/// --manifest M --index I` into a shared folder), then `campaign --collect` fits the trends of what
+/// the tasks left there: the same as one local campaign of the same passes.
+#[test]
+fn job_array_tasks_and_collect_give_the_local_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    let passes = dir.path().join("passes");
+    simulate_passes(&passes);
+    let manifest = dir.path().join("manifest.csv");
+    let rows: String = (0..PASSES)
+        .rev() // the manifest's order is not the time order
+        .map(|k| format!("p{k:02},passes/p{k:02}/telemetry.csv,\n"))
+        .collect();
+    std::fs::write(&manifest, format!("pass,telemetry,tle\n{rows}")).unwrap();
+    let shared = dir.path().join("shared");
+    let tle = common::pass::root().join("fixtures/tle/iss-2017.tle");
+    let task = |index: usize| {
+        Command::new(env!("CARGO_BIN_EXE_calval"))
+            .arg("calibrate")
+            .arg("--spacecraft")
+            .arg(common::pass::spacecraft_path())
+            .arg("--manifest")
+            .arg(&manifest)
+            .arg("--index")
+            .arg(index.to_string())
+            .arg("--tle")
+            .arg(&tle)
+            .arg("--out")
+            .arg(&shared)
+            .output()
+            .unwrap()
+    };
+    for index in 0..PASSES {
+        let o = task(index);
+        assert!(
+            o.status.code() == Some(0) || o.status.code() == Some(1),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let name = format!("p{:02}", PASSES - 1 - index);
+        assert!(
+            shared
+                .join("passes")
+                .join(&name)
+                .join("report.html")
+                .is_file()
+        );
+    }
+    let past = task(PASSES);
+    assert_eq!(past.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&past.stderr).contains("--index"));
+    let collect = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .arg("campaign")
+        .arg("--spacecraft")
+        .arg(common::pass::spacecraft_path())
+        .arg("--collect")
+        .arg(&shared)
+        .output()
+        .unwrap();
+    assert!(collect.status.code() == Some(0) || collect.status.code() == Some(1));
+    let collected = document(&shared);
+    let local = dir.path().join("local");
+    campaign(&manifest, &local);
+    let direct = document(&local);
+    assert_eq!(collected["trends"], direct["trends"]);
+    assert_eq!(collected["summary"], direct["summary"]);
+    let names: Vec<&str> = collected["passes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        names,
+        ["p00", "p01", "p02", "p03", "p04", "p05"],
+        "time order"
+    );
+}

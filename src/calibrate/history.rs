@@ -261,7 +261,7 @@ fn write_new<T>(
             source,
         }
     })?;
-    let tmp = folder.join(format!(".{stem}.{}.tmp", std::process::id()));
+    let tmp = folder.join(format!(".{stem}.{}.tmp", crate::io::unique_suffix()));
     let written = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;

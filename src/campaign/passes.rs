@@ -57,6 +57,19 @@ fn bad(path: &Path, line: usize, reason: impl Into<String>) -> CampaignError {
 /// The passes of a folder or manifest, checked and in time order (module doc); `time_column` is the
 /// spacecraft's time column.
 pub fn find(source: &Path, time_column: &str) -> Result<Vec<PassSpec>> {
+    let mut passes = listed(source, time_column)?;
+    passes.sort_by(|a, b| match (&a.start, &b.start) {
+        (Some(x), Some(y)) => x.cmp(y).then_with(|| a.name.cmp(&b.name)),
+        (Some(_), None) => std::cmp::Ordering::Less,
+        (None, Some(_)) => std::cmp::Ordering::Greater,
+        (None, None) => a.name.cmp(&b.name),
+    });
+    Ok(passes)
+}
+
+/// As [`find`], in the order listed: a manifest's rows, a folder's names sorted (a job array's
+/// `--index` counts them from 0).
+pub fn listed(source: &Path, time_column: &str) -> Result<Vec<PassSpec>> {
     let mut passes = if source.is_dir() {
         in_folder(source)?
     } else {
@@ -99,12 +112,6 @@ pub fn find(source: &Path, time_column: &str) -> Result<Vec<PassSpec>> {
     for p in &mut passes {
         p.start = first_time(&p.telemetry, time_column);
     }
-    passes.sort_by(|a, b| match (&a.start, &b.start) {
-        (Some(x), Some(y)) => x.cmp(y).then_with(|| a.name.cmp(&b.name)),
-        (Some(_), None) => std::cmp::Ordering::Less,
-        (None, Some(_)) => std::cmp::Ordering::Greater,
-        (None, None) => a.name.cmp(&b.name),
-    });
     Ok(passes)
 }
 
@@ -121,6 +128,7 @@ fn in_folder(dir: &Path) -> Result<Vec<PassSpec>> {
             passes.push(spec(stem.unwrap_or(name), path, None));
         }
     }
+    passes.sort_by(|a, b| a.name.cmp(&b.name));
     Ok(passes)
 }
 

@@ -17,13 +17,37 @@ use calval::validate::Verdict;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::pass_args::{FitArgs, PassArgs};
+use super::pass_args::{FitArgs, PassArgs, max_tle_age_days};
 use super::{CliError, Outcome};
 
 #[derive(Args)]
 pub struct CalibrateArgs {
-    #[command(flatten)]
-    pass: PassArgs,
+    /// Spacecraft description (TOML), e.g. calib/tns0-2/spacecraft.toml.
+    #[arg(long)]
+    spacecraft: PathBuf,
+    /// Telemetry CSV of the pass.
+    #[arg(
+        long,
+        required_unless_present = "manifest",
+        conflicts_with = "manifest"
+    )]
+    telemetry: Option<PathBuf>,
+    /// TLE file (the set nearest before the first sample is used); default: the spacecraft
+    /// file's `[orbit] tle`.
+    #[arg(long)]
+    tle: Option<PathBuf>,
+    /// Largest distance between the element set's epoch and the pass start, days.
+    #[arg(long, default_value_t = DEFAULT_MAX_TLE_AGE_DAYS)]
+    max_tle_age_days: f64,
+    /// One task of a job array: a campaign manifest (CSV or TOML, see `calval campaign`) whose pass
+    /// `--index` is calibrated into the campaign folder `--out` (`passes/<pass>/`), for
+    /// `calval campaign --collect`.
+    #[arg(long, requires = "index", conflicts_with_all = ["prior", "history_dir"])]
+    manifest: Option<PathBuf>,
+    /// The pass of `--manifest`: its 0-based row (e.g. `$SLURM_ARRAY_TASK_ID` of an array from 0,
+    /// `$JOB_COMPLETION_INDEX` of a Kubernetes Indexed Job).
+    #[arg(long, requires = "manifest")]
+    index: Option<usize>,
     #[command(flatten)]
     fit: FitArgs,
     /// A previous calibration document to use as the prior (default: the latest earlier pass in the
@@ -136,16 +160,69 @@ fn outcome_of(o: &PassOutcome, out: &Path) -> Outcome {
     }
 }
 
+/// `--manifest M --index I`: pass I of the manifest calibrated into the campaign folder `--out`.
+fn run_manifest_task(
+    args: &CalibrateArgs,
+    manifest: &Path,
+    index: usize,
+) -> Result<Outcome, CliError> {
+    let sc = Spacecraft::read_toml(&args.spacecraft)?;
+    let listed = calval::campaign::passes::listed(manifest, &sc.columns.time)?;
+    let Some(pass) = listed.get(index) else {
+        return Err(CliError(format!(
+            "argument --index: {index} is past the last pass of {} (it has {}, counted from 0)",
+            manifest.display(),
+            listed.len()
+        )));
+    };
+    let settings = calval::campaign::CampaignSettings {
+        spacecraft: args.spacecraft.clone(),
+        tle: args.tle.clone(),
+        out_dir: args.out.clone(),
+        jobs: 1,
+        fit: args.fit.options(),
+        max_tle_age_days: max_tle_age_days(args.max_tle_age_days)?,
+        flag_sigmas: calval::campaign::DEFAULT_FLAG_SIGMAS,
+    };
+    let rows = calval::campaign::calibrate_passes(&settings, std::slice::from_ref(pass), &|_| {})?;
+    let row = &rows[0];
+    eprintln!(
+        "calval: pass {} ({index} of {}): {:?}{}, outputs in {}",
+        row.name,
+        manifest.display(),
+        row.status,
+        row.error
+            .as_deref()
+            .map_or(String::new(), |e| format!(": {e}")),
+        args.out.join("passes").join(&row.name).display()
+    );
+    Ok(if row.status == calval::campaign::PassStatus::Validated {
+        Outcome::Success
+    } else {
+        Outcome::ValidationFailed
+    })
+}
+
 pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {
+    let (Some(telemetry), None) = (&args.telemetry, &args.manifest) else {
+        let manifest = args.manifest.as_deref().unwrap_or(Path::new(""));
+        return run_manifest_task(args, manifest, args.index.unwrap_or(0));
+    };
+    let pass = PassArgs {
+        spacecraft: args.spacecraft.clone(),
+        telemetry: telemetry.clone(),
+        tle: args.tle.clone(),
+        max_tle_age_days: args.max_tle_age_days,
+    };
     let inputs = PipelineInputs {
-        spacecraft: args.pass.spacecraft.clone(),
-        telemetry: args.pass.telemetry.clone(),
-        tle: args.pass.tle.clone(),
+        spacecraft: pass.spacecraft.clone(),
+        telemetry: pass.telemetry.clone(),
+        tle: pass.tle.clone(),
         prior: args.prior.clone(),
         out_dir: args.out.clone(),
         history_dir: args.history_dir.clone(),
         fit: args.fit.options(),
-        max_tle_age_days: args.pass.max_tle_age_days()?,
+        max_tle_age_days: pass.max_tle_age_days()?,
     };
     Ok(match run_pass(&inputs)? {
         Some(o) => outcome_of(&o, &args.out),

@@ -99,6 +99,14 @@ pub fn read_text(path: &Path) -> Result<String, TextReadError> {
     })
 }
 
+/// A name part no other writer of this machine uses at the same time: the process id and a count
+/// of this process (a campaign writes several passes from several threads of one process).
+pub fn unique_suffix() -> String {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    format!("{}.{n}", std::process::id())
+}
+
 /// Writes `bytes` to `path` through a temporary file in the same folder that is renamed into place,
 /// so that a reader never sees half a file and an error leaves no partial output behind.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
@@ -125,7 +133,7 @@ pub fn write_atomic_with(
     let tmp = dir.join(format!(
         ".{}.{}.tmp",
         name.to_string_lossy(),
-        std::process::id()
+        unique_suffix()
     ));
     let result = (|| {
         let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);

@@ -4,7 +4,8 @@
 //! [`Committed::rollback`], which puts back any file the move replaced and removes the folders it
 //! created.
 //!
-//! The staging folder, `.calval-staging.<pid>`, sits in the nearest existing folder of each
+//! The staging folder, `.calval-staging.<pid>.<n>` (`n` counts the stagings of the process, so
+//! that threads writing into one folder keep apart), sits in the nearest existing folder of each
 //! destination (the destination folder itself when it exists), so that every move is a rename on
 //! one file system. Files go through [`write_atomic`], the one file writer.
 
@@ -17,6 +18,8 @@ use super::{WriteError, write_atomic_with};
 pub struct Staging {
     entries: Vec<Entry>,
     folders: Vec<PathBuf>,
+    /// The name part of this staging's folders ([`super::unique_suffix`]), made on first use.
+    suffix: Option<String>,
 }
 
 #[derive(Debug)]
@@ -80,7 +83,8 @@ impl Staging {
         write: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
     ) -> Result<(), WriteError> {
         let ancestor = existing_ancestor(folder_of(dest));
-        let folder = ancestor.join(format!(".calval-staging.{}", std::process::id()));
+        let suffix = self.suffix.get_or_insert_with(super::unique_suffix);
+        let folder = ancestor.join(format!(".calval-staging.{suffix}"));
         if !self.folders.contains(&folder) {
             std::fs::create_dir(&folder).map_err(io_error(dest))?;
             self.folders.push(folder.clone());
