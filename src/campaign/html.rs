@@ -44,7 +44,7 @@ fn summary(doc: &CampaignDocument) -> Section {
     section.push(Block::Text(format!(
         "{} trends fitted (constant plus drift per day, days from {}); {} passes flagged more than {} sigma from the other passes' trend{}.",
         doc.trends.len(),
-        doc.reference.as_deref().unwrap_or("none"),
+        doc.reference.map_or("none".to_owned(), |r| r.to_iso8601_ms()),
         s.flagged.len(),
         doc.flag_sigmas,
         list(": ", &s.flagged)
@@ -141,10 +141,7 @@ fn trends(doc: &CampaignDocument) -> Section {
 
 /// The passes' values of a trend, its line, its 1-sigma band and its flagged passes.
 fn trend_figure(doc: &CampaignDocument, t: &Trend) -> Figure {
-    let reference = doc
-        .reference
-        .as_deref()
-        .and_then(|r| crate::time::Epoch::parse_iso8601(r).ok());
+    let reference = doc.reference;
     let day = |name: &str| {
         let r = doc.passes.iter().find(|r| r.name == name)?;
         Some(r.start?.seconds_since(&reference?) / 86_400.0)

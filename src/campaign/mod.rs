@@ -102,7 +102,8 @@ pub struct CampaignDocument {
     /// Spacecraft name.
     pub spacecraft: String,
     /// Where the trends count their days from (the first pass's start, ISO 8601 UTC).
-    pub reference: Option<String>,
+    #[serde(with = "crate::io::iso_time::option")]
+    pub reference: Option<crate::time::Epoch>,
     /// The flag threshold, sigmas.
     pub flag_sigmas: f64,
     /// Every pass in time order.

@@ -11,7 +11,6 @@
 //! campaign). Passes are ordered by the time of their first data row (read from the time column);
 //! one whose time cannot be read goes last, and its calibration reports why.
 
-use std::io::BufRead;
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
@@ -110,7 +109,7 @@ pub fn listed(source: &Path, time_column: &str) -> Result<Vec<PassSpec>> {
         }
     }
     for p in &mut passes {
-        p.start = first_time(&p.telemetry, time_column);
+        p.start = crate::io::telemetry::first_time(&p.telemetry, time_column);
     }
     Ok(passes)
 }
@@ -190,16 +189,4 @@ fn toml_manifest(path: &Path) -> Result<Vec<PassSpec>> {
         .into_iter()
         .map(|p| spec(p.name, base.join(p.telemetry), p.tle.map(|t| base.join(t))))
         .collect())
-}
-
-/// The time of the first data row of a telemetry file, if it can be read.
-fn first_time(path: &Path, time_column: &str) -> Option<Epoch> {
-    let file = std::fs::File::open(path).ok()?;
-    let mut lines = std::io::BufReader::new(file).lines();
-    let header = lines.next()?.ok()?;
-    let at = header.split(',').position(|h| h.trim() == time_column)?;
-    let row = lines
-        .map_while(std::result::Result::ok)
-        .find(|l| !l.trim().is_empty())?;
-    Epoch::parse_iso8601(row.split(',').nth(at)?.trim()).ok()
 }

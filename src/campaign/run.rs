@@ -356,7 +356,7 @@ pub fn trends_of(
     CampaignDocument {
         calval_version: env!("CARGO_PKG_VERSION").to_owned(),
         spacecraft: spacecraft.name.clone(),
-        reference: reference.map(|r| r.to_iso8601_ms()),
+        reference,
         flag_sigmas,
         passes: rows,
         trends,

@@ -471,3 +471,17 @@ fn quote(name: &str) -> String {
 #[cfg(test)]
 #[path = "telemetry_tests.rs"]
 mod tests;
+
+/// The time of the first data row of a telemetry file, read from its `time_column` without reading
+/// the rest (a campaign orders its passes by it); `None` when it cannot be read.
+pub fn first_time(path: &Path, time_column: &str) -> Option<Epoch> {
+    use std::io::BufRead;
+    let file = std::fs::File::open(path).ok()?;
+    let mut lines = std::io::BufReader::new(file).lines();
+    let header = lines.next()?.ok()?;
+    let at = header.split(',').position(|h| h.trim() == time_column)?;
+    let row = lines
+        .map_while(std::result::Result::ok)
+        .find(|l| !l.trim().is_empty())?;
+    Epoch::parse_iso8601(row.split(',').nth(at)?.trim()).ok()
+}
