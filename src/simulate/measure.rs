@@ -17,7 +17,7 @@ use crate::sensors::albedo::{AlbedoModel, AlbedoSources, Reflectivity, UniformAl
 use crate::sensors::albedo_bands::LatitudeBands;
 use crate::sensors::magnetometer::{MagnetometerErrors, NonOrthogonality};
 use crate::sensors::{ir, photodiode, uv};
-use crate::spacecraft::{MagUnit, Spacecraft};
+use crate::spacecraft::{MagUnit, Photodiode, Spacecraft};
 
 /// What the sensors read, with the parts the truth records.
 pub(super) struct Measured {
@@ -47,6 +47,15 @@ pub(super) fn measure(
 ) -> Result<Measured> {
     let mag = magnetometer_errors(sc, scenario)?;
     let counts = Counts::of(sc, scenario);
+    if let Some((name, _)) = scenario
+        .i0_scale
+        .iter()
+        .find(|(name, _)| !sc.photodiodes.iter().any(|p| &p.name == name))
+    {
+        return Err(SimulateError::Sensor(format!(
+            "[optical] i0_scale: the spacecraft has no photodiode `{name}`"
+        )));
+    }
     let uniform = UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?;
     let bands = LatitudeBands::with_mean(scenario.albedo);
     let map = scenario.albedo_map;
@@ -87,8 +96,15 @@ pub(super) fn measure(
         let sources = albedo
             .sources(&s.orbit.r_teme_km, &s.r_sun_teme_km.normalize())
             .map_err(|e| SimulateError::Sensor(e.to_string()))?;
-        let (pd_row, pd_albedo) =
-            photodiode_readings(sc, s, &sources, &dcm_teme_to_body, &sun_body_unit, &mut rng);
+        let (pd_row, pd_albedo) = photodiode_readings(
+            sc,
+            &scenario.i0_scale,
+            s,
+            &sources,
+            &dcm_teme_to_body,
+            &sun_body_unit,
+            &mut rng,
+        );
         m.telemetry.photodiodes.push(pd_row);
         m.pd_albedo_counts.push(pd_albedo);
         m.telemetry.uv.push(
@@ -160,6 +176,7 @@ fn magnetometer_errors(sc: &Spacecraft, scenario: &Scenario) -> Result<Magnetome
 /// `dcm_teme_to_body`).
 fn photodiode_readings(
     sc: &Spacecraft,
+    i0_scale: &[(String, f64)],
     s: &EnvironmentSample,
     sources: &AlbedoSources,
     dcm_teme_to_body: &Matrix3<f64>,
@@ -171,6 +188,17 @@ fn photodiode_readings(
         Vec::with_capacity(sc.photodiodes.len()),
     );
     for pd in &sc.photodiodes {
+        let degraded;
+        let pd = match i0_scale.iter().find(|(name, _)| *name == pd.name) {
+            Some((_, scale)) => {
+                degraded = Photodiode {
+                    i0_counts: pd.i0_counts * scale,
+                    ..pd.clone()
+                };
+                &degraded
+            }
+            None => pd,
+        };
         let normal_teme = dcm_teme_to_body.transpose() * pd.normal_body;
         let input = photodiode::PhotodiodeInput {
             sun_body_unit: *sun_body_unit,

@@ -32,6 +32,7 @@
 //! albedo_map = "uniform"                # or "latitude-bands" (crate::sensors::albedo_bands)
 //! albedo_rings = 24                     # albedo grid over the visible cap: rings of nadir angle ...
 //! albedo_sectors = 48                   # ... times azimuth sectors
+//! i0_scale = { pd1 = 0.97 }             # true I0 of a photodiode over the spacecraft file's (degradation)
 //!
 //! [faults]                             # all default to none (see crate::simulate::faults)
 //! missing_rate = 0.0                    # fraction of cells left empty
@@ -149,6 +150,9 @@ pub struct Scenario {
     pub albedo_map: AlbedoMap,
     /// Grid of the albedo integration over the visible cap.
     pub albedo_grid: AlbedoSettings,
+    /// True I0 of each named photodiode over the spacecraft file's (`[optical] i0_scale`; a
+    /// degraded diode below 1), in the order given.
+    pub i0_scale: Vec<(String, f64)>,
     /// The telemetry faults injected.
     pub faults: FaultSettings,
 }
@@ -228,6 +232,8 @@ struct RawOptical {
     albedo_map: Option<Spanned<String>>,
     albedo_rings: Option<Spanned<usize>>,
     albedo_sectors: Option<Spanned<usize>>,
+    #[serde(default)]
+    i0_scale: std::collections::BTreeMap<String, Spanned<f64>>,
 }
 
 fn default_albedo() -> Spanned<f64> {
@@ -241,6 +247,7 @@ impl Default for RawOptical {
             albedo_map: None,
             albedo_rings: None,
             albedo_sectors: None,
+            i0_scale: Default::default(),
         }
     }
 }
@@ -395,6 +402,12 @@ impl Scenario {
             albedo: check.fraction(&raw.optical.albedo)?,
             albedo_map: check.albedo_map(&raw.optical)?,
             albedo_grid: check.albedo_grid(&raw.optical)?,
+            i0_scale: raw
+                .optical
+                .i0_scale
+                .iter()
+                .map(|(name, v)| Ok((name.clone(), check.positive(v)?)))
+                .collect::<Result<_>>()?,
             faults: check.faults(&raw.faults, *raw.duration_s.get_ref())?,
         })
     }

@@ -8,13 +8,17 @@
 //! parameters and `n` the samples: for Gaussian errors, chi2 plus the BIC penalty. An order is
 //! *determined* when its fit converged and its data-only covariance leaves no bias direction above
 //! `bias_sigma_max_nt` and no matrix element above `matrix_sigma_max` (both referred to the field,
-//! i.e. divided by the matrix's mean diagonal, so that they hold in any unit). An order is
-//! *adequate* when its criterion is within [`EVIDENCE`] of the lowest one of the converged orders:
-//! the data do not tell it from the best. The chosen order is the adequate and determined one of
-//! lowest criterion; when there is none, the converged order of lowest criterion, and the status
-//! says `weakly_observable` (a simpler model the data determine but reject, such as `S = I` for a
-//! sensor with scale errors, would be a confident wrong answer). A prior holds every parameter, so
-//! with a prior the order is `full`.
+//! i.e. divided by the matrix's mean diagonal, so that they hold in any unit).
+//!
+//! An order is *supported* when it is determined, and every richer order converged, is determined
+//! too and lowers the criterion by no more than [`EVIDENCE`]: the data can tell the parameters it
+//! fixes, and they do not need them. The chosen order is the supported one of lowest criterion.
+//! When none is, the richest order that converged (the full model unless its fit stalled in a flat
+//! valley) is reported with the status `weakly_observable` and its (large) sigmas. A simpler model is never chosen only because the richer ones are weakly determined:
+//! fixing `S = I` on a pass that cannot see the scale errors would move them into the bias and
+//! report it with a sigma that knows nothing of them (measured: settled passes whose field stays
+//! along one axis, 400 nT of bias error at a 20 nT sigma). A prior holds every parameter, so with
+//! a prior the order is `full`.
 //!
 //! # References
 //! G. Schwarz, "Estimating the dimension of a model", Ann. Stat. 6 (1978) 461-464; J. A. F.
@@ -191,26 +195,34 @@ pub fn choose(
 
 /// The index of the chosen candidate (module doc) and why, in words.
 fn pick(candidates: &[OrderCandidate]) -> (usize, &'static str) {
-    let lowest = |keep: &dyn Fn(&OrderCandidate) -> bool| {
-        candidates
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| keep(c))
-            .min_by(|a, b| a.1.criterion.total_cmp(&b.1.criterion))
-            .map(|(i, _)| i)
+    let full = candidates.len() - 1;
+    if !candidates.iter().any(|c| c.converged) {
+        return (full, "no order converged");
+    }
+    let supported = |k: usize| {
+        let c = &candidates[k];
+        c.converged
+            && c.determined
+            && candidates[k + 1..]
+                .iter()
+                .filter(|r| r.converged)
+                .all(|r| r.determined && c.criterion <= r.criterion + EVIDENCE)
     };
-    let Some(best) = lowest(&|c| c.converged) else {
-        return (candidates.len() - 1, "no order converged");
-    };
-    let limit = candidates[best].criterion + EVIDENCE;
-    match lowest(&|c| c.converged && c.determined && c.criterion <= limit) {
+    let chosen = (0..candidates.len())
+        .filter(|&k| supported(k))
+        .min_by(|&a, &b| candidates[a].criterion.total_cmp(&candidates[b].criterion));
+    let richest_converged = (0..candidates.len())
+        .rev()
+        .find(|&k| candidates[k].converged)
+        .unwrap_or(full);
+    match chosen {
         Some(i) => (
             i,
-            "lowest criterion of the orders the data determine and do not reject",
+            "lowest criterion of the orders the data determine, no richer one needed",
         ),
         None => (
-            best,
-            "the data determine no order they do not reject; the lowest criterion",
+            richest_converged,
+            "the data do not determine the richer orders, and a simpler one would assume what they cannot tell: the richest order that converged",
         ),
     }
 }
@@ -229,4 +241,49 @@ fn listing(candidates: &[OrderCandidate]) -> String {
         })
         .collect::<Vec<_>>()
         .join("; ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidates(rows: [(f64, bool, bool); 3]) -> Vec<OrderCandidate> {
+        ModelOrder::ALL
+            .iter()
+            .zip(rows)
+            .map(
+                |(&order, (criterion, converged, determined))| OrderCandidate {
+                    order,
+                    criterion,
+                    converged,
+                    determined,
+                },
+            )
+            .collect()
+    }
+
+    #[test]
+    fn a_simpler_order_is_chosen_only_when_the_richer_ones_are_determined_and_not_needed() {
+        // every order determined, the extra parameters not worth their penalty: the simplest
+        let c = candidates([(95.0, true, true), (98.0, true, true), (100.0, true, true)]);
+        assert_eq!(c[pick(&c).0].order, ModelOrder::Bias);
+        // the matrix needed (the full model's criterion far lower): the full model
+        let c = candidates([(300.0, true, true), (250.0, true, true), (95.0, true, true)]);
+        assert_eq!(c[pick(&c).0].order, ModelOrder::Full);
+        // a settled pass: the bias alone determined and not worse, the richer orders weakly
+        // determined: not the bias alone (it would hide the scale errors), the full model
+        let c = candidates([
+            (100.0, true, true),
+            (99.0, true, false),
+            (98.0, true, false),
+        ]);
+        assert_eq!(c[pick(&c).0].order, ModelOrder::Full);
+        // the same with the full fit stalled: the richest converged order
+        let c = candidates([
+            (100.0, true, true),
+            (99.0, true, false),
+            (98.0, false, false),
+        ]);
+        assert_eq!(c[pick(&c).0].order, ModelOrder::BiasScale);
+    }
 }
