@@ -47,15 +47,7 @@ pub(super) fn measure(
 ) -> Result<Measured> {
     let mag = magnetometer_errors(sc, scenario)?;
     let counts = Counts::of(sc, scenario);
-    if let Some((name, _)) = scenario
-        .i0_scale
-        .iter()
-        .find(|(name, _)| !sc.photodiodes.iter().any(|p| &p.name == name))
-    {
-        return Err(SimulateError::Sensor(format!(
-            "[optical] i0_scale: the spacecraft has no photodiode `{name}`"
-        )));
-    }
+    check_i0_scale(sc, scenario)?;
     let uniform = UniformAlbedo::new(scenario.albedo).map_err(sensor_error)?;
     let bands = LatitudeBands::with_mean(scenario.albedo);
     let map = scenario.albedo_map;
@@ -121,6 +113,20 @@ pub(super) fn measure(
     }
     inject_faults(sc, scenario, &mut m);
     Ok(m)
+}
+
+/// Every photodiode the scenario's `[optical] i0_scale` names is one of the spacecraft's.
+fn check_i0_scale(sc: &Spacecraft, scenario: &Scenario) -> Result<()> {
+    match scenario
+        .i0_scale
+        .iter()
+        .find(|(name, _)| !sc.photodiodes.iter().any(|p| &p.name == name))
+    {
+        Some((name, _)) => Err(SimulateError::Sensor(format!(
+            "[optical] i0_scale: the spacecraft has no photodiode `{name}`"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// A magnetometer read in raw counts (spacecraft `[telemetry] mag_unit = "counts"`): whole counts
