@@ -143,9 +143,8 @@ fn a_campaign_calibrates_trends_resumes_and_carries_on_past_a_broken_pass() {
 
     // A broken pass is a row with its error; the others are reused; exit 1 names it.
     let broken = passes.join("p03/telemetry.csv");
-    let mut text = std::fs::read_to_string(&broken).unwrap();
-    text.push_str("not,a,row\n");
-    std::fs::write(&broken, text).unwrap();
+    let good = std::fs::read_to_string(&broken).unwrap();
+    std::fs::write(&broken, format!("{good}not,a,row\n")).unwrap();
     let third = campaign(&passes, &out);
     assert_eq!(third.status.code(), Some(1));
     let stderr = String::from_utf8_lossy(&third.stderr);
@@ -166,6 +165,55 @@ fn a_campaign_calibrates_trends_resumes_and_carries_on_past_a_broken_pass() {
         }
     }
     assert_eq!(doc3["summary"]["errors"][0], "p03");
+
+    // Mended, the pass is calibrated again (an error is never reused), the others still reused.
+    std::fs::write(&broken, good).unwrap();
+    assert_eq!(campaign(&passes, &out).status.code(), o.status.code());
+    for r in document(&out)["passes"].as_array().unwrap() {
+        assert_eq!(r["reused"], r["name"] != "p03", "{}", r["name"]);
+    }
+}
+
+/// A folder of a pass's name that the campaign did not write is never removed: the pass is refused
+/// with an error naming it, the others go on. A manifest's bad name is refused at its line.
+#[test]
+fn a_folder_the_campaign_did_not_write_is_kept_and_a_bad_manifest_is_refused_at_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let passes = dir.path().join("passes");
+    simulate_passes(&passes);
+    let out = dir.path().join("campaign");
+    let mine = out.join("passes/p02");
+    std::fs::create_dir_all(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "mine").unwrap();
+    let o = campaign(&passes, &out);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        std::fs::read_to_string(mine.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    let doc = document(&out);
+    let row = &doc["passes"].as_array().unwrap()[2];
+    assert_eq!(row["status"], "error");
+    assert!(
+        row["error"]
+            .as_str()
+            .unwrap()
+            .contains("campaign-pass.json"),
+        "{row}"
+    );
+    let manifest = dir.path().join("manifest.csv");
+    std::fs::write(
+        &manifest,
+        "pass,telemetry\np00,passes/p00/telemetry.csv\nbad name,passes/p01/telemetry.csv\n",
+    )
+    .unwrap();
+    let o = campaign(&manifest, &dir.path().join("other"));
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("manifest.csv:3:") && err.contains("bad name"),
+        "{err}"
+    );
 }
 
 #[test]

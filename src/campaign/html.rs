@@ -160,7 +160,10 @@ fn trend_figure(doc: &CampaignDocument, t: &Trend) -> Figure {
     let last = points.iter().map(|p| p.0).fold(0.0, f64::max);
     let grid = |k: usize| last * k as f64 / TREND_POINTS as f64;
     let at = |d: f64, k: f64| {
-        let sigma = (t.value_sigma.powi(2) + (d * t.drift_sigma_per_day).powi(2)).sqrt();
+        let variance = t.value_sigma.powi(2)
+            + 2.0 * d * t.value_drift_covariance
+            + (d * t.drift_sigma_per_day).powi(2);
+        let sigma = variance.max(0.0).sqrt();
         t.value + t.drift_per_day * d + k * sigma
     };
     let line = |k: f64| {

@@ -7,7 +7,7 @@
 //! - **A TOML manifest** (`*.toml` file): `[[pass]]` tables with `name`, `telemetry` and optionally
 //!   `tle`, paths as in the CSV.
 //!
-//! Names must be unique and made of letters, digits, `-`, `_` and `.` (each is a folder of the
+//! Names must be unique (ignoring case) and made of letters, digits, `-`, `_` and `.` (each is a folder of the
 //! campaign). Passes are ordered by the time of their first data row (read from the time column);
 //! one whose time cannot be read goes last, and its calibration reports why.
 
@@ -29,6 +29,8 @@ pub struct PassSpec {
     pub tle: Option<PathBuf>,
     /// Its first sample, when readable.
     pub start: Option<Epoch>,
+    /// Its line in a CSV manifest (0: a folder's pass, or a TOML manifest's).
+    pub line: usize,
 }
 
 #[derive(Deserialize)]
@@ -96,15 +98,22 @@ pub fn listed(source: &Path, time_column: &str) -> Result<Vec<PassSpec>> {
         if !ok {
             return Err(bad(
                 source,
-                0,
+                p.line,
                 format!("pass name `{}`: use letters, digits, - _ .", p.name),
             ));
         }
-        if passes[..k].iter().any(|q| q.name == p.name) {
+        // folders of names that differ only in case are one folder on some file systems
+        if passes[..k]
+            .iter()
+            .any(|q| q.name.eq_ignore_ascii_case(&p.name))
+        {
             return Err(bad(
                 source,
-                0,
-                format!("pass name `{}` given twice", p.name),
+                p.line,
+                format!(
+                    "pass name `{}` given twice (names are folders: case is ignored)",
+                    p.name
+                ),
             ));
         }
     }
@@ -137,6 +146,7 @@ fn spec(name: String, telemetry: PathBuf, tle: Option<PathBuf>) -> PassSpec {
         telemetry,
         tle,
         start: None,
+        line: 0,
     }
 }
 
@@ -169,7 +179,10 @@ fn csv_manifest(path: &Path) -> Result<Vec<PassSpec>> {
             return Err(bad(path, line, "`pass` and `telemetry` must not be empty"));
         }
         let tle = tle_at.map(cell).filter(|t| !t.is_empty());
-        passes.push(spec(name, base.join(telemetry), tle.map(|t| base.join(t))));
+        passes.push(PassSpec {
+            line,
+            ..spec(name, base.join(telemetry), tle.map(|t| base.join(t)))
+        });
     }
     Ok(passes)
 }

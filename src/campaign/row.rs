@@ -51,10 +51,10 @@ pub struct PhotodiodeRow {
 /// The estimates of one pass that the trends follow.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct PassEstimates {
-    /// Magnetometer bias x, y, z, nT (the magnitude-only calibration).
-    pub bias_nt: Vec<Estimate>,
+    /// Magnetometer bias x, y, z, nT (the magnitude-only calibration); `None` where not finite.
+    pub bias_nt: Vec<Option<Estimate>>,
     /// Its symmetric matrix `S`, upper triangle `xx, xy, xz, yy, yz, zz`.
-    pub matrix: Vec<Estimate>,
+    pub matrix: Vec<Option<Estimate>>,
     /// Each photodiode, in telemetry order.
     pub photodiodes: Vec<PhotodiodeRow>,
     /// The UV sensor's I0, counts.
@@ -93,11 +93,11 @@ pub struct PassRow {
 pub fn estimates_of(outcome: &PassOutcome) -> PassEstimates {
     let m = &outcome.magnetometer;
     let bias_nt = (0..3)
-        .filter_map(|i| Estimate::of(Some(m.bias_nt[i]), Some(m.bias_sigma_nt[i])))
+        .map(|i| Estimate::of(Some(m.bias_nt[i]), Some(m.bias_sigma_nt[i])))
         .collect();
     let matrix = S_UPPER
         .iter()
-        .filter_map(|&(r, c)| Estimate::of(Some(m.matrix[(r, c)]), Some(m.matrix_sigma[(r, c)])))
+        .map(|&(r, c)| Estimate::of(Some(m.matrix[(r, c)]), Some(m.matrix_sigma[(r, c)])))
         .collect();
     let photodiodes = outcome
         .optical

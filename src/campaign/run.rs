@@ -109,30 +109,18 @@ fn check_inputs_outside(settings: &CampaignSettings, passes: &[PassSpec]) -> Res
 fn calibrate_one(settings: &CampaignSettings, sc: &Spacecraft, pass: &PassSpec) -> PassRow {
     let dir = settings.pass_dir(&pass.name);
     let hash = settings.hash(pass, sc);
-    if let Some(mut stamp) = std::fs::read(dir.join(PASS_STAMP))
+    let stamp = std::fs::read(dir.join(PASS_STAMP))
         .ok()
-        .and_then(|bytes| serde_json::from_slice::<Stamp>(&bytes).ok())
-        .filter(|s| s.inputs_sha256 == hash)
+        .and_then(|bytes| serde_json::from_slice::<Stamp>(&bytes).ok());
+    // a pass that could not be calibrated is tried again (its error may have passed)
+    if let Some(mut stamp) = stamp
+        .clone()
+        .filter(|s| s.inputs_sha256 == hash && s.row.status != PassStatus::Error)
     {
         stamp.row.reused = true;
         return stamp.row;
     }
     let history = settings.history_dir(&pass.name);
-    for old in [&dir, &history] {
-        if old.exists() {
-            let _ = std::fs::remove_dir_all(old);
-        }
-    }
-    let inputs = PipelineInputs {
-        spacecraft: settings.spacecraft.clone(),
-        telemetry: pass.telemetry.clone(),
-        tle: pass.tle.clone().or_else(|| settings.tle.clone()),
-        prior: None,
-        out_dir: dir.clone(),
-        history_dir: Some(history),
-        fit: settings.fit,
-        max_tle_age_days: settings.max_tle_age_days,
-    };
     let mut row = PassRow {
         name: pass.name.clone(),
         telemetry: pass.telemetry.display().to_string(),
@@ -144,6 +132,20 @@ fn calibrate_one(settings: &CampaignSettings, sc: &Spacecraft, pass: &PassSpec) 
         report: None,
         estimates: PassEstimates::default(),
         reused: false,
+    };
+    if let Err(e) = clear_earlier(&dir, &history, stamp.is_some()) {
+        row.error = Some(e);
+        return row;
+    }
+    let inputs = PipelineInputs {
+        spacecraft: settings.spacecraft.clone(),
+        telemetry: pass.telemetry.clone(),
+        tle: pass.tle.clone().or_else(|| settings.tle.clone()),
+        prior: None,
+        out_dir: dir.clone(),
+        history_dir: Some(history),
+        fit: settings.fit,
+        max_tle_age_days: settings.max_tle_age_days,
     };
     match pipeline::run(&inputs, &mut Quiet) {
         Ok(outcome) => {
@@ -169,6 +171,29 @@ fn calibrate_one(settings: &CampaignSettings, sc: &Spacecraft, pass: &PassSpec) 
     row
 }
 
+/// Removes a pass's earlier outputs before it is calibrated again: only a folder the campaign wrote
+/// (one holding its stamp, `ours`); a folder of the pass's name without one is not touched and the
+/// pass is refused.
+fn clear_earlier(dir: &Path, history: &Path, ours: bool) -> std::result::Result<(), String> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    if !ours {
+        return Err(format!(
+            "{}: exists without a {PASS_STAMP} (not written by a campaign): move it away",
+            dir.display()
+        ));
+    }
+    for old in [dir, history] {
+        if old.exists() {
+            std::fs::remove_dir_all(old).map_err(|e| {
+                format!("{}: cannot remove the earlier outputs: {e}", old.display())
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// Calibrates every pass (up to `settings.jobs` at once), calling `done` as each ends; the rows in
 /// the order of `passes`.
 pub fn calibrate_passes(
@@ -178,6 +203,13 @@ pub fn calibrate_passes(
 ) -> Result<Vec<PassRow>> {
     let sc = Spacecraft::read_toml(&settings.spacecraft)?;
     check_inputs_outside(settings, passes)?;
+    // made before the workers start: two passes ending together would race to make them
+    for folder in ["passes", "history"].map(|f| settings.out_dir.join(f)) {
+        std::fs::create_dir_all(&folder).map_err(|e| CampaignError::Io {
+            path: folder.clone(),
+            reason: format!("cannot create: {e}"),
+        })?;
+    }
     let next = AtomicUsize::new(0);
     let rows: Mutex<Vec<Option<PassRow>>> = Mutex::new(vec![None; passes.len()]);
     std::thread::scope(|s| {
@@ -267,13 +299,15 @@ pub fn estimate_of(parameter: &str, e: &PassEstimates) -> Option<Estimate> {
         return e
             .bias_nt
             .get(["x", "y", "z"].iter().position(|a| *a == axis)?)
-            .copied();
+            .copied()
+            .flatten();
     }
     if let Some(element) = parameter.strip_prefix("magnetometer.matrix_") {
         return e
             .matrix
             .get(MATRIX_ELEMENTS.iter().position(|m| *m == element)?)
-            .copied();
+            .copied()
+            .flatten();
     }
     if parameter == "uv.i0_counts" {
         return e.uv_i0;

@@ -99,6 +99,9 @@ pub struct Trend {
     pub drift_per_day: f64,
     /// Its 1-sigma.
     pub drift_sigma_per_day: f64,
+    /// Covariance of `value` and `drift_per_day` (`unit`^2 per day): with both sigmas, the trend's
+    /// variance at day `d` is `value_sigma^2 + 2 d cov + d^2 drift_sigma^2`.
+    pub value_drift_covariance: f64,
     /// Weighted residual sum of the line over its degrees of freedom (about 1 when the passes'
     /// sigmas describe their scatter about a straight line).
     pub chi2_reduced: f64,
@@ -139,6 +142,7 @@ pub fn fit(
         value_sigma: sd(0),
         drift_per_day: line.beta[1],
         drift_sigma_per_day: sd(1),
+        value_drift_covariance: line.covariance[(0, 1)],
         chi2_reduced: line.chi2_reduced,
     };
     let mut flagged = vec![];

@@ -196,11 +196,12 @@ fn run_manifest_task(
             .map_or(String::new(), |e| format!(": {e}")),
         args.out.join("passes").join(&row.name).display()
     );
-    Ok(if row.status == calval::campaign::PassStatus::Validated {
-        Outcome::Success
-    } else {
-        Outcome::ValidationFailed
-    })
+    match row.status {
+        calval::campaign::PassStatus::Validated => Ok(Outcome::Success),
+        calval::campaign::PassStatus::Failed => Ok(Outcome::ValidationFailed),
+        // not calibrated: bad input, exit 2 as `calibrate` of the file alone
+        calval::campaign::PassStatus::Error => Err(CliError(row.error.clone().unwrap_or_default())),
+    }
 }
 
 pub fn run_calibrate(args: &CalibrateArgs) -> Result<Outcome, CliError> {

@@ -65,7 +65,11 @@ fn load_passes(
 ) -> Result<Vec<PassContext>, CliError> {
     let mut passes = Vec::with_capacity(args.telemetry.len());
     for (i, telemetry) in args.telemetry.iter().enumerate() {
-        if args.telemetry[..i].contains(telemetry) {
+        let same = |a: &PathBuf, b: &PathBuf| {
+            a == b
+                || matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(x), Ok(y)) if x == y)
+        };
+        if args.telemetry[..i].iter().any(|t| same(t, telemetry)) {
             return Err(CliError(format!(
                 "argument --telemetry: {} is given twice",
                 telemetry.display()

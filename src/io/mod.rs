@@ -99,12 +99,21 @@ pub fn read_text(path: &Path) -> Result<String, TextReadError> {
     })
 }
 
-/// A name part no other writer of this machine uses at the same time: the process id and a count
-/// of this process (a campaign writes several passes from several threads of one process).
+/// A name part no other writer uses at the same time: the process id, a count of this process (a
+/// campaign writes several passes from several threads of one process) and a random key of the
+/// process (tasks of a job array on several machines write into one shared folder, with pids that
+/// may be equal).
 pub fn unique_suffix() -> String {
+    use std::hash::{BuildHasher, Hasher};
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    static KEY: std::sync::OnceLock<u32> = std::sync::OnceLock::new();
+    let key = KEY.get_or_init(|| {
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_u32(std::process::id());
+        h.finish() as u32
+    });
     let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    format!("{}.{n}", std::process::id())
+    format!("{}.{key:08x}.{n}", std::process::id())
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder that is renamed into place,

@@ -4,8 +4,8 @@
 //! [`Committed::rollback`], which puts back any file the move replaced and removes the folders it
 //! created.
 //!
-//! The staging folder, `.calval-staging.<pid>.<n>` (`n` counts the stagings of the process, so
-//! that threads writing into one folder keep apart), sits in the nearest existing folder of each
+//! The staging folder, `.calval-staging.<pid>.<key>.<n>` ([`super::unique_suffix`]: threads of one
+//! process and processes of several machines writing into one folder keep apart), sits in the nearest existing folder of each
 //! destination (the destination folder itself when it exists), so that every move is a rename on
 //! one file system. Files go through [`write_atomic`], the one file writer.
 

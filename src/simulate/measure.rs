@@ -123,7 +123,13 @@ fn check_i0_scale(sc: &Spacecraft, scenario: &Scenario) -> Result<()> {
         .find(|(name, _)| !sc.photodiodes.iter().any(|p| &p.name == name))
     {
         Some((name, _)) => Err(SimulateError::Sensor(format!(
-            "[optical] i0_scale: the spacecraft has no photodiode `{name}`"
+            "scenario {}: [optical] i0_scale names `{name}`, which is not a photodiode of the spacecraft ({})",
+            scenario.name,
+            sc.photodiodes
+                .iter()
+                .map(|p| p.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ))),
         None => Ok(()),
     }

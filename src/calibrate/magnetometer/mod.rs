@@ -80,7 +80,7 @@
 //!
 //! # Units and frames
 //! Fields and biases in nT in the magnetometer's sensing axes; the matrix is dimensionless. A
-//! magnetometer read in raw counts (spacecraft file `[magnetometer] unit = "counts"`) is calibrated
+//! magnetometer read in raw counts (spacecraft file `[telemetry] mag_unit = "counts"`) is calibrated
 //! in counts times its nominal `nt_per_count` (1 when none is declared): `bias_nt` is then in those
 //! units and `matrix` in them per nT, so that `S^-1 (B_meas - b)` is still the field in nT. No
 //! start assumes a near-identity matrix ([`start`]); the budgets of the status are referred to the
