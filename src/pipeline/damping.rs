@@ -5,7 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use crate::calibrate::history::{CalibrationDocument, read_folder};
-use crate::damping::{DEFAULT_THRESHOLD_DEG_S, DampingFit, figure, fit, points_from_history};
+use crate::damping::{
+    DEFAULT_THRESHOLD_DEG_S, DampingFit, DampingModel, figure, fit, points_from_history,
+};
 use crate::report::{Block, Section};
 use crate::spacecraft::Spacecraft;
 
@@ -141,12 +143,33 @@ fn fit_words(f: &DampingFit) -> String {
             )
         },
     );
+    let settled = f.linear_to_settled.as_ref().map_or_else(
+        || " Linear to settled: not fitted (fewer than five passes on four days, none after a knee, or a rate that does not fall).".to_owned(),
+        |s| {
+            format!(
+                " Linear to settled: slope {} +- {} deg/s per day to a knee on day {} +- {}, settled at {} +- {} deg/s, residual rms {} deg/s, AIC {}.",
+                fmt(s.slope_deg_s_per_day, 4),
+                fmt(s.slope_sigma_deg_s_per_day, 4),
+                fmt(s.orientation_day, 1),
+                fmt(s.orientation_day_sigma, 1),
+                fmt(s.settled_rate_deg_s, 3),
+                fmt(s.settled_rate_sigma_deg_s, 3),
+                fmt(s.residual_rms_deg_s, 4),
+                fmt(s.aic, 1),
+            )
+        },
+    );
     let orientation = match (
         f.orientation_day,
         f.orientation_day_sigma,
         &f.orientation_date,
         &f.prediction_withheld,
     ) {
+        (Some(d), Some(sd), Some(date), _) if f.model == DampingModel::LinearToSettled => format!(
+            "magnetic orientation (the end of the damping) on day {} +- {}, {date}",
+            fmt(d, 1),
+            fmt(sd, 1)
+        ),
         (Some(d), Some(sd), Some(date), _) => format!(
             "magnetic orientation (|w| at {} deg/s) predicted on day {} +- {}, {date}",
             fmt(f.threshold_deg_s, 2),
@@ -161,7 +184,7 @@ fn fit_words(f: &DampingFit) -> String {
         ),
     };
     format!(
-        "{line}{exponential} The {} model is chosen (the smaller AIC), R^2 {}; {orientation}.",
+        "{line}{exponential}{settled} The {} model is chosen (the smallest AIC), R^2 {}; {orientation}.",
         f.model.words(),
         fmt(f.r_squared, 3),
     )

@@ -4,10 +4,15 @@
 //! criterion, with its uncertainty, its goodness of fit and the predicted date of magnetic
 //! orientation.
 //!
+//! A third model, linear damping to a settled rate ([`settled`]), holds once passes after the
+//! orientation are in: its knee is the day of orientation.
+//!
 //! # Models
 //! - linear: |w|(t) = w_launch + slope t;
 //! - exponential: |w|(t) = w_launch exp(-t / tau) (a damping torque proportional to the rate),
 //!   started from the straight line through ln |w| and refined by Gauss-Newton on |w| itself;
+//! - linear to settled: |w|(t) = w_launch + slope min(t, t_o) ([`settled`]), the day of
+//!   orientation t_o a parameter;
 //!
 //! t in days since launch, both by weighted least squares on |w| (weights 1/sigma^2 when every pass
 //! gives a sigma, else equal weights with sigma estimated from the residuals). With weights, the
@@ -17,9 +22,10 @@
 //! first-order propagation.
 //!
 //! # Choice and goodness of fit
-//! Both models have two parameters, so the corrected AIC (`n ln(RSS_w / n) + 2k + 2k(k+1)/(n-k-1)`,
-//! RSS_w the weighted residual sum) picks the one with the smaller weighted residuals; the AIC of
-//! each is reported. The chosen model's R^2 (the share of the variance of |w| it explains) is its
+//! The corrected AIC (`n ln(RSS_w / n) + 2k + 2k(k+1)/(n-k-1)`, RSS_w the weighted residual sum,
+//! k = 2 for the line and the exponential, 3 for linear to settled) picks the model; the AIC of
+//! each is reported. The settled model's orientation day is its knee, whatever the threshold: the
+//! day the damping ended, with the rate it settled at. The chosen model's R^2 (the share of the variance of |w| it explains) is its
 //! goodness of fit. No date is predicted from two passes (any two-parameter model fits them
 //! exactly: nothing says which holds) or from a fit with R^2 below [`MIN_R_SQUARED`]; the result
 //! says why.
@@ -31,16 +37,19 @@ use crate::calibrate::history::CalibrationDocument;
 use crate::report::{Figure, Series};
 use crate::time::Epoch;
 
+pub mod exponential;
+pub mod settled;
+
+pub use exponential::ExponentialFit;
+use exponential::{exponential_crossing, exponential_fit};
+pub use settled::SettledFit;
+
 /// The body rate taken as magnetic orientation by default, deg/s.
 pub const DEFAULT_THRESHOLD_DEG_S: f64 = 1.0;
 
 /// Smallest R^2 of the chosen model for a predicted date: below, the model explains less than 90 %
 /// of the variance of the rates, and an extrapolation from it is not backed.
 pub const MIN_R_SQUARED: f64 = 0.9;
-
-/// Gauss-Newton iterations of the exponential fit (it converges in a handful from the log-linear
-/// start).
-const EXPONENTIAL_ITERATIONS: usize = 50;
 
 /// One pass: when, and how fast the body turned.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -64,23 +73,9 @@ pub enum DampingModel {
     /// |w| = w_launch exp(-t / tau).
     #[serde(rename = "exponential")]
     Exponential,
-}
-
-/// The exponential model's fit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ExponentialFit {
-    /// |w| at launch, deg/s.
-    pub rate_at_launch_deg_s: f64,
-    /// Its 1-sigma, deg/s.
-    pub rate_at_launch_sigma_deg_s: f64,
-    /// Decay time tau, days.
-    pub decay_time_days: f64,
-    /// Its 1-sigma, days.
-    pub decay_time_sigma_days: f64,
-    /// Residual RMS, deg/s.
-    pub residual_rms_deg_s: f64,
-    /// Corrected AIC.
-    pub aic: f64,
+    /// |w| = w_launch + slope min(t, t_o): linear damping to a settled rate.
+    #[serde(rename = "linear_to_settled")]
+    LinearToSettled,
 }
 
 /// The fitted trend.
@@ -102,14 +97,17 @@ pub struct DampingFit {
     pub linear_aic: f64,
     /// The exponential model (none when a rate is not positive).
     pub exponential: Option<ExponentialFit>,
-    /// The model chosen (the smaller AIC).
+    /// Linear damping to a settled rate (none when the passes do not determine a knee: passes on
+    /// fewer than four days, none after it, or a rate that does not fall).
+    pub linear_to_settled: Option<SettledFit>,
+    /// The model chosen (the smallest AIC).
     pub model: DampingModel,
     /// R^2 of the chosen model on |w|.
     pub r_squared: f64,
     /// Rate taken as magnetic orientation, deg/s.
     pub threshold_deg_s: f64,
-    /// Days since launch when the chosen model reaches the threshold (none when it does not
-    /// decrease, or when the prediction is withheld).
+    /// Days since launch when the chosen model reaches the threshold, or the knee of the settled
+    /// model (none when it does not decrease, or when the prediction is withheld).
     pub orientation_day: Option<f64>,
     /// Its 1-sigma, days.
     pub orientation_day_sigma: Option<f64>,
@@ -195,17 +193,34 @@ pub fn fit(
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
     let cov = scaled_covariance(&n_inv, &passes, &residuals, &weight, all_sigma);
     let line_crossing = line_crossing(&beta, &cov, threshold_deg_s);
-    let linear_aic = weighted_aicc(&passes, &weight, &residuals);
+    let linear_aic = weighted_aicc(&passes, &weight, &residuals, 2);
     let exponential = exponential_fit(&passes, &weight, all_sigma);
-    let exp_aic = exponential.as_ref().map(|(e, _, _)| e.aic);
-    let model = match exp_aic {
-        Some(a) if a < linear_aic => DampingModel::Exponential,
-        _ => DampingModel::Linear,
-    };
-    let (chosen_residuals, crossing) = match (&exponential, model) {
-        (Some((e, r, cov_e)), DampingModel::Exponential) => {
+    let settled = settled::fit(&passes, &weight, all_sigma);
+    let mut model = (DampingModel::Linear, linear_aic);
+    for candidate in [
+        exponential
+            .as_ref()
+            .map(|(e, _, _)| (DampingModel::Exponential, e.aic)),
+        settled
+            .as_ref()
+            .map(|(s, _)| (DampingModel::LinearToSettled, s.aic)),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if candidate.1 < model.1 {
+            model = candidate;
+        }
+    }
+    let model = model.0;
+    let (chosen_residuals, crossing) = match (model, &exponential, &settled) {
+        (DampingModel::Exponential, Some((e, r, cov_e)), _) => {
             (r.clone(), exponential_crossing(e, cov_e, threshold_deg_s))
         }
+        (DampingModel::LinearToSettled, _, Some((s, r))) => (
+            r.clone(),
+            Some((s.orientation_day, s.orientation_day_sigma)),
+        ),
         _ => (residuals.clone(), line_crossing),
     };
     let r_squared = r_squared(&passes, &chosen_residuals);
@@ -221,6 +236,7 @@ pub fn fit(
         residual_rms_deg_s: (rss / passes.len() as f64).sqrt(),
         linear_aic,
         exponential: exponential.map(|(e, _, _)| e),
+        linear_to_settled: settled.map(|(s, _)| s),
         model,
         r_squared,
         threshold_deg_s,
@@ -292,13 +308,40 @@ impl DampingModel {
         match self {
             DampingModel::Linear => "linear",
             DampingModel::Exponential => "exponential",
+            DampingModel::LinearToSettled => "linear-to-settled",
         }
     }
 }
 
-/// The covariance of a two-parameter fit from its inverse normal matrix `n_inv` and `residuals`:
-/// with per-pass sigmas as weights, scaled by the reduced chi2 when that exceeds 1 (and more than
-/// two passes); with equal weights, by the residual variance.
+/// The factor that scales the inverse normal matrix of a fit of `parameters` unknowns to its
+/// covariance, from its `residuals`: with per-pass sigmas as weights, the reduced chi2 when that
+/// exceeds 1 (and there are more passes than unknowns); with equal weights, the residual variance.
+fn covariance_scale(
+    passes: &[RatePoint],
+    residuals: &[f64],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    all_sigma: bool,
+    parameters: usize,
+) -> f64 {
+    let dof = (passes.len() as f64 - parameters as f64).max(1.0);
+    if all_sigma {
+        let chi2: f64 = passes
+            .iter()
+            .zip(residuals)
+            .map(|(p, r)| weight(p) * r * r)
+            .sum();
+        if passes.len() > parameters {
+            (chi2 / dof).max(1.0)
+        } else {
+            1.0
+        }
+    } else {
+        residuals.iter().map(|r| r * r).sum::<f64>() / dof
+    }
+}
+
+/// The covariance of a two-parameter fit from its inverse normal matrix `n_inv` and `residuals`
+/// ([`covariance_scale`]).
 fn scaled_covariance(
     n_inv: &Matrix2<f64>,
     passes: &[RatePoint],
@@ -306,36 +349,27 @@ fn scaled_covariance(
     weight: &dyn Fn(&RatePoint) -> f64,
     all_sigma: bool,
 ) -> Matrix2<f64> {
-    let dof = (passes.len() as f64 - 2.0).max(1.0);
-    if all_sigma {
-        let chi2: f64 = passes
-            .iter()
-            .zip(residuals)
-            .map(|(p, r)| weight(p) * r * r)
-            .sum();
-        if passes.len() > 2 {
-            n_inv * (chi2 / dof).max(1.0)
-        } else {
-            *n_inv
-        }
-    } else {
-        n_inv * (residuals.iter().map(|r| r * r).sum::<f64>() / dof)
-    }
+    n_inv * covariance_scale(passes, residuals, weight, all_sigma, 2)
 }
 
-/// The corrected AIC of a two-parameter model with weighted residual sum `rss_w` over `n` passes
-/// (the small-sample term is left out where `n <= 3` makes it infinite).
-/// The AICc of a two-parameter fit of `passes` with `residuals`, weighted by `weight`.
-fn weighted_aicc(passes: &[RatePoint], weight: &dyn Fn(&RatePoint) -> f64, r: &[f64]) -> f64 {
-    const K: f64 = 2.0;
+/// The corrected AIC (`n ln(RSS_w / n) + 2k + 2k(k+1)/(n-k-1)`) of a fit of `parameters` unknowns
+/// to `passes` with residuals `r` weighted by `weight` (the small-sample term left out where
+/// `n <= k + 1` makes it infinite).
+fn weighted_aicc(
+    passes: &[RatePoint],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    r: &[f64],
+    parameters: usize,
+) -> f64 {
+    let k = parameters as f64;
     let rss_w: f64 = passes.iter().zip(r).map(|(p, r)| weight(p) * r * r).sum();
     let (n, n_f) = (passes.len(), passes.len() as f64);
-    let small_sample = if n > 3 {
-        2.0 * K * (K + 1.0) / (n_f - K - 1.0)
+    let small_sample = if n > parameters + 1 {
+        2.0 * k * (k + 1.0) / (n_f - k - 1.0)
     } else {
         0.0
     };
-    n_f * (rss_w.max(f64::MIN_POSITIVE) / n_f).ln() + 2.0 * K + small_sample
+    n_f * (rss_w.max(f64::MIN_POSITIVE) / n_f).ln() + 2.0 * k + small_sample
 }
 
 /// The share of the variance of |w| the model explains: 1 - RSS / TSS (unweighted).
@@ -345,101 +379,6 @@ fn r_squared(passes: &[RatePoint], residuals: &[f64]) -> f64 {
     let tss: f64 = passes.iter().map(|p| (p.rate_deg_s - mean).powi(2)).sum();
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
     if tss > 0.0 { 1.0 - rss / tss } else { 1.0 }
-}
-
-/// The exponential model by weighted Gauss-Newton on |w| from the line through ln |w|, with its
-/// residuals and the covariance of (w_launch, 1/tau); `None` when a rate is not positive or the
-/// normal matrix is singular.
-fn exponential_fit(
-    passes: &[RatePoint],
-    weight: &dyn Fn(&RatePoint) -> f64,
-    all_sigma: bool,
-) -> Option<(ExponentialFit, Vec<f64>, Matrix2<f64>)> {
-    if passes
-        .iter()
-        .any(|p| p.rate_deg_s.is_nan() || p.rate_deg_s <= 0.0)
-    {
-        return None;
-    }
-    // Start: ln |w| = ln w0 - k t, unweighted.
-    let (mut n, mut rhs) = (Matrix2::zeros(), Vector2::zeros());
-    for p in passes {
-        let x = Vector2::new(1.0, -p.days_since_launch);
-        n += x * x.transpose();
-        rhs += x * p.rate_deg_s.ln();
-    }
-    let start = n.try_inverse()? * rhs;
-    let (mut w0, mut k) = (start[0].exp(), start[1]);
-    let model = |w0: f64, k: f64, t: f64| w0 * (-k * t).exp();
-    let cost = |w0: f64, k: f64| -> f64 {
-        passes
-            .iter()
-            .map(|p| weight(p) * (p.rate_deg_s - model(w0, k, p.days_since_launch)).powi(2))
-            .sum()
-    };
-    let mut normal = Matrix2::zeros();
-    for _ in 0..EXPONENTIAL_ITERATIONS {
-        let (mut jtj, mut jtr) = (Matrix2::zeros(), Vector2::zeros());
-        for p in passes {
-            let e = (-k * p.days_since_launch).exp();
-            let j = Vector2::new(e, -w0 * p.days_since_launch * e);
-            let r = p.rate_deg_s - w0 * e;
-            jtj += j * j.transpose() * weight(p);
-            jtr += j * (weight(p) * r);
-        }
-        normal = jtj;
-        let step = jtj.try_inverse()? * jtr;
-        // Halve the step until the cost does not grow.
-        let (before, mut scale) = (cost(w0, k), 1.0);
-        while scale > 1e-6 && cost(w0 + scale * step[0], k + scale * step[1]) > before {
-            scale *= 0.5;
-        }
-        let (dw, dk) = (scale * step[0], scale * step[1]);
-        w0 += dw;
-        k += dk;
-        if dw.abs() <= 1e-12 * w0.abs() && dk.abs() <= 1e-12 * k.abs().max(1e-9) {
-            break;
-        }
-    }
-    let residuals: Vec<f64> = passes
-        .iter()
-        .map(|p| p.rate_deg_s - model(w0, k, p.days_since_launch))
-        .collect();
-    let cov = scaled_covariance(
-        &normal.try_inverse()?,
-        passes,
-        &residuals,
-        weight,
-        all_sigma,
-    );
-    let rms = (residuals.iter().map(|r| r * r).sum::<f64>() / passes.len() as f64).sqrt();
-    // tau = 1/k: sigma_tau = sigma_k / k^2
-    let fit = ExponentialFit {
-        rate_at_launch_deg_s: w0,
-        rate_at_launch_sigma_deg_s: cov[(0, 0)].max(0.0).sqrt(),
-        decay_time_days: 1.0 / k,
-        decay_time_sigma_days: cov[(1, 1)].max(0.0).sqrt() / (k * k),
-        residual_rms_deg_s: rms,
-        aic: weighted_aicc(passes, weight, &residuals),
-    };
-    (w0.is_finite() && k.is_finite()).then_some((fit, residuals, cov))
-}
-
-/// Days since launch when the exponential reaches `threshold`, with its sigma from the covariance
-/// of (w0, k): t = ln(w0 / thr) / k; none when it does not decay or starts below the threshold.
-fn exponential_crossing(
-    e: &ExponentialFit,
-    cov: &Matrix2<f64>,
-    threshold: f64,
-) -> Option<(f64, f64)> {
-    let (w0, k) = (e.rate_at_launch_deg_s, 1.0 / e.decay_time_days);
-    if !(k > 0.0 && w0 > threshold) {
-        return None;
-    }
-    let t = (w0 / threshold).ln() / k;
-    // dt/dw0 = 1 / (w0 k), dt/dk = -t / k
-    let g = Vector2::new(1.0 / (w0 * k), -t / k);
-    Some((t, (g.transpose() * cov * g)[0].max(0.0).sqrt()))
 }
 
 /// |w| against days since launch with the fitted line and exponential.
@@ -456,7 +395,7 @@ pub fn figure(fit: &DampingFit) -> Figure {
     };
     let mut figure = Figure::new(
         "fig-damping",
-        "Body rate against days since launch, with the linear and the exponential damping fits",
+        "Body rate against days since launch, with the linear, exponential and linear-to-settled damping fits",
         "days since launch",
         "|w|, deg/s",
     )
@@ -481,6 +420,15 @@ pub fn figure(fit: &DampingFit) -> Figure {
                 .collect(),
         ));
     }
+    if let Some(s) = &fit.linear_to_settled {
+        figure = figure.with(Series::line(
+            &format!(
+                "linear to settled fit{}",
+                chosen(DampingModel::LinearToSettled)
+            ),
+            days().map(|t| (t, s.rate_deg_s(t))).collect(),
+        ));
+    }
     figure.with(Series::line(
         "magnetic orientation threshold",
         vec![(0.0, fit.threshold_deg_s), (last, fit.threshold_deg_s)],
@@ -488,5 +436,4 @@ pub fn figure(fit: &DampingFit) -> Figure {
 }
 
 #[cfg(test)]
-#[path = "damping_tests.rs"]
 mod tests;

@@ -131,3 +131,79 @@ fn a_line_stays_linear_and_a_poor_fit_or_two_passes_predict_no_date() {
     assert!(two.orientation_date.is_none());
     assert!(two.prediction_withheld.unwrap().contains("2 days only"));
 }
+
+/// The mission's law: 79 deg/s at launch falling linearly (-78/36 deg/s per day) until it settles
+/// at 1.2 deg/s, on day 36 (1 - 1.2/79) = 35.45.
+fn mission_rate(day: f64) -> f64 {
+    (79.0 - 78.0 / 36.0 * day).max(1.2)
+}
+
+const MISSION_KNEE: f64 = 36.0 * (77.8 / 78.0);
+
+#[test]
+fn linear_damping_to_a_settled_rate_is_chosen_and_its_knee_is_the_orientation_day() {
+    let passes: Vec<RatePoint> = (0..12)
+        .map(|k| 3.0 + 5.0 * f64::from(k))
+        .map(|d| point(d, mission_rate(d)))
+        .collect();
+    let f = fit(passes, 1.0, &launch()).unwrap();
+    assert_eq!(f.model, DampingModel::LinearToSettled, "{f:?}");
+    let s = f.linear_to_settled.as_ref().unwrap();
+    assert!((s.orientation_day - MISSION_KNEE).abs() < 1e-6, "{s:?}");
+    assert!((s.settled_rate_deg_s - 1.2).abs() < 1e-9, "{s:?}");
+    assert!((s.slope_deg_s_per_day + 78.0 / 36.0).abs() < 1e-9, "{s:?}");
+    assert_eq!(f.orientation_day, Some(s.orientation_day));
+    assert!(f.r_squared > 1.0 - 1e-9 && f.prediction_withheld.is_none());
+    // Neither the line nor the exponential describes it.
+    assert!(s.aic < f.linear_aic && s.aic < f.exponential.as_ref().unwrap().aic);
+    // Passes before the knee only: no settled fit, the line as before.
+    let early: Vec<RatePoint> = [3.0, 8.0, 13.0, 18.0, 23.0]
+        .iter()
+        .map(|&d| point(d, mission_rate(d)))
+        .collect();
+    let g = fit(early, 1.0, &launch()).unwrap();
+    assert!(
+        g.linear_to_settled.is_none() && g.model == DampingModel::Linear,
+        "{g:?}"
+    );
+}
+
+/// The knee's sigma is honest: over 400 noisy draws of the mission's 12 passes (each rate with
+/// its sigma of 0.5 deg/s), the knee's normalised error has an RMS within 15 % of 1, and at least
+/// 93 % of draws fall within 2 sigmas (the covariance is scaled up by the reduced chi2 when that
+/// exceeds 1 and never down, so the share is above the Gaussian 95 %: 0.940 and 98.0 % measured).
+#[test]
+fn the_knee_sigma_is_honest_over_noisy_draws() {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    const DRAWS: usize = 400;
+    const SIGMA_DEG_S: f64 = 0.5;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(15);
+    let noise = Normal::new(0.0, SIGMA_DEG_S).unwrap();
+    let (mut sum_sq, mut within) = (0.0, 0);
+    for _ in 0..DRAWS {
+        let passes: Vec<RatePoint> = (0..12)
+            .map(|k| 3.0 + 5.0 * f64::from(k))
+            .map(|d| RatePoint {
+                rate_sigma_deg_s: Some(SIGMA_DEG_S),
+                ..point(d, mission_rate(d) + noise.sample(&mut rng))
+            })
+            .collect();
+        let f = fit(passes, 1.0, &launch()).unwrap();
+        let s = f.linear_to_settled.unwrap();
+        let z = (s.orientation_day - MISSION_KNEE) / s.orientation_day_sigma;
+        sum_sq += z * z;
+        within += usize::from(z.abs() <= 2.0);
+    }
+    let rms = (sum_sq / DRAWS as f64).sqrt();
+    let share = within as f64 / DRAWS as f64;
+    eprintln!("knee: RMS of normalised errors {rms:.3}, share within 2 sigma {share:.3}");
+    assert!(
+        (rms - 1.0).abs() < 0.15,
+        "RMS of normalised knee errors {rms}"
+    );
+    assert!(
+        (0.93..=0.995).contains(&share),
+        "share within 2 sigma {share}"
+    );
+}
