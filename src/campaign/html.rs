@@ -42,12 +42,15 @@ fn summary(doc: &CampaignDocument) -> Section {
         verdict,
     });
     section.push(Block::Text(format!(
-        "{} trends fitted (constant plus drift per day, days from {}); {} passes flagged more than {} sigma from the other passes' trend{}.",
+        "{} trends fitted (constant plus drift per day, days from {}); {} passes flagged{}. A pass is flagged when one of its parameters is more than {:.2} sigma from the other passes' trend: over the campaign's {} tests, a healthy campaign shows that with the probability of one {}-sigma deviation ({:.2} %).",
         doc.trends.len(),
         doc.reference.map_or("none".to_owned(), |r| r.to_iso8601_ms()),
         s.flagged.len(),
+        list(": ", &s.flagged),
+        doc.flag_rule.threshold_sigmas,
+        doc.flag_rule.tests,
         doc.flag_sigmas,
-        list(": ", &s.flagged)
+        100.0 * doc.flag_rule.false_alarm_probability,
     )));
     section
 }

@@ -18,6 +18,7 @@
 //! # Robustness
 //! A pass that cannot be calibrated is a row with its error (`status: error`); the others go on.
 
+pub mod flags;
 pub mod html;
 pub mod passes;
 pub mod row;
@@ -29,6 +30,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 use thiserror::Error;
 
+pub use flags::FlagRule;
 pub use passes::PassSpec;
 pub use row::{PassRow, PassStatus};
 pub use run::{CampaignSettings, calibrate_passes, collect, trends_of};
@@ -36,7 +38,7 @@ pub use trend::{Flag, Trend};
 
 use crate::damping::DampingFit;
 
-/// The default threshold of a flag, in sigmas.
+/// The default level of the campaign's flags, sigmas of one test ([`flags`]).
 pub const DEFAULT_FLAG_SIGMAS: f64 = 3.0;
 /// The file of a pass's row and input hash in its folder.
 pub const PASS_STAMP: &str = "campaign-pass.json";
@@ -104,8 +106,10 @@ pub struct CampaignDocument {
     /// Where the trends count their days from (the first pass's start, ISO 8601 UTC).
     #[serde(with = "crate::io::iso_time::option")]
     pub reference: Option<crate::time::Epoch>,
-    /// The flag threshold, sigmas.
+    /// The campaign's flag level, sigmas of one test (`--flag-sigmas`).
     pub flag_sigmas: f64,
+    /// The rule the flags were raised by: the level spread over all the campaign's tests.
+    pub flag_rule: FlagRule,
     /// Every pass in time order.
     pub passes: Vec<PassRow>,
     /// Every parameter's trend.
@@ -114,7 +118,7 @@ pub struct CampaignDocument {
     pub damping: Option<DampingFit>,
     /// Why there is no damping trend.
     pub damping_withheld: Option<String>,
-    /// Passes further from a trend than `flag_sigmas`.
+    /// Deviations from the other passes' trend beyond `flag_rule.threshold_sigmas`.
     pub flags: Vec<Flag>,
     /// Counts and names.
     pub summary: Summary,

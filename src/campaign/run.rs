@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
+use super::flags::FlagRule;
 use super::row::{self, Estimate, PassEstimates, PassRow, PassStatus};
 use super::trend::{self, Flag, Point, Trend};
 use super::{CampaignDocument, CampaignError, PASS_STAMP, PassSpec, Result, Summary};
@@ -336,7 +337,7 @@ pub fn trends_of(
     let reference = rows.iter().filter_map(|r| r.start).min();
     let days = |r: &PassRow| Some(r.start?.seconds_since(&reference?) / 86_400.0);
     let mut trends: Vec<Trend> = vec![];
-    let mut flags: Vec<Flag> = vec![];
+    let mut judged: Vec<(String, Vec<Point>, Vec<trend::Deviation>)> = vec![];
     for (parameter, unit) in parameters(&rows) {
         let points: Vec<Point> = rows
             .iter()
@@ -352,10 +353,19 @@ pub fn trends_of(
                 })
             })
             .collect();
-        let Some((t, flagged)) = trend::fit(&parameter, unit, &points, flag_sigmas) else {
+        let Some((t, deviations)) = trend::fit(&parameter, unit, &points) else {
             continue;
         };
-        for (pass, expected, sigmas) in flagged {
+        trends.push(t);
+        judged.push((parameter, points, deviations));
+    }
+    let flag_rule = FlagRule::new(flag_sigmas, judged.iter().map(|j| j.2.len()).sum());
+    let mut flags: Vec<Flag> = vec![];
+    for (parameter, points, deviations) in judged {
+        for (pass, expected, sigmas) in deviations {
+            if !flag_rule.flags(sigmas) {
+                continue;
+            }
             let value = points
                 .iter()
                 .find(|p| p.pass == pass)
@@ -366,9 +376,9 @@ pub fn trends_of(
                 value,
                 trend: expected,
                 sigmas,
+                campaign_p_value: flag_rule.campaign_p_value(sigmas),
             });
         }
-        trends.push(t);
     }
     let (damping, damping_withheld) = damping_of(spacecraft, &rows, reference);
     let names = |status: PassStatus| -> Vec<String> {
@@ -392,6 +402,7 @@ pub fn trends_of(
         spacecraft: spacecraft.name.clone(),
         reference,
         flag_sigmas,
+        flag_rule,
         passes: rows,
         trends,
         damping,

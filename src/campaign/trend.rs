@@ -10,8 +10,8 @@
 //! # Flags
 //! A pass is tested against the trend of the *other* passes (leave one out, so that a bad pass does
 //! not widen the band it is judged by): `z = (y_i - y_others(t_i)) / sqrt(k sigma_i^2 +
-//! var_others(t_i))` with `k` the others' reduced chi2 when above 1. `|z|` above the campaign's
-//! threshold (3 by default) flags the pass for that parameter.
+//! var_others(t_i))` with `k` the others' reduced chi2 when above 1. Whether `|z|` flags the pass
+//! for that parameter is the campaign's rule over all its tests ([`super::flags`]).
 
 use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
@@ -120,18 +120,21 @@ pub struct Flag {
     pub trend: f64,
     /// `(value - trend) / sigma` (module doc).
     pub sigmas: f64,
+    /// The probability that a healthy campaign shows a deviation this large in one of its tests
+    /// ([`super::flags`]).
+    pub campaign_p_value: f64,
 }
 
-/// A flagged point: its pass index, the others' trend at it and its normalised deviation.
-pub type Flagged = (usize, f64, f64);
+/// A point judged against the others' trend: its pass index, the others' trend at it and its
+/// normalised deviation.
+pub type Deviation = (usize, f64, f64);
 
-/// The trend of one parameter and the points it flags.
+/// The trend of one parameter and each point's deviation from the other points' trend.
 pub fn fit(
     parameter: &str,
     unit: &'static str,
     points: &[Point],
-    threshold_sigmas: f64,
-) -> Option<(Trend, Vec<Flagged>)> {
+) -> Option<(Trend, Vec<Deviation>)> {
     let line = Line::fit(points.iter())?;
     let sd = |i: usize| line.covariance[(i, i)].max(0.0).sqrt();
     let trend = Trend {
@@ -145,7 +148,7 @@ pub fn fit(
         value_drift_covariance: line.covariance[(0, 1)],
         chi2_reduced: line.chi2_reduced,
     };
-    let mut flagged = vec![];
+    let mut deviations = vec![];
     for (k, p) in points.iter().enumerate() {
         let others = points
             .iter()
@@ -157,12 +160,9 @@ pub fn fit(
         };
         let (expected, variance) = rest.at(p.days);
         let spread = (rest.chi2_reduced.max(1.0) * p.sigma * p.sigma + variance).sqrt();
-        let z = (p.value - expected) / spread;
-        if z.abs() > threshold_sigmas {
-            flagged.push((p.pass, expected, z));
-        }
+        deviations.push((p.pass, expected, (p.value - expected) / spread));
     }
-    Some((trend, flagged))
+    Some((trend, deviations))
 }
 
 #[cfg(test)]
@@ -189,7 +189,12 @@ mod tests {
         let line: Vec<(f64, f64)> = (0..12)
             .map(|k| (5.0 * f64::from(k), 100.0 + 2.5 * 5.0 * f64::from(k)))
             .collect();
-        let (trend, flagged) = fit("x", "nT", &points(&line, 1.0), 3.0).unwrap();
+        let beyond = |d: Vec<Deviation>| -> Vec<Deviation> {
+            d.into_iter().filter(|x| x.2.abs() > 3.0).collect()
+        };
+        let (trend, deviations) = fit("x", "nT", &points(&line, 1.0)).unwrap();
+        assert_eq!(deviations.len(), 12);
+        let flagged = beyond(deviations);
         assert!((trend.value - 100.0).abs() < EXACT_TOL);
         assert!((trend.drift_per_day - 2.5).abs() < EXACT_TOL);
         assert!(flagged.is_empty());
@@ -200,7 +205,7 @@ mod tests {
         assert!((trend.drift_sigma_per_day - 1.0 / sxx.sqrt()).abs() < EXACT_TOL);
         let mut bad = line.clone();
         bad[7].1 += 8.0;
-        let (_, flagged) = fit("x", "nT", &points(&bad, 1.0), 3.0).unwrap();
+        let flagged = beyond(fit("x", "nT", &points(&bad, 1.0)).unwrap().1);
         assert_eq!(flagged.len(), 1);
         assert_eq!(flagged[0].0, 7);
         assert!((flagged[0].1 - line[7].1).abs() < EXACT_TOL);
@@ -208,6 +213,6 @@ mod tests {
 
     #[test]
     fn two_passes_make_no_trend() {
-        assert!(fit("x", "nT", &points(&[(0.0, 1.0), (1.0, 2.0)], 1.0), 3.0).is_none());
+        assert!(fit("x", "nT", &points(&[(0.0, 1.0), (1.0, 2.0)], 1.0)).is_none());
     }
 }

@@ -37,7 +37,8 @@ pub struct CampaignArgs {
     /// Largest distance between a pass start and its element set's epoch, days.
     #[arg(long, default_value_t = DEFAULT_MAX_TLE_AGE_DAYS)]
     max_tle_age_days: f64,
-    /// A pass further than this many sigmas from the other passes' trend is flagged.
+    /// The campaign's flag level in sigmas of one test: spread over all the campaign's tests, a
+    /// healthy campaign is flagged as often as one test deviates this far (two-sided).
     #[arg(long, default_value_t = campaign::DEFAULT_FLAG_SIGMAS)]
     flag_sigmas: f64,
     #[command(flatten)]
@@ -99,8 +100,8 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
     let s = &doc.summary;
     for f in &doc.flags {
         eprintln!(
-            "calval campaign: flagged: {} {}: {:.6} vs the others' trend {:.6} ({:+.1} sigma)",
-            f.pass, f.parameter, f.value, f.trend, f.sigmas
+            "calval campaign: flagged: {} {}: {:.6} vs the others' trend {:.6} ({:+.1} sigma, campaign p-value {:.1e})",
+            f.pass, f.parameter, f.value, f.trend, f.sigmas, f.campaign_p_value
         );
     }
     println!(

@@ -131,7 +131,7 @@ pub(super) fn fit(
         .filter(|p| p.days_since_launch > knee + margin)
         .count();
     let before_days = days.iter().filter(|&&d| d <= knee).count();
-    if !(slope < 0.0) || after == 0 || before_days < 2 {
+    if slope.is_nan() || slope >= 0.0 || after == 0 || before_days < 2 {
         return None;
     }
     let r = residuals(passes, &x);
