@@ -25,6 +25,11 @@ const DRIFT_SIGMAS: f64 = 3.0;
 
 /// Simulates the campaign's passes into `dir/pNN/telemetry.csv`.
 fn simulate_passes(dir: &Path) {
+    simulate_passes_with_jump(dir, None);
+}
+
+/// As [`simulate_passes`], with the bias of one pass moved by a jump (nT) when given.
+fn simulate_passes_with_jump(dir: &Path, jump: Option<(usize, [f64; 3])>) {
     let root = common::pass::root();
     let sc = Spacecraft::read_toml(&common::pass::spacecraft_path()).unwrap();
     let base =
@@ -33,11 +38,14 @@ fn simulate_passes(dir: &Path) {
     for k in 0..PASSES {
         let days = DAYS_APART * k as f64;
         let t0 = start.add_seconds(days * 86_400.0).unwrap();
-        let bias = [
+        let mut bias = [
             BIAS_NT[0],
             BIAS_NT[1],
             BIAS_NT[2] + DRIFT_Z_NT_PER_DAY * days,
         ];
+        if let Some((_, step)) = jump.filter(|(pass, _)| *pass == k) {
+            (0..3).for_each(|i| bias[i] += step[i]);
+        }
         let text = base
             .replace(
                 "start = \"2017-09-24T20:42:58Z\"",
@@ -57,6 +65,10 @@ fn simulate_passes(dir: &Path) {
 }
 
 fn campaign(passes: &Path, out: &Path) -> Output {
+    campaign_with(passes, out, &[])
+}
+
+fn campaign_with(passes: &Path, out: &Path, extra: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_calval"))
         .arg("campaign")
         .arg("--spacecraft")
@@ -68,6 +80,7 @@ fn campaign(passes: &Path, out: &Path) -> Output {
         .arg("--tle")
         .arg(common::pass::root().join("fixtures/tle/iss-2017.tle"))
         .args(["--jobs", "2"])
+        .args(extra)
         .output()
         .unwrap()
 }
@@ -305,4 +318,57 @@ fn job_array_tasks_and_collect_give_the_local_campaign() {
         ["p00", "p01", "p02", "p03", "p04", "p05"],
         "time order"
     );
+}
+
+/// A pass whose magnetometer bias jumped by 3000 nT along X is flagged for it; re-run with the
+/// other passes' trend as its prior, it contradicts the prior, which is not used; the prior is a
+/// calibration document at the trend's value.
+#[test]
+fn a_flagged_pass_is_re_run_with_its_trend_prior_and_a_jump_refuses_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let passes = dir.path().join("passes");
+    simulate_passes_with_jump(&passes, Some((3, [3000.0, 0.0, 0.0])));
+    let out = dir.path().join("campaign");
+    let o = campaign_with(&passes, &out, &["--rerun-flagged"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let doc = document(&out);
+    let flags = doc["flags"].as_array().unwrap();
+    assert!(
+        flags
+            .iter()
+            .any(|f| f["pass"] == "p03" && f["parameter"] == "magnetometer.bias_x_nt"),
+        "{flags:?}\n{stderr}"
+    );
+    let reruns = doc["reruns"].as_array().unwrap();
+    let r = reruns.iter().find(|r| r["pass"] == "p03").unwrap();
+    assert_eq!(r["prior"], "priors/p03.json", "{r}");
+    assert_eq!(r["prior_used"], false, "{r}");
+    assert!(
+        r["prior_rejected"]
+            .as_str()
+            .unwrap()
+            .contains("contradicts"),
+        "{r}"
+    );
+    assert!(out.join("passes/p03/trend-prior/report.html").exists());
+    assert!(
+        stderr.contains("re-run of p03 with its trend prior"),
+        "{stderr}"
+    );
+    // The prior: the trend's bias x, far from the pass's own and close to the truth.
+    let prior: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("priors/p03.json")).unwrap())
+            .unwrap();
+    let m = &prior["magnetometer"];
+    assert_eq!(m["method"], "campaign_trend");
+    let (value, sigma) = (
+        m["bias_nt"][0].as_f64().unwrap(),
+        m["bias_sigma_nt"][0].as_f64().unwrap(),
+    );
+    assert!(
+        (value - BIAS_NT[0]).abs() < 3.0 * sigma,
+        "{value} +- {sigma}"
+    );
+    // The trends are those of the passes alone: the re-run does not enter them.
+    assert_eq!(trend(&doc, "magnetometer.bias_x_nt")["passes_used"], PASSES);
 }

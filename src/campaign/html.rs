@@ -18,6 +18,9 @@ pub fn render(doc: &CampaignDocument) -> std::result::Result<String, crate::repo
     let mut report = Report::new(&format!("Campaign of {}", doc.spacecraft));
     report.sections.push(summary(doc));
     report.sections.push(passes(doc));
+    if !doc.reruns.is_empty() {
+        report.sections.push(reruns(doc));
+    }
     report.sections.push(trends(doc));
     report.sections.push(damping_section(doc));
     report.to_html()
@@ -61,6 +64,39 @@ fn list(prefix: &str, names: &[String]) -> String {
     } else {
         format!("{prefix}{}", names.join(", "))
     }
+}
+
+fn reruns(doc: &CampaignDocument) -> Section {
+    let mut section = Section::new("reruns", "Flagged passes with their trend prior");
+    section.push(Block::Text(
+        "Each flagged pass calibrated again with the other passes' trends as its magnetometer prior: a pass that only scattered takes it, one whose magnetometer changed contradicts it and is calibrated alone. The trends above are those of the passes alone.".to_owned(),
+    ));
+    section.push(Block::Table {
+        header: ["pass", "prior", "re-run"].map(str::to_owned).to_vec(),
+        rows: doc
+            .reruns
+            .iter()
+            .map(|r| {
+                vec![
+                    r.pass.clone(),
+                    r.prior.clone().unwrap_or_else(|| "-".to_owned()),
+                    r.words(),
+                ]
+            })
+            .collect(),
+    });
+    section.push(Block::Links(
+        doc.reruns
+            .iter()
+            .filter_map(|r| {
+                Some((
+                    format!("{} with its trend prior", r.pass),
+                    r.report.clone()?,
+                ))
+            })
+            .collect(),
+    ));
+    section
 }
 
 fn passes(doc: &CampaignDocument) -> Section {

@@ -21,6 +21,7 @@
 pub mod flags;
 pub mod html;
 pub mod passes;
+pub mod rerun;
 pub mod row;
 mod run;
 pub mod trend;
@@ -32,6 +33,7 @@ use thiserror::Error;
 
 pub use flags::FlagRule;
 pub use passes::PassSpec;
+pub use rerun::{Rerun, rerun_flagged};
 pub use row::{PassRow, PassStatus};
 pub use run::{CampaignSettings, calibrate_passes, collect, trends_of};
 pub use trend::{Flag, Trend};
@@ -120,6 +122,9 @@ pub struct CampaignDocument {
     pub damping_withheld: Option<String>,
     /// Deviations from the other passes' trend beyond `flag_rule.threshold_sigmas`.
     pub flags: Vec<Flag>,
+    /// The flagged passes calibrated again with their trend prior (`--rerun-flagged`; empty
+    /// without).
+    pub reruns: Vec<Rerun>,
     /// Counts and names.
     pub summary: Summary,
 }

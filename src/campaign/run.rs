@@ -327,6 +327,24 @@ pub fn value_of(parameter: &str, e: &PassEstimates) -> Option<f64> {
     estimate_of(parameter, e).map(|x| x.value)
 }
 
+/// The points of `parameter` over the calibrated `rows`, days since `reference`.
+pub fn points_of(parameter: &str, rows: &[PassRow], reference: Option<Epoch>) -> Vec<Point> {
+    let days = |r: &PassRow| Some(r.start?.seconds_since(&reference?) / 86_400.0);
+    rows.iter()
+        .enumerate()
+        .filter(|(_, r)| r.status != PassStatus::Error)
+        .filter_map(|(pass, r)| {
+            let e = estimate_of(parameter, &r.estimates)?;
+            Some(Point {
+                pass,
+                days: days(r)?,
+                value: e.value,
+                sigma: e.sigma,
+            })
+        })
+        .collect()
+}
+
 /// The campaign document of `rows`: every parameter's trend and flags, the damping of the mean
 /// rate (days from `launch`, else from the first pass) and the summary.
 pub fn trends_of(
@@ -335,24 +353,10 @@ pub fn trends_of(
     flag_sigmas: f64,
 ) -> CampaignDocument {
     let reference = rows.iter().filter_map(|r| r.start).min();
-    let days = |r: &PassRow| Some(r.start?.seconds_since(&reference?) / 86_400.0);
     let mut trends: Vec<Trend> = vec![];
     let mut judged: Vec<(String, Vec<Point>, Vec<trend::Deviation>)> = vec![];
     for (parameter, unit) in parameters(&rows) {
-        let points: Vec<Point> = rows
-            .iter()
-            .enumerate()
-            .filter(|(_, r)| r.status != PassStatus::Error)
-            .filter_map(|(pass, r)| {
-                let e = estimate_of(&parameter, &r.estimates)?;
-                Some(Point {
-                    pass,
-                    days: days(r)?,
-                    value: e.value,
-                    sigma: e.sigma,
-                })
-            })
-            .collect();
+        let points = points_of(&parameter, &rows, reference);
         let Some((t, deviations)) = trend::fit(&parameter, unit, &points) else {
             continue;
         };
@@ -408,6 +412,7 @@ pub fn trends_of(
         damping,
         damping_withheld,
         flags,
+        reruns: vec![],
         summary,
     }
 }

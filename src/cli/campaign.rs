@@ -41,6 +41,10 @@ pub struct CampaignArgs {
     /// healthy campaign is flagged as often as one test deviates this far (two-sided).
     #[arg(long, default_value_t = campaign::DEFAULT_FLAG_SIGMAS)]
     flag_sigmas: f64,
+    /// Calibrate each flagged pass again with the other passes' trend as its magnetometer prior
+    /// (into `DIR/passes/<pass>/trend-prior/`; the prior in `DIR/priors/<pass>.json`).
+    #[arg(long, conflicts_with = "collect")]
+    rerun_flagged: bool,
     #[command(flatten)]
     fit: FitArgs,
 }
@@ -67,8 +71,8 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
         )));
     }
     let sc = Spacecraft::read_toml(&args.spacecraft)?;
-    let (out_dir, rows) = match (&args.collect, &args.passes, &args.out) {
-        (Some(dir), _, _) => (dir.clone(), campaign::collect(dir)?),
+    let (out_dir, rows, settings) = match (&args.collect, &args.passes, &args.out) {
+        (Some(dir), _, _) => (dir.clone(), campaign::collect(dir)?, None),
         (None, Some(source), Some(out)) => {
             let specs = passes::find(source, &sc.columns.time)?;
             std::fs::create_dir_all(out)
@@ -91,19 +95,29 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
                 settings.jobs
             );
             let rows = campaign::calibrate_passes(&settings, &specs, &progress_line)?;
-            (out.clone(), rows)
+            (out.clone(), rows, Some(settings))
         }
         _ => return Err(CliError("give --passes and --out, or --collect".into())),
     };
-    let doc = campaign::trends_of(&sc, rows, args.flag_sigmas);
-    campaign::html::write(&doc, &out_dir)?;
-    let s = &doc.summary;
+    let mut doc = campaign::trends_of(&sc, rows, args.flag_sigmas);
     for f in &doc.flags {
         eprintln!(
             "calval campaign: flagged: {} {}: {:.6} vs the others' trend {:.6} ({:+.1} sigma, campaign p-value {:.1e})",
             f.pass, f.parameter, f.value, f.trend, f.sigmas, f.campaign_p_value
         );
     }
+    if let Some(settings) = settings.as_ref().filter(|_| args.rerun_flagged) {
+        doc.reruns = campaign::rerun_flagged(settings, &doc);
+        for r in &doc.reruns {
+            eprintln!(
+                "calval campaign: re-run of {} with its trend prior: {}",
+                r.pass,
+                r.words()
+            );
+        }
+    }
+    campaign::html::write(&doc, &out_dir)?;
+    let s = &doc.summary;
     println!(
         "calval campaign: {} passes, {} validated, {} failed, {} not calibrated, {} flagged; {} trends; wrote {} and {}",
         s.passes,

@@ -165,11 +165,9 @@ pub fn fit(
     threshold_deg_s: f64,
     launch: &Epoch,
 ) -> Result<DampingFit, DampingError> {
-    let mut days: Vec<f64> = passes.iter().map(|p| p.days_since_launch).collect();
-    days.sort_by(f64::total_cmp);
-    days.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-    if days.len() < 2 {
-        return Err(DampingError::TooFewPasses { found: days.len() });
+    let days = distinct_days(&passes);
+    if days < 2 {
+        return Err(DampingError::TooFewPasses { found: days });
     }
     let all_sigma = passes
         .iter()
@@ -184,7 +182,7 @@ pub fn fit(
     let (n, rhs) = line_normal_equations(&passes, &weight);
     let n_inv = n
         .try_inverse()
-        .ok_or(DampingError::TooFewPasses { found: days.len() })?;
+        .ok_or(DampingError::TooFewPasses { found: days })?;
     let beta = n_inv * rhs;
     let residuals: Vec<f64> = passes
         .iter()
@@ -196,23 +194,15 @@ pub fn fit(
     let linear_aic = weighted_aicc(&passes, &weight, &residuals, 2);
     let exponential = exponential_fit(&passes, &weight, all_sigma);
     let settled = settled::fit(&passes, &weight, all_sigma);
-    let mut model = (DampingModel::Linear, linear_aic);
-    for candidate in [
+    let model = smallest_aic(&[
+        Some((DampingModel::Linear, linear_aic)),
         exponential
             .as_ref()
             .map(|(e, _, _)| (DampingModel::Exponential, e.aic)),
         settled
             .as_ref()
             .map(|(s, _)| (DampingModel::LinearToSettled, s.aic)),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        if candidate.1 < model.1 {
-            model = candidate;
-        }
-    }
-    let model = model.0;
+    ]);
     let (chosen_residuals, crossing) = match (model, &exponential, &settled) {
         (DampingModel::Exponential, Some((e, r, cov_e)), _) => {
             (r.clone(), exponential_crossing(e, cov_e, threshold_deg_s))
@@ -224,7 +214,7 @@ pub fn fit(
         _ => (residuals.clone(), line_crossing),
     };
     let r_squared = r_squared(&passes, &chosen_residuals);
-    let prediction_withheld = crossing.and_then(|_| withheld_reason(days.len(), r_squared, model));
+    let prediction_withheld = crossing.and_then(|_| withheld_reason(days, r_squared, model));
     let crossing = crossing.filter(|_| prediction_withheld.is_none());
     let (orientation_day, orientation_day_sigma) =
         crossing.map_or((None, None), |(t, s)| (Some(t), Some(s)));
@@ -249,6 +239,26 @@ pub fn fit(
         prediction_withheld,
         passes,
     })
+}
+
+/// How many different days the passes fall on.
+fn distinct_days(passes: &[RatePoint]) -> usize {
+    let mut days: Vec<f64> = passes.iter().map(|p| p.days_since_launch).collect();
+    days.sort_by(f64::total_cmp);
+    days.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    days.len()
+}
+
+/// The model of the smallest AIC among those fitted (the first of equal ones; the line when none).
+fn smallest_aic(candidates: &[Option<(DampingModel, f64)>]) -> DampingModel {
+    candidates
+        .iter()
+        .flatten()
+        .fold(None, |best: Option<(DampingModel, f64)>, &c| match best {
+            Some(b) if b.1 <= c.1 => Some(b),
+            _ => Some(c),
+        })
+        .map_or(DampingModel::Linear, |b| b.0)
 }
 
 /// The normal equations of the weighted straight line `rate = b0 + b1 day` (deg/s, days since

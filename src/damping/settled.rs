@@ -74,55 +74,8 @@ pub(super) fn fit(
         return None;
     }
     let (lowest, highest) = (days[1], days[days.len() - 1]);
-    let cost = |x: &Vector3<f64>| -> f64 {
-        residuals(passes, x)
-            .iter()
-            .zip(passes)
-            .map(|(r, p)| weight(p) * r * r)
-            .sum()
-    };
-    let mut best: Option<(f64, Vector3<f64>)> = None;
-    for pair in days[1..].windows(2) {
-        for k in 0..KNEES_PER_INTERVAL {
-            let knee = pair[0] + (pair[1] - pair[0]) * k as f64 / KNEES_PER_INTERVAL as f64;
-            let Some(line) = line_with_knee(passes, weight, knee) else {
-                continue;
-            };
-            let x = Vector3::new(line[0], line[1], knee);
-            let c = cost(&x);
-            if best.as_ref().is_none_or(|(b, _)| c < *b) {
-                best = Some((c, x));
-            }
-        }
-    }
-    let (_, mut x) = best?;
-    let mut normal = Matrix3::zeros();
-    for _ in 0..ITERATIONS {
-        let (jtj, jtr) = normal_equations(passes, weight, &x);
-        normal = jtj;
-        let Some(step) = jtj.try_inverse().map(|n| n * jtr) else {
-            break;
-        };
-        let before = cost(&x);
-        let mut scale = 1.0;
-        let mut next = x + step;
-        while scale > 1e-6 && !(next[2] >= lowest && next[2] < highest && cost(&next) <= before) {
-            scale *= 0.5;
-            next = x + step * scale;
-        }
-        if scale <= 1e-6 {
-            break;
-        }
-        let converged = (next - x)
-            .abs()
-            .iter()
-            .zip(x.iter())
-            .all(|(d, v)| *d <= 1e-12 * v.abs().max(1.0));
-        x = next;
-        if converged {
-            break;
-        }
-    }
+    let start = best_knee(passes, weight, &days)?;
+    let (x, normal) = refine(passes, weight, start, (lowest, highest));
     let (rate0, slope, knee) = (x[0], x[1], x[2]);
     // A knee on the last pass day is the straight line, not a settled rate.
     let margin = 1e-6 * (highest - days[0]);
@@ -153,6 +106,78 @@ pub(super) fn fit(
         aic: weighted_aicc(passes, weight, &r, PARAMETERS),
     };
     x.iter().all(|v| v.is_finite()).then_some((fit, r))
+}
+
+/// The weighted residual sum of the model `x` (w_launch, slope, knee).
+fn cost(passes: &[RatePoint], weight: &dyn Fn(&RatePoint) -> f64, x: &Vector3<f64>) -> f64 {
+    residuals(passes, x)
+        .iter()
+        .zip(passes)
+        .map(|(r, p)| weight(p) * r * r)
+        .sum()
+}
+
+/// The best of the knees scanned between the second of the sorted distinct `days` and the last,
+/// with its line.
+fn best_knee(
+    passes: &[RatePoint],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    days: &[f64],
+) -> Option<Vector3<f64>> {
+    let mut best: Option<(f64, Vector3<f64>)> = None;
+    for pair in days[1..].windows(2) {
+        for k in 0..KNEES_PER_INTERVAL {
+            let knee = pair[0] + (pair[1] - pair[0]) * k as f64 / KNEES_PER_INTERVAL as f64;
+            let Some(line) = line_with_knee(passes, weight, knee) else {
+                continue;
+            };
+            let x = Vector3::new(line[0], line[1], knee);
+            let c = cost(passes, weight, &x);
+            if best.as_ref().is_none_or(|(b, _)| c < *b) {
+                best = Some((c, x));
+            }
+        }
+    }
+    best.map(|(_, x)| x)
+}
+
+/// Gauss-Newton from `x` with the knee kept in `[lowest, highest)` and the step halved until the
+/// cost does not grow: the solution and its J^T W J.
+fn refine(
+    passes: &[RatePoint],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    mut x: Vector3<f64>,
+    (lowest, highest): (f64, f64),
+) -> (Vector3<f64>, Matrix3<f64>) {
+    let mut normal = Matrix3::zeros();
+    for _ in 0..ITERATIONS {
+        let (jtj, jtr) = normal_equations(passes, weight, &x);
+        normal = jtj;
+        let Some(step) = jtj.try_inverse().map(|n| n * jtr) else {
+            break;
+        };
+        let before = cost(passes, weight, &x);
+        let mut scale = 1.0;
+        let mut next = x + step;
+        while scale > 1e-6
+            && !(next[2] >= lowest && next[2] < highest && cost(passes, weight, &next) <= before)
+        {
+            scale *= 0.5;
+            next = x + step * scale;
+        }
+        if scale <= 1e-6 {
+            break;
+        }
+        let converged = (next - x)
+            .iter()
+            .zip(x.iter())
+            .all(|(d, v)| d.abs() <= 1e-12 * v.abs().max(1.0));
+        x = next;
+        if converged {
+            break;
+        }
+    }
+    (x, normal)
 }
 
 /// |w| minus the model (w_launch, slope, knee) `x` at each pass, deg/s.
