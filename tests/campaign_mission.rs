@@ -1,4 +1,4 @@
-//! The mission campaign of issue 15: 12 passes of the bundled spacecraft over 55 days after launch,
+//! The mission campaign of issue 15: 13 passes of the bundled spacecraft over 60 days (days 3 to 63),
 //! with a magnetometer bias drifting by a few nT per day per axis, two photodiodes losing 0.05 % of
 //! their I0 per day, and the body rate damped as the paper found it (79 deg/s at launch, magnetic
 //! orientation after about 36 days, then the field-aligned libration of about 1 deg/s). The passes
@@ -16,11 +16,12 @@
 //! campaigns, about a minute in the test profile (`cargo test --locked --test campaign_mission --
 //! --nocapture` prints the figures; `CALVAL_MISSION_KEEP=DIR` keeps each `campaign.json`).
 //!
-//! Last run (2026-12-25): the drifts' RMS 0.59-1.31, 98 % within 2 sigma; orientation days within
-//! 20 % on 10 of 10; the faulty pass flagged on 10 of 10; 1 healthy campaign of 10 flagged (seed
-//! 20800, m02 pd6 I0 at -5.3 sigma: the photodiode I0 sigmas leave out the attitude's own error,
-//! a suspicion not yet checked). The per-pass bias sigmas are honest on tumbling and slowing passes
-//! (RMS of normalised errors 1.02 and 0.96) but overconfident on settled ones (1.54).
+//! Last run (2026-12-25): the drifts' RMS 0.64-1.21, 96 % within 2 sigma; orientation days within
+//! 20 % on 10 of 10 (day 35.65 against the law's 35.45); the faulty pass flagged on 10 of 10; 1
+//! healthy campaign of 10 flagged (seed 20800, m02 pd6 I0 at -5.3 sigma: the photodiode I0 sigmas
+//! leave out the attitude's own error, a suspicion not yet checked). The per-pass bias sigmas are
+//! honest on tumbling and slowing passes (RMS of normalised errors 1.02 and 0.96) but overconfident
+//! on settled ones (1.46: docs/models-and-validation.md).
 
 mod common;
 
@@ -34,7 +35,7 @@ use serde_json::Value;
 const LAUNCH: &str = "2017-08-17T15:21:00Z";
 const FIRST_DAY: f64 = 3.0;
 const DAYS_APART: f64 = 5.0;
-const PASSES: usize = 12;
+const PASSES: usize = 13;
 const RATE_AT_LAUNCH_DEG_S: f64 = 79.0;
 const ORIENTATION_DAYS: f64 = 36.0;
 const SETTLED_RATE_DEG_S: f64 = 1.2;

@@ -320,3 +320,48 @@ fn raw_counts_of_an_unknown_scale_are_calibrated_and_other_commands_ask_for_the_
     assert!(err.contains("mag_nt_per_count"), "{err}");
     assert!(!s.root.join("out").exists());
 }
+
+/// Issue 15: `calval campaign --pooled` pools the passes of a campaign folder into the calibration
+/// that `magcal` gives for the same files, written to `DIR/pooled-calibration.json` and into the
+/// campaign's history.
+#[test]
+fn a_pooled_campaign_is_magcal_over_its_passes() {
+    let s = setup();
+    let parts = split_pass(&s, 3);
+    let via_magcal = s.root.join("pooled.json");
+    let o = magcal_files(&s, &parts, &via_magcal);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let folder = s.root.join("sparse");
+    std::fs::create_dir_all(&folder).unwrap();
+    for p in &parts {
+        std::fs::copy(p, folder.join(p.file_name().unwrap())).unwrap();
+    }
+    let out = s.root.join("campaign");
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .arg("campaign")
+        .arg("--pooled")
+        .arg("--spacecraft")
+        .arg(&s.spacecraft)
+        .arg("--passes")
+        .arg(&folder)
+        .arg("--out")
+        .arg(&out)
+        .arg("--tle")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("of 3 passes"));
+    let read =
+        |p: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let (a, b) = (
+        read(&via_magcal),
+        read(&out.join("pooled-calibration.json")),
+    );
+    assert_eq!(a["magnetometer"]["bias_nt"], b["magnetometer"]["bias_nt"]);
+    assert_eq!(a["magnetometer"]["matrix"], b["magnetometer"]["matrix"]);
+    assert_eq!(b["pass"]["pooled"].as_array().unwrap().len(), 3);
+    let history: Vec<_> = std::fs::read_dir(out.join("history")).unwrap().collect();
+    assert_eq!(history.len(), 1);
+    assert!(!out.join("campaign.json").exists());
+}

@@ -3,8 +3,8 @@
 //!
 //! Each parameter of each pass is one test against the other passes' trend ([`super::trend`]):
 //! twenty-odd parameters over a dozen passes make hundreds. At 3 sigma per test a healthy campaign
-//! of 300 tests would show a flag four times in ten; measured on the mission campaign, 7 of 10
-//! healthy seeds did. So `--flag-sigmas S` (default 3) is the level of the whole campaign: a pass
+//! of 300 tests would show a flag more than half the time; measured on the mission campaign of 12
+//! passes, 7 of 10 healthy seeds did. So `--flag-sigmas S` (default 3) is the level of the whole campaign: a pass
 //! is flagged when a healthy campaign would show a deviation as large anywhere no more often than
 //! one test shows an `S`-sigma deviation (two-sided, 0.27 % at 3). With `M` tests the per-test
 //! probability is `p = 1 - (1 - p_S)^(1/M)` (Sidak) and the per-test threshold `z* =

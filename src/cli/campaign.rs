@@ -45,6 +45,11 @@ pub struct CampaignArgs {
     /// (into `DIR/passes/<pass>/trend-prior/`; the prior in `DIR/priors/<pass>.json`).
     #[arg(long, conflicts_with = "collect")]
     rerun_flagged: bool,
+    /// Pool the magnetometer samples of every pass into one calibration (sparse housekeeping
+    /// frames of many ground passes, as `calval magcal` with several `--telemetry`) instead of
+    /// calibrating each pass: `DIR/pooled-calibration.json` and `DIR/history/`.
+    #[arg(long, conflicts_with_all = ["collect", "rerun_flagged"])]
+    pooled: bool,
     #[command(flatten)]
     fit: FitArgs,
 }
@@ -73,6 +78,7 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
     let sc = Spacecraft::read_toml(&args.spacecraft)?;
     let (out_dir, rows, settings) = match (&args.collect, &args.passes, &args.out) {
         (Some(dir), _, _) => (dir.clone(), campaign::collect(dir)?, None),
+        (None, Some(source), Some(out)) if args.pooled => return pooled(args, &sc, source, out),
         (None, Some(source), Some(out)) => {
             let specs = passes::find(source, &sc.columns.time)?;
             std::fs::create_dir_all(out)
@@ -117,6 +123,35 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
         }
     }
     campaign::html::write(&doc, &out_dir)?;
+    Ok(summary(&doc, &out_dir))
+}
+
+/// `--pooled`: one magnetometer calibration of the passes of `source` into `out`.
+fn pooled(
+    args: &CampaignArgs,
+    sc: &Spacecraft,
+    source: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<Outcome, CliError> {
+    let specs = passes::find(source, &sc.columns.time)?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| CliError(format!("{}: cannot create: {e}", out.display())))?;
+    eprintln!(
+        "calval campaign: {} passes from {}, pooled",
+        specs.len(),
+        source.display()
+    );
+    super::magcal::pooled_campaign(
+        &args.spacecraft,
+        &specs,
+        args.tle.as_deref(),
+        max_tle_age_days(args.max_tle_age_days)?,
+        out,
+    )
+}
+
+/// The campaign's last lines and its outcome: every pass validated, or the ones that did not.
+fn summary(doc: &campaign::CampaignDocument, out_dir: &std::path::Path) -> Outcome {
     let s = &doc.summary;
     println!(
         "calval campaign: {} passes, {} validated, {} failed, {} not calibrated, {} flagged; {} trends; wrote {} and {}",
@@ -130,7 +165,7 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
         out_dir.join("campaign.html").display()
     );
     if s.failed.is_empty() && s.errors.is_empty() {
-        Ok(Outcome::Success)
+        Outcome::Success
     } else {
         let names: Vec<&str> = s
             .failed
@@ -139,6 +174,6 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
             .map(String::as_str)
             .collect();
         eprintln!("calval campaign: not validated: {}", names.join(", "));
-        Ok(Outcome::ValidationFailed)
+        Outcome::ValidationFailed
     }
 }

@@ -12,7 +12,7 @@
 //! = index + 2), not indices among the samples used; with several files, indices into their data
 //! rows one after the other in the order of `pass.pooled` (time order).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use calval::calibrate::history;
 use calval::io::paths::{InputPath, OutputPath};
@@ -113,21 +113,65 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         .map(|path| read_prior(path).map(|prior| (path.clone(), prior)))
         .transpose()?;
     let mut passes = load_passes(args, &extra_inputs, &outputs)?;
-    let (calibration, prior) = calibrate_pooled_with_prior(&mut passes, candidate)?;
+    calibrate_and_write(&mut passes, candidate, &args.out, &folder)
+}
+
+/// The passes of a campaign (`calval campaign --pooled`) pooled into one magnetometer calibration,
+/// each pass with its own TLE (else `tle`): written to `DIR/pooled-calibration.json` and the
+/// campaign's `DIR/history/`, as `magcal` writes its `--out` and history.
+pub fn pooled_campaign(
+    spacecraft: &Path,
+    specs: &[calval::campaign::PassSpec],
+    tle: Option<&Path>,
+    max_tle_age_days: f64,
+    out_dir: &Path,
+) -> Result<Outcome, CliError> {
+    let out = out_dir.join(POOLED_DOCUMENT);
+    let folder = out_dir.join("history");
+    let outputs = vec![
+        OutputPath::file("--out", &out),
+        OutputPath::folder("--out", &folder, &[]),
+    ];
+    let mut passes = Vec::with_capacity(specs.len());
+    for spec in specs {
+        let pass = PassArgs {
+            spacecraft: spacecraft.to_owned(),
+            telemetry: spec.telemetry.clone(),
+            tle: spec.tle.clone().or_else(|| tle.map(Path::to_owned)),
+            max_tle_age_days,
+        };
+        passes.push(pass.load_with(vec![], outputs.clone(), OpticalColumns::Optional)?);
+    }
+    passes.sort_by(|a, b| a.telemetry.times[0].cmp(&b.telemetry.times[0]));
+    calibrate_and_write(&mut passes, None, &out, &folder)
+}
+
+/// The file of a pooled campaign's calibration in its folder.
+pub const POOLED_DOCUMENT: &str = "pooled-calibration.json";
+
+/// Calibrates `passes` pooled (with the prior `candidate`, unless they contradict it), writes the
+/// document to `out` and into the history `folder`, all or nothing, and says what came out.
+fn calibrate_and_write(
+    passes: &mut [PassContext],
+    candidate: Option<(PathBuf, calval::calibrate::magnetometer::MagnetometerPrior)>,
+    out: &Path,
+    folder: &Path,
+) -> Result<Outcome, CliError> {
+    let (calibration, prior) = calibrate_pooled_with_prior(passes, candidate)?;
     if let Some((path, reason)) = &prior.rejected {
         eprintln!(
             "calval: warning: prior {} not used: {reason}",
             path.display()
         );
     }
-    let document = pooled_calibration_document(&passes, &calibration, prior.path.as_deref());
+    let document = pooled_calibration_document(passes, &calibration, prior.path.as_deref());
     let bytes = document.to_json();
     // All or nothing: --out in place first, then the history document; if that fails, --out is
     // put back as it was (dropping `committed` undoes the move).
     let mut staging = Staging::new();
-    staging.stage(&args.out, bytes.as_bytes())?;
+    staging.stage(out, bytes.as_bytes())?;
     let committed = staging.commit()?;
-    let saved = history::append(&folder, &passes[0].telemetry.times[0], bytes.as_bytes())?;
+    let saved = history::append(folder, &passes[0].telemetry.times[0], bytes.as_bytes())?;
     committed.finish();
     let m = &document.magnetometer;
     let pooled = if passes.len() > 1 {
@@ -149,7 +193,7 @@ pub fn run(args: &MagcalArgs) -> Result<Outcome, CliError> {
         m.residual_rms_nt.before,
         m.residual_rms_nt.after,
         m.outliers.len(),
-        args.out.display(),
+        out.display(),
         saved.display()
     );
     Ok(Outcome::Success)
