@@ -19,7 +19,7 @@
 //! Last run (2026-12-25): the drifts' RMS 0.64-1.21, 96 % within 2 sigma; orientation days within
 //! 20 % on 10 of 10 (day 35.65 against the law's 35.45); the faulty pass flagged on 10 of 10; 1
 //! healthy campaign of 10 flagged (seed 20800, m02 pd6 I0 at -5.3 sigma: the photodiode I0 sigmas
-//! leave out the attitude's own error, a suspicion not yet checked). The per-pass bias sigmas are
+//! leave out the attitude's own error, which moved that I0 by 3.4 of its sigmas). The per-pass bias sigmas are
 //! honest on tumbling and slowing passes (RMS of normalised errors 1.02 and 0.96) but overconfident
 //! on settled ones (1.46: docs/models-and-validation.md).
 
