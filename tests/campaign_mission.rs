@@ -184,6 +184,31 @@ fn drifts() -> Vec<(String, f64)> {
     d
 }
 
+/// The phase of pass `k`: 0 tumbling (a minute at 10 Hz), 1 slowing, 2 settled.
+fn phase_of(k: usize) -> usize {
+    let rate = rate_deg_s(FIRST_DAY + DAYS_APART * k as f64);
+    if rate >= 20.0 {
+        0
+    } else if rate >= 4.0 {
+        1
+    } else {
+        2
+    }
+}
+
+/// Whether the campaign `doc` found the damping linear to a settled rate with its orientation day
+/// within [`ORIENTATION_TOL_REL`] of the `law`'s.
+fn oriented_as_the_law(doc: &Value, law: f64, seed_base: u64) -> bool {
+    let damping = &doc["damping"];
+    let day = damping["orientation_day"].as_f64();
+    eprintln!(
+        "seed {seed_base}: model {}, orientation day {day:?} +- {} (law {law:.2})",
+        damping["model"], damping["orientation_day_sigma"]
+    );
+    damping["model"] == "linear_to_settled"
+        && day.is_some_and(|d| (d - law).abs() <= ORIENTATION_TOL_REL * law)
+}
+
 /// Seeds of the acceptance: each a healthy campaign and one with the faulty pass.
 const SEEDS: u64 = 10;
 /// The 99 % interval of the RMS of 10 standard normal errors, sqrt(chi2(10) / 10): chi2 quantiles
@@ -231,19 +256,9 @@ fn over_ten_seeds_the_mission_campaign_recovers_its_drifts_damping_and_faulty_pa
                 drift_sq[i] += z * z;
                 drifts_within += usize::from(z.abs() <= 2.0);
             }
-            let day = doc["damping"]["orientation_day"].as_f64();
-            eprintln!("seed {seed_base}: orientation day {day:?} (law {law:.2})");
-            oriented +=
-                usize::from(day.is_some_and(|d| (d - law).abs() <= ORIENTATION_TOL_REL * law));
+            oriented += usize::from(oriented_as_the_law(&doc, law, seed_base));
             for k in 0..PASSES {
-                let rate = rate_deg_s(FIRST_DAY + DAYS_APART * k as f64);
-                let phase = if rate >= 20.0 {
-                    0
-                } else if rate >= 4.0 {
-                    1
-                } else {
-                    2
-                };
+                let phase = phase_of(k);
                 for z in bias_errors(&doc, k).iter().filter(|z| z.is_finite()) {
                     phase_sq[phase] += z * z;
                     phase_n[phase] += 1;

@@ -37,7 +37,8 @@ impl FlagRule {
             level_sigmas,
             false_alarm_probability: alarm,
             tests,
-            threshold_sigmas: normal_quantile(1.0 - per_test / 2.0).max(level_sigmas),
+            // from the lower tail: 1 - p/2 rounds to 1 for levels above about 8 sigma
+            threshold_sigmas: (-normal_quantile(per_test / 2.0)).max(level_sigmas),
         }
     }
 
@@ -79,5 +80,8 @@ mod tests {
         assert!((p - many.false_alarm_probability).abs() < 1e-9, "{p}");
         assert!(many.flags(4.6) && !many.flags(-4.2));
         assert!(many.campaign_p_value(2423.0) == 0.0);
+        // a high level keeps its correction (from the lower tail, not 1 - p/2)
+        let high = FlagRule::new(9.0, 300);
+        assert!(high.threshold_sigmas > 9.5, "{high:?}");
     }
 }

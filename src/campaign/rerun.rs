@@ -3,7 +3,9 @@
 //!
 //! The prior of a flagged pass is what the *other* passes say of it: each of the nine magnetometer
 //! observables (bias, upper triangle of `S`) from its leave-one-out trend at the pass's day, with
-//! the trend's variance there ([`super::trend::Line::at`]). The trends are fitted one parameter at
+//! the trend's variance there ([`super::trend::Line::at`]) plus the passes' scatter about the line
+//! beyond their sigmas (`(chi2_reduced - 1) sigma^2` when the others' reduced chi2 exceeds 1, the
+//! pass's own sigma: the spread the flags allow). The trends are fitted one parameter at
 //! a time, so the prior's covariance is diagonal: the correlations of one pass (a settled pass's
 //! bias z with its `S_zz`) are left to the pass itself. The prior is written as a calibration
 //! document, `DIR/priors/<pass>.json` (the pass's own document with its magnetometer calibration
@@ -191,9 +193,17 @@ fn trend_at(
     for (i, name) in OBSERVABLE_NAMES.iter().enumerate() {
         let parameter = format!("magnetometer.{name}");
         let points = points_of(&parameter, &doc.passes, doc.reference);
-        let line = Line::fit(points.iter().filter(|p| p.pass != k))
+        let others = || points.iter().filter(|p| p.pass != k);
+        let line = Line::fit(others())
             .ok_or_else(|| format!("too few other passes with a {parameter} for a trend"))?;
-        (mean[i], variance[i]) = line.at(day);
+        let (value, line_variance) = line.at(day);
+        // the passes' own scatter about the line beyond their sigmas, as the flags count it
+        let sigma = points.iter().find(|p| p.pass == k).map_or_else(
+            || others().map(|p| p.sigma).sum::<f64>() / others().count() as f64,
+            |p| p.sigma,
+        );
+        mean[i] = value;
+        variance[i] = line_variance + (line.chi2_reduced - 1.0).max(0.0) * sigma * sigma;
         if !(variance[i] > 0.0 && variance[i].is_finite()) {
             return Err(format!(
                 "the trend of {parameter} has no variance at the pass"

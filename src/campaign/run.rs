@@ -81,13 +81,18 @@ impl CampaignSettings {
     }
 }
 
-/// No input may lie where the campaign writes (its `passes/` and `history/` are rewritten).
+/// No input may lie where the campaign writes (its `passes/`, `history/` and `priors/` are
+/// rewritten, `campaign.json` and `campaign.html` replaced).
 fn check_inputs_outside(settings: &CampaignSettings, passes: &[PassSpec]) -> Result<()> {
     let canonical = |p: &Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_owned());
     let written = [
-        canonical(&settings.out_dir.join("passes")),
-        canonical(&settings.out_dir.join("history")),
-    ];
+        "passes",
+        "history",
+        super::rerun::PRIORS,
+        "campaign.json",
+        "campaign.html",
+    ]
+    .map(|name| canonical(&settings.out_dir.join(name)));
     let inputs = passes
         .iter()
         .flat_map(|p| [Some(p.telemetry.clone()), p.tle.clone()])

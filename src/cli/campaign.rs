@@ -48,7 +48,7 @@ pub struct CampaignArgs {
     /// Pool the magnetometer samples of every pass into one calibration (sparse housekeeping
     /// frames of many ground passes, as `calval magcal` with several `--telemetry`) instead of
     /// calibrating each pass: `DIR/pooled-calibration.json` and `DIR/history/`.
-    #[arg(long, conflicts_with_all = ["collect", "rerun_flagged"])]
+    #[arg(long, conflicts_with_all = ["collect", "rerun_flagged", "jobs"])]
     pooled: bool,
     #[command(flatten)]
     fit: FitArgs,

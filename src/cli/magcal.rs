@@ -63,18 +63,9 @@ fn load_passes(
     extra_inputs: &[InputPath],
     outputs: &[OutputPath],
 ) -> Result<Vec<PassContext>, CliError> {
+    refuse_twice("argument --telemetry", &args.telemetry)?;
     let mut passes = Vec::with_capacity(args.telemetry.len());
-    for (i, telemetry) in args.telemetry.iter().enumerate() {
-        let same = |a: &PathBuf, b: &PathBuf| {
-            a == b
-                || matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(x), Ok(y)) if x == y)
-        };
-        if args.telemetry[..i].iter().any(|t| same(t, telemetry)) {
-            return Err(CliError(format!(
-                "argument --telemetry: {} is given twice",
-                telemetry.display()
-            )));
-        }
+    for telemetry in &args.telemetry {
         let pass = PassArgs {
             spacecraft: args.spacecraft.clone(),
             telemetry: telemetry.clone(),
@@ -132,6 +123,8 @@ pub fn pooled_campaign(
         OutputPath::file("--out", &out),
         OutputPath::folder("--out", &folder, &[]),
     ];
+    let files: Vec<PathBuf> = specs.iter().map(|s| s.telemetry.clone()).collect();
+    refuse_twice("the campaign's passes", &files)?;
     let mut passes = Vec::with_capacity(specs.len());
     for spec in specs {
         let pass = PassArgs {
@@ -144,6 +137,24 @@ pub fn pooled_campaign(
     }
     passes.sort_by(|a, b| a.telemetry.times[0].cmp(&b.telemetry.times[0]));
     calibrate_and_write(&mut passes, None, &out, &folder)
+}
+
+/// Refuses a telemetry file named twice (the same path, or two paths to one file): its samples
+/// would count twice and the sigmas come out too small by sqrt 2.
+fn refuse_twice(role: &str, files: &[PathBuf]) -> Result<(), CliError> {
+    let same = |a: &PathBuf, b: &PathBuf| {
+        a == b
+            || matches!((std::fs::canonicalize(a), std::fs::canonicalize(b)), (Ok(x), Ok(y)) if x == y)
+    };
+    for (i, file) in files.iter().enumerate() {
+        if files[..i].iter().any(|f| same(f, file)) {
+            return Err(CliError(format!(
+                "{role}: {} is given twice",
+                file.display()
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The file of a pooled campaign's calibration in its folder.

@@ -24,8 +24,10 @@
 //! # Choice and goodness of fit
 //! The corrected AIC (`n ln(RSS_w / n) + 2k + 2k(k+1)/(n-k-1)`, RSS_w the weighted residual sum,
 //! k = 2 for the line and the exponential, 3 for linear to settled) picks the model; the AIC of
-//! each is reported. The settled model's orientation day is its knee, whatever the threshold: the
-//! day the damping ended, with the rate it settled at. The chosen model's R^2 (the share of the variance of |w| it explains) is its
+//! each is reported. The settled model's orientation day is its knee, the day the damping ended,
+//! when the rate it settled at is within 2 sigma of at most twice the threshold (the paper's
+//! oriented spacecraft kept 1.2 deg/s about Z); a higher level is damping that ended short of
+//! orientation, and the result says so. The chosen model's R^2 (the share of the variance of |w| it explains) is its
 //! goodness of fit. No date is predicted from two passes (any two-parameter model fits them
 //! exactly: nothing says which holds) or from a fit with R^2 below [`MIN_R_SQUARED`]; the result
 //! says why.
@@ -165,7 +167,7 @@ pub fn fit(
     threshold_deg_s: f64,
     launch: &Epoch,
 ) -> Result<DampingFit, DampingError> {
-    let days = distinct_days(&passes);
+    let days = distinct_days(&passes).len();
     if days < 2 {
         return Err(DampingError::TooFewPasses { found: days });
     }
@@ -179,17 +181,9 @@ pub fn fit(
             1.0
         }
     };
-    let (n, rhs) = line_normal_equations(&passes, &weight);
-    let n_inv = n
-        .try_inverse()
-        .ok_or(DampingError::TooFewPasses { found: days })?;
-    let beta = n_inv * rhs;
-    let residuals: Vec<f64> = passes
-        .iter()
-        .map(|p| p.rate_deg_s - beta[0] - beta[1] * p.days_since_launch)
-        .collect();
+    let (beta, cov, residuals) =
+        line_fit(&passes, &weight, all_sigma).ok_or(DampingError::TooFewPasses { found: days })?;
     let rss: f64 = residuals.iter().map(|r| r * r).sum();
-    let cov = scaled_covariance(&n_inv, &passes, &residuals, &weight, all_sigma);
     let line_crossing = line_crossing(&beta, &cov, threshold_deg_s);
     let linear_aic = weighted_aicc(&passes, &weight, &residuals, 2);
     let exponential = exponential_fit(&passes, &weight, all_sigma);
@@ -214,7 +208,12 @@ pub fn fit(
         _ => (residuals.clone(), line_crossing),
     };
     let r_squared = r_squared(&passes, &chosen_residuals);
-    let prediction_withheld = crossing.and_then(|_| withheld_reason(days, r_squared, model));
+    let short = settled
+        .as_ref()
+        .filter(|(s, _)| model == DampingModel::LinearToSettled && !s.oriented(threshold_deg_s))
+        .map(|(s, _)| s.short_of_orientation(threshold_deg_s));
+    let prediction_withheld =
+        short.or_else(|| crossing.and_then(|_| withheld_reason(days, r_squared, model)));
     let crossing = crossing.filter(|_| prediction_withheld.is_none());
     let (orientation_day, orientation_day_sigma) =
         crossing.map_or((None, None), |(t, s)| (Some(t), Some(s)));
@@ -241,12 +240,12 @@ pub fn fit(
     })
 }
 
-/// How many different days the passes fall on.
-fn distinct_days(passes: &[RatePoint]) -> usize {
+/// The different days the passes fall on, in order.
+fn distinct_days(passes: &[RatePoint]) -> Vec<f64> {
     let mut days: Vec<f64> = passes.iter().map(|p| p.days_since_launch).collect();
     days.sort_by(f64::total_cmp);
     days.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
-    days.len()
+    days
 }
 
 /// The model of the smallest AIC among those fitted (the first of equal ones; the line when none).
@@ -259,6 +258,24 @@ fn smallest_aic(candidates: &[Option<(DampingModel, f64)>]) -> DampingModel {
             _ => Some(c),
         })
         .map_or(DampingModel::Linear, |b| b.0)
+}
+
+/// The weighted straight line (w_launch, slope), its covariance and residuals; `None` when
+/// singular.
+fn line_fit(
+    passes: &[RatePoint],
+    weight: &dyn Fn(&RatePoint) -> f64,
+    all_sigma: bool,
+) -> Option<(Vector2<f64>, Matrix2<f64>, Vec<f64>)> {
+    let (n, rhs) = line_normal_equations(passes, weight);
+    let n_inv = n.try_inverse()?;
+    let beta = n_inv * rhs;
+    let residuals: Vec<f64> = passes
+        .iter()
+        .map(|p| p.rate_deg_s - beta[0] - beta[1] * p.days_since_launch)
+        .collect();
+    let cov = scaled_covariance(&n_inv, passes, &residuals, weight, all_sigma);
+    Some((beta, cov, residuals))
 }
 
 /// The normal equations of the weighted straight line `rate = b0 + b1 day` (deg/s, days since

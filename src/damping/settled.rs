@@ -10,20 +10,26 @@
 //! The fit: for a fixed knee the model is linear in (w_launch, slope), so the weighted residual
 //! sum is scanned over knees between the second pass day and the last, and the best refined by
 //! Gauss-Newton on all three (d|w|/dt_o = slope after the knee, 0 before). It needs five passes
-//! on four days at least (so that the corrected AIC is finite), two days up to the knee and a pass
-//! after it, and a falling rate; else there is no such fit.
+//! on four days at least (so that the corrected AIC is finite), two days up to the knee and two
+//! passes after it, and a falling rate; else there is no such fit.
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 use serde::Serialize;
 
 use super::{RatePoint, covariance_scale, weighted_aicc};
 
+/// A settled rate up to this many times the threshold is magnetic orientation ([`SettledFit::oriented`]).
+pub const ORIENTED_THRESHOLDS: f64 = 2.0;
 /// Knees tried in each interval between two pass days.
 const KNEES_PER_INTERVAL: usize = 16;
 /// Gauss-Newton iterations of the refinement.
 const ITERATIONS: usize = 50;
 /// Unknowns: w_launch, slope, knee.
 const PARAMETERS: usize = 3;
+/// Fewest passes after the knee: the settled level of one pass is fitted exactly, and a scanned
+/// knee then wins the AIC over a straight line by chance (2-5 % of noisy linear campaigns of 6-12
+/// passes, in a re-creation of the scan).
+const MIN_PASSES_AFTER: usize = 2;
 
 /// The fit of the linear damping to a settled rate.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -51,6 +57,22 @@ pub struct SettledFit {
 }
 
 impl SettledFit {
+    /// Whether the settled rate is one of magnetic orientation: within 2 sigma of at most
+    /// [`ORIENTED_THRESHOLDS`] times the threshold rate `threshold_deg_s` (the paper calls its
+    /// 1.2 deg/s residual spin about Z oriented). A higher level is damping that ended short of it.
+    pub fn oriented(&self, threshold_deg_s: f64) -> bool {
+        self.settled_rate_deg_s - 2.0 * self.settled_rate_sigma_deg_s
+            <= ORIENTED_THRESHOLDS * threshold_deg_s
+    }
+
+    /// Why a settled rate above [`Self::oriented`]'s limit is no orientation, in words.
+    pub fn short_of_orientation(&self, threshold_deg_s: f64) -> String {
+        format!(
+            "the rate settled at {:.2} +- {:.2} deg/s on day {:.1}, more than {ORIENTED_THRESHOLDS} times the threshold of {threshold_deg_s} deg/s: the damping ended short of magnetic orientation",
+            self.settled_rate_deg_s, self.settled_rate_sigma_deg_s, self.orientation_day
+        )
+    }
+
     /// |w| at `day` since launch, deg/s.
     pub fn rate_deg_s(&self, day: f64) -> f64 {
         self.rate_at_launch_deg_s + self.slope_deg_s_per_day * day.min(self.orientation_day)
@@ -64,9 +86,7 @@ pub(super) fn fit(
     weight: &dyn Fn(&RatePoint) -> f64,
     all_sigma: bool,
 ) -> Option<(SettledFit, Vec<f64>)> {
-    let mut days: Vec<f64> = passes.iter().map(|p| p.days_since_launch).collect();
-    days.sort_by(f64::total_cmp);
-    days.dedup_by(|a, b| (*a - *b).abs() < 1e-9);
+    let days = super::distinct_days(passes);
     if days.len() < PARAMETERS + 1
         || passes.len() < PARAMETERS + 2
         || passes.iter().any(|p| !p.rate_deg_s.is_finite())
@@ -84,7 +104,7 @@ pub(super) fn fit(
         .filter(|p| p.days_since_launch > knee + margin)
         .count();
     let before_days = days.iter().filter(|&&d| d <= knee).count();
-    if slope.is_nan() || slope >= 0.0 || after == 0 || before_days < 2 {
+    if slope.is_nan() || slope >= 0.0 || after < MIN_PASSES_AFTER || before_days < 2 {
         return None;
     }
     let r = residuals(passes, &x);
@@ -176,6 +196,10 @@ fn refine(
         if converged {
             break;
         }
+    }
+    // the covariance at the solution itself (the loop's matrix is the one before the last step)
+    if normal != Matrix3::zeros() {
+        normal = normal_equations(passes, weight, &x).0;
     }
     (x, normal)
 }

@@ -132,8 +132,8 @@ fn a_line_stays_linear_and_a_poor_fit_or_two_passes_predict_no_date() {
     assert!(two.prediction_withheld.unwrap().contains("2 days only"));
 }
 
-/// The mission's law: 79 deg/s at launch falling linearly (-78/36 deg/s per day) until it settles
-/// at 1.2 deg/s, on day 36 (1 - 1.2/79) = 35.45.
+/// A mission's law: 79 deg/s at launch falling linearly (-78/36 deg/s per day) until it settles
+/// at 1.2 deg/s, on day 36 (77.8 / 78) = 35.91.
 fn mission_rate(day: f64) -> f64 {
     (79.0 - 78.0 / 36.0 * day).max(1.2)
 }
