@@ -372,3 +372,24 @@ fn a_flagged_pass_is_re_run_with_its_trend_prior_and_a_jump_refuses_it() {
     // The trends are those of the passes alone: the re-run does not enter them.
     assert_eq!(trend(&doc, "magnetometer.bias_x_nt")["passes_used"], PASSES);
 }
+
+/// At a campaign level of 0.01 sigma (2.0 sigma per test over the campaign's 105 tests) a healthy
+/// pass is flagged by chance (p05 for pd3's dark level, +2.1 sigma); re-run with its trend prior,
+/// it takes it: a pass that only scattered agrees with what the others say of it.
+#[test]
+fn a_pass_flagged_by_chance_takes_its_trend_prior() {
+    let dir = tempfile::tempdir().unwrap();
+    let passes = dir.path().join("passes");
+    simulate_passes(&passes);
+    let out = dir.path().join("campaign");
+    let o = campaign_with(&passes, &out, &["--rerun-flagged", "--flag-sigmas", "0.01"]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let doc = document(&out);
+    let reruns = doc["reruns"].as_array().unwrap();
+    assert!(!reruns.is_empty(), "{stderr}");
+    for r in reruns {
+        assert_eq!(r["prior_used"], true, "{r}\n{stderr}");
+        assert!(r["prior_rejected"].is_null(), "{r}");
+        assert_eq!(r["status"], "validated", "{r}");
+    }
+}
