@@ -27,12 +27,12 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::row::{self, PassEstimates, PassStatus};
-use super::run::{CampaignSettings, points_of};
+use super::run::{CampaignSettings, points_of, remove_earlier};
 use super::trend::Line;
-use super::{CampaignDocument, PassRow};
+use super::{CampaignDocument, PassRow, PassSpec};
 use crate::calibrate::history::{CalibrationDocument, read_folder};
 use crate::calibrate::magnetometer::model::{Matrix9, N_PARAMS, OBSERVABLE_NAMES, S_UPPER};
-use crate::pipeline::{self, PipelineInputs, Quiet};
+use crate::pipeline::{self, Quiet};
 
 /// The campaign folder's sub-folder of the trend priors.
 pub const PRIORS: &str = "priors";
@@ -86,17 +86,26 @@ impl Rerun {
     }
 }
 
-/// Re-runs each flagged pass of `doc` with its trend prior, in the order of the table.
-pub fn rerun_flagged(settings: &CampaignSettings, doc: &CampaignDocument) -> Vec<Rerun> {
+/// Re-runs each flagged pass of `doc` (the passes found as `specs`), in the order of the table.
+pub fn rerun_flagged(
+    settings: &CampaignSettings,
+    doc: &CampaignDocument,
+    specs: &[PassSpec],
+) -> Vec<Rerun> {
     doc.summary
         .flagged
         .iter()
         .filter_map(|name| doc.passes.iter().position(|r| &r.name == name))
-        .map(|k| rerun_one(settings, doc, k))
+        .map(|k| rerun_one(settings, doc, specs, k))
         .collect()
 }
 
-fn rerun_one(settings: &CampaignSettings, doc: &CampaignDocument, k: usize) -> Rerun {
+fn rerun_one(
+    settings: &CampaignSettings,
+    doc: &CampaignDocument,
+    specs: &[PassSpec],
+    k: usize,
+) -> Rerun {
     let row = &doc.passes[k];
     let mut rerun = Rerun {
         pass: row.name.clone(),
@@ -118,31 +127,21 @@ fn rerun_one(settings: &CampaignSettings, doc: &CampaignDocument, k: usize) -> R
     rerun.prior = Some(relative);
     let out_dir = settings.out_dir.join("passes").join(&row.name).join(RERUN);
     let history = settings.out_dir.join("history").join(&row.name).join(RERUN);
-    for old in [&out_dir, &history] {
-        if old.exists()
-            && let Err(e) = std::fs::remove_dir_all(old)
-        {
-            rerun.error = Some(format!(
-                "{}: cannot remove the earlier re-run: {e}",
-                old.display()
-            ));
-            return rerun;
-        }
+    if let Err(e) = remove_earlier(&[&out_dir, &history]) {
+        rerun.error = Some(e);
+        return rerun;
     }
-    let inputs = PipelineInputs {
-        spacecraft: settings.spacecraft.clone(),
-        telemetry: PathBuf::from(&row.telemetry),
-        tle: row
-            .tle
-            .as_ref()
-            .map(PathBuf::from)
-            .or_else(|| settings.tle.clone()),
-        prior: Some(prior_path),
-        out_dir,
-        history_dir: Some(history),
-        fit: settings.fit,
-        max_tle_age_days: settings.max_tle_age_days,
-    };
+    // the pass's own paths (the row holds them as text)
+    let (telemetry, tle) = specs.iter().find(|s| s.name == row.name).map_or_else(
+        || {
+            (
+                PathBuf::from(&row.telemetry),
+                row.tle.as_ref().map(PathBuf::from),
+            )
+        },
+        |s| (s.telemetry.clone(), s.tle.clone()),
+    );
+    let inputs = settings.inputs(telemetry, tle, Some(prior_path), out_dir, history);
     match pipeline::run(&inputs, &mut Quiet) {
         Ok(outcome) => {
             (rerun.status, rerun.failed_sensors) = row::status_of(&outcome);

@@ -62,6 +62,29 @@ impl CampaignSettings {
             .or_else(|| sc.orbit.tle.clone())
     }
 
+    /// `calibrate`'s inputs for a pass of these settings: its `telemetry` and `tle` (else the
+    /// campaign's `--tle`), the `prior` (none: the pass alone), its outputs in `out_dir` and its
+    /// history in `history`.
+    pub(super) fn inputs(
+        &self,
+        telemetry: PathBuf,
+        tle: Option<PathBuf>,
+        prior: Option<PathBuf>,
+        out_dir: PathBuf,
+        history: PathBuf,
+    ) -> PipelineInputs {
+        PipelineInputs {
+            spacecraft: self.spacecraft.clone(),
+            telemetry,
+            tle: tle.or_else(|| self.tle.clone()),
+            prior,
+            out_dir,
+            history_dir: Some(history),
+            fit: self.fit,
+            max_tle_age_days: self.max_tle_age_days,
+        }
+    }
+
     /// The hash of what a pass's result depends on.
     fn hash(&self, pass: &PassSpec, sc: &Spacecraft) -> String {
         let mut h = Sha256::new();
@@ -143,16 +166,13 @@ fn calibrate_one(settings: &CampaignSettings, sc: &Spacecraft, pass: &PassSpec) 
         row.error = Some(e);
         return row;
     }
-    let inputs = PipelineInputs {
-        spacecraft: settings.spacecraft.clone(),
-        telemetry: pass.telemetry.clone(),
-        tle: pass.tle.clone().or_else(|| settings.tle.clone()),
-        prior: None,
-        out_dir: dir.clone(),
-        history_dir: Some(history),
-        fit: settings.fit,
-        max_tle_age_days: settings.max_tle_age_days,
-    };
+    let inputs = settings.inputs(
+        pass.telemetry.clone(),
+        pass.tle.clone(),
+        None,
+        dir.clone(),
+        history,
+    );
     match pipeline::run(&inputs, &mut Quiet) {
         Ok(outcome) => {
             (row.status, row.failed_sensors) = row::status_of(&outcome);
@@ -190,7 +210,12 @@ fn clear_earlier(dir: &Path, history: &Path, ours: bool) -> std::result::Result<
             dir.display()
         ));
     }
-    for old in [dir, history] {
+    remove_earlier(&[dir, history])
+}
+
+/// Removes each of `folders` that exists (outputs the campaign wrote before).
+pub(super) fn remove_earlier(folders: &[&Path]) -> std::result::Result<(), String> {
+    for old in folders {
         if old.exists() {
             std::fs::remove_dir_all(old).map_err(|e| {
                 format!("{}: cannot remove the earlier outputs: {e}", old.display())

@@ -101,7 +101,7 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
                 settings.jobs
             );
             let rows = campaign::calibrate_passes(&settings, &specs, &progress_line)?;
-            (out.clone(), rows, Some(settings))
+            (out.clone(), rows, Some((settings, specs)))
         }
         _ => return Err(CliError("give --passes and --out, or --collect".into())),
     };
@@ -112,8 +112,8 @@ pub fn run(args: &CampaignArgs) -> Result<Outcome, CliError> {
             f.pass, f.parameter, f.value, f.trend, f.sigmas, f.campaign_p_value
         );
     }
-    if let Some(settings) = settings.as_ref().filter(|_| args.rerun_flagged) {
-        doc.reruns = campaign::rerun_flagged(settings, &doc);
+    if let Some((settings, specs)) = settings.as_ref().filter(|_| args.rerun_flagged) {
+        doc.reruns = campaign::rerun_flagged(settings, &doc, specs);
         for r in &doc.reruns {
             eprintln!(
                 "calval campaign: re-run of {} with its trend prior: {}",
