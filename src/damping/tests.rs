@@ -207,3 +207,27 @@ fn the_knee_sigma_is_honest_over_noisy_draws() {
         "share within 2 sigma {share}"
     );
 }
+
+/// Damping that ends at 10 deg/s (ten times the threshold) is no magnetic orientation: the knee is
+/// fitted and reported, the orientation day withheld with the reason.
+#[test]
+fn a_rate_settled_far_above_the_threshold_is_no_orientation() {
+    let passes: Vec<RatePoint> = (0..12)
+        .map(|k| 3.0 + 5.0 * f64::from(k))
+        .map(|d| point(d, (79.0 - 78.0 / 36.0 * d).max(10.0)))
+        .collect();
+    let f = fit(passes, 1.0, &launch()).unwrap();
+    assert_eq!(f.model, DampingModel::LinearToSettled, "{f:?}");
+    let s = f.linear_to_settled.as_ref().unwrap();
+    assert!((s.settled_rate_deg_s - 10.0).abs() < 1e-9, "{s:?}");
+    assert!(
+        f.orientation_day.is_none() && f.orientation_date.is_none(),
+        "{f:?}"
+    );
+    assert!(
+        f.prediction_withheld
+            .as_deref()
+            .is_some_and(|w| w.contains("short of magnetic orientation")),
+        "{f:?}"
+    );
+}
