@@ -6,7 +6,6 @@ use crate::damping;
 use crate::report::{Block, Figure, Report, Section, Series};
 use crate::validate::Verdict;
 
-use super::row::PassStatus;
 use super::trend::Trend;
 use super::{CampaignDocument, Result};
 
@@ -114,11 +113,7 @@ fn passes(doc: &CampaignDocument) -> Section {
             vec![
                 r.name.clone(),
                 r.start.map_or("unknown".to_owned(), |t| t.to_iso8601_ms()),
-                match r.status {
-                    PassStatus::Validated => "validated".to_owned(),
-                    PassStatus::Failed => format!("failed: {}", r.failed_sensors.join(", ")),
-                    PassStatus::Error => format!("error: {}", r.error.as_deref().unwrap_or("")),
-                },
+                r.status.words(&r.failed_sensors, r.error.as_deref()),
                 if flags.is_empty() {
                     "-".to_owned()
                 } else {

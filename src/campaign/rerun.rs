@@ -75,13 +75,7 @@ impl Rerun {
             (None, true) => "trend prior used".to_owned(),
             (None, false) => "no prior".to_owned(),
         };
-        let status = match self.status {
-            PassStatus::Validated => "validated".to_owned(),
-            PassStatus::Failed => {
-                format!("validation failed for {}", self.failed_sensors.join(", "))
-            }
-            PassStatus::Error => "not calibrated".to_owned(),
-        };
+        let status = self.status.words(&self.failed_sensors, None);
         format!("{prior}; {status}")
     }
 }

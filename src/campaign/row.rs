@@ -20,6 +20,19 @@ pub enum PassStatus {
     Error,
 }
 
+impl PassStatus {
+    /// How a pass ended, in words: `validated`, `validation failed for` its `failed` sensors, or
+    /// `not calibrated` with its `error`.
+    pub fn words(self, failed: &[String], error: Option<&str>) -> String {
+        match (self, error) {
+            (PassStatus::Validated, _) => "validated".to_owned(),
+            (PassStatus::Failed, _) => format!("validation failed for {}", failed.join(", ")),
+            (PassStatus::Error, Some(e)) => format!("not calibrated: {e}"),
+            (PassStatus::Error, None) => "not calibrated".to_owned(),
+        }
+    }
+}
+
 /// An estimate with its 1-sigma.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {

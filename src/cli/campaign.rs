@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use calval::campaign::{self, CampaignSettings, PassRow, PassStatus, passes};
+use calval::campaign::{self, CampaignSettings, PassRow, passes};
 use calval::orbit::tle::DEFAULT_MAX_TLE_AGE_DAYS;
 use calval::spacecraft::Spacecraft;
 use clap::Args;
@@ -55,11 +55,7 @@ pub struct CampaignArgs {
 }
 
 fn progress_line(row: &PassRow) {
-    let what = match row.status {
-        PassStatus::Validated => "validated".to_owned(),
-        PassStatus::Failed => format!("validation failed for {}", row.failed_sensors.join(", ")),
-        PassStatus::Error => format!("not calibrated: {}", row.error.as_deref().unwrap_or("")),
-    };
+    let what = row.status.words(&row.failed_sensors, row.error.as_deref());
     let reused = if row.reused {
         " (unchanged, reused)"
     } else {

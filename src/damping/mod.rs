@@ -267,7 +267,7 @@ fn line_fit(
     weight: &dyn Fn(&RatePoint) -> f64,
     all_sigma: bool,
 ) -> Option<(Vector2<f64>, Matrix2<f64>, Vec<f64>)> {
-    let (n, rhs) = line_normal_equations(passes, weight);
+    let (n, rhs) = line_normal_equations(passes, weight, &|p| p.days_since_launch);
     let n_inv = n.try_inverse()?;
     let beta = n_inv * rhs;
     let residuals: Vec<f64> = passes
@@ -278,15 +278,17 @@ fn line_fit(
     Some((beta, cov, residuals))
 }
 
-/// The normal equations of the weighted straight line `rate = b0 + b1 day` (deg/s, days since
-/// launch): the normal matrix and the right-hand side.
-fn line_normal_equations(
+/// The normal equations of the weighted straight line `rate = b0 + b1 x` (deg/s), `x` the
+/// `abscissa` of each pass in days (the days since launch, or the settled model's min(t, knee)):
+/// the normal matrix and the right-hand side.
+pub(super) fn line_normal_equations(
     passes: &[RatePoint],
     weight: &dyn Fn(&RatePoint) -> f64,
+    abscissa: &dyn Fn(&RatePoint) -> f64,
 ) -> (Matrix2<f64>, Vector2<f64>) {
     let (mut n, mut rhs) = (Matrix2::zeros(), Vector2::zeros());
     for p in passes {
-        let (x, w) = (Vector2::new(1.0, p.days_since_launch), weight(p));
+        let (x, w) = (Vector2::new(1.0, abscissa(p)), weight(p));
         n += x * x.transpose() * w;
         rhs += x * (w * p.rate_deg_s);
     }
@@ -408,7 +410,7 @@ fn r_squared(passes: &[RatePoint], residuals: &[f64]) -> f64 {
     if tss > 0.0 { 1.0 - rss / tss } else { 1.0 }
 }
 
-/// |w| against days since launch with the fitted line and exponential.
+/// |w| against days since launch with the fitted line, exponential and linear to settled.
 pub fn figure(fit: &DampingFit) -> Figure {
     let last = fit
         .passes

@@ -13,10 +13,10 @@
 //! on four days at least (so that the corrected AIC is finite), two days up to the knee and two
 //! passes after it, and a falling rate; else there is no such fit.
 
-use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 use serde::Serialize;
 
-use super::{RatePoint, covariance_scale, weighted_aicc};
+use super::{RatePoint, covariance_scale, line_normal_equations, weighted_aicc};
 
 /// A settled rate up to this many times the threshold is magnetic orientation ([`SettledFit::oriented`]).
 pub const ORIENTED_THRESHOLDS: f64 = 2.0;
@@ -218,12 +218,7 @@ fn line_with_knee(
     weight: &dyn Fn(&RatePoint) -> f64,
     knee: f64,
 ) -> Option<Vector2<f64>> {
-    let (mut n, mut rhs) = (Matrix2::zeros(), Vector2::zeros());
-    for p in passes {
-        let (x, w) = (Vector2::new(1.0, p.days_since_launch.min(knee)), weight(p));
-        n += x * x.transpose() * w;
-        rhs += x * (w * p.rate_deg_s);
-    }
+    let (n, rhs) = line_normal_equations(passes, weight, &|p| p.days_since_launch.min(knee));
     n.try_inverse().map(|n| n * rhs)
 }
 

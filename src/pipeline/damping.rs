@@ -144,7 +144,7 @@ fn fit_words(f: &DampingFit) -> String {
         },
     );
     let settled = f.linear_to_settled.as_ref().map_or_else(
-        || " Linear to settled: not fitted (fewer than five passes on four days, none after a knee, or a rate that does not fall).".to_owned(),
+        || " Linear to settled: not fitted (fewer than five passes on four days, fewer than two after a knee, or a rate that does not fall).".to_owned(),
         |s| {
             format!(
                 " Linear to settled: slope {} +- {} deg/s per day to a knee on day {} +- {}, settled at {} +- {} deg/s, residual rms {} deg/s, AIC {}.",
