@@ -323,7 +323,7 @@ fn raw_counts_of_an_unknown_scale_are_calibrated_and_other_commands_ask_for_the_
 
 /// Issue 15: `calval campaign --pooled` pools the passes of a campaign folder into the calibration
 /// that `magcal` gives for the same files, written to `DIR/pooled-calibration.json` and into the
-/// campaign's history.
+/// campaign's history; a pass it cannot read leaves no folder behind.
 #[test]
 fn a_pooled_campaign_is_magcal_over_its_passes() {
     let s = setup();
@@ -364,4 +364,23 @@ fn a_pooled_campaign_is_magcal_over_its_passes() {
     let history: Vec<_> = std::fs::read_dir(out.join("history")).unwrap().collect();
     assert_eq!(history.len(), 1);
     assert!(!out.join("campaign.json").exists());
+    // A pass that cannot be read: exit 2 naming it, and no campaign folder left behind.
+    std::fs::write(folder.join("part9.csv"), "time,mag_x\nbad,1\n").unwrap();
+    let refused = s.root.join("refused");
+    let o = Command::new(env!("CARGO_BIN_EXE_calval"))
+        .arg("campaign")
+        .arg("--pooled")
+        .arg("--spacecraft")
+        .arg(&s.spacecraft)
+        .arg("--passes")
+        .arg(&folder)
+        .arg("--out")
+        .arg(&refused)
+        .arg("--tle")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/tle/iss-2017.tle"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("part9.csv"));
+    assert!(!refused.exists());
 }

@@ -130,8 +130,6 @@ fn pooled(
     out: &std::path::Path,
 ) -> Result<Outcome, CliError> {
     let specs = passes::find(source, &sc.columns.time)?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| CliError(format!("{}: cannot create: {e}", out.display())))?;
     eprintln!(
         "calval campaign: {} passes from {}, pooled",
         specs.len(),

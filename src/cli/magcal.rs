@@ -120,7 +120,7 @@ pub fn pooled_campaign(
     let out = out_dir.join(POOLED_DOCUMENT);
     let folder = out_dir.join("history");
     let outputs = vec![
-        OutputPath::file("--out", &out),
+        OutputPath::folder("--out", out_dir, &[POOLED_DOCUMENT]),
         OutputPath::folder("--out", &folder, &[]),
     ];
     let files: Vec<PathBuf> = specs.iter().map(|s| s.telemetry.clone()).collect();
@@ -136,6 +136,9 @@ pub fn pooled_campaign(
         passes.push(pass.load_with(vec![], outputs.clone(), OpticalColumns::Optional)?);
     }
     passes.sort_by(|a, b| a.telemetry.times[0].cmp(&b.telemetry.times[0]));
+    // made only once every pass is read: a bad pass leaves nothing behind
+    std::fs::create_dir_all(out_dir)
+        .map_err(|e| CliError(format!("{}: cannot create: {e}", out_dir.display())))?;
     calibrate_and_write(&mut passes, None, &out, &folder)
 }
 
